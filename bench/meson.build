@@ -1,0 +1,6 @@
+# Benchmark programs: each prints one JSON object per line; none asserts time.
+bench_programs = [
+]
+foreach b : bench_programs
+  executable('bench_' + b, 'bench_' + b + '.c', dependencies : folia_dep)
+endforeach

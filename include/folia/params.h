@@ -1,0 +1,91 @@
+/* folia: the parameters of every stage, in SI units.
+ *
+ * These structs are plain values: a scene fills them (src/scene.c, whose parameter
+ * table is the single place that documents name, unit, default and range of each
+ * field), and library code reads them.  Library entry points take the sub-struct they
+ * need, so a module never sees parameters it does not use. */
+#ifndef FOLIA_PARAMS_H
+#define FOLIA_PARAMS_H
+
+#include <stdint.h>
+
+#define FOL_MAX_LIST 64
+
+/* Peridynamic cell mechanics, appendix A.1, Table 1. */
+typedef struct fol_mech_params {
+    double E;       /* Young's modulus [Pa] (1 kPa) */
+    double nu;      /* Poisson ratio (0.45) */
+    double r0;      /* initial cell radius [m] (10 um) */
+    double delta0;  /* horizon factor of eqn 20 (1.05) */
+    double s_max;   /* bond-breaking stretch of eqn 27 (1.15) */
+} fol_mech_params;
+
+enum fol_on_cap { FOL_CAP_WARN = 0, FOL_CAP_ERROR = 1 };
+
+/* Adaptive dynamic relaxation. */
+typedef struct fol_relax_params {
+    double tol;        /* stop when max_j |F_j| / (E r0^2) < tol (dimensionless residual) */
+    int max_iter;      /* iteration cap per relaxation */
+    int on_cap;        /* enum fol_on_cap */
+    double skin;       /* neighbour-list skin, in units of r0 */
+} fol_relax_params;
+
+enum fol_sampler { FOL_VMF_WOOD = 0, FOL_VMF_INVERSE = 1 };
+enum fol_initial { FOL_INIT_SINGLE = 0, FOL_INIT_BLOCK = 1 };
+
+/* Growth, division and the clone runs (section 2.1). */
+typedef struct fol_cells_params {
+    int initial;                  /* enum fol_initial */
+    int block_n;                  /* n of the n x n x n initial block */
+    double r_mean, r_std, r_min;  /* growth-rate distribution of eqn 2 */
+    double mu[3];                 /* vMF mean direction (unit vector) */
+    int sampler;                  /* enum fol_sampler */
+    double kappa[FOL_MAX_LIST];   /* vMF concentrations, one clone set per value */
+    int n_kappa;
+    int clones;                   /* clones per kappa */
+    long stop_cells;              /* stop at this many cells (0: off) */
+    double stop_factor;           /* stop at this multiple of the initial count (0: off) */
+    int max_steps;                /* step cap */
+} fol_cells_params;
+
+/* Fit of the growth deformation gradient (section 2.2). */
+typedef struct fol_fit_params {
+    int every;        /* compute F every this many steps (1 = every step) */
+} fol_fit_params;
+
+enum fol_load_path { FOL_PATH_ETA = 0, FOL_PATH_RATIO = 1, FOL_PATH_CURVE = 2, FOL_PATH_FIT = 3 };
+
+/* Film/substrate wrinkling onset (section 2.3, appendix A.2). */
+typedef struct fol_stab_params {
+    double mu_ratio;   /* mu_f / mu_s */
+    int path;          /* enum fol_load_path */
+    double eta;        /* fixed transverse stretch for path = eta */
+    double eps_ratio;  /* c in eps_yy = c eps_xx for path = ratio */
+    int points;        /* points on the onset curve for path = curve */
+    double root_tol;   /* relative tolerance of the onset root in eps */
+    double min_tol;    /* relative tolerance of the wave-vector minimisation */
+    int grid;          /* coarse bracketing grid per wave-vector axis */
+} fol_stab_params;
+
+/* What a run writes. */
+typedef struct fol_output_params {
+    int series;             /* per-step series (cell count, Delta CN, relaxation) */
+    int frame_every;        /* write a cell frame every this many steps (0: none) */
+    int final_frame;        /* write the final state as a frame */
+    double checkpoint_min;  /* checkpoint interval [min] (0: never) */
+} fol_output_params;
+
+enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4 };
+
+typedef struct fol_params {
+    int stages;          /* bitwise OR of enum fol_stage */
+    uint64_t seed;
+    fol_mech_params mech;
+    fol_relax_params relax;
+    fol_cells_params cells;
+    fol_fit_params fit;
+    fol_stab_params stab;
+    fol_output_params out;
+} fol_params;
+
+#endif

@@ -1,0 +1,40 @@
+/* folia: adaptive dynamic relaxation of a clone to mechanical equilibrium (eqn 23).
+ *
+ * Kilic & Madenci 2010 (paper ref 47): fictitious diagonal mass from a bound on the
+ * bond stiffness, unit pseudo time step, damping from the local Rayleigh-quotient
+ * stiffness, warm start from the clone's current positions (the previous equilibrium).
+ * The residual is dimensionless: max_j |F_j| / (E r0^2), F_j the force on cell j
+ * (force density of eqn 23 times the cell volume of eqn 24). */
+#ifndef FOLIA_RELAX_H
+#define FOLIA_RELAX_H
+
+#include "folia/clone.h"
+#include "folia/error.h"
+#include "folia/params.h"
+
+typedef struct fol_relax_stats {
+    int iterations;     /* iterations used */
+    double residual;    /* final dimensionless residual */
+    int capped;         /* 1 if the iteration cap was reached before tol */
+    int rebuilds;       /* neighbour-list rebuilds */
+} fol_relax_stats;
+
+/* Workspace reused across relaxations of one clone: neighbour grid and lists,
+ * velocities, forces.  One relaxer per clone; not shared between threads. */
+typedef struct fol_relaxer fol_relaxer;
+
+int fol_relaxer_create(fol_relaxer **out, fol_error *err);
+void fol_relaxer_destroy(fol_relaxer *r);
+
+/* Relax clone c in place.  May reorder the cells of c (space-filling curve).  Reaching
+ * the cap returns FOL_OK with stats->capped = 1 when rp->on_cap is FOL_CAP_WARN, and
+ * FOL_ECAP otherwise; NaN or a runaway residual returns FOL_ENUMERIC naming the cell.
+ * Uses OpenMP threads when called outside a parallel region; bitwise identical results
+ * for any thread count. */
+int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
+              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err);
+
+/* Bytes held by the relaxer's workspace (for memory reports). */
+size_t fol_relaxer_bytes(const fol_relaxer *r);
+
+#endif

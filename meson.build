@@ -1,0 +1,40 @@
+project('folia', 'c',
+  version : '0.1.0',
+  license : 'MIT',
+  meson_version : '>= 1.0',
+  default_options : ['c_std=c17', 'warning_level=2', 'buildtype=release',
+                     'default_library=both'])
+
+cc = meson.get_compiler('c')
+add_project_arguments('-D_POSIX_C_SOURCE=200809L', language : 'c')
+
+omp = dependency('openmp')
+gsl = dependency('gsl')
+lapacke = dependency('lapacke')
+# The OpenMP build of OpenBLAS, so BLAS threads share the OpenMP pool instead of
+# fighting it (Debian: libopenblas-openmp-dev).
+openblas = dependency('openblas')
+hdf5 = dependency('hdf5', language : 'c')   # serial HDF5 (libhdf5-dev)
+inih = dependency('inih')
+m = cc.find_library('m')
+
+git_rev = run_command('git', '-C', meson.project_source_root(), 'rev-parse', '--short', 'HEAD',
+                      check : false)
+conf = configuration_data()
+conf.set_quoted('FOL_VERSION', meson.project_version())
+conf.set_quoted('FOL_GIT_REV', git_rev.returncode() == 0 ? git_rev.stdout().strip() : 'unknown')
+conf.set_quoted('FOL_SCENE_DIR', get_option('prefix') / get_option('datadir') / 'folia' / 'scenes')
+configure_file(output : 'folia_config.h', configuration : conf)
+
+inc = include_directories('include', '.')
+deps = [omp, gsl, lapacke, openblas, hdf5, inih, m]
+
+subdir('src')
+subdir('tests')
+subdir('bench')
+
+install_subdir('include/folia', install_dir : get_option('includedir'))
+install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
+pkg = import('pkgconfig')
+pkg.generate(libfolia_shared, name : 'folia', description : 'folia: oriented cell division and cerebellar folding',
+             requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5', 'inih'])

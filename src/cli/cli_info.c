@@ -1,0 +1,1 @@
+/* cli_info: not yet written */

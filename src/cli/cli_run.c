@@ -1,0 +1,1 @@
+/* cli_run: not yet written */

@@ -1,0 +1,1 @@
+/* cli_stability: not yet written */

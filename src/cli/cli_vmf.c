@@ -1,0 +1,1 @@
+/* cli_vmf: not yet written */

@@ -1,0 +1,1 @@
+/* growth: not yet written */

@@ -1,0 +1,1 @@
+/* io: not yet written */

@@ -1,0 +1,1 @@
+/* linalg: not yet written */

@@ -1,0 +1,30 @@
+# One .c per module (see doc/ and DESIGN), bottom to top.
+folia_sources = files(
+  'error.c',
+  'clone.c',
+  'linalg.c',
+  'rng.c',
+  'grid.c',
+  'peri.c',
+  'relax.c',
+  'growth.c',
+  'sim.c',
+  'fit.c',
+  'stability.c',
+  'scene.c',
+  'io.c',
+  'progress.c',
+  'run.c',
+)
+
+folia_objs = static_library('folia_objs', folia_sources,
+  include_directories : inc, dependencies : deps, pic : true)
+libfolia_static = static_library('folia', objects : folia_objs.extract_all_objects(recursive : false),
+  include_directories : inc, dependencies : deps, install : true)
+libfolia_shared = shared_library('folia', objects : folia_objs.extract_all_objects(recursive : false),
+  include_directories : inc, dependencies : deps, install : true, version : meson.project_version())
+folia_dep = declare_dependency(link_with : libfolia_static, include_directories : inc, dependencies : deps)
+
+folia_exe = executable('folia',
+  files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c'),
+  dependencies : folia_dep, install : true)

@@ -1,0 +1,1 @@
+/* peri: not yet written */

@@ -1,0 +1,1 @@
+/* progress: not yet written */

@@ -1,0 +1,1 @@
+/* relax: not yet written */

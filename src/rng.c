@@ -1,0 +1,1 @@
+/* rng: not yet written */

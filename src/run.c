@@ -1,0 +1,1 @@
+/* run: not yet written */

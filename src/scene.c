@@ -1,0 +1,1 @@
+/* scene: not yet written */
