@@ -5,6 +5,7 @@ criterion = dependency('criterion')
 test_suites = [
   'error',
   'clone',
+  'linalg_kernels',
 ]
 
 test_env = environment()
