@@ -6,7 +6,10 @@ project('folia', 'c',
                      'default_library=both'])
 
 cc = meson.get_compiler('c')
-add_project_arguments('-D_POSIX_C_SOURCE=200809L', language : 'c')
+# POSIX 2008 plus M_PI and friends under -std=c17
+add_project_arguments('-D_DEFAULT_SOURCE', language : 'c')
+# Messages are cut to their buffers on purpose (snprintf); that is not a bug to warn about.
+add_project_arguments('-Wno-format-truncation', language : 'c')
 
 omp = dependency('openmp')
 gsl = dependency('gsl')

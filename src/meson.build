@@ -10,6 +10,7 @@ folia_sources = files(
   'growth.c',
   'sim.c',
   'fit.c',
+  'ensemble.c',
   'stability.c',
   'scene.c',
   'io.c',

@@ -1,1 +1,774 @@
-/* scene: not yet written */
+/* folia: scene files.  The table `params` below is the one place where every scene
+ * parameter is named, typed, documented, defaulted and range-checked. */
+#include "folia/scene.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum ptype { T_NUM, T_INT, T_U64, T_BOOL, T_CHOICE, T_LIST, T_VEC3, T_STAGES, T_STRING };
+
+typedef struct param {
+    const char *section, *key;
+    enum ptype type;
+    const char *unit;   /* unit in scene files */
+    double scale;       /* scene value * scale = SI value stored in fol_params */
+    const char *def;    /* default, in scene syntax; NULL: required or "not set" */
+    double lo, hi;      /* allowed range in scene units (numbers, integers, lists) */
+    int open_lo, open_hi;
+    const char *choices;/* "a|b|c" for T_CHOICE and T_STAGES */
+    size_t off;         /* offset of the value in fol_params */
+    size_t count_off;   /* T_LIST: offset of the int element count */
+    int max_len;        /* T_LIST: maximum length; T_STRING: buffer size */
+    int required;       /* 1: the scene must set it */
+    const char *doc;
+} param;
+
+#define OFF(f) offsetof(fol_params, f)
+#define NUM(s, k, u, sc, d, lo, hi, ol, oh, f, doc) \
+    {s, k, T_NUM, u, sc, d, lo, hi, ol, oh, NULL, OFF(f), 0, 0, 0, doc}
+#define INT(s, k, d, lo, hi, f, doc) {s, k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
+#define CHOICE(s, k, d, ch, f, doc) {s, k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(f), 0, 0, 0, doc}
+#define BOOL(s, k, d, f, doc) {s, k, T_BOOL, "", 1, d, 0, 1, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
+
+static const param params[] = {
+    {"scene", "name", T_STRING, "", 1, "", 0, 0, 0, 0, NULL, OFF(name), 0, 128, 0,
+     "name of the scene (default: the file's base name)"},
+    {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability", OFF(stages), 0, 0, 1,
+     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset)"},
+    {"scene", "seed", T_U64, "", 1, "1", 0, 18446744073709551615.0, 0, 0, NULL, OFF(seed), 0, 0, 0,
+     "seed from which every random stream of the run derives"},
+
+    NUM("mechanics", "E", "kPa", 1e3, "1", 0, 1e6, 1, 0, mech.E, "Young's modulus of a cell (Table 1)"),
+    NUM("mechanics", "nu", "", 1, "0.45", -0.99, 0.499, 0, 0, mech.nu, "Poisson ratio (Table 1); below 0.5"),
+    NUM("mechanics", "r0", "um", 1e-6, "10", 1e-3, 1e4, 0, 0, mech.r0, "initial cell radius r0 (Table 1, eqns 20, 25)"),
+    NUM("mechanics", "delta0", "", 1, "1.05", 1, 2, 1, 0, mech.delta0, "horizon factor delta0 of eqn 20 (Table 1)"),
+    NUM("mechanics", "s_max", "", 1, "1.15", 0, 10, 1, 0, mech.s_max, "bond-breaking stretch s_max of eqn 27 (Table 1)"),
+
+    NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
+        "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)"),
+    INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation"),
+    CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
+           "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
+    NUM("relax", "skin", "r0", 1, "0.3", 0, 2, 0, 0, relax.skin,
+        "neighbour-list skin in units of r0 (lists rebuilt when a cell moves half of it)"),
+
+    CHOICE("cells", "initial", "single", "single|block", cells.initial,
+           "initial clone: one cell, or a block_n^3 block on a cubic lattice of spacing 2 r0"),
+    INT("cells", "block_n", "3", 1, 100, cells.block_n, "edge of the initial block (3: the 27 cells of Figs 6-7)"),
+    NUM("cells", "r_mean", "", 1, "0.01", 1e-6, 0.26, 0, 0, cells.r_mean, "mean growth rate per step (eqn 2)"),
+    NUM("cells", "r_std", "", 1, "0.005", 0, 1, 0, 0, cells.r_std, "standard deviation of the growth rate (eqn 2)"),
+    NUM("cells", "r_min", "", 1, "0.001", 1e-6, 0.26, 0, 0, cells.r_min, "smallest growth rate; lower draws are clamped (eqn 2)"),
+    {"cells", "mu", T_VEC3, "", 1, "1, 0, 0", -1e6, 1e6, 0, 0, NULL, OFF(cells.mu), 0, 3, 0,
+     "mean division direction of the von Mises-Fisher distribution (eqn 5); normalised"},
+    CHOICE("cells", "sampler", "wood", "wood|inverse", cells.sampler,
+           "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)"),
+    {"cells", "kappa", T_LIST, "", 1, "2", 0, 1e8, 0, 0, NULL, OFF(cells.kappa), OFF(cells.n_kappa),
+     FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value"},
+    INT("cells", "clones", "1", 1, 1e6, cells.clones, "clones per kappa (an ensemble when > 1)"),
+    {"cells", "stop_cells", T_INT, "", 1, "0", 0, 1e9, 0, 0, NULL, OFF(cells.stop_cells), 0, 0, 0,
+     "stop a clone at this many cells (0: off)"},
+    NUM("cells", "stop_factor", "", 1, "2", 0, 1e9, 0, 0, cells.stop_factor,
+        "stop a clone at this multiple of its initial cell count (0: off; 2 = doubling)"),
+    INT("cells", "max_steps", "100000", 1, 1e8, cells.max_steps, "step cap of a clone"),
+
+    INT("fit", "every", "1", 1, 1e6, fit.every, "fit F (eqn 8) every this many steps"),
+
+    NUM("stability", "mu_ratio", "", 1, "10", 1, 1e6, 0, 0, stab.mu_ratio, "film/substrate shear modulus ratio mu_f/mu_s"),
+    CHOICE("stability", "path", "curve", "eta|ratio|curve|fit", stab.path,
+           "loading: fixed eta, proportional eps_yy = c eps_xx, the whole onset curve, or c from the fit stage"),
+    NUM("stability", "eta", "", 1, NULL, 0, 1, 1, 0, stab.eta, "fixed stretch along X2 (path = eta; required there)"),
+    NUM("stability", "eps_ratio", "", 1, NULL, 0, 1e6, 0, 0, stab.eps_ratio,
+        "c = eps_yy/eps_xx of a proportional path (path = ratio; required there)"),
+    INT("stability", "points", "120", 2, 100000, stab.points, "points on the onset curve (path = curve)"),
+    NUM("stability", "root_tol", "", 1, "1e-12", 1e-15, 0.1, 0, 0, stab.root_tol, "relative tolerance of the onset root in eps"),
+    NUM("stability", "min_tol", "", 1, "1e-9", 1e-15, 0.1, 0, 0, stab.min_tol, "relative tolerance of the wave-vector minimisation"),
+    INT("stability", "grid", "24", 4, 1000, stab.grid, "coarse grid points per wave-vector axis used to bracket the minimum"),
+
+    BOOL("output", "series", "true", out.series, "write per-step series (cell count, Delta CN, relaxation, F)"),
+    INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
+    BOOL("output", "final_frame", "true", out.final_frame, "write the final clone of each run as a frame"),
+    NUM("output", "checkpoint_minutes", "min", 1, "5", 0, 1e6, 0, 0, out.checkpoint_min,
+        "checkpoint interval of single-clone runs (0: never)"),
+};
+
+#define N_PARAMS (sizeof params / sizeof params[0])
+
+/* ---- small helpers --------------------------------------------------------------- */
+
+static char *trim(char *s)
+{
+    while (isspace((unsigned char)*s))
+        s++;
+    char *e = s + strlen(s);
+    while (e > s && isspace((unsigned char)e[-1]))
+        *--e = '\0';
+    return s;
+}
+
+static int edit_distance(const char *a, const char *b)
+{
+    size_t la = strlen(a), lb = strlen(b);
+    if (la > 40 || lb > 40)
+        return 99;
+    int d[41][41];
+    for (size_t i = 0; i <= la; i++)
+        d[i][0] = (int)i;
+    for (size_t j = 0; j <= lb; j++)
+        d[0][j] = (int)j;
+    for (size_t i = 1; i <= la; i++)
+        for (size_t j = 1; j <= lb; j++) {
+            int c = tolower((unsigned char)a[i - 1]) != tolower((unsigned char)b[j - 1]);
+            int v = d[i - 1][j - 1] + c;
+            if (d[i - 1][j] + 1 < v) v = d[i - 1][j] + 1;
+            if (d[i][j - 1] + 1 < v) v = d[i][j - 1] + 1;
+            d[i][j] = v;
+        }
+    return d[la][lb];
+}
+
+static int known_section(const char *s)
+{
+    for (size_t i = 0; i < N_PARAMS; i++)
+        if (!strcmp(params[i].section, s))
+            return 1;
+    return 0;
+}
+
+static long find_param(const char *section, const char *key)
+{
+    for (size_t i = 0; i < N_PARAMS; i++)
+        if (!strcmp(params[i].section, section) && !strcmp(params[i].key, key))
+            return (long)i;
+    return -1;
+}
+
+/* " (did you mean 'x'?)" for the closest candidate within edit distance 2, else "". */
+static void suggest_section(const char *s, char *buf, size_t len)
+{
+    buf[0] = '\0';
+    int best = 3;
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        int d = edit_distance(s, params[i].section);
+        if (d < best) {
+            best = d;
+            snprintf(buf, len, " (did you mean [%s]?)", params[i].section);
+        }
+    }
+}
+
+static void suggest_key(const char *section, const char *key, char *buf, size_t len)
+{
+    buf[0] = '\0';
+    int best = 3;
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        int d = edit_distance(key, params[i].key);
+        int same = !strcmp(section, params[i].section);
+        if (!same && d > 0)
+            continue; /* other sections: only exact names ("tol lives in [relax]") */
+        if (d < best || (d == best && same)) {
+            best = d;
+            snprintf(buf, len, " (did you mean [%s] %s?)", params[i].section, params[i].key);
+        }
+    }
+}
+
+static void allowed_text(const param *q, char *buf, size_t len)
+{
+    const char *u = q->unit[0] ? " " : "";
+    switch (q->type) {
+    case T_NUM:
+        snprintf(buf, len, "a finite number in %s%g, %g%s%s%s", q->open_lo ? "(" : "[", q->lo, q->hi,
+                 q->open_hi ? ")" : "]", u, q->unit);
+        break;
+    case T_INT:
+    case T_U64:
+        snprintf(buf, len, "an integer in [%.0f, %.0f]", q->lo, q->hi);
+        break;
+    case T_BOOL:
+        snprintf(buf, len, "true or false");
+        break;
+    case T_CHOICE:
+        snprintf(buf, len, "one of %s", q->choices);
+        break;
+    case T_STAGES:
+        snprintf(buf, len, "a comma-separated list of %s", q->choices);
+        break;
+    case T_LIST:
+        snprintf(buf, len, "1 to %d comma-separated numbers in [%g, %g]", q->max_len, q->lo, q->hi);
+        break;
+    case T_VEC3:
+        snprintf(buf, len, "3 comma-separated finite numbers, not all zero");
+        break;
+    case T_STRING:
+        snprintf(buf, len, "text of at most %d characters", q->max_len - 1);
+        break;
+    }
+}
+
+/* Parse one finite number (whole token).  Returns 0 ok, -1 malformed, -2 NaN/inf. */
+static int parse_number(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s)
+        return -1;
+    while (isspace((unsigned char)*end))
+        end++;
+    if (*end)
+        return -1;
+    if (!isfinite(v) || errno == ERANGE)
+        return -2;
+    *out = v;
+    return 0;
+}
+
+static int in_range(const param *q, double v)
+{
+    if (q->open_lo ? !(v > q->lo) : !(v >= q->lo))
+        return 0;
+    if (q->open_hi ? !(v < q->hi) : !(v <= q->hi))
+        return 0;
+    return 1;
+}
+
+/* Index of word in "a|b|c", or -1. */
+static int choice_index(const char *choices, const char *word)
+{
+    int idx = 0;
+    const char *p = choices;
+    size_t wl = strlen(word);
+    while (*p) {
+        const char *bar = strchr(p, '|');
+        size_t l = bar ? (size_t)(bar - p) : strlen(p);
+        if (l == wl && !strncmp(p, word, l))
+            return idx;
+        idx++;
+        if (!bar)
+            break;
+        p = bar + 1;
+    }
+    return -1;
+}
+
+/* Split s at commas (and whitespace) into at most max tokens; returns count or -1. */
+static int split_list(char *s, char **tok, int max)
+{
+    if (!*trim(s))
+        return 0;
+    int n = 0;
+    for (char *t = s;;) {
+        char *comma = strchr(t, ',');
+        if (comma)
+            *comma = '\0';
+        char *item = trim(t);
+        if (!*item)
+            return -1;
+        if (n == max)
+            return max + 1;
+        tok[n++] = item;
+        if (!comma)
+            return n;
+        t = comma + 1;
+    }
+}
+
+/* Set parameter q of p from text.  where = "file:line" for messages. */
+static int set_value(fol_params *p, const param *q, const char *text, const char *where, fol_error *err)
+{
+    char allowed[256];
+    allowed_text(q, allowed, sizeof allowed);
+    char buf[1024];
+    snprintf(buf, sizeof buf, "%s", text);
+    char *v = trim(buf);
+    char *base = (char *)p + q->off;
+#define BAD(what) \
+    return fol_error_set(err, FOL_EINPUT, "%s: [%s] %s = '%s': %s; expected %s", where, q->section, q->key, v, what, allowed)
+    switch (q->type) {
+    case T_NUM: {
+        double x;
+        int rc = parse_number(v, &x);
+        if (rc == -1) BAD("not a number");
+        if (rc == -2) BAD("not finite");
+        if (!in_range(q, x)) BAD("out of range");
+        *(double *)base = x * q->scale;
+        break;
+    }
+    case T_INT:
+    case T_U64: {
+        double x;
+        int rc = parse_number(v, &x);
+        if (rc == -1) BAD("not a number");
+        if (rc == -2) BAD("not finite");
+        if (x != floor(x)) BAD("not an integer");
+        if (!in_range(q, x)) BAD("out of range");
+        if (q->type == T_U64) {
+            char *end;
+            errno = 0;
+            unsigned long long u = strtoull(v, &end, 10);
+            if (errno || *trim(end) || v[0] == '-') BAD("not a plain unsigned integer");
+            *(uint64_t *)base = (uint64_t)u;
+        } else if (q->off == OFF(cells.stop_cells)) {
+            *(long *)base = (long)x;
+        } else {
+            *(int *)base = (int)x;
+        }
+        break;
+    }
+    case T_BOOL: {
+        int b;
+        if (!strcmp(v, "true") || !strcmp(v, "yes") || !strcmp(v, "1")) b = 1;
+        else if (!strcmp(v, "false") || !strcmp(v, "no") || !strcmp(v, "0")) b = 0;
+        else BAD("not a boolean");
+        *(int *)base = b;
+        break;
+    }
+    case T_CHOICE: {
+        int c = choice_index(q->choices, v);
+        if (c < 0) BAD("unknown choice");
+        *(int *)base = c;
+        break;
+    }
+    case T_STAGES: {
+        char *tok[8];
+        char tmp[1024];
+        snprintf(tmp, sizeof tmp, "%s", v);
+        int n = split_list(tmp, tok, 8);
+        if (n <= 0) BAD("empty list");
+        int set = 0;
+        for (int i = 0; i < n && i < 8; i++) {
+            int c = choice_index(q->choices, tok[i]);
+            if (c < 0) {
+                char what[128];
+                snprintf(what, sizeof what, "unknown stage '%.60s'", tok[i]);
+                BAD(what);
+            }
+            if (set & (1 << c)) BAD("a stage is named twice");
+            set |= 1 << c;
+        }
+        if (n > 3) BAD("too many stages");
+        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY */
+        break;
+    }
+    case T_LIST:
+    case T_VEC3: {
+        char *tok[FOL_MAX_LIST + 2];
+        char tmp[1024];
+        snprintf(tmp, sizeof tmp, "%s", v);
+        int want = q->type == T_VEC3 ? 3 : q->max_len;
+        int n = split_list(tmp, tok, want);
+        if (n < 0) BAD("empty list element");
+        if (n == 0) BAD("empty list");
+        if ((q->type == T_VEC3 && n != 3) || n > want) {
+            char what[96];
+            snprintf(what, sizeof what, "wrong list length (%s%d values)", n > want ? "more than " : "", n > want ? want : n);
+            BAD(what);
+        }
+        double vals[FOL_MAX_LIST];
+        for (int i = 0; i < n; i++) {
+            int rc = parse_number(tok[i], &vals[i]);
+            char what[128];
+            if (rc == -1) { snprintf(what, sizeof what, "element %d ('%.40s') is not a number", i + 1, tok[i]); BAD(what); }
+            if (rc == -2) { snprintf(what, sizeof what, "element %d ('%.40s') is not finite", i + 1, tok[i]); BAD(what); }
+            if (!in_range(q, vals[i])) { snprintf(what, sizeof what, "element %d (%g) out of range", i + 1, vals[i]); BAD(what); }
+        }
+        if (q->type == T_VEC3) {
+            double nn = sqrt(vals[0] * vals[0] + vals[1] * vals[1] + vals[2] * vals[2]);
+            if (!(nn > 0)) BAD("zero vector");
+            for (int i = 0; i < 3; i++)
+                ((double *)base)[i] = vals[i] / nn;
+        } else {
+            for (int i = 0; i < n; i++)
+                ((double *)base)[i] = vals[i] * q->scale;
+            *(int *)((char *)p + q->count_off) = n;
+        }
+        break;
+    }
+    case T_STRING:
+        if ((int)strlen(v) >= q->max_len) BAD("too long");
+        snprintf(base, (size_t)q->max_len, "%s", v);
+        break;
+    }
+#undef BAD
+    return FOL_OK;
+}
+
+void fol_params_defaults(fol_params *p)
+{
+    memset(p, 0, sizeof *p);
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        const param *q = &params[i];
+        if (q->def) {
+            int rc = set_value(p, q, q->def, "default", NULL);
+            (void)rc; /* defaults are checked by the tests */
+        } else if (q->type == T_NUM) {
+            *(double *)((char *)p + q->off) = NAN; /* "not set" */
+        }
+    }
+}
+
+/* ---- parsing ---------------------------------------------------------------------- */
+
+typedef struct parse_ctx {
+    fol_scene *sc;
+    const char *label;
+    const char *cursor;  /* reader position in the text */
+    int line;            /* line last handed to inih */
+    int set_line[sizeof params / sizeof params[0]]; /* 0: default, >0: file line, -1: --set */
+    fol_error *err;
+    int failed;
+} parse_ctx;
+
+static char *reader(char *str, int num, void *stream)
+{
+    parse_ctx *c = stream;
+    if (!*c->cursor)
+        return NULL;
+    const char *nl = strchr(c->cursor, '\n');
+    size_t l = nl ? (size_t)(nl - c->cursor + 1) : strlen(c->cursor);
+    size_t copy = l < (size_t)num - 1 ? l : (size_t)num - 1; /* long lines are refused earlier */
+    memcpy(str, c->cursor, copy);
+    str[copy] = '\0';
+    c->cursor += l;
+    c->line++;
+    return str;
+}
+
+static int handler(void *user, const char *section, const char *name, const char *value)
+{
+    parse_ctx *c = user;
+    if (c->failed)
+        return 1; /* keep the first error */
+    char where[1100];
+    snprintf(where, sizeof where, "%s:%d", c->label, c->line);
+    char hint[160];
+    if (!known_section(section)) {
+        suggest_section(section, hint, sizeof hint);
+        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, output",
+                      where, section, hint);
+        c->failed = 1;
+        return 1;
+    }
+    long i = find_param(section, name);
+    if (i < 0) {
+        suggest_key(section, name, hint, sizeof hint);
+        fol_error_set(c->err, FOL_EINPUT, "%s: unknown key '%s' in [%s]%s", where, name, section, hint);
+        c->failed = 1;
+        return 1;
+    }
+    if (c->set_line[i] > 0) {
+        fol_error_set(c->err, FOL_EINPUT, "%s: [%s] %s is set twice (first on line %d)", where, section, name,
+                      c->set_line[i]);
+        c->failed = 1;
+        return 1;
+    }
+    if (set_value(&c->sc->p, &params[i], value, where, c->err)) {
+        c->failed = 1;
+        return 1;
+    }
+    c->set_line[i] = c->line;
+    return 1;
+}
+
+/* Checks that involve several parameters, run after the file and the overrides. */
+static int validate(parse_ctx *c)
+{
+    fol_params *p = &c->sc->p;
+    fol_error *err = c->err;
+    long st = find_param("scene", "stages");
+    if (!c->set_line[st])
+        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'stages' in [scene]; expected a comma-separated list of cells|fit|stability",
+                             c->label);
+    if ((p->stages & FOL_STAGE_FIT) && !(p->stages & FOL_STAGE_CELLS))
+        return fol_error_set(err, FOL_EINPUT, "%s: [scene] stages: the fit stage needs the cells stage (add 'cells')", c->label);
+    if (p->stages & FOL_STAGE_STABILITY) {
+        if (p->stab.path == FOL_PATH_FIT && !(p->stages & FOL_STAGE_FIT))
+            return fol_error_set(err, FOL_EINPUT, "%s: [stability] path = fit needs the fit stage in [scene] stages", c->label);
+        if (p->stab.path == FOL_PATH_ETA && isnan(p->stab.eta))
+            return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eta' in [stability] (required when path = eta); expected a number in (0, 1]", c->label);
+        if (p->stab.path == FOL_PATH_RATIO && isnan(p->stab.eps_ratio))
+            return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eps_ratio' in [stability] (required when path = ratio); expected a number in [0, 1e6]", c->label);
+    }
+    if (p->cells.r_min > p->cells.r_mean + 5 * p->cells.r_std)
+        return fol_error_set(err, FOL_EINPUT, "%s: [cells] r_min = %g is far above r_mean = %g: every rate would be clamped", c->label,
+                             p->cells.r_min, p->cells.r_mean);
+    if (!p->name[0]) {
+        const char *b = strrchr(c->sc->path, '/');
+        b = b ? b + 1 : c->sc->path;
+        snprintf(p->name, sizeof p->name, "%.*s", (int)strcspn(b, "."), b);
+    }
+    return FOL_OK;
+}
+
+/* Sections named in the text, with no key, are still checked (inih only reports keys). */
+static int check_lines(parse_ctx *c, const char *text)
+{
+    int line = 0;
+    const char *s = text;
+    while (*s) {
+        line++;
+        const char *nl = strchr(s, '\n');
+        size_t l = nl ? (size_t)(nl - s) : strlen(s);
+        if (l > 190)
+            return fol_error_set(c->err, FOL_EINPUT, "%s:%d: line is %zu characters long; at most 190 are allowed", c->label, line, l);
+        char buf[256];
+        snprintf(buf, sizeof buf, "%.*s", (int)l, s);
+        char *t = trim(buf);
+        if (*t == '[') {
+            char *e = strchr(t, ']');
+            if (e) {
+                *e = '\0';
+                char *name = trim(t + 1);
+                if (!known_section(name)) {
+                    char hint[160];
+                    suggest_section(name, hint, sizeof hint);
+                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, output",
+                                         c->label, line, name, hint);
+                }
+            }
+        }
+        s += l + (nl ? 1 : 0);
+    }
+    return FOL_OK;
+}
+
+static int apply_override(parse_ctx *c, const char *assignment)
+{
+    char buf[1024];
+    snprintf(buf, sizeof buf, "%s", assignment);
+    char *eq = strchr(buf, '=');
+    char *dot = strchr(buf, '.');
+    if (!eq || !dot || dot > eq)
+        return fol_error_set(c->err, FOL_EINPUT, "--set '%s': expected section.key=value", assignment);
+    *eq = '\0';
+    *dot = '\0';
+    char *section = trim(buf), *key = trim(dot + 1), *value = eq + 1;
+    char hint[160];
+    if (!known_section(section)) {
+        suggest_section(section, hint, sizeof hint);
+        return fol_error_set(c->err, FOL_EINPUT, "--set %s.%s: unknown section [%s]%s", section, key, section, hint);
+    }
+    long i = find_param(section, key);
+    if (i < 0) {
+        suggest_key(section, key, hint, sizeof hint);
+        return fol_error_set(c->err, FOL_EINPUT, "--set %s.%s: unknown key '%s' in [%s]%s", section, key, key, section, hint);
+    }
+    int rc = set_value(&c->sc->p, &params[i], value, "--set", c->err);
+    if (!rc)
+        c->set_line[i] = -1;
+    return rc;
+}
+
+int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const char *const *overrides,
+                    int n_overrides, fol_error *err)
+{
+    memset(sc, 0, sizeof *sc);
+    snprintf(sc->path, sizeof sc->path, "%s", label);
+    sc->text = strdup(text);
+    if (!sc->text)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory reading %s", label);
+    fol_params_defaults(&sc->p);
+    parse_ctx c = {.sc = sc, .label = label, .cursor = text, .err = err};
+    int rc = check_lines(&c, text);
+    if (!rc) {
+        int r = ini_parse_stream(reader, &c, handler, &c);
+        if (c.failed)
+            rc = FOL_EINPUT;
+        else if (r > 0)
+            rc = fol_error_set(err, FOL_EINPUT, "%s:%d: not 'key = value', a [section] header or a comment", label, r);
+        else if (r < 0)
+            rc = fol_error_set(err, FOL_ENOMEM, "%s: could not parse (out of memory)", label);
+    }
+    for (int i = 0; !rc && i < n_overrides; i++)
+        rc = apply_override(&c, overrides[i]);
+    if (!rc)
+        rc = validate(&c);
+    if (rc)
+        fol_scene_free(sc);
+    return rc;
+}
+
+int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides, int n_overrides,
+                   fol_error *err)
+{
+    memset(sc, 0, sizeof *sc);
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return fol_error_set(err, FOL_EINPUT, "%s: cannot read scene file: %s", path, strerror(errno));
+    size_t cap = 4096, n = 0;
+    char *text = malloc(cap);
+    size_t got;
+    while (text && (got = fread(text + n, 1, cap - n - 1, f)) > 0) {
+        n += got;
+        if (n + 1 == cap) {
+            if (cap > (64u << 20)) {
+                free(text);
+                fclose(f);
+                return fol_error_set(err, FOL_EINPUT, "%s: scene file larger than 64 MB", path);
+            }
+            char *t = realloc(text, cap *= 2);
+            if (!t) { free(text); text = NULL; }
+            else text = t;
+        }
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (!text)
+        return fol_error_set(err, FOL_ENOMEM, "%s: out of memory reading the scene", path);
+    if (bad) {
+        free(text);
+        return fol_error_set(err, FOL_EINPUT, "%s: cannot read scene file", path);
+    }
+    text[n] = '\0';
+    if (strlen(text) != n) {
+        free(text);
+        return fol_error_set(err, FOL_EINPUT, "%s: contains a NUL byte; expected a text (INI) file", path);
+    }
+    int rc = fol_scene_parse(sc, text, path, overrides, n_overrides, err);
+    free(text);
+    return rc;
+}
+
+void fol_scene_free(fol_scene *sc)
+{
+    free(sc->text);
+    sc->text = NULL;
+}
+
+int fol_scene_set(fol_scene *sc, const char *assignment, fol_error *err)
+{
+    parse_ctx c = {.sc = sc, .label = sc->path, .err = err};
+    c.set_line[find_param("scene", "stages")] = 1; /* already validated */
+    int rc = apply_override(&c, assignment);
+    return rc ? rc : validate(&c);
+}
+
+/* ---- documentation and formatting ---------------------------------------------------- */
+
+size_t fol_scene_param_count(void) { return N_PARAMS; }
+
+static const char *type_name(enum ptype t)
+{
+    static const char *names[] = {"number", "integer", "integer", "bool", "choice", "list", "vector", "stages", "text"};
+    return names[t];
+}
+
+int fol_scene_param_doc(size_t i, fol_param_doc *out)
+{
+    if (i >= N_PARAMS)
+        return -1;
+    const param *q = &params[i];
+    out->section = q->section;
+    out->key = q->key;
+    out->type = type_name(q->type);
+    out->unit = q->unit;
+    out->def = q->def ? q->def : (q->required ? "(required)" : "(unset)");
+    allowed_text(q, out->range, sizeof out->range);
+    out->doc = q->doc;
+    return 0;
+}
+
+static void format_choice(const char *choices, int idx, char *buf, size_t len)
+{
+    const char *p = choices;
+    for (int i = 0; i < idx && p; i++) {
+        p = strchr(p, '|');
+        if (p)
+            p++;
+    }
+    if (!p) {
+        snprintf(buf, len, "?");
+        return;
+    }
+    snprintf(buf, len, "%.*s", (int)strcspn(p, "|"), p);
+}
+
+void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len)
+{
+    const param *q = &params[i];
+    const char *base = (const char *)p + q->off;
+    buf[0] = '\0';
+    switch (q->type) {
+    case T_NUM: {
+        double v = *(const double *)base;
+        if (isnan(v)) snprintf(buf, len, "(unset)");
+        else snprintf(buf, len, "%.15g", v / q->scale);
+        break;
+    }
+    case T_INT:
+        if (q->off == OFF(cells.stop_cells)) snprintf(buf, len, "%ld", *(const long *)base);
+        else snprintf(buf, len, "%d", *(const int *)base);
+        break;
+    case T_U64: snprintf(buf, len, "%llu", (unsigned long long)*(const uint64_t *)base); break;
+    case T_BOOL: snprintf(buf, len, "%s", *(const int *)base ? "true" : "false"); break;
+    case T_CHOICE: format_choice(q->choices, *(const int *)base, buf, len); break;
+    case T_STAGES: fol_stages_format(*(const int *)base, buf, len); break;
+    case T_LIST: {
+        int n = *(const int *)((const char *)p + q->count_off);
+        size_t used = 0;
+        for (int k = 0; k < n && used < len; k++)
+            used += (size_t)snprintf(buf + used, len - used, "%s%.15g", k ? ", " : "", ((const double *)base)[k] / q->scale);
+        break;
+    }
+    case T_VEC3: {
+        const double *v = (const double *)base;
+        snprintf(buf, len, "%.15g, %.15g, %.15g", v[0], v[1], v[2]);
+        break;
+    }
+    case T_STRING: snprintf(buf, len, "%s", base); break;
+    }
+}
+
+void fol_stages_format(int stages, char *buf, size_t len)
+{
+    static const char *names[] = {"cells", "fit", "stability"};
+    size_t used = 0;
+    buf[0] = '\0';
+    for (int b = 0; b < 3 && used < len; b++)
+        if (stages & (1 << b))
+            used += (size_t)snprintf(buf + used, len - used, "%s%s", used ? ", " : "", names[b]);
+}
+
+char *fol_scene_resolved_text(const fol_scene *sc)
+{
+    size_t cap = 16384, used = 0;
+    char *out = malloc(cap);
+    if (!out)
+        return NULL;
+    const char *cur = "";
+    char val[1024];
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        const param *q = &params[i];
+        fol_scene_format_value(&sc->p, i, val, sizeof val);
+        if (!strcmp(val, "(unset)"))
+            continue;
+        if (cap - used < 2048) {
+            char *t = realloc(out, cap *= 2);
+            if (!t) { free(out); return NULL; }
+            out = t;
+        }
+        if (strcmp(cur, q->section)) {
+            used += (size_t)snprintf(out + used, cap - used, "%s[%s]\n", used ? "\n" : "", q->section);
+            cur = q->section;
+        }
+        used += (size_t)snprintf(out + used, cap - used, "%s = %s\n", q->key, val);
+    }
+    return out;
+}
+
+void fol_scene_write_reference(FILE *f)
+{
+    fprintf(f, "| section | key | type | unit | default | allowed | meaning |\n");
+    fprintf(f, "|---|---|---|---|---|---|---|\n");
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        fol_param_doc doc, *d = &doc;
+        fol_scene_param_doc(i, d);
+        fprintf(f, "| %s | %s | %s | %s | %s | %s | %s |\n", d->section, d->key, d->type, d->unit[0] ? d->unit : "-",
+                d->def[0] ? d->def : "(file name)", d->range, d->doc);
+    }
+}

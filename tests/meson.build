@@ -6,6 +6,7 @@ test_suites = [
   'error',
   'clone',
   'linalg_kernels',
+  'scene',
 ]
 
 test_env = environment()

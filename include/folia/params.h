@@ -78,6 +78,7 @@ typedef struct fol_output_params {
 enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4 };
 
 typedef struct fol_params {
+    char name[128];      /* scene name */
     int stages;          /* bitwise OR of enum fol_stage */
     uint64_t seed;
     fol_mech_params mech;

@@ -1,0 +1,55 @@
+/* folia: HDF5 results, the XDMF sidecar, checkpoints.
+ *
+ * A result file is written under a temporary name (OUT.h5.tmp.<pid>) and renamed to
+ * its final name only by fol_h5_commit, so a failed or interrupted run never leaves a
+ * file that looks complete.  Paths inside the file are '/'-separated; missing parent
+ * groups are created. */
+#ifndef FOLIA_IO_H
+#define FOLIA_IO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "folia/error.h"
+
+typedef struct fol_h5 {
+    int64_t file;          /* hid_t */
+    char path[4096];       /* final name */
+    char tmp[4200];        /* temporary name while writing */
+} fol_h5;
+
+int fol_h5_create(fol_h5 *h, const char *path, fol_error *err);
+/* Flush, close and rename to the final name. */
+int fol_h5_commit(fol_h5 *h, fol_error *err);
+/* Close and delete the temporary file (after a failure). */
+void fol_h5_abort(fol_h5 *h);
+
+int fol_h5_group(fol_h5 *h, const char *group, fol_error *err);
+/* Datasets: rank 1 or 2 (dims[1] ignored for rank 1). */
+int fol_h5_write_f64(fol_h5 *h, const char *path, const double *data, int rank, const size_t *dims, fol_error *err);
+int fol_h5_write_i32(fol_h5 *h, const char *path, const int32_t *data, int rank, const size_t *dims, fol_error *err);
+int fol_h5_write_i64(fol_h5 *h, const char *path, const int64_t *data, int rank, const size_t *dims, fol_error *err);
+int fol_h5_write_u8(fol_h5 *h, const char *path, const uint8_t *data, size_t n, fol_error *err);
+int fol_h5_write_text(fol_h5 *h, const char *path, const char *text, fol_error *err);
+/* Attributes on an existing object ("/" for the root). */
+int fol_h5_attr_text(fol_h5 *h, const char *obj, const char *name, const char *value, fol_error *err);
+int fol_h5_attr_f64(fol_h5 *h, const char *obj, const char *name, double value, fol_error *err);
+int fol_h5_attr_i64(fol_h5 *h, const char *obj, const char *name, int64_t value, fol_error *err);
+int fol_h5_attr_f64v(fol_h5 *h, const char *obj, const char *name, const double *v, size_t n, fol_error *err);
+
+/* Reading (folia info, resume). */
+int fol_h5_open_read(fol_h5 *h, const char *path, fol_error *err);
+void fol_h5_close(fol_h5 *h);
+int fol_h5_exists(fol_h5 *h, const char *path);
+int fol_h5_read_text(fol_h5 *h, const char *path, char **text, fol_error *err);
+int fol_h5_read_attr_text(fol_h5 *h, const char *obj, const char *name, char **text, fol_error *err);
+int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_error *err);
+
+/* Print a summary (root attributes, groups, datasets with shapes) to f; json selects
+ * a JSON object instead of text. */
+int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_error *err);
+
+/* Write a file atomically (temp + rename): used for checkpoints and the XDMF sidecar. */
+int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_error *err);
+
+#endif

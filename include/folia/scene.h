@@ -1,0 +1,65 @@
+/* folia: scene files (INI, parsed with libinih), their validation and defaults.
+ *
+ * A scene names the stages it runs and holds their parameters in sections.  Every
+ * parameter is described once, in the table of src/scene.c: name, unit, default,
+ * allowed range and one line of documentation; the README's scene reference is
+ * generated from that table (`folia help scene`), and a test checks they agree. */
+#ifndef FOLIA_SCENE_H
+#define FOLIA_SCENE_H
+
+#include <stdio.h>
+
+#include "folia/error.h"
+#include "folia/params.h"
+
+typedef struct fol_scene {
+    char path[1024];      /* file the scene came from ("<string>" for in-memory text) */
+    char *text;           /* the scene file as read (malloc'd) */
+    fol_params p;         /* every parameter, SI units, defaults filled in */
+} fol_scene;
+
+/* Fill p with the documented defaults of every parameter. */
+void fol_params_defaults(fol_params *p);
+
+/* Parse a scene file, then apply overrides "section.key=value" (same checks, reported
+ * as coming from --set).  Any bad input: FOL_EINPUT, with a message naming the file,
+ * line, key, what was found and what is allowed; sc is then left freed. */
+int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides,
+                   int n_overrides, fol_error *err);
+
+/* The same from a string (label names it in messages). */
+int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
+                    const char *const *overrides, int n_overrides, fol_error *err);
+
+void fol_scene_free(fol_scene *sc);
+
+/* Apply one "section.key=value" override to an already loaded scene. */
+int fol_scene_set(fol_scene *sc, const char *assignment, fol_error *err);
+
+/* Parameter table, for docs and for writing every parameter into results. */
+typedef struct fol_param_doc {
+    const char *section, *key;
+    const char *type;       /* "number", "integer", "list", "vector", "choice", "bool", ... */
+    const char *unit;       /* unit in scene files ("" when dimensionless) */
+    const char *def;        /* default as written in a scene file ("" when required) */
+    char range[256];        /* allowed values, human readable */
+    const char *doc;        /* one line of documentation */
+} fol_param_doc;
+
+size_t fol_scene_param_count(void);
+/* Fill *out with the documentation of parameter i; returns 0, or -1 if i is too large. */
+int fol_scene_param_doc(size_t i, fol_param_doc *out);
+
+/* Value of parameter i of p, formatted as it would be written in a scene file. */
+void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len);
+
+/* The whole resolved scene (every parameter, defaults included) as INI text. */
+char *fol_scene_resolved_text(const fol_scene *sc);
+
+/* The scene reference as a Markdown table (what the README embeds). */
+void fol_scene_write_reference(FILE *f);
+
+/* "cells,fit" style name of a stage set. */
+void fol_stages_format(int stages, char *buf, size_t len);
+
+#endif

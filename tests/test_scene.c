@@ -1,0 +1,183 @@
+/* Scene parser: every bad-input case names file, line, key, found and allowed. */
+#include <criterion/criterion.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "folia/scene.h"
+
+static int parse(const char *text, fol_scene *sc, fol_error *err)
+{
+    return fol_scene_parse(sc, text, "t.ini", NULL, 0, err);
+}
+
+static void expect_error(const char *text, const char *const *needles)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    int rc = parse(text, &sc, &err);
+    cr_assert_eq(rc, FOL_EINPUT, "expected bad input for:\n%s\n(got %d: %s)", text, rc, err.msg);
+    for (const char *const *n = needles; *n; n++)
+        cr_assert(strstr(err.msg, *n), "message '%s' lacks '%s'", err.msg, *n);
+}
+
+#define EXPECT(text, ...) expect_error(text, (const char *const[]){__VA_ARGS__, NULL})
+
+Test(scene, defaults_and_units)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    cr_assert_eq(parse("[scene]\nstages = cells\n", &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_float_eq(sc.p.mech.E, 1e3, 1e-9);        /* 1 kPa */
+    cr_assert_float_eq(sc.p.mech.r0, 1e-5, 1e-18);     /* 10 um */
+    cr_assert_float_eq(sc.p.mech.delta0, 1.05, 0);
+    cr_assert_float_eq(sc.p.mech.s_max, 1.15, 0);
+    cr_assert_float_eq(sc.p.mech.nu, 0.45, 0);
+    cr_assert_eq(sc.p.cells.n_kappa, 1);
+    cr_assert_eq(sc.p.cells.kappa[0], 2.0);
+    cr_assert_eq(sc.p.cells.mu[0], 1.0);
+    cr_assert_eq(sc.p.stages, FOL_STAGE_CELLS);
+    cr_assert_eq(sc.p.seed, 1);
+    cr_assert_str_eq(sc.p.name, "t");
+    cr_assert(isnan(sc.p.stab.eta));
+    fol_scene_free(&sc);
+}
+
+Test(scene, values_lists_choices)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    const char *text = "# comment\n[scene]\nname = demo\nstages = cells, fit\nseed = 18446744073709551615\n"
+                       "[cells]\nkappa = 0, 1, 2.5 ; inline comment\nmu = 0, 3, 4\nsampler = inverse\n"
+                       "initial = block\nstop_cells = 1e5\n[relax]\non_cap = error\n[output]\nseries = false\n";
+    cr_assert_eq(parse(text, &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_str_eq(sc.p.name, "demo");
+    cr_assert_eq(sc.p.stages, FOL_STAGE_CELLS | FOL_STAGE_FIT);
+    cr_assert_eq(sc.p.seed, UINT64_MAX);
+    cr_assert_eq(sc.p.cells.n_kappa, 3);
+    cr_assert_eq(sc.p.cells.kappa[2], 2.5);
+    cr_assert_float_eq(sc.p.cells.mu[1], 0.6, 1e-15);
+    cr_assert_float_eq(sc.p.cells.mu[2], 0.8, 1e-15);
+    cr_assert_eq(sc.p.cells.sampler, FOL_VMF_INVERSE);
+    cr_assert_eq(sc.p.cells.initial, FOL_INIT_BLOCK);
+    cr_assert_eq(sc.p.cells.stop_cells, 100000);
+    cr_assert_eq(sc.p.relax.on_cap, FOL_CAP_ERROR);
+    cr_assert_eq(sc.p.out.series, 0);
+    fol_scene_free(&sc);
+}
+
+Test(scene, overrides_apply_with_same_checks)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    const char *ov[] = {"relax.tol=1e-8", "cells.kappa = 4, 16", "mechanics.r0=5"};
+    cr_assert_eq(fol_scene_parse(&sc, "[scene]\nstages=cells\n[relax]\ntol=1e-3\n", "t.ini", ov, 3, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.relax.tol, 1e-8);
+    cr_assert_eq(sc.p.cells.n_kappa, 2);
+    cr_assert_eq(sc.p.cells.kappa[1], 16.0);
+    cr_assert_float_eq(sc.p.mech.r0, 5e-6, 1e-20);
+    fol_scene_free(&sc);
+
+    const char *bad[] = {"relax.tol=-1"};
+    cr_assert_eq(fol_scene_parse(&sc, "[scene]\nstages=cells\n", "t.ini", bad, 1, &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "--set") && strstr(err.msg, "tol") && strstr(err.msg, "out of range"), "%s", err.msg);
+    const char *typo[] = {"relax.toll=1"};
+    cr_assert_eq(fol_scene_parse(&sc, "[scene]\nstages=cells\n", "t.ini", typo, 1, &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "did you mean [relax] tol"), "%s", err.msg);
+    const char *form[] = {"relaxtol1"};
+    cr_assert_eq(fol_scene_parse(&sc, "[scene]\nstages=cells\n", "t.ini", form, 1, &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "expected section.key=value"), "%s", err.msg);
+}
+
+Test(scene, unknown_section_and_key_suggest)
+{
+    EXPECT("[scene]\nstages=cells\n[relx]\ntol=1\n", "t.ini:3", "unknown section [relx]", "did you mean [relax]");
+    EXPECT("[scene]\nstages=cells\n[nothing_alike_here]\n", "t.ini:3", "unknown section");
+    EXPECT("[scene]\nstages=cells\n[relax]\ntoll = 1e-3\n", "t.ini:4", "unknown key 'toll'", "did you mean [relax] tol");
+    EXPECT("[scene]\nstages=cells\n[cells]\ntol = 1e-3\n", "t.ini:4", "unknown key 'tol' in [cells]", "[relax] tol");
+}
+
+Test(scene, malformed_nonfinite_range)
+{
+    EXPECT("[scene]\nstages=cells\n[relax]\ntol = 1e-3x\n", "t.ini:4", "[relax] tol", "'1e-3x'", "not a number", "expected a finite number in [1e-14, 1]");
+    EXPECT("[scene]\nstages=cells\n[mechanics]\nE = nan\n", "t.ini:4", "[mechanics] E", "not finite", "kPa");
+    EXPECT("[scene]\nstages=cells\n[mechanics]\nE = inf\n", "not finite");
+    EXPECT("[scene]\nstages=cells\n[mechanics]\nnu = 0.5\n", "t.ini:4", "nu", "'0.5'", "out of range", "[-0.99, 0.499]");
+    EXPECT("[scene]\nstages=cells\n[cells]\nclones = 2.5\n", "clones", "not an integer");
+    EXPECT("[scene]\nstages=cells\n[cells]\nsampler = gauss\n", "sampler", "unknown choice", "wood|inverse");
+    EXPECT("[scene]\nstages=cells\n[output]\nseries = maybe\n", "not a boolean");
+    EXPECT("[scene]\nstages=cells\n[cells]\nkappa = 1, nan\n", "element 2", "not finite");
+    EXPECT("[scene]\nstages=cells\n[cells]\nkappa = -1\n", "element 1", "out of range");
+    EXPECT("[scene]\nstages=cells, dance\n", "t.ini:2", "unknown stage 'dance'");
+    EXPECT("[scene]\nstages=cells\nseed = -3\n", "seed");
+    EXPECT("[scene]\nstages=cells\nthis line has no equals sign\n", "t.ini:3");
+}
+
+Test(scene, list_lengths_and_required)
+{
+    EXPECT("[scene]\nstages=cells\n[cells]\nmu = 1, 0\n", "t.ini:4", "[cells] mu", "wrong list length (2 values)", "3 comma-separated");
+    EXPECT("[scene]\nstages=cells\n[cells]\nmu = 0, 0, 0\n", "zero vector");
+    EXPECT("[scene]\nstages=cells\n[cells]\nmu = 1,,0\n", "empty list element");
+    EXPECT("[cells]\nkappa = 1\n", "missing required key 'stages' in [scene]");
+    EXPECT("[scene]\nstages = stability\n[stability]\npath = eta\n", "missing required key 'eta'", "path = eta");
+    EXPECT("[scene]\nstages = stability\n[stability]\npath = ratio\n", "missing required key 'eps_ratio'");
+    EXPECT("[scene]\nstages = fit\n", "fit stage needs the cells stage");
+    EXPECT("[scene]\nstages = cells\n[relax]\ntol=1\ntol=2\n", "t.ini:5", "set twice (first on line 4)");
+    char many[700] = "[scene]\nstages=cells\n[cells]\nkappa=0";
+    for (int i = 0; i < FOL_MAX_LIST; i++)
+        strcat(many, ",1");
+    strcat(many, "\n");
+    EXPECT(many, "wrong list length (more than 64 values)");
+}
+
+Test(scene, unreadable_file)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    cr_assert_eq(fol_scene_load(&sc, "/nonexistent/dir/x.ini", NULL, 0, &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "/nonexistent/dir/x.ini") && strstr(err.msg, "cannot read"), "%s", err.msg);
+}
+
+Test(scene, every_default_parses_and_roundtrips)
+{
+    /* The resolved text of a scene parses back to identical parameters. */
+    fol_scene sc, again;
+    fol_error err = {0};
+    cr_assert_eq(parse("[scene]\nstages=cells,fit,stability\n[stability]\npath=ratio\neps_ratio=0.3\n[cells]\nkappa=0,2,16\n", &sc, &err),
+                 FOL_OK, "%s", err.msg);
+    char *text = fol_scene_resolved_text(&sc);
+    cr_assert_not_null(text);
+    cr_assert_eq(fol_scene_parse(&again, text, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, text);
+    for (size_t i = 0; i < fol_scene_param_count(); i++) {
+        char a[1024], b[1024];
+        fol_scene_format_value(&sc.p, i, a, sizeof a);
+        fol_scene_format_value(&again.p, i, b, sizeof b);
+        cr_assert_str_eq(a, b);
+    }
+    cr_assert_eq(memcmp(&sc.p.mech, &again.p.mech, sizeof sc.p.mech), 0);
+    free(text);
+    fol_scene_free(&sc);
+    fol_scene_free(&again);
+}
+
+Test(scene, readme_reference_matches_table)
+{
+    /* The README's scene reference is generated from the table; fail when they disagree. */
+    const char *root = getenv("FOLIA_SOURCE_ROOT");
+    cr_assert_not_null(root);
+    char path[4096];
+    snprintf(path, sizeof path, "%s/README.md", root);
+    FILE *f = fopen(path, "r");
+    cr_assert_not_null(f, "cannot open %s", path);
+    static char readme[1 << 20];
+    size_t n = fread(readme, 1, sizeof readme - 1, f);
+    readme[n] = '\0';
+    fclose(f);
+    char *table = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&table, &len);
+    fol_scene_write_reference(m);
+    fclose(m);
+    cr_assert(strstr(readme, table), "README.md's scene reference is out of date: regenerate it with `folia help scene`");
+    free(table);
+}
