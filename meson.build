@@ -12,7 +12,9 @@ add_project_arguments('-D_DEFAULT_SOURCE', language : 'c')
 add_project_arguments('-Wno-format-truncation', language : 'c')
 
 omp = dependency('openmp')
-gsl = dependency('gsl')
+# GSL without its reference CBLAS (gsl.pc adds -lgslcblas): OpenBLAS provides CBLAS.
+gsl = declare_dependency(dependencies : dependency('gsl').partial_dependency(compile_args : true, includes : true),
+                         link_args : ['-lgsl'])
 lapacke = dependency('lapacke')
 # The OpenMP build of OpenBLAS, so BLAS threads share the OpenMP pool instead of
 # fighting it (Debian: libopenblas-openmp-dev).
@@ -26,6 +28,8 @@ git_rev = run_command('git', '-C', meson.project_source_root(), 'rev-parse', '--
 conf = configuration_data()
 conf.set_quoted('FOL_VERSION', meson.project_version())
 conf.set_quoted('FOL_GIT_REV', git_rev.returncode() == 0 ? git_rev.stdout().strip() : 'unknown')
+conf.set_quoted('FOL_SOURCE_DIR', meson.project_source_root())
+conf.set_quoted('FOL_DATA_DIR', get_option('prefix') / get_option('datadir') / 'folia')
 conf.set_quoted('FOL_SCENE_DIR', get_option('prefix') / get_option('datadir') / 'folia' / 'scenes')
 configure_file(output : 'folia_config.h', configuration : conf)
 
@@ -38,6 +42,7 @@ subdir('bench')
 
 install_subdir('include/folia', install_dir : get_option('includedir'))
 install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
+install_data('python/folia_plot.py', install_dir : get_option('datadir') / 'folia')
 pkg = import('pkgconfig')
 pkg.generate(libfolia_shared, name : 'folia', description : 'folia: oriented cell division and cerebellar folding',
              requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5', 'inih'])

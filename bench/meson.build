@@ -1,5 +1,7 @@
 # Benchmark programs: each prints one JSON object per line; none asserts time.
 bench_programs = [
+  'fit',
+  'stability',
 ]
 foreach b : bench_programs
   executable('bench_' + b, 'bench_' + b + '.c', dependencies : folia_dep)

@@ -1,1 +1,339 @@
-/* ensemble: not yet written */
+/* ensemble: clone ensembles on OpenMP threads and their F statistics (section 3.1). */
+#include "folia/ensemble.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "folia/io.h"
+#include "folia/linalg.h"
+
+static int rec_has_F(const fol_step_record *r)
+{
+    for (int i = 0; i < 9; i++)
+        if (!isfinite(r->F[i]))
+            return 0;
+    return 1;
+}
+
+static double rec_detF(const fol_step_record *r)
+{
+    return isfinite(r->detF) ? r->detF : fol_det3(r->F);
+}
+
+/* The clone's last record with a finite F, or NULL. */
+static const fol_step_record *final_record(const fol_step_record *h, size_t len)
+{
+    for (size_t k = len; k-- > 0;)
+        if (rec_has_F(&h[k]))
+            return &h[k];
+    return NULL;
+}
+
+/* Two-pass mean and sample standard deviation of v[0..n-1] (in the given order). */
+static void mean_std(const double *v, int n, double *mean, double *std, double *sem)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; i++)
+        s += v[i];
+    double mu = n > 0 ? s / n : NAN;
+    double q = 0.0;
+    for (int i = 0; i < n; i++)
+        q += (v[i] - mu) * (v[i] - mu);
+    double sd = n > 1 ? sqrt(q / (n - 1)) : NAN;
+    *mean = mu;
+    if (std)
+        *std = sd;
+    if (sem)
+        *sem = n > 1 ? sd / sqrt((double)n) : NAN;
+}
+
+void fol_ensemble_stats_free(fol_ensemble_stats *st)
+{
+    if (!st)
+        return;
+    free(st->F_mean);
+    free(st->F_std);
+    free(st->detF_mean);
+    free(st->detF_std);
+    free(st->n_running);
+    free(st->n_valid);
+    memset(st, 0, sizeof *st);
+}
+
+int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
+                               const size_t *len, fol_ensemble_stats *st, fol_error *err)
+{
+    memset(st, 0, sizeof *st);
+    if (n_clones < 1)
+        return fol_error_set(err, FOL_EINPUT, "ensemble statistics: no clones (%d)", n_clones);
+    size_t ns = 0;
+    for (int c = 0; c < n_clones; c++) {
+        if (len[c] == 0 || !hist[c])
+            return fol_error_set(err, FOL_EINPUT, "ensemble statistics: clone %d has no history",
+                                 c);
+        if (len[c] > ns)
+            ns = len[c];
+    }
+    st->n_clones = n_clones;
+    st->n_steps = ns;
+    st->F_mean = malloc(9 * ns * sizeof(double));
+    st->F_std = malloc(9 * ns * sizeof(double));
+    st->detF_mean = malloc(ns * sizeof(double));
+    st->detF_std = malloc(ns * sizeof(double));
+    st->n_running = malloc(ns * sizeof(int));
+    st->n_valid = malloc(ns * sizeof(int));
+    const fol_step_record **fin = malloc((size_t)n_clones * sizeof *fin);
+    double *v = malloc(10 * (size_t)n_clones * sizeof *v); /* 9 components + det, per clone */
+    if (!st->F_mean || !st->F_std || !st->detF_mean || !st->detF_std || !st->n_running ||
+        !st->n_valid || !fin || !v) {
+        free(fin);
+        free(v);
+        fol_ensemble_stats_free(st);
+        return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %zu steps",
+                             ns);
+    }
+    for (int c = 0; c < n_clones; c++)
+        fin[c] = final_record(hist[c], len[c]);
+
+    /* Per step, in clone order; v is laid out component-major so each mean_std sees the
+     * clones of one component contiguously. */
+    for (size_t k = 0; k < ns; k++) {
+        int n = 0, running = 0;
+        for (int c = 0; c < n_clones; c++) {
+            const fol_step_record *r;
+            if (k < len[c]) {
+                running++;
+                r = &hist[c][k];
+            } else {
+                r = fin[c]; /* stopped clones hold their final value */
+            }
+            if (!r || !rec_has_F(r))
+                continue;
+            for (int i = 0; i < 9; i++)
+                v[(size_t)i * n_clones + n] = r->F[i];
+            v[(size_t)9 * n_clones + n] = rec_detF(r);
+            n++;
+        }
+        st->n_running[k] = running;
+        st->n_valid[k] = n;
+        for (int i = 0; i < 9; i++)
+            mean_std(v + (size_t)i * n_clones, n, &st->F_mean[9 * k + i], &st->F_std[9 * k + i],
+                     NULL);
+        mean_std(v + (size_t)9 * n_clones, n, &st->detF_mean[k], &st->detF_std[k], NULL);
+    }
+
+    /* Final values. */
+    int n = 0;
+    double cells = 0.0, steps = 0.0;
+    for (int c = 0; c < n_clones; c++) {
+        const fol_step_record *last = &hist[c][len[c] - 1];
+        cells += (double)last->cells;
+        steps += (double)last->step;
+        if (!fin[c])
+            continue;
+        for (int i = 0; i < 9; i++)
+            v[(size_t)i * n_clones + n] = fin[c]->F[i];
+        v[(size_t)9 * n_clones + n] = rec_detF(fin[c]);
+        n++;
+    }
+    st->final_cells_mean = cells / n_clones;
+    st->final_step_mean = steps / n_clones;
+    st->n_final = n;
+    for (int i = 0; i < 9; i++)
+        mean_std(v + (size_t)i * n_clones, n, &st->final_F_mean[i], &st->final_F_std[i],
+                 &st->final_F_sem[i]);
+    mean_std(v + (size_t)9 * n_clones, n, &st->final_detF_mean, &st->final_detF_std,
+             &st->final_detF_sem);
+    static const int off[6] = {1, 2, 3, 5, 6, 7}; /* xy, xz, yx, yz, zx, zy */
+    for (int i = 0; i < 6; i++) {
+        st->offdiag_mean[i] = st->final_F_mean[off[i]];
+        st->offdiag_sem[i] = st->final_F_sem[off[i]];
+    }
+    const double *Fm = st->final_F_mean;
+    st->aniso_ratio = (Fm[0] - 1.0) / (Fm[4] - 1.0);
+    st->aniso_ratio_xz = (Fm[0] - 1.0) / (Fm[8] - 1.0);
+    for (int i = 0; i < 3; i++)
+        st->eps[i] = 1.0 - 1.0 / Fm[4 * i];
+    st->strain_ratio = st->eps[0] / st->eps[1];
+    st->strain_ratio_xz = st->eps[0] / st->eps[2];
+    free(fin);
+    free(v);
+    return FOL_OK;
+}
+
+void fol_ensemble_free(fol_ensemble *res)
+{
+    if (!res)
+        return;
+    if (res->hist)
+        for (int c = 0; c < res->n_clones; c++)
+            free(res->hist[c]);
+    free(res->hist);
+    free(res->len);
+    fol_ensemble_stats_free(&res->stats);
+    memset(res, 0, sizeof *res);
+}
+
+/* One clone from creation to its stopping rule.  *first_bad is the lowest failing clone
+ * index so far: a clone of higher index gives up (its result would be discarded anyway),
+ * while every clone below it runs on, so the lowest failing index is found whatever the
+ * schedule. */
+static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ensemble_hooks *hooks,
+                     const int *first_bad, fol_step_record **hist, size_t *hlen, int *skipped,
+                     fol_error *err)
+{
+    fol_sim *sim = NULL;
+    int st = fol_sim_create(&sim, p, kappa_index, ci, err);
+    if (st)
+        return st;
+    while (!fol_sim_finished(sim)) {
+        int fb;
+#pragma omp atomic read
+        fb = *first_bad;
+        if (ci > fb) {
+            *skipped = 1;
+            fol_sim_destroy(sim);
+            return FOL_OK;
+        }
+        if ((st = fol_sim_step(sim, NULL, err))) {
+            fol_sim_destroy(sim);
+            return st;
+        }
+    }
+    size_t len = fol_sim_history_len(sim);
+    *hist = malloc((len ? len : 1) * sizeof **hist);
+    if (!*hist) {
+        fol_sim_destroy(sim);
+        return fol_error_set(err, FOL_ENOMEM, "no memory for a history of %zu steps", len);
+    }
+    memcpy(*hist, fol_sim_history(sim), len * sizeof **hist);
+    *hlen = len;
+    if (hooks && hooks->on_clone_done) {
+#pragma omp critical(fol_ensemble_hook)
+        hooks->on_clone_done(hooks->ctx, ci, sim);
+    }
+    fol_sim_destroy(sim);
+    return FOL_OK;
+}
+
+int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_hooks *hooks,
+                     fol_ensemble *res, fol_error *err)
+{
+    memset(res, 0, sizeof *res);
+    if (kappa_index < 0 || kappa_index >= p->cells.n_kappa)
+        return fol_error_set(err, FOL_EINPUT, "ensemble: kappa index %d outside 0..%d",
+                             kappa_index, p->cells.n_kappa - 1);
+    int n = p->cells.clones;
+    if (n < 1)
+        return fol_error_set(err, FOL_EINPUT, "ensemble: clones = %d, need at least 1", n);
+    double kappa = p->cells.kappa[kappa_index];
+    fol_step_record **hist = calloc((size_t)n, sizeof *hist);
+    size_t *len = calloc((size_t)n, sizeof *len);
+    int *status = calloc((size_t)n, sizeof *status);
+    fol_error *errs = malloc((size_t)n * sizeof *errs);
+    if (!hist || !len || !status || !errs) {
+        free(hist);
+        free(len);
+        free(status);
+        free(errs);
+        return fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for %d clones", n);
+    }
+    int first_bad = INT_MAX, done = 0;
+
+    /* Clones are independent values; their results land in per-clone slots and are
+     * reduced in clone order afterwards, so completion order never matters. */
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int ci = 0; ci < n; ci++) {
+        int fb;
+#pragma omp atomic read
+        fb = first_bad;
+        if (ci > fb)
+            continue;
+        fol_error_clear(&errs[ci]);
+        int skipped = 0;
+        int st = run_clone(p, kappa_index, ci, hooks, &first_bad, &hist[ci], &len[ci], &skipped,
+                           &errs[ci]);
+        status[ci] = st;
+        if (st) {
+#pragma omp critical(fol_ensemble_error)
+            if (ci < first_bad) {
+#pragma omp atomic write
+                first_bad = ci;
+            }
+        } else if (!skipped && hooks && hooks->on_progress) {
+#pragma omp critical(fol_ensemble_hook)
+            hooks->on_progress(hooks->ctx, ++done, n);
+        }
+    }
+
+    int st = FOL_OK;
+    if (first_bad != INT_MAX) {
+        st = status[first_bad];
+        fol_error_set(err, st, "ensemble kappa = %g, clone %d: %s", kappa, first_bad,
+                      errs[first_bad].msg);
+    }
+    free(status);
+    free(errs);
+    res->kappa_index = kappa_index;
+    res->kappa = kappa;
+    res->n_clones = n;
+    res->hist = hist;
+    res->len = len;
+    if (st == FOL_OK)
+        st = fol_ensemble_compute_stats(n, (const fol_step_record *const *)hist, len, &res->stats,
+                                        err);
+    if (st)
+        fol_ensemble_free(res);
+    return st;
+}
+
+int fol_ensemble_write_stats(struct fol_h5 *h, const char *group, const fol_ensemble_stats *st,
+                             fol_error *err)
+{
+    char path[1024];
+    int rc = fol_h5_group(h, group, err);
+    size_t d2[2] = {st->n_steps, 9}, d1[1] = {st->n_steps}, d33[2] = {3, 3}, d6[1] = {6};
+#define DS(name, call) \
+    do { \
+        if (!rc) { \
+            snprintf(path, sizeof path, "%s/%s", group, name); \
+            rc = call; \
+        } \
+    } while (0)
+    DS("step_F_mean", fol_h5_write_f64(h, path, st->F_mean, 2, d2, err));
+    DS("step_F_std", fol_h5_write_f64(h, path, st->F_std, 2, d2, err));
+    DS("step_detF_mean", fol_h5_write_f64(h, path, st->detF_mean, 1, d1, err));
+    DS("step_detF_std", fol_h5_write_f64(h, path, st->detF_std, 1, d1, err));
+    DS("step_running", fol_h5_write_i32(h, path, st->n_running, 1, d1, err));
+    DS("step_valid", fol_h5_write_i32(h, path, st->n_valid, 1, d1, err));
+    DS("final_F_mean", fol_h5_write_f64(h, path, st->final_F_mean, 2, d33, err));
+    DS("final_F_std", fol_h5_write_f64(h, path, st->final_F_std, 2, d33, err));
+    DS("final_F_sem", fol_h5_write_f64(h, path, st->final_F_sem, 2, d33, err));
+    DS("offdiag_mean", fol_h5_write_f64(h, path, st->offdiag_mean, 1, d6, err));
+    DS("offdiag_sem", fol_h5_write_f64(h, path, st->offdiag_sem, 1, d6, err));
+#undef DS
+    if (!rc) rc = fol_h5_attr_i64(h, group, "n_clones", st->n_clones, err);
+    if (!rc) rc = fol_h5_attr_i64(h, group, "n_final", st->n_final, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_mean", st->final_detF_mean, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_std", st->final_detF_std, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_sem", st->final_detF_sem, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "aniso_ratio", st->aniso_ratio, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "aniso_ratio_xz", st->aniso_ratio_xz, err);
+    if (!rc) rc = fol_h5_attr_f64v(h, group, "eps", st->eps, 3, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "strain_ratio", st->strain_ratio, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "strain_ratio_xz", st->strain_ratio_xz, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "final_cells_mean", st->final_cells_mean, err);
+    if (!rc) rc = fol_h5_attr_f64(h, group, "final_step_mean", st->final_step_mean, err);
+    if (!rc)
+        rc = fol_h5_attr_text(h, group, "definitions",
+                              "step_*: row k = history record k over all clones, stopped clones "
+                              "holding their last F; final_*: each clone's last F; std sample "
+                              "(n-1), sem = std/sqrt(n); aniso_ratio = (Fxx-1)/(Fyy-1) and "
+                              "strain_ratio = eps_xx/eps_yy with eps = 1 - 1/F, both of "
+                              "final_F_mean; offdiag order xy xz yx yz zx zy",
+                              err);
+    return rc;
+}

@@ -1,1 +1,331 @@
-/* grid: not yet written */
+/* grid: cell-list neighbour search over a hashed grid, Morton order, Verlet lists. */
+#include "folia/grid.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+/* Cells per axis are kept below 2^20 so that x +- 1 still fits in 21 Morton bits. */
+#define GRID_MAX_AXIS ((double)((1u << 20) - 4))
+/* Cells are made this much larger than the cutoff so that rounding in the binning
+ * (relative error ~ 2^20 * 2^-52) can never put two points closer than the cutoff two
+ * cells apart. */
+#define GRID_MARGIN 1e-8
+#define PAR_MIN 2048 /* below this many points, loops run serially */
+
+struct fol_grid {
+    size_t n, cap;
+    double h;            /* cell side used */
+    double cut;          /* the h asked for: the default cutoff */
+    double inv_h;
+    double lo[3];        /* bounding-box minimum */
+    uint64_t *key;       /* Morton key of each slot (sorted) */
+    uint64_t *key_tmp;
+    size_t *order;       /* slot -> original point (Morton order) */
+    size_t *order_tmp;
+    size_t *slot_of;     /* point -> slot (identity after reindex) */
+    int32_t *cell_of;    /* slot -> occupied-cell index */
+    size_t ncell, cap_cell;
+    uint64_t *cell_key;  /* occupied cells, ascending key */
+    size_t *cell_start;  /* ncell+1 slot offsets */
+    int32_t *table;      /* hash table of occupied cells (-1 empty) */
+    size_t table_size;   /* power of two */
+    int reindexed;
+};
+
+void fol_nlist_init(fol_nlist *nl) { memset(nl, 0, sizeof *nl); }
+
+void fol_nlist_free(fol_nlist *nl)
+{
+    free(nl->start);
+    free(nl->idx);
+    memset(nl, 0, sizeof *nl);
+}
+
+size_t fol_nlist_bytes(const fol_nlist *nl)
+{
+    return nl->cap_rows * sizeof(int64_t) + nl->cap_idx * sizeof(int32_t);
+}
+
+int fol_grid_create(fol_grid **out, fol_error *err)
+{
+    *out = calloc(1, sizeof **out);
+    if (!*out)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for the neighbour grid");
+    return FOL_OK;
+}
+
+void fol_grid_destroy(fol_grid *g)
+{
+    if (!g)
+        return;
+    free(g->key); free(g->key_tmp); free(g->order); free(g->order_tmp); free(g->slot_of);
+    free(g->cell_of); free(g->cell_key); free(g->cell_start); free(g->table);
+    free(g);
+}
+
+size_t fol_grid_bytes(const fol_grid *g)
+{
+    if (!g)
+        return 0;
+    return sizeof *g + g->cap * (2 * sizeof(uint64_t) + 3 * sizeof(size_t) + sizeof(int32_t)) +
+           g->cap_cell * (sizeof(uint64_t) + sizeof(size_t)) + g->table_size * sizeof(int32_t);
+}
+
+const size_t *fol_grid_order(const fol_grid *g) { return g->order; }
+double fol_grid_cell(const fol_grid *g) { return g->h; }
+
+void fol_grid_reindex(fol_grid *g)
+{
+    for (size_t s = 0; s < g->n; s++) {
+        g->order[s] = s;
+        g->slot_of[s] = s;
+    }
+    g->reindexed = 1;
+}
+
+/* Spread the low 21 bits of v to every third bit. */
+static uint64_t spread3(uint64_t v)
+{
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+}
+
+static uint64_t morton(uint64_t x, uint64_t y, uint64_t z)
+{
+    return spread3(x) | spread3(y) << 1 | spread3(z) << 2;
+}
+
+static size_t hash_slot(uint64_t key, size_t mask)
+{
+    return (size_t)((key * 0x9E3779B97F4A7C15ULL) >> 17) & mask;
+}
+
+static int32_t find_cell(const fol_grid *g, uint64_t key)
+{
+    size_t mask = g->table_size - 1;
+    for (size_t s = hash_slot(key, mask);; s = (s + 1) & mask) {
+        int32_t c = g->table[s];
+        if (c < 0 || g->cell_key[c] == key)
+            return c < 0 ? -1 : c;
+    }
+}
+
+#define REALLOC(ptr, count, what)                                                      \
+    do {                                                                               \
+        void *p_ = realloc((ptr), (count) * sizeof *(ptr));                            \
+        if (!p_)                                                                       \
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %s (%zu)", what,  \
+                                 (size_t)(count));                                    \
+        (ptr) = p_;                                                                    \
+    } while (0)
+
+static int reserve(fol_grid *g, size_t n, fol_error *err)
+{
+    if (n <= g->cap)
+        return FOL_OK;
+    size_t cap = n + n / 4 + 16;
+    REALLOC(g->key, cap, "grid keys");
+    REALLOC(g->key_tmp, cap, "grid keys");
+    REALLOC(g->order, cap, "grid order");
+    REALLOC(g->order_tmp, cap, "grid order");
+    REALLOC(g->slot_of, cap, "grid slots");
+    REALLOC(g->cell_of, cap, "grid cells");
+    REALLOC(g->cell_key, cap, "grid cells");
+    REALLOC(g->cell_start, cap + 1, "grid cells");
+    g->cap = cap;
+    g->cap_cell = cap;
+    return FOL_OK;
+}
+
+int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error *err)
+{
+    if (!(h > 0.0) || !isfinite(h))
+        return fol_error_set(err, FOL_EINPUT, "grid cell size must be positive and finite (got %g)", h);
+    if (n > (size_t)INT32_MAX)
+        return fol_error_set(err, FOL_EINPUT, "too many points for the grid (%zu)", n);
+    int rc = reserve(g, n + 1, err);
+    if (rc)
+        return rc;
+    g->n = n;
+    g->reindexed = 0;
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; i++)
+        for (int a = 0; a < 3; a++) {
+            double x = pos[3 * i + a];
+            if (!isfinite(x))
+                return fol_error_set(err, FOL_ENUMERIC,
+                                     "non-finite coordinate %g of point %zu in the grid", x, i);
+            if (i == 0 || x < lo[a])
+                lo[a] = x;
+            if (i == 0 || x > hi[a])
+                hi[a] = x;
+        }
+    double cell = h * (1.0 + GRID_MARGIN);
+    for (int a = 0; a < 3; a++)
+        if ((hi[a] - lo[a]) / cell > GRID_MAX_AXIS)
+            cell = (hi[a] - lo[a]) / GRID_MAX_AXIS;
+    g->h = cell;
+    g->cut = h;
+    g->inv_h = 1.0 / cell;
+    memcpy(g->lo, lo, sizeof lo);
+
+    uint64_t maxc = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint64_t c[3];
+        for (int a = 0; a < 3; a++) {
+            double t = floor((pos[3 * i + a] - lo[a]) * g->inv_h);
+            c[a] = (uint64_t)t + 1; /* +1: a neighbour cell coordinate is never negative */
+            if (c[a] > maxc)
+                maxc = c[a];
+        }
+        g->key[i] = morton(c[0], c[1], c[2]);
+        g->order[i] = i;
+    }
+    /* Stable LSD radix sort on the bits in use: ties keep index order. */
+    int bits = 0;
+    while (bits < 21 && (maxc + 1) >> bits)
+        bits++;
+    int total = 3 * bits;
+    enum { RB = 11, RN = 1 << RB };
+    size_t count[RN];
+    for (int shift = 0; shift < total; shift += RB) {
+        memset(count, 0, sizeof count);
+        for (size_t i = 0; i < n; i++)
+            count[(g->key[i] >> shift) & (RN - 1)]++;
+        size_t sum = 0;
+        for (int b = 0; b < RN; b++) {
+            size_t t = count[b];
+            count[b] = sum;
+            sum += t;
+        }
+        for (size_t i = 0; i < n; i++) {
+            size_t d = count[(g->key[i] >> shift) & (RN - 1)]++;
+            g->key_tmp[d] = g->key[i];
+            g->order_tmp[d] = g->order[i];
+        }
+        uint64_t *tk = g->key; g->key = g->key_tmp; g->key_tmp = tk;
+        size_t *to = g->order; g->order = g->order_tmp; g->order_tmp = to;
+    }
+    for (size_t s = 0; s < n; s++)
+        g->slot_of[g->order[s]] = s;
+
+    /* Occupied cells: runs of equal keys. */
+    size_t nc = 0;
+    for (size_t s = 0; s < n; s++) {
+        if (s == 0 || g->key[s] != g->key[s - 1]) {
+            g->cell_key[nc] = g->key[s];
+            g->cell_start[nc] = s;
+            nc++;
+        }
+        g->cell_of[s] = (int32_t)(nc - 1);
+    }
+    g->cell_start[nc] = n;
+    g->ncell = nc;
+    size_t ts = 16;
+    while (ts < 2 * nc)
+        ts <<= 1;
+    if (ts > g->table_size) {
+        REALLOC(g->table, ts, "grid hash table");
+        g->table_size = ts;
+    }
+    ts = g->table_size;
+    for (size_t s = 0; s < ts; s++)
+        g->table[s] = -1;
+    for (size_t c = 0; c < nc; c++) {
+        size_t s = hash_slot(g->cell_key[c], ts - 1);
+        while (g->table[s] >= 0)
+            s = (s + 1) & (ts - 1);
+        g->table[s] = (int32_t)c;
+    }
+    return FOL_OK;
+}
+
+/* Occupied neighbour cells (up to 27, fixed order) of the cell holding slot s. */
+static int neighbour_cells(const fol_grid *g, const double *p, int32_t out[27])
+{
+    int64_t c[3];
+    for (int a = 0; a < 3; a++)
+        c[a] = (int64_t)floor((p[a] - g->lo[a]) * g->inv_h) + 1;
+    int m = 0;
+    for (int dz = -1; dz <= 1; dz++)
+        for (int dy = -1; dy <= 1; dy++)
+            for (int dx = -1; dx <= 1; dx++) {
+                int32_t cc = find_cell(g, morton((uint64_t)(c[0] + dx), (uint64_t)(c[1] + dy),
+                                                 (uint64_t)(c[2] + dz)));
+                if (cc >= 0)
+                    out[m++] = cc;
+            }
+    return m;
+}
+
+/* Scan row i: count (out == NULL) or write its neighbours. */
+static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, size_t i,
+                        int32_t *out)
+{
+    int32_t cells[27];
+    const double *pi = pos + 3 * i;
+    int m = neighbour_cells(g, pi, cells);
+    double rci = rc ? rc[i] : g->cut;
+    int64_t cnt = 0;
+    for (int q = 0; q < m; q++) {
+        size_t s0 = g->cell_start[cells[q]], s1 = g->cell_start[cells[q] + 1];
+        for (size_t s = s0; s < s1; s++) {
+            size_t j = g->order[s];
+            if (j == i)
+                continue;
+            double dx = pos[3 * j] - pi[0], dy = pos[3 * j + 1] - pi[1], dz = pos[3 * j + 2] - pi[2];
+            double r = rc ? (rc[j] > rci ? rc[j] : rci) : rci;
+            if (dx * dx + dy * dy + dz * dz < r * r) {
+                if (out)
+                    out[cnt] = (int32_t)j;
+                cnt++;
+            }
+        }
+    }
+    return cnt;
+}
+
+int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
+                        fol_nlist *nl, fol_error *err)
+{
+    size_t n = g->n;
+    if (rc)
+        for (size_t i = 0; i < n; i++)
+            if (!(rc[i] <= g->cut))
+                return fol_error_set(err, FOL_EINPUT,
+                                     "neighbour cutoff %g of point %zu exceeds the grid cell %g",
+                                     rc[i], i, g->cut);
+    if (n + 1 > nl->cap_rows) {
+        size_t cap = n + n / 4 + 16;
+        REALLOC(nl->start, cap, "neighbour list rows");
+        nl->cap_rows = cap;
+    }
+    nl->n = n;
+    nl->start[0] = 0;
+    long nn = (long)n;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long i = 0; i < nn; i++)
+        nl->start[i + 1] = scan_row(g, pos, rc, (size_t)i, NULL);
+    for (size_t i = 0; i < n; i++)
+        nl->start[i + 1] += nl->start[i];
+    size_t total = (size_t)nl->start[n];
+    if (total + 1 > nl->cap_idx) {
+        size_t cap = total + total / 4 + 64;
+        REALLOC(nl->idx, cap, "neighbour list");
+        nl->cap_idx = cap;
+    }
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long i = 0; i < nn; i++)
+        scan_row(g, pos, rc, (size_t)i, nl->idx + nl->start[i]);
+    return FOL_OK;
+}

@@ -299,22 +299,31 @@ int fol_h5_read_attr_text(fol_h5 *h, const char *obj, const char *name, char **t
     return rc ? fol_error_set(err, FOL_EINPUT, "%s: attribute %s of %s is not text", h->path, name, obj) : FOL_OK;
 }
 
-int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_error *err)
+int fol_h5_read_array(fol_h5 *h, const char *path, char type, void **data, size_t *n, fol_error *err)
 {
+    hid_t mt;
+    size_t es;
+    switch (type) {
+    case 'd': mt = H5T_NATIVE_DOUBLE; es = 8; break;
+    case 'i': mt = H5T_NATIVE_INT32; es = 4; break;
+    case 'l': mt = H5T_NATIVE_INT64; es = 8; break;
+    default: mt = H5T_NATIVE_UINT8; es = 1; break;
+    }
     if (!fol_h5_exists(h, path))
         return fol_error_set(err, FOL_EINPUT, "%s: has no %s", h->path, path);
     hid_t d = H5Dopen2((hid_t)h->file, path, H5P_DEFAULT);
     hid_t s = d >= 0 ? H5Dget_space(d) : -1;
     hssize_t count = s >= 0 ? H5Sget_simple_extent_npoints(s) : -1;
     int rc = FOL_OK;
+    *data = NULL;
     if (count < 0) {
         rc = fol_error_set(err, FOL_EINPUT, "%s: cannot read %s", h->path, path);
     } else {
-        *data = malloc((size_t)count + 1);
+        *data = malloc(((size_t)count + 1) * es);
         *n = (size_t)count;
         if (!*data)
             rc = fol_error_set(err, FOL_ENOMEM, "out of memory reading %s", path);
-        else if (count && H5Dread(d, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, *data) < 0) {
+        else if (count && H5Dread(d, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, *data) < 0) {
             free(*data);
             *data = NULL;
             rc = fol_error_set(err, FOL_EINPUT, "%s: %s is corrupted", h->path, path);
@@ -325,6 +334,11 @@ int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_e
     if (d >= 0)
         H5Dclose(d);
     return rc;
+}
+
+int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_error *err)
+{
+    return fol_h5_read_array(h, path, 'u', (void **)data, n, err);
 }
 
 /* ---- summary ------------------------------------------------------------------------- */

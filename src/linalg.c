@@ -1,1 +1,261 @@
-/* linalg: not yet written */
+/* linalg: LAPACKE wrappers with status codes, messages and condition estimates. */
+#include "folia/linalg.h"
+
+#include <complex.h>
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <lapacke.h>
+#include <omp.h>
+
+/* LAPACK runs single-threaded inside every wrapper.  folia's dense problems are small
+ * (m x 3 fits, stability matrices of order ~10), where OpenBLAS threads cost far more
+ * than they give: a 3x3 dgesvd took 30 us on one thread and 12 ms on two on a loaded
+ * 2-core machine, the m = 1e5 fit 7 ms against 140 ms.  One thread also makes every
+ * result independent of the thread count.  The nthreads ICV belongs to the calling task,
+ * so setting and restoring it touches no other thread's state (OpenBLAS reads it through
+ * omp_get_max_threads; inside a parallel region it runs serially anyway). */
+#define SERIAL_BEGIN int fol_nt_saved_ = omp_get_max_threads(); omp_set_num_threads(1)
+#define SERIAL_END omp_set_num_threads(fol_nt_saved_)
+
+/* Translate a LAPACKE info code into a folia status with a message naming the routine. */
+static int lapack_status(lapack_int info, const char *routine, fol_error *err)
+{
+    if (info == 0)
+        return FOL_OK;
+    if (info == LAPACK_WORK_MEMORY_ERROR || info == LAPACK_TRANSPOSE_MEMORY_ERROR)
+        return fol_error_set(err, FOL_ENOMEM, "%s: LAPACKE could not allocate its workspace",
+                             routine);
+    if (info < 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: argument %d had an illegal value", routine,
+                             (int)-info);
+    return fol_error_set(err, FOL_ENUMERIC, "%s: failed with info = %d", routine, (int)info);
+}
+
+static int check_dims(int m, int n, int ld, const char *what, fol_error *err)
+{
+    if (m < 0 || n < 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: negative size %d x %d", what, m, n);
+    if (ld < (n > 1 ? n : 1))
+        return fol_error_set(err, FOL_EINPUT, "%s: leading dimension %d < %d columns", what, ld,
+                             n);
+    return FOL_OK;
+}
+
+static int lstsq(int layout, int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
+                 double rcond, double *s, int *rank, double *cond, fol_error *err)
+{
+    int st, mb = m > n ? m : n;
+    if (layout == LAPACK_ROW_MAJOR) {
+        if ((st = check_dims(m, n, lda, "fol_lstsq (A)", err)) ||
+            (st = check_dims(mb, nrhs, ldb, "fol_lstsq (B)", err)))
+            return st;
+    } else if ((st = check_dims(n, m, lda, "fol_lstsq_colmajor (A)", err)) ||
+               (st = check_dims(nrhs, mb, ldb, "fol_lstsq_colmajor (B)", err))) {
+        return st;
+    }
+    if (m == 0 || n == 0)
+        return fol_error_set(err, FOL_EINPUT, "fol_lstsq: empty %d x %d system", m, n);
+    int k = m < n ? m : n;
+    double sbuf[16];
+    double *sv = k <= 16 ? sbuf : malloc((size_t)k * sizeof *sv);
+    if (!sv)
+        return fol_error_set(err, FOL_ENOMEM, "fol_lstsq: no memory for %d singular values", k);
+    lapack_int r = 0;
+    SERIAL_BEGIN;
+    lapack_int info = LAPACKE_dgelsd(layout, m, n, nrhs, a, lda, b, ldb, sv, rcond, &r);
+    SERIAL_END;
+    st = lapack_status(info, "LAPACKE_dgelsd", err);
+    if (st == FOL_OK) {
+        if (s)
+            memcpy(s, sv, (size_t)k * sizeof *sv);
+        if (rank)
+            *rank = (int)r;
+        if (cond)
+            *cond = sv[k - 1] > 0.0 ? sv[0] / sv[k - 1] : INFINITY;
+    }
+    if (sv != sbuf)
+        free(sv);
+    return st;
+}
+
+int fol_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double rcond,
+              double *s, int *rank, double *cond, fol_error *err)
+{
+    return lstsq(LAPACK_ROW_MAJOR, m, n, nrhs, a, lda, b, ldb, rcond, s, rank, cond, err);
+}
+
+int fol_lstsq_colmajor(int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
+                       double rcond, double *s, int *rank, double *cond, fol_error *err)
+{
+    return lstsq(LAPACK_COL_MAJOR, m, n, nrhs, a, lda, b, ldb, rcond, s, rank, cond, err);
+}
+
+int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *rcond,
+              fol_error *err)
+{
+    int st;
+    if ((st = check_dims(n, n, lda, "fol_solve (A)", err)) ||
+        (st = check_dims(n, nrhs, ldb, "fol_solve (B)", err)))
+        return st;
+    if (n == 0)
+        return fol_error_set(err, FOL_EINPUT, "fol_solve: empty system");
+    lapack_int pbuf[16];
+    lapack_int *piv = n <= 16 ? pbuf : malloc((size_t)n * sizeof *piv);
+    if (!piv)
+        return fol_error_set(err, FOL_ENOMEM, "fol_solve: no memory for %d pivots", n);
+    /* dgecon needs the norm of A before dgesv overwrites it with its factors. */
+    SERIAL_BEGIN;
+    double anorm = LAPACKE_dlange(LAPACK_ROW_MAJOR, '1', n, n, a, lda);
+    lapack_int info = LAPACKE_dgesv(LAPACK_ROW_MAJOR, n, nrhs, a, lda, piv, b, ldb);
+    double rc = 0.0;
+    if (info > 0) {
+        st = fol_error_set(err, FOL_ENUMERIC,
+                           "fol_solve: %d x %d matrix is singular (zero pivot U(%d,%d))", n, n,
+                           (int)info, (int)info);
+    } else if ((st = lapack_status(info, "LAPACKE_dgesv", err)) == FOL_OK) {
+        info = LAPACKE_dgecon(LAPACK_ROW_MAJOR, '1', n, a, lda, anorm, &rc);
+        st = lapack_status(info, "LAPACKE_dgecon", err);
+        if (st == FOL_OK && !(rc >= DBL_EPSILON))
+            st = fol_error_set(err, FOL_ENUMERIC,
+                               "fol_solve: %d x %d matrix is numerically singular "
+                               "(reciprocal condition %.3g < machine epsilon)",
+                               n, n, rc);
+    }
+    SERIAL_END;
+    if (rcond)
+        *rcond = rc;
+    if (piv != pbuf)
+        free(piv);
+    return st;
+}
+
+int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, fol_error *err)
+{
+    int st = check_dims(m, n, lda, "fol_cond2", err);
+    if (st)
+        return st;
+    if (m == 0 || n == 0)
+        return fol_error_set(err, FOL_EINPUT, "fol_cond2: empty %d x %d matrix", m, n);
+    int k = m < n ? m : n;
+    size_t na = (size_t)m * (size_t)n;
+    double *c = malloc((na + 2 * (size_t)k) * sizeof *c);
+    if (!c)
+        return fol_error_set(err, FOL_ENOMEM, "fol_cond2: no memory for a %d x %d copy", m, n);
+    for (int i = 0; i < m; i++)
+        memcpy(c + (size_t)i * n, a + (size_t)i * lda, (size_t)n * sizeof *c);
+    double *sv = c + na, *superb = sv + k;
+    SERIAL_BEGIN;
+    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'N', m, n, c, n, sv, NULL, 1, NULL, 1,
+                                     superb);
+    SERIAL_END;
+    if (info > 0)
+        st = fol_error_set(err, FOL_ENUMERIC, "LAPACKE_dgesvd: %d superdiagonals did not converge",
+                           (int)info);
+    else
+        st = lapack_status(info, "LAPACKE_dgesvd", err);
+    if (st == FOL_OK) {
+        if (s)
+            memcpy(s, sv, (size_t)k * sizeof *sv);
+        if (cond)
+            *cond = sv[k - 1] > 0.0 ? sv[0] / sv[k - 1] : INFINITY;
+    }
+    free(c);
+    return st;
+}
+
+int fol_det(int n, const double *a, int lda, double *det, fol_error *err)
+{
+    int st = check_dims(n, n, lda, "fol_det", err);
+    if (st)
+        return st;
+    size_t na = (size_t)n * (size_t)n;
+    double *c = malloc(na * sizeof *c + (size_t)(n ? n : 1) * sizeof(lapack_int));
+    if (!c)
+        return fol_error_set(err, FOL_ENOMEM, "fol_det: no memory for a %d x %d copy", n, n);
+    lapack_int *piv = (lapack_int *)(c + na);
+    for (int i = 0; i < n; i++)
+        memcpy(c + (size_t)i * n, a + (size_t)i * lda, (size_t)n * sizeof *c);
+    double d = 1.0;
+    if (n > 0) {
+        SERIAL_BEGIN;
+        lapack_int info = LAPACKE_dgetrf(LAPACK_ROW_MAJOR, n, n, c, n, piv);
+        SERIAL_END;
+        if (info > 0) {
+            d = 0.0;
+        } else if ((st = lapack_status(info, "LAPACKE_dgetrf", err)) == FOL_OK) {
+            for (int i = 0; i < n; i++)
+                d *= (piv[i] != i + 1 ? -1.0 : 1.0) * c[(size_t)i * n + i];
+        }
+    }
+    if (st == FOL_OK)
+        *det = d;
+    free(c);
+    return st;
+}
+
+int fol_zdet(int n, const double _Complex *a, int lda, double _Complex *mant, int *exp2,
+             fol_error *err)
+{
+    int st = check_dims(n, n, lda, "fol_zdet", err);
+    if (st)
+        return st;
+    size_t na = (size_t)n * (size_t)n;
+    double _Complex *c = malloc(na * sizeof *c + (size_t)(n ? n : 1) * sizeof(lapack_int));
+    if (!c)
+        return fol_error_set(err, FOL_ENOMEM, "fol_zdet: no memory for a %d x %d copy", n, n);
+    lapack_int *piv = (lapack_int *)(c + na);
+    for (int i = 0; i < n; i++)
+        memcpy(c + (size_t)i * n, a + (size_t)i * lda, (size_t)n * sizeof *c);
+    double _Complex m = 1.0;
+    int e = 0;
+    if (n > 0) {
+        SERIAL_BEGIN;
+        lapack_int info = LAPACKE_zgetrf(LAPACK_ROW_MAJOR, n, n, c, n, piv);
+        SERIAL_END;
+        if (info > 0) {
+            m = 0.0;
+        } else if ((st = lapack_status(info, "LAPACKE_zgetrf", err)) == FOL_OK) {
+            /* Renormalise after every factor so the product neither overflows nor
+             * underflows however the pivots are scaled. */
+            for (int i = 0; i < n && m != 0.0; i++) {
+                m *= (piv[i] != i + 1 ? -1.0 : 1.0) * c[(size_t)i * n + i];
+                double mag = cabs(m);
+                if (mag == 0.0)
+                    break;
+                int ei;
+                frexp(mag, &ei);
+                m = m * ldexp(1.0, 1 - ei);
+                e += ei - 1;
+            }
+        }
+    }
+    if (st == FOL_OK) {
+        if (m == 0.0)
+            e = 0;
+        *mant = m;
+        *exp2 = e;
+    }
+    free(c);
+    return st;
+}
+
+size_t fol_solve3_batch(size_t count, const double *a, const double *b, double *x, int *status)
+{
+    size_t bad = 0;
+    /* Items are independent and each is computed alone: thread count cannot change bits. */
+#pragma omp parallel for schedule(static) reduction(+ : bad) if (count >= 256)
+    for (size_t i = 0; i < count; i++) {
+        int r = fol_solve3(a + 9 * i, b + 3 * i, x + 3 * i);
+        if (r != 0) {
+            x[3 * i] = x[3 * i + 1] = x[3 * i + 2] = NAN;
+            bad++;
+        }
+        if (status)
+            status[i] = r;
+    }
+    return bad;
+}

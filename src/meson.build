@@ -27,5 +27,6 @@ libfolia_shared = shared_library('folia', objects : folia_objs.extract_all_objec
 folia_dep = declare_dependency(link_with : libfolia_static, include_directories : inc, dependencies : deps)
 
 folia_exe = executable('folia',
-  files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c'),
+  files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c',
+        'cli/cli_plot.c'),
   dependencies : folia_dep, install : true)

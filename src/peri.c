@@ -1,1 +1,376 @@
-/* peri: not yet written */
+/* peri: linear peridynamic solid forces between cells (eqns 20-34). */
+#include "folia/peri.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PAR_MIN 2048 /* below this many nodes, loops run serially */
+#define FOL_PI 3.14159265358979323846
+
+void fol_peri_init(fol_peri *p) { memset(p, 0, sizeof *p); }
+
+void fol_peri_free(fol_peri *p)
+{
+    free(p->node);
+    free(p->m);
+    free(p->theta);
+    free(p->work);
+    memset(p, 0, sizeof *p);
+}
+
+size_t fol_peri_bytes(const fol_peri *p)
+{
+    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double));
+}
+
+int fol_peri_check_params(const fol_mech_params *mp, fol_error *err)
+{
+    if (!(mp->E > 0.0) || !isfinite(mp->E))
+        return fol_error_set(err, FOL_EINPUT, "mech.E must be positive (got %g Pa)", mp->E);
+    if (!(mp->nu > -1.0 && mp->nu < 0.5))
+        return fol_error_set(err, FOL_EINPUT, "mech.nu must lie in (-1, 0.5) (got %g)", mp->nu);
+    if (!(mp->r0 > 0.0) || !isfinite(mp->r0))
+        return fol_error_set(err, FOL_EINPUT, "mech.r0 must be positive (got %g m)", mp->r0);
+    if (!(mp->delta0 > 0.0) || !isfinite(mp->delta0))
+        return fol_error_set(err, FOL_EINPUT, "mech.delta0 must be positive (got %g)", mp->delta0);
+    if (!(mp->s_max > 0.0))
+        return fol_error_set(err, FOL_EINPUT, "mech.s_max must be positive (got %g)", mp->s_max);
+    return FOL_OK;
+}
+
+int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, fol_error *err)
+{
+    int rc = fol_peri_check_params(mp, err);
+    if (rc)
+        return rc;
+    size_t n = c->n;
+    if (n > p->cap) {
+        size_t cap = n + n / 4 + 16;
+        free(p->node);
+        free(p->m);
+        free(p->theta);
+        free(p->work);
+        p->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
+        p->work = malloc(cap * sizeof(double));
+        p->m = malloc(cap * sizeof(double));
+        p->theta = malloc(cap * sizeof(double));
+        if (!p->node || !p->m || !p->theta || !p->work) {
+            fol_peri_free(p);
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu peridynamic nodes", n);
+        }
+        p->cap = cap;
+    }
+    p->n = n;
+    p->K = mp->E / (3.0 * (1.0 - 2.0 * mp->nu));
+    p->mu = mp->E / (2.0 * (1.0 + mp->nu));
+    p->s_max = mp->s_max;
+    p->hz_max = 0.0;
+    for (size_t j = 0; j < n; j++) {
+        double g1 = 1.0 + c->g[j], r = c->radius[j];
+        if (!isfinite(g1) || !(g1 > 0.0) || !(r > 0.0) || !isfinite(r))
+            return fol_error_set(err, FOL_EINPUT,
+                                 "cell %lld has invalid growth g = %g or radius %g m",
+                                 (long long)c->id[j], c->g[j], r);
+        fol_peri_node *q = &p->node[j];
+        memcpy(q->y, c->pos + 3 * j, sizeof q->y);
+        q->a = g1 * r;                                           /* eqn 25 */
+        q->hz = 2.0 * g1 * mp->delta0 * mp->r0;                  /* eqn 20 */
+        q->dv = g1 * g1 * g1 * (4.0 / 3.0) * FOL_PI * r * r * r;   /* eqn 24, n = 3 */
+        q->alpha = q->beta = 0.0;
+        p->m[j] = p->theta[j] = 0.0;
+        if (q->hz > p->hz_max)
+            p->hz_max = q->hz;
+    }
+    return FOL_OK;
+}
+
+/* Horizon membership of entry q (eqn 21 and its dual, eqn 22): bit 0 k in H_j, bit 1
+ * j in H_k.  With flags (see peri.h), bits 2-3 and 4-5 count the switches of bits 0 and 1
+ * since the flags were cleared, bit 7 marks them initialised: a bond follows its horizon
+ * until it has switched FLAG_SWITCHES times, then keeps its last state. */
+#define FLAG_SWITCHES 3u
+static inline unsigned horizon_bits(double d2, double hzj2, double hzk)
+{
+    return (unsigned)(d2 < hzj2) | (unsigned)(d2 < hzk * hzk) << 1;
+}
+
+static inline unsigned update_flags(unsigned f, unsigned now)
+{
+    if (!(f & 0x80u))
+        return 0x80u | now;
+    if ((f ^ now) & 1u && ((f >> 2) & 3u) < FLAG_SWITCHES)
+        f = (f ^ 1u) + 4u;
+    if ((f ^ now) & 2u && ((f >> 4) & 3u) < FLAG_SWITCHES)
+        f = (f ^ 2u) + 16u;
+    return f;
+}
+
+/* Membership without updating: the flags' state if initialised, else the horizons. */
+static inline unsigned horizon_flags(const uint8_t *flag, int64_t q, double d2, double hzj2,
+                                     double hzk)
+{
+    if (flag && (flag[q] & 0x80u))
+        return flag[q] & 3u;
+    return horizon_bits(d2, hzj2, hzk);
+}
+
+/* Pass 1 for node j: weighted volume (eqn 29) and dilation (eqn 31) over H_j, with
+ * bond damage (eqns 26-28, 30); stores the force-state coefficients of eqn 33. */
+static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
+{
+    fol_peri_node *nj = &p->node[j];
+    const fol_peri_node *node = p->node;
+    const int32_t *idx = nl->idx;
+    double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
+    double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
+    double m = 0.0, w = 0.0;
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+        const fol_peri_node *nk = &node[idx[q]];
+        double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
+        double d2 = dx * dx + dy * dy + dz * dz;
+        unsigned f = horizon_bits(d2, hz2, nk->hz);
+        if (flag) {
+            unsigned g = update_flags(flag[q], f);
+            if (g != flag[q])
+                flag[q] = (uint8_t)g;
+            f = g;
+        }
+        if (!(f & 1))
+            continue;                               /* k not in H_j (eqn 21) */
+        double xi = aj + nk->a;                     /* eqn 25 */
+        double e = sqrt(d2) - xi;                   /* eqn 30 */
+        if (!(e < smax * xi))
+            continue;                               /* eqns 26-28: omega = 0 */
+        m += xi * xi * nk->dv;                      /* eqn 29 */
+        w += xi * e * nk->dv;                       /* eqn 31 numerator */
+    }
+    double theta = m > 0.0 ? 3.0 * w / m : 0.0;     /* eqn 31, n = 3 */
+    p->m[j] = m;
+    p->theta[j] = theta;
+    /* eqn 33 regrouped: t = omega (alpha xi + beta e), e^d = e - theta xi / 3 (eqn 32) */
+    nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;
+    nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
+}
+
+static void load_positions(fol_peri *p, const double *pos)
+{
+    long n = (long)p->n;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++)
+        memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double));
+}
+
+static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag)
+{
+    load_positions(p, pos);
+    long n = (long)p->n;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++)
+        pass1(p, nl, flag, (size_t)j);
+}
+
+/* Pass 2 for node j: gather of eqn 23 with eqn 34 directions.  Own bond states
+ * (k in H_j) and the reaction states of neighbours (j in H_k) share e and omega, since
+ * xi and the distance are symmetric in j, k. */
+static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
+                  double *f)
+{
+    const fol_peri_node *nj = &p->node[j];
+    const fol_peri_node *node = p->node;
+    const int32_t *idx = nl->idx;
+    double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
+    double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
+    double alj = nj->alpha, bej = nj->beta;
+    double fx = 0.0, fy = 0.0, fz = 0.0;
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+        if (flag && !(flag[q] & 3u))
+            continue;
+        int32_t k = idx[q];
+        const fol_peri_node *nk = &node[k];
+        double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
+        double d2 = dx * dx + dy * dy + dz * dz;
+        unsigned fl = flag ? flag[q] & 3u : horizon_bits(d2, hz2, nk->hz);
+        if (!fl)
+            continue;
+        double xi = aj + nk->a;
+        double d = sqrt(d2);
+        double e = d - xi;
+        if (!(e < smax * xi))
+            continue;
+        double t = 0.0;
+        if (fl & 1)
+            t += alj * xi + bej * e;             /* t_j<jk>, eqn 33 */
+        if (fl & 2)
+            t += nk->alpha * xi + nk->beta * e;  /* t_k<kj>, eqn 33 */
+        t *= nk->dv;
+        if (d > 0.0) {                           /* eqn 34 */
+            double s = t / d;
+            fx += s * dx;
+            fy += s * dy;
+            fz += s * dz;
+        } else {
+            fx += (size_t)k > j ? t : -t;        /* coincident: fixed axis, see peri.h */
+        }
+    }
+    f[0] = nj->dv * fx;
+    f[1] = nj->dv * fy;
+    f[2] = nj->dv * fz;
+}
+
+void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
+                     double *force)
+{
+    all_pass1(p, pos, nl, flag);
+    long n = (long)p->n;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++)
+        pass2(p, nl, flag, (size_t)j, force + 3 * j);
+}
+
+double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, const uint8_t *flag)
+{
+    load_positions(p, pos);
+    for (size_t j = 0; j < p->n; j++) /* pass 1 without touching the caller's flags */
+        pass1(p, nl, NULL, j);
+    if (flag)
+        for (size_t j = 0; j < p->n; j++) {
+            /* sticky flags may hold bonds outside the current horizons: redo m, theta */
+            const fol_peri_node *nj = &p->node[j];
+            double m = 0.0, w = 0.0;
+            for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+                const fol_peri_node *nk = &p->node[nl->idx[q]];
+                double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+                double d2 = dx * dx + dy * dy + dz * dz;
+                if (!(horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1))
+                    continue;
+                double xi = nj->a + nk->a, e = sqrt(d2) - xi;
+                if (!(e < p->s_max * xi))
+                    continue;
+                m += xi * xi * nk->dv;
+                w += xi * e * nk->dv;
+            }
+            p->m[j] = m;
+            p->theta[j] = m > 0.0 ? 3.0 * w / m : 0.0;
+        }
+    double total = 0.0;
+    for (size_t j = 0; j < p->n; j++) {
+        const fol_peri_node *nj = &p->node[j];
+        double m = p->m[j], th = p->theta[j];
+        if (!(m > 0.0))
+            continue;
+        double dev = 0.0;
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+            const fol_peri_node *nk = &p->node[nl->idx[q]];
+            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            if (!(horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1))
+                continue;
+            double xi = nj->a + nk->a, e = sqrt(d2) - xi;
+            if (!(e < p->s_max * xi))
+                continue;
+            double ed = e - th * xi / 3.0;            /* eqn 32 */
+            dev += ed * ed * nk->dv;
+        }
+        /* W_j = (K/2) theta^2 + (15 mu / (2 m)) sum omega e^d^2 dV */
+        total += nj->dv * (0.5 * p->K * th * th + 7.5 * p->mu / m * dev);
+    }
+    return total;
+}
+
+/* Row sums of |d F / d y| bounded bond by bond.  The Hessian of W_j in the bond
+ * elongations is beta_j diag(dV) + ((9K - 15 mu)/m_j^2) v v^T with v_k = xi_k dV_k, so its
+ * absolute row sums are beta_j dV_k + |9K - 15 mu| v_k S_j / m_j^2, S_j = sum v; each
+ * elongation couples two nodes (factor 2), and a bond under force t adds the geometric
+ * stiffness |t| / d across it (d floored at xi/4 so near-coincident cells stay finite). */
+void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
+                        double *bound)
+{
+    all_pass1(p, pos, nl, flag);
+    long n = (long)p->n;
+    double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
+    double *S = p->work;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++) {
+        const fol_peri_node *nj = &p->node[j];
+        double s = 0.0;
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+            const fol_peri_node *nk = &p->node[nl->idx[q]];
+            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            double xi = nj->a + nk->a;
+            if ((horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1) &&
+                sqrt(d2) - xi < p->s_max * xi)
+                s += xi * nk->dv;
+        }
+        S[j] = s;
+    }
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++) {
+        const fol_peri_node *nj = &p->node[j];
+        double mj = p->m[j];
+        double cj = mj > 0.0 ? c9 * S[j] / (mj * mj) : 0.0;
+        double b = 0.0;
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+            int32_t k = nl->idx[q];
+            const fol_peri_node *nk = &p->node[k];
+            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            unsigned fl = horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz);
+            double xi = nj->a + nk->a, d = sqrt(d2), e = d - xi;
+            if (!fl || !(e < p->s_max * xi))
+                continue;
+            double stiff = 0.0, t = 0.0;
+            if (fl & 1) {
+                stiff += nj->beta + cj * xi;
+                t += nj->alpha * xi + nj->beta * e;
+            }
+            if (fl & 2) {
+                double mk = p->m[k];
+                double ck = mk > 0.0 ? c9 * S[k] / (mk * mk) : 0.0;
+                stiff += nk->beta + ck * xi;
+                t += nk->alpha * xi + nk->beta * e;
+            }
+            double dfl = d > 0.25 * xi ? d : 0.25 * xi;
+            b += nk->dv * (2.0 * stiff + 2.0 * fabs(t) / dfl);
+        }
+        bound[j] = nj->dv * b;
+    }
+}
+
+size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                      const uint8_t *flag)
+{
+    size_t count = 0;
+    for (size_t j = 0; j < p->n; j++)
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+            const double *a = pos + 3 * j, *b = pos + 3 * (size_t)nl->idx[q];
+            double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            const fol_peri_node *nk = &p->node[nl->idx[q]];
+            double xi = p->node[j].a + nk->a;
+            if ((horizon_flags(flag, q, d2, p->node[j].hz * p->node[j].hz, nk->hz) & 1) &&
+                sqrt(d2) - xi < p->s_max * xi)
+                count++;
+        }
+    return count;
+}
+
+void fol_peri_carry_flags(const fol_nlist *old_nl, const uint8_t *old_flag,
+                          const fol_nlist *new_nl, uint8_t *new_flag)
+{
+    long n = (long)new_nl->n;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long j = 0; j < n; j++) {
+        int64_t o0 = old_nl->start[j], o1 = old_nl->start[j + 1];
+        for (int64_t q = new_nl->start[j]; q < new_nl->start[j + 1]; q++) {
+            uint8_t f = 0;
+            for (int64_t o = o0; o < o1; o++)
+                if (old_nl->idx[o] == new_nl->idx[q] && old_flag[o]) {
+                    f = old_flag[o];
+                    break;
+                }
+            new_flag[q] = f;
+        }
+    }
+}

@@ -1,1 +1,83 @@
-/* progress: not yet written */
+#include "folia/progress.h"
+
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+double fol_wall_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+void fol_progress_start(fol_progress *p, FILE *f, const char *label, double total, const char *unit)
+{
+    memset(p, 0, sizeof *p);
+    p->f = f;
+    p->tty = f && isatty(fileno(f));
+    snprintf(p->label, sizeof p->label, "%s", label);
+    p->total = total > 0 ? total : 1;
+    p->start = p->last = fol_wall_seconds();
+    p->last_pct = -1;
+    p->unit = unit;
+}
+
+static void eta_text(double s, char *buf, size_t n)
+{
+    if (!(s >= 0) || s > 1e7)
+        snprintf(buf, n, "--:--");
+    else if (s >= 3600)
+        snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)(s / 60) % 60);
+    else
+        snprintf(buf, n, "%02d:%02d", (int)(s / 60), (int)s % 60);
+}
+
+static void draw(fol_progress *p, double done, int final)
+{
+    double now = fol_wall_seconds(), el = now - p->start;
+    double frac = done / p->total;
+    if (frac > 1)
+        frac = 1;
+    double rate = el > 0 ? done / el : 0;
+    char eta[32];
+    eta_text(rate > 0 ? (p->total - done) / rate : -1, eta, sizeof eta);
+    if (p->tty) {
+        char bar[31];
+        int fill = (int)(frac * 30);
+        for (int i = 0; i < 30; i++)
+            bar[i] = i < fill ? '#' : '.';
+        bar[30] = '\0';
+        fprintf(p->f, "\r%-18s [%s] %5.1f%%  %.3g %s/s  ETA %s%s", p->label, bar, 100 * frac, rate, p->unit, eta,
+                final ? "\n" : "   ");
+    } else {
+        fprintf(p->f, "%s: %.0f%% (%.0f of %.0f %s, %.3g/s, ETA %s)\n", p->label, 100 * frac, done, p->total, p->unit,
+                rate, eta);
+    }
+    fflush(p->f);
+    p->last = now;
+}
+
+void fol_progress_update(fol_progress *p, double done)
+{
+    if (!p->f)
+        return;
+    if (p->tty) {
+        if (fol_wall_seconds() - p->last >= 0.2)
+            draw(p, done, 0);
+    } else {
+        int pct = (int)(100 * done / p->total);
+        if (pct / 5 > p->last_pct / 5 || p->last_pct < 0) {
+            p->last_pct = pct;
+            draw(p, done, 0);
+        }
+    }
+}
+
+void fol_progress_finish(fol_progress *p, double done)
+{
+    if (!p->f)
+        return;
+    if (p->tty || p->last_pct < 100)
+        draw(p, done, 1);
+}

@@ -1,1 +1,382 @@
-/* relax: not yet written */
+/* relax: adaptive dynamic relaxation (Kilic & Madenci 2010) of a clone to the static
+ * equilibrium of eqn 23.
+ *
+ * Unit pseudo time step; per-node fictitious mass lambda_j = (SAFETY/4) * bound_j with
+ * bound_j the stiffness row-sum bound of fol_peri_stiffness; damping
+ * c = 2 sqrt(u^T K u / u^T u) from the diagonal estimate
+ * K_ii = -(F_i^n - F_i^{n-1}) / (lambda_i v_i^{n-1/2}), u the displacement since entry;
+ * update v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 F^n / lambda) / (2 + c), y += v.
+ *
+ * Determinism: every loop is a static-schedule loop over nodes whose per-node work does
+ * not depend on the thread count, and sums are taken over fixed blocks of nodes and
+ * then added in block order, so results are bitwise identical for any thread count. */
+#include "folia/relax.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#ifdef FOL_RELAX_TRACE
+#include <stdio.h>
+#endif
+
+#include "folia/grid.h"
+#include "folia/peri.h"
+
+#define PAR_MIN 2048     /* below this many cells, loops run serially */
+#define BLOCK 512        /* cells per deterministic partial sum */
+#ifndef FOL_RELAX_SAFETY
+#define FOL_RELAX_SAFETY 2.0 /* fictitious mass = SAFETY * Gershgorin bound / 4 */
+#endif
+#define SAFETY FOL_RELAX_SAFETY
+#define RUNAWAY 1e6      /* residual growth over its entry value that counts as runaway */
+
+struct fol_relaxer {
+    fol_grid *grid;
+    fol_nlist nl[2];     /* candidate lists: current and the one before a rebuild */
+    uint8_t *flag[2];    /* sticky bond flags per list entry (fol_peri) */
+    size_t flag_cap[2];
+    int cur;             /* index of the current list */
+    fol_peri peri;
+    size_t cap;          /* cells allocated in the arrays below */
+    double *v;           /* 3n velocities */
+    double *f;           /* 3n forces at the current positions */
+    double *fold;        /* 3n forces of the previous iteration */
+    double *y0;          /* 3n positions at entry (u = y - y0) */
+    double *ybuild;      /* 3n positions at the last neighbour-list build */
+    double *scratch;     /* 3n scratch for permutations */
+    double *lam;         /* n fictitious masses [N/m] */
+    double *rc;          /* n list cutoffs [m] */
+    size_t nblk_cap;
+    double *bsum;        /* 2 per block: u^T K u, u^T u */
+    double *bmax;        /* per block: max |F|^2, then max displacement^2 */
+    long *barg;          /* per block: argmax, or first non-finite cell */
+};
+
+int fol_relaxer_create(fol_relaxer **out, fol_error *err)
+{
+    fol_relaxer *r = calloc(1, sizeof *r);
+    if (!r)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for the relaxer");
+    int rc = fol_grid_create(&r->grid, err);
+    if (rc) {
+        free(r);
+        return rc;
+    }
+    fol_nlist_init(&r->nl[0]);
+    fol_nlist_init(&r->nl[1]);
+    fol_peri_init(&r->peri);
+    *out = r;
+    return FOL_OK;
+}
+
+static void free_arrays(fol_relaxer *r)
+{
+    free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild); free(r->scratch);
+    free(r->lam); free(r->rc); free(r->bsum); free(r->bmax); free(r->barg);
+    r->v = r->f = r->fold = r->y0 = r->ybuild = r->scratch = r->lam = r->rc = NULL;
+    r->bsum = r->bmax = NULL;
+    r->barg = NULL;
+    r->cap = r->nblk_cap = 0;
+}
+
+void fol_relaxer_destroy(fol_relaxer *r)
+{
+    if (!r)
+        return;
+    fol_grid_destroy(r->grid);
+    for (int i = 0; i < 2; i++) {
+        fol_nlist_free(&r->nl[i]);
+        free(r->flag[i]);
+    }
+    fol_peri_free(&r->peri);
+    free_arrays(r);
+    free(r);
+}
+
+size_t fol_relaxer_bytes(const fol_relaxer *r)
+{
+    if (!r)
+        return 0;
+    return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
+           fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
+           fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double)) +
+           r->nblk_cap * (3 * sizeof(double) + sizeof(long));
+}
+
+static int reserve(fol_relaxer *r, size_t n, fol_error *err)
+{
+    size_t nblk = (n + BLOCK - 1) / BLOCK + 1;
+    if (n <= r->cap && nblk <= r->nblk_cap)
+        return FOL_OK;
+    free_arrays(r);
+    size_t cap = n + n / 4 + 16;
+    nblk = (cap + BLOCK - 1) / BLOCK + 1;
+    r->v = malloc(3 * cap * sizeof(double));
+    r->f = malloc(3 * cap * sizeof(double));
+    r->fold = malloc(3 * cap * sizeof(double));
+    r->y0 = malloc(3 * cap * sizeof(double));
+    r->ybuild = malloc(3 * cap * sizeof(double));
+    r->scratch = malloc(3 * cap * sizeof(double));
+    r->lam = malloc(cap * sizeof(double));
+    r->rc = malloc(cap * sizeof(double));
+    r->bsum = malloc(2 * nblk * sizeof(double));
+    r->bmax = malloc(nblk * sizeof(double));
+    r->barg = malloc(nblk * sizeof(long));
+    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->scratch || !r->lam ||
+        !r->rc || !r->bsum || !r->bmax || !r->barg) {
+        free_arrays(r);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
+    }
+    r->cap = cap;
+    r->nblk_cap = nblk;
+    return FOL_OK;
+}
+
+/* Rebuild the Verlet lists and the fictitious masses.  On entry (`entry`), reorder the
+ * cells along the Morton curve and start with empty sticky flags (horizons of eqn 21 at
+ * the current positions); during a relaxation keep the order (v, f, y0 stay valid) and
+ * carry the flags of bonds formed so far over to the new list. */
+static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, double skin,
+                   int entry, fol_error *err)
+{
+    size_t n = c->n;
+    fol_peri *p = &r->peri;
+    double h = p->hz_max + skin;
+    int rc = fol_grid_build(r->grid, c->pos, n, h, err);
+    if (rc)
+        return rc;
+    if (entry) {
+        rc = fol_clone_permute(c, fol_grid_order(r->grid), r->scratch, err);
+        if (rc)
+            return rc;
+        fol_grid_reindex(r->grid);
+        rc = fol_peri_setup(p, c, mech, err);
+        if (rc)
+            return rc;
+        for (size_t j = 0; j < n; j++)
+            r->rc[j] = p->node[j].hz + skin;
+    }
+    int nx = entry ? r->cur : 1 - r->cur;
+    fol_nlist *nl = &r->nl[nx];
+    rc = fol_grid_neighbours(r->grid, c->pos, r->rc, nl, err);
+    if (rc)
+        return rc;
+    size_t entries = (size_t)nl->start[n] + 1;
+    if (entries > r->flag_cap[nx]) {
+        size_t cap = entries + entries / 4 + 64;
+        uint8_t *f = realloc(r->flag[nx], cap);
+        if (!f)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu bond flags", cap);
+        r->flag[nx] = f;
+        r->flag_cap[nx] = cap;
+    }
+    if (entry)
+        memset(r->flag[nx], 0, entries);
+    else
+        fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
+    r->cur = nx;
+    memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
+    fol_peri_stiffness(p, c->pos, nl, r->flag[nx], r->lam);
+    double bmax = 0.0;
+    for (size_t j = 0; j < n; j++)
+        if (r->lam[j] > bmax)
+            bmax = r->lam[j];
+    for (size_t j = 0; j < n; j++)
+        r->lam[j] = 0.25 * SAFETY * (r->lam[j] > 0.0 ? r->lam[j] : bmax > 0.0 ? bmax : 1.0);
+    return FOL_OK;
+}
+
+/* Max |F_j|^2 (or the first non-finite), per block. */
+static long max_force(fol_relaxer *r, size_t n, double *fmax2)
+{
+    long nblk = (long)((n + BLOCK - 1) / BLOCK);
+    const double *f = r->f;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long b = 0; b < nblk; b++) {
+        size_t j0 = (size_t)b * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+        double best = -1.0;
+        long arg = (long)j0;
+        for (size_t j = j0; j < j1; j++) {
+            double s = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
+            if (!isfinite(s)) {
+                best = INFINITY;
+                arg = (long)j;
+                break;
+            }
+            if (s > best) {
+                best = s;
+                arg = (long)j;
+            }
+        }
+        r->bmax[b] = best;
+        r->barg[b] = arg;
+    }
+    double best = 0.0;
+    long arg = 0;
+    for (long b = 0; b < nblk; b++)
+        if (r->bmax[b] > best) {
+            best = r->bmax[b];
+            arg = r->barg[b];
+        }
+    *fmax2 = best;
+    return arg;
+}
+
+int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
+              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
+{
+    fol_relax_stats st = {0, 0.0, 0, 0};
+    if (stats)
+        *stats = st;
+    int rc = fol_peri_check_params(mech, err);
+    if (rc)
+        return rc;
+    if (!(rp->tol > 0.0))
+        return fol_error_set(err, FOL_EINPUT, "relax.tol must be positive (got %g)", rp->tol);
+    if (rp->max_iter < 0)
+        return fol_error_set(err, FOL_EINPUT, "relax.max_iter must be >= 0 (got %d)", rp->max_iter);
+    if (!(rp->skin > 0.0) || !isfinite(rp->skin))
+        return fol_error_set(err, FOL_EINPUT, "relax.skin must be positive (got %g r0)", rp->skin);
+    size_t n = c->n;
+    for (size_t j = 0; j < 3 * n; j++)
+        if (!isfinite(c->pos[j]))
+            return fol_error_set(err, FOL_ENUMERIC, "cell %lld has a non-finite position",
+                                 (long long)c->id[j / 3]);
+    if (n < 2)
+        return FOL_OK;
+    rc = reserve(r, n, err);
+    if (rc)
+        return rc;
+    double skin = rp->skin * mech->r0;
+    double fscale = mech->E * mech->r0 * mech->r0;
+    double half2 = 0.25 * skin * skin;
+    rc = fol_peri_setup(&r->peri, c, mech, err);
+    if (rc)
+        return rc;
+    /* Radii and g may have changed since the last call: always rebuild on entry. */
+    rc = rebuild(r, c, mech, skin, 1, err);
+    if (rc)
+        return rc;
+    st.rebuilds = 1;
+    fol_peri_forces(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
+    double f2;
+    long arg = max_force(r, n, &f2);
+    st.residual = sqrt(f2) / fscale;
+    if (!isfinite(f2))
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "non-finite force on cell %lld before relaxation",
+                             (long long)c->id[arg]);
+    double res_entry = st.residual;
+    memcpy(r->y0, c->pos, 3 * n * sizeof(double));
+    memset(r->v, 0, 3 * n * sizeof(double));
+    double cdamp = 0.0;
+    long nn = (long)n;
+    long nblk = (long)((n + BLOCK - 1) / BLOCK);
+    int status = FOL_OK;
+    while (st.residual >= rp->tol) {
+        if (st.iterations >= rp->max_iter) {
+            st.capped = 1;
+            if (rp->on_cap == FOL_CAP_ERROR)
+                status = fol_error_set(err, FOL_ECAP,
+                                       "relaxation of %zu cells hit the cap of %d iterations "
+                                       "with residual %.3g (tol %.3g) at cell %lld",
+                                       n, rp->max_iter, st.residual, rp->tol,
+                                       (long long)c->id[arg]);
+            break;
+        }
+        /* Velocity and position update; track the largest move since the list build. */
+        double *v = r->v, *f = r->f, *y = c->pos, *lam = r->lam, *yb = r->ybuild;
+        /* First step from rest is the half step v^{1/2} = F^0 / (2 lambda) (K&M eqn). */
+        double a = 2.0 - cdamp, b = st.iterations ? 1.0 / (2.0 + cdamp) : 0.25;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+        for (long bk = 0; bk < nblk; bk++) {
+            size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+            double dmax = 0.0;
+            for (size_t j = j0; j < j1; j++) {
+                double il = 2.0 / lam[j], d2 = 0.0;
+                for (int q = 0; q < 3; q++) {
+                    size_t i = 3 * j + q;
+                    v[i] = (a * v[i] + il * f[i]) * b;
+                    y[i] += v[i];
+                    double dd = y[i] - yb[i];
+                    d2 += dd * dd;
+                }
+                if (!(d2 <= dmax))
+                    dmax = isfinite(d2) ? d2 : INFINITY;
+            }
+            r->bmax[bk] = dmax;
+        }
+        double dmax = 0.0;
+        for (long bk = 0; bk < nblk; bk++)
+            if (!(r->bmax[bk] <= dmax))
+                dmax = r->bmax[bk];
+        st.iterations++;
+        if (!isfinite(dmax)) {
+            for (size_t j = 0; j < 3 * n; j++)
+                if (!isfinite(y[j]))
+                    return fol_error_set(err, FOL_ENUMERIC,
+                                         "relaxation diverged at iteration %d: cell %lld has a "
+                                         "non-finite position (residual %.3g)",
+                                         st.iterations, (long long)c->id[j / 3], st.residual);
+        }
+        if (dmax > half2) {
+            rc = rebuild(r, c, mech, skin, 0, err);
+            if (rc)
+                return rc;
+            st.rebuilds++;
+            v = r->v; f = r->f; y = c->pos; lam = r->lam;
+        }
+        memcpy(r->fold, r->f, 3 * n * sizeof(double));
+        fol_peri_forces(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
+        arg = max_force(r, n, &f2);
+        st.residual = sqrt(f2) / fscale;
+        if (!isfinite(f2))
+            return fol_error_set(err, FOL_ENUMERIC,
+                                 "relaxation diverged at iteration %d: non-finite force on cell %lld",
+                                 st.iterations, (long long)c->id[arg]);
+        if (st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
+            return fol_error_set(err, FOL_ENUMERIC,
+                                 "relaxation diverged at iteration %d: residual %.3g (from %.3g) "
+                                 "at cell %lld",
+                                 st.iterations, st.residual, res_entry, (long long)c->id[arg]);
+        /* Damping from the local Rayleigh quotient (fixed blocks: deterministic sums). */
+        const double *fo = r->fold, *y0 = r->y0;
+        y = c->pos;
+        v = r->v;
+        f = r->f;
+        lam = r->lam;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+        for (long bk = 0; bk < nblk; bk++) {
+            size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+            double num = 0.0, den = 0.0;
+            for (size_t j = j0; j < j1; j++)
+                for (int q = 0; q < 3; q++) {
+                    size_t i = 3 * j + q;
+                    double u = y[i] - y0[i];
+                    if (v[i] != 0.0)
+                        num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
+                    den += u * u;
+                }
+            r->bsum[2 * bk] = num;
+            r->bsum[2 * bk + 1] = den;
+        }
+        double num = 0.0, den = 0.0;
+        for (long bk = 0; bk < nblk; bk++) {
+            num += r->bsum[2 * bk];
+            den += r->bsum[2 * bk + 1];
+        }
+        cdamp = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+        if (cdamp > 2.0)
+            cdamp = 2.0;
+#ifdef FOL_RELAX_TRACE
+        if (st.iterations % FOL_RELAX_TRACE == 0)
+            fprintf(stderr, "it %d res %.4g c %.4g dmax %.3g bonds %zu rebuilds %d\n", st.iterations,
+                    st.residual, cdamp, sqrt(dmax) / mech->r0,
+                    fol_peri_bonds(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur]), st.rebuilds);
+#endif
+    }
+    (void)nn;
+    if (stats)
+        *stats = st;
+    return status;
+}

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-enum ptype { T_NUM, T_INT, T_U64, T_BOOL, T_CHOICE, T_LIST, T_VEC3, T_STAGES, T_STRING };
+enum ptype { T_NUM, T_INT, T_LONG, T_U64, T_BOOL, T_CHOICE, T_LIST, T_VEC3, T_STAGES, T_STRING };
 
 typedef struct param {
     const char *section, *key;
@@ -38,8 +38,10 @@ typedef struct param {
 static const param params[] = {
     {"scene", "name", T_STRING, "", 1, "", 0, 0, 0, 0, NULL, OFF(name), 0, 128, 0,
      "name of the scene (default: the file's base name)"},
-    {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability", OFF(stages), 0, 0, 1,
-     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset)"},
+    {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability|planes", OFF(stages), 0, 0, 1,
+     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset), planes (Fig 4 division-plane statistics)"},
+    CHOICE("scene", "accuracy", "paper", "draft|paper|reference", accuracy,
+           "accuracy preset: sets every accuracy knob not set explicitly (see the preset table)"),
     {"scene", "seed", T_U64, "", 1, "1", 0, 18446744073709551615.0, 0, 0, NULL, OFF(seed), 0, 0, 0,
      "seed from which every random stream of the run derives"},
 
@@ -69,8 +71,10 @@ static const param params[] = {
            "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)"),
     {"cells", "kappa", T_LIST, "", 1, "2", 0, 1e8, 0, 0, NULL, OFF(cells.kappa), OFF(cells.n_kappa),
      FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value"},
+    BOOL("cells", "equal_initial", "false", cells.equal_initial,
+         "start every initial cell at g = 0 instead of eqn 1's U(0, g_max) (with r_std = 0: synchronous growth)"),
     INT("cells", "clones", "1", 1, 1e6, cells.clones, "clones per kappa (an ensemble when > 1)"),
-    {"cells", "stop_cells", T_INT, "", 1, "0", 0, 1e9, 0, 0, NULL, OFF(cells.stop_cells), 0, 0, 0,
+    {"cells", "stop_cells", T_LONG, "", 1, "0", 0, 1e9, 0, 0, NULL, OFF(cells.stop_cells), 0, 0, 0,
      "stop a clone at this many cells (0: off)"},
     NUM("cells", "stop_factor", "", 1, "2", 0, 1e9, 0, 0, cells.stop_factor,
         "stop a clone at this multiple of its initial cell count (0: off; 2 = doubling)"),
@@ -84,10 +88,14 @@ static const param params[] = {
     NUM("stability", "eta", "", 1, NULL, 0, 1, 1, 0, stab.eta, "fixed stretch along X2 (path = eta; required there)"),
     NUM("stability", "eps_ratio", "", 1, NULL, 0, 1e6, 0, 0, stab.eps_ratio,
         "c = eps_yy/eps_xx of a proportional path (path = ratio; required there)"),
-    INT("stability", "points", "120", 2, 100000, stab.points, "points on the onset curve (path = curve)"),
-    NUM("stability", "root_tol", "", 1, "1e-12", 1e-15, 0.1, 0, 0, stab.root_tol, "relative tolerance of the onset root in eps"),
-    NUM("stability", "min_tol", "", 1, "1e-9", 1e-15, 0.1, 0, 0, stab.min_tol, "relative tolerance of the wave-vector minimisation"),
-    INT("stability", "grid", "24", 4, 1000, stab.grid, "coarse grid points per wave-vector axis used to bracket the minimum"),
+    INT("stability", "points", "121", 2, 100000, stab.points, "points on the onset curve (path = curve)"),
+    NUM("stability", "root_tol", "", 1, "1e-10", 1e-15, 0.1, 1, 1, stab.root_tol, "relative tolerance of the onset root in eps"),
+    NUM("stability", "min_tol", "", 1, "1e-5", 1e-15, 0.1, 1, 1, stab.min_tol, "relative tolerance of the wave-vector minimisation"),
+    INT("stability", "grid", "8", 3, 200, stab.grid, "coarse grid points per wave-vector axis used to bracket the minimum"),
+
+    {"planes", "samples", T_LONG, "", 1, "100000", 1, 1e10, 0, 0, NULL, OFF(planes.samples), 0, 0, 0,
+     "vMF directions drawn per kappa for the division-plane statistics (planes stage)"},
+    INT("planes", "bins", "90", 1, 360, planes.bins, "histogram bins of the division-plane angle over [0, 90] degrees"),
 
     BOOL("output", "series", "true", out.series, "write per-step series (cell count, Delta CN, relaxation, F)"),
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
@@ -97,6 +105,20 @@ static const param params[] = {
 };
 
 #define N_PARAMS (sizeof params / sizeof params[0])
+
+/* Accuracy presets: the value of each accuracy knob under draft, paper and reference.
+ * The paper column equals the knob's default above (a test checks it).  The measured
+ * cost and error of each preset are in the README (bench/bench_tradeoff). */
+static const struct preset {
+    const char *section, *key;
+    const char *value[3]; /* draft, paper, reference */
+} presets[] = {
+    {"relax", "tol", {"1e-3", "1e-4", "1e-7"}},
+    {"stability", "root_tol", {"1e-6", "1e-10", "1e-13"}},
+    {"stability", "min_tol", {"1e-3", "1e-5", "1e-8"}},
+    {"stability", "grid", {"5", "8", "16"}},
+};
+#define N_PRESETS (sizeof presets / sizeof presets[0])
 
 /* ---- small helpers --------------------------------------------------------------- */
 
@@ -177,26 +199,47 @@ static void suggest_key(const char *section, const char *key, char *buf, size_t 
     }
 }
 
+/* "a|b|c" as "a, b, c" (bars would break the README's Markdown table). */
+static void choice_list(const char *choices, char *buf, size_t len)
+{
+    size_t u = 0;
+    for (const char *c = choices; *c && u + 3 < len; c++) {
+        if (*c == '|') {
+            buf[u++] = ',';
+            buf[u++] = ' ';
+        } else {
+            buf[u++] = *c;
+        }
+    }
+    buf[u] = '\0';
+}
+
 static void allowed_text(const param *q, char *buf, size_t len)
 {
     const char *u = q->unit[0] ? " " : "";
+    char ch[128] = "";
+    if (q->choices)
+        choice_list(q->choices, ch, sizeof ch);
     switch (q->type) {
     case T_NUM:
         snprintf(buf, len, "a finite number in %s%g, %g%s%s%s", q->open_lo ? "(" : "[", q->lo, q->hi,
                  q->open_hi ? ")" : "]", u, q->unit);
         break;
     case T_INT:
-    case T_U64:
+    case T_LONG:
         snprintf(buf, len, "an integer in [%.0f, %.0f]", q->lo, q->hi);
+        break;
+    case T_U64:
+        snprintf(buf, len, "an integer in [0, 2^64 - 1]");
         break;
     case T_BOOL:
         snprintf(buf, len, "true or false");
         break;
     case T_CHOICE:
-        snprintf(buf, len, "one of %s", q->choices);
+        snprintf(buf, len, "one of %s", ch);
         break;
     case T_STAGES:
-        snprintf(buf, len, "a comma-separated list of %s", q->choices);
+        snprintf(buf, len, "a comma-separated list of %s", ch);
         break;
     case T_LIST:
         snprintf(buf, len, "1 to %d comma-separated numbers in [%g, %g]", q->max_len, q->lo, q->hi);
@@ -300,6 +343,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
         break;
     }
     case T_INT:
+    case T_LONG:
     case T_U64: {
         double x;
         int rc = parse_number(v, &x);
@@ -313,7 +357,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
             unsigned long long u = strtoull(v, &end, 10);
             if (errno || *trim(end) || v[0] == '-') BAD("not a plain unsigned integer");
             *(uint64_t *)base = (uint64_t)u;
-        } else if (q->off == OFF(cells.stop_cells)) {
+        } else if (q->type == T_LONG) {
             *(long *)base = (long)x;
         } else {
             *(int *)base = (int)x;
@@ -338,10 +382,11 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
         char *tok[8];
         char tmp[1024];
         snprintf(tmp, sizeof tmp, "%s", v);
-        int n = split_list(tmp, tok, 8);
+        int n = split_list(tmp, tok, 7);
         if (n <= 0) BAD("empty list");
         int set = 0;
-        for (int i = 0; i < n && i < 8; i++) {
+        if (n > 4) BAD("too many stages");
+        for (int i = 0; i < n; i++) {
             int c = choice_index(q->choices, tok[i]);
             if (c < 0) {
                 char what[128];
@@ -351,8 +396,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
             if (set & (1 << c)) BAD("a stage is named twice");
             set |= 1 << c;
         }
-        if (n > 3) BAD("too many stages");
-        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY */
+        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY, _PLANES */
         break;
     }
     case T_LIST:
@@ -449,7 +493,7 @@ static int handler(void *user, const char *section, const char *name, const char
     char hint[160];
     if (!known_section(section)) {
         suggest_section(section, hint, sizeof hint);
-        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, output",
+        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, output",
                       where, section, hint);
         c->failed = 1;
         return 1;
@@ -482,7 +526,7 @@ static int validate(parse_ctx *c)
     fol_error *err = c->err;
     long st = find_param("scene", "stages");
     if (!c->set_line[st])
-        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'stages' in [scene]; expected a comma-separated list of cells|fit|stability",
+        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'stages' in [scene]; expected a comma-separated list of cells, fit, stability, planes",
                              c->label);
     if ((p->stages & FOL_STAGE_FIT) && !(p->stages & FOL_STAGE_CELLS))
         return fol_error_set(err, FOL_EINPUT, "%s: [scene] stages: the fit stage needs the cells stage (add 'cells')", c->label);
@@ -497,6 +541,12 @@ static int validate(parse_ctx *c)
     if (p->cells.r_min > p->cells.r_mean + 5 * p->cells.r_std)
         return fol_error_set(err, FOL_EINPUT, "%s: [cells] r_min = %g is far above r_mean = %g: every rate would be clamped", c->label,
                              p->cells.r_min, p->cells.r_mean);
+    if (p->accuracy != FOL_ACCURACY_PAPER)
+        for (size_t k = 0; k < N_PRESETS; k++) {
+            long i = find_param(presets[k].section, presets[k].key);
+            if (!c->set_line[i] && set_value(p, &params[i], presets[k].value[p->accuracy], "accuracy preset", err))
+                return err ? err->code : FOL_EINPUT;
+        }
     if (!p->name[0]) {
         const char *b = strrchr(c->sc->path, '/');
         b = b ? b + 1 : c->sc->path;
@@ -527,7 +577,7 @@ static int check_lines(parse_ctx *c, const char *text)
                 if (!known_section(name)) {
                     char hint[160];
                     suggest_section(name, hint, sizeof hint);
-                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, output",
+                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, output",
                                          c->label, line, name, hint);
                 }
             }
@@ -654,7 +704,7 @@ size_t fol_scene_param_count(void) { return N_PARAMS; }
 
 static const char *type_name(enum ptype t)
 {
-    static const char *names[] = {"number", "integer", "integer", "bool", "choice", "list", "vector", "stages", "text"};
+    static const char *names[] = {"number", "integer", "integer", "integer", "bool", "choice", "list", "vector", "stages", "text"};
     return names[t];
 }
 
@@ -701,8 +751,10 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
         break;
     }
     case T_INT:
-        if (q->off == OFF(cells.stop_cells)) snprintf(buf, len, "%ld", *(const long *)base);
-        else snprintf(buf, len, "%d", *(const int *)base);
+        snprintf(buf, len, "%d", *(const int *)base);
+        break;
+    case T_LONG:
+        snprintf(buf, len, "%ld", *(const long *)base);
         break;
     case T_U64: snprintf(buf, len, "%llu", (unsigned long long)*(const uint64_t *)base); break;
     case T_BOOL: snprintf(buf, len, "%s", *(const int *)base ? "true" : "false"); break;
@@ -726,10 +778,10 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
 
 void fol_stages_format(int stages, char *buf, size_t len)
 {
-    static const char *names[] = {"cells", "fit", "stability"};
+    static const char *names[] = {"cells", "fit", "stability", "planes"};
     size_t used = 0;
     buf[0] = '\0';
-    for (int b = 0; b < 3 && used < len; b++)
+    for (int b = 0; b < 4 && used < len; b++)
         if (stages & (1 << b))
             used += (size_t)snprintf(buf + used, len - used, "%s%s", used ? ", " : "", names[b]);
 }
@@ -761,6 +813,19 @@ char *fol_scene_resolved_text(const fol_scene *sc)
     return out;
 }
 
+size_t fol_scene_preset_count(void) { return N_PRESETS; }
+
+int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3])
+{
+    if (i >= N_PRESETS)
+        return -1;
+    *section = presets[i].section;
+    *key = presets[i].key;
+    for (int a = 0; a < 3; a++)
+        values[a] = presets[i].value[a];
+    return 0;
+}
+
 void fol_scene_write_reference(FILE *f)
 {
     fprintf(f, "| section | key | type | unit | default | allowed | meaning |\n");
@@ -771,4 +836,9 @@ void fol_scene_write_reference(FILE *f)
         fprintf(f, "| %s | %s | %s | %s | %s | %s | %s |\n", d->section, d->key, d->type, d->unit[0] ? d->unit : "-",
                 d->def[0] ? d->def : "(file name)", d->range, d->doc);
     }
+    fprintf(f, "\nAccuracy presets (`[scene] accuracy`): each knob not set in the scene takes the preset's value.\n\n");
+    fprintf(f, "| knob | draft | paper (default) | reference |\n|---|---|---|---|\n");
+    for (size_t k = 0; k < N_PRESETS; k++)
+        fprintf(f, "| %s.%s | %s | %s | %s |\n", presets[k].section, presets[k].key, presets[k].value[0], presets[k].value[1],
+                presets[k].value[2]);
 }

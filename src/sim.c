@@ -1,1 +1,533 @@
-/* sim: not yet written */
+/* sim: one clone run (include/folia/sim.h).
+ *
+ * Checkpoint format (version 1, native byte order, refused on a foreign one):
+ *   header  "FOLIASIM" | u32 version | u32 0x01020304 | u64 parameter hash | u64 payload bytes
+ *   payload indices, kappa, step, initial count, 4 rng states, clone arrays, history
+ *   trailer u64 FNV-1a checksum of header + payload
+ * The parameter hash covers everything that changes the trajectory (seed, mechanics,
+ * relaxation, growth/division parameters, kappa list, fit stage and interval), but not
+ * the stopping rules, clones per kappa or output settings, so a checkpointed run can be
+ * continued with a larger cap. */
+#include "folia/sim.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "folia/fit.h"
+#include "folia/growth.h"
+#include "folia/linalg.h"
+#include "folia/rng.h"
+
+#define SIM_MAGIC "FOLIASIM"
+#define SIM_VERSION 1u
+#define SIM_ENDIAN 0x01020304u
+#define HEADER_BYTES (8 + 4 + 4 + 8 + 8)
+
+struct fol_sim {
+    fol_params p;
+    int kappa_index, clone_index;
+    double kappa;
+    fol_clone c;
+    fol_relaxer *rx;
+    fol_growth_streams st;
+    int step;              /* steps done */
+    size_t n_initial;      /* cells of the initial clone */
+    fol_step_record *hist;
+    size_t hist_len, hist_cap;
+};
+
+/* ---- hashing ---- */
+
+static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001B3ull;
+    }
+    return h;
+}
+#define FNV_INIT 0xCBF29CE484222325ull
+#define HASH(h, v) do { __typeof__(v) v_ = (v); h = fnv1a(h, &v_, sizeof v_); } while (0)
+
+static uint64_t params_hash(const fol_params *p)
+{
+    uint64_t h = FNV_INIT;
+    HASH(h, (int)((p->stages & FOL_STAGE_FIT) != 0));
+    HASH(h, p->seed);
+    HASH(h, p->mech.E); HASH(h, p->mech.nu); HASH(h, p->mech.r0);
+    HASH(h, p->mech.delta0); HASH(h, p->mech.s_max);
+    HASH(h, p->relax.tol); HASH(h, p->relax.max_iter); HASH(h, p->relax.on_cap);
+    HASH(h, p->relax.skin);
+    const fol_cells_params *c = &p->cells;
+    HASH(h, c->initial); HASH(h, c->block_n);
+    HASH(h, c->r_mean); HASH(h, c->r_std); HASH(h, c->r_min);
+    HASH(h, c->mu[0]); HASH(h, c->mu[1]); HASH(h, c->mu[2]);
+    HASH(h, c->sampler); HASH(h, c->n_kappa);
+    for (int i = 0; i < c->n_kappa && i < FOL_MAX_LIST; i++)
+        HASH(h, c->kappa[i]);
+    HASH(h, c->equal_initial);
+    HASH(h, (p->stages & FOL_STAGE_FIT) ? p->fit.every : 0);
+    return h;
+}
+
+/* ---- records ---- */
+
+static void init_record(fol_step_record *r, int step, size_t cells)
+{
+    memset(r, 0, sizeof *r);
+    r->step = step;
+    r->cells = cells;
+    for (int i = 0; i < 9; i++)
+        r->F[i] = NAN;
+    r->detF = NAN;
+    r->fit_cond = NAN;
+}
+
+static int push_record(fol_sim *s, const fol_step_record *r, fol_error *err)
+{
+    if (s->hist_len == s->hist_cap) {
+        size_t cap = s->hist_cap ? 2 * s->hist_cap : 64;
+        fol_step_record *h = realloc(s->hist, cap * sizeof *h);
+        if (!h)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu history records", cap);
+        s->hist = h;
+        s->hist_cap = cap;
+    }
+    s->hist[s->hist_len++] = *r;
+    return FOL_OK;
+}
+
+/* F of eqn 8 after step `step`, when the fit stage is on and this is a fit step. */
+static int maybe_fit(fol_sim *s, fol_step_record *r, fol_error *err)
+{
+    if (!(s->p.stages & FOL_STAGE_FIT) || s->p.fit.every <= 0 || r->step % s->p.fit.every != 0)
+        return FOL_OK;
+    double F[9], cond;
+    int rc = fol_fit_clone(&s->c, F, &cond, err);
+    if (rc)
+        return fol_error_prefix(err, "fit after step %d: ", r->step);
+    memcpy(r->F, F, sizeof F);
+    r->detF = fol_det3(F);
+    r->fit_cond = cond;
+    return FOL_OK;
+}
+
+static int check_params(const fol_params *p, int kappa_index, int clone_index, fol_error *err)
+{
+    int rc = fol_growth_check(&p->cells, p->mech.r0, err);
+    if (rc)
+        return rc;
+    if (kappa_index < 0 || kappa_index >= p->cells.n_kappa)
+        return fol_error_set(err, FOL_EINPUT, "kappa index %d outside [0, %d)", kappa_index, p->cells.n_kappa);
+    if (clone_index < 0)
+        return fol_error_set(err, FOL_EINPUT, "clone index %d must be >= 0", clone_index);
+    if ((p->stages & FOL_STAGE_FIT) && p->fit.every < 1)
+        return fol_error_set(err, FOL_EINPUT, "fit.every must be >= 1, got %d", p->fit.every);
+    return FOL_OK;
+}
+
+static int sim_alloc(fol_sim **out, const fol_params *p, int kappa_index, int clone_index,
+                     fol_error *err)
+{
+    fol_sim *s = calloc(1, sizeof *s);
+    if (!s)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for a simulation");
+    s->p = *p;
+    s->kappa_index = kappa_index;
+    s->clone_index = clone_index;
+    s->kappa = p->cells.kappa[kappa_index];
+    int rc = fol_clone_init(&s->c, 0, err);
+    if (!rc)
+        rc = fol_relaxer_create(&s->rx, err);
+    if (rc) {
+        fol_sim_destroy(s);
+        return rc;
+    }
+    *out = s;
+    return FOL_OK;
+}
+
+int fol_sim_create(fol_sim **out, const fol_params *p, int kappa_index, int clone_index,
+                   fol_error *err)
+{
+    *out = NULL;
+    int rc = check_params(p, kappa_index, clone_index, err);
+    if (rc)
+        return rc;
+    fol_sim *s;
+    rc = sim_alloc(&s, p, kappa_index, clone_index, err);
+    if (rc)
+        return rc;
+    rc = fol_growth_streams_init(&s->st, p->seed, kappa_index, clone_index, err);
+    if (!rc)
+        rc = fol_growth_initial_clone(&s->c, &p->cells, p->mech.r0, &s->st, err);
+    fol_step_record r0;
+    init_record(&r0, 0, s->c.n);
+    if (!rc) {
+        rc = fol_relax(s->rx, &s->c, &p->mech, &p->relax, &r0.relax_growth, err);
+        if (rc)
+            fol_error_prefix(err, "initial relaxation: ");
+    }
+    /* Markers refer to the relaxed initial clone. */
+    if (!rc)
+        rc = fol_clone_set_marker_reference(&s->c, err);
+    if (!rc) {
+        r0.relax_division.residual = r0.relax_growth.residual;
+        s->n_initial = s->c.n;
+        rc = maybe_fit(s, &r0, err);
+    }
+    if (!rc)
+        rc = push_record(s, &r0, err);
+    if (rc) {
+        fol_sim_destroy(s);
+        return rc;
+    }
+    *out = s;
+    return FOL_OK;
+}
+
+void fol_sim_destroy(fol_sim *s)
+{
+    if (!s)
+        return;
+    fol_clone_free(&s->c);
+    fol_relaxer_destroy(s->rx);
+    free(s->hist);
+    free(s);
+}
+
+int fol_sim_step(fol_sim *s, fol_step_record *rec, fol_error *err)
+{
+    int step = s->step + 1;
+    size_t before = s->c.n;
+    fol_step_record r;
+    init_record(&r, step, before);
+    /* Growth substep (eqn 3), then relaxation. */
+    fol_growth_grow(&s->c);
+    int rc = fol_relax(s->rx, &s->c, &s->p.mech, &s->p.relax, &r.relax_growth, err);
+    if (rc)
+        return fol_error_prefix(err, "step %d, relaxation after growth: ", step);
+    /* Division substep (eqn 5), then relaxation unless nothing divided. */
+    rc = fol_growth_divide(&s->c, &s->p.cells, s->kappa, step, &s->st, &r.divisions, err);
+    if (rc)
+        return fol_error_prefix(err, "step %d, division: ", step);
+    if (r.divisions > 0) {
+        rc = fol_relax(s->rx, &s->c, &s->p.mech, &s->p.relax, &r.relax_division, err);
+        if (rc)
+            return fol_error_prefix(err, "step %d, relaxation after division: ", step);
+    } else {
+        r.relax_division.residual = r.relax_growth.residual; /* same state, 0 iterations */
+    }
+    r.cells = s->c.n;
+    r.dcn = fol_dcn(before, s->c.n); /* eqn 4 */
+    rc = maybe_fit(s, &r, err);
+    if (rc)
+        return rc;
+    rc = push_record(s, &r, err);
+    if (rc)
+        return rc;
+    s->step = step;
+    if (rec)
+        *rec = r;
+    return FOL_OK;
+}
+
+int fol_sim_finished(const fol_sim *s)
+{
+    const fol_cells_params *c = &s->p.cells;
+    if (s->step >= c->max_steps)
+        return 1;
+    if (c->stop_cells > 0 && s->c.n >= (size_t)c->stop_cells)
+        return 1;
+    if (c->stop_factor > 0.0 && (double)s->c.n >= c->stop_factor * (double)s->n_initial)
+        return 1;
+    return 0;
+}
+
+const fol_clone *fol_sim_clone(const fol_sim *s) { return &s->c; }
+double fol_sim_kappa(const fol_sim *s) { return s->kappa; }
+size_t fol_sim_history_len(const fol_sim *s) { return s->hist_len; }
+const fol_step_record *fol_sim_history(const fol_sim *s) { return s->hist; }
+
+/* ---- checkpoint ---- */
+
+typedef struct wbuf {
+    unsigned char *p;
+    size_t len, cap;
+    int oom;
+} wbuf;
+
+static void put(wbuf *b, const void *data, size_t n)
+{
+    if (b->oom)
+        return;
+    if (b->len + n > b->cap) {
+        size_t cap = b->cap ? b->cap : 4096;
+        while (cap < b->len + n)
+            cap *= 2;
+        unsigned char *q = realloc(b->p, cap);
+        if (!q) {
+            b->oom = 1;
+            return;
+        }
+        b->p = q;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->len, data, n);
+    b->len += n;
+}
+#define PUT(b, v) do { __typeof__(v) v_ = (v); put(b, &v_, sizeof v_); } while (0)
+
+static void put_stats(wbuf *b, const fol_relax_stats *st)
+{
+    PUT(b, (int32_t)st->iterations);
+    PUT(b, st->residual);
+    PUT(b, (int32_t)st->capped);
+    PUT(b, (int32_t)st->rebuilds);
+}
+
+int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
+{
+    *buf = NULL;
+    *len = 0;
+    wbuf b = {0};
+    put(&b, SIM_MAGIC, 8);
+    PUT(&b, (uint32_t)SIM_VERSION);
+    PUT(&b, (uint32_t)SIM_ENDIAN);
+    PUT(&b, params_hash(&s->p));
+    PUT(&b, (uint64_t)0); /* payload bytes, patched below */
+    size_t start = b.len;
+    PUT(&b, (int32_t)s->kappa_index);
+    PUT(&b, (int32_t)s->clone_index);
+    PUT(&b, s->kappa);
+    PUT(&b, (int32_t)s->step);
+    PUT(&b, (uint64_t)s->n_initial);
+    const fol_rng *rs[4] = {&s->st.sizes, &s->st.rates, &s->st.directions, &s->st.markers};
+    for (int i = 0; i < 4; i++) {
+        uint64_t w[FOL_RNG_STATE_WORDS];
+        fol_rng_save(rs[i], w);
+        put(&b, w, sizeof w);
+    }
+    const fol_clone *c = &s->c;
+    size_t n = c->n;
+    PUT(&b, (uint64_t)n);
+    PUT(&b, (int64_t)c->next_id);
+    PUT(&b, (uint64_t)c->n_markers);
+    put(&b, c->pos, 3 * n * sizeof(double));
+    put(&b, c->g, n * sizeof(double));
+    put(&b, c->rate, n * sizeof(double));
+    put(&b, c->radius, n * sizeof(double));
+    put(&b, c->label, n * sizeof(int32_t));
+    put(&b, c->marker, n * sizeof(int32_t));
+    put(&b, c->id, n * sizeof(int64_t));
+    put(&b, c->parent, n * sizeof(int64_t));
+    put(&b, c->birth, n * sizeof(int32_t));
+    put(&b, c->marker_ref, 3 * c->n_markers * sizeof(double));
+    PUT(&b, (uint64_t)s->hist_len);
+    for (size_t k = 0; k < s->hist_len; k++) {
+        const fol_step_record *r = &s->hist[k];
+        PUT(&b, (int32_t)r->step);
+        PUT(&b, (uint64_t)r->cells);
+        PUT(&b, (int32_t)r->divisions);
+        PUT(&b, r->dcn);
+        put_stats(&b, &r->relax_growth);
+        put_stats(&b, &r->relax_division);
+        put(&b, r->F, sizeof r->F);
+        PUT(&b, r->detF);
+        PUT(&b, r->fit_cond);
+    }
+    if (b.oom) {
+        free(b.p);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory serialising a clone of %zu cells", n);
+    }
+    uint64_t payload = b.len - start;
+    memcpy(b.p + HEADER_BYTES - 8, &payload, 8);
+    uint64_t sum = fnv1a(FNV_INIT, b.p, b.len);
+    PUT(&b, sum);
+    if (b.oom) {
+        free(b.p);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory serialising a clone of %zu cells", n);
+    }
+    *buf = b.p;
+    *len = b.len;
+    return FOL_OK;
+}
+
+typedef struct rbuf {
+    const unsigned char *p;
+    size_t len, pos;
+    int bad;
+} rbuf;
+
+static void get(rbuf *b, void *out, size_t n)
+{
+    if (b->bad || n > b->len - b->pos) {
+        b->bad = 1;
+        memset(out, 0, n);
+        return;
+    }
+    memcpy(out, b->p + b->pos, n);
+    b->pos += n;
+}
+
+static int32_t get_i32(rbuf *b) { int32_t v; get(b, &v, sizeof v); return v; }
+static uint64_t get_u64(rbuf *b) { uint64_t v; get(b, &v, sizeof v); return v; }
+static int64_t get_i64(rbuf *b) { int64_t v; get(b, &v, sizeof v); return v; }
+static double get_f64(rbuf *b) { double v; get(b, &v, sizeof v); return v; }
+
+static void get_stats(rbuf *b, fol_relax_stats *st)
+{
+    st->iterations = get_i32(b);
+    st->residual = get_f64(b);
+    st->capped = get_i32(b);
+    st->rebuilds = get_i32(b);
+}
+
+#define CK "checkpoint refused: "
+
+/* Parse the payload into s (allocated, streams and clone empty). */
+static int parse_payload(fol_sim *s, rbuf *b, fol_error *err)
+{
+    int ki = get_i32(b), ci = get_i32(b);
+    double kappa = get_f64(b);
+    int step = get_i32(b);
+    uint64_t n_initial = get_u64(b);
+    if (b->bad)
+        return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the run indices");
+    if (ki != s->kappa_index || ci != s->clone_index)
+        return fol_error_set(err, FOL_EINPUT, CK "internal indices (%d, %d) differ from the header", ki, ci);
+    if (memcmp(&kappa, &s->kappa, sizeof kappa) != 0)
+        return fol_error_set(err, FOL_EINPUT, CK "kappa %g differs from the parameters' %g", kappa, s->kappa);
+    if (step < 0)
+        return fol_error_set(err, FOL_EINPUT, CK "negative step count %d", step);
+    s->step = step;
+    s->n_initial = (size_t)n_initial;
+    fol_rng *rs[4] = {&s->st.sizes, &s->st.rates, &s->st.directions, &s->st.markers};
+    for (int i = 0; i < 4; i++) {
+        uint64_t w[FOL_RNG_STATE_WORDS];
+        get(b, w, sizeof w);
+        if (b->bad)
+            return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the random streams");
+        int rc = fol_rng_load(rs[i], w, err);
+        if (rc)
+            return fol_error_prefix(err, CK "stream %d: ", i);
+    }
+    uint64_t n = get_u64(b);
+    int64_t next_id = get_i64(b);
+    uint64_t nm = get_u64(b);
+    size_t per_cell = 6 * sizeof(double) + 3 * sizeof(int32_t) + 2 * sizeof(int64_t);
+    if (b->bad || n > (b->len - b->pos) / per_cell || nm > n || n_initial == 0 || n == 0)
+        return fol_error_set(err, FOL_EINPUT, CK "inconsistent clone size (%llu cells, %llu markers)",
+                             (unsigned long long)n, (unsigned long long)nm);
+    fol_clone *c = &s->c;
+    int rc = fol_clone_reserve(c, (size_t)n, err);
+    if (rc)
+        return rc;
+    c->n = (size_t)n;
+    c->next_id = next_id;
+    get(b, c->pos, 3 * n * sizeof(double));
+    get(b, c->g, n * sizeof(double));
+    get(b, c->rate, n * sizeof(double));
+    get(b, c->radius, n * sizeof(double));
+    get(b, c->label, n * sizeof(int32_t));
+    get(b, c->marker, n * sizeof(int32_t));
+    get(b, c->id, n * sizeof(int64_t));
+    get(b, c->parent, n * sizeof(int64_t));
+    get(b, c->birth, n * sizeof(int32_t));
+    if (b->bad)
+        return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the cell arrays");
+    c->marker_ref = malloc(3 * (nm ? nm : 1) * sizeof(double));
+    if (!c->marker_ref)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for %llu markers", (unsigned long long)nm);
+    c->n_markers = (size_t)nm;
+    get(b, c->marker_ref, 3 * nm * sizeof(double));
+    for (size_t i = 0; i < c->n; i++)
+        if (c->marker[i] < -1 || c->marker[i] >= (int64_t)nm || c->id[i] < 0 || c->id[i] >= next_id)
+            return fol_error_set(err, FOL_EINPUT, CK "cell %zu has marker %d or id %lld out of range",
+                                 i, c->marker[i], (long long)c->id[i]);
+    uint64_t hl = get_u64(b);
+    if (b->bad || hl == 0 || hl > (b->len - b->pos) / 64)
+        return fol_error_set(err, FOL_EINPUT, CK "inconsistent history length %llu", (unsigned long long)hl);
+    s->hist = malloc((size_t)hl * sizeof *s->hist);
+    if (!s->hist)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for %llu history records", (unsigned long long)hl);
+    s->hist_cap = (size_t)hl;
+    for (size_t k = 0; k < hl; k++) {
+        fol_step_record *r = &s->hist[k];
+        memset(r, 0, sizeof *r);
+        r->step = get_i32(b);
+        r->cells = (size_t)get_u64(b);
+        r->divisions = get_i32(b);
+        r->dcn = get_f64(b);
+        get_stats(b, &r->relax_growth);
+        get_stats(b, &r->relax_division);
+        get(b, r->F, sizeof r->F);
+        r->detF = get_f64(b);
+        r->fit_cond = get_f64(b);
+    }
+    s->hist_len = (size_t)hl;
+    if (b->bad)
+        return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the history");
+    if (s->hist[hl - 1].step != step || s->hist[hl - 1].cells != c->n)
+        return fol_error_set(err, FOL_EINPUT, CK "history ends at step %d with %zu cells, state is step %d with %zu",
+                             s->hist[hl - 1].step, s->hist[hl - 1].cells, step, c->n);
+    if (b->pos != b->len)
+        return fol_error_set(err, FOL_EINPUT, CK "%zu unexpected bytes after the history", b->len - b->pos);
+    return FOL_OK;
+}
+
+int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, size_t len,
+                        fol_error *err)
+{
+    *out = NULL;
+    const unsigned char *q = buf;
+    if (len < HEADER_BYTES + 8)
+        return fol_error_set(err, FOL_EINPUT, CK "%zu bytes is too short for a folia checkpoint", len);
+    if (memcmp(q, SIM_MAGIC, 8) != 0)
+        return fol_error_set(err, FOL_EINPUT, CK "not a folia simulation checkpoint (bad magic)");
+    uint32_t version, endian;
+    uint64_t hash, payload;
+    memcpy(&version, q + 8, 4);
+    memcpy(&endian, q + 12, 4);
+    memcpy(&hash, q + 16, 8);
+    memcpy(&payload, q + 24, 8);
+    if (endian != SIM_ENDIAN)
+        return fol_error_set(err, FOL_EINPUT, CK "written on a machine of other byte order");
+    if (version != SIM_VERSION)
+        return fol_error_set(err, FOL_EINPUT, CK "format version %u, this build reads version %u",
+                             version, SIM_VERSION);
+    if (payload != len - HEADER_BYTES - 8)
+        return fol_error_set(err, FOL_EINPUT, CK "truncated or padded: %zu bytes, header says %llu",
+                             len, (unsigned long long)(payload + HEADER_BYTES + 8));
+    uint64_t sum;
+    memcpy(&sum, q + len - 8, 8);
+    if (fnv1a(FNV_INIT, q, len - 8) != sum)
+        return fol_error_set(err, FOL_EINPUT, CK "checksum mismatch: the data are corrupted");
+    uint64_t want = params_hash(p);
+    if (hash != want)
+        return fol_error_set(err, FOL_EINPUT,
+                             CK "written with other parameters (hash %016llx, these parameters %016llx)",
+                             (unsigned long long)hash, (unsigned long long)want);
+    /* indices come first in the payload */
+    int32_t ki, ci;
+    memcpy(&ki, q + HEADER_BYTES, 4);
+    memcpy(&ci, q + HEADER_BYTES + 4, 4);
+    int rc = check_params(p, ki, ci, err);
+    if (rc)
+        return fol_error_prefix(err, CK);
+    fol_sim *s;
+    rc = sim_alloc(&s, p, ki, ci, err);
+    if (rc)
+        return rc;
+    rbuf b = {q + HEADER_BYTES, (size_t)payload, 0, 0};
+    rc = parse_payload(s, &b, err);
+    if (rc) {
+        fol_sim_destroy(s);
+        return rc;
+    }
+    *out = s;
+    return FOL_OK;
+}

@@ -4,9 +4,19 @@ criterion = dependency('criterion')
 # Each helper/issue appends its suite here.
 test_suites = [
   'error',
+  'grid',
+  'peri',
+  'relax',
   'clone',
   'linalg_kernels',
+  'linalg',
+  'fit',
+  'ensemble',
   'scene',
+  'run',
+  'cli',
+  'stability',
+  'rng', 'growth', 'sim',
 ]
 
 test_env = environment()

@@ -104,7 +104,7 @@ Test(scene, malformed_nonfinite_range)
     EXPECT("[scene]\nstages=cells\n[mechanics]\nE = inf\n", "not finite");
     EXPECT("[scene]\nstages=cells\n[mechanics]\nnu = 0.5\n", "t.ini:4", "nu", "'0.5'", "out of range", "[-0.99, 0.499]");
     EXPECT("[scene]\nstages=cells\n[cells]\nclones = 2.5\n", "clones", "not an integer");
-    EXPECT("[scene]\nstages=cells\n[cells]\nsampler = gauss\n", "sampler", "unknown choice", "wood|inverse");
+    EXPECT("[scene]\nstages=cells\n[cells]\nsampler = gauss\n", "sampler", "unknown choice", "wood, inverse");
     EXPECT("[scene]\nstages=cells\n[output]\nseries = maybe\n", "not a boolean");
     EXPECT("[scene]\nstages=cells\n[cells]\nkappa = 1, nan\n", "element 2", "not finite");
     EXPECT("[scene]\nstages=cells\n[cells]\nkappa = -1\n", "element 1", "out of range");
@@ -119,6 +119,7 @@ Test(scene, list_lengths_and_required)
     EXPECT("[scene]\nstages=cells\n[cells]\nmu = 0, 0, 0\n", "zero vector");
     EXPECT("[scene]\nstages=cells\n[cells]\nmu = 1,,0\n", "empty list element");
     EXPECT("[cells]\nkappa = 1\n", "missing required key 'stages' in [scene]");
+    EXPECT("[scene]\nstages = cells, cells\n", "a stage is named twice");
     EXPECT("[scene]\nstages = stability\n[stability]\npath = eta\n", "missing required key 'eta'", "path = eta");
     EXPECT("[scene]\nstages = stability\n[stability]\npath = ratio\n", "missing required key 'eps_ratio'");
     EXPECT("[scene]\nstages = fit\n", "fit stage needs the cells stage");
@@ -180,4 +181,32 @@ Test(scene, readme_reference_matches_table)
     fclose(m);
     cr_assert(strstr(readme, table), "README.md's scene reference is out of date: regenerate it with `folia help scene`");
     free(table);
+}
+
+Test(scene, accuracy_presets_fill_unset_knobs_only)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    cr_assert_eq(parse("[scene]\nstages=cells\naccuracy = draft\n[stability]\ngrid = 12\n", &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.relax.tol, 1e-3);
+    cr_assert_eq(sc.p.stab.grid, 12, "an explicit knob wins over the preset");
+    fol_scene_free(&sc);
+    const char *ov[] = {"scene.accuracy=reference"};
+    cr_assert_eq(fol_scene_parse(&sc, "[scene]\nstages=cells\n", "t.ini", ov, 1, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.relax.tol, 1e-7);
+    cr_assert_eq(sc.p.stab.grid, 16);
+    fol_scene_free(&sc);
+    /* the paper preset is the table's defaults */
+    fol_params d;
+    fol_params_defaults(&d);
+    for (size_t k = 0; k < fol_scene_preset_count(); k++) {
+        const char *sec, *key, *v[3];
+        cr_assert_eq(fol_scene_preset(k, &sec, &key, v), 0);
+        char text[256];
+        snprintf(text, sizeof text, "[scene]\nstages=cells\n[%s]\n%s = %s\n", sec, key, v[1]);
+        cr_assert_eq(parse(text, &sc, &err), FOL_OK, "%s", err.msg);
+        cr_assert_eq(memcmp(&sc.p.relax, &d.relax, sizeof d.relax), 0, "%s.%s paper value differs from its default", sec, key);
+        cr_assert_eq(memcmp(&sc.p.stab, &d.stab, sizeof d.stab), 0, "%s.%s paper value differs from its default", sec, key);
+        fol_scene_free(&sc);
+    }
 }

@@ -88,5 +88,58 @@ static inline int fol_solve3(const double a[9], const double b[3], double x[3])
 }
 
 /* --- LAPACKE/BLAS wrappers (src/linalg.c) ------------------------------------------ */
+/* Dense matrices are row-major (like the kernels above): element (i, j) of a matrix with
+ * leading dimension ld is a[i * ld + j], ld >= number of columns.  Sizes are int because
+ * LAPACK's are.  Every wrapper returns FOL_OK or a status with a message in err:
+ * FOL_EINPUT for bad sizes, FOL_ENOMEM when LAPACKE cannot allocate its workspace,
+ * FOL_ENUMERIC for singular or non-convergent problems.  LAPACK runs single-threaded
+ * inside the wrappers (small problems: threads cost more than they give, and results stay
+ * independent of the thread count); parallelise over problems instead (batches, clones). */
+
+/* Dense least squares min ||A X - B||_2 by SVD (LAPACKE_dgelsd).  A is m x n (destroyed),
+ * B is max(m, n) x nrhs with ldb >= nrhs; on return its first n rows hold X.  Singular
+ * values below rcond * s_max count as zero (rcond < 0: machine precision).  s (may be
+ * NULL) receives the min(m, n) singular values of A in decreasing order, *rank (may be
+ * NULL) the effective rank, *cond (may be NULL) the 2-norm condition s_max / s_min
+ * (INFINITY when s_min == 0).  Rank deficiency is not an error here: the caller judges
+ * *cond; X is then the minimum-norm solution. */
+int fol_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double rcond,
+              double *s, int *rank, double *cond, fol_error *err);
+
+/* fol_lstsq for column-major A (lda >= m) and B (ldb >= max(m, n)): LAPACK's own layout,
+ * so no transposed copy is made (5x faster for tall m x 3 systems, where LAPACKE's
+ * row-major transposition costs more than the solve). */
+int fol_lstsq_colmajor(int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
+                       double rcond, double *s, int *rank, double *cond, fol_error *err);
+
+/* Solve A X = B for square A (n x n, destroyed: holds its LU factors) and B n x nrhs
+ * (overwritten by X) with LAPACKE_dgesv; *rcond (may be NULL) receives LAPACKE_dgecon's
+ * estimate of the reciprocal 1-norm condition number.  Exactly singular A, or
+ * rcond < DBL_EPSILON (X would carry no correct digit), is FOL_ENUMERIC. */
+int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *rcond,
+              fol_error *err);
+
+/* 2-norm condition number s_max / s_min of an m x n matrix by SVD (LAPACKE_dgesvd, A is
+ * not modified); INFINITY when s_min == 0.  s (may be NULL) receives the min(m, n)
+ * singular values in decreasing order. */
+int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, fol_error *err);
+
+/* Determinant of a square matrix by LU (LAPACKE_dgetrf); A is not modified.  A singular
+ * matrix gives *det = 0 and FOL_OK. */
+int fol_det(int n, const double *a, int lda, double *det, fol_error *err);
+
+/* Complex determinant by LU (LAPACKE_zgetrf), for the stability stage's det Q = 0 search.
+ * To survive entries of very different magnitude it returns det = mant * 2^exp2 with
+ * 1 <= |mant| < 2 (mant = 0 and exp2 = 0 for a singular matrix). */
+int fol_zdet(int n, const double _Complex *a, int lda, double _Complex *mant, int *exp2,
+             fol_error *err);
+
+/* Batch of independent 3x3 solves a_i x_i = b_i (a: 9 count doubles, b and x: 3 count),
+ * spread over OpenMP threads when called outside a parallel region (each item is
+ * computed alone, so results do not depend on the thread count).  status (may be NULL)
+ * receives 0 or -1 (singular, x_i set to NaN) per item; returns the number of singular
+ * items. */
+size_t fol_solve3_batch(size_t count, const double *a, const double *b, double *x, int *status);
+
 
 #endif

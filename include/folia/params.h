@@ -46,6 +46,7 @@ typedef struct fol_cells_params {
     long stop_cells;              /* stop at this many cells (0: off) */
     double stop_factor;           /* stop at this multiple of the initial count (0: off) */
     int max_steps;                /* step cap */
+    int equal_initial;            /* 1: initial cells all start at g = 0, not eqn 1 (synchrony tests; 0 = paper) */
 } fol_cells_params;
 
 /* Fit of the growth deformation gradient (section 2.2). */
@@ -75,10 +76,19 @@ typedef struct fol_output_params {
     double checkpoint_min;  /* checkpoint interval [min] (0: never) */
 } fol_output_params;
 
-enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4 };
+/* Division-plane statistics of the vMF distribution (Fig 4), for each cells.kappa. */
+typedef struct fol_planes_params {
+    long samples;     /* directions drawn per kappa */
+    int bins;         /* histogram bins over [0, 90] degrees */
+} fol_planes_params;
+
+enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4, FOL_STAGE_PLANES = 8 };
+
+enum fol_accuracy { FOL_ACCURACY_DRAFT = 0, FOL_ACCURACY_PAPER = 1, FOL_ACCURACY_REFERENCE = 2 };
 
 typedef struct fol_params {
     char name[128];      /* scene name */
+    int accuracy;        /* enum fol_accuracy: the preset of the accuracy knobs */
     int stages;          /* bitwise OR of enum fol_stage */
     uint64_t seed;
     fol_mech_params mech;
@@ -86,6 +96,7 @@ typedef struct fol_params {
     fol_cells_params cells;
     fol_fit_params fit;
     fol_stab_params stab;
+    fol_planes_params planes;
     fol_output_params out;
 } fol_params;
 

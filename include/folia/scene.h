@@ -56,6 +56,10 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
 /* The whole resolved scene (every parameter, defaults included) as INI text. */
 char *fol_scene_resolved_text(const fol_scene *sc);
 
+/* Accuracy presets: knob i's values under draft, paper and reference. */
+size_t fol_scene_preset_count(void);
+int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3]);
+
 /* The scene reference as a Markdown table (what the README embeds). */
 void fol_scene_write_reference(FILE *f);
 

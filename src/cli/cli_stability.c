@@ -1,1 +1,153 @@
-/* cli_stability: not yet written */
+/* folia stability: wrinkling onset of a film on a substrate (appendix A.2, Fig 8). */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_errno.h>
+
+#include "cli.h"
+#include "folia/stability.h"
+
+static const char *stab_usage =
+    "usage: folia stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
+    "                       [--root-tol T] [--min-tol T] [--grid N]\n"
+    "\n"
+    "Onset of wrinkling of an incompressible neo-Hookean film (shear modulus mu_f,\n"
+    "thickness h) on a neo-Hookean half-space (mu_s), both compressed by the stretches\n"
+    "lambda (X1) and eta (X2): the least compression at which some wave vector\n"
+    "(k, rho) becomes unstable, minimised over all wave vectors.\n"
+    "\n"
+    "  --mu-ratio R    mu_f / mu_s, in [1, 1e8]\n"
+    "  --eta E         hold eta = E in (0, 1] and lower lambda from 1 (Fig 8 procedure)\n"
+    "  --eps-ratio C   proportional path eps_yy = C eps_xx, C >= 0 (eps = 1 - stretch)\n"
+    "  --root-tol T    relative tolerance of the onset strain (default 1e-10)\n"
+    "  --min-tol T     tolerance of the wave-vector minimisation, in log|k|h (default 1e-5)\n"
+    "  --grid N        coarse grid per wave-vector axis (default 8)\n"
+    "  --json          one JSON object: eps_xx, eps_yy, lambda, eta, kh, rho_h, mode, tie\n"
+    "\n"
+    "kh and rho_h are reference wave numbers times h; mode is uniaxial-x1 (rho = 0),\n"
+    "uniaxial-x2 (k = 0), checkerboard (k = rho) or oblique; tie = true when the\n"
+    "modes tie within the tolerance (equi-biaxial onset).\n";
+
+static int parse_double(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno || end == s || *end)
+        return -1;
+    *out = v;
+    return 0;
+}
+
+__attribute__((format(printf, 1, 2))) static int bad(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("folia stability: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputs("\n(see folia stability --help)\n", stderr);
+    return 2;
+}
+
+int fol_cli_stability(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"mu-ratio", required_argument, NULL, 'm'},
+        {"eta", required_argument, NULL, 'e'},
+        {"eps-ratio", required_argument, NULL, 'c'},
+        {"root-tol", required_argument, NULL, 'r'},
+        {"min-tol", required_argument, NULL, 't'},
+        {"grid", required_argument, NULL, 'g'},
+        {"json", no_argument, NULL, 'j'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+    fol_stab_params p;
+    fol_stab_defaults(&p);
+    int have_mu = 0, have_eta = 0, have_c = 0, json = 0;
+    double v;
+    optind = 1;
+    opterr = 0;
+    for (;;) {
+        int o = getopt_long(argc, argv, "", opts, NULL);
+        if (o == -1)
+            break;
+        switch (o) {
+        case 'm':
+            if (parse_double(optarg, &p.mu_ratio))
+                return bad("--mu-ratio: '%s' is not a number", optarg);
+            have_mu = 1;
+            break;
+        case 'e':
+            if (parse_double(optarg, &p.eta))
+                return bad("--eta: '%s' is not a number", optarg);
+            have_eta = 1;
+            break;
+        case 'c':
+            if (parse_double(optarg, &p.eps_ratio))
+                return bad("--eps-ratio: '%s' is not a number", optarg);
+            have_c = 1;
+            break;
+        case 'r':
+            if (parse_double(optarg, &p.root_tol))
+                return bad("--root-tol: '%s' is not a number", optarg);
+            break;
+        case 't':
+            if (parse_double(optarg, &p.min_tol))
+                return bad("--min-tol: '%s' is not a number", optarg);
+            break;
+        case 'g':
+            if (parse_double(optarg, &v) || v != floor(v) || fabs(v) > 1e9)
+                return bad("--grid: '%s' is not an integer", optarg);
+            p.grid = (int)v;
+            break;
+        case 'j':
+            json = 1;
+            break;
+        case 'h':
+            fputs(stab_usage, stdout);
+            return 0;
+        default:
+            return bad("option '%s' is unknown or needs a value", argv[optind - 1]);
+        }
+    }
+    if (optind < argc)
+        return bad("unexpected argument '%s'", argv[optind]);
+    if (!have_mu)
+        return bad("--mu-ratio is required");
+    if (have_eta == have_c)
+        return bad("give exactly one of --eta and --eps-ratio");
+    p.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
+    double value = have_eta ? p.eta : p.eps_ratio;
+
+    /* the library never hands GSL a bad argument; this keeps any surprise from aborting */
+    gsl_set_error_handler_off();
+    fol_error err;
+    fol_error_clear(&err);
+    fol_onset o;
+    int rc = fol_stability_onset(&p, p.path, value, &o, &err);
+    if (rc) {
+        fprintf(stderr, "folia %s\n", err.msg);   /* the message starts "stability: " */
+        return fol_cli_exit_status(rc);
+    }
+    if (json) {
+        printf("{\"eps_xx\": %.17g, \"eps_yy\": %.17g, \"lambda\": %.17g, \"eta\": %.17g, "
+               "\"kh\": %.17g, \"rho_h\": %.17g, \"mode\": \"%s\", \"tie\": %s, "
+               "\"mu_ratio\": %.17g, \"path\": \"%s\", \"path_value\": %.17g, \"evals\": %ld}\n",
+               o.eps_xx, o.eps_yy, o.lambda, o.eta, o.kh, o.rho_h, fol_mode_name(o.mode),
+               o.tie ? "true" : "false", p.mu_ratio, have_eta ? "eta" : "ratio", value, o.evals);
+    } else {
+        printf("onset for mu_f/mu_s = %g (%s = %g):\n", p.mu_ratio, have_eta ? "eta" : "eps_ratio", value);
+        printf("  eps_xx = %.10g  eps_yy = %.10g\n", o.eps_xx, o.eps_yy);
+        printf("  lambda = %.10g  eta = %.10g\n", o.lambda, o.eta);
+        printf("  kh = %.8g  rho_h = %.8g\n", o.kh, o.rho_h);
+        printf("  mode = %s%s\n", fol_mode_name(o.mode),
+               o.tie ? " (tie: uniaxial and checkerboard modes are equally critical)" : "");
+    }
+    return 0;
+}

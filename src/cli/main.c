@@ -1,1 +1,72 @@
-int main(void) { return 0; }
+/* folia: the command. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "folia/error.h"
+#include "folia/scene.h"
+#include "folia_config.h"
+
+static const char *usage =
+    "usage: folia COMMAND [ARGS]\n"
+    "\n"
+    "commands:\n"
+    "  run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
+    "  run --resume OUT.h5 [SCENE]      continue a single-clone run from OUT.h5.ckpt\n"
+    "      run the stages a scene names (cells, fit, stability) into one HDF5 result\n"
+    "  info OUT.h5 [--json]             summarise a result file: scene, provenance, contents\n"
+    "  vmf --kappa K --samples N [--seed S] [--sampler wood|inverse] [--json]\n"
+    "      division-plane statistics of a von Mises-Fisher distribution (Fig 4)\n"
+    "  stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
+    "      wrinkling onset of a film on a substrate (Fig 8)\n"
+    "  plot OUT.h5 [-o DIR]             the paper's figures from a result file (PNG and SVG)\n"
+    "  help [COMMAND | scene]           this text, a command's help, or the scene reference\n"
+    "\n"
+    "options: --help, --version.  Exit status: 0 ok, 2 bad input, 1 failure.\n";
+
+int fol_cli_exit_status(int code)
+{
+    return code == FOL_OK ? 0 : code == FOL_EINPUT ? 2 : 1;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fputs(usage, stderr);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "--version") || !strcmp(cmd, "version")) {
+        printf("folia %s (git %s)\n", FOL_VERSION, FOL_GIT_REV);
+        return 0;
+    }
+    if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
+        fputs(usage, stdout);
+        return 0;
+    }
+    if (!strcmp(cmd, "help")) {
+        if (argc > 2 && !strcmp(argv[2], "scene")) {
+            fol_scene_write_reference(stdout);
+            return 0;
+        }
+        if (argc > 2) {
+            char *hargv[] = {argv[2], "--help", NULL};
+            if (!strcmp(argv[2], "run")) return fol_cli_run(2, hargv);
+            if (!strcmp(argv[2], "info")) return fol_cli_info(2, hargv);
+            if (!strcmp(argv[2], "vmf")) return fol_cli_vmf(2, hargv);
+            if (!strcmp(argv[2], "stability")) return fol_cli_stability(2, hargv);
+            if (!strcmp(argv[2], "plot")) return fol_cli_plot(2, hargv);
+            fprintf(stderr, "folia help: unknown command '%s'\n", argv[2]);
+            return 2;
+        }
+        fputs(usage, stdout);
+        return 0;
+    }
+    if (!strcmp(cmd, "run")) return fol_cli_run(argc - 1, argv + 1);
+    if (!strcmp(cmd, "info")) return fol_cli_info(argc - 1, argv + 1);
+    if (!strcmp(cmd, "vmf")) return fol_cli_vmf(argc - 1, argv + 1);
+    if (!strcmp(cmd, "stability")) return fol_cli_stability(argc - 1, argv + 1);
+    if (!strcmp(cmd, "plot")) return fol_cli_plot(argc - 1, argv + 1);
+    fprintf(stderr, "folia: unknown command '%s'\n\n%s", cmd, usage);
+    return 2;
+}

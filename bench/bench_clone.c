@@ -1,0 +1,100 @@
+/* bench_clone: grow one cell (paper defaults, kappa 2) to N cells with relaxation after
+ * every substep; report wall time, peak memory (getrusage) and relaxation iterations at
+ * each milestone 10^3, 10^4, 10^5 (up to --cells).  One JSON object per line.
+ * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] */
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+#include "folia/sim.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static long peak_kib(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return ru.ru_maxrss; /* KiB on Linux */
+}
+
+int main(int argc, char **argv)
+{
+    long target = 10000;
+    double kappa = 2.0, tol = 1e-4;
+    unsigned long long seed = 1;
+    int block = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--cells") && i + 1 < argc) target = atol(argv[++i]);
+        else if (!strcmp(argv[i], "--kappa") && i + 1 < argc) kappa = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--tol") && i + 1 < argc) tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
+        else {
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n]\n");
+            return 2;
+        }
+    }
+    fol_params p;
+    memset(&p, 0, sizeof p);
+    p.stages = FOL_STAGE_CELLS;
+    p.seed = seed;
+    p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
+    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
+    p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
+    p.cells.block_n = block > 0 ? block : 1;
+    p.cells.r_mean = 0.01;
+    p.cells.r_std = 0.005;
+    p.cells.r_min = 0.001;
+    p.cells.mu[0] = 1.0;
+    p.cells.sampler = FOL_VMF_WOOD;
+    p.cells.kappa[0] = kappa;
+    p.cells.n_kappa = 1;
+    p.cells.clones = 1;
+    p.cells.stop_cells = target;
+    p.cells.max_steps = 100000;
+    p.fit.every = 1;
+
+    fol_error err = {0};
+    fol_sim *s = NULL;
+    double t0 = now();
+    if (fol_sim_create(&s, &p, 0, 0, &err)) {
+        fprintf(stderr, "bench_clone: %s\n", err.msg);
+        return 1;
+    }
+    long iters = 0, capped = 0, rebuilds = 0;
+    long next = 1000;
+    while (next <= target / 10 && next < 1000)
+        next *= 10;
+    while (!fol_sim_finished(s)) {
+        fol_step_record r;
+        if (fol_sim_step(s, &r, &err)) {
+            fprintf(stderr, "bench_clone: %s\n", err.msg);
+            fol_sim_destroy(s);
+            return 1;
+        }
+        iters += r.relax_growth.iterations + r.relax_division.iterations;
+        capped += r.relax_growth.capped + r.relax_division.capped;
+        rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
+        size_t n = fol_sim_clone(s)->n;
+        if ((long)n >= next || fol_sim_finished(s)) {
+            printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"cells\": %zu, "
+                   "\"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
+                   "\"capped_relaxations\": %ld, \"rebuilds\": %ld}\n",
+                   omp_get_max_threads(), kappa, tol, n, r.step, now() - t0, peak_kib(), iters,
+                   capped, rebuilds);
+            fflush(stdout);
+            while (next <= (long)n)
+                next *= 10;
+        }
+    }
+    fol_sim_destroy(s);
+    return 0;
+}

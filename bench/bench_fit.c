@@ -1,0 +1,177 @@
+/* bench_fit: eqn 8 in O(m) against the literal O(m^2) pair sums, and the wall time of a
+ * Fig 6-like ensemble (3x3x3 block to doubling, kappa = 0, 1, 2, 4, 6, 16).
+ *
+ *   bench_fit [--fit] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]
+ *
+ * Without --fit/--ensemble both parts run.  One JSON object per line on stdout; no
+ * timing is asserted. */
+#include <math.h>
+#include <omp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "folia/ensemble.h"
+#include "folia/fit.h"
+
+static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static double urand(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return (double)(z >> 11) * 0x1.0p-53;
+}
+
+typedef int (*fit_fn)(const double *, const double *, size_t, double *, double *, fol_error *);
+
+/* Seconds per call: repeat until at least min_time has passed. */
+static double time_fit(fit_fn f, const double *ref, const double *cur, size_t m, double min_time,
+                       double F[9], int *reps_out)
+{
+    int reps = 0;
+    double t0 = now(), t;
+    do {
+        fol_error err = {0};
+        if (f(ref, cur, m, F, NULL, &err) != FOL_OK) {
+            fprintf(stderr, "bench_fit: %s\n", err.msg);
+            exit(1);
+        }
+        reps++;
+        t = now() - t0;
+    } while (t < min_time);
+    *reps_out = reps;
+    return t / reps;
+}
+
+static void bench_fit(size_t max_m, size_t max_pairs_m)
+{
+    uint64_t s = 1;
+    double *ref = malloc(3 * max_m * sizeof *ref), *cur = malloc(3 * max_m * sizeof *cur);
+    if (!ref || !cur)
+        exit(1);
+    for (size_t j = 0; j < 3 * max_m; j++) {
+        ref[j] = 1e-3 * urand(&s);
+        cur[j] = (j % 3 == 0 ? 1.4 : 1.1) * ref[j] + 1e-5 * (urand(&s) - 0.5);
+    }
+    for (size_t m = 100; m <= max_m; m *= 10) {
+        double Fa[9], Fb[9];
+        int ra, rb = 0;
+        double ta = time_fit(fol_fit_points, ref, cur, m, 0.2, Fa, &ra), tb = NAN;
+        if (m <= max_pairs_m)
+            tb = time_fit(fol_fit_points_pairs, ref, cur, m, 0.2, Fb, &rb);
+        double dmax = 0;
+        if (m <= max_pairs_m)
+            for (int i = 0; i < 9; i++)
+                dmax = fmax(dmax, fabs(Fa[i] - Fb[i]));
+        printf("{\"bench\":\"fit\",\"m\":%zu,\"threads\":%d,\"linear_s\":%.6e,\"linear_reps\":%d",
+               m, omp_get_max_threads(), ta, ra);
+        if (m <= max_pairs_m)
+            printf(",\"pairs_s\":%.6e,\"pairs_reps\":%d,\"ratio_pairs_over_linear\":%.1f,"
+                   "\"max_abs_diff\":%.3e",
+                   tb, rb, tb / ta, dmax);
+        printf(",\"Fxx\":%.6f}\n", Fa[0]);
+        fflush(stdout);
+    }
+    free(ref);
+    free(cur);
+}
+
+/* Paper defaults (Table 1) for cells + fit; the scene module holds the official ones. */
+static void fig6_params(fol_params *p, int clones)
+{
+    static const double kappas[] = {0, 1, 2, 4, 6, 16};
+    memset(p, 0, sizeof *p);
+    p->stages = FOL_STAGE_CELLS | FOL_STAGE_FIT;
+    p->seed = 1;
+    p->mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
+    p->relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN,
+                                  .skin = 0.3};
+    p->cells.initial = FOL_INIT_BLOCK;
+    p->cells.block_n = 3;
+    p->cells.r_mean = 0.01;
+    p->cells.r_std = 0.005;
+    p->cells.r_min = 0.001;
+    p->cells.mu[0] = 1.0;
+    p->cells.sampler = FOL_VMF_WOOD;
+    p->cells.n_kappa = 6;
+    for (int i = 0; i < 6; i++)
+        p->cells.kappa[i] = kappas[i];
+    p->cells.clones = clones;
+    p->cells.stop_factor = 2.0;
+    p->cells.max_steps = 100000;
+    p->fit.every = 1;
+}
+
+static int bench_ensemble(int clones)
+{
+    fol_params p;
+    fig6_params(&p, clones);
+    double total = 0;
+    for (int k = 0; k < p.cells.n_kappa; k++) {
+        fol_ensemble r;
+        fol_error err = {0};
+        double t0 = now();
+        if (fol_ensemble_run(&p, k, NULL, &r, &err) != FOL_OK) {
+            fprintf(stderr, "bench_fit: %s\n", err.msg);
+            return 1;
+        }
+        double t = now() - t0;
+        total += t;
+        const fol_ensemble_stats *s = &r.stats;
+        printf("{\"bench\":\"ensemble\",\"kappa\":%g,\"clones\":%d,\"threads\":%d,\"wall_s\":%.3f,"
+               "\"mean_steps\":%.1f,\"mean_cells\":%.1f,\"Fxx\":%.4f,\"Fyy\":%.4f,\"Fzz\":%.4f,"
+               "\"Fxx_sem\":%.4f,\"detF\":%.4f,\"aniso_xy\":%.3f,\"eps_ratio_xy\":%.3f}\n",
+               r.kappa, clones, omp_get_max_threads(), t, s->final_step_mean,
+               s->final_cells_mean, s->final_F_mean[0], s->final_F_mean[4], s->final_F_mean[8],
+               s->final_F_sem[0], s->final_detF_mean, s->aniso_ratio, s->strain_ratio);
+        fflush(stdout);
+        fol_ensemble_free(&r);
+    }
+    printf("{\"bench\":\"ensemble_total\",\"kappas\":%d,\"clones\":%d,\"threads\":%d,"
+           "\"wall_s\":%.3f,\"goal_s\":30}\n",
+           p.cells.n_kappa, clones, omp_get_max_threads(), total);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    int do_fit = 0, do_ens = 0, clones = 300;
+    size_t max_m = 100000, max_pairs_m = 10000;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--fit"))
+            do_fit = 1;
+        else if (!strcmp(argv[i], "--ensemble"))
+            do_ens = 1;
+        else if (!strcmp(argv[i], "--clones") && i + 1 < argc)
+            clones = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--max-m") && i + 1 < argc)
+            max_m = (size_t)atol(argv[++i]);
+        else if (!strcmp(argv[i], "--max-pairs-m") && i + 1 < argc)
+            max_pairs_m = (size_t)atol(argv[++i]);
+        else {
+            fprintf(stderr,
+                    "usage: %s [--fit] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]\n",
+                    argv[0]);
+            return 2;
+        }
+    }
+    if (!do_fit && !do_ens)
+        do_fit = do_ens = 1;
+    if (clones < 1 || max_m < 100)
+        return 2;
+    if (do_fit)
+        bench_fit(max_m, max_pairs_m);
+    if (do_ens && bench_ensemble(clones))
+        return 1;
+    return 0;
+}

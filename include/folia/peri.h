@@ -1,0 +1,99 @@
+/* folia: peridynamic cell-cell forces (paper appendix A.1, eqns 20-34, Table 1).
+ *
+ * Linear peridynamic solid (state based), one node per cell, horizons in the current
+ * configuration.  For node j and a neighbour k in the candidate list:
+ *   delta*_j = 2 (1+g_j) delta0 r0                 horizon radius       (eqn 20)
+ *   k in H_j  iff  |y_k - y_j| < delta*_j            (eqn 21; dual horizon eqn 22)
+ *   dV_j = (1+g_j)^3 (4/3) pi r_j^3                  cell volume          (eqn 24)
+ *   xi_jk = (1+g_j) r_j + (1+g_k) r_k                stretch-free length  (eqn 25)
+ *   e = |y_k - y_j| - xi, omega = [e/xi < s_max]     (eqns 26-28, 30)
+ *   m_j, theta_j, e^d, t_j                           (eqns 29, 31-33)
+ * and the force on cell j is dV_j times the force density of eqn 23:
+ *   F_j = dV_j sum_k dV_k u_jk ( [k in H_j] t_j<jk> + [j in H_k] t_k<kj> ),
+ * u_jk = (y_k - y_j)/|y_k - y_j|.  With fixed horizons and no breaking, F = -grad E for
+ * E = sum_j dV_j W_j, W_j = (K/2) theta_j^2 + (15 mu / (2 m_j)) sum_k omega e^d^2 dV_k.
+ * Coincident cells (distance exactly 0) use u_jk = +x if k > j and -x if k < j (by
+ * index), so a compressed coincident pair is pushed apart deterministically.
+ *
+ * The candidate list (fol_nlist, from the grid) must hold, for each j, every k with
+ * |y_k - y_j| < max(delta*_j, delta*_k); it may hold more (a Verlet skin).  Forces are
+ * gathered per node in list order, so results are bitwise independent of threads. */
+#ifndef FOLIA_PERI_H
+#define FOLIA_PERI_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "folia/clone.h"
+#include "folia/error.h"
+#include "folia/grid.h"
+#include "folia/params.h"
+
+/* Per-node data packed into one cache line for the gather loops. */
+typedef struct fol_peri_node {
+    double y[3];   /* current position [m] */
+    double a;      /* (1+g) r: this node's share of xi (eqn 25) [m] */
+    double hz;     /* horizon radius delta* (eqn 20) [m] */
+    double dv;     /* volume dV (eqn 24) [m^3] */
+    double alpha;  /* theta (3K - 5 mu) / m: t = omega (alpha xi + beta e) (eqn 33) */
+    double beta;   /* 15 mu / m */
+} fol_peri_node;
+
+typedef struct fol_peri {
+    size_t n, cap;
+    fol_peri_node *node;  /* n nodes, 64-byte aligned */
+    double *m;            /* weighted volume m_j (eqn 29) of the last evaluation */
+    double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
+    double *work;         /* n doubles of scratch */
+    double K, mu;         /* bulk and shear modulus [Pa] */
+    double s_max;         /* eqn 27 */
+    double hz_max;        /* largest horizon radius [m] */
+} fol_peri;
+
+void fol_peri_init(fol_peri *p);
+void fol_peri_free(fol_peri *p);
+size_t fol_peri_bytes(const fol_peri *p);
+
+/* Check mechanical parameters (E > 0, -1 < nu < 0.5, r0 > 0, delta0 > 0, s_max > 0). */
+int fol_peri_check_params(const fol_mech_params *mp, fol_error *err);
+
+/* Per-cell constants from the clone's g and radius (eqns 20, 24, 25) and positions.
+ * Call after every change of g, radius or cell count or order. */
+int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, fol_error *err);
+
+/* Bond flags, one byte per candidate-list entry (row j, neighbour k): bit 0 set when
+ * k is in H_j, bit 1 when j is in H_k.  The evaluations below take `flag`:
+ *   NULL      horizons from the current positions at every evaluation (eqn 21 as written);
+ *   non-NULL  horizons with limited switching: starting from cleared flags (all 0), each
+ *             bond follows eqn 21 at the current positions until its membership has
+ *             switched 3 times, then keeps its last state until the flags are cleared.
+ *             The force jumps where a bond crosses a horizon, and a bond can chatter
+ *             across it forever; this bounds the number of jumps so relaxation converges,
+ *             while bonds that cross once or twice end consistent with eqn 21.  The
+ *             relaxer clears the flags at every fol_relax entry.
+ * Flags are updated by fol_peri_forces and fol_peri_stiffness. */
+
+/* Forces F_j (3n, newtons) at positions pos (3n).  Also fills p->m and p->theta. */
+void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
+                     double *force);
+
+/* LPS energy E = sum_j dV_j W_j [J] at positions pos (serial; for tests).  Flags are
+ * read, not updated. */
+double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, const uint8_t *flag);
+
+/* Per-node Gershgorin-like bound on the row sums of the stiffness matrix d F / d y
+ * [N/m] for the bonds currently in the horizons (the fictitious-mass bound of
+ * adaptive dynamic relaxation). */
+void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
+                        double *bound);
+
+/* Directed bonds (sum_j |H_j|, unbroken) at positions pos. */
+size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                      const uint8_t *flag);
+
+/* Carry flags over a list rebuild with unchanged indexing: new_flag[e] = flag of the same
+ * (j, k) entry in the old list, or 0. */
+void fol_peri_carry_flags(const fol_nlist *old_nl, const uint8_t *old_flag,
+                          const fol_nlist *new_nl, uint8_t *new_flag);
+
+#endif

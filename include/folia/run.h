@@ -1,0 +1,37 @@
+/* folia: a run of a scene — the stages it names, in order, into one HDF5 result file.
+ *
+ * The result layout is documented in doc/results.md. */
+#ifndef FOLIA_RUN_H
+#define FOLIA_RUN_H
+
+#include <signal.h>
+#include <stdio.h>
+
+#include "folia/error.h"
+#include "folia/scene.h"
+
+typedef struct fol_run_options {
+    const char *output;                 /* result file (.h5) */
+    int threads;                        /* OpenMP threads (0: the OpenMP default) */
+    FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
+    const char *resume;                 /* checkpoint to resume a single-clone run from, or NULL */
+    const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
+    const char *command_line;           /* recorded as provenance */
+} fol_run_options;
+
+typedef struct fol_run_summary {
+    double seconds;        /* wall time of the run */
+    int warnings;          /* relaxations that hit their cap, and other warnings */
+    int clones_run;        /* clones simulated (0 for a scene without the cells stage) */
+    char xdmf[4200];       /* XDMF sidecar written ("" if none) */
+    char checkpoint[4200]; /* last checkpoint written ("" if none) */
+} fol_run_summary;
+
+/* Run every stage the scene names.  On failure no result file is left behind (a
+ * checkpoint of a single-clone run is kept, so --resume can continue it). */
+int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
+
+/* Estimated peak memory of a scene's run, in bytes (for the up-front resource check). */
+double fol_run_memory_estimate(const fol_params *p, int threads);
+
+#endif

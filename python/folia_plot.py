@@ -1,0 +1,1 @@
+# placeholder: folia plot script (being written)

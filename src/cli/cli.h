@@ -1,0 +1,21 @@
+/* folia command line: one function per subcommand; argv[0] is the subcommand name.
+ * Each returns the process exit status: 0 ok, 2 bad input, 1 any other failure. */
+#ifndef FOLIA_CLI_H
+#define FOLIA_CLI_H
+
+int fol_cli_run(int argc, char **argv);
+int fol_cli_info(int argc, char **argv);
+int fol_cli_vmf(int argc, char **argv);
+int fol_cli_stability(int argc, char **argv);
+int fol_cli_plot(int argc, char **argv);
+
+struct fol_scene;
+struct fol_error;
+/* The scene stored in a checkpoint, with overrides (for `folia run --resume` without SCENE). */
+int fol_cli_scene_from_checkpoint(struct fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
+                                  struct fol_error *err);
+
+/* Exit status for a library status code. */
+int fol_cli_exit_status(int code);
+
+#endif

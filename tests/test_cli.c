@@ -1,0 +1,97 @@
+/* The folia command: exit statuses, messages, info, and nothing left after failures. */
+#include <criterion/criterion.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static char dir[256];
+static char out[65536];
+
+/* Run `folia ARGS` in dir; stdout+stderr into out; returns the exit status. */
+static int folia(const char *args)
+{
+    const char *exe = getenv("FOLIA_EXE");
+    cr_assert_not_null(exe, "FOLIA_EXE is not set (run through meson test)");
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>&1", dir, exe, args);
+    FILE *p = popen(cmd, "r");
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void write_file(const char *name, const char *text)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    fputs(text, f);
+    fclose(f);
+}
+
+static int exists(const char *name)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return access(path, F_OK) == 0;
+}
+
+static void setup(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/folia_test_cli_XXXXXX");
+    cr_assert_not_null(mkdtemp(dir));
+}
+
+TestSuite(cli, .init = setup);
+
+Test(cli, version_and_help)
+{
+    cr_assert_eq(folia("--version"), 0);
+    cr_assert(strstr(out, "folia "), "%s", out);
+    cr_assert_eq(folia("--help"), 0);
+    cr_assert(strstr(out, "folia run SCENE") || strstr(out, "run SCENE"), "%s", out);
+    cr_assert_eq(folia("help run"), 0);
+    cr_assert(strstr(out, "--resume"), "%s", out);
+    cr_assert_eq(folia("frobnicate"), 2);
+    cr_assert(strstr(out, "unknown command 'frobnicate'"), "%s", out);
+}
+
+Test(cli, bad_scene_exit_2_no_result)
+{
+    write_file("bad.ini", "[scene]\nstages = stability\n[relax]\ntoll = 1\n");
+    cr_assert_eq(folia("run bad.ini -o bad.h5"), 2);
+    cr_assert(strstr(out, "bad.ini:4") && strstr(out, "toll") && strstr(out, "did you mean [relax] tol"), "%s", out);
+    cr_assert(!exists("bad.h5"));
+    cr_assert_eq(folia("run missing.ini"), 2);
+    cr_assert(strstr(out, "missing.ini") && strstr(out, "cannot read"), "%s", out);
+    cr_assert_eq(folia("run --threads 0 bad.ini"), 2);
+    cr_assert(strstr(out, "--threads"), "%s", out);
+}
+
+Test(cli, set_override_is_checked)
+{
+    write_file("s.ini", "[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n");
+    cr_assert_eq(folia("run s.ini --set stability.mu_ratio=0.5 -o s.h5"), 2);
+    cr_assert(strstr(out, "--set") && strstr(out, "mu_ratio") && strstr(out, "out of range"), "%s", out);
+    cr_assert(!exists("s.h5"));
+}
+
+Test(cli, run_then_info_shows_scene_and_provenance)
+{
+    write_file("s.ini", "[scene]\nname = tiny\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n");
+    cr_assert_eq(folia("run s.ini --quiet --seed 7 --set stability.mu_ratio=20"), 0, "%s", out);
+    cr_assert(strstr(out, "result: tiny.h5"), "%s", out);
+    cr_assert(exists("tiny.h5"));
+    cr_assert_eq(folia("info tiny.h5"), 0, "%s", out);
+    cr_assert(strstr(out, "folia_version") && strstr(out, "git_revision") && strstr(out, "threads"), "%s", out);
+    cr_assert(strstr(out, "eps_ratio = 0"), "scene text missing: %s", out);
+    cr_assert_eq(folia("info tiny.h5 --json"), 0);
+    cr_assert(strstr(out, "\"seed\": \"7\""), "%s", out);
+    cr_assert(strstr(out, "\"path\": \"stability/onset/eps_xx\""), "%s", out);
+    cr_assert(strstr(out, "\"stability.mu_ratio\"") == NULL); /* parameters are on /scene, not the root */
+    cr_assert_eq(folia("info s.ini"), 2);
+    cr_assert(strstr(out, "not an HDF5 file"), "%s", out);
+}

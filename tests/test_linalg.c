@@ -1,0 +1,193 @@
+/* linalg: the LAPACKE wrappers (least squares, solve, condition, determinants, batches). */
+#include <complex.h>
+#include <criterion/criterion.h>
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "folia/linalg.h"
+
+Test(linalg, lstsq_exact_overdetermined_system)
+{
+    /* 5 x 2 system with exact solution x = (2, -3): residual zero, X exact. */
+    double a[10] = {1, 0, 0, 1, 1, 1, 2, -1, -1, 3};
+    double b[5] = {2, -3, -1, 7, -11};
+    double s[2], cond = 0;
+    int rank = 0;
+    fol_error err = {0};
+    cr_assert_eq(fol_lstsq(5, 2, 1, a, 2, b, 1, -1.0, s, &rank, &cond, &err), FOL_OK, "%s",
+                 err.msg);
+    cr_assert_float_eq(b[0], 2.0, 1e-14);
+    cr_assert_float_eq(b[1], -3.0, 1e-14);
+    cr_assert_eq(rank, 2);
+    cr_assert(s[0] >= s[1] && s[1] > 0);
+    cr_assert_float_eq(cond, s[0] / s[1], 1e-15 * cond);
+}
+
+Test(linalg, lstsq_matches_normal_equations)
+{
+    /* Inconsistent 4 x 2 fit of a line: compare with (A^T A) x = A^T b solved by hand. */
+    double t[4] = {0, 1, 2, 3}, y[4] = {1, 3, 2, 5};
+    double a[8], b[4];
+    for (int i = 0; i < 4; i++) {
+        a[2 * i] = 1;
+        a[2 * i + 1] = t[i];
+        b[i] = y[i];
+    }
+    cr_assert_eq(fol_lstsq(4, 2, 1, a, 2, b, 1, -1.0, NULL, NULL, NULL, NULL), FOL_OK);
+    /* slope = 1.1, intercept = 1.1 - 1.5 * 1.1 + ... exact: mean t 1.5, mean y 2.75. */
+    double slope = ((0 - 1.5) * (1 - 2.75) + (1 - 1.5) * (3 - 2.75) + (2 - 1.5) * (2 - 2.75) +
+                    (3 - 1.5) * (5 - 2.75)) / 5.0;
+    cr_assert_float_eq(b[1], slope, 1e-14);
+    cr_assert_float_eq(b[0], 2.75 - slope * 1.5, 1e-14);
+}
+
+Test(linalg, lstsq_reports_rank_deficiency)
+{
+    double a[6] = {1, 2, 2, 4, 3, 6}, b[3] = {1, 2, 3}, cond = 0;
+    int rank = 9;
+    cr_assert_eq(fol_lstsq(3, 2, 1, a, 2, b, 1, 1e-12, NULL, &rank, &cond, NULL), FOL_OK);
+    cr_assert_eq(rank, 1);
+    cr_assert(cond > 1e12);
+}
+
+Test(linalg, lstsq_bad_sizes)
+{
+    double a[4] = {0}, b[2] = {0};
+    fol_error err = {0};
+    cr_assert_eq(fol_lstsq(2, 2, 1, a, 1, b, 1, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "leading dimension") != NULL, "%s", err.msg);
+    cr_assert_eq(fol_lstsq(0, 2, 1, a, 2, b, 1, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
+}
+
+Test(linalg, solve_and_condition)
+{
+    double a[9] = {4, -2, 1, 3, 6, -4, 2, 1, 8}, a0[9], b[3] = {1, -2, 3}, x[3], rc = 0;
+    memcpy(a0, a, sizeof a);
+    memcpy(x, b, sizeof b);
+    fol_error err = {0};
+    cr_assert_eq(fol_solve(3, 1, a, 3, x, 1, &rc, &err), FOL_OK, "%s", err.msg);
+    double ax[3];
+    fol_mulv3(a0, x, ax);
+    for (int i = 0; i < 3; i++)
+        cr_assert_float_eq(ax[i], b[i], 1e-14);
+    /* dgecon estimates 1/(|A|_1 |A^-1|_1); for 3x3 it is exact up to a small factor. */
+    double inv[9];
+    fol_inv3(a0, inv);
+    double n1 = 0, ni = 0;
+    for (int j = 0; j < 3; j++) {
+        double c1 = 0, ci = 0;
+        for (int i = 0; i < 3; i++) {
+            c1 += fabs(a0[3 * i + j]);
+            ci += fabs(inv[3 * i + j]);
+        }
+        n1 = fmax(n1, c1);
+        ni = fmax(ni, ci);
+    }
+    double exact = 1.0 / (n1 * ni);
+    cr_assert(rc > 0.3 * exact && rc < 3.0 * exact, "rcond %.3g vs %.3g", rc, exact);
+}
+
+Test(linalg, solve_singular_is_error)
+{
+    double s[9] = {1, 2, 3, 2, 4, 6, 0, 0, 1}, b[3] = {1, 2, 3};
+    fol_error err = {0};
+    cr_assert_eq(fol_solve(3, 1, s, 3, b, 1, NULL, &err), FOL_ENUMERIC);
+    cr_assert(strstr(err.msg, "singular") != NULL, "%s", err.msg);
+    /* Numerically singular: rcond ~ eps / 4 */
+    double t[4] = {1, 1, 1, 1 + 2e-16}, c[2] = {1, 2};
+    cr_assert_eq(fol_solve(2, 1, t, 2, c, 1, NULL, &err), FOL_ENUMERIC);
+}
+
+Test(linalg, cond2_of_known_matrices)
+{
+    double d[9] = {3, 0, 0, 0, -2, 0, 0, 0, 0.5}, s[3], cond = 0;
+    cr_assert_eq(fol_cond2(3, 3, d, 3, s, &cond, NULL), FOL_OK);
+    cr_assert_float_eq(cond, 6.0, 1e-14);
+    cr_assert_float_eq(s[0], 3.0, 1e-15);
+    cr_assert_float_eq(s[2], 0.5, 1e-15);
+    cr_assert_eq(d[4], -2.0, "input must not be modified");
+    /* Rectangular with a leading dimension larger than the column count. */
+    double r[8] = {1, 0, 99, 99, 0, 1, 99, 99};
+    cr_assert_eq(fol_cond2(2, 2, r, 4, NULL, &cond, NULL), FOL_OK);
+    cr_assert_float_eq(cond, 1.0, 1e-15);
+    double z[4] = {1, 1, 1, 1};
+    cr_assert_eq(fol_cond2(2, 2, z, 2, NULL, &cond, NULL), FOL_OK);
+    cr_assert(cond > 1e15);
+}
+
+Test(linalg, determinants)
+{
+    double a[9] = {4, -2, 1, 3, 6, -4, 2, 1, 8}, det = 0;
+    cr_assert_eq(fol_det(3, a, 3, &det, NULL), FOL_OK);
+    cr_assert_float_eq(det, fol_det3(a), 1e-12);
+    double p[4] = {0, 1, 1, 0}; /* a swap: det -1 */
+    cr_assert_eq(fol_det(2, p, 2, &det, NULL), FOL_OK);
+    cr_assert_float_eq(det, -1.0, 1e-15);
+    double s[4] = {1, 2, 2, 4};
+    cr_assert_eq(fol_det(2, s, 2, &det, NULL), FOL_OK);
+    cr_assert_eq(det, 0.0);
+
+    /* Complex: diag(1e200 i, 1e200, -3) has det -3e400 i, beyond double range. */
+    double _Complex z[9] = {1e200 * I, 0, 0, 0, 1e200, 0, 0, 0, -3};
+    double _Complex mant;
+    int e = 0;
+    cr_assert_eq(fol_zdet(3, z, 3, &mant, &e, NULL), FOL_OK);
+    cr_assert(cabs(mant) >= 1.0 && cabs(mant) < 2.0);
+    double log10det = log10(cabs(mant)) + e * log10(2.0);
+    cr_assert_float_eq(log10det, 400 + log10(3.0), 1e-12);
+    cr_assert(fabs(creal(mant)) < 1e-15 * cabs(mant) && cimag(mant) < 0, "phase of -i");
+    double _Complex w[4] = {1 + I, 2, 3, 4 - I};
+    cr_assert_eq(fol_zdet(2, w, 2, &mant, &e, NULL), FOL_OK);
+    double _Complex d = mant * ldexp(1.0, e), ex = (1 + I) * (4 - I) - 6;
+    cr_assert(cabs(d - ex) < 1e-14 * cabs(ex));
+}
+
+Test(linalg, solve3_batch_matches_single)
+{
+    enum { N = 1000 };
+    static double a[9 * N], b[3 * N], x[3 * N];
+    static int st[N];
+    for (int i = 0; i < N; i++) {
+        for (int k = 0; k < 9; k++)
+            a[9 * i + k] = sin(1.0 + i * 9 + k) + (k % 4 == 0 ? 3.0 : 0.0);
+        for (int k = 0; k < 3; k++)
+            b[3 * i + k] = cos(i + k);
+    }
+    for (int k = 0; k < 9; k++) /* item 7 singular */
+        a[63 + k] = 1.0;
+    cr_assert_eq(fol_solve3_batch(N, a, b, x, st), 1);
+    cr_assert_eq(st[7], -1);
+    cr_assert(isnan(x[21]));
+    for (int i = 0; i < N; i++) {
+        if (i == 7)
+            continue;
+        double y[3];
+        cr_assert_eq(fol_solve3(a + 9 * i, b + 3 * i, y), 0);
+        cr_assert(memcmp(y, x + 3 * i, sizeof y) == 0, "item %d differs", i);
+    }
+}
+
+Test(linalg, lstsq_colmajor_equals_rowmajor)
+{
+    /* The 5 x 2 system of lstsq_exact_overdetermined_system, plus a second, inconsistent
+     * right-hand side; the column-major path must give the same X. */
+    double ar[10] = {1, 0, 0, 1, 1, 1, 2, -1, -1, 3}, ac[10];
+    double br[10] = {2, 1, -3, 0, -1, 2, 7, 0, -11, 1}, bc[10];
+    for (int i = 0; i < 5; i++)
+        for (int j = 0; j < 2; j++) {
+            ac[j * 5 + i] = ar[i * 2 + j];
+            bc[j * 5 + i] = br[i * 2 + j];
+        }
+    double kr = 0, kc = 0;
+    cr_assert_eq(fol_lstsq(5, 2, 2, ar, 2, br, 2, -1, NULL, NULL, &kr, NULL), FOL_OK);
+    cr_assert_eq(fol_lstsq_colmajor(5, 2, 2, ac, 5, bc, 5, -1, NULL, NULL, &kc, NULL), FOL_OK);
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 2; j++)
+            cr_assert_float_eq(br[i * 2 + j], bc[j * 5 + i], 1e-14);
+    cr_assert_float_eq(bc[0], 2.0, 1e-14);
+    cr_assert_float_eq(bc[1], -3.0, 1e-14);
+    cr_assert_float_eq(kr, kc, 1e-14 * kr);
+    cr_assert_eq(fol_lstsq_colmajor(5, 2, 1, ac, 4, bc, 5, -1, NULL, NULL, NULL, NULL),
+                 FOL_EINPUT, "lda < m");
+}

@@ -1,0 +1,388 @@
+#include <criterion/criterion.h>
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench/blob.h"
+#include "folia/grid.h"
+#include "folia/peri.h"
+
+static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
+#define R0 1e-5
+#define FSCALE (1e3 * R0 * R0)
+
+/* Peridynamic state plus an exact candidate list (grid with cutoff delta* + skin). */
+typedef struct setup {
+    fol_peri p;
+    fol_nlist nl;
+    fol_grid *g;
+} setup;
+
+static void make(setup *s, const fol_clone *c, const fol_mech_params *mp)
+{
+    fol_peri_init(&s->p);
+    fol_nlist_init(&s->nl);
+    fol_error err;
+    cr_assert_eq(fol_peri_setup(&s->p, c, mp, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(fol_grid_create(&s->g, NULL), FOL_OK);
+    double skin = 0.5 * mp->r0;
+    cr_assert_eq(fol_grid_build(s->g, c->pos, c->n, s->p.hz_max + skin, NULL), FOL_OK);
+    double *rc = malloc((c->n + 1) * sizeof *rc);
+    for (size_t j = 0; j < c->n; j++)
+        rc[j] = s->p.node[j].hz + skin;
+    cr_assert_eq(fol_grid_neighbours(s->g, c->pos, rc, &s->nl, NULL), FOL_OK);
+    free(rc);
+}
+
+static void unmake(setup *s)
+{
+    fol_peri_free(&s->p);
+    fol_nlist_free(&s->nl);
+    fol_grid_destroy(s->g);
+}
+
+static void push(fol_clone *c, double x, double y, double z, double g, double r)
+{
+    double p[3] = {x, y, z};
+    cr_assert_eq(fol_clone_push(c, p, g, 0.0, r, 0, -1, -1, 0, NULL, NULL), FOL_OK);
+}
+
+static double max_norm(const double *f, size_t n)
+{
+    double m = 0.0;
+    for (size_t j = 0; j < n; j++)
+        m = fmax(m, sqrt(f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2]));
+    return m;
+}
+
+Test(peri, zero_force_at_stretch_free_length)
+{
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    cr_assert_eq(blob_fcc(&c, 500, R0), 0);
+    setup s;
+    make(&s, &c, &MECH);
+    double *f = malloc(3 * c.n * sizeof *f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    cr_assert_lt(max_norm(f, c.n) / FSCALE, 1e-11);
+    /* every node has its 12 (or fewer on the surface) bonds at e = 0: theta = 0 */
+    for (size_t j = 0; j < c.n; j++) {
+        cr_assert_gt(s.p.m[j], 0.0);
+        cr_assert_lt(fabs(s.p.theta[j]), 1e-12);
+    }
+    cr_assert_gt(fol_peri_bonds(&s.p, c.pos, &s.nl, NULL), 8 * c.n);
+    free(f);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, pair_matches_closed_form)
+{
+    /* One bond each way: m = xi^2 dV, theta = 3e/xi, t = 9 K e / (xi^2 dV), and
+     * F = dV^2 (t_j + t_k) = 18 K e dV / xi^2 toward the partner when stretched. */
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    double g = 0.1, xi = 2 * (1 + g) * R0, d = 0.93 * xi;
+    push(&c, 0, 0, 0, g, R0);
+    push(&c, d / sqrt(3), d / sqrt(3), d / sqrt(3), g, R0);
+    setup s;
+    make(&s, &c, &MECH);
+    double f[6];
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    double K = MECH.E / (3 * (1 - 2 * MECH.nu));
+    double dv = pow(1 + g, 3) * 4.0 / 3.0 * M_PI * pow(R0, 3);
+    double e = sqrt(3 * pow(c.pos[3], 2)) - xi;
+    double expect = 18 * K * e * dv / (xi * xi); /* negative: pushes apart */
+    for (int a = 0; a < 3; a++) {
+        cr_assert_float_eq(f[a], expect / sqrt(3), 1e-12 * fabs(expect));
+        cr_assert_float_eq(f[3 + a], -expect / sqrt(3), 1e-12 * fabs(expect));
+    }
+    cr_assert_float_eq(s.p.theta[0], 3 * e / xi, 1e-12);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, momentum_sums_to_zero_on_random_clouds)
+{
+    uint64_t seed = 11;
+    for (int trial = 0; trial < 3; trial++) {
+        fol_clone c;
+        fol_clone_init(&c, 16, NULL);
+        size_t n = 400;
+        double L = 14 * R0; /* dense: many compressed and some broken-looking bonds */
+        for (size_t j = 0; j < n; j++)
+            push(&c, L * blob_uniform(&seed), L * blob_uniform(&seed), L * blob_uniform(&seed),
+                 0.26 * blob_uniform(&seed), R0 * (0.7 + 0.6 * blob_uniform(&seed)));
+        fol_mech_params mp = MECH;
+        mp.s_max = trial == 2 ? 0.02 : MECH.s_max; /* trial 2: many broken bonds */
+        setup s;
+        make(&s, &c, &mp);
+        double *f = malloc(3 * n * sizeof *f);
+        fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+        double sum[3] = {0, 0, 0}, mag = 0.0;
+        for (size_t j = 0; j < n; j++)
+            for (int a = 0; a < 3; a++) {
+                sum[a] += f[3 * j + a];
+                mag += fabs(f[3 * j + a]);
+            }
+        cr_assert_gt(mag, 0.0);
+        for (int a = 0; a < 3; a++)
+            cr_assert_lt(fabs(sum[a]), 1e-13 * mag, "trial %d: sum %g of %g", trial, sum[a], mag);
+        free(f);
+        unmake(&s);
+        fol_clone_free(&c);
+    }
+}
+
+Test(peri, dilation_is_three_eps_under_uniform_stretch)
+{
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    cr_assert_eq(blob_block(&c, 5, R0), 0);
+    double eps = 1e-3;
+    for (size_t i = 0; i < 3 * c.n; i++)
+        c.pos[i] *= 1 + eps;
+    setup s;
+    make(&s, &c, &MECH);
+    double *f = malloc(3 * c.n * sizeof *f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    int interior = 0;
+    for (size_t j = 0; j < c.n; j++) {
+        int in = 1;
+        for (int a = 0; a < 3; a++) {
+            double u = c.pos[3 * j + a] / (2 * R0 * (1 + eps));
+            in &= u > 0.5 && u < 3.5;
+        }
+        if (!in)
+            continue;
+        interior++;
+        cr_assert_float_eq(s.p.theta[j], 3 * eps, 1e-10, "node %zu theta %g", j, s.p.theta[j]);
+        /* a node whose neighbours all have full horizons is in equilibrium (nearer the
+         * surface, neighbours' smaller m_k make the reaction states unequal) */
+        int centre = 1;
+        for (int a = 0; a < 3; a++) {
+            double u = c.pos[3 * j + a] / (2 * R0 * (1 + eps));
+            centre &= u > 1.5 && u < 2.5;
+        }
+        if (centre)
+            cr_assert_lt(max_norm(f + 3 * j, 1) / FSCALE, 1e-12);
+        else
+            cr_assert_gt(max_norm(f + 3 * j, 1) / FSCALE, 1e-6);
+    }
+    cr_assert_eq(interior, 27);
+    /* and on an FCC blob */
+    fol_clone_free(&c);
+    fol_clone_init(&c, 16, NULL);
+    cr_assert_eq(blob_fcc(&c, 400, R0), 0);
+    for (size_t i = 0; i < 3 * c.n; i++)
+        c.pos[i] *= 1 + eps;
+    unmake(&s);
+    make(&s, &c, &MECH);
+    free(f);
+    f = malloc(3 * c.n * sizeof *f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    for (size_t j = 0; j < c.n; j++)
+        cr_assert_float_eq(s.p.theta[j], 3 * eps, 1e-10);
+    free(f);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, force_is_minus_energy_gradient)
+{
+    /* Perturbed 4x4x4 lattice with random growth and radii: nearest neighbours stay
+     * inside every horizon, next-nearest outside, no bond near s_max (checked below). */
+    uint64_t seed = 5;
+    fol_clone c;
+    fol_clone_init(&c, 64, NULL);
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++)
+            for (int k = 0; k < 4; k++)
+                push(&c, 2 * R0 * i + 0.04 * R0 * (blob_uniform(&seed) - 0.5),
+                     2 * R0 * j + 0.04 * R0 * (blob_uniform(&seed) - 0.5),
+                     2 * R0 * k + 0.04 * R0 * (blob_uniform(&seed) - 0.5),
+                     0.2 * blob_uniform(&seed), R0 * (0.9 + 0.2 * blob_uniform(&seed)));
+    size_t n = c.n;
+    setup s;
+    make(&s, &c, &MECH);
+    double h = 1e-6 * R0;
+    /* guard: every candidate distance is at least 100 h away from both horizons */
+    for (size_t j = 0; j < n; j++)
+        for (int64_t q = s.nl.start[j]; q < s.nl.start[j + 1]; q++) {
+            size_t k = (size_t)s.nl.idx[q];
+            double d = 0;
+            for (int a = 0; a < 3; a++)
+                d += pow(c.pos[3 * k + a] - c.pos[3 * j + a], 2);
+            d = sqrt(d);
+            cr_assert_gt(fabs(d - s.p.node[j].hz), 100 * h);
+            cr_assert_gt(fabs(d - s.p.node[k].hz), 100 * h);
+        }
+    double *f = malloc(3 * n * sizeof *f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    double fbig = max_norm(f, n);
+    cr_assert_gt(fbig / FSCALE, 1e-3); /* a real test: forces are not small */
+    double worst = 0.0;
+    for (size_t i = 0; i < 3 * n; i++) {
+        double x = c.pos[i];
+        c.pos[i] = x + h;
+        double ep = fol_peri_energy(&s.p, c.pos, &s.nl, NULL);
+        c.pos[i] = x - h;
+        double em = fol_peri_energy(&s.p, c.pos, &s.nl, NULL);
+        c.pos[i] = x;
+        double fd = -(ep - em) / (2 * h);
+        worst = fmax(worst, fabs(fd - f[i]));
+    }
+    cr_assert_lt(worst, 1e-6 * fbig, "worst |F + dE/dy| = %g of max |F| %g", worst, fbig);
+    free(f);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, broken_bonds_carry_no_force)
+{
+    fol_mech_params mp = MECH;
+    mp.delta0 = 1.4; /* horizon 2.8 r0: a bond at stretch 0.3 is inside it */
+    mp.s_max = 0.25;
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 0, 0, 0, 0, R0);
+    push(&c, 2.6 * R0, 0, 0, 0, R0); /* s = 0.3 >= s_max: broken */
+    setup s;
+    make(&s, &c, &mp);
+    double f[6];
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    for (int a = 0; a < 6; a++)
+        cr_assert_eq(f[a], 0.0);
+    cr_assert_eq(s.p.m[0], 0.0);
+    cr_assert_eq(fol_peri_bonds(&s.p, c.pos, &s.nl, NULL), 0);
+    c.pos[3] = 2.4 * R0; /* s = 0.2 < s_max: intact, pulls together */
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    cr_assert_gt(f[0], 0.0);
+    cr_assert_lt(f[3], 0.0);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, asymmetric_horizons_use_the_dual_horizon)
+{
+    /* j small (horizon 2.1 r0), k grown (horizon 2.1 * 1.25 r0): at 2.3 r0 only k's
+     * horizon holds the bond; both cells still feel equal and opposite forces. */
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 0, 0, 0, 0.0, R0);
+    push(&c, 0, 2.3 * R0, 0, 0.25, R0);
+    setup s;
+    make(&s, &c, &MECH);
+    double f[6];
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    cr_assert_eq(s.p.m[0], 0.0); /* j has no bond of its own */
+    cr_assert_gt(s.p.m[1], 0.0);
+    /* xi = 2.25 r0 < 2.3 r0: stretched, so k's state pulls j toward k (+y) */
+    cr_assert_gt(f[1], 0.0);
+    cr_assert_float_eq(f[1], -f[4], 1e-14 * fabs(f[1]));
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, coincident_cells_are_pushed_apart_along_x)
+{
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 1e-4, 2e-4, 3e-4, 0.1, R0);
+    push(&c, 1e-4, 2e-4, 3e-4, 0.1, R0);
+    setup s;
+    make(&s, &c, &MECH);
+    double f[6];
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f);
+    for (int a = 0; a < 6; a++)
+        cr_assert(isfinite(f[a]));
+    cr_assert_lt(f[0], 0.0); /* cell 0 pushed to -x, cell 1 to +x */
+    cr_assert_gt(f[3], 0.0);
+    cr_assert_eq(f[0], -f[3]);
+    cr_assert_eq(f[1], 0.0);
+    cr_assert_eq(f[2], 0.0);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, stiffness_bound_dominates_diagonal_stiffness)
+{
+    uint64_t seed = 17;
+    fol_clone c;
+    fol_clone_init(&c, 64, NULL);
+    cr_assert_eq(blob_fcc(&c, 200, R0), 0);
+    for (size_t j = 0; j < c.n; j++) {
+        c.g[j] = 0.26 * blob_uniform(&seed);
+        for (int a = 0; a < 3; a++)
+            c.pos[3 * j + a] *= 1.05;
+    }
+    setup s;
+    make(&s, &c, &MECH);
+    size_t n = c.n;
+    double *b = malloc(n * sizeof *b), *fp = malloc(3 * n * sizeof *fp), *fm = malloc(3 * n * sizeof *fm);
+    fol_peri_stiffness(&s.p, c.pos, &s.nl, NULL, b);
+    double h = 1e-7 * R0;
+    for (size_t j = 0; j < n; j += 7)
+        for (int a = 0; a < 3; a++) {
+            double x = c.pos[3 * j + a];
+            c.pos[3 * j + a] = x + h;
+            fol_peri_forces(&s.p, c.pos, &s.nl, NULL, fp);
+            c.pos[3 * j + a] = x - h;
+            fol_peri_forces(&s.p, c.pos, &s.nl, NULL, fm);
+            c.pos[3 * j + a] = x;
+            double kjj = -(fp[3 * j + a] - fm[3 * j + a]) / (2 * h);
+            cr_assert_gt(b[j], 0.0);
+            cr_assert_leq(fabs(kjj), b[j], "node %zu: K_jj %g > bound %g", j, kjj, b[j]);
+        }
+    free(b);
+    free(fp);
+    free(fm);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, forces_bitwise_independent_of_threads)
+{
+    uint64_t seed = 23;
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    cr_assert_eq(blob_fcc(&c, 6000, R0), 0);
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] = 0.26 * blob_uniform(&seed);
+    setup s;
+    make(&s, &c, &MECH);
+    double *f1 = malloc(3 * c.n * sizeof *f1), *f2 = malloc(3 * c.n * sizeof *f2);
+    omp_set_num_threads(1);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f1);
+    omp_set_num_threads(2);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, f2);
+    cr_assert_eq(memcmp(f1, f2, 3 * c.n * sizeof *f1), 0);
+    free(f1);
+    free(f2);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, rejects_bad_parameters)
+{
+    fol_mech_params mp = MECH;
+    fol_error err;
+    mp.nu = 0.5;
+    cr_assert_eq(fol_peri_check_params(&mp, &err), FOL_EINPUT);
+    mp = MECH;
+    mp.E = -1;
+    cr_assert_eq(fol_peri_check_params(&mp, &err), FOL_EINPUT);
+    mp = MECH;
+    mp.r0 = 0;
+    cr_assert_eq(fol_peri_check_params(&mp, &err), FOL_EINPUT);
+    cr_assert_eq(fol_peri_check_params(&MECH, &err), FOL_OK);
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 0, 0, 0, -1.5, R0);
+    fol_peri p;
+    fol_peri_init(&p);
+    cr_assert_eq(fol_peri_setup(&p, &c, &MECH, &err), FOL_EINPUT);
+    fol_peri_free(&p);
+    fol_clone_free(&c);
+}

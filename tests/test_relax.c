@@ -1,0 +1,281 @@
+#include <criterion/criterion.h>
+#include <math.h>
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bench/blob.h"
+#include "folia/grid.h"
+#include "folia/peri.h"
+#include "folia/relax.h"
+
+#define R0 1e-5
+static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
+static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
+
+static void push(fol_clone *c, double x, double y, double z, double g)
+{
+    double p[3] = {x, y, z};
+    cr_assert_eq(fol_clone_push(c, p, g, 0.0, R0, 0, -1, -1, 0, NULL, NULL), FOL_OK);
+}
+
+/* Independent residual: fresh state and an all-pairs candidate list. */
+static double residual(const fol_clone *c)
+{
+    size_t n = c->n;
+    fol_peri p;
+    fol_peri_init(&p);
+    cr_assert_eq(fol_peri_setup(&p, c, &MECH, NULL), FOL_OK);
+    fol_nlist nl;
+    nl.n = n;
+    nl.start = malloc((n + 1) * sizeof *nl.start);
+    nl.idx = malloc((n * n + 1) * sizeof *nl.idx);
+    size_t q = 0;
+    for (size_t j = 0; j < n; j++) {
+        nl.start[j] = (int64_t)q;
+        for (size_t k = 0; k < n; k++)
+            if (k != j)
+                nl.idx[q++] = (int32_t)k;
+    }
+    nl.start[n] = (int64_t)q;
+    double *f = malloc(3 * n * sizeof *f), m = 0.0;
+    fol_peri_forces(&p, c->pos, &nl, NULL, f);
+    for (size_t j = 0; j < n; j++)
+        m = fmax(m, sqrt(f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2]));
+    free(f);
+    free(nl.start);
+    free(nl.idx);
+    fol_peri_free(&p);
+    return m / (MECH.E * R0 * R0);
+}
+
+static double dist(const fol_clone *c, size_t i, size_t j)
+{
+    double s = 0;
+    for (int a = 0; a < 3; a++)
+        s += pow(c->pos[3 * i + a] - c->pos[3 * j + a], 2);
+    return sqrt(s);
+}
+
+Test(relax, compressed_pair_ends_at_stretch_free_distance)
+{
+    double gs[2] = {0.0, 0.2};
+    for (int t = 0; t < 2; t++) {
+        fol_clone c;
+        fol_clone_init(&c, 4, NULL);
+        double g = gs[t], xi = 2 * (1 + g) * R0;
+        push(&c, 0, 0, 0, g);
+        push(&c, 0.5 * xi, 0.3 * xi, -0.2 * xi, g);
+        fol_relaxer *r;
+        cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+        fol_relax_stats st;
+        fol_error err;
+        cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+        cr_assert_lt(st.residual, RELAX.tol);
+        cr_assert_gt(st.iterations, 0);
+        cr_assert_eq(st.capped, 0);
+        cr_assert_lt(residual(&c), RELAX.tol);
+        /* residual = 18 K e dV / (xi^2 E r0^2) < tol bounds |e| */
+        cr_assert_lt(fabs(dist(&c, 0, 1) - xi), 1e-5 * xi, "d = %.10g, xi = %.10g", dist(&c, 0, 1), xi);
+        fol_relaxer_destroy(r);
+        fol_clone_free(&c);
+    }
+}
+
+Test(relax, stretched_pair_and_coincident_pair)
+{
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 1e-4, 1e-4, 1e-4, 0.1);
+    push(&c, 1e-4, 1e-4, 1e-4, 0.1); /* coincident */
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    for (int a = 0; a < 6; a++)
+        cr_assert(isfinite(c.pos[a]));
+    cr_assert_lt(fabs(dist(&c, 0, 1) - 2.2 * R0), 1e-5 * R0);
+    /* separated along x, the documented direction */
+    cr_assert_lt(fabs(c.pos[1] - c.pos[4]), 1e-12);
+    cr_assert_lt(fabs(c.pos[2] - c.pos[5]), 1e-12);
+    /* stretched inside the horizon: pulled together */
+    c.pos[3] = c.pos[0] + 2.25 * R0;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    cr_assert_lt(fabs(dist(&c, 0, 1) - 2.2 * R0), 1e-5 * R0);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&c);
+}
+
+Test(relax, block_with_random_growth_and_a_growth_step)
+{
+    uint64_t seed = 99;
+    fol_clone c;
+    fol_clone_init(&c, 32, NULL);
+    cr_assert_eq(blob_block(&c, 3, R0), 0);
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    cr_assert_gt(residual(&c), 1e-2);
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    cr_assert_lt(st.residual, RELAX.tol);
+    cr_assert_eq(st.capped, 0);
+    cr_assert_lt(residual(&c), RELAX.tol);
+    /* ids survive the reordering: the set is still 0..26 */
+    int seen[27] = {0};
+    for (size_t j = 0; j < c.n; j++)
+        seen[c.id[j]]++;
+    for (int j = 0; j < 27; j++)
+        cr_assert_eq(seen[j], 1);
+    /* growth step, warm start */
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] += 0.01;
+    cr_assert_gt(residual(&c), RELAX.tol);
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    cr_assert_lt(residual(&c), RELAX.tol);
+    /* relaxing an equilibrium is free */
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(st.iterations, 0);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&c);
+}
+
+Test(relax, single_and_isolated_cells_return_at_once)
+{
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 0, 0, 0, 0.1);
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st = {-1, -1, -1, -1};
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, NULL), FOL_OK);
+    cr_assert_eq(st.iterations, 0);
+    cr_assert_eq(st.residual, 0.0);
+    push(&c, 1e-3, 0, 0, 0.1);
+    push(&c, 0, -1e-3, 0, 0.1);
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, NULL), FOL_OK);
+    cr_assert_eq(st.iterations, 0);
+    cr_assert_eq(st.residual, 0.0);
+    fol_clone empty;
+    fol_clone_init(&empty, 1, NULL);
+    cr_assert_eq(fol_relax(r, &empty, &MECH, &RELAX, &st, NULL), FOL_OK);
+    fol_clone_free(&empty);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&c);
+}
+
+Test(relax, cap_warns_or_fails_and_bad_input_fails)
+{
+    uint64_t seed = 4;
+    fol_clone c;
+    fol_clone_init(&c, 32, NULL);
+    cr_assert_eq(blob_block(&c, 3, R0), 0);
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] = 0.25 * blob_uniform(&seed);
+    fol_clone c2;
+    cr_assert_eq(fol_clone_copy(&c2, &c, NULL), FOL_OK);
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_params rp = RELAX;
+    rp.max_iter = 3;
+    fol_relax_stats st;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_OK);
+    cr_assert_eq(st.capped, 1);
+    cr_assert_eq(st.iterations, 3);
+    cr_assert_gt(st.residual, rp.tol);
+    rp.on_cap = FOL_CAP_ERROR;
+    cr_assert_eq(fol_relax(r, &c2, &MECH, &rp, &st, &err), FOL_ECAP);
+    cr_assert(strstr(err.msg, "cap") != NULL, "%s", err.msg);
+    rp = RELAX;
+    rp.tol = 0;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_EINPUT);
+    rp = RELAX;
+    rp.skin = -1;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_EINPUT);
+    fol_mech_params mp = MECH;
+    mp.nu = 0.6;
+    cr_assert_eq(fol_relax(r, &c, &mp, &RELAX, &st, &err), FOL_EINPUT);
+    c.pos[3 * 5 + 1] = NAN;
+    long long id = (long long)c.id[5];
+    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_ENUMERIC);
+    char want[64];
+    snprintf(want, sizeof want, "cell %lld", id);
+    cr_assert(strstr(err.msg, want) != NULL, "%s", err.msg);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&c);
+    fol_clone_free(&c2);
+}
+
+static void random_blob(fol_clone *c, size_t n, uint64_t seed)
+{
+    fol_clone_init(c, 16, NULL);
+    cr_assert_eq(blob_fcc(c, n, R0), 0);
+    for (size_t j = 0; j < c->n; j++)
+        c->g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+}
+
+Test(relax, one_and_two_threads_bitwise_identical_at_1e4_cells)
+{
+    fol_clone a, b;
+    random_blob(&a, 10000, 2024);
+    cr_assert_eq(fol_clone_copy(&b, &a, NULL), FOL_OK);
+    fol_relax_params rp = RELAX;
+    rp.max_iter = 400; /* bounded time; identity must hold whether or not it converges */
+    fol_relaxer *r1, *r2;
+    cr_assert_eq(fol_relaxer_create(&r1, NULL), FOL_OK);
+    cr_assert_eq(fol_relaxer_create(&r2, NULL), FOL_OK);
+    fol_relax_stats s1, s2;
+    fol_error err;
+    omp_set_num_threads(1);
+    cr_assert_eq(fol_relax(r1, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
+    omp_set_num_threads(2);
+    cr_assert_eq(fol_relax(r2, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(s1.iterations, s2.iterations);
+    cr_assert_eq(s1.rebuilds, s2.rebuilds);
+    cr_assert_eq(s1.residual, s2.residual);
+    cr_assert_gt(s1.iterations, 10);
+    cr_assert_eq(memcmp(a.id, b.id, a.n * sizeof *a.id), 0);
+    cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0);
+    fol_relaxer_destroy(r1);
+    fol_relaxer_destroy(r2);
+    fol_clone_free(&a);
+    fol_clone_free(&b);
+}
+
+Test(relax, inside_an_outer_parallel_region)
+{
+    /* Ensembles relax clones on OpenMP threads: each call must still be exact. */
+    fol_clone ref, c[2];
+    random_blob(&ref, 3000, 77);
+    for (int i = 0; i < 2; i++)
+        cr_assert_eq(fol_clone_copy(&c[i], &ref, NULL), FOL_OK);
+    fol_relax_params rp = RELAX;
+    rp.max_iter = 300;
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st;
+    omp_set_num_threads(2);
+    cr_assert_eq(fol_relax(r, &ref, &MECH, &rp, &st, NULL), FOL_OK);
+    int rcs[2] = {-1, -1};
+#pragma omp parallel for num_threads(2) schedule(static)
+    for (int i = 0; i < 2; i++) {
+        fol_relaxer *ri;
+        fol_relax_stats si;
+        if (fol_relaxer_create(&ri, NULL) == FOL_OK) {
+            rcs[i] = fol_relax(ri, &c[i], &MECH, &rp, &si, NULL);
+            fol_relaxer_destroy(ri);
+        }
+    }
+    for (int i = 0; i < 2; i++) {
+        cr_assert_eq(rcs[i], FOL_OK);
+        cr_assert_eq(memcmp(c[i].pos, ref.pos, 3 * ref.n * sizeof *ref.pos), 0);
+        fol_clone_free(&c[i]);
+    }
+    fol_relaxer_destroy(r);
+    fol_clone_free(&ref);
+}

@@ -1,0 +1,138 @@
+/* Running scenes end to end through the library: only what a scene needs runs and is
+ * written, and failures leave no result file behind. */
+#include <criterion/criterion.h>
+#include <hdf5.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "folia/io.h"
+#include "folia/run.h"
+#include "folia/scene.h"
+
+static char dir[256];
+
+static void make_dir(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/folia_test_run_XXXXXX");
+    cr_assert_not_null(mkdtemp(dir));
+}
+
+static int run_text(const char *text, const char *out, const char *const *sets, int n, fol_run_summary *sum,
+                    fol_error *err)
+{
+    fol_scene sc;
+    int rc = fol_scene_parse(&sc, text, "test.ini", sets, n, err);
+    if (rc)
+        return rc;
+    fol_run_options o = {.output = out, .threads = 0};
+    rc = fol_run(&sc, &o, sum, err);
+    fol_scene_free(&sc);
+    return rc;
+}
+
+static int has(const char *file, const char *path)
+{
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, file, NULL), FOL_OK);
+    int e = fol_h5_exists(&h, path);
+    fol_h5_close(&h);
+    return e;
+}
+
+static int dir_entries(void)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "ls -A %s | wc -l", dir);
+    FILE *p = popen(cmd, "r");
+    int n = -1;
+    cr_assert_eq(fscanf(p, "%d", &n), 1);
+    pclose(p);
+    return n;
+}
+
+Test(run, stability_only_scene_runs_no_clone)
+{
+    make_dir();
+    char out[512];
+    snprintf(out, sizeof out, "%s/stab.h5", dir);
+    fol_run_summary sum;
+    fol_error err = {0};
+    int rc = run_text("[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0.5\nmu_ratio = 10\n", out, NULL, 0,
+                      &sum, &err);
+    cr_assert_eq(rc, FOL_OK, "%s", err.msg);
+    cr_assert_eq(sum.clones_run, 0);
+    cr_assert(has(out, "/stability/onset/eps_xx"));
+    cr_assert(!has(out, "/cells"));
+    cr_assert(!has(out, "/fit"));
+    cr_assert(has(out, "/scene/resolved"));
+    cr_assert_str_eq(sum.xdmf, "");
+}
+
+Test(run, failing_run_leaves_no_file)
+{
+    make_dir();
+    char out[512];
+    snprintf(out, sizeof out, "%s/fail.h5", dir);
+    fol_run_summary sum;
+    fol_error err = {0};
+    /* a relaxation capped at one iteration, and the cap made an error */
+    const char *sets[] = {"relax.max_iter=1", "relax.on_cap=error", "relax.tol=1e-12"};
+    int rc = run_text("[scene]\nstages = cells\n[cells]\ninitial = block\nblock_n = 2\nstop_factor = 2\n", out, sets, 3, &sum,
+                      &err);
+    cr_assert_neq(rc, FOL_OK);
+    cr_assert(strlen(err.msg) > 0);
+    cr_assert_eq(access(out, F_OK), -1, "a failed run left %s", out);
+    cr_assert_eq(dir_entries(), 0, "a failed run left files in %s", dir);
+}
+
+Test(run, unwritable_output_is_an_error)
+{
+    fol_run_summary sum;
+    fol_error err = {0};
+    int rc = run_text("[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n", "/nonexistent/dir/x.h5",
+                      NULL, 0, &sum, &err);
+    cr_assert_eq(rc, FOL_EIO);
+    cr_assert(strstr(err.msg, "/nonexistent/dir/x.h5"), "%s", err.msg);
+}
+
+Test(run, huge_clone_is_refused_up_front)
+{
+    fol_run_summary sum;
+    fol_error err = {0};
+    int rc = run_text("[scene]\nstages = cells\n[cells]\nstop_cells = 1e9\nstop_factor = 0\n", "/tmp/never.h5", NULL, 0, &sum,
+                      &err);
+    cr_assert_eq(rc, FOL_ENOMEM);
+    cr_assert(strstr(err.msg, "GB"), "%s", err.msg);
+    cr_assert_eq(sum.clones_run, 0);
+}
+
+Test(run, small_clone_writes_series_and_frames)
+{
+    make_dir();
+    char out[512], xmf[512];
+    snprintf(out, sizeof out, "%s/clone.h5", dir);
+    snprintf(xmf, sizeof xmf, "%s/clone.xmf", dir);
+    fol_run_summary sum;
+    fol_error err = {0};
+    int rc = run_text("[scene]\nstages = cells\n[cells]\nstop_cells = 16\nstop_factor = 0\n[output]\nframe_every = 10\n", out,
+                      NULL, 0, &sum, &err);
+    cr_assert_eq(rc, FOL_OK, "%s", err.msg);
+    cr_assert_eq(sum.clones_run, 1);
+    cr_assert(has(out, "/cells/kappa_0/series/dcn_moving_max"));
+    cr_assert(has(out, "/cells/kappa_0/frames/clone_0_step_000000/position"));
+    cr_assert(!has(out, "/cells/kappa_0/series/F"), "no fit stage, no F");
+    cr_assert(!has(out, "/fit"));
+    cr_assert_str_eq(sum.xdmf, xmf);
+    cr_assert_eq(access(xmf, R_OK), 0);
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, NULL), FOL_OK);
+    int64_t *cells;
+    size_t n;
+    cr_assert_eq(fol_h5_read_array(&h, "/cells/kappa_0/final_cells", 'l', (void **)&cells, &n, NULL), FOL_OK);
+    cr_assert_eq(n, 1);
+    cr_assert(cells[0] >= 16);
+    free(cells);
+    fol_h5_close(&h);
+}
