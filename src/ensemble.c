@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "folia/io.h"
 #include "folia/linalg.h"
 
 static int rec_has_F(const fol_step_record *r)
@@ -288,52 +287,4 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     if (st)
         fol_ensemble_free(res);
     return st;
-}
-
-int fol_ensemble_write_stats(struct fol_h5 *h, const char *group, const fol_ensemble_stats *st,
-                             fol_error *err)
-{
-    char path[1024];
-    int rc = fol_h5_group(h, group, err);
-    size_t d2[2] = {st->n_steps, 9}, d1[1] = {st->n_steps}, d33[2] = {3, 3}, d6[1] = {6};
-#define DS(name, call) \
-    do { \
-        if (!rc) { \
-            snprintf(path, sizeof path, "%s/%s", group, name); \
-            rc = call; \
-        } \
-    } while (0)
-    DS("step_F_mean", fol_h5_write_f64(h, path, st->F_mean, 2, d2, err));
-    DS("step_F_std", fol_h5_write_f64(h, path, st->F_std, 2, d2, err));
-    DS("step_detF_mean", fol_h5_write_f64(h, path, st->detF_mean, 1, d1, err));
-    DS("step_detF_std", fol_h5_write_f64(h, path, st->detF_std, 1, d1, err));
-    DS("step_running", fol_h5_write_i32(h, path, st->n_running, 1, d1, err));
-    DS("step_valid", fol_h5_write_i32(h, path, st->n_valid, 1, d1, err));
-    DS("final_F_mean", fol_h5_write_f64(h, path, st->final_F_mean, 2, d33, err));
-    DS("final_F_std", fol_h5_write_f64(h, path, st->final_F_std, 2, d33, err));
-    DS("final_F_sem", fol_h5_write_f64(h, path, st->final_F_sem, 2, d33, err));
-    DS("offdiag_mean", fol_h5_write_f64(h, path, st->offdiag_mean, 1, d6, err));
-    DS("offdiag_sem", fol_h5_write_f64(h, path, st->offdiag_sem, 1, d6, err));
-#undef DS
-    if (!rc) rc = fol_h5_attr_i64(h, group, "n_clones", st->n_clones, err);
-    if (!rc) rc = fol_h5_attr_i64(h, group, "n_final", st->n_final, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_mean", st->final_detF_mean, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_std", st->final_detF_std, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "final_detF_sem", st->final_detF_sem, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "aniso_ratio", st->aniso_ratio, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "aniso_ratio_xz", st->aniso_ratio_xz, err);
-    if (!rc) rc = fol_h5_attr_f64v(h, group, "eps", st->eps, 3, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "strain_ratio", st->strain_ratio, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "strain_ratio_xz", st->strain_ratio_xz, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "final_cells_mean", st->final_cells_mean, err);
-    if (!rc) rc = fol_h5_attr_f64(h, group, "final_step_mean", st->final_step_mean, err);
-    if (!rc)
-        rc = fol_h5_attr_text(h, group, "definitions",
-                              "step_*: row k = history record k over all clones, stopped clones "
-                              "holding their last F; final_*: each clone's last F; std sample "
-                              "(n-1), sem = std/sqrt(n); aniso_ratio = (Fxx-1)/(Fyy-1) and "
-                              "strain_ratio = eps_xx/eps_yy with eps = 1 - 1/F, both of "
-                              "final_F_mean; offdiag order xy xz yx yz zx zy",
-                              err);
-    return rc;
 }

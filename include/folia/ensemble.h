@@ -103,15 +103,5 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
                      fol_ensemble *res, fol_error *err);
 void fol_ensemble_free(fol_ensemble *res);
 
-/* Write st under HDF5 group `group` (created if missing): datasets step_F_mean and
- * step_F_std [n_steps x 9, row-major F], step_detF_mean, step_detF_std [n_steps],
- * step_running, step_valid [n_steps, int32], final_F_mean, final_F_std, final_F_sem
- * [3 x 3], offdiag_mean, offdiag_sem [6]; attributes n_clones, n_final, final_detF_mean,
- * final_detF_std, final_detF_sem, aniso_ratio, aniso_ratio_xz, eps [3], strain_ratio,
- * strain_ratio_xz, final_cells_mean, final_step_mean and a `definitions` text. */
-struct fol_h5;
-int fol_ensemble_write_stats(struct fol_h5 *h, const char *group, const fol_ensemble_stats *st,
-                             fol_error *err);
-
 #endif
 
