@@ -67,16 +67,19 @@ static void throughput(fol_clone *c, int reps_env)
     for (size_t j = 0; j < n; j++)
         rc[j] = p.node[j].hz + skin;
     fol_grid_neighbours(g, c->pos, rc, &nl, NULL);
-    size_t bonds = fol_peri_bonds(&p, c->pos, &nl, NULL);
+    /* sticky flags, as inside fol_relax */
+    uint8_t *flag = calloc((size_t)nl.start[n] + 1, 1);
+    fol_peri_forces(&p, c->pos, &nl, flag, f);
+    size_t bonds = fol_peri_bonds(&p, c->pos, &nl, flag);
     size_t cand = (size_t)nl.start[n];
     int reps = reps_env > 0 ? reps_env : (int)(2e8 / (double)(bonds + 1)) + 1;
     double rate[3] = {0, 0, 0};
     for (int th = 1; th <= 2; th++) {
         omp_set_num_threads(th);
-        fol_peri_forces(&p, c->pos, &nl, NULL, f); /* warm-up */
+        fol_peri_forces(&p, c->pos, &nl, flag, f); /* warm-up */
         double t0 = now();
         for (int r = 0; r < reps; r++)
-            fol_peri_forces(&p, c->pos, &nl, NULL, f);
+            fol_peri_forces(&p, c->pos, &nl, flag, f);
         double dt = now() - t0;
         rate[th] = (double)bonds * reps / dt;
         printf("{\"bench\":\"force_throughput\",\"cells\":%zu,\"threads\":%d,\"directed_bonds\":%zu,"
@@ -89,6 +92,7 @@ static void throughput(fol_clone *c, int reps_env)
     omp_set_num_threads(2);
     free(rc);
     free(f);
+    free(flag);
     fol_grid_destroy(g);
     fol_nlist_free(&nl);
     fol_peri_free(&p);

@@ -2,6 +2,8 @@
 bench_programs = [
   'fit',
   'stability',
+  'vmf', 'clone',
+  'tradeoff',
 ]
 foreach b : bench_programs
   executable('bench_' + b, 'bench_' + b + '.c', dependencies : folia_dep)

@@ -250,7 +250,7 @@ int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error
     return FOL_OK;
 }
 
-/* Occupied neighbour cells (up to 27, fixed order) of the cell holding slot s. */
+/* Occupied neighbour cells (up to 27, fixed order) of the cell holding point p. */
 static int neighbour_cells(const fol_grid *g, const double *p, int32_t out[27])
 {
     int64_t c[3];
@@ -268,24 +268,21 @@ static int neighbour_cells(const fol_grid *g, const double *p, int32_t out[27])
     return m;
 }
 
-/* Scan row i: count (out == NULL) or write its neighbours. */
+/* Scan point i against the given cells: count (out == NULL) or write its neighbours. */
 static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, size_t i,
-                        int32_t *out)
+                        const int32_t *cells, int m, int32_t *out)
 {
-    int32_t cells[27];
     const double *pi = pos + 3 * i;
-    int m = neighbour_cells(g, pi, cells);
+    double xi = pi[0], yi = pi[1], zi = pi[2];
     double rci = rc ? rc[i] : g->cut;
     int64_t cnt = 0;
     for (int q = 0; q < m; q++) {
         size_t s0 = g->cell_start[cells[q]], s1 = g->cell_start[cells[q] + 1];
         for (size_t s = s0; s < s1; s++) {
             size_t j = g->order[s];
-            if (j == i)
-                continue;
-            double dx = pos[3 * j] - pi[0], dy = pos[3 * j + 1] - pi[1], dz = pos[3 * j + 2] - pi[2];
+            double dx = pos[3 * j] - xi, dy = pos[3 * j + 1] - yi, dz = pos[3 * j + 2] - zi;
             double r = rc ? (rc[j] > rci ? rc[j] : rci) : rci;
-            if (dx * dx + dy * dy + dz * dz < r * r) {
+            if (dx * dx + dy * dy + dz * dz < r * r && j != i) {
                 if (out)
                     out[cnt] = (int32_t)j;
                 cnt++;
@@ -293,6 +290,22 @@ static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, 
         }
     }
     return cnt;
+}
+
+/* Rows of every point of occupied cell c (count or fill). */
+static void scan_cell(const fol_grid *g, const double *pos, const double *rc, size_t c,
+                      fol_nlist *nl, int fill)
+{
+    size_t s0 = g->cell_start[c], s1 = g->cell_start[c + 1];
+    int32_t cells[27];
+    int m = neighbour_cells(g, pos + 3 * g->order[s0], cells);
+    for (size_t s = s0; s < s1; s++) {
+        size_t i = g->order[s];
+        if (fill)
+            scan_row(g, pos, rc, i, cells, m, nl->idx + nl->start[i]);
+        else
+            nl->start[i + 1] = scan_row(g, pos, rc, i, cells, m, NULL);
+    }
 }
 
 int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
@@ -312,10 +325,10 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
     }
     nl->n = n;
     nl->start[0] = 0;
-    long nn = (long)n;
+    long nc = (long)g->ncell;
 #pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long i = 0; i < nn; i++)
-        nl->start[i + 1] = scan_row(g, pos, rc, (size_t)i, NULL);
+    for (long c = 0; c < nc; c++)
+        scan_cell(g, pos, rc, (size_t)c, nl, 0);
     for (size_t i = 0; i < n; i++)
         nl->start[i + 1] += nl->start[i];
     size_t total = (size_t)nl->start[n];
@@ -325,7 +338,7 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
         nl->cap_idx = cap;
     }
 #pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long i = 0; i < nn; i++)
-        scan_row(g, pos, rc, (size_t)i, nl->idx + nl->start[i]);
+    for (long c = 0; c < nc; c++)
+        scan_cell(g, pos, rc, (size_t)c, nl, 1);
     return FOL_OK;
 }

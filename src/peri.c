@@ -86,10 +86,8 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
 }
 
 /* Horizon membership of entry q (eqn 21 and its dual, eqn 22): bit 0 k in H_j, bit 1
- * j in H_k.  With flags (see peri.h), bits 2-3 and 4-5 count the switches of bits 0 and 1
- * since the flags were cleared, bit 7 marks them initialised: a bond follows its horizon
- * until it has switched FLAG_SWITCHES times, then keeps its last state. */
-#define FLAG_SWITCHES 3u
+ * j in H_k.  With flags (see peri.h), bit 7 marks them initialised from the horizons;
+ * after that a bond can enter a horizon but not leave it. */
 static inline unsigned horizon_bits(double d2, double hzj2, double hzk)
 {
     return (unsigned)(d2 < hzj2) | (unsigned)(d2 < hzk * hzk) << 1;
@@ -97,13 +95,7 @@ static inline unsigned horizon_bits(double d2, double hzj2, double hzk)
 
 static inline unsigned update_flags(unsigned f, unsigned now)
 {
-    if (!(f & 0x80u))
-        return 0x80u | now;
-    if ((f ^ now) & 1u && ((f >> 2) & 3u) < FLAG_SWITCHES)
-        f = (f ^ 1u) + 4u;
-    if ((f ^ now) & 2u && ((f >> 4) & 3u) < FLAG_SWITCHES)
-        f = (f ^ 2u) + 16u;
-    return f;
+    return f & 0x80u ? f | now : 0x80u | now;
 }
 
 /* Membership without updating: the flags' state if initialised, else the horizons. */
@@ -216,6 +208,19 @@ static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, s
     f[0] = nj->dv * fx;
     f[1] = nj->dv * fy;
     f[2] = nj->dv * fz;
+}
+
+void fol_peri_pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j0, size_t j1)
+{
+    for (size_t j = j0; j < j1; j++)
+        pass1(p, nl, flag, j);
+}
+
+void fol_peri_pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j0,
+                    size_t j1, double *force)
+{
+    for (size_t j = j0; j < j1; j++)
+        pass2(p, nl, flag, j, force + 3 * j);
 }
 
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,

@@ -15,17 +15,18 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#ifdef FOL_RELAX_TRACE
-#include <stdio.h>
-#endif
 
 #include "folia/grid.h"
 #include "folia/peri.h"
 
 #define PAR_MIN 2048     /* below this many cells, loops run serially */
 #define BLOCK 512        /* cells per deterministic partial sum */
+/* Fictitious mass = SAFETY * Gershgorin bound / 4.  The bound is exact for a pair
+ * (highest pseudo-frequency omega^2 = 4/SAFETY, stable below 4); in packed clones it is
+ * pessimistic.  1.25 converged about as fast as 1 and faster than 2 on 10^4-cell blobs,
+ * keeping a margin for the pair. */
 #ifndef FOL_RELAX_SAFETY
-#define FOL_RELAX_SAFETY 2.0 /* fictitious mass = SAFETY * Gershgorin bound / 4 */
+#define FOL_RELAX_SAFETY 1.25
 #endif
 #define SAFETY FOL_RELAX_SAFETY
 #define RUNAWAY 1e6      /* residual growth over its entry value that counts as runaway */
@@ -48,7 +49,8 @@ struct fol_relaxer {
     double *rc;          /* n list cutoffs [m] */
     size_t nblk_cap;
     double *bsum;        /* 2 per block: u^T K u, u^T u */
-    double *bmax;        /* per block: max |F|^2, then max displacement^2 */
+    double *bmax;        /* per block: max |F|^2 */
+    double *bdisp;       /* per block: max displacement^2 since the list build */
     long *barg;          /* per block: argmax, or first non-finite cell */
 };
 
@@ -72,9 +74,9 @@ int fol_relaxer_create(fol_relaxer **out, fol_error *err)
 static void free_arrays(fol_relaxer *r)
 {
     free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild); free(r->scratch);
-    free(r->lam); free(r->rc); free(r->bsum); free(r->bmax); free(r->barg);
+    free(r->lam); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp); free(r->barg);
     r->v = r->f = r->fold = r->y0 = r->ybuild = r->scratch = r->lam = r->rc = NULL;
-    r->bsum = r->bmax = NULL;
+    r->bsum = r->bmax = r->bdisp = NULL;
     r->barg = NULL;
     r->cap = r->nblk_cap = 0;
 }
@@ -100,7 +102,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
            fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
            fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double)) +
-           r->nblk_cap * (3 * sizeof(double) + sizeof(long));
+           r->nblk_cap * (4 * sizeof(double) + sizeof(long));
 }
 
 static int reserve(fol_relaxer *r, size_t n, fol_error *err)
@@ -121,9 +123,10 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->rc = malloc(cap * sizeof(double));
     r->bsum = malloc(2 * nblk * sizeof(double));
     r->bmax = malloc(nblk * sizeof(double));
+    r->bdisp = malloc(nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
     if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->scratch || !r->lam ||
-        !r->rc || !r->bsum || !r->bmax || !r->barg) {
+        !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg) {
         free_arrays(r);
         return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
     }
@@ -176,6 +179,10 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
     r->cur = nx;
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
+#ifndef FOL_MASS_EVERY_REBUILD
+    if (!entry)
+        return FOL_OK;
+#endif
     fol_peri_stiffness(p, c->pos, nl, r->flag[nx], r->lam);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
@@ -220,6 +227,36 @@ static long max_force(fol_relaxer *r, size_t n, double *fmax2)
         }
     *fmax2 = best;
     return arg;
+}
+
+/* Damping c = 2 sqrt(u^T K u / u^T u) with K_ii = -(F_i - F_i^old) / (lambda_i v_i)
+ * (fixed blocks: deterministic sums). */
+static double damping(fol_relaxer *r, const double *y, size_t n)
+{
+    long nblk = (long)((n + BLOCK - 1) / BLOCK);
+    const double *f = r->f, *fo = r->fold, *v = r->v, *lam = r->lam, *y0 = r->y0;
+#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
+    for (long bk = 0; bk < nblk; bk++) {
+        size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+        double num = 0.0, den = 0.0;
+        for (size_t j = j0; j < j1; j++)
+            for (int q = 0; q < 3; q++) {
+                size_t i = 3 * j + q;
+                double u = y[i] - y0[i];
+                if (v[i] != 0.0)
+                    num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
+                den += u * u;
+            }
+        r->bsum[2 * bk] = num;
+        r->bsum[2 * bk + 1] = den;
+    }
+    double num = 0.0, den = 0.0;
+    for (long bk = 0; bk < nblk; bk++) {
+        num += r->bsum[2 * bk];
+        den += r->bsum[2 * bk + 1];
+    }
+    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+    return c > 2.0 ? 2.0 : c;
 }
 
 int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
@@ -270,10 +307,13 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     memcpy(r->y0, c->pos, 3 * n * sizeof(double));
     memset(r->v, 0, 3 * n * sizeof(double));
     double cdamp = 0.0;
-    long nn = (long)n;
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
-    int status = FOL_OK;
-    while (st.residual >= rp->tol) {
+    int status = FOL_OK, stop = 0;
+    fol_peri *p = &r->peri;
+    double *v = r->v, *f = r->f, *fo = r->fold, *lam = r->lam, *y0 = r->y0;
+    while (!stop) {
+        if (st.residual < rp->tol)
+            break;
         if (st.iterations >= rp->max_iter) {
             st.capped = 1;
             if (rp->on_cap == FOL_CAP_ERROR)
@@ -284,98 +324,147 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                                        (long long)c->id[arg]);
             break;
         }
-        /* Velocity and position update; track the largest move since the list build. */
-        double *v = r->v, *f = r->f, *y = c->pos, *lam = r->lam, *yb = r->ybuild;
-        /* First step from rest is the half step v^{1/2} = F^0 / (2 lambda) (K&M eqn). */
-        double a = 2.0 - cdamp, b = st.iterations ? 1.0 / (2.0 + cdamp) : 0.25;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-        for (long bk = 0; bk < nblk; bk++) {
-            size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-            double dmax = 0.0;
-            for (size_t j = j0; j < j1; j++) {
-                double il = 2.0 / lam[j], d2 = 0.0;
-                for (int q = 0; q < 3; q++) {
-                    size_t i = 3 * j + q;
-                    v[i] = (a * v[i] + il * f[i]) * b;
-                    y[i] += v[i];
-                    double dd = y[i] - yb[i];
-                    d2 += dd * dd;
+        int need_rebuild = 0;
+        double *y = c->pos, *yb = r->ybuild;
+        const fol_nlist *nl = &r->nl[r->cur];
+        uint8_t *flag = r->flag[r->cur];
+        /* Iterations until convergence, the cap, a failure or a list rebuild, in one
+         * parallel region; 4 barriers per iteration. */
+#pragma omp parallel if (n >= PAR_MIN)
+        while (1) {
+            /* Velocity and position update (first step from rest is the half step
+             * v^{1/2} = F^0 / (2 lambda)); largest move since the list build. */
+            double a = 2.0 - cdamp, b = st.iterations ? 1.0 / (2.0 + cdamp) : 0.25;
+#pragma omp for schedule(static)
+            for (long bk = 0; bk < nblk; bk++) {
+                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+                double dmax = 0.0;
+                for (size_t j = j0; j < j1; j++) {
+                    double il = 2.0 / lam[j], d2 = 0.0;
+                    for (int q = 0; q < 3; q++) {
+                        size_t i = 3 * j + q;
+                        v[i] = (a * v[i] + il * f[i]) * b;
+                        y[i] += v[i];
+                        p->node[j].y[q] = y[i];
+                        double dd = y[i] - yb[i];
+                        d2 += dd * dd;
+                    }
+                    if (!(d2 <= dmax))
+                        dmax = isfinite(d2) ? d2 : INFINITY;
                 }
-                if (!(d2 <= dmax))
-                    dmax = isfinite(d2) ? d2 : INFINITY;
+                r->bdisp[bk] = dmax;
             }
-            r->bmax[bk] = dmax;
+            /* every thread finds the same dmax: leave together to rebuild or fail */
+            double dmax = 0.0;
+            for (long bk = 0; bk < nblk; bk++)
+                if (!(r->bdisp[bk] <= dmax))
+                    dmax = r->bdisp[bk];
+            if (!(dmax <= half2)) {
+#pragma omp single
+                {
+                    st.iterations++;
+                    need_rebuild = 1;
+                }
+                break;
+            }
+#pragma omp for schedule(static)
+            for (long bk = 0; bk < nblk; bk++) {
+                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+                fol_peri_pass1(p, nl, flag, j0, j1);
+            }
+            /* forces, then per block: max |F|^2 and the Rayleigh sums of the damping */
+#pragma omp for schedule(static)
+            for (long bk = 0; bk < nblk; bk++) {
+                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+                memcpy(fo + 3 * j0, f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
+                fol_peri_pass2(p, nl, flag, j0, j1, f);
+                double best = -1.0, num = 0.0, den = 0.0;
+                long barg = (long)j0;
+                for (size_t j = j0; j < j1; j++) {
+                    double s2 = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] +
+                                f[3 * j + 2] * f[3 * j + 2];
+                    if (!isfinite(s2)) {
+                        if (best < INFINITY) {
+                            best = INFINITY;
+                            barg = (long)j;
+                        }
+                    } else if (s2 > best) {
+                        best = s2;
+                        barg = (long)j;
+                    }
+                    for (int q = 0; q < 3; q++) {
+                        size_t i = 3 * j + q;
+                        double u = y[i] - y0[i];
+                        if (v[i] != 0.0)
+                            num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
+                        den += u * u;
+                    }
+                }
+                r->bmax[bk] = best;
+                r->barg[bk] = barg;
+                r->bsum[2 * bk] = num;
+                r->bsum[2 * bk + 1] = den;
+            }
+#pragma omp single
+            {
+                st.iterations++;
+                double best = 0.0, num = 0.0, den = 0.0;
+                arg = 0;
+                for (long bk = 0; bk < nblk; bk++) {
+                    if (r->bmax[bk] > best) {
+                        best = r->bmax[bk];
+                        arg = r->barg[bk];
+                    }
+                    num += r->bsum[2 * bk];
+                    den += r->bsum[2 * bk + 1];
+                }
+                st.residual = sqrt(best) / fscale;
+                /* damping from the local Rayleigh quotient */
+                cdamp = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+                if (cdamp > 2.0)
+                    cdamp = 2.0;
+                if (!isfinite(best) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
+                    stop = 2;
+                else if (st.residual < rp->tol || st.iterations >= rp->max_iter)
+                    stop = 1;
+            }
+            if (stop)
+                break;
         }
-        double dmax = 0.0;
-        for (long bk = 0; bk < nblk; bk++)
-            if (!(r->bmax[bk] <= dmax))
-                dmax = r->bmax[bk];
-        st.iterations++;
-        if (!isfinite(dmax)) {
+        if (need_rebuild) {
             for (size_t j = 0; j < 3 * n; j++)
-                if (!isfinite(y[j]))
+                if (!isfinite(c->pos[j]))
                     return fol_error_set(err, FOL_ENUMERIC,
                                          "relaxation diverged at iteration %d: cell %lld has a "
                                          "non-finite position (residual %.3g)",
                                          st.iterations, (long long)c->id[j / 3], st.residual);
-        }
-        if (dmax > half2) {
             rc = rebuild(r, c, mech, skin, 0, err);
             if (rc)
                 return rc;
             st.rebuilds++;
-            v = r->v; f = r->f; y = c->pos; lam = r->lam;
+            /* forces at the moved positions with the new list, then go on */
+            memcpy(r->fold, r->f, 3 * n * sizeof(double));
+            fol_peri_forces(p, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
+            arg = max_force(r, n, &f2);
+            st.residual = sqrt(f2) / fscale;
+            if (!isfinite(f2) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
+                stop = 2;
+            else
+                cdamp = damping(r, c->pos, n);
         }
-        memcpy(r->fold, r->f, 3 * n * sizeof(double));
-        fol_peri_forces(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
-        arg = max_force(r, n, &f2);
-        st.residual = sqrt(f2) / fscale;
-        if (!isfinite(f2))
-            return fol_error_set(err, FOL_ENUMERIC,
-                                 "relaxation diverged at iteration %d: non-finite force on cell %lld",
-                                 st.iterations, (long long)c->id[arg]);
-        if (st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
+        if (stop == 2) {
+            if (!isfinite(st.residual))
+                return fol_error_set(err, FOL_ENUMERIC,
+                                     "relaxation diverged at iteration %d: non-finite force on "
+                                     "cell %lld",
+                                     st.iterations, (long long)c->id[arg]);
             return fol_error_set(err, FOL_ENUMERIC,
                                  "relaxation diverged at iteration %d: residual %.3g (from %.3g) "
                                  "at cell %lld",
                                  st.iterations, st.residual, res_entry, (long long)c->id[arg]);
-        /* Damping from the local Rayleigh quotient (fixed blocks: deterministic sums). */
-        const double *fo = r->fold, *y0 = r->y0;
-        y = c->pos;
-        v = r->v;
-        f = r->f;
-        lam = r->lam;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-        for (long bk = 0; bk < nblk; bk++) {
-            size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-            double num = 0.0, den = 0.0;
-            for (size_t j = j0; j < j1; j++)
-                for (int q = 0; q < 3; q++) {
-                    size_t i = 3 * j + q;
-                    double u = y[i] - y0[i];
-                    if (v[i] != 0.0)
-                        num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
-                    den += u * u;
-                }
-            r->bsum[2 * bk] = num;
-            r->bsum[2 * bk + 1] = den;
         }
-        double num = 0.0, den = 0.0;
-        for (long bk = 0; bk < nblk; bk++) {
-            num += r->bsum[2 * bk];
-            den += r->bsum[2 * bk + 1];
-        }
-        cdamp = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
-        if (cdamp > 2.0)
-            cdamp = 2.0;
-#ifdef FOL_RELAX_TRACE
-        if (st.iterations % FOL_RELAX_TRACE == 0)
-            fprintf(stderr, "it %d res %.4g c %.4g dmax %.3g bonds %zu rebuilds %d\n", st.iterations,
-                    st.residual, cdamp, sqrt(dmax) / mech->r0,
-                    fol_peri_bonds(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur]), st.rebuilds);
-#endif
+        stop = 0;
     }
-    (void)nn;
     if (stats)
         *stats = st;
     return status;

@@ -181,7 +181,9 @@ static int write_xdmf(run_ctx *x, fol_error *err)
         return FOL_OK;
     const char *base = strrchr(x->o->output, '/');
     base = base ? base + 1 : x->o->output;
-    size_t cap = 4096 + L->n * 2048, used = 0;
+    size_t cap = 4096, used = 0;
+    for (size_t i = 0; i < L->n; i++)
+        cap += 3072 + strlen(base) * 8 + L->v[i].n * 21; /* markup + "index " per cell */
     char *t = malloc(cap);
     if (!t)
         return fol_error_set(err, FOL_ENOMEM, "out of memory writing the XDMF sidecar");
@@ -197,7 +199,13 @@ static int write_xdmf(run_ctx *x, fol_error *err)
             char g[256];
             frame_group(f, g, sizeof g);
             PUT("   <Grid Name=\"step_%d\" GridType=\"Uniform\">\n    <Time Value=\"%d\"/>\n", f->step, f->step);
-            PUT("    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%zu\" NodesPerElement=\"1\"/>\n", f->n);
+            /* explicit connectivity: meshio's reader needs it (VTK would default to 0..N-1) */
+            PUT("    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%zu\" NodesPerElement=\"1\">\n"
+                "     <DataItem Dimensions=\"%zu 1\" NumberType=\"Int\" Precision=\"8\" Format=\"XML\">",
+                f->n, f->n);
+            for (size_t k = 0; k < f->n; k++)
+                PUT(k ? " %zu" : "%zu", k);
+            PUT("</DataItem>\n    </Topology>\n");
             PUT("    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:%s/position</DataItem>\n    </Geometry>\n",
                 f->n, base, g);
             static const struct { const char *name, *type; int prec; } at[] = {
@@ -205,6 +213,9 @@ static int write_xdmf(run_ctx *x, fol_error *err)
             for (int a = 0; a < 5; a++)
                 PUT("    <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%zu\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s:%s/%s</DataItem>\n    </Attribute>\n",
                     at[a].name, f->n, at[a].type, at[a].prec, base, g, at[a].name);
+            /* positions again as a vector attribute: meshio reads geometry from the first step only */
+            PUT("    <Attribute Name=\"position\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:%s/position</DataItem>\n    </Attribute>\n",
+                f->n, base, g);
             PUT("   </Grid>\n");
         }
         PUT("  </Grid>\n");

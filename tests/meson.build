@@ -14,9 +14,10 @@ test_suites = [
   'ensemble',
   'scene',
   'run',
-  'cli',
+  'cli', 'plot',
   'stability',
   'rng', 'growth', 'sim',
+  'faults', 'kill',
 ]
 
 test_env = environment()

@@ -341,6 +341,14 @@ Test(ensemble, bitwise_identical_for_1_and_2_threads)
               0);
     /* Different clones are different runs. */
     cr_assert(!same_history(&r1, 0, &r1, 1));
+    /* Any split of the work: a smaller ensemble reproduces the same clones bit for bit
+     * (a clone depends on its own index only, not on how many run beside it). */
+    fol_ensemble r3;
+    p.cells.clones = 3;
+    cr_assert_eq(fol_ensemble_run(&p, 0, NULL, &r3, &err), FOL_OK, "%s", err.msg);
+    for (int c = 0; c < 3; c++)
+        cr_assert(same_history(&r1, c, &r3, c), "clone %d depends on the ensemble size", c);
+    fol_ensemble_free(&r3);
     fol_ensemble_free(&r1);
     fol_ensemble_free(&r2);
 }

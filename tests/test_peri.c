@@ -386,3 +386,58 @@ Test(peri, rejects_bad_parameters)
     fol_peri_free(&p);
     fol_clone_free(&c);
 }
+
+Test(peri, sticky_flags_let_bonds_join_but_not_leave)
+{
+    fol_clone c;
+    fol_clone_init(&c, 4, NULL);
+    push(&c, 0, 0, 0, 0.0, R0);
+    push(&c, 2.2 * R0, 0, 0, 0.0, R0); /* outside both horizons (2.1 r0) */
+    setup s;
+    make(&s, &c, &MECH);
+    uint8_t flag[4] = {0, 0, 0, 0};
+    double f[6], g[6];
+    fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
+    cr_assert_eq(f[0], 0.0);
+    cr_assert_eq(flag[0] & 3, 0);
+    c.pos[3] = 2.05 * R0; /* joins: stretched bond pulls together */
+    fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
+    cr_assert_eq(flag[0] & 3, 3);
+    cr_assert_eq(flag[1] & 3, 3);
+    cr_assert_gt(f[0], 0.0);
+    c.pos[3] = 2.15 * R0; /* outside again: the sticky bond stays, eqn 21 alone drops it */
+    fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, NULL, g);
+    cr_assert_gt(f[0], 0.0);
+    cr_assert_eq(f[0], -f[3]);
+    cr_assert_eq(g[0], 0.0);
+    /* sticky energy is consistent with the sticky force (FD) */
+    double h = 1e-6 * R0, x = c.pos[3];
+    c.pos[3] = x + h;
+    double ep = fol_peri_energy(&s.p, c.pos, &s.nl, flag);
+    c.pos[3] = x - h;
+    double em = fol_peri_energy(&s.p, c.pos, &s.nl, flag);
+    c.pos[3] = x;
+    cr_assert_float_eq(-(ep - em) / (2 * h), f[3], 1e-6 * fabs(f[3]));
+    /* clearing the flags restarts from eqn 21 */
+    memset(flag, 0, sizeof flag);
+    fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
+    cr_assert_eq(f[0], 0.0);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, carry_flags_over_a_rebuild)
+{
+    fol_nlist a, b;
+    int64_t sa[3] = {0, 2, 3}, sb[3] = {0, 1, 3};
+    int32_t ia[3] = {1, 2, 0}, ib[3] = {2, 0, 5};
+    a.n = b.n = 2;
+    a.start = sa; a.idx = ia;
+    b.start = sb; b.idx = ib;
+    uint8_t fa[3] = {0x81, 0x83, 0x82}, fb[3] = {9, 9, 9};
+    fol_peri_carry_flags(&a, fa, &b, fb);
+    cr_assert_eq(fb[0], 0x83); /* (0,2) kept */
+    cr_assert_eq(fb[1], 0x82); /* (1,0) kept */
+    cr_assert_eq(fb[2], 0);    /* (1,5) new */
+}

@@ -108,6 +108,23 @@ Test(relax, stretched_pair_and_coincident_pair)
     fol_clone_free(&c);
 }
 
+/* Relax until a call starts at equilibrium: then the horizons the relaxer uses at entry
+ * (eqn 21 at the current positions) hold an equilibrium below tol.  Returns the calls. */
+static int relax_to_fixed_point(fol_relaxer *r, fol_clone *c)
+{
+    fol_relax_stats st;
+    fol_error err;
+    for (int call = 1; call <= 20; call++) {
+        cr_assert_eq(fol_relax(r, c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+        cr_assert_lt(st.residual, RELAX.tol);
+        cr_assert_eq(st.capped, 0);
+        if (st.iterations == 0)
+            return call;
+    }
+    cr_assert_fail("no fixed point in 20 relaxations");
+    return 0;
+}
+
 Test(relax, block_with_random_growth_and_a_growth_step)
 {
     uint64_t seed = 99;
@@ -123,7 +140,10 @@ Test(relax, block_with_random_growth_and_a_growth_step)
     fol_error err;
     cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
     cr_assert_lt(st.residual, RELAX.tol);
+    cr_assert_gt(st.iterations, 10);
     cr_assert_eq(st.capped, 0);
+    relax_to_fixed_point(r, &c);
+    /* an equilibrium of eqn 23 with the horizons of eqn 21, checked independently */
     cr_assert_lt(residual(&c), RELAX.tol);
     /* ids survive the reordering: the set is still 0..26 */
     int seen[27] = {0};
@@ -135,11 +155,8 @@ Test(relax, block_with_random_growth_and_a_growth_step)
     for (size_t j = 0; j < c.n; j++)
         c.g[j] += 0.01;
     cr_assert_gt(residual(&c), RELAX.tol);
-    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
+    relax_to_fixed_point(r, &c);
     cr_assert_lt(residual(&c), RELAX.tol);
-    /* relaxing an equilibrium is free */
-    cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &err), FOL_OK, "%s", err.msg);
-    cr_assert_eq(st.iterations, 0);
     fol_relaxer_destroy(r);
     fol_clone_free(&c);
 }
@@ -225,7 +242,7 @@ Test(relax, one_and_two_threads_bitwise_identical_at_1e4_cells)
     random_blob(&a, 10000, 2024);
     cr_assert_eq(fol_clone_copy(&b, &a, NULL), FOL_OK);
     fol_relax_params rp = RELAX;
-    rp.max_iter = 400; /* bounded time; identity must hold whether or not it converges */
+    rp.max_iter = 120; /* bounded time; identity must hold whether or not it converges */
     fol_relaxer *r1, *r2;
     cr_assert_eq(fol_relaxer_create(&r1, NULL), FOL_OK);
     cr_assert_eq(fol_relaxer_create(&r2, NULL), FOL_OK);
@@ -251,11 +268,11 @@ Test(relax, inside_an_outer_parallel_region)
 {
     /* Ensembles relax clones on OpenMP threads: each call must still be exact. */
     fol_clone ref, c[2];
-    random_blob(&ref, 3000, 77);
+    random_blob(&ref, 2500, 77);
     for (int i = 0; i < 2; i++)
         cr_assert_eq(fol_clone_copy(&c[i], &ref, NULL), FOL_OK);
     fol_relax_params rp = RELAX;
-    rp.max_iter = 300;
+    rp.max_iter = 100;
     fol_relaxer *r;
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
     fol_relax_stats st;

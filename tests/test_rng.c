@@ -5,7 +5,9 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <stdio.h>
 #include <string.h>
+#include <sys/wait.h>
 
 #include "folia/params.h"
 #include "folia/rng.h"
@@ -405,4 +407,68 @@ Test(rng, plane_stats_limits)
     cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 0, 0, 9, st, &e), FOL_EINPUT);
     cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 7, 10, 9, st, &e), FOL_EINPUT);
     free(st);
+}
+
+/* ---- the folia vmf command ---- */
+
+static int run_cli(const char *args, char *out, size_t cap)
+{
+    const char *exe = getenv("FOLIA_EXE");
+    cr_assert_not_null(exe, "FOLIA_EXE not set (run through meson test)");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "'%s' vmf %s 2>/dev/null", exe, args);
+    FILE *f = popen(cmd, "r");
+    cr_assert_not_null(f);
+    size_t n = fread(out, 1, cap - 1, f);
+    out[n] = '\0';
+    int st = pclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* The three numbers after `"<cut>": {"<key>": [` in the JSON output. */
+static void json_triple(const char *js, const char *cut, const char *key, double v[3])
+{
+    char pat[64];
+    snprintf(pat, sizeof pat, "\"%s\": {", cut);
+    const char *p = strstr(js, pat);
+    cr_assert_not_null(p, "no cut %s", cut);
+    snprintf(pat, sizeof pat, "\"%s\": [", key);
+    p = strstr(p, pat);
+    cr_assert_not_null(p, "no %s in %s", key, cut);
+    cr_assert_eq(sscanf(p + strlen(pat), "%lf, %lf, %lf", &v[0], &v[1], &v[2]), 3);
+}
+
+Test(rng, cli_vmf_json_and_errors)
+{
+    static char out[1 << 16];
+    cr_assert_eq(run_cli("--kappa 0 --samples 30000 --seed 3 --sampler inverse --json", out, sizeof out), 0);
+    const char *cuts[3] = {"sagittal", "transverse", "coronal"};
+    for (int c = 0; c < 3; c++) {
+        double fr[3], se[3];
+        json_triple(out, cuts[c], "fractions", fr);
+        json_triple(out, cuts[c], "stderr", se);
+        for (int k = 0; k < 3; k++)
+            cr_assert(fabs(fr[k] - 1.0 / 3.0) < 5.0 * se[k] && se[k] > 0.0, "%s %d: %g", cuts[c], k, fr[k]);
+    }
+    /* Same as the library with the documented stream. */
+    fol_rng r;
+    fol_rng_init(&r, 3, 0, 0, FOL_STREAM_DIRECTIONS, NULL);
+    fol_plane_stats *st = malloc(sizeof *st);
+    const double mu[3] = {1, 0, 0};
+    fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, 18, st, NULL);
+    double fr[3];
+    json_triple(out, "sagittal", "fractions", fr);
+    cr_assert(fabs(fr[2] - st->fractions[0][2]) < 1e-15);
+    free(st);
+    cr_assert_eq(run_cli("--kappa 2 --samples 1000", out, sizeof out), 0);
+    cr_assert_not_null(strstr(out, "sagittal"));
+    cr_assert_eq(run_cli("--kappa -1 --samples 10", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa nan --samples 10", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1 --samples 0", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--samples 10", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1 --samples 10 --sampler foo", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1 --samples 10 --bogus", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1 --samples 10 extra", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--help", out, sizeof out), 0);
 }

@@ -213,11 +213,13 @@ Test(sim, bitwise_identical_for_1_and_2_threads)
     free(b1);
     free(b2);
 
-    /* Large enough for the relaxer's parallel loops (>= 2048 cells), a few steps. */
+    /* Large enough for the relaxer's parallel loops (>= 2048 cells); a short iteration
+     * cap keeps it cheap (capped relaxations are recorded, not errors). */
     p.cells.initial = FOL_INIT_BLOCK;
     p.cells.block_n = 13;
     p.cells.stop_cells = 0;
-    p.cells.max_steps = 3;
+    p.cells.max_steps = 2;
+    p.relax.max_iter = 150;
     run_blob(&p, 1, &b1, &n1);
     run_blob(&p, 2, &b2, &n2);
     cr_assert_eq(n1, n2);

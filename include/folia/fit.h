@@ -29,7 +29,9 @@ int fol_fit_points(const double *ref, const double *cur, size_t m, double F[9], 
  * m(m-1)/2 marker pairs, then F Lambda_0 Lambda_0^T = Lambda_t Lambda_0^T solved by LU
  * (fol_solve).  For tests and benchmarks of fol_fit_points.  *cond is the same quantity
  * (condition of Lambda_0, from the square root of that of Lambda_0 Lambda_0^T) and the
- * same FOL_FIT_COND_MAX / m >= 4 rules apply. */
+ * same FOL_FIT_COND_MAX / m >= 4 rules apply, but forming Lambda_0 Lambda_0^T squares the
+ * condition number, so a plane that is exact only up to rounding (cond ~ 1e16 there, ~1e8
+ * after the square root) may slip through: production code uses fol_fit_points. */
 int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double F[9],
                          double *cond, fol_error *err);
 

@@ -64,18 +64,27 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
 /* Bond flags, one byte per candidate-list entry (row j, neighbour k): bit 0 set when
  * k is in H_j, bit 1 when j is in H_k.  The evaluations below take `flag`:
  *   NULL      horizons from the current positions at every evaluation (eqn 21 as written);
- *   non-NULL  horizons with limited switching: starting from cleared flags (all 0), each
- *             bond follows eqn 21 at the current positions until its membership has
- *             switched 3 times, then keeps its last state until the flags are cleared.
- *             The force jumps where a bond crosses a horizon, and a bond can chatter
- *             across it forever; this bounds the number of jumps so relaxation converges,
- *             while bonds that cross once or twice end consistent with eqn 21.  The
- *             relaxer clears the flags at every fol_relax entry.
+ *   non-NULL  sticky horizons: from cleared flags (all 0) the first evaluation takes the
+ *             horizons of eqn 21 at the current positions; after that a bond that comes
+ *             inside a horizon joins it, and no bond leaves it until the flags are cleared.
+ *             The force jumps where a bond crosses a horizon, and bonds near a horizon
+ *             boundary can chatter across it indefinitely; letting them only join makes
+ *             the number of jumps finite, so the relaxation converges.  The relaxer clears
+ *             the flags at every fol_relax entry, so each relaxation starts from the
+ *             horizons of eqn 21 (bonds that drifted out during the previous one drop).
  * Flags are updated by fol_peri_forces and fol_peri_stiffness. */
 
 /* Forces F_j (3n, newtons) at positions pos (3n).  Also fills p->m and p->theta. */
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force);
+
+/* The two passes of fol_peri_forces on nodes [j0, j1), for callers that run their own
+ * parallel loops and keep p->node[].y current themselves: pass 1 (eqns 29-33: m, theta,
+ * force-state coefficients; updates flags) must have run on all nodes before pass 2
+ * (eqns 23, 34: forces) runs on any. */
+void fol_peri_pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j0, size_t j1);
+void fol_peri_pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j0,
+                    size_t j1, double *force);
 
 /* LPS energy E = sum_j dV_j W_j [J] at positions pos (serial; for tests).  Flags are
  * read, not updated. */
