@@ -1,5 +1,6 @@
 /* grid: cell-list neighbour search over a hashed grid, Morton order, Verlet lists. */
 #include "folia/grid.h"
+#include "par.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -326,9 +327,7 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
     nl->n = n;
     nl->start[0] = 0;
     long nc = (long)g->ncell;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long c = 0; c < nc; c++)
-        scan_cell(g, pos, rc, (size_t)c, nl, 0);
+    FOL_FOR(c, nc, n >= PAR_MIN, scan_cell(g, pos, rc, (size_t)c, nl, 0););
     for (size_t i = 0; i < n; i++)
         nl->start[i + 1] += nl->start[i];
     size_t total = (size_t)nl->start[n];
@@ -337,8 +336,6 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
         REALLOC(nl->idx, cap, "neighbour list");
         nl->cap_idx = cap;
     }
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long c = 0; c < nc; c++)
-        scan_cell(g, pos, rc, (size_t)c, nl, 1);
+    FOL_FOR(c, nc, n >= PAR_MIN, scan_cell(g, pos, rc, (size_t)c, nl, 1););
     return FOL_OK;
 }

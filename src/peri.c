@@ -1,5 +1,6 @@
 /* peri: linear peridynamic solid forces between cells (eqns 20-34). */
 #include "folia/peri.h"
+#include "par.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -148,18 +149,14 @@ static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 static void load_positions(fol_peri *p, const double *pos)
 {
     long n = (long)p->n;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++)
-        memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double));
+    FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
 }
 
 static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag)
 {
     load_positions(p, pos);
     long n = (long)p->n;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++)
-        pass1(p, nl, flag, (size_t)j);
+    FOL_FOR(j, n, n >= PAR_MIN, pass1(p, nl, flag, (size_t)j););
 }
 
 /* Pass 2 for node j: gather of eqn 23 with eqn 34 directions.  Own bond states
@@ -228,9 +225,7 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
 {
     all_pass1(p, pos, nl, flag);
     long n = (long)p->n;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++)
-        pass2(p, nl, flag, (size_t)j, force + 3 * j);
+    FOL_FOR(j, n, n >= PAR_MIN, pass2(p, nl, flag, (size_t)j, force + 3 * j););
 }
 
 double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, const uint8_t *flag)
@@ -295,8 +290,7 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
     long n = (long)p->n;
     double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
     double *S = p->work;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++) {
+    FOL_FOR(j, n, n >= PAR_MIN,
         const fol_peri_node *nj = &p->node[j];
         double s = 0.0;
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
@@ -309,9 +303,8 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
                 s += xi * nk->dv;
         }
         S[j] = s;
-    }
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++) {
+    );
+    FOL_FOR(j, n, n >= PAR_MIN,
         const fol_peri_node *nj = &p->node[j];
         double mj = p->m[j];
         double cj = mj > 0.0 ? c9 * S[j] / (mj * mj) : 0.0;
@@ -340,7 +333,7 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
             b += nk->dv * (2.0 * stiff + 2.0 * fabs(t) / dfl);
         }
         bound[j] = nj->dv * b;
-    }
+    );
 }
 
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
@@ -365,8 +358,7 @@ void fol_peri_carry_flags(const fol_nlist *old_nl, const uint8_t *old_flag,
                           const fol_nlist *new_nl, uint8_t *new_flag)
 {
     long n = (long)new_nl->n;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long j = 0; j < n; j++) {
+    FOL_FOR(j, n, n >= PAR_MIN,
         int64_t o0 = old_nl->start[j], o1 = old_nl->start[j + 1];
         for (int64_t q = new_nl->start[j]; q < new_nl->start[j + 1]; q++) {
             uint8_t f = 0;
@@ -377,5 +369,5 @@ void fol_peri_carry_flags(const fol_nlist *old_nl, const uint8_t *old_flag,
                 }
             new_flag[q] = f;
         }
-    }
+    );
 }

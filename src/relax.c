@@ -7,6 +7,12 @@
  * K_ii = -(F_i^n - F_i^{n-1}) / (lambda_i v_i^{n-1/2}), u the displacement since entry;
  * update v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 F^n / lambda) / (2 + c), y += v.
  *
+ * Horizons: on entry the cells are reordered along the Morton curve, the lists rebuilt
+ * and the bond flags cleared, so each relaxation starts from the horizons of eqn 21 at
+ * the entry positions; during it bonds may join a horizon but not leave (sticky flags,
+ * see peri.h), which bounds the force jumps and lets it converge.  Lists are rebuilt
+ * (same order, flags carried) when a cell has moved more than skin/2 since the last build.
+ *
  * Determinism: every loop is a static-schedule loop over nodes whose per-node work does
  * not depend on the thread count, and sums are taken over fixed blocks of nodes and
  * then added in block order, so results are bitwise identical for any thread count. */
@@ -18,6 +24,7 @@
 
 #include "folia/grid.h"
 #include "folia/peri.h"
+#include "par.h"
 
 #define PAR_MIN 2048     /* below this many cells, loops run serially */
 #define BLOCK 512        /* cells per deterministic partial sum */
@@ -101,7 +108,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
         return 0;
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
            fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
-           fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double)) +
+           fol_peri_bytes(&r->peri) + r->cap * (20 * sizeof(double)) +
            r->nblk_cap * (4 * sizeof(double) + sizeof(long));
 }
 
@@ -135,7 +142,7 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     return FOL_OK;
 }
 
-/* Rebuild the Verlet lists and the fictitious masses.  On entry (`entry`), reorder the
+/* Rebuild the Verlet lists (and on entry the fictitious masses).  On entry (`entry`), reorder the
  * cells along the Morton curve and start with empty sticky flags (horizons of eqn 21 at
  * the current positions); during a relaxation keep the order (v, f, y0 stay valid) and
  * carry the flags of bonds formed so far over to the new list. */
@@ -179,10 +186,10 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
     r->cur = nx;
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
-#ifndef FOL_MASS_EVERY_REBUILD
+    /* Masses only on entry: changing them mid-relaxation upsets the damping estimate
+     * (more iterations in tests at 10^4 cells); SAFETY covers bonds that join later. */
     if (!entry)
         return FOL_OK;
-#endif
     fol_peri_stiffness(p, c->pos, nl, r->flag[nx], r->lam);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
@@ -198,8 +205,7 @@ static long max_force(fol_relaxer *r, size_t n, double *fmax2)
 {
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     const double *f = r->f;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long b = 0; b < nblk; b++) {
+    FOL_FOR(b, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)b * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
         double best = -1.0;
         long arg = (long)j0;
@@ -217,7 +223,7 @@ static long max_force(fol_relaxer *r, size_t n, double *fmax2)
         }
         r->bmax[b] = best;
         r->barg[b] = arg;
-    }
+    );
     double best = 0.0;
     long arg = 0;
     for (long b = 0; b < nblk; b++)
@@ -235,8 +241,7 @@ static double damping(fol_relaxer *r, const double *y, size_t n)
 {
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     const double *f = r->f, *fo = r->fold, *v = r->v, *lam = r->lam, *y0 = r->y0;
-#pragma omp parallel for schedule(static) if (n >= PAR_MIN)
-    for (long bk = 0; bk < nblk; bk++) {
+    FOL_FOR(bk, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
         double num = 0.0, den = 0.0;
         for (size_t j = j0; j < j1; j++)
@@ -249,7 +254,7 @@ static double damping(fol_relaxer *r, const double *y, size_t n)
             }
         r->bsum[2 * bk] = num;
         r->bsum[2 * bk + 1] = den;
-    }
+    );
     double num = 0.0, den = 0.0;
     for (long bk = 0; bk < nblk; bk++) {
         num += r->bsum[2 * bk];
@@ -257,6 +262,130 @@ static double damping(fol_relaxer *r, const double *y, size_t n)
     }
     double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
     return c > 2.0 ? 2.0 : c;
+}
+
+/* State shared by the threads of one run of iterations (between list rebuilds). */
+typedef struct iter_ctx {
+    fol_relaxer *r;
+    fol_peri *p;
+    const fol_nlist *nl;
+    uint8_t *flag;
+    double *y;           /* positions (the clone's) */
+    size_t n;
+    long nblk;
+    double half2;        /* (skin/2)^2: a larger move since the build needs a rebuild */
+    double fscale;       /* E r0^2 */
+    double runaway;      /* residual that counts as divergence */
+    const fol_relax_params *rp;
+    fol_relax_stats *st;
+    double cdamp;        /* damping of the current iteration */
+    long arg;            /* cell with the largest force */
+    int stop;            /* 1 converged or capped, 2 diverged */
+    int rebuild;         /* 1: leave to rebuild the neighbour list */
+} iter_ctx;
+
+/* Velocity and position update of block bk (the first step from rest is the half step
+ * v^{1/2} = F^0 / (2 lambda)); records the block's largest move since the list build. */
+static void update_block(iter_ctx *it, long bk)
+{
+    fol_relaxer *r = it->r;
+    size_t n = it->n, j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+    double a = 2.0 - it->cdamp, b = it->st->iterations ? 1.0 / (2.0 + it->cdamp) : 0.25;
+    double *v = r->v, *y = it->y;
+    const double *f = r->f, *lam = r->lam, *yb = r->ybuild;
+    double dmax = 0.0;
+    for (size_t j = j0; j < j1; j++) {
+        double il = 2.0 / lam[j], d2 = 0.0;
+        for (int q = 0; q < 3; q++) {
+            size_t i = 3 * j + q;
+            v[i] = (a * v[i] + il * f[i]) * b;
+            y[i] += v[i];
+            it->p->node[j].y[q] = y[i];
+            double dd = y[i] - yb[i];
+            d2 += dd * dd;
+        }
+        if (!(d2 <= dmax))
+            dmax = isfinite(d2) ? d2 : INFINITY;
+    }
+    r->bdisp[bk] = dmax;
+}
+
+/* 1 when some cell moved more than half the skin since the list build (or is not finite). */
+static int need_rebuild(iter_ctx *it)
+{
+    double dmax = 0.0;
+    for (long bk = 0; bk < it->nblk; bk++)
+        if (!(it->r->bdisp[bk] <= dmax))
+            dmax = it->r->bdisp[bk];
+    return !(dmax <= it->half2);
+}
+
+static void pass1_block(iter_ctx *it, long bk)
+{
+    size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
+    fol_peri_pass1(it->p, it->nl, it->flag, j0, j1);
+}
+
+/* Forces of block bk, then its max |F|^2 and the Rayleigh sums of the damping. */
+static void force_block(iter_ctx *it, long bk)
+{
+    fol_relaxer *r = it->r;
+    size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
+    double *f = r->f, *fo = r->fold;
+    const double *v = r->v, *lam = r->lam, *y0 = r->y0, *y = it->y;
+    memcpy(fo + 3 * j0, f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
+    fol_peri_pass2(it->p, it->nl, it->flag, j0, j1, f);
+    double best = -1.0, num = 0.0, den = 0.0;
+    long barg = (long)j0;
+    for (size_t j = j0; j < j1; j++) {
+        double s2 = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
+        if (!isfinite(s2)) {
+            if (best < INFINITY) {
+                best = INFINITY;
+                barg = (long)j;
+            }
+        } else if (s2 > best) {
+            best = s2;
+            barg = (long)j;
+        }
+        for (int q = 0; q < 3; q++) {
+            size_t i = 3 * j + q;
+            double u = y[i] - y0[i];
+            if (v[i] != 0.0)
+                num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
+            den += u * u;
+        }
+    }
+    r->bmax[bk] = best;
+    r->barg[bk] = barg;
+    r->bsum[2 * bk] = num;
+    r->bsum[2 * bk + 1] = den;
+}
+
+/* One thread: block sums in block order (deterministic), residual, damping, stop test. */
+static void finish_iteration(iter_ctx *it)
+{
+    fol_relaxer *r = it->r;
+    fol_relax_stats *st = it->st;
+    st->iterations++;
+    double best = 0.0, num = 0.0, den = 0.0;
+    it->arg = 0;
+    for (long bk = 0; bk < it->nblk; bk++) {
+        if (r->bmax[bk] > best) {
+            best = r->bmax[bk];
+            it->arg = r->barg[bk];
+        }
+        num += r->bsum[2 * bk];
+        den += r->bsum[2 * bk + 1];
+    }
+    st->residual = sqrt(best) / it->fscale;
+    /* damping from the local Rayleigh quotient */
+    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+    it->cdamp = c > 2.0 ? 2.0 : c;
+    if (!isfinite(best) || st->residual > it->runaway)
+        it->stop = 2;
+    else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
+        it->stop = 1;
 }
 
 int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
@@ -310,7 +439,6 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     int status = FOL_OK, stop = 0;
     fol_peri *p = &r->peri;
-    double *v = r->v, *f = r->f, *fo = r->fold, *lam = r->lam, *y0 = r->y0;
     while (!stop) {
         if (st.residual < rp->tol)
             break;
@@ -324,123 +452,69 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                                        (long long)c->id[arg]);
             break;
         }
-        int need_rebuild = 0;
-        double *y = c->pos, *yb = r->ybuild;
-        const fol_nlist *nl = &r->nl[r->cur];
-        uint8_t *flag = r->flag[r->cur];
-        /* Iterations until convergence, the cap, a failure or a list rebuild, in one
-         * parallel region; 4 barriers per iteration. */
-#pragma omp parallel if (n >= PAR_MIN)
-        while (1) {
-            /* Velocity and position update (first step from rest is the half step
-             * v^{1/2} = F^0 / (2 lambda)); largest move since the list build. */
-            double a = 2.0 - cdamp, b = st.iterations ? 1.0 / (2.0 + cdamp) : 0.25;
+        iter_ctx it = {r, p, &r->nl[r->cur], r->flag[r->cur], c->pos, n, nblk, half2, fscale,
+                       RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
+        if (fol_par_worth((long)n, PAR_MIN)) {
+            /* one parallel region until convergence, the cap, a failure or a rebuild;
+             * 4 barriers per iteration */
+#pragma omp parallel
+            while (1) {
 #pragma omp for schedule(static)
-            for (long bk = 0; bk < nblk; bk++) {
-                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-                double dmax = 0.0;
-                for (size_t j = j0; j < j1; j++) {
-                    double il = 2.0 / lam[j], d2 = 0.0;
-                    for (int q = 0; q < 3; q++) {
-                        size_t i = 3 * j + q;
-                        v[i] = (a * v[i] + il * f[i]) * b;
-                        y[i] += v[i];
-                        p->node[j].y[q] = y[i];
-                        double dd = y[i] - yb[i];
-                        d2 += dd * dd;
-                    }
-                    if (!(d2 <= dmax))
-                        dmax = isfinite(d2) ? d2 : INFINITY;
-                }
-                r->bdisp[bk] = dmax;
-            }
-            /* every thread finds the same dmax: leave together to rebuild or fail */
-            double dmax = 0.0;
-            for (long bk = 0; bk < nblk; bk++)
-                if (!(r->bdisp[bk] <= dmax))
-                    dmax = r->bdisp[bk];
-            if (!(dmax <= half2)) {
+                for (long bk = 0; bk < nblk; bk++)
+                    update_block(&it, bk);
+                if (need_rebuild(&it)) { /* every thread finds the same answer */
 #pragma omp single
-                {
+                    {
+                        st.iterations++;
+                        it.rebuild = 1;
+                    }
+                    break;
+                }
+#pragma omp for schedule(static)
+                for (long bk = 0; bk < nblk; bk++)
+                    pass1_block(&it, bk);
+#pragma omp for schedule(static)
+                for (long bk = 0; bk < nblk; bk++)
+                    force_block(&it, bk);
+#pragma omp single
+                finish_iteration(&it);
+                if (it.stop)
+                    break;
+            }
+        } else {
+            /* the same iterations without OpenMP: small clones, or inside an ensemble */
+            while (1) {
+                for (long bk = 0; bk < nblk; bk++)
+                    update_block(&it, bk);
+                if (need_rebuild(&it)) {
                     st.iterations++;
-                    need_rebuild = 1;
+                    it.rebuild = 1;
+                    break;
                 }
-                break;
+                for (long bk = 0; bk < nblk; bk++)
+                    pass1_block(&it, bk);
+                for (long bk = 0; bk < nblk; bk++)
+                    force_block(&it, bk);
+                finish_iteration(&it);
+                if (it.stop)
+                    break;
             }
-#pragma omp for schedule(static)
-            for (long bk = 0; bk < nblk; bk++) {
-                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-                fol_peri_pass1(p, nl, flag, j0, j1);
-            }
-            /* forces, then per block: max |F|^2 and the Rayleigh sums of the damping */
-#pragma omp for schedule(static)
-            for (long bk = 0; bk < nblk; bk++) {
-                size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-                memcpy(fo + 3 * j0, f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
-                fol_peri_pass2(p, nl, flag, j0, j1, f);
-                double best = -1.0, num = 0.0, den = 0.0;
-                long barg = (long)j0;
-                for (size_t j = j0; j < j1; j++) {
-                    double s2 = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] +
-                                f[3 * j + 2] * f[3 * j + 2];
-                    if (!isfinite(s2)) {
-                        if (best < INFINITY) {
-                            best = INFINITY;
-                            barg = (long)j;
-                        }
-                    } else if (s2 > best) {
-                        best = s2;
-                        barg = (long)j;
-                    }
-                    for (int q = 0; q < 3; q++) {
-                        size_t i = 3 * j + q;
-                        double u = y[i] - y0[i];
-                        if (v[i] != 0.0)
-                            num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
-                        den += u * u;
-                    }
-                }
-                r->bmax[bk] = best;
-                r->barg[bk] = barg;
-                r->bsum[2 * bk] = num;
-                r->bsum[2 * bk + 1] = den;
-            }
-#pragma omp single
-            {
-                st.iterations++;
-                double best = 0.0, num = 0.0, den = 0.0;
-                arg = 0;
-                for (long bk = 0; bk < nblk; bk++) {
-                    if (r->bmax[bk] > best) {
-                        best = r->bmax[bk];
-                        arg = r->barg[bk];
-                    }
-                    num += r->bsum[2 * bk];
-                    den += r->bsum[2 * bk + 1];
-                }
-                st.residual = sqrt(best) / fscale;
-                /* damping from the local Rayleigh quotient */
-                cdamp = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
-                if (cdamp > 2.0)
-                    cdamp = 2.0;
-                if (!isfinite(best) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
-                    stop = 2;
-                else if (st.residual < rp->tol || st.iterations >= rp->max_iter)
-                    stop = 1;
-            }
-            if (stop)
-                break;
         }
-        if (need_rebuild) {
+        cdamp = it.cdamp;
+        arg = it.arg;
+        stop = it.stop;
+        if (it.rebuild) {
             for (size_t j = 0; j < 3 * n; j++)
-                if (!isfinite(c->pos[j]))
-                    return fol_error_set(err, FOL_ENUMERIC,
-                                         "relaxation diverged at iteration %d: cell %lld has a "
-                                         "non-finite position (residual %.3g)",
-                                         st.iterations, (long long)c->id[j / 3], st.residual);
-            rc = rebuild(r, c, mech, skin, 0, err);
-            if (rc)
-                return rc;
+                if (!isfinite(c->pos[j])) {
+                    status = fol_error_set(err, FOL_ENUMERIC,
+                                           "relaxation diverged at iteration %d: cell %lld has a "
+                                           "non-finite position (residual %.3g)",
+                                           st.iterations, (long long)c->id[j / 3], st.residual);
+                    goto done;
+                }
+            status = rebuild(r, c, mech, skin, 0, err);
+            if (status)
+                goto done;
             st.rebuilds++;
             /* forces at the moved positions with the new list, then go on */
             memcpy(r->fold, r->f, 3 * n * sizeof(double));
@@ -454,17 +528,20 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         }
         if (stop == 2) {
             if (!isfinite(st.residual))
-                return fol_error_set(err, FOL_ENUMERIC,
-                                     "relaxation diverged at iteration %d: non-finite force on "
-                                     "cell %lld",
-                                     st.iterations, (long long)c->id[arg]);
-            return fol_error_set(err, FOL_ENUMERIC,
-                                 "relaxation diverged at iteration %d: residual %.3g (from %.3g) "
-                                 "at cell %lld",
-                                 st.iterations, st.residual, res_entry, (long long)c->id[arg]);
+                status = fol_error_set(err, FOL_ENUMERIC,
+                                       "relaxation diverged at iteration %d: non-finite force on "
+                                       "cell %lld",
+                                       st.iterations, (long long)c->id[arg]);
+            else
+                status = fol_error_set(err, FOL_ENUMERIC,
+                                       "relaxation diverged at iteration %d: residual %.3g (from "
+                                       "%.3g) at cell %lld",
+                                       st.iterations, st.residual, res_entry, (long long)c->id[arg]);
+            goto done;
         }
         stop = 0;
     }
+done:
     if (stats)
         *stats = st;
     return status;

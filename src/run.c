@@ -929,9 +929,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         fol_h5_abort(&h);
     if (!rc)
         rc = write_xdmf(&x, err);
-    if (!rc && sum->checkpoint[0] == '\0')
-        unlink(x.ckpt_path); /* finished: an old checkpoint of this output is obsolete */
-    else if (!rc) {
+    if (!rc) { /* finished: a checkpoint of this output is obsolete */
         unlink(x.ckpt_path);
         sum->checkpoint[0] = '\0';
     }
