@@ -56,7 +56,7 @@ static const param params[] = {
     INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation"),
     CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
-    NUM("relax", "skin", "r0", 1, "0.3", 0, 2, 0, 0, relax.skin,
+    NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
         "neighbour-list skin in units of r0 (lists rebuilt when a cell moves half of it)"),
 
     CHOICE("cells", "initial", "single", "single|block", cells.initial,
