@@ -12,6 +12,10 @@
  * (This is HDF5-library state, set to the same value by every caller.) */
 static void quiet_hdf5(void) { H5Eset_auto2(H5E_DEFAULT, NULL, NULL); }
 
+/* Results are built in memory (HDF5 core driver, no backing store) and written to disk
+ * in one go by fol_h5_commit: HDF5 never sees a full disk (its atexit handler crashes on
+ * a file whose close failed), and the disk write is our own, checked, fsync'd and
+ * renamed into place. */
 int fol_h5_create(fol_h5 *h, const char *path, fol_error *err)
 {
     quiet_hdf5();
@@ -20,11 +24,23 @@ int fol_h5_create(fol_h5 *h, const char *path, fol_error *err)
     if (strlen(path) >= sizeof h->path)
         return fol_error_set(err, FOL_EINPUT, "%s: output path too long", path);
     snprintf(h->path, sizeof h->path, "%s", path);
-    snprintf(h->tmp, sizeof h->tmp, "%s.tmp.%ld", path, (long)getpid());
-    hid_t f = H5Fcreate(h->tmp, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    /* refuse an unwritable directory now, not after the computation */
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s", path);
+    char *slash = strrchr(dir, '/');
+    if (slash)
+        *(slash == dir ? slash + 1 : slash) = '\0';
+    else
+        snprintf(dir, sizeof dir, ".");
+    if (access(dir, W_OK) != 0)
+        return fol_error_set(err, FOL_EIO, "%s: cannot write the result file: directory %s: %s", path, dir,
+                             strerror(errno));
+    hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+    H5Pset_fapl_core(fapl, 1 << 20, 0);
+    hid_t f = H5Fcreate(path, H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+    H5Pclose(fapl);
     if (f < 0)
-        return fol_error_set(err, FOL_EIO, "%s: cannot create the result file (%s); is the directory writable?", path,
-                             strerror(errno ? errno : EACCES));
+        return fol_error_set(err, FOL_ENOMEM, "%s: cannot create the result file in memory", path);
     h->file = f;
     return FOL_OK;
 }
@@ -33,28 +49,26 @@ int fol_h5_commit(fol_h5 *h, fol_error *err)
 {
     if (h->file < 0)
         return fol_error_set(err, FOL_EIO, "%s: result file is not open", h->path);
-    herr_t a = H5Fflush((hid_t)h->file, H5F_SCOPE_GLOBAL);
-    herr_t b = H5Fclose((hid_t)h->file);
+    hid_t f = (hid_t)h->file;
+    H5Fflush(f, H5F_SCOPE_GLOBAL);
+    ssize_t size = H5Fget_file_image(f, NULL, 0);
+    void *image = size > 0 ? malloc((size_t)size) : NULL;
+    int rc = FOL_OK;
+    if (!image || H5Fget_file_image(f, image, (size_t)size) != size)
+        rc = fol_error_set(err, image ? FOL_EIO : FOL_ENOMEM, "%s: cannot serialise the result file", h->path);
+    H5Fclose(f);
     h->file = -1;
-    if (a < 0 || b < 0) {
-        unlink(h->tmp);
-        return fol_error_set(err, FOL_EIO, "%s: writing the result file failed (disk full?)", h->path);
-    }
-    if (rename(h->tmp, h->path) != 0) {
-        int e = errno;
-        unlink(h->tmp);
-        return fol_error_set(err, FOL_EIO, "%s: cannot rename the finished result into place: %s", h->path, strerror(e));
-    }
-    return FOL_OK;
+    if (!rc && (rc = fol_write_file_atomic(h->path, image, (size_t)size, err)))
+        fol_error_prefix(err, "result file not written: ");
+    free(image);
+    return rc;
 }
 
 void fol_h5_abort(fol_h5 *h)
 {
     if (h->file >= 0)
-        H5Fclose((hid_t)h->file);
+        H5Fclose((hid_t)h->file); /* in memory: nothing reached the disk */
     h->file = -1;
-    if (h->tmp[0])
-        unlink(h->tmp);
 }
 
 static hid_t lcpl(void)

@@ -144,11 +144,22 @@ static int read_frames(run_ctx *x, fol_h5 *h, int ki, fol_error *err)
         snprintf(path, sizeof path, "%s/position", g);
         rc = fol_h5_read_array(h, path, 'd', (void **)&f.pos, &m, err);
         n = m / 3;
-        if (!rc) { snprintf(path, sizeof path, "%s/radius", g); rc = fol_h5_read_array(h, path, 'd', (void **)&f.radius, &m, err); }
-        if (!rc) { snprintf(path, sizeof path, "%s/g", g); rc = fol_h5_read_array(h, path, 'd', (void **)&f.g, &m, err); }
-        if (!rc) { snprintf(path, sizeof path, "%s/label", g); rc = fol_h5_read_array(h, path, 'i', (void **)&f.label, &m, err); }
-        if (!rc) { snprintf(path, sizeof path, "%s/id", g); rc = fol_h5_read_array(h, path, 'l', (void **)&f.id, &m, err); }
-        if (!rc) { snprintf(path, sizeof path, "%s/fiducial", g); rc = fol_h5_read_array(h, path, 'u', (void **)&f.fiducial, &m, err); }
+        if (!rc && (m % 3 || n == 0))
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s holds %zu numbers, not N x 3 positions", h->path, path, m);
+        /* every per-cell array of a frame must have one entry per cell */
+#define READ(name, type, field)                                                                        \
+    if (!rc) {                                                                                         \
+        snprintf(path, sizeof path, "%s/" name, g);                                                    \
+        rc = fol_h5_read_array(h, path, type, (void **)&f.field, &m, err);                            \
+        if (!rc && m != n)                                                                             \
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu entries for %zu cells", h->path, path, m, n); \
+    }
+        READ("radius", 'd', radius)
+        READ("g", 'd', g)
+        READ("label", 'i', label)
+        READ("id", 'l', id)
+        READ("fiducial", 'u', fiducial)
+#undef READ
         if (rc) {
             free(txt);
             free(f.pos); free(f.radius); free(f.g); free(f.label); free(f.id); free(f.fiducial);

@@ -66,7 +66,7 @@ static const param params[] = {
     NUM("cells", "r_std", "", 1, "0.005", 0, 1, 0, 0, cells.r_std, "standard deviation of the growth rate (eqn 2)"),
     NUM("cells", "r_min", "", 1, "0.001", 1e-6, 0.26, 0, 0, cells.r_min, "smallest growth rate; lower draws are clamped (eqn 2)"),
     {"cells", "mu", T_VEC3, "", 1, "1, 0, 0", -1e6, 1e6, 0, 0, NULL, OFF(cells.mu), 0, 3, 0,
-     "mean division direction of the von Mises-Fisher distribution (eqn 5); normalised"},
+     "mean division direction of the von Mises-Fisher distribution (eqn 5); any length, normalised when sampling"},
     CHOICE("cells", "sampler", "wood", "wood|inverse", cells.sampler,
            "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)"),
     {"cells", "kappa", T_LIST, "", 1, "2", 0, 1e8, 0, 0, NULL, OFF(cells.kappa), OFF(cells.n_kappa),
@@ -248,7 +248,7 @@ static void allowed_text(const param *q, char *buf, size_t len)
         snprintf(buf, len, "3 comma-separated finite numbers, not all zero");
         break;
     case T_STRING:
-        snprintf(buf, len, "text of at most %d characters", q->max_len - 1);
+        snprintf(buf, len, "up to %d letters, digits or . _ + -", q->max_len - 1);
         break;
     }
 }
@@ -422,10 +422,11 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
             if (!in_range(q, vals[i])) { snprintf(what, sizeof what, "element %d (%g) out of range", i + 1, vals[i]); BAD(what); }
         }
         if (q->type == T_VEC3) {
+            /* kept as written (the sampler normalises), so the resolved text round-trips */
             double nn = sqrt(vals[0] * vals[0] + vals[1] * vals[1] + vals[2] * vals[2]);
-            if (!(nn > 0)) BAD("zero vector");
+            if (!(nn > 0) || !isfinite(nn)) BAD("zero or overflowing vector");
             for (int i = 0; i < 3; i++)
-                ((double *)base)[i] = vals[i] / nn;
+                ((double *)base)[i] = vals[i];
         } else {
             for (int i = 0; i < n; i++)
                 ((double *)base)[i] = vals[i] * q->scale;
@@ -435,6 +436,9 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
     }
     case T_STRING:
         if ((int)strlen(v) >= q->max_len) BAD("too long");
+        /* the name becomes the default output file name, and must survive the resolved text */
+        for (const char *ch = v; *ch; ch++)
+            if (!isalnum((unsigned char)*ch) && !strchr("._+-", *ch)) BAD("character not allowed");
         snprintf(base, (size_t)q->max_len, "%s", v);
         break;
     }
@@ -723,6 +727,17 @@ int fol_scene_param_doc(size_t i, fol_param_doc *out)
     return 0;
 }
 
+/* The shortest of %.15g, %.16g, %.17g of v / scale that reads back (times scale) to v
+ * exactly, so the resolved text of a scene parses to the same parameters. */
+static void format_number(double v, double scale, char *buf, size_t len)
+{
+    for (int digits = 15; digits <= 17; digits++) {
+        snprintf(buf, len, "%.*g", digits, v / scale);
+        if (strtod(buf, NULL) * scale == v)
+            return;
+    }
+}
+
 static void format_choice(const char *choices, int idx, char *buf, size_t len)
 {
     const char *p = choices;
@@ -747,7 +762,7 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
     case T_NUM: {
         double v = *(const double *)base;
         if (isnan(v)) snprintf(buf, len, "(unset)");
-        else snprintf(buf, len, "%.15g", v / q->scale);
+        else format_number(v, q->scale, buf, len);
         break;
     }
     case T_INT:
@@ -763,13 +778,20 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
     case T_LIST: {
         int n = *(const int *)((const char *)p + q->count_off);
         size_t used = 0;
-        for (int k = 0; k < n && used < len; k++)
-            used += (size_t)snprintf(buf + used, len - used, "%s%.15g", k ? ", " : "", ((const double *)base)[k] / q->scale);
+        char num[40];
+        for (int k = 0; k < n && used < len; k++) {
+            format_number(((const double *)base)[k], q->scale, num, sizeof num);
+            used += (size_t)snprintf(buf + used, len - used, "%s%s", k ? ", " : "", num);
+        }
         break;
     }
     case T_VEC3: {
         const double *v = (const double *)base;
-        snprintf(buf, len, "%.15g, %.15g, %.15g", v[0], v[1], v[2]);
+        char a[40], b[40], c[40];
+        format_number(v[0], 1, a, sizeof a);
+        format_number(v[1], 1, b, sizeof b);
+        format_number(v[2], 1, c, sizeof c);
+        snprintf(buf, len, "%s, %s, %s", a, b, c);
         break;
     }
     case T_STRING: snprintf(buf, len, "%s", base); break;

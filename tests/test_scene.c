@@ -56,8 +56,8 @@ Test(scene, values_lists_choices)
     cr_assert_eq(sc.p.seed, UINT64_MAX);
     cr_assert_eq(sc.p.cells.n_kappa, 3);
     cr_assert_eq(sc.p.cells.kappa[2], 2.5);
-    cr_assert_float_eq(sc.p.cells.mu[1], 0.6, 1e-15);
-    cr_assert_float_eq(sc.p.cells.mu[2], 0.8, 1e-15);
+    cr_assert_eq(sc.p.cells.mu[1], 3.0); /* as written; the sampler normalises */
+    cr_assert_eq(sc.p.cells.mu[2], 4.0);
     cr_assert_eq(sc.p.cells.sampler, FOL_VMF_INVERSE);
     cr_assert_eq(sc.p.cells.initial, FOL_INIT_BLOCK);
     cr_assert_eq(sc.p.cells.stop_cells, 100000);
@@ -111,12 +111,13 @@ Test(scene, malformed_nonfinite_range)
     EXPECT("[scene]\nstages=cells, dance\n", "t.ini:2", "unknown stage 'dance'");
     EXPECT("[scene]\nstages=cells\nseed = -3\n", "seed");
     EXPECT("[scene]\nstages=cells\nthis line has no equals sign\n", "t.ini:3");
+    EXPECT("[scene]\nstages=cells\nname = ../etc/x\n", "t.ini:3", "[scene] name", "character not allowed");
 }
 
 Test(scene, list_lengths_and_required)
 {
     EXPECT("[scene]\nstages=cells\n[cells]\nmu = 1, 0\n", "t.ini:4", "[cells] mu", "wrong list length (2 values)", "3 comma-separated");
-    EXPECT("[scene]\nstages=cells\n[cells]\nmu = 0, 0, 0\n", "zero vector");
+    EXPECT("[scene]\nstages=cells\n[cells]\nmu = 0, 0, 0\n", "zero or overflowing vector");
     EXPECT("[scene]\nstages=cells\n[cells]\nmu = 1,,0\n", "empty list element");
     EXPECT("[cells]\nkappa = 1\n", "missing required key 'stages' in [scene]");
     EXPECT("[scene]\nstages = cells, cells\n", "a stage is named twice");
@@ -144,7 +145,7 @@ Test(scene, every_default_parses_and_roundtrips)
     /* The resolved text of a scene parses back to identical parameters. */
     fol_scene sc, again;
     fol_error err = {0};
-    cr_assert_eq(parse("[scene]\nstages=cells,fit,stability\n[stability]\npath=ratio\neps_ratio=0.3\n[cells]\nkappa=0,2,16\n", &sc, &err),
+    cr_assert_eq(parse("[scene]\nstages=cells,fit,stability\n[stability]\npath=ratio\neps_ratio=0.3\n[cells]\nkappa=0,2,16,0.333333333333333314829616256247\nmu = 0, 3, 4\n[mechanics]\nE=0.7\nr0=12.3456789012345678\n", &sc, &err),
                  FOL_OK, "%s", err.msg);
     char *text = fol_scene_resolved_text(&sc);
     cr_assert_not_null(text);
@@ -156,6 +157,7 @@ Test(scene, every_default_parses_and_roundtrips)
         cr_assert_str_eq(a, b);
     }
     cr_assert_eq(memcmp(&sc.p.mech, &again.p.mech, sizeof sc.p.mech), 0);
+    cr_assert_eq(memcmp(&sc.p.cells, &again.p.cells, sizeof sc.p.cells), 0, "resolved text must round-trip exactly");
     free(text);
     fol_scene_free(&sc);
     fol_scene_free(&again);

@@ -1,9 +1,9 @@
 /* folia: HDF5 results, the XDMF sidecar, checkpoints.
  *
- * A result file is written under a temporary name (OUT.h5.tmp.<pid>) and renamed to
- * its final name only by fol_h5_commit, so a failed or interrupted run never leaves a
- * file that looks complete.  Paths inside the file are '/'-separated; missing parent
- * groups are created. */
+ * A result file is built in memory and written by fol_h5_commit under a temporary name
+ * (OUT.h5.tmp.<pid>), fsync'd and renamed to its final name, so a failed or interrupted
+ * run never leaves a file that looks complete, and a full disk is a clear error.  Paths
+ * inside the file are '/'-separated; missing parent groups are created. */
 #ifndef FOLIA_IO_H
 #define FOLIA_IO_H
 
@@ -15,13 +15,12 @@
 typedef struct fol_h5 {
     int64_t file;          /* hid_t */
     char path[4096];       /* final name */
-    char tmp[4200];        /* temporary name while writing */
 } fol_h5;
 
 int fol_h5_create(fol_h5 *h, const char *path, fol_error *err);
-/* Flush, close and rename to the final name. */
+/* Write the file to disk (temp name, fsync, rename) and close it. */
 int fol_h5_commit(fol_h5 *h, fol_error *err);
-/* Close and delete the temporary file (after a failure). */
+/* Discard the file (after a failure): nothing is written. */
 void fol_h5_abort(fol_h5 *h);
 
 int fol_h5_group(fol_h5 *h, const char *group, fol_error *err);

@@ -33,6 +33,12 @@ int fol_cli_run(int argc, char **argv)
         {"seed", required_argument, 0, 's'},   {"set", required_argument, 0, 'S'},
         {"quiet", no_argument, 0, 'q'},        {"resume", required_argument, 0, 'r'},
         {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+    /* first thing: a signal during set-up must also end in a clean exit, not the default kill */
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
     const char *output = NULL, *resume = NULL;
     int threads = 0, quiet = 0;
     char **sets = calloc((size_t)argc + 2, sizeof *sets);
@@ -105,12 +111,6 @@ int fol_cli_run(int argc, char **argv)
     size_t used = 5;
     for (int i = 0; i < argc && used < sizeof cmdline; i++)
         used += (size_t)snprintf(cmdline + used, sizeof cmdline - used, " %s", argv[i]);
-
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
 
     fol_run_options o = {.output = output, .threads = threads, .progress = quiet ? NULL : stderr,
                          .resume = resume ? ckpt : NULL, .stop = &stop_requested, .command_line = cmdline};
