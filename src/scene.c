@@ -46,7 +46,8 @@ static const param params[] = {
      "seed from which every random stream of the run derives"},
 
     NUM("mechanics", "E", "kPa", 1e3, "1", 0, 1e6, 1, 0, mech.E, "Young's modulus of a cell (Table 1)"),
-    NUM("mechanics", "nu", "", 1, "0.45", -0.99, 0.499, 0, 0, mech.nu, "Poisson ratio (Table 1); below 0.5"),
+    NUM("mechanics", "nu", "", 1, "0.45", 0, 0.499, 0, 0, mech.nu,
+        "Poisson ratio (Table 1); below 0.5 (K finite), not negative (auxetic cells collapse onto each other)"),
     NUM("mechanics", "r0", "um", 1e-6, "10", 1e-3, 1e4, 0, 0, mech.r0, "initial cell radius r0 (Table 1, eqns 20, 25)"),
     NUM("mechanics", "delta0", "", 1, "1.05", 1, 2, 1, 0, mech.delta0, "horizon factor delta0 of eqn 20 (Table 1)"),
     NUM("mechanics", "s_max", "", 1, "1.15", 0, 10, 1, 0, mech.s_max, "bond-breaking stretch s_max of eqn 27 (Table 1)"),
@@ -114,7 +115,7 @@ static const struct preset {
     const char *value[3]; /* draft, paper, reference */
 } presets[] = {
     {"relax", "tol", {"1e-3", "1e-4", "1e-7"}},
-    {"stability", "root_tol", {"1e-6", "1e-10", "1e-13"}},
+    {"stability", "root_tol", {"1e-8", "1e-10", "1e-13"}},
     {"stability", "min_tol", {"1e-3", "1e-5", "1e-8"}},
     {"stability", "grid", {"5", "8", "16"}},
 };
@@ -534,6 +535,11 @@ static int validate(parse_ctx *c)
                              c->label);
     if ((p->stages & FOL_STAGE_FIT) && !(p->stages & FOL_STAGE_CELLS))
         return fol_error_set(err, FOL_EINPUT, "%s: [scene] stages: the fit stage needs the cells stage (add 'cells')", c->label);
+    if ((p->stages & FOL_STAGE_FIT) &&
+        (p->cells.initial == FOL_INIT_SINGLE || p->cells.block_n * p->cells.block_n * p->cells.block_n < 8))
+        return fol_error_set(err, FOL_EINPUT,
+                             "%s: the fit stage needs at least 4 non-coplanar fiducial markers at the start: use [cells] initial = block with block_n >= 2 (markers are the initial cells, section 2.2)",
+                             c->label);
     if (p->stages & FOL_STAGE_STABILITY) {
         if (p->stab.path == FOL_PATH_FIT && !(p->stages & FOL_STAGE_FIT))
             return fol_error_set(err, FOL_EINPUT, "%s: [stability] path = fit needs the fit stage in [scene] stages", c->label);

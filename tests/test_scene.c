@@ -102,7 +102,7 @@ Test(scene, malformed_nonfinite_range)
     EXPECT("[scene]\nstages=cells\n[relax]\ntol = 1e-3x\n", "t.ini:4", "[relax] tol", "'1e-3x'", "not a number", "expected a finite number in [1e-14, 1]");
     EXPECT("[scene]\nstages=cells\n[mechanics]\nE = nan\n", "t.ini:4", "[mechanics] E", "not finite", "kPa");
     EXPECT("[scene]\nstages=cells\n[mechanics]\nE = inf\n", "not finite");
-    EXPECT("[scene]\nstages=cells\n[mechanics]\nnu = 0.5\n", "t.ini:4", "nu", "'0.5'", "out of range", "[-0.99, 0.499]");
+    EXPECT("[scene]\nstages=cells\n[mechanics]\nnu = 0.5\n", "t.ini:4", "nu", "'0.5'", "out of range", "[0, 0.499]");
     EXPECT("[scene]\nstages=cells\n[cells]\nclones = 2.5\n", "clones", "not an integer");
     EXPECT("[scene]\nstages=cells\n[cells]\nsampler = gauss\n", "sampler", "unknown choice", "wood, inverse");
     EXPECT("[scene]\nstages=cells\n[output]\nseries = maybe\n", "not a boolean");
@@ -124,6 +124,7 @@ Test(scene, list_lengths_and_required)
     EXPECT("[scene]\nstages = stability\n[stability]\npath = eta\n", "missing required key 'eta'", "path = eta");
     EXPECT("[scene]\nstages = stability\n[stability]\npath = ratio\n", "missing required key 'eps_ratio'");
     EXPECT("[scene]\nstages = fit\n", "fit stage needs the cells stage");
+    EXPECT("[scene]\nstages = cells, fit\n[cells]\ninitial = single\n", "at least 4 non-coplanar fiducial markers");
     EXPECT("[scene]\nstages = cells\n[relax]\ntol=1\ntol=2\n", "t.ini:5", "set twice (first on line 4)");
     char many[700] = "[scene]\nstages=cells\n[cells]\nkappa=0";
     for (int i = 0; i < FOL_MAX_LIST; i++)
@@ -145,7 +146,7 @@ Test(scene, every_default_parses_and_roundtrips)
     /* The resolved text of a scene parses back to identical parameters. */
     fol_scene sc, again;
     fol_error err = {0};
-    cr_assert_eq(parse("[scene]\nstages=cells,fit,stability\n[stability]\npath=ratio\neps_ratio=0.3\n[cells]\nkappa=0,2,16,0.333333333333333314829616256247\nmu = 0, 3, 4\n[mechanics]\nE=0.7\nr0=12.3456789012345678\n", &sc, &err),
+    cr_assert_eq(parse("[scene]\nstages=cells,fit,stability\n[stability]\npath=ratio\neps_ratio=0.3\n[cells]\ninitial=block\nkappa=0,2,16,0.333333333333333314829616256247\nmu = 0, 3, 4\n[mechanics]\nE=0.7\nr0=12.3456789012345678\n", &sc, &err),
                  FOL_OK, "%s", err.msg);
     char *text = fol_scene_resolved_text(&sc);
     cr_assert_not_null(text);
