@@ -1,6 +1,7 @@
 /* bench_clone: grow one cell (paper defaults, kappa 2) to N cells with relaxation after
  * every substep; report wall time, peak memory (getrusage) and relaxation iterations at
- * each milestone 10^3, 10^4, 10^5 (up to --cells).  One JSON object per line.
+ * each milestone: every doubling from 1024 cells and each power of ten from 10^3, up to
+ * --cells (so a short or killed run still reports).  One JSON object per line.
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] */
 #include <omp.h>
 #include <stdio.h>
@@ -70,9 +71,7 @@ int main(int argc, char **argv)
         return 1;
     }
     long iters = 0, capped = 0, rebuilds = 0;
-    long next = 1000;
-    while (next <= target / 10 && next < 1000)
-        next *= 10;
+    long next2 = 1024, next10 = 1000, relaxations = 0;
     while (!fol_sim_finished(s)) {
         fol_step_record r;
         if (fol_sim_step(s, &r, &err)) {
@@ -81,18 +80,21 @@ int main(int argc, char **argv)
             return 1;
         }
         iters += r.relax_growth.iterations + r.relax_division.iterations;
+        relaxations += 1 + (r.divisions > 0);
         capped += r.relax_growth.capped + r.relax_division.capped;
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
         size_t n = fol_sim_clone(s)->n;
-        if ((long)n >= next || fol_sim_finished(s)) {
+        if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"cells\": %zu, "
                    "\"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
-                   "\"capped_relaxations\": %ld, \"rebuilds\": %ld}\n",
+                   "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld}\n",
                    omp_get_max_threads(), kappa, tol, n, r.step, now() - t0, peak_kib(), iters,
-                   capped, rebuilds);
+                   relaxations, capped, rebuilds);
             fflush(stdout);
-            while (next <= (long)n)
-                next *= 10;
+            while (next2 <= (long)n)
+                next2 *= 2;
+            while (next10 <= (long)n)
+                next10 *= 10;
         }
     }
     fol_sim_destroy(s);

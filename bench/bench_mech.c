@@ -4,6 +4,8 @@
  *   bench_mech [N ...]        default: 1000 10000 100000
  *   env BENCH_REPS=k          force evaluations per throughput measurement (default auto)
  *   env BENCH_TOLSTUDY=0      skip the tolerance study (run at the smallest N)
+ *   env BENCH_FORCE_ONLY=1    only the force throughput (e.g. under callgrind)
+ *   env BENCH_SKIN=s          relax.skin in r0 (default 0.5)
  *
  * One JSON object per line.  Throughput counts directed bonds (sum_j |H_j|, unbroken)
  * times force evaluations per second, per thread; 1 and 2 threads in the same process. */
@@ -57,7 +59,7 @@ static void throughput(fol_clone *c, int reps_env)
     fol_nlist_init(&nl);
     fol_grid *g;
     fol_grid_create(&g, NULL);
-    double skin = 0.3 * R0;
+    double skin = 0.5 * R0;
     fol_peri_setup(&p, c, &MECH, NULL);
     fol_grid_build(g, c->pos, n, p.hz_max + skin, NULL);
     fol_clone_permute(c, fol_grid_order(g), NULL, NULL);
@@ -191,7 +193,9 @@ int main(int argc, char **argv)
     int reps = e ? atoi(e) : 0;
     e = getenv("BENCH_TOLSTUDY");
     int tolstudy = e ? atoi(e) : 1;
-    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
+    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.5};
+    e = getenv("BENCH_FORCE_ONLY");
+    int force_only = e ? atoi(e) : 0;
     e = getenv("BENCH_SKIN");
     if (e)
         rp.skin = atof(e);
@@ -199,6 +203,10 @@ int main(int argc, char **argv)
         fol_clone c;
         make_blob(&c, sizes[s], 12345);
         throughput(&c, reps);
+        if (force_only) {
+            fol_clone_free(&c);
+            continue;
+        }
         fol_relaxer *r;
         fol_relaxer_create(&r, NULL);
         /* Initial equilibrium of the random-growth blob (untimed for the goal). */

@@ -1,6 +1,6 @@
 /* bench_tradeoff: speed against accuracy, stage by stage (issue 8).
  *
- * For each stage, sweep one accuracy knob at a time (the others at their tightest) and
+ * For each stage, sweep one accuracy knob at a time and
  * print one JSON object per line
  *   {"stage", "knob", "setting", "series", "seconds", "cpu_seconds", "error", "error_kind", ...}
  * against a reference run at the tightest setting:
@@ -12,7 +12,8 @@
  *             random draws go to the same cells (division order is by id).
  *   ensemble  cells.clones 10 .. 1000 (fol_ensemble_run): error = max_i final_F_sem (the
  *             statistical error of the mean F); also the deviation from the largest run.
- *   stability root_tol, min_tol, grid (fol_stab_params): seconds per onset point,
+ *   stability root_tol, min_tol, grid (fol_stab_params), one at a time with the others at the
+ *             paper values (root_tol 1e-10, min_tol 1e-5, grid 8): seconds per onset point,
  *             error = max relative error in eps_c (the leading compression) over the points
  *             mu_f/mu_s = 10 with eps_yy/eps_xx = 0, 0.5, 1 and mu_f/mu_s = 1000, ratio 0.5.
  *   planes    sampler (wood/inverse) x samples 1e2 .. 1e7 at kappa = 2 (Fig 4):
@@ -21,6 +22,8 @@
  *   preset    accuracy = draft|paper|reference from a scene text: a small ensemble (cells +
  *             fit) and the Fig 9 chain onset (ratio from the ensemble), plus the stability
  *             points above; errors against the tightest settings.
+ *   relax     (ensemble mean) the same N clones at each tol: bias of the mean F against
+ *             relax.tol 1e-9, to be read against its noise sqrt(2) sem.
  * usage: bench_tradeoff [--quick] [--only STAGE]   Timings are wall and process CPU time
  * of this process; on a loaded machine they are noisy.  Never asserts time. */
 #include <math.h>
@@ -31,6 +34,9 @@
 #include <time.h>
 
 #include "folia/ensemble.h"
+#include "folia/fit.h"
+#include "folia/growth.h"
+#include "folia/relax.h"
 #include "folia/rng.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
@@ -155,12 +161,111 @@ static double pos_err(const clone_result *a, const clone_result *ref, double r0)
     return m;
 }
 
+/* One relaxation from a fixed out-of-equilibrium state: the doubled clone of the reference
+ * run after three growth substeps without relaxing, relaxed at each tol; error against the
+ * same state relaxed at 1e-11 (positions by id, and F fitted from the markers).  Unlike the
+ * whole growth this isolates the static error of one relaxation. */
+static void relax_copy(const fol_clone *start, const fol_params *p, double tol, fol_clone *out,
+                       double *sec, double *csec, fol_relax_stats *st)
+{
+    fol_error e = {0};
+    memset(out, 0, sizeof *out);
+    if (fol_clone_copy(out, start, &e))
+        die("clone copy", &e);
+    fol_relaxer *rx = NULL;
+    if (fol_relaxer_create(&rx, &e))
+        die("relaxer", &e);
+    fol_relax_params rp = p->relax;
+    rp.tol = tol;
+    rp.max_iter = 200000;
+    double t0 = now(), c0 = cpu();
+    if (fol_relax(rx, out, &p->mech, &rp, st, &e))
+        die("relax", &e);
+    *sec = now() - t0;
+    *csec = cpu() - c0;
+    fol_relaxer_destroy(rx);
+}
+
+static double clone_pos_err(const fol_clone *a, const fol_clone *b, double r0)
+{
+    /* cells may be reordered: match by id (ids are < next_id) */
+    int64_t m = a->next_id;
+    long *ix = malloc((size_t)(m + 1) * sizeof(long));
+    for (int64_t i = 0; i <= m; i++)
+        ix[i] = -1;
+    for (size_t j = 0; j < b->n; j++)
+        ix[b->id[j]] = (long)j;
+    double d = 0.0;
+    for (size_t j = 0; j < a->n; j++) {
+        long k = ix[a->id[j]];
+        if (k < 0) {
+            d = INFINITY;
+            break;
+        }
+        double s = 0.0;
+        for (int q = 0; q < 3; q++) {
+            double x = a->pos[3 * j + q] - b->pos[3 * k + q];
+            s += x * x;
+        }
+        d = fmax(d, sqrt(s) / r0);
+    }
+    free(ix);
+    return d;
+}
+
+static void bench_relax_once(const fol_params *p0)
+{
+    fol_params p = *p0;
+    p.relax.tol = 1e-11;
+    p.relax.max_iter = 200000;
+    fol_error e = {0};
+    fol_sim *s = NULL;
+    if (fol_sim_create(&s, &p, 0, 0, &e))
+        die("sim create", &e);
+    while (!fol_sim_finished(s))
+        if (fol_sim_step(s, NULL, &e))
+            die("sim step", &e);
+    fol_clone start = {0};
+    if (fol_clone_copy(&start, fol_sim_clone(s), &e))
+        die("clone copy", &e);
+    fol_sim_destroy(s);
+    for (int k = 0; k < 3; k++)
+        fol_growth_grow(&start);
+    fol_clone ref;
+    double sec, csec, Fref[9], F[9];
+    fol_relax_stats st;
+    relax_copy(&start, &p, 1e-11, &ref, &sec, &csec, &st);
+    if (fol_fit_clone(&ref, Fref, NULL, &e))
+        die("fit", &e);
+    printf("{\"stage\": \"relax\", \"knob\": \"relax.tol\", \"setting\": 1e-11, \"series\": "
+           "\"one relaxation (reference)\", \"seconds\": %.5f, \"cpu_seconds\": %.5f, \"cells\": %zu, "
+           "\"iterations\": %d, \"residual\": %.3e, \"reference\": true}\n",
+           sec, csec, ref.n, st.iterations, st.residual);
+    for (int k = 2; k <= 10; k++) {
+        fol_clone c;
+        double tol = pow(10.0, -k);
+        relax_copy(&start, &p, tol, &c, &sec, &csec, &st);
+        if (fol_fit_clone(&c, F, NULL, &e))
+            die("fit", &e);
+        double ep = clone_pos_err(&c, &ref, p.mech.r0);
+        printf("{\"stage\": \"relax\", \"knob\": \"relax.tol\", \"setting\": %g, \"series\": "
+               "\"one relaxation (positions)\", \"seconds\": %.5f, \"cpu_seconds\": %.5f, \"error\": "
+               "%.3e, \"error_kind\": \"max |y - y_ref| / r0 after one relaxation of %zu cells from "
+               "the same state\", \"F_error\": %.3e, \"iterations\": %d, \"residual\": %.3e}\n",
+               tol, sec, csec, ep, c.n, f_err(F, Fref), st.iterations, st.residual);
+        fflush(stdout);
+        fol_clone_free(&c);
+    }
+    fol_clone_free(&ref);
+    fol_clone_free(&start);
+}
+
 static void bench_relax(void)
 {
     omp_set_num_threads(1);
     fol_params p = scene_params(CLONE_SCENE, NULL);
     int nclones = quick ? 2 : 4;
-    p.relax.max_iter = 2000000;
+    p.relax.max_iter = 200000;
     clone_result ref[8];
     double rsec = 0.0, rcpu = 0.0;
     long riters = 0;
@@ -209,8 +314,36 @@ static void bench_relax(void)
                p.relax.tol, sec / nclones, csec / nclones, ep, nclones);
         fflush(stdout);
     }
+    /* the floor: the same tol (1e-7) with E perturbed by 1e-14 relative (rounding level;
+     * the equilibrium does not depend on E): how far apart do two runs end? */
+    {
+        fol_params q = p;
+        q.relax.tol = 1e-7;
+        double ef = 0.0, ep = 0.0, sec = 0.0, csec = 0.0;
+        for (int c = 0; c < nclones; c++) {
+            clone_result a, b;
+            double s1, c1;
+            grow(&q, c, &a, &s1, &c1);
+            fol_params q2 = q;
+            q2.mech.E *= 1.0 + 1e-14;
+            grow(&q2, c, &b, &s1, &c1);
+            sec += s1;
+            csec += c1;
+            ef = fmax(ef, f_err(a.F, b.F));
+            ep = fmax(ep, pos_err(&a, &b, p.mech.r0));
+            free(a.pos_by_id);
+            free(b.pos_by_id);
+        }
+        printf("{\"stage\": \"relax\", \"knob\": \"mech.E * (1 + 1e-14)\", \"setting\": 1e-7, "
+               "\"series\": \"rounding-level perturbation\", \"seconds\": %.4f, \"cpu_seconds\": %.4f, "
+               "\"error\": %.3e, \"error_kind\": \"max |F - F'| of the final F between E and "
+               "E (1 + 1e-14) at relax.tol 1e-7, worst of %d clones\", \"pos_error_r0\": %.3e}\n",
+               sec / nclones, csec / nclones, ef, nclones, ep);
+        fflush(stdout);
+    }
     for (int c = 0; c < nclones; c++)
         free(ref[c].pos_by_id);
+    bench_relax_once(&p);
 }
 
 /* ---- ensemble size ------------------------------------------------------------------ */
@@ -250,6 +383,69 @@ static void bench_ensemble(void)
     }
     for (int i = 0; i < ns; i++)
         fol_ensemble_free(&res[i]);
+}
+
+/* relax.tol against the ensemble mean: single clones decorrelate (see bench_relax), so the
+ * question is whether a loose tolerance biases the mean F.  Same N clones (same seeds) at
+ * each tol and at 1e-9; error = max over the diagonal of |mean F - mean F_ref|, to be read
+ * against the noise sqrt(2) sem of a difference of two independent means. */
+static void bench_relax_ensemble(void)
+{
+    omp_set_num_threads(2);
+    fol_params p = scene_params(CLONE_SCENE, NULL);
+    p.cells.clones = quick ? 30 : 200;
+    p.relax.max_iter = 200000;
+    fol_error e = {0};
+    fol_ensemble ref;
+    p.relax.tol = 1e-9;
+    double t0 = now(), c0 = cpu();
+    if (fol_ensemble_run(&p, 0, NULL, &ref, &e))
+        die("ensemble", &e);
+    printf("{\"stage\": \"relax\", \"knob\": \"relax.tol\", \"setting\": 1e-9, \"series\": "
+           "\"ensemble mean (reference)\", \"clones\": %d, \"seconds\": %.3f, \"cpu_seconds\": %.3f, "
+           "\"F_diag\": [%.6f, %.6f, %.6f], \"sem_diag\": [%.2e, %.2e, %.2e], \"reference\": true}\n",
+           p.cells.clones, now() - t0, cpu() - c0, ref.stats.final_F_mean[0], ref.stats.final_F_mean[4],
+           ref.stats.final_F_mean[8], ref.stats.final_F_sem[0], ref.stats.final_F_sem[4],
+           ref.stats.final_F_sem[8]);
+    fflush(stdout);
+    const double tols[] = {1e-2, 1e-3, 1e-4, 1e-5, 1e-7};
+    for (int k = 0; k < 5; k++) {
+        p.relax.tol = tols[k];
+        fol_ensemble res;
+        t0 = now();
+        c0 = cpu();
+        if (fol_ensemble_run(&p, 0, NULL, &res, &e))
+            die("ensemble", &e);
+        double sec = now() - t0, csec = cpu() - c0;
+        double d = 0.0, z = 0.0, sem = 0.0;
+        for (int q = 0; q < 9; q += 4) {
+            double dq = fabs(res.stats.final_F_mean[q] - ref.stats.final_F_mean[q]);
+            double sq = sqrt(0.5 * (res.stats.final_F_sem[q] * res.stats.final_F_sem[q] +
+                                    ref.stats.final_F_sem[q] * ref.stats.final_F_sem[q]));
+            d = fmax(d, dq);
+            sem = fmax(sem, sq);
+            z = fmax(z, dq / (sqrt(2.0) * sq));
+        }
+        /* per-clone decorrelation: rms over clones of F_xx - F_xx,ref against the spread */
+        double rms = 0.0;
+        for (int c = 0; c < res.n_clones; c++) {
+            double a = res.hist[c][res.len[c] - 1].F[0], b = ref.hist[c][ref.len[c] - 1].F[0];
+            rms += (a - b) * (a - b);
+        }
+        rms = sqrt(rms / res.n_clones);
+        printf("{\"stage\": \"relax\", \"knob\": \"relax.tol\", \"setting\": %g, \"series\": "
+               "\"relax.tol (ensemble mean F)\", \"clones\": %d, \"seconds\": %.3f, \"cpu_seconds\": "
+               "%.3f, \"cpu_seconds_per_clone\": %.4f, \"error\": %.3e, \"error_kind\": \"max_i |mean "
+               "F_ii - mean F_ii,ref| over %d clones (relax.tol 1e-9 reference)\", \"sem\": %.3e, "
+               "\"z\": %.2f, \"rms_clone_Fxx_diff\": %.3e, \"std_Fxx\": %.3e, \"F_diag\": [%.6f, "
+               "%.6f, %.6f]}\n",
+               tols[k], p.cells.clones, sec, csec, csec / p.cells.clones, d, p.cells.clones, sem, z,
+               rms, ref.stats.final_F_std[0], res.stats.final_F_mean[0], res.stats.final_F_mean[4],
+               res.stats.final_F_mean[8]);
+        fflush(stdout);
+        fol_ensemble_free(&res);
+    }
+    fol_ensemble_free(&ref);
 }
 
 /* ---- stability ---------------------------------------------------------------------- */
@@ -344,24 +540,36 @@ static void stab_reference(void)
     done = 1;
 }
 
+/* the sweeps hold the other knobs at the paper values (root_tol 1e-10, min_tol 1e-5,
+ * grid 8) so that the time is that of a normal run; the error is against the tightest */
+static fol_stab_params stab_paper(void)
+{
+    fol_stab_params q;
+    fol_stab_defaults(&q);
+    q.root_tol = 1e-10;
+    q.min_tol = 1e-5;
+    q.grid = 8;
+    return q;
+}
+
 static void bench_stability(void)
 {
     omp_set_num_threads(1);
     stab_reference();
     for (int k = 2; k <= 13; k += quick ? 2 : 1) {
-        fol_stab_params q = stab_tightest();
+        fol_stab_params q = stab_paper();
         q.root_tol = pow(10.0, -k);
         stab_line("stability.root_tol", q.root_tol, "stability.root_tol", &q);
     }
     const double mins[] = {5e-2, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8};
     for (int k = 0; k < 8; k += quick ? 2 : 1) {
-        fol_stab_params q = stab_tightest();
+        fol_stab_params q = stab_paper();
         q.min_tol = mins[k];
         stab_line("stability.min_tol", q.min_tol, "stability.min_tol", &q);
     }
     const int grids[] = {3, 4, 5, 6, 8, 12, 16, 24};
     for (int k = 0; k < 8; k += quick ? 2 : 1) {
-        fol_stab_params q = stab_tightest();
+        fol_stab_params q = stab_paper();
         q.grid = grids[k];
         stab_line("stability.grid", q.grid, "stability.grid", &q);
     }
@@ -475,16 +683,18 @@ static void bench_presets(void)
     omp_set_num_threads(2);
     stab_reference();
     int clones = quick ? 8 : 20;
-    const char *acc[3] = {"draft", "paper", "reference"};
+    /* the three presets, and the draft with the proposed stability.root_tol 1e-8 */
+    const char *acc[4] = {"draft", "paper", "reference", "draft"};
+    const char *label[4] = {"draft", "paper", "reference", "draft, root_tol 1e-8 (proposed)"};
     char text[1024];
     snprintf(text, sizeof text,
              "[scene]\nstages = cells, fit, stability\nseed = 1\n"
              "[cells]\ninitial = block\nblock_n = 3\nkappa = 4\nstop_factor = 2\nclones = %d\n"
              "[stability]\nmu_ratio = 10\npath = fit\n", clones);
-    /* the truth: relax.tol 1e-11, tightest stability */
+    /* the truth: relax.tol 1e-10 (1e-11 stalls at the residual floor in some states), tightest stability */
     fol_params t = scene_params(text, "reference");
-    t.relax.tol = 1e-11;
-    t.relax.max_iter = 2000000;
+    t.relax.tol = 1e-10;
+    t.relax.max_iter = 200000;
     fol_ensemble truth;
     fol_error e = {0};
     double t0 = now();
@@ -497,11 +707,13 @@ static void bench_presets(void)
         die("truth onset", &e);
     double truth_chain = lead(&to);
     printf("{\"stage\": \"preset\", \"knob\": \"truth\", \"clones\": %d, \"seconds_cells_fit\": %.3f, "
-           "\"strain_ratio\": %.9f, \"eps_c_chain\": %.12f, \"reference\": true}\n",
+           "\"relax_tol\": 1e-10, \"strain_ratio\": %.9f, \"eps_c_chain\": %.12f, \"reference\": true}\n",
            clones, truth_sec, truth.stats.strain_ratio, truth_chain);
     fflush(stdout);
-    for (int a = 0; a < 3; a++) {
+    for (int a = 0; a < 4; a++) {
         fol_params p = scene_params(text, acc[a]);
+        if (a == 3)
+            p.stab.root_tol = 1e-8;
         fol_ensemble res;
         double c0 = cpu();
         t0 = now();
@@ -535,7 +747,7 @@ static void bench_presets(void)
                "the final F, worst clone\", \"F_mean_error\": %.3e, \"F_sem\": %.3e, "
                "\"seconds_per_onset\": %.6f, \"eps_c_error\": %.3e, \"chain_seconds\": %.6f, "
                "\"eps_c_chain_error\": %.3e}\n",
-               acc[a], p.relax.tol, p.stab.root_tol, p.stab.min_tol, p.stab.grid, clones, sec, csec,
+               label[a], p.relax.tol, p.stab.root_tol, p.stab.min_tol, p.stab.grid, clones, sec, csec,
                sec / clones, ef_clone, ef_mean, sem, ssec, eps_err(eps, STAB_REF), chain_sec,
                fabs(lead(&o) - truth_chain) / truth_chain);
         fflush(stdout);
@@ -553,7 +765,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--only") && i + 1 < argc)
             only = argv[++i];
         else {
-            fprintf(stderr, "usage: bench_tradeoff [--quick] [--only relax|ensemble|stability|planes|preset]\n");
+            fprintf(stderr, "usage: bench_tradeoff [--quick] [--only relax|relax_ensemble|ensemble|stability|planes|preset]\n");
             return 2;
         }
     }
@@ -563,6 +775,8 @@ int main(int argc, char **argv)
         bench_stability();
     if (!only || !strcmp(only, "relax"))
         bench_relax();
+    if (!only || !strcmp(only, "relax_ensemble"))
+        bench_relax_ensemble();
     if (!only || !strcmp(only, "preset"))
         bench_presets();
     if (!only || !strcmp(only, "ensemble"))

@@ -1,6 +1,7 @@
 # Benchmark programs: each prints one JSON object per line; none asserts time.
 bench_programs = [
   'fit',
+  'mech',
   'stability',
   'vmf', 'clone',
   'tradeoff',

@@ -18,6 +18,7 @@ test_suites = [
   'stability',
   'rng', 'growth', 'sim',
   'faults', 'kill',
+  'extremes', 'presets',
 ]
 
 test_env = environment()

@@ -12,7 +12,7 @@
 
 #define R0 1e-5
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
-static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
+static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5};
 
 static void push(fol_clone *c, double x, double y, double z, double g)
 {
@@ -157,6 +157,29 @@ Test(relax, block_with_random_growth_and_a_growth_step)
     cr_assert_gt(residual(&c), RELAX.tol);
     relax_to_fixed_point(r, &c);
     cr_assert_lt(residual(&c), RELAX.tol);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&c);
+}
+
+Test(relax, small_skin_rebuilds_lists_mid_relaxation)
+{
+    uint64_t seed = 31;
+    fol_clone c;
+    fol_clone_init(&c, 128, NULL);
+    cr_assert_eq(blob_fcc(&c, 300, R0), 0);
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_params rp = RELAX;
+    rp.skin = 0.02;
+    fol_relax_stats st;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_OK, "%s", err.msg);
+    cr_assert_gt(st.rebuilds, 3);
+    cr_assert_lt(st.residual, rp.tol);
+    cr_assert_eq(st.capped, 0);
+    cr_assert_gt(fol_relaxer_bytes(r), 300 * 100);
     fol_relaxer_destroy(r);
     fol_clone_free(&c);
 }

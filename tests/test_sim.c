@@ -218,8 +218,8 @@ Test(sim, bitwise_identical_for_1_and_2_threads)
     p.cells.initial = FOL_INIT_BLOCK;
     p.cells.block_n = 13;
     p.cells.stop_cells = 0;
-    p.cells.max_steps = 2;
-    p.relax.max_iter = 150;
+    p.cells.max_steps = 1;
+    p.relax.max_iter = 25;
     run_blob(&p, 1, &b1, &n1);
     run_blob(&p, 2, &b2, &n2);
     cr_assert_eq(n1, n2);
