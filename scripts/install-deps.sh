@@ -4,7 +4,7 @@
 set -eu
 PACKAGES="meson ninja-build gcc pkg-config libgsl-dev liblapacke-dev libopenblas-openmp-dev \
 libhdf5-dev libinih-dev libcriterion-dev python3-h5py python3-matplotlib python3-numpy \
-python3-meshio hdf5-tools"
+python3-meshio hdf5-tools clang libclang-rt-14-dev"
 missing=""
 for p in $PACKAGES; do
     status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)

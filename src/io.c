@@ -114,8 +114,10 @@ static int write_ds(fol_h5 *h, const char *path, hid_t type, const void *data, i
     H5Pclose(dcpl);
     H5Pclose(p);
     H5Sclose(space);
-    if (ds < 0 || w < 0)
-        return fol_error_set(err, FOL_EIO, "%s: cannot write dataset %s (disk full?)", h->path, path);
+    if (ds < 0)
+        return fol_error_set(err, FOL_EIO, "%s: cannot create dataset %s (does it exist already?)", h->path, path);
+    if (w < 0)
+        return fol_error_set(err, FOL_EIO, "%s: cannot write dataset %s", h->path, path);
     return FOL_OK;
 }
 
@@ -258,8 +260,22 @@ int fol_h5_exists(fol_h5 *h, const char *path)
     }
 }
 
+/* Elements of an attribute's or dataset's dataspace (-1 on error). */
+static long long element_count(hid_t obj, int is_attr)
+{
+    hid_t sp = is_attr ? H5Aget_space(obj) : H5Dget_space(obj);
+    if (sp < 0)
+        return -1;
+    hssize_t n = H5Sget_simple_extent_npoints(sp);
+    H5Sclose(sp);
+    return (long long)n;
+}
+
+/* A scalar (one-element) string; anything else is refused, not read past its buffer. */
 static int read_string(hid_t obj, int is_attr, char **text)
 {
+    if (element_count(obj, is_attr) != 1)
+        return -1;
     hid_t t = is_attr ? H5Aget_type(obj) : H5Dget_type(obj);
     if (t < 0 || H5Tget_class(t) != H5T_STRING) {
         if (t >= 0)
@@ -431,9 +447,13 @@ static herr_t attr_visit(hid_t loc, const char *name, const H5A_info_t *ainfo, v
         }
         is_str = 1;
     } else if (H5Tget_class(t) == H5T_INTEGER) {
-        long long v = 0;
-        H5Aread(a, H5T_NATIVE_LLONG, &v);
-        snprintf(val, sizeof val, "%lld", v);
+        long long v = 0, n = element_count(a, 1);
+        if (n == 1 && H5Aread(a, H5T_NATIVE_LLONG, &v) >= 0) {
+            snprintf(val, sizeof val, "%lld", v);
+        } else {
+            snprintf(val, sizeof val, "(%lld integers)", n);
+            is_str = 1;
+        }
     } else if (H5Tget_class(t) == H5T_FLOAT) {
         hid_t s = H5Aget_space(a);
         hssize_t n = H5Sget_simple_extent_npoints(s);

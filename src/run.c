@@ -366,6 +366,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = FOL_OK;
+    int resumed = s != NULL; /* its frames so far came with the checkpoint */
     if (!s) {
         rc = fol_sim_create(&s, p, ki, 0, err);
         if (rc)
@@ -382,7 +383,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
                        target > 0 ? "doublings" : "steps");
     double last_ckpt = fol_wall_seconds();
     int can_ckpt = p->cells.n_kappa == 1 && p->out.checkpoint_min > 0;
-    if (fol_sim_history_len(s) == 1 && p->out.frame_every > 0)
+    if (!resumed && p->out.frame_every > 0)
         rc = frame_add(x, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
         if (x->o->stop && *x->o->stop) {
@@ -861,14 +862,18 @@ static int load_checkpoint(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     char *mine = fol_scene_resolved_text(x->sc);
     if (!rc) rc = fol_h5_read_text(&h, "/scene/resolved", &resolved, err);
     if (!rc && (!mine || strcmp(mine, resolved)))
-        rc = fol_error_set(err, FOL_EINPUT, "%s: checkpoint is from a different scene (its parameters differ from %s's)",
-                           x->o->resume, x->sc->path);
+        rc = fol_error_set(err, FOL_EINPUT, "%s: checkpoint is from a different scene (its resolved parameters differ from those of %s)",
+                           x->o->resume, strcmp(x->sc->path, x->o->resume) ? x->sc->path : "the scene given");
     free(mine);
     uint8_t *blob = NULL;
     size_t len = 0;
     if (!rc) rc = fol_h5_read_u8(&h, "/checkpoint/sim", &blob, &len, err);
     if (!rc) rc = fol_sim_deserialize(s, x->p, blob, len, err);
     if (!rc) rc = read_frames(x, &h, 0, err);
+    if (rc && *s) {
+        fol_sim_destroy(*s);
+        *s = NULL;
+    }
     *ki = 0;
     free(blob);
     free(kind);

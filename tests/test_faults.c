@@ -30,13 +30,14 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "folia/run.h"
 #include "folia/scene.h"
 
 static char dir[256];
 static char log_text[65536];
 
 #ifndef FAULT_CELLS
-#define FAULT_CELLS 60 /* ~0.5 s uninterrupted; the kill suite (test_kill.c) uses more */
+#define FAULT_CELLS 90 /* ~0.3 s uninterrupted on an idle machine; the kill suite (test_kill.c) uses more */
 #endif
 #ifndef FAULT_SUITE
 #define FAULT_SUITE faults
@@ -368,16 +369,31 @@ static void assert_same_as_reference(const char *sub, const char *skip)
     cr_assert(!exists_in(sub, "out.h5.ckpt"), "the finished run left its checkpoint behind");
 }
 
-/* Start a run in dir/sub and stop it with sig after `after` seconds; returns the status. */
-static int run_and_signal(const char *sub, int sig, double after, int resume)
+/* Start a run in dir/sub and send it sig after `after` seconds; with wait_ckpt, not before
+ * the run has written its first checkpoint either (then its signal handlers are surely
+ * installed, whatever the machine's load).  Returns the exit status (128 + signal if
+ * killed; 0 if the run finished before the signal). */
+static int run_and_signal_w(const char *sub, int sig, double after, int resume, int wait_ckpt)
 {
+    char ck[512];
+    path_in(ck, sizeof ck, sub, "out.h5.ckpt");
+    if (wait_ckpt && !resume)
+        unlink(ck);
+    struct stat st0;
+    long long m0 = resume && stat(ck, &st0) == 0 ? (long long)st0.st_mtim.tv_sec * 1000000000LL + st0.st_mtim.tv_nsec : -1;
     pid_t pid = resume ? start(sub, NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"))
                        : start(sub, NULL, ARGS("run", "s.ini", "-o", "out.h5", "--quiet"));
     double t0 = now();
-    int st = 0;
-    while (now() - t0 < after) {
+    int st = 0, seen = !wait_ckpt;
+    while (now() - t0 < after || !seen) {
         if (waitpid(pid, &st, WNOHANG) == pid)
             goto done; /* finished before the signal */
+        if (!seen) {
+            struct stat sb;
+            seen = stat(ck, &sb) == 0 && (long long)sb.st_mtim.tv_sec * 1000000000LL + sb.st_mtim.tv_nsec != m0;
+        }
+        if (now() - t0 > 120)
+            break;
         usleep(2000);
     }
     kill(pid, sig);
@@ -391,11 +407,16 @@ done:;
     return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
 }
 
+static int run_and_signal(const char *sub, int sig, double after, int resume)
+{
+    return run_and_signal_w(sub, sig, after, resume, 0);
+}
+
 /* A checkpoint in dir/sub (SIGTERM half-way through the run). */
 static void make_checkpoint(const char *sub)
 {
     mkdir_in(sub);
-    int st = run_and_signal(sub, SIGTERM, 0.4 * t_ref, 0);
+    int st = run_and_signal_w(sub, SIGTERM, 0.3 * t_ref, 0, 1);
     cr_assert_eq(st, 130, "SIGTERM: exit status %d, expected 130: %s", st, log_text);
     cr_assert(exists_in(sub, "out.h5.ckpt"), "no checkpoint after SIGTERM: %s", log_text);
 }
@@ -469,7 +490,7 @@ static void signal_then_resume(int sig, int with_scene)
 {
     reference();
     mkdir_in("s");
-    int st = run_and_signal("s", sig, 0.4 * t_ref, 0);
+    int st = run_and_signal_w("s", sig, 0.3 * t_ref, 0, 1);
     cr_assert_eq(st, 130, "signal %d: exit status %d, expected 130: %s", sig, st, log_text);
     cr_assert(strstr(log_text, "interrupted at step") && strstr(log_text, "checkpoint written to out.h5.ckpt") &&
                   strstr(log_text, "--resume"),
@@ -847,7 +868,9 @@ Test(FAULT_SUITE, resume_without_scene_with_unnormalised_mu)
     mkdir_in("mu");
     char p[512], txt[1200];
     path_in(p, sizeof p, "mu", "s.ini");
-    snprintf(txt, sizeof txt, "%s[cells]\nmu = 1, 1, 0\n", scene_text);
+    snprintf(txt, sizeof txt, "[scene]\nname = faults\nstages = cells\nseed = 7\n"
+             "[cells]\ninitial = single\nkappa = 2\nmu = 1, 1, 0\nstop_cells = 200\nstop_factor = 0\n"
+             "[output]\nframe_every = 10\ncheckpoint_minutes = 0.001\n");
     FILE *f = fopen(p, "w");
     fputs(txt, f);
     fclose(f);
@@ -855,7 +878,7 @@ Test(FAULT_SUITE, resume_without_scene_with_unnormalised_mu)
     int st = folia_in("mu", NULL, ARGS("run", "s.ini", "-o", "ref.h5", "--quiet"));
     cr_assert_eq(st, 0, "%s", log_text);
     t_ref = now() - t0;
-    st = run_and_signal("mu", SIGTERM, 0.4 * t_ref, 0);
+    st = run_and_signal_w("mu", SIGTERM, 0.3 * t_ref, 0, 1);
     cr_assert_eq(st, 130, "SIGTERM: status %d: %s", st, log_text);
     st = folia_in("mu", NULL, ARGS("run", "--resume", "out.h5", "--quiet"));
     cr_assert_eq(st, 0, "resume without SCENE refused its own checkpoint: %s", log_text);
@@ -923,6 +946,29 @@ Test(FAULT_SUITE, fuzz_scene_regressions_round_trip)
     }
     closedir(d);
     cr_assert_gt(n, 0);
+}
+
+
+/* A checkpoint written before the first step (a signal right after start-up) resumes:
+ * the frame of step 0 it holds must not be added a second time. */
+Test(FAULT_SUITE, resume_from_a_step_0_checkpoint)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    cr_assert_eq(fol_scene_parse(&sc, scene_text, "s.ini", NULL, 0, &err), 0, "%s", err.msg);
+    char out[512], ck[600];
+    path_in(out, sizeof out, "", "out.h5");
+    snprintf(ck, sizeof ck, "%s.ckpt", out);
+    static volatile sig_atomic_t stop = 1;
+    fol_run_options o = {.output = out, .threads = 1, .stop = &stop, .command_line = "test"};
+    fol_run_summary sum;
+    int rc = fol_run(&sc, &o, &sum, &err);
+    cr_assert_eq(rc, FOL_EINTERRUPT, "%s", err.msg);
+    cr_assert(strstr(err.msg, "interrupted at step 0"), "%s", err.msg);
+    fol_run_options o2 = {.output = out, .threads = 1, .resume = ck, .command_line = "test"};
+    rc = fol_run(&sc, &o2, &sum, &err);
+    fol_scene_free(&sc);
+    cr_assert_eq(rc, 0, "resume from a step-0 checkpoint: %s", err.msg);
 }
 
 /* ---- resource bounds ------------------------------------------------------------------------ */
