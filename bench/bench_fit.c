@@ -14,6 +14,7 @@
 #include <time.h>
 
 #include "folia/ensemble.h"
+#include "folia/scene.h"
 #include "folia/fit.h"
 
 static double now(void)
@@ -86,30 +87,17 @@ static void bench_fit(size_t max_m, size_t max_pairs_m)
     free(cur);
 }
 
-/* Paper defaults (Table 1) for cells + fit; the scene module holds the official ones. */
+/* The Fig 6 scene's parameters: the scene defaults with a block start and six kappas. */
 static void fig6_params(fol_params *p, int clones)
 {
     static const double kappas[] = {0, 1, 2, 4, 6, 16};
-    memset(p, 0, sizeof *p);
+    fol_params_defaults(p);
     p->stages = FOL_STAGE_CELLS | FOL_STAGE_FIT;
-    p->seed = 1;
-    p->mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p->relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN,
-                                  .skin = 0.3};
     p->cells.initial = FOL_INIT_BLOCK;
-    p->cells.block_n = 3;
-    p->cells.r_mean = 0.01;
-    p->cells.r_std = 0.005;
-    p->cells.r_min = 0.001;
-    p->cells.mu[0] = 1.0;
-    p->cells.sampler = FOL_VMF_WOOD;
     p->cells.n_kappa = 6;
     for (int i = 0; i < 6; i++)
         p->cells.kappa[i] = kappas[i];
     p->cells.clones = clones;
-    p->cells.stop_factor = 2.0;
-    p->cells.max_steps = 100000;
-    p->fit.every = 1;
 }
 
 static int bench_ensemble(int clones)

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "folia/ensemble.h"
+#include "folia/scene.h"
 #include "folia/linalg.h"
 
 /* ------------------------------------------------------------------------------------
@@ -253,29 +254,15 @@ Test(ensemble, bad_histories_are_input_errors)
 /* ------------------------------------------------------------------------------------
  * Clone ensembles (need the sim module) */
 
-/* Paper defaults (Table 1) for the cells and fit stages; the scene module holds the
- * official ones. */
+/* The scene defaults (paper, Table 1) for a block of 27 cells grown to doubling. */
 static void test_params(fol_params *p, int clones, double kappa)
 {
-    memset(p, 0, sizeof *p);
+    fol_params_defaults(p);
     p->stages = FOL_STAGE_CELLS | FOL_STAGE_FIT;
-    p->seed = 1;
-    p->mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p->relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN,
-                                  .skin = 0.3};
     p->cells.initial = FOL_INIT_BLOCK;
-    p->cells.block_n = 3;
-    p->cells.r_mean = 0.01;
-    p->cells.r_std = 0.005;
-    p->cells.r_min = 0.001;
-    p->cells.mu[0] = 1.0;
-    p->cells.sampler = FOL_VMF_WOOD;
     p->cells.kappa[0] = kappa;
     p->cells.n_kappa = 1;
     p->cells.clones = clones;
-    p->cells.stop_factor = 2.0;
-    p->cells.max_steps = 100000;
-    p->fit.every = 1;
 }
 
 static int same_history(const fol_ensemble *ea, int ca, const fol_ensemble *eb, int cb)

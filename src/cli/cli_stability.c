@@ -33,28 +33,6 @@ static const char *stab_usage =
     "uniaxial-x2 (k = 0), checkerboard (k = rho) or oblique; tie = true when the\n"
     "modes tie within the tolerance (equi-biaxial onset).\n";
 
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (errno || end == s || *end)
-        return -1;
-    *out = v;
-    return 0;
-}
-
-__attribute__((format(printf, 1, 2))) static int bad(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    fputs("folia stability: ", stderr);
-    vfprintf(stderr, fmt, ap);
-    va_end(ap);
-    fputs("\n(see folia stability --help)\n", stderr);
-    return 2;
-}
-
 int fol_cli_stability(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -79,31 +57,31 @@ int fol_cli_stability(int argc, char **argv)
             break;
         switch (o) {
         case 'm':
-            if (parse_double(optarg, &p.mu_ratio))
-                return bad("--mu-ratio: '%s' is not a number", optarg);
+            if (fol_cli_parse_double(optarg, &p.mu_ratio))
+                return fol_cli_bad("stability", "--mu-ratio: '%s' is not a number", optarg);
             have_mu = 1;
             break;
         case 'e':
-            if (parse_double(optarg, &p.eta))
-                return bad("--eta: '%s' is not a number", optarg);
+            if (fol_cli_parse_double(optarg, &p.eta))
+                return fol_cli_bad("stability", "--eta: '%s' is not a number", optarg);
             have_eta = 1;
             break;
         case 'c':
-            if (parse_double(optarg, &p.eps_ratio))
-                return bad("--eps-ratio: '%s' is not a number", optarg);
+            if (fol_cli_parse_double(optarg, &p.eps_ratio))
+                return fol_cli_bad("stability", "--eps-ratio: '%s' is not a number", optarg);
             have_c = 1;
             break;
         case 'r':
-            if (parse_double(optarg, &p.root_tol))
-                return bad("--root-tol: '%s' is not a number", optarg);
+            if (fol_cli_parse_double(optarg, &p.root_tol))
+                return fol_cli_bad("stability", "--root-tol: '%s' is not a number", optarg);
             break;
         case 't':
-            if (parse_double(optarg, &p.min_tol))
-                return bad("--min-tol: '%s' is not a number", optarg);
+            if (fol_cli_parse_double(optarg, &p.min_tol))
+                return fol_cli_bad("stability", "--min-tol: '%s' is not a number", optarg);
             break;
         case 'g':
-            if (parse_double(optarg, &v) || v != floor(v) || fabs(v) > 1e9)
-                return bad("--grid: '%s' is not an integer", optarg);
+            if (fol_cli_parse_double(optarg, &v) || v != floor(v) || fabs(v) > 1e9)
+                return fol_cli_bad("stability", "--grid: '%s' is not an integer", optarg);
             p.grid = (int)v;
             break;
         case 'j':
@@ -113,15 +91,15 @@ int fol_cli_stability(int argc, char **argv)
             fputs(stab_usage, stdout);
             return 0;
         default:
-            return bad("option '%s' is unknown or needs a value", argv[optind - 1]);
+            return fol_cli_bad("stability", "option '%s' is unknown or needs a value", argv[optind - 1]);
         }
     }
     if (optind < argc)
-        return bad("unexpected argument '%s'", argv[optind]);
+        return fol_cli_bad("stability", "unexpected argument '%s'", argv[optind]);
     if (!have_mu)
-        return bad("--mu-ratio is required");
+        return fol_cli_bad("stability", "--mu-ratio is required");
     if (have_eta == have_c)
-        return bad("give exactly one of --eta and --eps-ratio");
+        return fol_cli_bad("stability", "give exactly one of --eta and --eps-ratio");
     p.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
     double value = have_eta ? p.eta : p.eps_ratio;
 

@@ -30,41 +30,6 @@ static const char *vmf_usage =
     "  --bins B       histogram bins over [0, 90] degrees (default 18, max 360)\n"
     "  --json         one JSON object: cuts.<cut>.fractions = [h, o, v], .stderr, .histogram\n";
 
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (errno || end == s || *end)
-        return -1;
-    *out = v;
-    return 0;
-}
-
-static int parse_u64(const char *s, unsigned long long *out)
-{
-    char *end;
-    errno = 0;
-    if (*s == '-' || *s == '\0')
-        return -1;
-    unsigned long long v = strtoull(s, &end, 10);
-    if (errno || end == s || *end)
-        return -1;
-    *out = v;
-    return 0;
-}
-
-__attribute__((format(printf, 1, 2))) static int bad(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    fputs("folia vmf: ", stderr);
-    vfprintf(stderr, fmt, ap);
-    va_end(ap);
-    fputs("\n(see folia vmf --help)\n", stderr);
-    return 2;
-}
-
 int fol_cli_vmf(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -85,17 +50,17 @@ int fol_cli_vmf(int argc, char **argv)
     while ((ch = getopt_long(argc, argv, ":h", opts, NULL)) != -1) {
         switch (ch) {
         case 'k':
-            if (parse_double(optarg, &kappa) || !isfinite(kappa) || kappa < 0.0)
-                return bad("--kappa must be a finite number >= 0, got '%s'", optarg);
+            if (fol_cli_parse_double(optarg, &kappa) || !isfinite(kappa) || kappa < 0.0)
+                return fol_cli_bad("vmf", "--kappa must be a finite number >= 0, got '%s'", optarg);
             break;
         case 'n':
-            if (parse_u64(optarg, &samples) || samples < 1 || samples > (1ull << 40))
-                return bad("--samples must be an integer in [1, 2^40], got '%s'", optarg);
+            if (fol_cli_parse_u64(optarg, &samples) || samples < 1 || samples > (1ull << 40))
+                return fol_cli_bad("vmf", "--samples must be an integer in [1, 2^40], got '%s'", optarg);
             have_samples = 1;
             break;
         case 's':
-            if (parse_u64(optarg, &seed))
-                return bad("--seed must be a non-negative integer, got '%s'", optarg);
+            if (fol_cli_parse_u64(optarg, &seed))
+                return fol_cli_bad("vmf", "--seed must be a non-negative integer, got '%s'", optarg);
             break;
         case 'm':
             if (!strcmp(optarg, "wood"))
@@ -103,11 +68,11 @@ int fol_cli_vmf(int argc, char **argv)
             else if (!strcmp(optarg, "inverse"))
                 sampler = FOL_VMF_INVERSE;
             else
-                return bad("--sampler must be 'wood' or 'inverse', got '%s'", optarg);
+                return fol_cli_bad("vmf", "--sampler must be 'wood' or 'inverse', got '%s'", optarg);
             break;
         case 'b':
-            if (parse_u64(optarg, &bins) || bins < 1 || bins > FOL_PLANE_MAX_BINS)
-                return bad("--bins must be an integer in [1, 360], got '%s'", optarg);
+            if (fol_cli_parse_u64(optarg, &bins) || bins < 1 || bins > FOL_PLANE_MAX_BINS)
+                return fol_cli_bad("vmf", "--bins must be an integer in [1, 360], got '%s'", optarg);
             break;
         case 'j':
             json = 1;
@@ -116,17 +81,17 @@ int fol_cli_vmf(int argc, char **argv)
             fputs(vmf_usage, stdout);
             return 0;
         case ':':
-            return bad("option '%s' needs a value", argv[optind - 1]);
+            return fol_cli_bad("vmf", "option '%s' needs a value", argv[optind - 1]);
         default:
-            return bad("unknown option '%s'", argv[optind - 1]);
+            return fol_cli_bad("vmf", "unknown option '%s'", argv[optind - 1]);
         }
     }
     if (optind < argc)
-        return bad("unexpected argument '%s'", argv[optind]);
+        return fol_cli_bad("vmf", "unexpected argument '%s'", argv[optind]);
     if (isnan(kappa))
-        return bad("--kappa K is required");
+        return fol_cli_bad("vmf", "--kappa K is required");
     if (!have_samples)
-        return bad("--samples N is required");
+        return fol_cli_bad("vmf", "--samples N is required");
 
     fol_error err = {0};
     fol_rng r;
