@@ -186,17 +186,20 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
     r->cur = nx;
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
-    /* Masses only on entry: changing them mid-relaxation upsets the damping estimate
-     * (more iterations in tests at 10^4 cells); SAFETY covers bonds that join later. */
-    if (!entry)
-        return FOL_OK;
-    fol_peri_stiffness(p, c->pos, nl, r->flag[nx], r->lam);
+    /* Masses from the stiffness bound on entry.  At later rebuilds bonds that joined a
+     * horizon may have raised a cell's stiffness past its mass (a surface cell that
+     * gained neighbours): masses then only grow, lam = max(lam, new bound), which keeps
+     * the update stable without disturbing the cells whose bound did not change. */
+    double *bound = entry ? r->lam : r->scratch;
+    fol_peri_stiffness(p, c->pos, nl, r->flag[nx], bound);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
-        if (r->lam[j] > bmax)
-            bmax = r->lam[j];
-    for (size_t j = 0; j < n; j++)
-        r->lam[j] = 0.25 * SAFETY * (r->lam[j] > 0.0 ? r->lam[j] : bmax > 0.0 ? bmax : 1.0);
+        if (bound[j] > bmax)
+            bmax = bound[j];
+    for (size_t j = 0; j < n; j++) {
+        double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
+        r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
+    }
     return FOL_OK;
 }
 
