@@ -330,13 +330,18 @@ static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
     if (!rc) rc = write_provenance(x, &h, "checkpoint", err);
     if (!rc) rc = fol_h5_write_u8(&h, "/checkpoint/sim", blob, len, err);
     if (!rc) rc = fol_h5_attr_i64(&h, "/checkpoint", "kappa_index", ki, err);
-    if (!rc) {
-        char steps[1 << 14];
-        size_t used = 0;
-        steps[0] = '\0';
-        for (size_t i = 0; i < x->frames.n && used < sizeof steps - 16; i++)
-            used += (size_t)snprintf(steps + used, sizeof steps - used, "%s%d", used ? "," : "", x->frames.v[i].step);
-        rc = fol_h5_attr_text(&h, "/checkpoint", "frame_steps", steps, err);
+    if (!rc) { /* the steps of the frames so far, "0,20,40" */
+        size_t cap = 12 * x->frames.n + 1, used = 0;
+        char *steps = malloc(cap);
+        if (!steps)
+            rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+        for (size_t i = 0; steps && i < x->frames.n; i++)
+            used += (size_t)snprintf(steps + used, cap - used, "%s%d", used ? "," : "", x->frames.v[i].step);
+        if (steps) {
+            steps[used] = '\0';
+            rc = fol_h5_attr_text(&h, "/checkpoint", "frame_steps", steps, err);
+        }
+        free(steps);
     }
     if (!rc) rc = write_frames(&h, &x->frames, err);
     free(blob);
