@@ -197,6 +197,12 @@ static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ens
             fol_sim_destroy(sim);
             return FOL_OK;
         }
+        if (hooks && hooks->stop && *hooks->stop) {
+            st = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu (ensembles do not checkpoint)",
+                               fol_sim_history_len(sim) - 1);
+            fol_sim_destroy(sim);
+            return st;
+        }
         if ((st = fol_sim_step(sim, NULL, err))) {
             fol_sim_destroy(sim);
             return st;

@@ -468,7 +468,7 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
     snprintf(label, sizeof label, "kappa %g", x->p->cells.kappa[ki]);
     fol_progress_start(&pr, x->o->progress, label, r->n_clones, "clones");
     hook_ctx hc = {x, ki, &pr, 0, FOL_OK, {0}};
-    fol_ensemble_hooks hooks = {.ctx = &hc, .on_clone_done = on_clone_done, .on_progress = NULL};
+    fol_ensemble_hooks hooks = {.ctx = &hc, .stop = x->o->stop, .on_clone_done = on_clone_done, .on_progress = NULL};
     fol_ensemble ens;
     int rc = fol_ensemble_run(x->p, ki, &hooks, &ens, err);
     x->sum->clones_run += r->n_clones;

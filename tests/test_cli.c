@@ -95,3 +95,28 @@ Test(cli, run_then_info_shows_scene_and_provenance)
     cr_assert_eq(folia("info s.ini"), 2);
     cr_assert(strstr(out, "not an HDF5 file"), "%s", out);
 }
+
+Test(cli, interrupted_ensemble_stops_with_130_and_no_result)
+{
+    /* an ensemble long enough that SIGINT lands mid-run */
+    write_file("e.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 2000\nkappa = 0, 2\n");
+    const char *exe = getenv("FOLIA_EXE");
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "cd %s && (%s run e.ini -o e.h5 --quiet 2> e.err & pid=$!; sleep 1; kill -INT $pid; wait $pid; echo $? > e.rc)",
+             dir, exe);
+    cr_assert_eq(system(cmd), 0);
+    char path[512];
+    snprintf(path, sizeof path, "%s/e.rc", dir);
+    FILE *f = fopen(path, "r");
+    int rc = -1;
+    cr_assert_eq(fscanf(f, "%d", &rc), 1);
+    fclose(f);
+    snprintf(path, sizeof path, "%s/e.err", dir);
+    f = fopen(path, "r");
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    fclose(f);
+    cr_assert_eq(rc, 130, "exit %d: %s", rc, out);
+    cr_assert(strstr(out, "interrupted"), "%s", out);
+    cr_assert(!exists("e.h5"));
+}

@@ -18,6 +18,7 @@
 #ifndef FOLIA_ENSEMBLE_H
 #define FOLIA_ENSEMBLE_H
 
+#include <signal.h>
 #include <stddef.h>
 
 #include "folia/error.h"
@@ -77,6 +78,9 @@ void fol_ensemble_stats_free(fol_ensemble_stats *st);
  * Neither is called for a clone that failed or was abandoned after another's failure. */
 typedef struct fol_ensemble_hooks {
     void *ctx;
+    /* set (by a signal handler) to stop: each clone checks it before every step and the
+     * run then returns FOL_EINTERRUPT (ensembles do not checkpoint). */
+    const volatile sig_atomic_t *stop;
     void (*on_clone_done)(void *ctx, int clone_index, const fol_sim *sim);
     void (*on_progress)(void *ctx, int done, int total);
 } fol_ensemble_hooks;
