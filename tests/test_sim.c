@@ -8,31 +8,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "folia/scene.h"
 #include "folia/growth.h"
 #include "folia/sim.h"
 
-/* Paper defaults (section 2.1, Table 1); the scene module provides the official ones. */
+/* The scene defaults (paper, Table 1) with the cells stage only. */
 static void paper_defaults(fol_params *p)
 {
-    memset(p, 0, sizeof *p);
+    fol_params_defaults(p);
     p->stages = FOL_STAGE_CELLS;
-    p->seed = 1;
-    p->mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p->relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
-    fol_cells_params *c = &p->cells;
-    c->initial = FOL_INIT_SINGLE;
-    c->block_n = 3;
-    c->r_mean = 0.01;
-    c->r_std = 0.005;
-    c->r_min = 0.001;
-    c->mu[0] = 1.0;
-    c->sampler = FOL_VMF_WOOD;
-    c->kappa[0] = 2.0;
-    c->n_kappa = 1;
-    c->clones = 1;
-    c->stop_factor = 2.0;
-    c->max_steps = 100000;
-    p->fit.every = 1;
 }
 
 static fol_sim *make(const fol_params *p, int ki, int ci)
