@@ -258,7 +258,7 @@ static int write_scene(fol_h5 *h, const fol_scene *sc, fol_error *err)
     if (!rc)
         rc = fol_h5_write_text(h, "/scene/resolved", resolved, err);
     free(resolved);
-    char name[160], val[1024];
+    char name[160], val[4096];
     for (size_t i = 0; !rc && i < fol_scene_param_count(); i++) {
         fol_param_doc d;
         fol_scene_param_doc(i, &d);

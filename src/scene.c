@@ -106,6 +106,10 @@ static const param params[] = {
 };
 
 #define N_PARAMS (sizeof params / sizeof params[0])
+/* Longest value text: a full list (FOL_MAX_LIST numbers of up to 24 characters). */
+#define LIST_TEXT_MAX (FOL_MAX_LIST * 26 + 64)
+/* Resolved lines are wrapped before this many characters (inih reads lines of < 200). */
+#define WRAP_AT 150
 
 /* Accuracy presets: the value of each accuracy knob under draft, paper and reference.
  * The paper column equals the knob's default above (a test checks it).  The measured
@@ -327,7 +331,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
 {
     char allowed[256];
     allowed_text(q, allowed, sizeof allowed);
-    char buf[1024];
+    char buf[LIST_TEXT_MAX];
     snprintf(buf, sizeof buf, "%s", text);
     char *v = trim(buf);
     char *base = (char *)p + q->off;
@@ -381,7 +385,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
     }
     case T_STAGES: {
         char *tok[8];
-        char tmp[1024];
+        char tmp[LIST_TEXT_MAX];
         snprintf(tmp, sizeof tmp, "%s", v);
         int n = split_list(tmp, tok, 7);
         if (n <= 0) BAD("empty list");
@@ -403,7 +407,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
     case T_LIST:
     case T_VEC3: {
         char *tok[FOL_MAX_LIST + 2];
-        char tmp[1024];
+        char tmp[LIST_TEXT_MAX];
         snprintf(tmp, sizeof tmp, "%s", v);
         int want = q->type == T_VEC3 ? 3 : q->max_len;
         int n = split_list(tmp, tok, want);
@@ -471,6 +475,9 @@ typedef struct parse_ctx {
     int set_line[sizeof params / sizeof params[0]]; /* 0: default, >0: file line, -1: --set */
     fol_error *err;
     int failed;
+    int indented;        /* the line last read starts with blank space: a continuation */
+    long last;           /* parameter of the previous key line (-1: none) */
+    char list[LIST_TEXT_MAX]; /* a list value gathered over continuation lines */
 } parse_ctx;
 
 static char *reader(char *str, int num, void *stream)
@@ -485,6 +492,7 @@ static char *reader(char *str, int num, void *stream)
     str[copy] = '\0';
     c->cursor += l;
     c->line++;
+    c->indented = copy > 0 && (str[0] == ' ' || str[0] == '\t');
     return str;
 }
 
@@ -510,10 +518,38 @@ static int handler(void *user, const char *section, const char *name, const char
         c->failed = 1;
         return 1;
     }
-    if (c->set_line[i] > 0) {
+    /* A list may go on over indented lines (inih hands them over under the same key). */
+    int cont = c->indented && c->last == i && params[i].type == T_LIST;
+    if (c->set_line[i] > 0 && !cont) {
         fol_error_set(c->err, FOL_EINPUT, "%s: [%s] %s is set twice (first on line %d)", where, section, name,
                       c->set_line[i]);
         c->failed = 1;
+        return 1;
+    }
+    if (params[i].type == T_LIST) {
+        size_t l = cont ? strlen(c->list) : 0;
+        while (l > 0 && (c->list[l - 1] == ',' || isspace((unsigned char)c->list[l - 1])))
+            l--; /* "0, 1," + "2" reads as "0, 1, 2" */
+        if (l + strlen(value) + 3 >= sizeof c->list) {
+            fol_error_set(c->err, FOL_EINPUT, "%s: [%s] %s: list too long", where, section, name);
+            c->failed = 1;
+            return 1;
+        }
+        snprintf(c->list + l, sizeof c->list - l, "%s%s", cont ? ", " : "", value);
+        /* a trailing comma announces a continuation line; parse what is there so far */
+        static const char trail[] = ", \t";
+        size_t e = strlen(c->list);
+        while (e > 0 && strchr(trail, c->list[e - 1]))
+            e--;
+        char now[LIST_TEXT_MAX];
+        snprintf(now, sizeof now, "%.*s", (int)e, c->list);
+        if (set_value(&c->sc->p, &params[i], now, where, c->err)) {
+            c->failed = 1;
+            return 1;
+        }
+        if (!cont)
+            c->set_line[i] = c->line;
+        c->last = i;
         return 1;
     }
     if (set_value(&c->sc->p, &params[i], value, where, c->err)) {
@@ -521,6 +557,7 @@ static int handler(void *user, const char *section, const char *name, const char
         return 1;
     }
     c->set_line[i] = c->line;
+    c->last = i;
     return 1;
 }
 
@@ -633,7 +670,7 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const ch
     if (!sc->text)
         return fol_error_set(err, FOL_ENOMEM, "out of memory reading %s", label);
     fol_params_defaults(&sc->p);
-    parse_ctx c = {.sc = sc, .label = label, .cursor = text, .err = err};
+    parse_ctx c = {.sc = sc, .label = label, .cursor = text, .err = err, .last = -1};
     int rc = check_lines(&c, text);
     if (!rc) {
         int r = ini_parse_stream(reader, &c, handler, &c);
@@ -821,13 +858,13 @@ char *fol_scene_resolved_text(const fol_scene *sc)
     if (!out)
         return NULL;
     const char *cur = "";
-    char val[1024];
+    char val[LIST_TEXT_MAX];
     for (size_t i = 0; i < N_PARAMS; i++) {
         const param *q = &params[i];
         fol_scene_format_value(&sc->p, i, val, sizeof val);
         if (!strcmp(val, "(unset)"))
             continue;
-        if (cap - used < 2048) {
+        if (cap - used < 2 * LIST_TEXT_MAX) {
             char *t = realloc(out, cap *= 2);
             if (!t) { free(out); return NULL; }
             out = t;
@@ -836,7 +873,24 @@ char *fol_scene_resolved_text(const fol_scene *sc)
             used += (size_t)snprintf(out + used, cap - used, "%s[%s]\n", used ? "\n" : "", q->section);
             cur = q->section;
         }
-        used += (size_t)snprintf(out + used, cap - used, "%s = %s\n", q->key, val);
+        /* wrap long lists after a comma; continuation lines are indented */
+        size_t col = (size_t)snprintf(out + used, cap - used, "%s =", q->key);
+        used += col;
+        for (char *tok = val, *next; tok; tok = next) {
+            next = strstr(tok, ", ");
+            if (next) {
+                *next = '\0';
+                next += 2;
+            }
+            size_t l = strlen(tok);
+            if (col + l + 2 > WRAP_AT) {
+                used += (size_t)snprintf(out + used, cap - used, "\n   ");
+                col = 3;
+            }
+            col += (size_t)snprintf(out + used, cap - used, " %s%s", tok, next ? "," : "");
+            used += strlen(out + used);
+        }
+        used += (size_t)snprintf(out + used, cap - used, "\n");
     }
     return out;
 }

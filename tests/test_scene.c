@@ -152,7 +152,7 @@ Test(scene, every_default_parses_and_roundtrips)
     cr_assert_not_null(text);
     cr_assert_eq(fol_scene_parse(&again, text, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, text);
     for (size_t i = 0; i < fol_scene_param_count(); i++) {
-        char a[1024], b[1024];
+        char a[4096], b[4096];
         fol_scene_format_value(&sc.p, i, a, sizeof a);
         fol_scene_format_value(&again.p, i, b, sizeof b);
         cr_assert_str_eq(a, b);
@@ -212,4 +212,34 @@ Test(scene, accuracy_presets_fill_unset_knobs_only)
         cr_assert_eq(memcmp(&sc.p.stab, &d.stab, sizeof d.stab), 0, "%s.%s paper value differs from its default", sec, key);
         fol_scene_free(&sc);
     }
+}
+
+Test(scene, long_lists_continue_over_indented_lines_and_round_trip)
+{
+    fol_scene sc, again;
+    fol_error err = {0};
+    cr_assert_eq(parse("[scene]\nstages=cells\n[cells]\nkappa = 0, 1,\n  2, 3\n    4\nclones = 2\n", &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.cells.n_kappa, 5);
+    cr_assert_eq(sc.p.cells.kappa[4], 4.0);
+    fol_scene_free(&sc);
+    EXPECT("[scene]\nstages=cells\n[cells]\nkappa = 0, 1\n  2, x\n", "t.ini:5", "kappa", "not a number");
+    EXPECT("[scene]\nstages=cells\n[cells]\nclones = 1\n  2\n", "set twice"); /* only lists continue */
+    /* 64 values that need 17 digits: the resolved text wraps and reads back exactly */
+    char text[8192] = "[scene]\nstages=cells\n[cells]\nkappa = 0.33333333333333331";
+    for (int i = 1; i < FOL_MAX_LIST; i++)
+        strcat(text, ",\n  0.33333333333333331");
+    strcat(text, "\n");
+    cr_assert_eq(parse(text, &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.cells.n_kappa, FOL_MAX_LIST);
+    char *resolved = fol_scene_resolved_text(&sc);
+    for (const char *l = resolved; *l;) {
+        size_t n = strcspn(l, "\n");
+        cr_assert(n < 190, "resolved line of %zu characters", n);
+        l += n + (l[n] == '\n');
+    }
+    cr_assert_eq(fol_scene_parse(&again, resolved, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, resolved);
+    cr_assert_eq(memcmp(&sc.p.cells, &again.p.cells, sizeof sc.p.cells), 0);
+    free(resolved);
+    fol_scene_free(&sc);
+    fol_scene_free(&again);
 }
