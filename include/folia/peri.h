@@ -45,6 +45,15 @@ typedef struct fol_peri {
     double *m;            /* weighted volume m_j (eqn 29) of the last evaluation */
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
     double *work;         /* n doubles of scratch */
+    /* Bond cache filled by pass 1 for pass 2 (same positions, same list): per row j the
+     * unbroken bonds with a horizon bit (eqns 21-22, 26-28), in list order from
+     * nl->start[j], bn[j] of them: distance |y_k - y_j| (eqn 30), k and the bits.  Used
+     * only when ecap covers the list (fol_peri_forces / fol_peri_stiffness size it). */
+    size_t ecap;          /* entries the cache holds */
+    double *bd;           /* bond distance [m] */
+    int32_t *bk;          /* neighbour k */
+    uint8_t *bf;          /* horizon bits (bit 0 k in H_j, bit 1 j in H_k) */
+    int32_t *bn;          /* n: cached bonds of row j */
     double K, mu;         /* bulk and shear modulus [Pa] */
     double s_max;         /* eqn 27 */
     double hz_max;        /* largest horizon radius [m] */
