@@ -737,14 +737,6 @@ void fol_scene_free(fol_scene *sc)
     sc->text = NULL;
 }
 
-int fol_scene_set(fol_scene *sc, const char *assignment, fol_error *err)
-{
-    parse_ctx c = {.sc = sc, .label = sc->path, .err = err};
-    c.set_line[find_param("scene", "stages")] = 1; /* already validated */
-    int rc = apply_override(&c, assignment);
-    return rc ? rc : validate(&c);
-}
-
 /* ---- documentation and formatting ---------------------------------------------------- */
 
 size_t fol_scene_param_count(void) { return N_PARAMS; }

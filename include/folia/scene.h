@@ -33,9 +33,6 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
 
 void fol_scene_free(fol_scene *sc);
 
-/* Apply one "section.key=value" override to an already loaded scene. */
-int fol_scene_set(fol_scene *sc, const char *assignment, fol_error *err);
-
 /* Parameter table, for docs and for writing every parameter into results. */
 typedef struct fol_param_doc {
     const char *section, *key;
