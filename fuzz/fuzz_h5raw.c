@@ -17,6 +17,7 @@
 #include "folia/io.h"
 #include "folia/run.h"
 #include "folia/scene.h"
+#include "fuzz_file.h"
 
 static char dir[256];
 static char in_path[320], out_path[320];
@@ -40,33 +41,6 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     return 0;
 }
 
-/* Remove everything a run may have left in the scratch directory except the input. */
-static void clean_dir(void)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    char p[600];
-    while ((e = readdir(d)))
-        if (e->d_name[0] != '.' && strcmp(e->d_name, "in.h5.ckpt")) {
-            snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-            unlink(p);
-        }
-    closedir(d);
-}
-
-static int cheap(const fol_params *p)
-{
-    double n0 = p->cells.initial == FOL_INIT_BLOCK ? (double)p->cells.block_n * p->cells.block_n * p->cells.block_n : 1;
-    double stop = p->cells.stop_cells > 0 ? (double)p->cells.stop_cells : 1e300;
-    if (p->cells.stop_factor > 0 && p->cells.stop_factor * n0 < stop)
-        stop = p->cells.stop_factor * n0;
-    return (p->stages & ~(FOL_STAGE_CELLS | FOL_STAGE_FIT)) == 0 && (p->stages & FOL_STAGE_CELLS) &&
-           p->cells.n_kappa == 1 && p->cells.clones == 1 && n0 <= 8 && (stop <= 16 || p->cells.max_steps <= 20) &&
-           p->relax.max_iter <= 20000;
-}
-
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     FILE *f = fopen(in_path, "wb");
@@ -75,35 +49,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size && fwrite(data, 1, size, f) != size)
         abort();
     fclose(f);
-    fol_error err = {0};
-    if (fol_h5_summary(in_path, 0, devnull, &err) && !err.msg[0])
-        abort();
-    fol_error_clear(&err);
-    (void)fol_h5_summary(in_path, 1, devnull, &err);
-
-    fol_h5 h;
-    if (fol_h5_open_read(&h, in_path, NULL))
-        return 0;
-    char *text = NULL;
-    int rc = fol_h5_read_text(&h, "/scene/resolved", &text, NULL);
-    fol_h5_close(&h);
-    if (rc)
-        return 0;
-    fol_scene sc;
-    rc = fol_scene_parse(&sc, text, in_path, NULL, 0, &err);
-    free(text);
-    if (rc)
-        return 0;
-    if (cheap(&sc.p)) {
-        fol_run_options o = {.output = out_path, .threads = 1, .progress = NULL, .resume = in_path,
-                             .stop = NULL, .command_line = "fuzz_h5"};
-        fol_run_summary sum;
-        fol_error_clear(&err);
-        rc = fol_run(&sc, &o, &sum, &err);
-        if (rc && !err.msg[0])
-            abort();
-        clean_dir();
-    }
-    fol_scene_free(&sc);
+    fuzz_read_and_resume(in_path, out_path, dir, devnull);
     return 0;
 }
