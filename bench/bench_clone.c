@@ -2,7 +2,11 @@
  * every substep; report wall time, peak memory (getrusage) and relaxation iterations at
  * each milestone: every doubling from 1024 cells and each power of ten from 10^3, up to
  * --cells (so a short or killed run still reports).  One JSON object per line.
- * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] */
+ * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n]
+ *                    [--load FILE] [--save FILE] [--log]
+ *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
+ *   --save FILE   write the final state (fol_sim_serialize) to FILE
+ *   --log         one line per step: cells, divisions, iterations of both relaxations */
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,15 +35,19 @@ int main(int argc, char **argv)
     long target = 10000;
     double kappa = 2.0, tol = 1e-4;
     unsigned long long seed = 1;
-    int block = 0;
+    int block = 0, log = 0;
+    const char *load = NULL, *save = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--cells") && i + 1 < argc) target = atol(argv[++i]);
         else if (!strcmp(argv[i], "--kappa") && i + 1 < argc) kappa = atof(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc) tol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
+        else if (!strcmp(argv[i], "--save") && i + 1 < argc) save = argv[++i];
+        else if (!strcmp(argv[i], "--log")) log = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--load F] [--save F] [--log]\n");
             return 2;
         }
     }
@@ -66,7 +74,24 @@ int main(int argc, char **argv)
     fol_error err = {0};
     fol_sim *s = NULL;
     double t0 = now();
-    if (fol_sim_create(&s, &p, 0, 0, &err)) {
+    if (load) {
+        FILE *fp = fopen(load, "rb");
+        if (!fp) {
+            perror(load);
+            return 1;
+        }
+        fseek(fp, 0, SEEK_END);
+        long len = ftell(fp);
+        rewind(fp);
+        void *buf = malloc((size_t)len);
+        int ok = buf && fread(buf, 1, (size_t)len, fp) == (size_t)len;
+        fclose(fp);
+        if (!ok || fol_sim_deserialize(&s, &p, buf, (size_t)len, &err)) {
+            fprintf(stderr, "bench_clone: %s: %s\n", load, ok ? err.msg : "cannot read");
+            return 1;
+        }
+        free(buf);
+    } else if (fol_sim_create(&s, &p, 0, 0, &err)) {
         fprintf(stderr, "bench_clone: %s\n", err.msg);
         return 1;
     }
@@ -84,6 +109,11 @@ int main(int argc, char **argv)
         capped += r.relax_growth.capped + r.relax_division.capped;
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
         size_t n = fol_sim_clone(s)->n;
+        if (log)
+            printf("{\"bench\": \"step\", \"step\": %d, \"cells\": %zu, \"divisions\": %d, "
+                   "\"growth_iterations\": %d, \"division_iterations\": %d, \"rebuilds\": %d}\n",
+                   r.step, n, r.divisions, r.relax_growth.iterations, r.relax_division.iterations,
+                   r.relax_growth.rebuilds + r.relax_division.rebuilds);
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"cells\": %zu, "
                    "\"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
@@ -96,6 +126,17 @@ int main(int argc, char **argv)
             while (next10 <= (long)n)
                 next10 *= 10;
         }
+    }
+    if (save) {
+        void *buf;
+        size_t len;
+        FILE *fp = NULL;
+        if (fol_sim_serialize(s, &buf, &len, &err) || !(fp = fopen(save, "wb")) ||
+            fwrite(buf, 1, len, fp) != len || fclose(fp)) {
+            fprintf(stderr, "bench_clone: cannot save %s\n", save);
+            return 1;
+        }
+        free(buf);
     }
     fol_sim_destroy(s);
     return 0;

@@ -864,12 +864,18 @@ static int load_checkpoint(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     if (!rc && strcmp(version, FOL_VERSION))
         rc = fol_error_set(err, FOL_EINPUT, "%s: checkpoint written by folia %s; this is folia %s", x->o->resume, version,
                            FOL_VERSION);
-    char *mine = fol_scene_resolved_text(x->sc);
     if (!rc) rc = fol_h5_read_text(&h, "/scene/resolved", &resolved, err);
-    if (!rc && (!mine || strcmp(mine, resolved)))
-        rc = fol_error_set(err, FOL_EINPUT, "%s: checkpoint is from a different scene (its resolved parameters differ from those of %s)",
-                           x->o->resume, strcmp(x->sc->path, x->o->resume) ? x->sc->path : "the scene given");
-    free(mine);
+    if (!rc) {
+        /* the same scene, except perhaps its stopping rules (raise a target, go on) */
+        fol_scene saved;
+        rc = fol_scene_parse(&saved, resolved, "the checkpoint's scene", NULL, 0, err);
+        if (!rc) {
+            rc = fol_scene_check_resume(&saved, x->sc, err);
+            fol_scene_free(&saved);
+        }
+        if (rc)
+            fol_error_prefix(err, "%s: ", x->o->resume);
+    }
     uint8_t *blob = NULL;
     size_t len = 0;
     if (!rc) rc = fol_h5_read_u8(&h, "/checkpoint/sim", &blob, &len, err);

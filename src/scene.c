@@ -887,6 +887,40 @@ char *fol_scene_resolved_text(const fol_scene *sc)
     return out;
 }
 
+/* Parameters a resumed run may change: when it stops and how often it checkpoints.
+ * Everything else shapes the trajectory, so it must match the checkpoint. */
+static const char *const RESUMABLE[] = {"cells.stop_cells", "cells.stop_factor", "cells.max_steps",
+                                        "output.checkpoint_minutes"};
+
+static int resumable(const param *q)
+{
+    char name[128];
+    snprintf(name, sizeof name, "%s.%s", q->section, q->key);
+    for (size_t i = 0; i < sizeof RESUMABLE / sizeof *RESUMABLE; i++)
+        if (!strcmp(name, RESUMABLE[i]))
+            return 1;
+    return 0;
+}
+
+int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_error *err)
+{
+    static char a[LIST_TEXT_MAX], b[LIST_TEXT_MAX];
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        if (resumable(&params[i]))
+            continue;
+        fol_scene_format_value(&saved->p, i, a, sizeof a);
+        fol_scene_format_value(&now->p, i, b, sizeof b);
+        if (strcmp(a, b))
+            return fol_error_set(err, FOL_EINPUT,
+                                 "checkpoint is from a different scene: %s.%s is %s in the "
+                                 "checkpoint but %s in %s (a resumed run may change only "
+                                 "cells.stop_cells, cells.stop_factor, cells.max_steps and "
+                                 "output.checkpoint_minutes)",
+                                 params[i].section, params[i].key, a, b, now->path);
+    }
+    return FOL_OK;
+}
+
 size_t fol_scene_preset_count(void) { return N_PRESETS; }
 
 int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3])

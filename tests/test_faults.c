@@ -45,14 +45,19 @@ static char log_text[65536];
 
 static char scene_text[1024];
 
-static void make_scene_text(char *buf, size_t len, int seed_value)
+static void make_scene_text_cells(char *buf, size_t len, int seed_value, int cells)
 {
     snprintf(buf, len,
              "; fault tests: one clone, frames every 10 steps, a checkpoint every ~60 ms\n"
              "[scene]\nname = faults\nstages = cells\nseed = %d\n"
              "[cells]\ninitial = single\nkappa = 2\nstop_cells = %d\nstop_factor = 0\n"
              "[output]\nframe_every = 10\nfinal_frame = true\ncheckpoint_minutes = 0.001\n",
-             seed_value, FAULT_CELLS);
+             seed_value, cells);
+}
+
+static void make_scene_text(char *buf, size_t len, int seed_value)
+{
+    make_scene_text_cells(buf, len, seed_value, FAULT_CELLS);
 }
 
 static double now(void)
@@ -767,6 +772,43 @@ Test(FAULT_SUITE, bad_checkpoints_are_refused_with_the_reason)
     int st = folia_in("good", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
     cr_assert_eq(st, 0, "%s", log_text);
     assert_same_as_reference("good", NULL);
+}
+
+static void write_scene_in(const char *sub, const char *text)
+{
+    char p[512];
+    path_in(p, sizeof p, sub, "s.ini");
+    FILE *f = fopen(p, "w");
+    cr_assert_not_null(f);
+    fputs(text, f);
+    fclose(f);
+}
+
+/* A run checkpointed on its way to a larger target goes on under the reference scene
+ * (a lower target, another checkpoint interval) and ends exactly as the reference run;
+ * any other change is refused, naming the parameter. */
+Test(FAULT_SUITE, resume_may_change_the_stopping_rules_only)
+{
+    reference();
+    char text[1024];
+    mkdir_in("stop");
+    make_scene_text_cells(text, sizeof text, 7, 4 * FAULT_CELLS);
+    write_scene_in("stop", text);
+    int st = run_and_signal_w("stop", SIGTERM, 0.3 * t_ref, 0, 1);
+    cr_assert_eq(st, 130, "SIGTERM: exit status %d, expected 130: %s", st, log_text);
+    cr_assert(exists_in("stop", "out.h5.ckpt"), "no checkpoint after SIGTERM: %s", log_text);
+
+    /* another parameter: refused, with the parameter and both values */
+    st = folia_in("stop", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet", "--set", "relax.tol=3e-5"));
+    cr_assert_eq(st, 2, "a changed relax.tol was accepted (%d): %s", st, log_text);
+    cr_assert(strstr(log_text, "relax.tol is 0.0001 in the checkpoint but 3e-05"), "message: %s", log_text);
+    cr_assert(!exists_in("stop", "out.h5"));
+
+    /* the reference scene: stop_cells lowered from 4x to 1x */
+    write_scene_in("stop", scene_text);
+    st = folia_in("stop", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
+    cr_assert_eq(st, 0, "resume with other stopping rules failed (%d): %s", st, log_text);
+    assert_same_as_reference("stop", NULL);
 }
 
 /* A checkpoint whose frame arrays disagree in length (a hand-edited or damaged file whose

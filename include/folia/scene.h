@@ -53,6 +53,12 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
 /* The whole resolved scene (every parameter, defaults included) as INI text. */
 char *fol_scene_resolved_text(const fol_scene *sc);
 
+/* FOL_OK when a run checkpointed under scene `saved` may go on under scene `now`:
+ * every parameter equal except the stopping rules (cells.stop_cells, stop_factor,
+ * max_steps) and output.checkpoint_minutes.  Else FOL_EINPUT naming the first
+ * parameter that differs, with both values.  Not thread-safe (static buffers). */
+int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_error *err);
+
 /* Accuracy presets: knob i's values under draft, paper and reference. */
 size_t fol_scene_preset_count(void);
 int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3]);
