@@ -1,7 +1,9 @@
 /* folia: HDF5 results written atomically, and their summaries. */
 #include "folia/io.h"
 
+#include <dirent.h>
 #include <errno.h>
+#include <signal.h>
 #include <hdf5.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -549,4 +551,40 @@ int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_er
         return fol_error_set(err, FOL_EIO, "%s: cannot rename into place: %s", path, strerror(e));
     }
     return FOL_OK;
+}
+
+/* Temp names are PATH.tmp.PID (above); a run killed between write and rename leaves
+ * one behind.  Remove those whose writer no longer exists. */
+int fol_remove_stale_temps(const char *path)
+{
+    char dir[4200];
+    const char *slash = strrchr(path, '/');
+    const char *base = slash ? slash + 1 : path;
+    if (slash)
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    else
+        snprintf(dir, sizeof dir, ".");
+    if (!dir[0])
+        snprintf(dir, sizeof dir, "/");
+    DIR *d = opendir(dir);
+    if (!d)
+        return 0;
+    size_t bl = strlen(base);
+    int removed = 0;
+    for (struct dirent *e; (e = readdir(d));) {
+        const char *nm = e->d_name;
+        if (strncmp(nm, base, bl) || strncmp(nm + bl, ".tmp.", 5))
+            continue;
+        char *end;
+        long pid = strtol(nm + bl + 5, &end, 10);
+        if (*end || pid <= 0 || end == nm + bl + 5)
+            continue;
+        if (kill((pid_t)pid, 0) == 0 || errno != ESRCH)
+            continue; /* its writer is alive (or not ours to judge) */
+        char full[8500];
+        snprintf(full, sizeof full, "%s/%s", dir, nm);
+        removed += unlink(full) == 0;
+    }
+    closedir(d);
+    return removed;
 }

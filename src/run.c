@@ -908,6 +908,9 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     run_ctx x = {.sc = sc, .p = &sc->p, .o = o, .sum = sum, .threads = omp_get_max_threads()};
     snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
     const fol_params *p = &sc->p;
+    /* temp files of earlier runs killed mid-write (never a live run's) */
+    fol_remove_stale_temps(o->output);
+    fol_remove_stale_temps(x.ckpt_path);
 
     double need = fol_run_memory_estimate(p, x.threads);
     double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGE_SIZE);

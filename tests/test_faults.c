@@ -811,6 +811,34 @@ Test(FAULT_SUITE, resume_may_change_the_stopping_rules_only)
     assert_same_as_reference("stop", NULL);
 }
 
+/* Temp files of a writer killed between write and rename are removed by the next run in
+ * that place; a live process's are not. */
+Test(FAULT_SUITE, stale_temp_files_of_dead_writers_are_removed)
+{
+    mkdir_in("tmp");
+    pid_t child = fork();
+    if (child == 0)
+        _exit(0);
+    cr_assert(child > 0);
+    waitpid(child, NULL, 0); /* reaped: its pid names no process now */
+    char dead_ck[64], dead_res[64], live[64];
+    snprintf(dead_ck, sizeof dead_ck, "out.h5.ckpt.tmp.%ld", (long)child);
+    snprintf(dead_res, sizeof dead_res, "out.h5.tmp.%ld", (long)child);
+    snprintf(live, sizeof live, "out.h5.tmp.%ld", (long)getpid());
+    const char *names[] = {dead_ck, dead_res, live};
+    for (int i = 0; i < 3; i++) {
+        char p[512];
+        path_in(p, sizeof p, "tmp", names[i]);
+        write_bytes(p, "partial", 7);
+    }
+    int st = folia_in("tmp", NULL, ARGS("run", "s.ini", "-o", "out.h5", "--quiet"));
+    cr_assert_eq(st, 0, "%s", log_text);
+    cr_assert(exists_in("tmp", "out.h5"));
+    cr_assert(!exists_in("tmp", dead_ck), "%s of a dead writer is still there", dead_ck);
+    cr_assert(!exists_in("tmp", dead_res), "%s of a dead writer is still there", dead_res);
+    cr_assert(exists_in("tmp", live), "%s of a live process was removed", live);
+}
+
 /* A checkpoint whose frame arrays disagree in length (a hand-edited or damaged file whose
  * HDF5 structure is intact) must be refused, not read past the end of the shorter array. */
 Test(FAULT_SUITE, checkpoint_with_inconsistent_frames_is_refused)

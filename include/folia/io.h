@@ -54,4 +54,8 @@ int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_error
 /* Write a file atomically (temp + rename): used for checkpoints and the XDMF sidecar. */
 int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_error *err);
 
+/* Remove PATH.tmp.PID files left by writers that no longer run (killed between write and
+ * rename); returns how many were removed.  Files of live processes are kept. */
+int fol_remove_stale_temps(const char *path);
+
 #endif
