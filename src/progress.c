@@ -39,9 +39,9 @@ static void draw(fol_progress *p, double done, int final)
     double frac = done / p->total;
     if (frac > 1)
         frac = 1;
-    double rate = el > 0 ? done / el : 0;
+    double rate = el > 0 ? (done - p->base) / el : 0; /* of this process, not a resumed run's */
     char eta[32];
-    eta_text(rate > 0 ? (p->total - done) / rate : -1, eta, sizeof eta);
+    eta_text(done >= p->total ? 0 : rate > 0 ? (p->total - done) / rate : -1, eta, sizeof eta);
     if (p->tty) {
         char bar[31];
         int fill = (int)(frac * 30);

@@ -12,6 +12,7 @@ typedef struct fol_progress {
     int tty;
     char label[64];
     double total;
+    double base;        /* progress already made when this run started (a resume) */
     double start, last; /* wall-clock seconds */
     int last_pct;       /* last percentage printed (non-tty) */
     const char *unit;   /* "clones", "steps", ... */
