@@ -387,9 +387,10 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
     /* Counted in cells: a growing clone's cumulative work (cell-steps) is nearly
      * proportional to its cell count, so cells per second keeps the ETA honest; in
      * doublings it fell short by about the factor still to grow. */
-    fol_progress_start(&pr, x->o->progress, label, target > 0 ? target : p->cells.max_steps,
-                       target > 0 ? "cells" : "steps");
-    pr.base = target > 0 ? (double)c->n : (double)(fol_sim_history_len(s) - 1);
+    double origin = (double)n0; /* progress counts the cells added since the start */
+    fol_progress_start(&pr, x->o->progress, label, target > 0 ? target - origin : p->cells.max_steps,
+                       target > 0 ? "cells added" : "steps");
+    pr.base = target > 0 ? (double)c->n - origin : (double)(fol_sim_history_len(s) - 1);
     double last_ckpt = fol_wall_seconds();
     int can_ckpt = p->cells.n_kappa == 1 && p->out.checkpoint_min > 0;
     if (!resumed && p->out.frame_every > 0)
@@ -414,14 +415,14 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
         x->sum->warnings += count_capped(x, ki, 0, &rec);
         if (p->out.frame_every > 0 && rec.step % p->out.frame_every == 0)
             rc = frame_add(x, ki, 0, rec.step, fol_sim_clone(s), err);
-        fol_progress_update(&pr, target > 0 ? (double)rec.cells : rec.step);
+        fol_progress_update(&pr, target > 0 ? (double)rec.cells - origin : rec.step);
         if (!rc && can_ckpt && fol_wall_seconds() - last_ckpt > 60 * p->out.checkpoint_min) {
             rc = checkpoint(x, s, ki, err);
             last_ckpt = fol_wall_seconds();
         }
     }
     if (!rc) {
-        fol_progress_finish(&pr, target > 0 ? (double)fol_sim_clone(s)->n : fol_sim_history_len(s) - 1);
+        fol_progress_finish(&pr, target > 0 ? (double)fol_sim_clone(s)->n - origin : fol_sim_history_len(s) - 1);
         int last = (int)fol_sim_history_len(s) - 1;
         if (p->out.final_frame && !(p->out.frame_every > 0 && last % p->out.frame_every == 0))
             rc = frame_add(x, ki, 0, last, fol_sim_clone(s), err);

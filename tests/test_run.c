@@ -136,3 +136,43 @@ Test(run, small_clone_writes_series_and_frames)
     free(cells);
     fol_h5_close(&h);
 }
+
+/* A single clone reports progress in cells added since its start (its work grows with
+ * the cell count): a 27-cell block grown to doubling counts to "27 of 27", in
+ * non-decreasing percentages that end at 100. */
+Test(run, single_clone_progress_counts_cells_added)
+{
+    make_dir();
+    char out[512];
+    snprintf(out, sizeof out, "%s/prog.h5", dir);
+    const char *text = "[scene]\nstages = cells\n[cells]\ninitial = block\nblock_n = 3\nkappa = 2\n"
+                       "stop_factor = 2\n[output]\ncheckpoint_minutes = 0\n";
+    fol_scene sc;
+    fol_error err;
+    cr_assert_eq(fol_scene_parse(&sc, text, "test.ini", NULL, 0, &err), FOL_OK, "%s", err.msg);
+    FILE *log = tmpfile();
+    cr_assert_not_null(log);
+    fol_run_options o = {.output = out, .threads = 0, .progress = log};
+    cr_assert_eq(fol_run(&sc, &o, NULL, &err), FOL_OK, "%s", err.msg);
+    fol_scene_free(&sc);
+    rewind(log);
+    char line[512];
+    int lines = 0, last = -1;
+    double done = -1, total = -1;
+    while (fgets(line, sizeof line, log)) {
+        int pct;
+        double d, t;
+        if (sscanf(line, "kappa 2: %d%% (%lf of %lf cells added", &pct, &d, &t) != 3)
+            continue;
+        cr_assert_geq(pct, last, "percentages went down: %s", line);
+        last = pct;
+        done = d;
+        total = t;
+        lines++;
+    }
+    fclose(log);
+    cr_assert_gt(lines, 1, "no progress lines in cells added");
+    cr_assert_eq(total, 27.0, "progress total %g, expected the 27 cells to add", total);
+    cr_assert_geq(done, 27.0);
+    cr_assert_eq(last, 100);
+}
