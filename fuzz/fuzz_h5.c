@@ -120,7 +120,7 @@ typedef struct in_t {
 static int more(const in_t *in) { return in->i < in->n; }
 static unsigned byte(in_t *in) { return in->i < in->n ? in->p[in->i++] : 0; }
 
-static const char *attr_names[] = {"kind", "folia_version", "frame_steps", "kappa_index", "step", "clone",
+static const char *attr_names[] = {"kind", "folia_version", "kappa_index", "frame_steps", "step", "clone",
                                    "scene_name", "stages", "seed", "threads", "x"};
 static const char *obj_names[] = {"/", "/checkpoint", "/scene", "/cells"};
 
@@ -228,7 +228,7 @@ static void edit(hid_t f, int base, in_t *in)
         hid_t s = H5Screate(H5S_SCALAR);
         if (op == 4) {
             const char *name = attr_names[byte(in) % 3];
-            const char *on = !strcmp(name, "frame_steps") ? "/checkpoint" : "/";
+            const char *on = !strcmp(name, "kappa_index") ? "/checkpoint/sim" : "/";
             if (H5Aexists_by_name(f, on, name, H5P_DEFAULT) > 0)
                 H5Adelete_by_name(f, on, name, H5P_DEFAULT);
             hid_t a = H5Acreate_by_name(f, on, name, t, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);

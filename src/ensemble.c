@@ -198,7 +198,7 @@ static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ens
             return FOL_OK;
         }
         if (hooks && hooks->stop && *hooks->stop) {
-            st = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu (ensembles do not checkpoint)",
+            st = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu",
                                fol_sim_history_len(sim) - 1);
             fol_sim_destroy(sim);
             return st;
@@ -247,6 +247,24 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
         return fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for %d clones", n);
     }
     int first_bad = INT_MAX, done = 0;
+    const fol_step_record *const *have = hooks ? hooks->have : NULL;
+    for (int ci = 0; have && ci < n; ci++) /* clones finished before a checkpoint */
+        if (have[ci]) {
+            size_t m = hooks->have_len[ci];
+            hist[ci] = malloc((m ? m : 1) * sizeof **hist);
+            if (!hist[ci]) {
+                for (int c = 0; c < ci; c++)
+                    free(hist[c]);
+                free(hist);
+                free(len);
+                free(status);
+                free(errs);
+                return fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for the histories");
+            }
+            memcpy(hist[ci], have[ci], m * sizeof **hist);
+            len[ci] = m;
+            done++;
+        }
 
     /* Clones are independent values; their results land in per-clone slots and are
      * reduced in clone order afterwards, so completion order never matters. */
@@ -255,7 +273,7 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
         int fb;
 #pragma omp atomic read
         fb = first_bad;
-        if (ci > fb)
+        if (ci > fb || hist[ci])
             continue;
         fol_error_clear(&errs[ci]);
         int skipped = 0;

@@ -52,6 +52,7 @@ typedef struct run_ctx {
     frame_list frames;
     kappa_result *kr;
     char ckpt_path[4200];
+    double last_ckpt;         /* wall time of the last checkpoint (or of the start) */
 } run_ctx;
 
 /* ---- frames ---------------------------------------------------------------------------- */
@@ -124,23 +125,30 @@ static int write_frames(fol_h5 *h, const frame_list *L, fol_error *err)
     return rc;
 }
 
-/* Frames back from a checkpoint (inverse of write_frames for one clone). */
-static int read_frames(run_ctx *x, fol_h5 *h, int ki, fol_error *err)
+/* Frames back from a checkpoint: /checkpoint/frames lists (kappa, clone, step) of each. */
+static int read_frames(run_ctx *x, fol_h5 *h, fol_error *err)
 {
     char g[256], path[320];
-    char *txt = NULL;
-    if (fol_h5_read_attr_text(h, "/checkpoint", "frame_steps", &txt, NULL))
-        return FOL_OK;
-    for (char *s = txt; *s;) {
-        char *end;
-        long step = strtol(s, &end, 10);
-        if (end == s)
+    int64_t *list = NULL;
+    size_t nl = 0;
+    int rc = fol_h5_read_array(h, "/checkpoint/frames", 'l', (void **)&list, &nl, err);
+    if (rc)
+        return rc;
+    if (nl % 3) {
+        free(list);
+        return fol_error_set(err, FOL_EINPUT, "%s: /checkpoint/frames holds %zu numbers, not (kappa, clone, step) triples",
+                             h->path, nl);
+    }
+    for (size_t i = 0; i < nl / 3 && !rc; i++) {
+        int64_t ki = list[3 * i], ci = list[3 * i + 1], step = list[3 * i + 2];
+        if (ki < 0 || ki >= x->p->cells.n_kappa || ci < 0 || ci >= x->p->cells.clones || step < 0 || step > INT32_MAX) {
+            rc = fol_error_set(err, FOL_EINPUT, "%s: frame %zu names kappa %lld, clone %lld, step %lld, outside the scene",
+                               h->path, i, (long long)ki, (long long)ci, (long long)step);
             break;
-        s = end + (*end == ',');
-        frame f = {ki, 0, (int)step, 0, 0, 0, 0, 0, 0, 0};
+        }
+        frame f = {(int)ki, (int)ci, (int)step, 0, 0, 0, 0, 0, 0, 0};
         frame_group(&f, g, sizeof g);
         size_t n = 0, m;
-        int rc = FOL_OK;
         snprintf(path, sizeof path, "%s/position", g);
         rc = fol_h5_read_array(h, path, 'd', (void **)&f.pos, &m, err);
         n = m / 3;
@@ -160,27 +168,26 @@ static int read_frames(run_ctx *x, fol_h5 *h, int ki, fol_error *err)
         READ("id", 'l', id)
         READ("fiducial", 'u', fiducial)
 #undef READ
-        if (rc) {
-            free(txt);
-            free(f.pos); free(f.radius); free(f.g); free(f.label); free(f.id); free(f.fiducial);
-            return rc;
-        }
         f.n = n;
         frame_list *L = &x->frames;
-        if (L->n == L->cap) {
+        if (!rc && L->n == L->cap) {
             size_t cap = L->cap ? 2 * L->cap : 16;
             frame *v = realloc(L->v, cap * sizeof *v);
-            if (!v) {
-                free(txt);
-                return fol_error_set(err, FOL_ENOMEM, "out of memory");
+            if (!v)
+                rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+            else {
+                L->v = v;
+                L->cap = cap;
             }
-            L->v = v;
-            L->cap = cap;
+        }
+        if (rc) {
+            free(f.pos); free(f.radius); free(f.g); free(f.label); free(f.id); free(f.fiducial);
+            break;
         }
         L->v[L->n++] = f;
     }
-    free(txt);
-    return FOL_OK;
+    free(list);
+    return rc;
 }
 
 /* XDMF sidecar: one temporal collection of point clouds per (kappa, clone) with frames. */
@@ -318,30 +325,154 @@ static int count_capped(run_ctx *x, int ki, int ci, const fol_step_record *rec)
     return c;
 }
 
+/* ---- checkpoints ------------------------------------------------------------------------
+ * A checkpoint holds everything a run has finished and the one clone in progress:
+ *   /checkpoint/done/index    (kappa, clone, history length) of every finished clone
+ *   /checkpoint/done/records  their histories, in index order, with a length and checksum
+ *   /checkpoint/sim           the clone in progress of a single-clone run (fol_sim blob),
+ *                             attribute kappa_index
+ *   /checkpoint/frames        (kappa, clone, step) of every frame so far, the frames
+ *                             themselves where a result keeps them (/cells/...)
+ * Clones of an ensemble are independent and deterministic, so a resumed ensemble runs
+ * only the clones not in the index and ends bit for bit where an uninterrupted one does. */
+
+#define HIST_MAGIC "FOLHIST1"
+
+static uint64_t fnv1a64(const void *data, size_t n)
+{
+    const unsigned char *p = data;
+    uint64_t h = 0xCBF29CE484222325ull;
+    for (size_t i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001B3ull;
+    }
+    return h;
+}
+
+/* The finished clones (every kappa_result slot with a history) as index and blob. */
+static int write_done(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    const fol_params *p = x->p;
+    size_t count = 0, records = 0;
+    for (int ki = 0; ki < p->cells.n_kappa; ki++)
+        for (int ci = 0; ci < x->kr[ki].n_clones; ci++)
+            if (x->kr[ki].hist[ci]) {
+                count++;
+                records += x->kr[ki].len[ci];
+            }
+    size_t rs = sizeof(fol_step_record), head = 8 + 2 * sizeof(uint64_t);
+    size_t bytes = head + records * rs + sizeof(uint64_t);
+    int64_t *index = malloc((3 * count + 1) * sizeof *index);
+    uint8_t *blob = malloc(bytes);
+    if (!index || !blob) {
+        free(index);
+        free(blob);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory writing a checkpoint");
+    }
+    memcpy(blob, HIST_MAGIC, 8);
+    uint64_t u = rs;
+    memcpy(blob + 8, &u, sizeof u);
+    u = records;
+    memcpy(blob + 8 + sizeof u, &u, sizeof u);
+    size_t at = head, k = 0;
+    for (int ki = 0; ki < p->cells.n_kappa; ki++)
+        for (int ci = 0; ci < x->kr[ki].n_clones; ci++)
+            if (x->kr[ki].hist[ci]) {
+                size_t n = x->kr[ki].len[ci];
+                index[3 * k] = ki;
+                index[3 * k + 1] = ci;
+                index[3 * k + 2] = (int64_t)n;
+                k++;
+                memcpy(blob + at, x->kr[ki].hist[ci], n * rs);
+                at += n * rs;
+            }
+    u = fnv1a64(blob, at);
+    memcpy(blob + at, &u, sizeof u);
+    size_t dims[2] = {count, 3};
+    int rc = fol_h5_group(h, "/checkpoint/done", err);
+    if (!rc) rc = fol_h5_write_i64(h, "/checkpoint/done/index", index, 2, dims, err);
+    if (!rc) rc = fol_h5_write_u8(h, "/checkpoint/done/records", blob, bytes, err);
+    free(index);
+    free(blob);
+    return rc;
+}
+
+/* Inverse of write_done, into x->kr (every slot checked before it is filled). */
+static int read_done(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    int64_t *index = NULL;
+    uint8_t *blob = NULL;
+    size_t ni = 0, bytes = 0;
+    int rc = fol_h5_read_array(h, "/checkpoint/done/index", 'l', (void **)&index, &ni, err);
+    if (!rc) rc = fol_h5_read_u8(h, "/checkpoint/done/records", &blob, &bytes, err);
+    size_t rs = sizeof(fol_step_record), head = 8 + 2 * sizeof(uint64_t);
+    uint64_t u[2], sum;
+    if (!rc && (ni % 3 || bytes < head + sizeof sum || memcmp(blob, HIST_MAGIC, 8)))
+        rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories are truncated or corrupted", h->path);
+    if (!rc) {
+        memcpy(u, blob + 8, sizeof u);
+        memcpy(&sum, blob + bytes - sizeof sum, sizeof sum);
+        if (u[0] != rs || u[1] > (bytes - head) / rs || head + u[1] * rs + sizeof sum != bytes)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories have the wrong size (written by another build?)",
+                               h->path);
+        else if (fnv1a64(blob, bytes - sizeof sum) != sum)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories fail their checksum (corrupted)", h->path);
+    }
+    size_t at = head, total = 0;
+    for (size_t k = 0; !rc && k < ni / 3; k++) {
+        int64_t ki = index[3 * k], ci = index[3 * k + 1], n = index[3 * k + 2];
+        if (ki < 0 || ki >= x->p->cells.n_kappa || ci < 0 || ci >= x->kr[ki].n_clones || n < 1 ||
+            (uint64_t)n > u[1] - total || x->kr[ki].hist[ci]) {
+            rc = fol_error_set(err, FOL_EINPUT, "%s: finished clone %zu (kappa %lld, clone %lld, %lld records) does not fit the scene",
+                               h->path, k, (long long)ki, (long long)ci, (long long)n);
+            break;
+        }
+        fol_step_record *hist = malloc((size_t)n * rs);
+        if (!hist) {
+            rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+            break;
+        }
+        memcpy(hist, blob + at, (size_t)n * rs);
+        at += (size_t)n * rs;
+        total += (size_t)n;
+        x->kr[ki].hist[ci] = hist;
+        x->kr[ki].len[ci] = (size_t)n;
+    }
+    if (!rc && total != u[1])
+        rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' index and histories disagree", h->path);
+    free(index);
+    free(blob);
+    return rc;
+}
+
+/* Write the checkpoint: finished clones, frames and (s non-NULL) the clone in progress. */
 static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
 {
     void *blob = NULL;
     size_t len = 0;
-    int rc = fol_sim_serialize(s, &blob, &len, err);
+    int rc = s ? fol_sim_serialize(s, &blob, &len, err) : FOL_OK;
     if (rc)
         return rc;
     fol_h5 h;
     rc = fol_h5_create(&h, x->ckpt_path, err);
     if (!rc) rc = write_provenance(x, &h, "checkpoint", err);
-    if (!rc) rc = fol_h5_write_u8(&h, "/checkpoint/sim", blob, len, err);
-    if (!rc) rc = fol_h5_attr_i64(&h, "/checkpoint", "kappa_index", ki, err);
-    if (!rc) { /* the steps of the frames so far, "0,20,40" */
-        size_t cap = 12 * x->frames.n + 1, used = 0;
-        char *steps = malloc(cap);
-        if (!steps)
+    if (!rc) rc = fol_h5_group(&h, "/checkpoint", err);
+    if (!rc && s) rc = fol_h5_write_u8(&h, "/checkpoint/sim", blob, len, err);
+    if (!rc && s) rc = fol_h5_attr_i64(&h, "/checkpoint/sim", "kappa_index", ki, err);
+    if (!rc) rc = write_done(x, &h, err);
+    if (!rc) {
+        int64_t *list = malloc((3 * x->frames.n + 1) * sizeof *list);
+        if (!list)
             rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
-        for (size_t i = 0; steps && i < x->frames.n; i++)
-            used += (size_t)snprintf(steps + used, cap - used, "%s%d", used ? "," : "", x->frames.v[i].step);
-        if (steps) {
-            steps[used] = '\0';
-            rc = fol_h5_attr_text(&h, "/checkpoint", "frame_steps", steps, err);
+        for (size_t i = 0; list && i < x->frames.n; i++) {
+            list[3 * i] = x->frames.v[i].kappa_index;
+            list[3 * i + 1] = x->frames.v[i].clone_index;
+            list[3 * i + 2] = x->frames.v[i].step;
         }
-        free(steps);
+        size_t dims[2] = {x->frames.n, 3};
+        if (list)
+            rc = fol_h5_write_i64(&h, "/checkpoint/frames", list, 2, dims, err);
+        free(list);
     }
     if (!rc) rc = write_frames(&h, &x->frames, err);
     free(blob);
@@ -349,10 +480,16 @@ static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
         rc = fol_h5_commit(&h, err);
     else
         fol_h5_abort(&h);
+    x->last_ckpt = fol_wall_seconds();
     if (rc)
         return fol_error_prefix(err, "checkpoint not written (the previous one is kept): ");
     snprintf(x->sum->checkpoint, sizeof x->sum->checkpoint, "%s", x->ckpt_path);
     return FOL_OK;
+}
+
+static int checkpoint_due(const run_ctx *x)
+{
+    return x->p->out.checkpoint_min > 0 && fol_wall_seconds() - x->last_ckpt > 60 * x->p->out.checkpoint_min;
 }
 
 /* Progress measure of a single clone: cells towards the stop target, else steps. */
@@ -391,21 +528,14 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
     fol_progress_start(&pr, x->o->progress, label, target > 0 ? target - origin : p->cells.max_steps,
                        target > 0 ? "cells added" : "steps");
     pr.base = target > 0 ? (double)c->n - origin : (double)(fol_sim_history_len(s) - 1);
-    double last_ckpt = fol_wall_seconds();
-    int can_ckpt = p->cells.n_kappa == 1 && p->out.checkpoint_min > 0;
     if (!resumed && p->out.frame_every > 0)
         rc = frame_add(x, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
         if (x->o->stop && *x->o->stop) {
-            if (p->cells.n_kappa == 1) {
-                rc = checkpoint(x, s, ki, err);
-                if (!rc)
-                    rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu; checkpoint written to %s (continue with --resume)",
-                                       fol_sim_history_len(s) - 1, x->ckpt_path);
-            } else {
-                rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu (no checkpoint: the scene has several kappa values)",
-                                   fol_sim_history_len(s) - 1);
-            }
+            rc = checkpoint(x, s, ki, err);
+            if (!rc)
+                rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu; checkpoint written to %s (continue with --resume)",
+                                   fol_sim_history_len(s) - 1, x->ckpt_path);
             break;
         }
         fol_step_record rec;
@@ -416,10 +546,8 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
         if (p->out.frame_every > 0 && rec.step % p->out.frame_every == 0)
             rc = frame_add(x, ki, 0, rec.step, fol_sim_clone(s), err);
         fol_progress_update(&pr, target > 0 ? (double)rec.cells - origin : rec.step);
-        if (!rc && can_ckpt && fol_wall_seconds() - last_ckpt > 60 * p->out.checkpoint_min) {
+        if (!rc && checkpoint_due(x))
             rc = checkpoint(x, s, ki, err);
-            last_ckpt = fol_wall_seconds();
-        }
     }
     if (!rc) {
         fol_progress_finish(&pr, target > 0 ? (double)fol_sim_clone(s)->n - origin : fol_sim_history_len(s) - 1);
@@ -452,6 +580,11 @@ static void on_clone_done(void *ctx, int ci, const fol_sim *s)
         x->sum->warnings += count_capped(x, hc->ki, ci, &h[i]);
     if (!hc->rc && x->p->out.final_frame)
         hc->rc = frame_add(x, hc->ki, ci, (int)n - 1, fol_sim_clone(s), &hc->err);
+    /* kept now, so a checkpoint (periodic, or on a signal) holds every finished clone */
+    if (!hc->rc)
+        hc->rc = keep_history(&x->kr[hc->ki], ci, s, &hc->err);
+    if (!hc->rc && checkpoint_due(x))
+        hc->rc = checkpoint(x, NULL, hc->ki, &hc->err);
     fol_progress_update(hc->pr, ++hc->done);
 }
 
@@ -472,14 +605,33 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
     char label[64];
     snprintf(label, sizeof label, "kappa %g", x->p->cells.kappa[ki]);
     fol_progress_start(&pr, x->o->progress, label, r->n_clones, "clones");
-    hook_ctx hc = {x, ki, &pr, 0, FOL_OK, {0}};
-    fol_ensemble_hooks hooks = {.ctx = &hc, .stop = x->o->stop, .on_clone_done = on_clone_done, .on_progress = NULL};
+    int before = 0; /* finished before a checkpoint */
+    for (int ci = 0; ci < r->n_clones; ci++)
+        before += r->hist[ci] != NULL;
+    pr.base = before;
+    hook_ctx hc = {x, ki, &pr, before, FOL_OK, {0}};
+    fol_ensemble_hooks hooks = {.ctx = &hc, .stop = x->o->stop, .on_clone_done = on_clone_done, .on_progress = NULL,
+                                .have = (const fol_step_record *const *)r->hist, .have_len = r->len};
     fol_ensemble ens;
     int rc = fol_ensemble_run(x->p, ki, &hooks, &ens, err);
-    x->sum->clones_run += r->n_clones;
+    x->sum->clones_run += r->n_clones - before;
     if (!rc && hc.rc)
         rc = fol_error_set(err, hc.rc, "%s", hc.err.msg);
+    if (rc == FOL_EINTERRUPT) {
+        int done = 0;
+        for (int ci = 0; ci < r->n_clones; ci++)
+            done += r->hist[ci] != NULL;
+        fol_error ce;
+        int crc = checkpoint(x, NULL, ki, &ce);
+        rc = crc ? fol_error_set(err, crc, "interrupted (kappa %g, %d of %d clones finished); %s", x->p->cells.kappa[ki],
+                                 done, r->n_clones, ce.msg)
+                 : fol_error_set(err, FOL_EINTERRUPT,
+                                 "interrupted (kappa %g, %d of %d clones finished); checkpoint written to %s (continue with --resume)",
+                                 x->p->cells.kappa[ki], done, r->n_clones, x->ckpt_path);
+    }
     for (int ci = 0; !rc && ci < r->n_clones; ci++) {
+        if (r->hist[ci]) /* kept when it finished, or from the checkpoint */
+            continue;
         r->len[ci] = ens.len[ci];
         r->hist[ci] = malloc((ens.len[ci] ? ens.len[ci] : 1) * sizeof(fol_step_record));
         if (!r->hist[ci])
@@ -883,14 +1035,23 @@ static int load_checkpoint(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     }
     uint8_t *blob = NULL;
     size_t len = 0;
-    if (!rc) rc = fol_h5_read_u8(&h, "/checkpoint/sim", &blob, &len, err);
-    if (!rc) rc = fol_sim_deserialize(s, x->p, blob, len, err);
-    if (!rc) rc = read_frames(x, &h, 0, err);
+    *ki = -1;
+    if (!rc) rc = read_done(x, &h, err);
+    if (!rc && fol_h5_exists(&h, "/checkpoint/sim")) { /* a single clone in progress */
+        rc = fol_h5_read_u8(&h, "/checkpoint/sim", &blob, &len, err);
+        if (!rc) rc = fol_sim_deserialize(s, x->p, blob, len, err);
+        if (!rc) {
+            *ki = fol_sim_kappa_index(*s);
+            if (x->p->cells.clones != 1 || x->kr[*ki].hist[0])
+                rc = fol_error_set(err, FOL_EINPUT, "%s: the clone in progress does not fit the scene (or finished already)",
+                                   x->o->resume);
+        }
+    }
+    if (!rc) rc = read_frames(x, &h, err);
     if (rc && *s) {
         fol_sim_destroy(*s);
         *s = NULL;
     }
-    *ki = 0;
     free(blob);
     free(kind);
     free(version);
@@ -922,8 +1083,10 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     if (have > 0 && need > 0.8 * have)
         return fol_error_set(err, FOL_ENOMEM, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor or clones.",
                              sc->path, need / 1e9, have / 1e9);
-    if (o->resume && !((p->stages & FOL_STAGE_CELLS) && p->cells.n_kappa == 1 && p->cells.clones == 1))
-        return fol_error_set(err, FOL_EINPUT, "--resume: only single-clone runs (one kappa, clones = 1) checkpoint");
+    if (o->resume && !(p->stages & FOL_STAGE_CELLS))
+        return fol_error_set(err, FOL_EINPUT, "--resume: only runs with the cells stage checkpoint (this scene runs %s)",
+                             "no clone");
+    x.last_ckpt = fol_wall_seconds();
 
     int rc = FOL_OK;
     if (p->stages & FOL_STAGE_CELLS) {
@@ -939,11 +1102,25 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
                 rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
         }
         fol_sim *resumed = NULL;
-        int rki = 0;
+        int rki = -1;
         if (!rc && o->resume)
             rc = load_checkpoint(&x, &resumed, &rki, err);
-        for (int ki = 0; ki < p->cells.n_kappa && !rc; ki++)
-            rc = p->cells.clones == 1 ? run_single(&x, ki, ki == rki ? resumed : NULL, err) : run_ensemble(&x, ki, err);
+        for (int ki = 0; ki < p->cells.n_kappa && !rc; ki++) {
+            kappa_result *r = &x.kr[ki];
+            int left = 0; /* clones not finished before a checkpoint */
+            for (int ci = 0; ci < r->n_clones; ci++)
+                left += r->hist[ci] == NULL;
+            if (!left)
+                continue;
+            if (p->cells.clones == 1) {
+                rc = run_single(&x, ki, ki == rki ? resumed : NULL, err);
+                if (ki == rki)
+                    resumed = NULL; /* run_single took it */
+            } else {
+                rc = run_ensemble(&x, ki, err);
+            }
+        }
+        fol_sim_destroy(resumed);
         if (!rc && (p->stages & FOL_STAGE_FIT))
             rc = compute_fit(&x, err);
     }

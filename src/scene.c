@@ -102,7 +102,7 @@ static const param params[] = {
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
     BOOL("output", "final_frame", "true", out.final_frame, "write the final clone of each run as a frame"),
     NUM("output", "checkpoint_minutes", "min", 1, "5", 0, 1e6, 0, 0, out.checkpoint_min,
-        "checkpoint interval of single-clone runs (0: never)"),
+        "checkpoint interval of runs with the cells stage (0: only on SIGINT/SIGTERM)"),
 };
 
 #define N_PARAMS (sizeof params / sizeof params[0])

@@ -248,6 +248,8 @@ int fol_sim_finished(const fol_sim *s)
 }
 
 const fol_clone *fol_sim_clone(const fol_sim *s) { return &s->c; }
+int fol_sim_kappa_index(const fol_sim *s) { return s->kappa_index; }
+
 double fol_sim_kappa(const fol_sim *s) { return s->kappa; }
 size_t fol_sim_history_len(const fol_sim *s) { return s->hist_len; }
 const fol_step_record *fol_sim_history(const fol_sim *s) { return s->hist; }

@@ -96,7 +96,7 @@ Test(cli, run_then_info_shows_scene_and_provenance)
     cr_assert(strstr(out, "not an HDF5 file"), "%s", out);
 }
 
-Test(cli, interrupted_ensemble_stops_with_130_and_no_result)
+Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
 {
     /* an ensemble long enough that SIGINT lands mid-run */
     write_file("e.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 2000\nkappa = 0, 2\n");
@@ -117,6 +117,7 @@ Test(cli, interrupted_ensemble_stops_with_130_and_no_result)
     out[n] = '\0';
     fclose(f);
     cr_assert_eq(rc, 130, "exit %d: %s", rc, out);
-    cr_assert(strstr(out, "interrupted"), "%s", out);
+    cr_assert(strstr(out, "interrupted") && strstr(out, "clones finished") && strstr(out, "--resume"), "%s", out);
     cr_assert(!exists("e.h5"));
+    cr_assert(exists("e.h5.ckpt"), "no checkpoint of the finished clones: %s", out);
 }

@@ -811,6 +811,59 @@ Test(FAULT_SUITE, resume_may_change_the_stopping_rules_only)
     assert_same_as_reference("stop", NULL);
 }
 
+/* Interrupt a run of scene `text` once its first checkpoint is there, resume it, and
+ * compare with an uninterrupted run of the same scene. */
+static void interrupt_resume_equals_uninterrupted(const char *sub, const char *text, const char *message)
+{
+    char ref[64];
+    snprintf(ref, sizeof ref, "%s_ref", sub);
+    mkdir_in(ref);
+    write_scene_in(ref, text);
+    double t0 = now();
+    int st = folia_in(ref, NULL, ARGS("run", "s.ini", "-o", "out.h5", "--quiet"));
+    double t = now() - t0;
+    cr_assert_eq(st, 0, "reference run failed (%d): %s", st, log_text);
+    mkdir_in(sub);
+    write_scene_in(sub, text);
+    st = run_and_signal_w(sub, SIGTERM, 0.3 * t, 0, 1);
+    cr_assert_eq(st, 130, "SIGTERM: exit status %d, expected 130 (reference run %.2f s): %s", st, t, log_text);
+    cr_assert(strstr(log_text, message) && strstr(log_text, "checkpoint written to"), "message: %s", log_text);
+    cr_assert(!exists_in(sub, "out.h5") && exists_in(sub, "out.h5.ckpt"), "%s", log_text);
+    st = folia_in(sub, NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
+    cr_assert_eq(st, 0, "resume failed (%d): %s", st, log_text);
+    char a[512], b[512];
+    path_in(a, sizeof a, ref, "out.h5");
+    path_in(b, sizeof b, sub, "out.h5");
+    const char *d = compare_results(a, b, NULL);
+    cr_assert_str_empty(d, "the resumed run differs from the uninterrupted one: %s", d);
+    cr_assert(!exists_in(sub, "out.h5.ckpt"), "the finished run left its checkpoint behind");
+}
+
+/* Ensembles checkpoint the clones they have finished (and frames, and every kappa done);
+ * a resumed ensemble runs the others and ends bit for bit as an uninterrupted one. */
+Test(FAULT_SUITE, interrupted_ensemble_resumes_bitwise)
+{
+    interrupt_resume_equals_uninterrupted(
+        "ens",
+        "[scene]\nstages = cells, fit\nseed = 3\n"
+        "[cells]\ninitial = block\nblock_n = 3\nkappa = 0, 4\nclones = 8\nstop_factor = 2\n"
+        "[output]\nfinal_frame = true\ncheckpoint_minutes = 0.001\n",
+        "clones finished");
+}
+
+/* Single clones of several kappa values checkpoint too (the finished kappa values and
+ * the clone in progress). */
+Test(FAULT_SUITE, interrupted_single_clones_of_several_kappa_resume_bitwise)
+{
+    char text[512];
+    snprintf(text, sizeof text,
+             "[scene]\nstages = cells\nseed = 5\n"
+             "[cells]\ninitial = single\nkappa = 0, 2, 16\nstop_cells = %d\nstop_factor = 0\n"
+             "[output]\nframe_every = 10\nfinal_frame = true\ncheckpoint_minutes = 0.001\n",
+             FAULT_CELLS);
+    interrupt_resume_equals_uninterrupted("multi", text, "interrupted at step");
+}
+
 /* Temp files of a writer killed between write and rename are removed by the next run in
  * that place; a live process's are not. */
 Test(FAULT_SUITE, stale_temp_files_of_dead_writers_are_removed)
@@ -851,15 +904,16 @@ Test(FAULT_SUITE, checkpoint_with_inconsistent_frames_is_refused)
     hid_t file = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
     cr_assert(file >= 0);
     /* the last frame (the most cells): its radius array cut to one value */
-    hid_t at = H5Aopen_by_name(file, "/checkpoint", "frame_steps", H5P_DEFAULT, H5P_DEFAULT);
-    cr_assert(at >= 0, "the checkpoint has no frame_steps");
-    hid_t at_t = H5Aget_type(at);
-    char steps[4096] = "";
-    cr_assert(H5Tget_size(at_t) < sizeof steps && H5Aread(at, at_t, steps) >= 0);
-    H5Tclose(at_t);
-    H5Aclose(at);
-    const char *last = strrchr(steps, ',');
-    int step = atoi(last ? last + 1 : steps);
+    hid_t fl = H5Dopen2(file, "/checkpoint/frames", H5P_DEFAULT);
+    cr_assert(fl >= 0, "the checkpoint has no /checkpoint/frames");
+    hid_t fs = H5Dget_space(fl);
+    hssize_t nf = H5Sget_simple_extent_npoints(fs);
+    H5Sclose(fs);
+    cr_assert(nf >= 3 && nf % 3 == 0 && nf < 3000, "/checkpoint/frames has %lld numbers", (long long)nf);
+    long long trip[3000];
+    cr_assert(H5Dread(fl, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, trip) >= 0);
+    H5Dclose(fl);
+    int step = (int)trip[nf - 1];
     char ds[256], pos[256];
     snprintf(ds, sizeof ds, "/cells/kappa_0/frames/clone_0_step_%06d/radius", step);
     snprintf(pos, sizeof pos, "/cells/kappa_0/frames/clone_0_step_%06d/position", step);

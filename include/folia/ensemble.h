@@ -79,8 +79,14 @@ void fol_ensemble_stats_free(fol_ensemble_stats *st);
 typedef struct fol_ensemble_hooks {
     void *ctx;
     /* set (by a signal handler) to stop: each clone checks it before every step and the
-     * run then returns FOL_EINTERRUPT (ensembles do not checkpoint). */
+     * run then returns FOL_EINTERRUPT; the clones finished so far were reported through
+     * on_clone_done, which is what a caller checkpoints. */
     const volatile sig_atomic_t *stop;
+    /* Clones already run (from a checkpoint): have[ci], have_len[ci] is clone ci's
+     * history, or NULL to run it.  Those clones are copied into the result, not run
+     * again, and get no on_clone_done; on_progress counts them as done. */
+    const fol_step_record *const *have;
+    const size_t *have_len;
     void (*on_clone_done)(void *ctx, int clone_index, const fol_sim *sim);
     void (*on_progress)(void *ctx, int done, int total);
 } fol_ensemble_hooks;

@@ -47,6 +47,7 @@ int fol_sim_finished(const fol_sim *s);
 
 const fol_clone *fol_sim_clone(const fol_sim *s);
 double fol_sim_kappa(const fol_sim *s);
+int fol_sim_kappa_index(const fol_sim *s); /* index into p->cells.kappa */
 
 /* History: records 0..n-1 (record 0 is the initial state, step 0). */
 size_t fol_sim_history_len(const fol_sim *s);
