@@ -10,6 +10,9 @@ cc = meson.get_compiler('c')
 add_project_arguments('-D_DEFAULT_SOURCE', language : 'c')
 # Messages are cut to their buffers on purpose (snprintf); that is not a bug to warn about.
 add_project_arguments('-Wno-format-truncation', language : 'c')
+# sqrt and friends never set errno here (nothing reads it), so gcc need not guard each
+# sqrt with a call path for negative arguments (the force kernel's inner loop).
+add_project_arguments('-fno-math-errno', language : 'c')
 
 omp = dependency('openmp')
 # GSL without its reference CBLAS (gsl.pc adds -lgslcblas): OpenBLAS provides CBLAS.
