@@ -655,21 +655,50 @@ static void assert_refused(const char *sub, const char *want, int with_scene)
 }
 
 /* Apply f to the /checkpoint/sim blob of dir/sub's checkpoint. */
-static void edit_blob(const char *sub, void (*f)(uint8_t *b, size_t n))
+/* Apply f to the bytes of dataset `path` (u8) of dir/sub's checkpoint, in place. */
+static void edit_dataset(const char *sub, const char *path, void (*f)(uint8_t *b, size_t n))
 {
     char ck[512];
     path_in(ck, sizeof ck, sub, "out.h5.ckpt");
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
     hid_t file = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
     cr_assert(file >= 0);
-    hid_t ds = H5Dopen2(file, "/checkpoint/sim", H5P_DEFAULT);
-    cr_assert(ds >= 0);
+    hid_t ds = H5Dopen2(file, path, H5P_DEFAULT);
+    cr_assert(ds >= 0, "no %s in the checkpoint", path);
     hid_t sp = H5Dget_space(ds);
     size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
     uint8_t *b = malloc(n);
     cr_assert(H5Dread(ds, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
     f(b, n);
     cr_assert(H5Dwrite(ds, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    free(b);
+    H5Sclose(sp);
+    H5Dclose(ds);
+    H5Fclose(file);
+}
+
+static void edit_blob(const char *sub, void (*f)(uint8_t *b, size_t n))
+{
+    edit_dataset(sub, "/checkpoint/sim", f);
+}
+
+/* Replace entry i of the int64 dataset `path` of dir/sub's checkpoint by v. */
+static void set_i64_entry(const char *sub, const char *path, size_t i, long long v)
+{
+    char ck[512];
+    path_in(ck, sizeof ck, sub, "out.h5.ckpt");
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    hid_t file = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
+    cr_assert(file >= 0);
+    hid_t ds = H5Dopen2(file, path, H5P_DEFAULT);
+    cr_assert(ds >= 0, "no %s in the checkpoint", path);
+    hid_t sp = H5Dget_space(ds);
+    size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
+    cr_assert(i < n, "%s has %zu entries", path, n);
+    long long *b = malloc(n * sizeof *b);
+    cr_assert(H5Dread(ds, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    b[i] = v;
+    cr_assert(H5Dwrite(ds, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
     free(b);
     H5Sclose(sp);
     H5Dclose(ds);
@@ -839,16 +868,51 @@ static void interrupt_resume_equals_uninterrupted(const char *sub, const char *t
     cr_assert(!exists_in(sub, "out.h5.ckpt"), "the finished run left its checkpoint behind");
 }
 
+static const char ENSEMBLE_SCENE[] =
+    "[scene]\nstages = cells, fit\nseed = 3\n"
+    "[cells]\ninitial = block\nblock_n = 3\nkappa = 0, 4\nclones = 8\nstop_factor = 2\n"
+    "[output]\nfinal_frame = true\ncheckpoint_minutes = 0.001\n";
+
 /* Ensembles checkpoint the clones they have finished (and frames, and every kappa done);
  * a resumed ensemble runs the others and ends bit for bit as an uninterrupted one. */
 Test(FAULT_SUITE, interrupted_ensemble_resumes_bitwise)
 {
-    interrupt_resume_equals_uninterrupted(
-        "ens",
-        "[scene]\nstages = cells, fit\nseed = 3\n"
-        "[cells]\ninitial = block\nblock_n = 3\nkappa = 0, 4\nclones = 8\nstop_factor = 2\n"
-        "[output]\nfinal_frame = true\ncheckpoint_minutes = 0.001\n",
-        "clones finished");
+    interrupt_resume_equals_uninterrupted("ens", ENSEMBLE_SCENE, "clones finished");
+}
+
+static void copy_ensemble_checkpoint(const char *from, const char *to)
+{
+    copy_checkpoint(from, to);
+    write_scene_in(to, ENSEMBLE_SCENE);
+}
+
+/* The finished clones of a damaged ensemble checkpoint are refused with the reason. */
+Test(FAULT_SUITE, damaged_ensemble_checkpoints_are_refused)
+{
+    mkdir_in("ensd");
+    write_scene_in("ensd", ENSEMBLE_SCENE);
+    int st = run_and_signal_w("ensd", SIGTERM, 0.0, 0, 1);
+    cr_assert_eq(st, 130, "SIGTERM: exit status %d, expected 130: %s", st, log_text);
+
+    copy_ensemble_checkpoint("ensd", "ens_sum");
+    edit_dataset("ens_sum", "/checkpoint/done/records", flip_middle);
+    assert_refused("ens_sum", "fail their checksum", 1);
+
+    copy_ensemble_checkpoint("ensd", "ens_clone");
+    set_i64_entry("ens_clone", "/checkpoint/done/index", 1, 99); /* clone 99 of 8 */
+    assert_refused("ens_clone", "does not fit the scene", 1);
+
+    copy_ensemble_checkpoint("ensd", "ens_len");
+    set_i64_entry("ens_len", "/checkpoint/done/index", 2, 1000000); /* longer than the records */
+    assert_refused("ens_len", "does not fit the scene", 1);
+
+    copy_ensemble_checkpoint("ensd", "ens_kappa");
+    set_i64_entry("ens_kappa", "/checkpoint/done/index", 0, 2); /* kappa index 2 of 2 */
+    assert_refused("ens_kappa", "does not fit the scene", 1);
+
+    /* the undamaged one resumes */
+    st = folia_in("ensd", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
+    cr_assert_eq(st, 0, "%s", log_text);
 }
 
 /* Single clones of several kappa values checkpoint too (the finished kappa values and
