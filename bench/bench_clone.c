@@ -2,8 +2,9 @@
  * every substep; report wall time, peak memory (getrusage) and relaxation iterations at
  * each milestone: every doubling from 1024 cells and each power of ten from 10^3, up to
  * --cells (so a short or killed run still reports).  One JSON object per line.
- * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n]
+ * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
  *                    [--load FILE] [--save FILE] [--log]
+ *   --skin s      relax.skin in r0 (default 0.3)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations */
@@ -33,7 +34,7 @@ static long peak_kib(void)
 int main(int argc, char **argv)
 {
     long target = 10000;
-    double kappa = 2.0, tol = 1e-4;
+    double kappa = 2.0, tol = 1e-4, skin = 0.3;
     unsigned long long seed = 1;
     int block = 0, log = 0;
     const char *load = NULL, *save = NULL;
@@ -41,13 +42,14 @@ int main(int argc, char **argv)
         if (!strcmp(argv[i], "--cells") && i + 1 < argc) target = atol(argv[++i]);
         else if (!strcmp(argv[i], "--kappa") && i + 1 < argc) kappa = atof(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc) tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--skin") && i + 1 < argc) skin = atof(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
         else if (!strcmp(argv[i], "--save") && i + 1 < argc) save = argv[++i];
         else if (!strcmp(argv[i], "--log")) log = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--load F] [--save F] [--log]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--load F] [--save F] [--log]\n");
             return 2;
         }
     }
@@ -56,7 +58,7 @@ int main(int argc, char **argv)
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3};
+    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
     p.cells.block_n = block > 0 ? block : 1;
     p.cells.r_mean = 0.01;
