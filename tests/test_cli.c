@@ -120,4 +120,6 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     cr_assert(strstr(out, "interrupted") && strstr(out, "clones finished") && strstr(out, "--resume"), "%s", out);
     cr_assert(!exists("e.h5"));
     cr_assert(exists("e.h5.ckpt"), "no checkpoint of the finished clones: %s", out);
+    cr_assert_eq(folia("info e.h5.ckpt"), 0, "%s", out);
+    cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
 }
