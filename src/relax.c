@@ -203,68 +203,101 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     return FOL_OK;
 }
 
-/* Max |F_j|^2 (or the first non-finite), per block. */
+/* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */
+static void block_max(const double *f, size_t j0, size_t j1, double *best, long *arg)
+{
+    *best = -1.0;
+    *arg = (long)j0;
+    for (size_t j = j0; j < j1; j++) {
+        double s = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
+        if (!isfinite(s)) {
+            *best = INFINITY;
+            *arg = (long)j;
+            return;
+        }
+        if (s > *best) {
+            *best = s;
+            *arg = (long)j;
+        }
+    }
+}
+
+/* Rayleigh-quotient sums of the damping over cells [j0, j1): u^T K u and u^T u with
+ * K_ii = -(F_i - F_i^old) / (lambda_i v_i), u = y - y0. */
+static void block_rayleigh(const fol_relaxer *r, const double *y, size_t j0, size_t j1, double *num,
+                           double *den)
+{
+    const double *f = r->f, *fo = r->fold, *v = r->v, *lam = r->lam, *y0 = r->y0;
+    double a = 0.0, b = 0.0;
+    for (size_t j = j0; j < j1; j++)
+        for (int q = 0; q < 3; q++) {
+            size_t i = 3 * j + q;
+            double u = y[i] - y0[i];
+            if (v[i] != 0.0)
+                a += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
+            b += u * u;
+        }
+    *num = a;
+    *den = b;
+}
+
+/* Damping c = 2 sqrt(u^T K u / u^T u) from the summed quotient, in [0, 2]. */
+static double damping_of(double num, double den)
+{
+    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+    return c > 2.0 ? 2.0 : c;
+}
+
+/* The per-block results in block order (deterministic): largest |F|^2 and its cell
+ * (best, arg), the summed Rayleigh quotient (num, den); either pair may be NULL. */
+static void reduce_blocks(const fol_relaxer *r, long nblk, double *best, long *arg, double *num,
+                          double *den)
+{
+    double b = 0.0, sn = 0.0, sd = 0.0;
+    long a = 0;
+    for (long bk = 0; bk < nblk; bk++) {
+        if (best && r->bmax[bk] > b) {
+            b = r->bmax[bk];
+            a = r->barg[bk];
+        }
+        if (num) {
+            sn += r->bsum[2 * bk];
+            sd += r->bsum[2 * bk + 1];
+        }
+    }
+    if (best) {
+        *best = b;
+        *arg = a;
+    }
+    if (num) {
+        *num = sn;
+        *den = sd;
+    }
+}
+
+/* Max |F_j|^2 (or the first non-finite) over all cells, by blocks. */
 static long max_force(fol_relaxer *r, size_t n, double *fmax2)
 {
-    long nblk = (long)((n + BLOCK - 1) / BLOCK);
-    const double *f = r->f;
+    long nblk = (long)((n + BLOCK - 1) / BLOCK), arg;
     FOL_FOR(b, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)b * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-        double best = -1.0;
-        long arg = (long)j0;
-        for (size_t j = j0; j < j1; j++) {
-            double s = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
-            if (!isfinite(s)) {
-                best = INFINITY;
-                arg = (long)j;
-                break;
-            }
-            if (s > best) {
-                best = s;
-                arg = (long)j;
-            }
-        }
-        r->bmax[b] = best;
-        r->barg[b] = arg;
+        block_max(r->f, j0, j1, &r->bmax[b], &r->barg[b]);
     );
-    double best = 0.0;
-    long arg = 0;
-    for (long b = 0; b < nblk; b++)
-        if (r->bmax[b] > best) {
-            best = r->bmax[b];
-            arg = r->barg[b];
-        }
-    *fmax2 = best;
+    reduce_blocks(r, nblk, fmax2, &arg, NULL, NULL);
     return arg;
 }
 
-/* Damping c = 2 sqrt(u^T K u / u^T u) with K_ii = -(F_i - F_i^old) / (lambda_i v_i)
- * (fixed blocks: deterministic sums). */
+/* Damping of the current state (fixed blocks: deterministic sums). */
 static double damping(fol_relaxer *r, const double *y, size_t n)
 {
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
-    const double *f = r->f, *fo = r->fold, *v = r->v, *lam = r->lam, *y0 = r->y0;
     FOL_FOR(bk, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-        double num = 0.0, den = 0.0;
-        for (size_t j = j0; j < j1; j++)
-            for (int q = 0; q < 3; q++) {
-                size_t i = 3 * j + q;
-                double u = y[i] - y0[i];
-                if (v[i] != 0.0)
-                    num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
-                den += u * u;
-            }
-        r->bsum[2 * bk] = num;
-        r->bsum[2 * bk + 1] = den;
+        block_rayleigh(r, y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
     );
-    double num = 0.0, den = 0.0;
-    for (long bk = 0; bk < nblk; bk++) {
-        num += r->bsum[2 * bk];
-        den += r->bsum[2 * bk + 1];
-    }
-    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
-    return c > 2.0 ? 2.0 : c;
+    double num, den;
+    reduce_blocks(r, nblk, NULL, NULL, &num, &den);
+    return damping_of(num, den);
 }
 
 /* State shared by the threads of one run of iterations (between list rebuilds). */
@@ -334,35 +367,10 @@ static void force_block(iter_ctx *it, long bk)
 {
     fol_relaxer *r = it->r;
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
-    double *f = r->f, *fo = r->fold;
-    const double *v = r->v, *lam = r->lam, *y0 = r->y0, *y = it->y;
-    memcpy(fo + 3 * j0, f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
-    fol_peri_pass2(it->p, it->nl, it->flag, j0, j1, f);
-    double best = -1.0, num = 0.0, den = 0.0;
-    long barg = (long)j0;
-    for (size_t j = j0; j < j1; j++) {
-        double s2 = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
-        if (!isfinite(s2)) {
-            if (best < INFINITY) {
-                best = INFINITY;
-                barg = (long)j;
-            }
-        } else if (s2 > best) {
-            best = s2;
-            barg = (long)j;
-        }
-        for (int q = 0; q < 3; q++) {
-            size_t i = 3 * j + q;
-            double u = y[i] - y0[i];
-            if (v[i] != 0.0)
-                num += u * u * (-(f[i] - fo[i]) / (lam[j] * v[i]));
-            den += u * u;
-        }
-    }
-    r->bmax[bk] = best;
-    r->barg[bk] = barg;
-    r->bsum[2 * bk] = num;
-    r->bsum[2 * bk + 1] = den;
+    memcpy(r->fold + 3 * j0, r->f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
+    fol_peri_pass2(it->p, it->nl, it->flag, j0, j1, r->f);
+    block_max(r->f, j0, j1, &r->bmax[bk], &r->barg[bk]);
+    block_rayleigh(r, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
 }
 
 /* One thread: block sums in block order (deterministic), residual, damping, stop test. */
@@ -371,20 +379,10 @@ static void finish_iteration(iter_ctx *it)
     fol_relaxer *r = it->r;
     fol_relax_stats *st = it->st;
     st->iterations++;
-    double best = 0.0, num = 0.0, den = 0.0;
-    it->arg = 0;
-    for (long bk = 0; bk < it->nblk; bk++) {
-        if (r->bmax[bk] > best) {
-            best = r->bmax[bk];
-            it->arg = r->barg[bk];
-        }
-        num += r->bsum[2 * bk];
-        den += r->bsum[2 * bk + 1];
-    }
+    double best, num, den;
+    reduce_blocks(r, it->nblk, &best, &it->arg, &num, &den);
     st->residual = sqrt(best) / it->fscale;
-    /* damping from the local Rayleigh quotient */
-    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
-    it->cdamp = c > 2.0 ? 2.0 : c;
+    it->cdamp = damping_of(num, den); /* from the local Rayleigh quotient */
     if (!isfinite(best) || st->residual > it->runaway)
         it->stop = 2;
     else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
