@@ -115,6 +115,23 @@ static inline unsigned horizon_flags(const uint8_t *flag, int64_t q, double d2, 
     return horizon_bits(d2, hzj2, hzk);
 }
 
+/* Entry q (neighbour k) of row j outside the hot passes: its horizon bits (the flags'
+ * state, or eqn 21 without flags), kept only for an unbroken bond (eqns 26-28, 30), with
+ * its stretch-free length xi, distance d and elongation e.  0: no bond. */
+static inline unsigned bond_at(const fol_peri *p, const uint8_t *flag, int64_t q,
+                               const fol_peri_node *nj, const double *yj,
+                               const fol_peri_node *nk, const double *yk, double *xi, double *d,
+                               double *e)
+{
+    double dx = yk[0] - yj[0], dy = yk[1] - yj[1], dz = yk[2] - yj[2];
+    double d2 = dx * dx + dy * dy + dz * dz;
+    unsigned fl = horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz);
+    *xi = nj->a + nk->a;                 /* eqn 25 */
+    *d = sqrt(d2);
+    *e = *d - *xi;                       /* eqn 30 */
+    return fl && *e < p->s_max * *xi ? fl : 0u;
+}
+
 /* Size the bond cache for list nl (serial).  On failure the cache stays unused and the
  * passes recompute every bond. */
 static void reserve_cache(fol_peri *p, const fol_nlist *nl)
@@ -367,12 +384,8 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
             double m = 0.0, w = 0.0;
             for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
                 const fol_peri_node *nk = &p->node[nl->idx[q]];
-                double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
-                double d2 = dx * dx + dy * dy + dz * dz;
-                if (!(horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1))
-                    continue;
-                double xi = nj->a + nk->a, e = sqrt(d2) - xi;
-                if (!(e < p->s_max * xi))
+                double xi, d, e;
+                if (!(bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
                     continue;
                 m += xi * xi * nk->dv;
                 w += xi * e * nk->dv;
@@ -389,12 +402,8 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
         double dev = 0.0;
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             const fol_peri_node *nk = &p->node[nl->idx[q]];
-            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
-            double d2 = dx * dx + dy * dy + dz * dz;
-            if (!(horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1))
-                continue;
-            double xi = nj->a + nk->a, e = sqrt(d2) - xi;
-            if (!(e < p->s_max * xi))
+            double xi, d, e;
+            if (!(bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
                 continue;
             double ed = e - th * xi / 3.0;            /* eqn 32 */
             dev += ed * ed * nk->dv;
@@ -422,11 +431,8 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
         double s = 0.0;
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             const fol_peri_node *nk = &p->node[nl->idx[q]];
-            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
-            double d2 = dx * dx + dy * dy + dz * dz;
-            double xi = nj->a + nk->a;
-            if ((horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz) & 1) &&
-                sqrt(d2) - xi < p->s_max * xi)
+            double xi, d, e;
+            if (bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1)
                 s += xi * nk->dv;
         }
         S[j] = s;
@@ -439,11 +445,9 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             int32_t k = nl->idx[q];
             const fol_peri_node *nk = &p->node[k];
-            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
-            double d2 = dx * dx + dy * dy + dz * dz;
-            unsigned fl = horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz);
-            double xi = nj->a + nk->a, d = sqrt(d2), e = d - xi;
-            if (!fl || !(e < p->s_max * xi))
+            double xi, d, e;
+            unsigned fl = bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e);
+            if (!fl)
                 continue;
             double stiff = 0.0, t = 0.0;
             if (fl & 1) {
@@ -469,14 +473,10 @@ size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
     size_t count = 0;
     for (size_t j = 0; j < p->n; j++)
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
-            const double *a = pos + 3 * j, *b = pos + 3 * (size_t)nl->idx[q];
-            double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
-            double d2 = dx * dx + dy * dy + dz * dz;
-            const fol_peri_node *nk = &p->node[nl->idx[q]];
-            double xi = p->node[j].a + nk->a;
-            if ((horizon_flags(flag, q, d2, p->node[j].hz * p->node[j].hz, nk->hz) & 1) &&
-                sqrt(d2) - xi < p->s_max * xi)
-                count++;
+            size_t k = (size_t)nl->idx[q];
+            double xi, d, e;
+            count += bond_at(p, flag, q, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi,
+                             &d, &e) & 1u;
         }
     return count;
 }
