@@ -14,10 +14,17 @@
 #include "folia/ensemble.h"
 #include "folia/growth.h"
 #include "folia/io.h"
+#include "folia/hash.h"
 #include "folia/progress.h"
 #include "folia/rng.h"
 #include "folia/sim.h"
 #include "folia/stability.h"
+
+/* Checkpoint layout (see "checkpoints" below and doc/results.md). */
+#define CKPT_DONE_INDEX "/checkpoint/done/index"
+#define CKPT_DONE_RECORDS "/checkpoint/done/records"
+#define CKPT_SIM "/checkpoint/sim"
+#define CKPT_FRAMES "/checkpoint/frames"
 
 /* A buffered cell frame (positions in um, as written). */
 typedef struct frame {
@@ -131,7 +138,7 @@ static int read_frames(run_ctx *x, fol_h5 *h, fol_error *err)
     char g[256], path[320];
     int64_t *list = NULL;
     size_t nl = 0;
-    int rc = fol_h5_read_array(h, "/checkpoint/frames", 'l', (void **)&list, &nl, err);
+    int rc = fol_h5_read_array(h, CKPT_FRAMES, 'l', (void **)&list, &nl, err);
     if (rc)
         return rc;
     if (nl % 3) {
@@ -304,6 +311,15 @@ static int write_provenance(run_ctx *x, fol_h5 *h, const char *kind, fol_error *
 
 /* ---- cells stage -------------------------------------------------------------------------- */
 
+/* Clones of r finished (kept when they finished, or read from a checkpoint). */
+static int clones_done(const kappa_result *r)
+{
+    int done = 0;
+    for (int ci = 0; ci < r->n_clones; ci++)
+        done += r->hist[ci] != NULL;
+    return done;
+}
+
 static int keep_history(kappa_result *r, int ci, const fol_sim *s, fol_error *err)
 {
     size_t n = fol_sim_history_len(s);
@@ -337,17 +353,6 @@ static int count_capped(run_ctx *x, int ki, int ci, const fol_step_record *rec)
  * only the clones not in the index and ends bit for bit where an uninterrupted one does. */
 
 #define HIST_MAGIC "FOLHIST1"
-
-static uint64_t fnv1a64(const void *data, size_t n)
-{
-    const unsigned char *p = data;
-    uint64_t h = 0xCBF29CE484222325ull;
-    for (size_t i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 0x100000001B3ull;
-    }
-    return h;
-}
 
 /* The finished clones (every kappa_result slot with a history) as index and blob. */
 static int write_done(run_ctx *x, fol_h5 *h, fol_error *err)
@@ -386,12 +391,12 @@ static int write_done(run_ctx *x, fol_h5 *h, fol_error *err)
                 memcpy(blob + at, x->kr[ki].hist[ci], n * rs);
                 at += n * rs;
             }
-    u = fnv1a64(blob, at);
+    u = fol_fnv1a(FOL_FNV_INIT, blob, at);
     memcpy(blob + at, &u, sizeof u);
     size_t dims[2] = {count, 3};
     int rc = fol_h5_group(h, "/checkpoint/done", err);
-    if (!rc) rc = fol_h5_write_i64(h, "/checkpoint/done/index", index, 2, dims, err);
-    if (!rc) rc = fol_h5_write_u8(h, "/checkpoint/done/records", blob, bytes, err);
+    if (!rc) rc = fol_h5_write_i64(h, CKPT_DONE_INDEX, index, 2, dims, err);
+    if (!rc) rc = fol_h5_write_u8(h, CKPT_DONE_RECORDS, blob, bytes, err);
     free(index);
     free(blob);
     return rc;
@@ -403,8 +408,8 @@ static int read_done(run_ctx *x, fol_h5 *h, fol_error *err)
     int64_t *index = NULL;
     uint8_t *blob = NULL;
     size_t ni = 0, bytes = 0;
-    int rc = fol_h5_read_array(h, "/checkpoint/done/index", 'l', (void **)&index, &ni, err);
-    if (!rc) rc = fol_h5_read_u8(h, "/checkpoint/done/records", &blob, &bytes, err);
+    int rc = fol_h5_read_array(h, CKPT_DONE_INDEX, 'l', (void **)&index, &ni, err);
+    if (!rc) rc = fol_h5_read_u8(h, CKPT_DONE_RECORDS, &blob, &bytes, err);
     size_t rs = sizeof(fol_step_record), head = 8 + 2 * sizeof(uint64_t);
     uint64_t u[2], sum;
     if (!rc && (ni % 3 || bytes < head + sizeof sum || memcmp(blob, HIST_MAGIC, 8)))
@@ -415,7 +420,7 @@ static int read_done(run_ctx *x, fol_h5 *h, fol_error *err)
         if (u[0] != rs || u[1] > (bytes - head) / rs || head + u[1] * rs + sizeof sum != bytes)
             rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories have the wrong size (written by another build?)",
                                h->path);
-        else if (fnv1a64(blob, bytes - sizeof sum) != sum)
+        else if (fol_fnv1a(FOL_FNV_INIT, blob, bytes - sizeof sum) != sum)
             rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories fail their checksum (corrupted)", h->path);
     }
     size_t at = head, total = 0;
@@ -457,8 +462,8 @@ static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
     rc = fol_h5_create(&h, x->ckpt_path, err);
     if (!rc) rc = write_provenance(x, &h, "checkpoint", err);
     if (!rc) rc = fol_h5_group(&h, "/checkpoint", err);
-    if (!rc && s) rc = fol_h5_write_u8(&h, "/checkpoint/sim", blob, len, err);
-    if (!rc && s) rc = fol_h5_attr_i64(&h, "/checkpoint/sim", "kappa_index", ki, err);
+    if (!rc && s) rc = fol_h5_write_u8(&h, CKPT_SIM, blob, len, err);
+    if (!rc && s) rc = fol_h5_attr_i64(&h, CKPT_SIM, "kappa_index", ki, err);
     if (!rc) rc = write_done(x, &h, err);
     if (!rc) {
         int64_t *list = malloc((3 * x->frames.n + 1) * sizeof *list);
@@ -471,7 +476,7 @@ static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
         }
         size_t dims[2] = {x->frames.n, 3};
         if (list)
-            rc = fol_h5_write_i64(&h, "/checkpoint/frames", list, 2, dims, err);
+            rc = fol_h5_write_i64(&h, CKPT_FRAMES, list, 2, dims, err);
         free(list);
     }
     if (!rc) rc = write_frames(&h, &x->frames, err);
@@ -490,6 +495,45 @@ static int checkpoint(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
 static int checkpoint_due(const run_ctx *x)
 {
     return x->p->out.checkpoint_min > 0 && fol_wall_seconds() - x->last_ckpt > 60 * x->p->out.checkpoint_min;
+}
+
+/* For a checkpoint, what it holds in a run's terms: finished clones per kappa and
+ * whether a clone is in progress. */
+void fol_run_describe_checkpoint(const char *path, FILE *f)
+{
+    fol_h5 h;
+    if (fol_h5_open_read(&h, path, NULL))
+        return;
+    char *kind = NULL;
+    if (fol_h5_read_attr_text(&h, "/", "kind", &kind, NULL) || strcmp(kind, "checkpoint")) {
+        free(kind);
+        fol_h5_close(&h);
+        return;
+    }
+    int64_t *index = NULL;
+    size_t n = 0;
+    fprintf(f, "checkpoint:\n  finished clones  ");
+    if (fol_h5_read_array(&h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) || n % 3) {
+        fprintf(f, "(unreadable)\n");
+    } else {
+        fprintf(f, "%zu", n / 3);
+        /* counts per kappa index, in the order the index lists them (kappa ascending) */
+        for (size_t k = 0; k < n / 3;) {
+            size_t m = k;
+            while (m < n / 3 && index[3 * m] == index[3 * k])
+                m++;
+            fprintf(f, "%skappa_%lld: %zu", k ? ", " : " (", (long long)index[3 * k], m - k);
+            k = m;
+        }
+        fprintf(f, "%s\n", n ? ")" : "");
+    }
+    fprintf(f, "  in progress      %s\n", fol_h5_exists(&h, CKPT_SIM) ? "one clone (/checkpoint/sim)" : "none");
+    size_t l = strlen(path);
+    if (l > 5 && !strcmp(path + l - 5, ".ckpt"))
+        fprintf(f, "  continue with    folia run --resume %.*s\n", (int)(l - 5), path);
+    free(index);
+    free(kind);
+    fol_h5_close(&h);
 }
 
 /* Progress measure of a single clone: cells towards the stop target, else steps. */
@@ -605,9 +649,7 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
     char label[64];
     snprintf(label, sizeof label, "kappa %g", x->p->cells.kappa[ki]);
     fol_progress_start(&pr, x->o->progress, label, r->n_clones, "clones");
-    int before = 0; /* finished before a checkpoint */
-    for (int ci = 0; ci < r->n_clones; ci++)
-        before += r->hist[ci] != NULL;
+    int before = clones_done(r); /* finished before a checkpoint */
     pr.base = before;
     hook_ctx hc = {x, ki, &pr, before, FOL_OK, {0}};
     fol_ensemble_hooks hooks = {.ctx = &hc, .stop = x->o->stop, .on_clone_done = on_clone_done, .on_progress = NULL,
@@ -618,9 +660,7 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
     if (!rc && hc.rc)
         rc = fol_error_set(err, hc.rc, "%s", hc.err.msg);
     if (rc == FOL_EINTERRUPT) {
-        int done = 0;
-        for (int ci = 0; ci < r->n_clones; ci++)
-            done += r->hist[ci] != NULL;
+        int done = clones_done(r);
         fol_error ce;
         int crc = checkpoint(x, NULL, ki, &ce);
         rc = crc ? fol_error_set(err, crc, "interrupted (kappa %g, %d of %d clones finished); %s", x->p->cells.kappa[ki],
@@ -1037,8 +1077,8 @@ static int load_checkpoint(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     size_t len = 0;
     *ki = -1;
     if (!rc) rc = read_done(x, &h, err);
-    if (!rc && fol_h5_exists(&h, "/checkpoint/sim")) { /* a single clone in progress */
-        rc = fol_h5_read_u8(&h, "/checkpoint/sim", &blob, &len, err);
+    if (!rc && fol_h5_exists(&h, CKPT_SIM)) { /* a single clone in progress */
+        rc = fol_h5_read_u8(&h, CKPT_SIM, &blob, &len, err);
         if (!rc) rc = fol_sim_deserialize(s, x->p, blob, len, err);
         if (!rc) {
             *ki = fol_sim_kappa_index(*s);
@@ -1106,12 +1146,8 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         if (!rc && o->resume)
             rc = load_checkpoint(&x, &resumed, &rki, err);
         for (int ki = 0; ki < p->cells.n_kappa && !rc; ki++) {
-            kappa_result *r = &x.kr[ki];
-            int left = 0; /* clones not finished before a checkpoint */
-            for (int ci = 0; ci < r->n_clones; ci++)
-                left += r->hist[ci] == NULL;
-            if (!left)
-                continue;
+            if (clones_done(&x.kr[ki]) == x.kr[ki].n_clones)
+                continue; /* all finished before a checkpoint */
             if (p->cells.clones == 1) {
                 rc = run_single(&x, ki, ki == rki ? resumed : NULL, err);
                 if (ki == rki)

@@ -910,13 +910,15 @@ int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_err
             continue;
         fol_scene_format_value(&saved->p, i, a, sizeof a);
         fol_scene_format_value(&now->p, i, b, sizeof b);
-        if (strcmp(a, b))
+        if (strcmp(a, b)) {
+            char may[256] = "";
+            for (size_t k = 0; k < sizeof RESUMABLE / sizeof *RESUMABLE; k++)
+                snprintf(may + strlen(may), sizeof may - strlen(may), "%s%s", k ? ", " : "", RESUMABLE[k]);
             return fol_error_set(err, FOL_EINPUT,
                                  "checkpoint is from a different scene: %s.%s is %s in the "
-                                 "checkpoint but %s in %s (a resumed run may change only "
-                                 "cells.stop_cells, cells.stop_factor, cells.max_steps and "
-                                 "output.checkpoint_minutes)",
-                                 params[i].section, params[i].key, a, b, now->path);
+                                 "checkpoint but %s in %s (a resumed run may change only %s)",
+                                 params[i].section, params[i].key, a, b, now->path, may);
+        }
     }
     return FOL_OK;
 }

@@ -9,6 +9,7 @@
  * the stopping rules, clones per kappa or output settings, so a checkpointed run can be
  * continued with a larger cap. */
 #include "folia/sim.h"
+#include "folia/hash.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -40,21 +41,11 @@ struct fol_sim {
 
 /* ---- hashing ---- */
 
-static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
-{
-    const unsigned char *p = data;
-    for (size_t i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 0x100000001B3ull;
-    }
-    return h;
-}
-#define FNV_INIT 0xCBF29CE484222325ull
-#define HASH(h, v) do { __typeof__(v) v_ = (v); h = fnv1a(h, &v_, sizeof v_); } while (0)
+#define HASH(h, v) do { __typeof__(v) v_ = (v); h = fol_fnv1a(h, &v_, sizeof v_); } while (0)
 
 static uint64_t params_hash(const fol_params *p)
 {
-    uint64_t h = FNV_INIT;
+    uint64_t h = FOL_FNV_INIT;
     HASH(h, (int)((p->stages & FOL_STAGE_FIT) != 0));
     HASH(h, p->seed);
     HASH(h, p->mech.E); HASH(h, p->mech.nu); HASH(h, p->mech.r0);
@@ -347,7 +338,7 @@ int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
     }
     uint64_t payload = b.len - start;
     memcpy(b.p + HEADER_BYTES - 8, &payload, 8);
-    uint64_t sum = fnv1a(FNV_INIT, b.p, b.len);
+    uint64_t sum = fol_fnv1a(FOL_FNV_INIT, b.p, b.len);
     PUT(&b, sum);
     if (b.oom) {
         free(b.p);
@@ -506,7 +497,7 @@ int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, siz
                              len, (unsigned long long)(payload + HEADER_BYTES + 8));
     uint64_t sum;
     memcpy(&sum, q + len - 8, 8);
-    if (fnv1a(FNV_INIT, q, len - 8) != sum)
+    if (fol_fnv1a(FOL_FNV_INIT, q, len - 8) != sum)
         return fol_error_set(err, FOL_EINPUT, CK "checksum mismatch: the data are corrupted");
     uint64_t want = params_hash(p);
     if (hash != want)

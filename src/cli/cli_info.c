@@ -1,12 +1,12 @@
 /* folia info: what a result file holds. */
 #include <getopt.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
 #include "folia/io.h"
+#include "folia/run.h"
 #include "folia/scene.h"
 
 /* The scene stored in a checkpoint (used by `folia run --resume` without SCENE). */
@@ -25,45 +25,6 @@ int fol_cli_scene_from_checkpoint(fol_scene *sc, const char *ckpt, const char *c
     rc = fol_scene_parse(sc, text, ckpt, sets, n_sets, err);
     free(text);
     return rc;
-}
-
-/* For a checkpoint, what it holds in a run's terms: finished clones per kappa and
- * whether a clone is in progress. */
-static void checkpoint_summary(const char *path)
-{
-    fol_h5 h;
-    if (fol_h5_open_read(&h, path, NULL))
-        return;
-    char *kind = NULL;
-    if (fol_h5_read_attr_text(&h, "/", "kind", &kind, NULL) || strcmp(kind, "checkpoint")) {
-        free(kind);
-        fol_h5_close(&h);
-        return;
-    }
-    int64_t *index = NULL;
-    size_t n = 0;
-    printf("checkpoint:\n  finished clones  ");
-    if (fol_h5_read_array(&h, "/checkpoint/done/index", 'l', (void **)&index, &n, NULL) || n % 3) {
-        printf("(unreadable)\n");
-    } else {
-        printf("%zu", n / 3);
-        /* counts per kappa index, in the order the index lists them (kappa ascending) */
-        for (size_t k = 0; k < n / 3;) {
-            size_t m = k;
-            while (m < n / 3 && index[3 * m] == index[3 * k])
-                m++;
-            printf("%skappa_%lld: %zu", k ? ", " : " (", (long long)index[3 * k], m - k);
-            k = m;
-        }
-        printf("%s\n", n ? ")" : "");
-    }
-    printf("  in progress      %s\n", fol_h5_exists(&h, "/checkpoint/sim") ? "one clone (/checkpoint/sim)" : "none");
-    size_t l = strlen(path);
-    if (l > 5 && !strcmp(path + l - 5, ".ckpt"))
-        printf("  continue with    folia run --resume %.*s\n", (int)(l - 5), path);
-    free(index);
-    free(kind);
-    fol_h5_close(&h);
 }
 
 int fol_cli_info(int argc, char **argv)
@@ -93,6 +54,6 @@ int fol_cli_info(int argc, char **argv)
         return fol_cli_exit_status(rc);
     }
     if (!json)
-        checkpoint_summary(argv[optind]);
+        fol_run_describe_checkpoint(argv[optind], stdout);
     return 0;
 }
