@@ -13,6 +13,26 @@
 #include "folia/run.h"
 #include "folia/scene.h"
 
+/* The scratch directory of a fuzzer, its input file (in.h5.ckpt), the output a resume
+ * writes, and /dev/null for summaries. */
+static char dir[256], in_path[320], out_path[320];
+static FILE *devnull;
+
+static void fuzz_scratch_init(void)
+{
+    const char *t = getenv("TMPDIR");
+    snprintf(dir, sizeof dir, "%s/folia_fuzz_h5_XXXXXX", t && *t ? t : "/tmp");
+    if (!mkdtemp(dir)) {
+        perror("fuzz_h5: mkdtemp");
+        abort();
+    }
+    snprintf(in_path, sizeof in_path, "%s/in.h5.ckpt", dir);
+    snprintf(out_path, sizeof out_path, "%s/out.h5", dir);
+    devnull = fopen("/dev/null", "w");
+    if (!devnull)
+        abort();
+}
+
 /* Remove everything a run may have left in dir except the input and the base files. */
 static void fuzz_clean_dir(const char *dir)
 {

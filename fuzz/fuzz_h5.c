@@ -25,9 +25,7 @@
 #include "folia/scene.h"
 #include "fuzz_file.h"
 
-static char dir[256];
-static char in_path[320], out_path[320], base_path[2][320];
-static FILE *devnull;
+static char base_path[2][320];
 
 #define MAX_OBJ 256
 static char *objects[2][MAX_OBJ];
@@ -69,17 +67,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
     (void)argc;
     (void)argv;
-    const char *t = getenv("TMPDIR");
-    snprintf(dir, sizeof dir, "%s/folia_fuzz_h5_XXXXXX", t && *t ? t : "/tmp");
-    if (!mkdtemp(dir)) {
-        perror("fuzz_h5: mkdtemp");
-        abort();
-    }
-    snprintf(in_path, sizeof in_path, "%s/in.h5.ckpt", dir);
-    snprintf(out_path, sizeof out_path, "%s/out.h5", dir);
-    devnull = fopen("/dev/null", "w");
-    if (!devnull)
-        abort();
+    fuzz_scratch_init();
     /* the two base files: a checkpoint (run stopped before its first step) and a result */
     fol_scene sc;
     fol_error err = {0};
