@@ -541,6 +541,21 @@ Test(FAULT_SUITE, resume_without_checkpoint_says_so)
 
 /* ---- unwritable directory, full disk ---------------------------------------------------------- */
 
+/* After a failed run in dir/sub: no result, the checkpoint byte for byte as before
+ * (before, n0), and a resume now ends as the uninterrupted run. */
+static void assert_kept_then_resumes(const char *sub, const char *before, size_t n0)
+{
+    char ck[512];
+    path_in(ck, sizeof ck, sub, "out.h5.ckpt");
+    cr_assert(!exists_in(sub, "out.h5"), "the failed run left a result file");
+    size_t n1 = 0;
+    char *after = slurp(ck, &n1);
+    cr_assert(after && n0 == n1 && !memcmp(before, after, n0), "the previous checkpoint was not kept");
+    int st = folia_in(sub, NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
+    cr_assert_eq(st, 0, "resume once the fault was gone failed: %s", log_text);
+    assert_same_as_reference(sub, NULL);
+}
+
 Test(FAULT_SUITE, unwritable_output_directory_keeps_checkpoint)
 {
     reference();
@@ -554,7 +569,7 @@ Test(FAULT_SUITE, unwritable_output_directory_keeps_checkpoint)
     char ck[512], d[512];
     path_in(ck, sizeof ck, "u", "out.h5.ckpt");
     path_in(d, sizeof d, "u", "");
-    size_t n0 = 0, n1 = 0;
+    size_t n0 = 0;
     char *before = slurp(ck, &n0);
     cr_assert(chmod(d, 0555) == 0);
     child_opts co = {.as_nobody = 1};
@@ -565,12 +580,7 @@ Test(FAULT_SUITE, unwritable_output_directory_keeps_checkpoint)
                      "(a private parent directory): the read-only-directory case is not testable");
     cr_assert_neq(st, 0, "a run into a read-only directory succeeded: %s", log_text);
     cr_assert(strstr(log_text, "writable") || strstr(log_text, "ermission"), "message: %s", log_text);
-    cr_assert(!exists_in("u", "out.h5"));
-    char *after = slurp(ck, &n1);
-    cr_assert(after && n0 == n1 && !memcmp(before, after, n0), "the previous checkpoint was not kept");
-    st = folia_in("u", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
-    cr_assert_eq(st, 0, "resume after the directory became writable failed: %s", log_text);
-    assert_same_as_reference("u", NULL);
+    assert_kept_then_resumes("u", before, n0);
 }
 
 /* A write limit in the child: the next (bigger) checkpoint cannot be written. */
@@ -580,7 +590,7 @@ Test(FAULT_SUITE, file_size_limit_gives_clear_error_and_keeps_checkpoint)
     make_checkpoint("f");
     char ck[512];
     path_in(ck, sizeof ck, "f", "out.h5.ckpt");
-    size_t n0 = 0, n1 = 0;
+    size_t n0 = 0;
     char *before = slurp(ck, &n0);
     child_opts co = {.fsize_limit = (long)n0 / 2};
     int st = folia_in("f", &co, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
@@ -589,12 +599,7 @@ Test(FAULT_SUITE, file_size_limit_gives_clear_error_and_keeps_checkpoint)
     cr_assert(strstr(log_text, "disk full") || strstr(log_text, "too large") || strstr(log_text, "write"),
               "message: %s", log_text);
     cr_assert(strstr(log_text, "previous") || strstr(log_text, "result file"), "message: %s", log_text);
-    cr_assert(!exists_in("f", "out.h5"));
-    char *after = slurp(ck, &n1);
-    cr_assert(after && n0 == n1 && !memcmp(before, after, n0), "the previous checkpoint was not kept");
-    st = folia_in("f", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"));
-    cr_assert_eq(st, 0, "resume without the limit failed: %s", log_text);
-    assert_same_as_reference("f", NULL);
+    assert_kept_then_resumes("f", before, n0);
 }
 
 /* A real full file system: a small tmpfs (needs root and mount permission, else skipped). */
