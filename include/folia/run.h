@@ -14,7 +14,7 @@ typedef struct fol_run_options {
     const char *output;                 /* result file (.h5) */
     int threads;                        /* OpenMP threads (0: the OpenMP default) */
     FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
-    const char *resume;                 /* checkpoint to resume a single-clone run from, or NULL */
+    const char *resume;                 /* checkpoint to resume a run from, or NULL */
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
     const char *command_line;           /* recorded as provenance */
 } fol_run_options;
@@ -27,8 +27,8 @@ typedef struct fol_run_summary {
     char checkpoint[4200]; /* last checkpoint written ("" if none) */
 } fol_run_summary;
 
-/* Run every stage the scene names.  On failure no result file is left behind (a
- * checkpoint of a single-clone run is kept, so --resume can continue it). */
+/* Run every stage the scene names.  On failure no result file is left behind (the
+ * checkpoint of a run with the cells stage is kept, so --resume can continue it). */
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
 
 /* If path is a checkpoint, print what it holds to f: finished clones per kappa, whether
