@@ -13,6 +13,10 @@ add_project_arguments('-Wno-format-truncation', language : 'c')
 # sqrt and friends never set errno here (nothing reads it), so gcc need not guard each
 # sqrt with a call path for negative arguments (the force kernel's inner loop).
 add_project_arguments('-fno-math-errno', language : 'c')
+# No fused multiply-adds the source does not spell out: the vector force kernel
+# (src/peri_sell.c) gives bitwise the results of the scalar one only if neither is
+# contracted, whatever the target.
+add_project_arguments('-ffp-contract=off', language : 'c')
 
 omp = dependency('openmp')
 # GSL without its reference CBLAS (gsl.pc adds -lgslcblas): OpenBLAS provides CBLAS.

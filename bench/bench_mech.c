@@ -75,22 +75,46 @@ static void throughput(fol_clone *c, int reps_env)
     size_t bonds = fol_peri_bonds(&p, c->pos, &nl, flag);
     size_t cand = (size_t)nl.start[n];
     int reps = reps_env > 0 ? reps_env : (int)(2e8 / (double)(bonds + 1)) + 1;
-    double rate[3] = {0, 0, 0};
-    for (int th = 1; th <= 2; th++) {
-        omp_set_num_threads(th);
-        fol_peri_forces(&p, c->pos, &nl, flag, f); /* warm-up */
-        double t0 = now();
-        for (int r = 0; r < reps; r++)
-            fol_peri_forces(&p, c->pos, &nl, flag, f);
-        double dt = now() - t0;
-        rate[th] = (double)bonds * reps / dt;
-        printf("{\"bench\":\"force_throughput\",\"cells\":%zu,\"threads\":%d,\"directed_bonds\":%zu,"
-               "\"list_entries\":%zu,\"evaluations\":%d,\"seconds\":%.4f,"
-               "\"bond_iter_per_s\":%.4g,\"bond_iter_per_s_per_core\":%.4g}\n",
-               n, th, bonds, cand, reps, dt, rate[th], rate[th] / th);
-        fflush(stdout);
+    /* The relaxation loop's kernels on the bound list, against the reference
+     * fol_peri_forces: same flags, bitwise the same forces. */
+    double *fk = malloc(3 * n * sizeof *fk);
+    const int kernels[] = {0, FOL_KERNEL_PORTABLE, FOL_KERNEL_AVX512};
+    double rate[3][3] = {{0}};
+    for (int kk = 0; kk < 3; kk++) {
+        int kernel = kernels[kk];
+        const char *name = kernel ? fol_peri_kernel_name(kernel) : "reference";
+        if (kernel) {
+            p.kernel = kernel;
+            if (fol_peri_kernel(&p) != kernel)
+                continue; /* no AVX-512 on this CPU */
+            fol_peri_bind(&p, &nl, flag, NULL);
+            fol_peri_bound_forces(&p, c->pos, fk);
+            int same = memcmp(fk, f, 3 * n * sizeof *f) == 0;
+            printf("{\"bench\":\"force_kernel_check\",\"cells\":%zu,\"kernel\":\"%s\","
+                   "\"bitwise_equal_to_reference\":%s}\n", n, name, same ? "true" : "false");
+        }
+        for (int th = 1; th <= 2; th++) {
+            omp_set_num_threads(th);
+            double t0 = now();
+            for (int r = 0; r < reps; r++) {
+                if (kernel)
+                    fol_peri_bound_forces(&p, c->pos, fk);
+                else
+                    fol_peri_forces(&p, c->pos, &nl, flag, f);
+            }
+            double dt = now() - t0;
+            rate[kk][th] = (double)bonds * reps / dt;
+            printf("{\"bench\":\"force_throughput\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,"
+                   "\"directed_bonds\":%zu,\"list_entries\":%zu,\"sliced_slots\":%lld,\"evaluations\":%d,"
+                   "\"seconds\":%.4f,\"bond_iter_per_s\":%.4g,\"bond_iter_per_s_per_core\":%.4g}\n",
+                   name, n, th, bonds, cand, kernel ? (long long)p.sell.off[p.sell.nslice] : 0LL, reps,
+                   dt, rate[kk][th], rate[kk][th] / th);
+            fflush(stdout);
+        }
+        printf("{\"bench\":\"force_speedup\",\"kernel\":\"%s\",\"cells\":%zu,\"speedup_2_vs_1\":%.3f}\n",
+               name, n, rate[kk][2] / rate[kk][1]);
     }
-    printf("{\"bench\":\"force_speedup\",\"cells\":%zu,\"speedup_2_vs_1\":%.3f}\n", n, rate[2] / rate[1]);
+    free(fk);
     omp_set_num_threads(2);
     free(rc);
     free(f);

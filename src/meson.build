@@ -6,6 +6,7 @@ folia_sources = files(
   'rng.c',
   'grid.c',
   'peri.c',
+  'peri_sell.c',
   'relax.c',
   'growth.c',
   'sim.c',

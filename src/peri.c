@@ -17,17 +17,13 @@ void fol_peri_free(fol_peri *p)
     free(p->m);
     free(p->theta);
     free(p->work);
-    free(p->bd);
-    free(p->bk);
-    free(p->bf);
-    free(p->bn);
+    fol_sell_free(&p->sell);
     memset(p, 0, sizeof *p);
 }
 
 size_t fol_peri_bytes(const fol_peri *p)
 {
-    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double) + sizeof(int32_t)) +
-           p->ecap * (sizeof(double) + sizeof(int32_t) + sizeof(uint8_t));
+    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double)) + fol_sell_bytes(&p->sell);
 }
 
 int fol_peri_check_params(const fol_mech_params *mp, fol_error *err)
@@ -57,13 +53,11 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
         free(p->m);
         free(p->theta);
         free(p->work);
-        free(p->bn);
         p->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
-        p->bn = malloc(cap * sizeof(int32_t));
         p->work = malloc(cap * sizeof(double));
         p->m = malloc(cap * sizeof(double));
         p->theta = malloc(cap * sizeof(double));
-        if (!p->node || !p->m || !p->theta || !p->work || !p->bn) {
+        if (!p->node || !p->m || !p->theta || !p->work) {
             fol_peri_free(p);
             return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu peridynamic nodes", n);
         }
@@ -132,43 +126,11 @@ static inline unsigned bond_at(const fol_peri *p, const uint8_t *flag, int64_t q
     return fl && *e < p->s_max * *xi ? fl : 0u;
 }
 
-/* Size the bond cache for list nl (serial).  On failure the cache stays unused and the
- * passes recompute every bond. */
-static void reserve_cache(fol_peri *p, const fol_nlist *nl)
-{
-    size_t entries = (size_t)nl->start[p->n];
-    if (entries <= p->ecap)
-        return;
-    size_t cap = entries + entries / 8 + 64;
-    free(p->bd);
-    free(p->bk);
-    free(p->bf);
-    p->bd = malloc(cap * sizeof(double));
-    p->bk = malloc(cap * sizeof(int32_t));
-    p->bf = malloc(cap);
-    if (!p->bd || !p->bk || !p->bf) {
-        free(p->bd);
-        free(p->bk);
-        free(p->bf);
-        p->bd = NULL;
-        p->bk = NULL;
-        p->bf = NULL;
-        p->ecap = 0;
-        return;
-    }
-    p->ecap = cap;
-}
-
-static inline int cache_ok(const fol_peri *p, const fol_nlist *nl)
-{
-    return p->n > 0 && p->ecap >= (size_t)nl->start[p->n];
-}
-
 /* Pass 1 for node j: weighted volume (eqn 29) and dilation (eqn 31) over H_j, with
- * bond damage (eqns 26-28, 30); stores the force-state coefficients of eqn 33.  With
- * cache, also records the unbroken bonds with any horizon bit for pass 2. */
-static inline __attribute__((always_inline)) void
-pass1_body(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j, int cache)
+ * bond damage (eqns 26-28, 30); stores the force-state coefficients of eqn 33.  The
+ * reference form of the relaxation loop's pass (peri_sell.c), which must match it
+ * operation for operation. */
+static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 {
     fol_peri_node *nj = &p->node[j];
     const fol_peri_node *node = p->node;
@@ -176,11 +138,7 @@ pass1_body(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j, int cache)
     double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
     double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
     double m = 0.0, w = 0.0;
-    int64_t q0 = nl->start[j], q1 = nl->start[j + 1], c = q0;
-    double *bd = p->bd;
-    int32_t *bk = p->bk;
-    uint8_t *bf = p->bf;
-    for (int64_t q = q0; q < q1; q++) {
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
         const fol_peri_node *nk = &node[idx[q]];
         double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
         double d2 = dx * dx + dy * dy + dz * dz;
@@ -191,23 +149,6 @@ pass1_body(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j, int cache)
                 flag[q] = (uint8_t)g;
             f = g;
         }
-        if (cache) {
-            /* branch-free: record every entry, keep (advance c) the unbroken bonds with
-             * a horizon bit (eqns 21-22, 26-28) */
-            double xi = aj + nk->a;                 /* eqn 25 */
-            double d = sqrt(d2);
-            double e = d - xi;                      /* eqn 30 */
-            unsigned fb = f & 3u;
-            int keep = fb != 0 && e < smax * xi;
-            int own = keep & (int)(f & 1u);          /* k in H_j, omega = 1 */
-            bd[c] = d;
-            bk[c] = idx[q];
-            bf[c] = (uint8_t)fb;
-            c += keep;
-            m += own ? xi * xi * nk->dv : 0.0;      /* eqn 29 */
-            w += own ? xi * e * nk->dv : 0.0;       /* eqn 31 numerator */
-            continue;
-        }
         if (!(f & 1))
             continue;                               /* k not in H_j (eqn 21) */
         double xi = aj + nk->a;                     /* eqn 25 */
@@ -217,32 +158,12 @@ pass1_body(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j, int cache)
         m += xi * xi * nk->dv;                      /* eqn 29 */
         w += xi * e * nk->dv;                       /* eqn 31 numerator */
     }
-    if (cache)
-        p->bn[j] = (int32_t)(c - q0);
     double theta = m > 0.0 ? 3.0 * w / m : 0.0;     /* eqn 31, n = 3 */
     p->m[j] = m;
     p->theta[j] = theta;
     /* eqn 33 regrouped: t = omega (alpha xi + beta e), e^d = e - theta xi / 3 (eqn 32) */
     nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;
     nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
-}
-
-/* pass1_body specialised on the flag and cache switches (unswitched inner loops). */
-static void pass1_fc(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
-{
-    pass1_body(p, nl, flag, j, 1);
-}
-
-static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j, int cache)
-{
-    if (flag && cache)
-        pass1_fc(p, nl, flag, j);
-    else if (cache)
-        pass1_body(p, nl, NULL, j, 1);
-    else if (flag)
-        pass1_body(p, nl, flag, j, 0);
-    else
-        pass1_body(p, nl, NULL, j, 0);
 }
 
 static void load_positions(fol_peri *p, const double *pos)
@@ -255,49 +176,12 @@ static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8
 {
     load_positions(p, pos);
     long n = (long)p->n;
-    reserve_cache(p, nl);
-    int cache = cache_ok(p, nl);
-    FOL_FOR(j, n, n >= PAR_MIN, pass1(p, nl, flag, (size_t)j, cache););
+    FOL_FOR(j, n, n >= PAR_MIN, pass1(p, nl, flag, (size_t)j););
 }
 
 /* Pass 2 for node j: gather of eqn 23 with eqn 34 directions.  Own bond states
  * (k in H_j) and the reaction states of neighbours (j in H_k) share e and omega, since
  * xi and the distance are symmetric in j, k. */
-static void pass2_cached(const fol_peri *p, const fol_nlist *nl, size_t j, double *f)
-{
-    const fol_peri_node *nj = &p->node[j];
-    const fol_peri_node *node = p->node;
-    const double *bd = p->bd;
-    const int32_t *bk = p->bk;
-    const uint8_t *bf = p->bf;
-    double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
-    double aj = nj->a, alj = nj->alpha, bej = nj->beta;
-    double fx = 0.0, fy = 0.0, fz = 0.0;
-    int64_t q0 = nl->start[j], q1 = q0 + p->bn[j];
-    for (int64_t q = q0; q < q1; q++) {    /* unbroken bonds, eqns 21-22, 26-28 */
-        int32_t k = bk[q];
-        unsigned fl = bf[q];
-        double d = bd[q];
-        const fol_peri_node *nk = &node[k];
-        double xi = aj + nk->a;                                     /* eqn 25 */
-        double e = d - xi;                                          /* eqn 30 */
-        double tj = fl & 1 ? alj * xi + bej * e : 0.0;              /* t_j<jk>, eqn 33 */
-        double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
-        double t = (tj + tk) * nk->dv;                              /* eqn 23 */
-        if (d > 0.0) {                                              /* eqn 34 */
-            double s = t / d;
-            fx += s * (nk->y[0] - xj);
-            fy += s * (nk->y[1] - yj);
-            fz += s * (nk->y[2] - zj);
-        } else {
-            fx += (size_t)k > j ? t : -t;   /* coincident: fixed axis, see peri.h */
-        }
-    }
-    f[0] = nj->dv * fx;
-    f[1] = nj->dv * fy;
-    f[2] = nj->dv * fz;
-}
-
 static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
                   double *f)
 {
@@ -323,13 +207,10 @@ static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, s
         double e = d - xi;
         if (!(e < smax * xi))
             continue;
-        double t = 0.0;
-        if (fl & 1)
-            t += alj * xi + bej * e;             /* t_j<jk>, eqn 33 */
-        if (fl & 2)
-            t += nk->alpha * xi + nk->beta * e;  /* t_k<kj>, eqn 33 */
-        t *= nk->dv;
-        if (d > 0.0) {                           /* eqn 34 */
+        double tj = fl & 1 ? alj * xi + bej * e : 0.0;              /* t_j<jk>, eqn 33 */
+        double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
+        double t = (tj + tk) * nk->dv;                              /* eqn 23 */
+        if (d > 0.0) {                                              /* eqn 34 */
             double s = t / d;
             fx += s * dx;
             fy += s * dy;
@@ -343,40 +224,19 @@ static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, s
     f[2] = nj->dv * fz;
 }
 
-void fol_peri_pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j0, size_t j1)
-{
-    int cache = cache_ok(p, nl);
-    for (size_t j = j0; j < j1; j++)
-        pass1(p, nl, flag, j, cache);
-}
-
-void fol_peri_pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j0,
-                    size_t j1, double *force)
-{
-    if (cache_ok(p, nl))
-        for (size_t j = j0; j < j1; j++)
-            pass2_cached(p, nl, j, force + 3 * j);
-    else
-        for (size_t j = j0; j < j1; j++)
-            pass2(p, nl, flag, j, force + 3 * j);
-}
-
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force)
 {
     all_pass1(p, pos, nl, flag);
     long n = (long)p->n;
-    if (cache_ok(p, nl))
-        FOL_FOR(j, n, n >= PAR_MIN, pass2_cached(p, nl, (size_t)j, force + 3 * j););
-    else
-        FOL_FOR(j, n, n >= PAR_MIN, pass2(p, nl, flag, (size_t)j, force + 3 * j););
+    FOL_FOR(j, n, n >= PAR_MIN, pass2(p, nl, flag, (size_t)j, force + 3 * j););
 }
 
 double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, const uint8_t *flag)
 {
     load_positions(p, pos);
     for (size_t j = 0; j < p->n; j++) /* pass 1 without touching the caller's flags */
-        pass1(p, nl, NULL, j, 0);
+        pass1(p, nl, NULL, j);
     if (flag)
         for (size_t j = 0; j < p->n; j++) {
             /* sticky flags may hold bonds outside the current horizons: redo m, theta */

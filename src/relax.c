@@ -27,7 +27,7 @@
 #include "par.h"
 
 #define PAR_MIN 2048     /* below this many cells, loops run serially */
-#define BLOCK 512        /* cells per deterministic partial sum */
+#define BLOCK 512        /* cells per deterministic partial sum (a multiple of FOL_SELL_LANES) */
 /* Fictitious mass = SAFETY * Gershgorin bound / 4.  The bound is exact for a pair
  * (highest pseudo-frequency omega^2 = 4/SAFETY, stable below 4); in packed clones it is
  * pessimistic.  1.25 converged about as fast as 1 and faster than 2 on 10^4-cell blobs,
@@ -180,10 +180,13 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         r->flag[nx] = f;
         r->flag_cap[nx] = cap;
     }
-    if (entry)
+    if (entry) {
         memset(r->flag[nx], 0, entries);
-    else
+    } else {
+        /* the bound list held the flags during the iterations */
+        fol_peri_unbind_flags(p, &r->nl[r->cur], r->flag[r->cur]);
         fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
+    }
     r->cur = nx;
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
     /* Masses from the stiffness bound on entry.  At later rebuilds bonds that joined a
@@ -200,7 +203,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
         r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
     }
-    return FOL_OK;
+    return fol_peri_bind(p, nl, r->flag[nx], err);
 }
 
 /* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */
@@ -304,8 +307,6 @@ static double damping(fol_relaxer *r, const double *y, size_t n)
 typedef struct iter_ctx {
     fol_relaxer *r;
     fol_peri *p;
-    const fol_nlist *nl;
-    uint8_t *flag;
     double *y;           /* positions (the clone's) */
     size_t n;
     long nblk;
@@ -359,7 +360,7 @@ static int need_rebuild(iter_ctx *it)
 static void pass1_block(iter_ctx *it, long bk)
 {
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
-    fol_peri_pass1(it->p, it->nl, it->flag, j0, j1);
+    fol_peri_bound_pass1(it->p, j0, j1);
 }
 
 /* Forces of block bk, then its max |F|^2 and the Rayleigh sums of the damping. */
@@ -368,7 +369,7 @@ static void force_block(iter_ctx *it, long bk)
     fol_relaxer *r = it->r;
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
     memcpy(r->fold + 3 * j0, r->f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
-    fol_peri_pass2(it->p, it->nl, it->flag, j0, j1, r->f);
+    fol_peri_bound_pass2(it->p, j0, j1, r->f);
     block_max(r->f, j0, j1, &r->bmax[bk], &r->barg[bk]);
     block_rayleigh(r, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
 }
@@ -425,7 +426,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     if (rc)
         return rc;
     st.rebuilds = 1;
-    fol_peri_forces(&r->peri, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
+    fol_peri_bound_forces(&r->peri, c->pos, r->f);
     double f2;
     long arg = max_force(r, n, &f2);
     st.residual = sqrt(f2) / fscale;
@@ -453,7 +454,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                                        (long long)c->id[arg]);
             break;
         }
-        iter_ctx it = {r, p, &r->nl[r->cur], r->flag[r->cur], c->pos, n, nblk, half2, fscale,
+        iter_ctx it = {r, p, c->pos, n, nblk, half2, fscale,
                        RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
         if (fol_par_worth((long)n, PAR_MIN)) {
             /* one parallel region until convergence, the cap, a failure or a rebuild;
@@ -519,7 +520,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
             st.rebuilds++;
             /* forces at the moved positions with the new list, then go on */
             memcpy(r->fold, r->f, 3 * n * sizeof(double));
-            fol_peri_forces(p, c->pos, &r->nl[r->cur], r->flag[r->cur], r->f);
+            fol_peri_bound_forces(p, c->pos, r->f);
             arg = max_force(r, n, &f2);
             st.residual = sqrt(f2) / fscale;
             if (!isfinite(f2) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))

@@ -441,3 +441,63 @@ Test(peri, carry_flags_over_a_rebuild)
     cr_assert_eq(fb[1], 0x82); /* (1,0) kept */
     cr_assert_eq(fb[2], 0);    /* (1,5) new */
 }
+
+/* One cloud through a sequence of moves: the reference passes on the list with flags,
+ * and a bound copy with the given kernel, must give bitwise the same forces and flags. */
+static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t seed)
+{
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    size_t n = 2051; /* above the parallel threshold, last slice partial */
+    double L = 26 * R0;
+    for (size_t j = 0; j < n; j++)
+        push(&c, L * blob_uniform(&seed), L * blob_uniform(&seed), L * blob_uniform(&seed),
+             0.26 * blob_uniform(&seed), R0 * (0.7 + 0.6 * blob_uniform(&seed)));
+    memcpy(c.pos + 3 * 7, c.pos + 3 * 6, 3 * sizeof(double)); /* a coincident pair */
+    fol_mech_params mp = MECH;
+    mp.s_max = s_max;
+    setup s;
+    make(&s, &c, &mp);
+    size_t entries = (size_t)s.nl.start[n];
+    uint8_t *flag = calloc(entries + 1, 1), *back = calloc(entries + 1, 1);
+    double *f = malloc(3 * n * sizeof *f), *fb = malloc(3 * n * sizeof *fb);
+    s.p.kernel = kernel;
+    cr_assert_eq(fol_peri_kernel(&s.p), kernel);
+    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+    size_t joined = 0;
+    for (int step = 0; step < 4; step++) {
+        omp_set_num_threads(1 + step % 2);
+        fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
+        fol_peri_bound_forces(&s.p, c.pos, fb);
+        cr_assert_eq(memcmp(f, fb, 3 * n * sizeof *f), 0, "step %d: forces differ", step);
+        fol_peri_unbind_flags(&s.p, &s.nl, back);
+        cr_assert_eq(memcmp(flag, back, entries), 0, "step %d: flags differ", step);
+        for (size_t q = 0; q < entries; q++)
+            joined += (flag[q] & 3u) != 0;
+        for (size_t i = 0; i < 3 * n; i++) /* move by up to 0.1 r0: bonds join */
+            c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
+    }
+    cr_assert_gt(joined, n); /* the comparison saw bonds */
+    omp_set_num_threads(2);
+    free(f);
+    free(fb);
+    free(flag);
+    free(back);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, bound_kernels_equal_the_reference_bitwise)
+{
+    bound_kernel_matches_reference(FOL_KERNEL_PORTABLE, MECH.s_max, 5);
+    bound_kernel_matches_reference(FOL_KERNEL_PORTABLE, 0.02, 6); /* many broken bonds */
+    fol_peri probe;
+    fol_peri_init(&probe);
+    probe.kernel = FOL_KERNEL_AVX512;
+    if (fol_peri_kernel(&probe) != FOL_KERNEL_AVX512) {
+        cr_log_warn("no AVX-512 on this CPU: only the portable kernel was compared");
+        return;
+    }
+    bound_kernel_matches_reference(FOL_KERNEL_AVX512, MECH.s_max, 5);
+    bound_kernel_matches_reference(FOL_KERNEL_AVX512, 0.02, 6);
+}

@@ -319,3 +319,31 @@ Test(relax, inside_an_outer_parallel_region)
     fol_relaxer_destroy(r);
     fol_clone_free(&ref);
 }
+
+Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
+{
+    /* The kernel is chosen at run time (peri_sell.c); both must walk the same path,
+     * through list rebuilds (small skin) and bonds joining. */
+    fol_clone a, b;
+    random_blob(&a, 3000, 99);
+    cr_assert_eq(fol_clone_copy(&b, &a, NULL), FOL_OK);
+    fol_relax_params rp = RELAX;
+    rp.max_iter = 300;
+    rp.skin = 0.05;
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats s1, s2;
+    fol_error err;
+    setenv("FOLIA_KERNEL", "portable", 1);
+    cr_assert_eq(fol_relax(r, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
+    unsetenv("FOLIA_KERNEL");
+    cr_assert_eq(fol_relax(r, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
+    cr_assert_gt(s1.rebuilds, 2);
+    cr_assert_eq(s1.iterations, s2.iterations);
+    cr_assert_eq(s1.rebuilds, s2.rebuilds);
+    cr_assert_eq(s1.residual, s2.residual);
+    cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0);
+    fol_relaxer_destroy(r);
+    fol_clone_free(&a);
+    fol_clone_free(&b);
+}

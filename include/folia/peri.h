@@ -39,21 +39,30 @@ typedef struct fol_peri_node {
     double beta;   /* 15 mu / m */
 } fol_peri_node;
 
+/* The candidate list in slices of FOL_SELL_LANES rows for the relaxation loop (see
+ * fol_peri_bind): slot t of lane l of slice s is entry t of row L s + l, at
+ * off[s] + t L + l; rows shorter than the slice's longest are padded. */
+#define FOL_SELL_LANES 8
+typedef struct fol_sell {
+    size_t n, nslice;
+    int32_t *len;         /* entries of each row (L nslice rows, 0 past n) */
+    int64_t *off;         /* nslice + 1 slot offsets */
+    int32_t *slen;        /* slots per lane of each slice */
+    int32_t *k;           /* neighbour of each slot (padding: a valid node) */
+    uint8_t *flag;        /* sticky horizon flags of each slot (as peri.h's flags) */
+    size_t cap_rows, cap_slices, cap_slots;
+} fol_sell;
+
+enum { FOL_KERNEL_AUTO = 0, FOL_KERNEL_PORTABLE = 1, FOL_KERNEL_AVX512 = 2 };
+
 typedef struct fol_peri {
     size_t n, cap;
     fol_peri_node *node;  /* n nodes, 64-byte aligned */
     double *m;            /* weighted volume m_j (eqn 29) of the last evaluation */
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
     double *work;         /* n doubles of scratch */
-    /* Bond cache filled by pass 1 for pass 2 (same positions, same list): per row j the
-     * unbroken bonds with a horizon bit (eqns 21-22, 26-28), in list order from
-     * nl->start[j], bn[j] of them: distance |y_k - y_j| (eqn 30), k and the bits.  Used
-     * only when ecap covers the list (fol_peri_forces / fol_peri_stiffness size it). */
-    size_t ecap;          /* entries the cache holds */
-    double *bd;           /* bond distance [m] */
-    int32_t *bk;          /* neighbour k */
-    uint8_t *bf;          /* horizon bits (bit 0 k in H_j, bit 1 j in H_k) */
-    int32_t *bn;          /* n: cached bonds of row j */
+    fol_sell sell;        /* the bound list (fol_peri_bind) */
+    int kernel;           /* FOL_KERNEL_*: AUTO picks AVX-512 when the CPU has it */
     double K, mu;         /* bulk and shear modulus [Pa] */
     double s_max;         /* eqn 27 */
     double hz_max;        /* largest horizon radius [m] */
@@ -87,13 +96,27 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force);
 
-/* The two passes of fol_peri_forces on nodes [j0, j1), for callers that run their own
- * parallel loops and keep p->node[].y current themselves: pass 1 (eqns 29-33: m, theta,
- * force-state coefficients; updates flags) must have run on all nodes before pass 2
- * (eqns 23, 34: forces) runs on any. */
-void fol_peri_pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j0, size_t j1);
-void fol_peri_pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j0,
-                    size_t j1, double *force);
+/* The relaxation loop's force evaluation, on a bound list: fol_peri_bind copies list nl
+ * and its flags (NULL: cleared) into the sliced layout, which then holds the sticky flags
+ * (the passes update them there); fol_peri_unbind_flags copies them back to nl's entries.
+ * Bind again after every change of the list or of the nodes (fol_peri_setup).  The
+ * results are bitwise those of fol_peri_forces with the same flags, for either kernel.
+ * Pass 1 (eqns 29-33) must have run on all nodes before pass 2 (eqns 23, 34) runs on
+ * any; j0 is a multiple of FOL_SELL_LANES and j1 one too or n.  Callers of the passes
+ * keep p->node[].y current themselves; fol_peri_bound_forces loads pos and runs both. */
+int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_error *err);
+void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
+void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
+void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
+void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
+
+/* The kernel the bound passes use (FOL_KERNEL_PORTABLE or _AVX512) and its name.  AVX-512
+ * only when the CPU has it; AUTO takes it unless FOLIA_KERNEL=portable is set. */
+int fol_peri_kernel(const fol_peri *p);
+const char *fol_peri_kernel_name(int kernel);
+
+void fol_sell_free(fol_sell *s);
+size_t fol_sell_bytes(const fol_sell *s);
 
 /* LPS energy E = sum_j dV_j W_j [J] at positions pos (serial; for tests).  Flags are
  * read, not updated. */

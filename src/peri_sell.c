@@ -1,0 +1,433 @@
+/* peri_sell: the force passes of peri.c in a sliced layout for the relaxation loop.
+ *
+ * The candidate list is copied into slices of FOL_SELL_LANES consecutive rows (sliced
+ * ELLPACK): slot t of lane l of slice s is entry t of row 8 s + l, padded to the longest
+ * row of the slice.  A slot of all lanes is then one vector: lanes are rows, so each
+ * lane sums its row in list order, the same operations in the same order as the scalar
+ * passes of peri.c (with -ffp-contract=off, see meson.build): the results are bitwise
+ * those of fol_peri_forces, on every kernel and thread count.  Neighbour nodes are
+ * fetched whole (one 64-byte line each) and transposed into field vectors, which is
+ * cheaper than gathering field by field.
+ *
+ * Two kernels: AVX-512 (chosen at run time when the CPU has it) and portable C with
+ * the same lane loops.  FOLIA_KERNEL=portable in the environment forces the second. */
+#include "folia/peri.h"
+#include "par.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define L FOL_SELL_LANES
+#define PAR_MIN 2048
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define HAVE_AVX512_KERNEL 1
+#include <immintrin.h>
+#endif
+
+void fol_sell_free(fol_sell *s)
+{
+    free(s->len);
+    free(s->off);
+    free(s->slen);
+    free(s->k);
+    free(s->flag);
+    memset(s, 0, sizeof *s);
+}
+
+size_t fol_sell_bytes(const fol_sell *s)
+{
+    return s->cap_rows * sizeof(int32_t) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
+           s->cap_slots * (sizeof(int32_t) + 1);
+}
+
+static int grow(void **ptr, size_t bytes)
+{
+    void *q = realloc(*ptr, bytes ? bytes : 1);
+    if (!q)
+        return -1;
+    *ptr = q;
+    return 0;
+}
+
+static int reserve(fol_sell *s, size_t rows, size_t slices, size_t slots)
+{
+    if (rows > s->cap_rows) {
+        size_t cap = rows + rows / 4 + 64;
+        if (grow((void **)&s->len, cap * sizeof(int32_t)))
+            return -1;
+        s->cap_rows = cap;
+    }
+    if (slices + 1 > s->cap_slices) {
+        size_t cap = slices + slices / 4 + 16;
+        if (grow((void **)&s->off, cap * sizeof(int64_t)) ||
+            grow((void **)&s->slen, cap * sizeof(int32_t)))
+            return -1;
+        s->cap_slices = cap;
+    }
+    if (slots > s->cap_slots) {
+        size_t cap = slots + slots / 8 + 64 * L;
+        if (grow((void **)&s->k, cap * sizeof(int32_t)) || grow((void **)&s->flag, cap))
+            return -1;
+        s->cap_slots = cap;
+    }
+    return 0;
+}
+
+static int cpu_has_avx512(void)
+{
+#ifdef HAVE_AVX512_KERNEL
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
+#else
+    return 0;
+#endif
+}
+
+int fol_peri_kernel(const fol_peri *p)
+{
+    static int avx = -1; /* the CPU does not change under us */
+    if (avx < 0)
+        avx = cpu_has_avx512();
+    if (p->kernel == FOL_KERNEL_PORTABLE || !avx)
+        return FOL_KERNEL_PORTABLE;
+    if (p->kernel == FOL_KERNEL_AVX512)
+        return FOL_KERNEL_AVX512;
+    const char *e = getenv("FOLIA_KERNEL");
+    return e && strcmp(e, "portable") == 0 ? FOL_KERNEL_PORTABLE : FOL_KERNEL_AVX512;
+}
+
+const char *fol_peri_kernel_name(int kernel)
+{
+    return kernel == FOL_KERNEL_AVX512 ? "avx512" : "portable";
+}
+
+int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_error *err)
+{
+    fol_sell *s = &p->sell;
+    size_t n = p->n, nslice = (n + L - 1) / L;
+    if (reserve(s, nslice * L, nslice, 0))
+        goto nomem;
+    s->n = n;
+    s->nslice = nslice;
+    for (size_t j = 0; j < nslice * L; j++)
+        s->len[j] = j < n ? (int32_t)(nl->start[j + 1] - nl->start[j]) : 0;
+    int64_t off = 0;
+    for (size_t sl = 0; sl < nslice; sl++) {
+        int32_t m = 0;
+        for (int l = 0; l < L; l++)
+            m = s->len[sl * L + l] > m ? s->len[sl * L + l] : m;
+        s->off[sl] = off;
+        s->slen[sl] = m;
+        off += (int64_t)m * L;
+    }
+    s->off[nslice] = off;
+    if (reserve(s, 0, 0, (size_t)off))
+        goto nomem;
+    FOL_FOR(sl, nslice, n >= PAR_MIN,
+        for (int l = 0; l < L; l++) {
+            size_t j = (size_t)sl * L + (size_t)l;
+            int32_t self = (int32_t)(j < n ? j : (size_t)sl * L); /* padding: a valid node */
+            int64_t q0 = j < n ? nl->start[j] : 0;
+            for (int32_t t = 0; t < s->slen[sl]; t++) {
+                int64_t e = s->off[sl] + (int64_t)t * L + l;
+                int real = t < s->len[j];
+                s->k[e] = real ? nl->idx[q0 + t] : self;
+                s->flag[e] = real && flag ? flag[q0 + t] : 0;
+            }
+        }
+    );
+    return FOL_OK;
+nomem:
+    fol_sell_free(s);
+    return fol_error_set(err, FOL_ENOMEM, "out of memory for the sliced list of %zu cells", n);
+}
+
+void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
+{
+    const fol_sell *s = &p->sell;
+    long n = (long)s->n;
+    FOL_FOR(j, n, n >= PAR_MIN,
+        size_t sl = (size_t)j / L, l = (size_t)j % L;
+        for (int32_t t = 0; t < s->len[j]; t++)
+            flag[nl->start[j] + t] = s->flag[s->off[sl] + (int64_t)t * L + (int64_t)l];
+    );
+}
+
+/* Coefficients of eqns 31 and 33 of row j from its sums (the tail of pass1_body). */
+static inline void finish_row(fol_peri *p, size_t j, double m, double w)
+{
+    fol_peri_node *nj = &p->node[j];
+    double theta = m > 0.0 ? 3.0 * w / m : 0.0;     /* eqn 31, n = 3 */
+    p->m[j] = m;
+    p->theta[j] = theta;
+    nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;   /* eqn 33 */
+    nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
+}
+
+/* ---- portable kernel: the lane loops written out ---------------------------------- */
+
+static void pass1_slice_portable(fol_peri *p, size_t sl)
+{
+    fol_sell *s = &p->sell;
+    const fol_peri_node *node = p->node;
+    size_t n = s->n, j0 = sl * L;
+    double m[L] = {0}, w[L] = {0};
+    const double smax = p->s_max;
+    for (int32_t t = 0; t < s->slen[sl]; t++) {
+        int64_t e0 = s->off[sl] + (int64_t)t * L;
+        for (int l = 0; l < L; l++) {
+            size_t j = j0 + (size_t)l;
+            if (j >= n || t >= s->len[j])
+                continue;
+            const fol_peri_node *nj = &node[j], *nk = &node[s->k[e0 + l]];
+            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            double d2 = dx * dx + dy * dy + dz * dz;
+            unsigned now = (unsigned)(d2 < nj->hz * nj->hz) | (unsigned)(d2 < nk->hz * nk->hz) << 1;
+            unsigned f = s->flag[e0 + l];
+            f = f & 0x80u ? f | now : 0x80u | now;   /* sticky horizons, see peri.h */
+            s->flag[e0 + l] = (uint8_t)f;
+            double xi = nj->a + nk->a;               /* eqn 25 */
+            double ee = sqrt(d2) - xi;               /* eqn 30 */
+            if ((f & 1u) && ee < smax * xi) {        /* eqns 21, 26-28 */
+                m[l] += xi * xi * nk->dv;            /* eqn 29 */
+                w[l] += xi * ee * nk->dv;            /* eqn 31 numerator */
+            }
+        }
+    }
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
+        finish_row(p, j0 + (size_t)l, m[l], w[l]);
+}
+
+static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
+{
+    const fol_sell *s = &p->sell;
+    const fol_peri_node *node = p->node;
+    size_t n = s->n, j0 = sl * L;
+    double fx[L] = {0}, fy[L] = {0}, fz[L] = {0};
+    const double smax = p->s_max;
+    for (int32_t t = 0; t < s->slen[sl]; t++) {
+        int64_t e0 = s->off[sl] + (int64_t)t * L;
+        for (int l = 0; l < L; l++) {
+            unsigned fl = s->flag[e0 + l] & 3u;
+            if (!fl)
+                continue;
+            size_t j = j0 + (size_t)l;
+            int32_t k = s->k[e0 + l];
+            const fol_peri_node *nj = &node[j], *nk = &node[k];
+            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            double d = sqrt(dx * dx + dy * dy + dz * dz);
+            double xi = nj->a + nk->a;                                  /* eqn 25 */
+            double e = d - xi;                                          /* eqn 30 */
+            if (!(e < smax * xi))
+                continue;                                               /* eqns 26-28 */
+            double tj = fl & 1 ? nj->alpha * xi + nj->beta * e : 0.0;   /* t_j<jk>, eqn 33 */
+            double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
+            double tt = (tj + tk) * nk->dv;                             /* eqn 23 */
+            if (d > 0.0) {                                              /* eqn 34 */
+                double q = tt / d;
+                fx[l] += q * dx;
+                fy[l] += q * dy;
+                fz[l] += q * dz;
+            } else {
+                fx[l] += (size_t)k > j ? tt : -tt;   /* coincident: fixed axis, see peri.h */
+            }
+        }
+    }
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++) {
+        double dv = node[j0 + (size_t)l].dv;
+        double *f = force + 3 * (j0 + (size_t)l);
+        f[0] = dv * fx[l];
+        f[1] = dv * fy[l];
+        f[2] = dv * fz[l];
+    }
+}
+
+/* ---- AVX-512 kernel: the same lanes as vectors ---------------------------------------- */
+
+#ifdef HAVE_AVX512_KERNEL
+#define AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq")))
+
+/* Fields of 8 nodes (rows r[l] = node k[l]) as 8 vectors c[field] (8x8 transpose).
+ * mask selects the fields read: pass 1 must not read alpha, beta (written by it). */
+AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k, __mmask8 mask,
+                                     __m512d c[8])
+{
+    __m512d r[8], t[8], u[8];
+    for (int l = 0; l < 8; l++)
+        r[l] = _mm512_maskz_load_pd(mask, (const double *)&node[k[l]]);
+    for (int l = 0; l < 8; l += 2) {
+        t[l] = _mm512_unpacklo_pd(r[l], r[l + 1]);     /* fields 0 2 4 6 of rows l, l+1 */
+        t[l + 1] = _mm512_unpackhi_pd(r[l], r[l + 1]); /* fields 1 3 5 7 */
+    }
+    const __m512i lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+    const __m512i hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+    /* u[0]: field 0|4 rows 0-3, u[1]: 2|6, u[2]: 1|5, u[3]: 3|7; u[4..7] rows 4-7 */
+    for (int h = 0; h < 2; h++) {
+        u[4 * h + 0] = _mm512_permutex2var_pd(t[4 * h + 0], lo, t[4 * h + 2]);
+        u[4 * h + 1] = _mm512_permutex2var_pd(t[4 * h + 0], hi, t[4 * h + 2]);
+        u[4 * h + 2] = _mm512_permutex2var_pd(t[4 * h + 1], lo, t[4 * h + 3]);
+        u[4 * h + 3] = _mm512_permutex2var_pd(t[4 * h + 1], hi, t[4 * h + 3]);
+    }
+    c[0] = _mm512_shuffle_f64x2(u[0], u[4], 0x44);
+    c[4] = _mm512_shuffle_f64x2(u[0], u[4], 0xEE);
+    c[2] = _mm512_shuffle_f64x2(u[1], u[5], 0x44);
+    c[6] = _mm512_shuffle_f64x2(u[1], u[5], 0xEE);
+    c[1] = _mm512_shuffle_f64x2(u[2], u[6], 0x44);
+    c[5] = _mm512_shuffle_f64x2(u[2], u[6], 0xEE);
+    c[3] = _mm512_shuffle_f64x2(u[3], u[7], 0x44);
+    c[7] = _mm512_shuffle_f64x2(u[3], u[7], 0xEE);
+}
+
+/* Node fields as vector indices (fol_peri_node order). */
+enum { FX = 0, FY = 1, FZ = 2, FA = 3, FHZ = 4, FDV = 5, FALPHA = 6, FBETA = 7 };
+
+AVX512 static void rows_of(size_t n, size_t j0, int32_t jl[8])
+{
+    for (int l = 0; l < 8; l++)
+        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+}
+
+AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
+{
+    fol_sell *s = &p->sell;
+    const fol_peri_node *node = p->node;
+    size_t n = s->n, j0 = sl * L;
+    int32_t jl[8];
+    rows_of(n, j0, jl);
+    __m512d cj[8], ck[8];
+    load_nodes(node, jl, 0x3F, cj);
+    const __m512d hz2 = _mm512_mul_pd(cj[FHZ], cj[FHZ]), smax = _mm512_set1_pd(p->s_max);
+    const __m256i lenv = _mm256_loadu_si256((const __m256i *)(s->len + j0));
+    const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2), top = _mm_set1_epi8((char)0x80);
+    __m512d m = _mm512_setzero_pd(), w = _mm512_setzero_pd();
+    for (int32_t t = 0; t < s->slen[sl]; t++) {
+        int64_t e0 = s->off[sl] + (int64_t)t * L;
+        __mmask8 valid = _mm256_cmpgt_epi32_mask(lenv, _mm256_set1_epi32(t));
+        load_nodes(node, s->k + e0, 0x3F, ck);
+        __m512d dx = _mm512_sub_pd(ck[FX], cj[FX]);
+        __m512d dy = _mm512_sub_pd(ck[FY], cj[FY]);
+        __m512d dz = _mm512_sub_pd(ck[FZ], cj[FZ]);
+        __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                   _mm512_mul_pd(dz, dz));
+        __mmask8 b0 = _mm512_cmp_pd_mask(d2, hz2, _CMP_LT_OQ);
+        __mmask8 b1 = _mm512_cmp_pd_mask(d2, _mm512_mul_pd(ck[FHZ], ck[FHZ]), _CMP_LT_OQ);
+        __m128i fv = _mm_loadl_epi64((const __m128i *)(s->flag + e0));
+        __mmask8 ini = (__mmask8)_mm_test_epi8_mask(fv, top);
+        __mmask8 g0 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, one)) | b0) & valid);
+        __mmask8 g1 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, two)) | b1) & valid);
+        __m128i nf = _mm_or_si128(_mm_maskz_mov_epi8(valid, top),
+                                  _mm_or_si128(_mm_maskz_mov_epi8(g0, one), _mm_maskz_mov_epi8(g1, two)));
+        _mm_storel_epi64((__m128i *)(s->flag + e0), nf);
+        __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
+        __m512d d = _mm512_sqrt_pd(d2);
+        __m512d e = _mm512_sub_pd(d, xi);                            /* eqn 30 */
+        __mmask8 keep = (__mmask8)((g0 | g1) & _mm512_cmp_pd_mask(e, _mm512_mul_pd(smax, xi), _CMP_LT_OQ));
+        __mmask8 own = keep & g0;
+        m = _mm512_mask_add_pd(m, own, m, _mm512_mul_pd(_mm512_mul_pd(xi, xi), ck[FDV])); /* eqn 29 */
+        w = _mm512_mask_add_pd(w, own, w, _mm512_mul_pd(_mm512_mul_pd(xi, e), ck[FDV]));  /* eqn 31 */
+    }
+    double mv[8], wv[8];
+    _mm512_storeu_pd(mv, m);
+    _mm512_storeu_pd(wv, w);
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
+        finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+}
+
+AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
+{
+    const fol_sell *s = &p->sell;
+    const fol_peri_node *node = p->node;
+    size_t n = s->n, j0 = sl * L;
+    int32_t jl[8];
+    rows_of(n, j0, jl);
+    __m512d cj[8], ck[8];
+    load_nodes(node, jl, 0xFF, cj);
+    const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2);
+    const __m512d smax = _mm512_set1_pd(p->s_max);
+    const __m256i jv = _mm256_loadu_si256((const __m256i *)jl);
+    __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd();
+    for (int32_t t = 0; t < s->slen[sl]; t++) {
+        int64_t e0 = s->off[sl] + (int64_t)t * L;
+        __m128i fv = _mm_loadl_epi64((const __m128i *)(s->flag + e0));
+        __mmask8 h0 = (__mmask8)_mm_test_epi8_mask(fv, one), h1 = (__mmask8)_mm_test_epi8_mask(fv, two);
+        if (!(h0 | h1))
+            continue; /* no horizon bit in any lane */
+        load_nodes(node, s->k + e0, 0xFF, ck);
+        __m512d rx = _mm512_sub_pd(ck[FX], cj[FX]);
+        __m512d ry = _mm512_sub_pd(ck[FY], cj[FY]);
+        __m512d rz = _mm512_sub_pd(ck[FZ], cj[FZ]);
+        __m512d d = _mm512_sqrt_pd(_mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry)), _mm512_mul_pd(rz, rz)));
+        __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
+        __m512d e = _mm512_sub_pd(d, xi);                            /* eqn 30 */
+        __mmask8 keep = (__mmask8)((h0 | h1) & _mm512_cmp_pd_mask(e, _mm512_mul_pd(smax, xi), _CMP_LT_OQ));
+        __mmask8 b0 = keep & h0, b1 = keep & h1;                     /* eqns 21-22, 26-28 */
+        __m512d tj = _mm512_maskz_mov_pd(b0, _mm512_add_pd(_mm512_mul_pd(cj[FALPHA], xi),
+                                                           _mm512_mul_pd(cj[FBETA], e)));
+        __m512d tk = _mm512_maskz_mov_pd(b1, _mm512_add_pd(_mm512_mul_pd(ck[FALPHA], xi),
+                                                           _mm512_mul_pd(ck[FBETA], e)));
+        __m512d tt = _mm512_mul_pd(_mm512_add_pd(tj, tk), ck[FDV]);  /* eqns 23, 33 */
+        __mmask8 pos = keep & _mm512_cmp_pd_mask(d, _mm512_setzero_pd(), _CMP_GT_OQ);
+        __m512d q = _mm512_div_pd(tt, d);                            /* eqn 34 */
+        fx = _mm512_mask_add_pd(fx, pos, fx, _mm512_mul_pd(q, rx));
+        fy = _mm512_mask_add_pd(fy, pos, fy, _mm512_mul_pd(q, ry));
+        fz = _mm512_mask_add_pd(fz, pos, fz, _mm512_mul_pd(q, rz));
+        __mmask8 coin = keep & (__mmask8)~pos;
+        if (coin) { /* coincident: fixed axis by index, see peri.h */
+            __mmask8 up = _mm256_cmpgt_epi32_mask(_mm256_loadu_si256((const __m256i *)(s->k + e0)), jv);
+            fx = _mm512_mask_add_pd(fx, coin & up, fx, tt);
+            fx = _mm512_mask_sub_pd(fx, coin & (__mmask8)~up, fx, tt);
+        }
+    }
+    double v[3][8];
+    _mm512_storeu_pd(v[0], _mm512_mul_pd(cj[FDV], fx));
+    _mm512_storeu_pd(v[1], _mm512_mul_pd(cj[FDV], fy));
+    _mm512_storeu_pd(v[2], _mm512_mul_pd(cj[FDV], fz));
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
+        for (int q = 0; q < 3; q++)
+            force[3 * (j0 + (size_t)l) + q] = v[q][l];
+}
+#endif
+
+void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
+{
+    int avx = fol_peri_kernel(p) == FOL_KERNEL_AVX512;
+    for (size_t sl = j0 / L; sl * L < j1; sl++) {
+#ifdef HAVE_AVX512_KERNEL
+        if (avx) {
+            pass1_slice_avx512(p, sl);
+            continue;
+        }
+#endif
+        (void)avx;
+        pass1_slice_portable(p, sl);
+    }
+}
+
+void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)
+{
+    int avx = fol_peri_kernel(p) == FOL_KERNEL_AVX512;
+    for (size_t sl = j0 / L; sl * L < j1; sl++) {
+#ifdef HAVE_AVX512_KERNEL
+        if (avx) {
+            pass2_slice_avx512(p, sl, force);
+            continue;
+        }
+#endif
+        (void)avx;
+        pass2_slice_portable(p, sl, force);
+    }
+}
+
+void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)
+{
+    long n = (long)p->n, nslice = (long)p->sell.nslice;
+    FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
+    FOL_FOR(sl, nslice, n >= PAR_MIN,
+            fol_peri_bound_pass1(p, (size_t)sl * L, (size_t)(sl + 1) * L););
+    FOL_FOR(sl, nslice, n >= PAR_MIN,
+            fol_peri_bound_pass2(p, (size_t)sl * L, (size_t)(sl + 1) * L, force););
+}
