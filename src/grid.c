@@ -17,6 +17,7 @@
  * cells apart. */
 #define GRID_MARGIN 1e-8
 #define PAR_MIN 2048 /* below this many points, loops run serially */
+#define FOL_GRID_CHUNKS 64 /* most threads that scan cells at once */
 
 struct fol_grid {
     size_t n, cap;
@@ -36,6 +37,8 @@ struct fol_grid {
     int32_t *table;      /* hash table of occupied cells (-1 empty) */
     size_t table_size;   /* power of two */
     int reindexed;
+    /* One buffer of neighbour indices per chunk of cells (fol_grid_neighbours). */
+    struct row_buf { int32_t *idx; size_t cap, len; int failed; } buf[FOL_GRID_CHUNKS];
 };
 
 void fol_nlist_init(fol_nlist *nl) { memset(nl, 0, sizeof *nl); }
@@ -66,6 +69,8 @@ void fol_grid_destroy(fol_grid *g)
         return;
     free(g->key); free(g->key_tmp); free(g->order); free(g->order_tmp); free(g->slot_of);
     free(g->cell_of); free(g->cell_key); free(g->cell_start); free(g->table);
+    for (int b = 0; b < FOL_GRID_CHUNKS; b++)
+        free(g->buf[b].idx);
     free(g);
 }
 
@@ -73,8 +78,11 @@ size_t fol_grid_bytes(const fol_grid *g)
 {
     if (!g)
         return 0;
-    return sizeof *g + g->cap * (2 * sizeof(uint64_t) + 3 * sizeof(size_t) + sizeof(int32_t)) +
-           g->cap_cell * (sizeof(uint64_t) + sizeof(size_t)) + g->table_size * sizeof(int32_t);
+    size_t bytes = sizeof *g + g->cap * (2 * sizeof(uint64_t) + 3 * sizeof(size_t) + sizeof(int32_t)) +
+                   g->cap_cell * (sizeof(uint64_t) + sizeof(size_t)) + g->table_size * sizeof(int32_t);
+    for (int b = 0; b < FOL_GRID_CHUNKS; b++)
+        bytes += g->buf[b].cap * sizeof(int32_t);
+    return bytes;
 }
 
 const size_t *fol_grid_order(const fol_grid *g) { return g->order; }
@@ -293,20 +301,55 @@ static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, 
     return cnt;
 }
 
-/* Rows of every point of occupied cell c (count or fill). */
-static void scan_cell(const fol_grid *g, const double *pos, const double *rc, size_t c,
-                      fol_nlist *nl, int fill)
+/* Rows of the points of occupied cells [c0, c1), in slot order, appended to buffer b;
+ * each row's length goes to nl->start[i + 1]. */
+static void scan_cells(const fol_grid *g, const double *pos, const double *rc, size_t c0,
+                       size_t c1, struct row_buf *b, fol_nlist *nl)
 {
-    size_t s0 = g->cell_start[c], s1 = g->cell_start[c + 1];
-    int32_t cells[27];
-    int m = neighbour_cells(g, pos + 3 * g->order[s0], cells);
-    for (size_t s = s0; s < s1; s++) {
-        size_t i = g->order[s];
-        if (fill)
-            scan_row(g, pos, rc, i, cells, m, nl->idx + nl->start[i]);
-        else
-            nl->start[i + 1] = scan_row(g, pos, rc, i, cells, m, NULL);
+    b->len = 0;
+    b->failed = 0;
+    for (size_t c = c0; c < c1; c++) {
+        int32_t cells[27];
+        size_t s0 = g->cell_start[c], s1 = g->cell_start[c + 1], most = 0;
+        int m = neighbour_cells(g, pos + 3 * g->order[s0], cells);
+        for (int q = 0; q < m; q++)
+            most += g->cell_start[cells[q] + 1] - g->cell_start[cells[q]];
+        for (size_t s = s0; s < s1; s++) {
+            if (b->len + most > b->cap) { /* room for the longest possible row */
+                size_t cap = 2 * (b->len + most) + 1024;
+                int32_t *q = realloc(b->idx, cap * sizeof *q);
+                if (!q) {
+                    b->failed = 1;
+                    return;
+                }
+                b->idx = q;
+                b->cap = cap;
+            }
+            size_t i = g->order[s];
+            int64_t cnt = scan_row(g, pos, rc, i, cells, m, b->idx + b->len);
+            nl->start[i + 1] = cnt;
+            b->len += (size_t)cnt;
+        }
     }
+}
+
+/* Copy buffer b of cells [c0, c1) to the rows of nl (starts final). */
+static void copy_cells(const fol_grid *g, size_t c0, size_t c1, const struct row_buf *b,
+                       fol_nlist *nl)
+{
+    size_t at = 0;
+    for (size_t s = g->cell_start[c0]; s < g->cell_start[c1]; s++) {
+        size_t i = g->order[s], len = (size_t)(nl->start[i + 1] - nl->start[i]);
+        memcpy(nl->idx + nl->start[i], b->idx + at, len * sizeof(int32_t));
+        at += len;
+    }
+}
+
+/* Cells of chunk t of nt (contiguous ranges in key order). */
+static void chunk(size_t nc, int t, int nt, size_t *c0, size_t *c1)
+{
+    *c0 = nc * (size_t)t / (size_t)nt;
+    *c1 = nc * (size_t)(t + 1) / (size_t)nt;
 }
 
 int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
@@ -326,8 +369,20 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
     }
     nl->n = n;
     nl->start[0] = 0;
-    long nc = (long)g->ncell;
-    FOL_FOR(c, nc, n >= PAR_MIN, scan_cell(g, pos, rc, (size_t)c, nl, 0););
+    /* One scan of the points into per-chunk buffers, then the row offsets, then a copy:
+     * rows hold the same neighbours in the same order whatever the chunks. */
+    struct row_buf *buf = ((fol_grid *)g)->buf;
+    size_t nc = g->ncell;
+    int nt = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1;
+    nt = nt < FOL_GRID_CHUNKS ? nt : FOL_GRID_CHUNKS;
+    FOL_FOR(c, nt, nt > 1,
+        size_t c0, c1;
+        chunk(nc, (int)c, nt, &c0, &c1);
+        scan_cells(g, pos, rc, c0, c1, &buf[c], nl);
+    );
+    for (int c = 0; c < nt; c++)
+        if (buf[c].failed)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for the neighbours of %zu points", n);
     for (size_t i = 0; i < n; i++)
         nl->start[i + 1] += nl->start[i];
     size_t total = (size_t)nl->start[n];
@@ -336,6 +391,10 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
         REALLOC(nl->idx, cap, "neighbour list");
         nl->cap_idx = cap;
     }
-    FOL_FOR(c, nc, n >= PAR_MIN, scan_cell(g, pos, rc, (size_t)c, nl, 1););
+    FOL_FOR(c, nt, nt > 1,
+        size_t c0, c1;
+        chunk(nc, (int)c, nt, &c0, &c1);
+        copy_cells(g, c0, c1, &buf[c], nl);
+    );
     return FOL_OK;
 }

@@ -1,4 +1,5 @@
 #include <criterion/criterion.h>
+#include <omp.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -65,6 +66,40 @@ Test(grid, random_cloud_matches_brute_force)
         rc[i] = h * (0.5 + 0.5 * blob_uniform(&s));
     check_against_brute(pos, n, rc, h);
     check_against_brute(pos, n, NULL, h);
+    free(pos);
+    free(rc);
+}
+
+Test(grid, parallel_scan_matches_brute_force_and_one_thread)
+{
+    /* Above the parallel threshold, in input (not Morton) order: chunks of cells hold
+     * scattered rows. */
+    uint64_t s = 43;
+    size_t n = 6000;
+    double *pos = malloc(3 * n * sizeof *pos), *rc = malloc(n * sizeof *rc);
+    double h = 2.5e-5;
+    for (size_t i = 0; i < 3 * n; i++)
+        pos[i] = 4e-4 * blob_uniform(&s) - 2e-4;
+    for (size_t i = 0; i < n; i++)
+        rc[i] = h * (0.5 + 0.5 * blob_uniform(&s));
+    omp_set_num_threads(2);
+    check_against_brute(pos, n, rc, h);
+    fol_grid *g;
+    fol_nlist a, b;
+    fol_nlist_init(&a);
+    fol_nlist_init(&b);
+    cr_assert_eq(fol_grid_create(&g, NULL), FOL_OK);
+    cr_assert_eq(fol_grid_build(g, pos, n, h, NULL), FOL_OK);
+    cr_assert_eq(fol_grid_neighbours(g, pos, rc, &a, NULL), FOL_OK);
+    omp_set_num_threads(1);
+    cr_assert_eq(fol_grid_neighbours(g, pos, rc, &b, NULL), FOL_OK);
+    omp_set_num_threads(2);
+    cr_assert_eq(memcmp(a.start, b.start, (n + 1) * sizeof *a.start), 0);
+    cr_assert_eq(memcmp(a.idx, b.idx, (size_t)a.start[n] * sizeof *a.idx), 0);
+    cr_assert_gt(a.start[n], (int64_t)n);
+    fol_nlist_free(&a);
+    fol_nlist_free(&b);
+    fol_grid_destroy(g);
     free(pos);
     free(rc);
 }
