@@ -11,7 +11,8 @@
  * and the bond flags cleared, so each relaxation starts from the horizons of eqn 21 at
  * the entry positions; during it bonds may join a horizon but not leave (sticky flags,
  * see peri.h), which bounds the force jumps and lets it converge.  Lists are rebuilt
- * (same order, flags carried) when a cell has moved more than skin/2 since the last build.
+ * (same order, flags carried) when the two largest moves since the last build add up to
+ * more than the skin (the most a pair outside the list can have closed in).
  *
  * Determinism: every loop is a static-schedule loop over nodes whose per-node work does
  * not depend on the thread count, and sums are taken over fixed blocks of nodes and
@@ -57,7 +58,7 @@ struct fol_relaxer {
     size_t nblk_cap;
     double *bsum;        /* 2 per block: u^T K u, u^T u */
     double *bmax;        /* per block: max |F|^2 */
-    double *bdisp;       /* per block: max displacement^2 since the list build */
+    double *bdisp;       /* 2 per block: the two largest displacements^2 since the list build */
     long *barg;          /* per block: argmax, or first non-finite cell */
 };
 
@@ -130,7 +131,7 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->rc = malloc(cap * sizeof(double));
     r->bsum = malloc(2 * nblk * sizeof(double));
     r->bmax = malloc(nblk * sizeof(double));
-    r->bdisp = malloc(nblk * sizeof(double));
+    r->bdisp = malloc(2 * nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
     if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->scratch || !r->lam ||
         !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg) {
@@ -310,7 +311,7 @@ typedef struct iter_ctx {
     double *y;           /* positions (the clone's) */
     size_t n;
     long nblk;
-    double half2;        /* (skin/2)^2: a larger move since the build needs a rebuild */
+    double skin;         /* list skin [m] */
     double fscale;       /* E r0^2 */
     double runaway;      /* residual that counts as divergence */
     const fol_relax_params *rp;
@@ -330,7 +331,7 @@ static void update_block(iter_ctx *it, long bk)
     double a = 2.0 - it->cdamp, b = it->st->iterations ? 1.0 / (2.0 + it->cdamp) : 0.25;
     double *v = r->v, *y = it->y;
     const double *f = r->f, *lam = r->lam, *yb = r->ybuild;
-    double dmax = 0.0;
+    double d1 = 0.0, d2nd = 0.0; /* largest and second largest squared move */
     for (size_t j = j0; j < j1; j++) {
         double il = 2.0 / lam[j], d2 = 0.0;
         for (int q = 0; q < 3; q++) {
@@ -341,20 +342,33 @@ static void update_block(iter_ctx *it, long bk)
             double dd = y[i] - yb[i];
             d2 += dd * dd;
         }
-        if (!(d2 <= dmax))
-            dmax = isfinite(d2) ? d2 : INFINITY;
+        if (!(d2 <= d1)) {
+            d2nd = d1;
+            d1 = isfinite(d2) ? d2 : INFINITY;
+        } else if (d2 > d2nd) {
+            d2nd = d2;
+        }
     }
-    r->bdisp[bk] = dmax;
+    r->bdisp[2 * bk] = d1;
+    r->bdisp[2 * bk + 1] = d2nd;
 }
 
-/* 1 when some cell moved more than half the skin since the list build (or is not finite). */
+/* 1 when two cells together may have closed the skin since the list build: a pair not
+ * in the list was at least skin beyond its cutoff then, and its distance has shrunk by
+ * at most the sum of the two largest moves (or a move is not finite). */
 static int need_rebuild(iter_ctx *it)
 {
-    double dmax = 0.0;
-    for (long bk = 0; bk < it->nblk; bk++)
-        if (!(it->r->bdisp[bk] <= dmax))
-            dmax = it->r->bdisp[bk];
-    return !(dmax <= it->half2);
+    double d1 = 0.0, d2nd = 0.0;
+    for (long bk = 0; bk < 2 * it->nblk; bk++) {
+        double d = it->r->bdisp[bk];
+        if (!(d <= d1)) {
+            d2nd = d1;
+            d1 = d;
+        } else if (d > d2nd) {
+            d2nd = d;
+        }
+    }
+    return !(sqrt(d1) + sqrt(d2nd) <= it->skin);
 }
 
 static void pass1_block(iter_ctx *it, long bk)
@@ -417,7 +431,6 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return rc;
     double skin = rp->skin * mech->r0;
     double fscale = mech->E * mech->r0 * mech->r0;
-    double half2 = 0.25 * skin * skin;
     rc = fol_peri_setup(&r->peri, c, mech, err);
     if (rc)
         return rc;
@@ -454,7 +467,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                                        (long long)c->id[arg]);
             break;
         }
-        iter_ctx it = {r, p, c->pos, n, nblk, half2, fscale,
+        iter_ctx it = {r, p, c->pos, n, nblk, skin, fscale,
                        RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
         if (fol_par_worth((long)n, PAR_MIN)) {
             /* one parallel region until convergence, the cap, a failure or a rebuild;

@@ -58,7 +58,7 @@ static const param params[] = {
     CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
     NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
-        "neighbour-list skin in units of r0 (lists rebuilt when a cell moves half of it)"),
+        "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)"),
 
     CHOICE("cells", "initial", "single", "single|block", cells.initial,
            "initial clone: one cell, or a block_n^3 block on a cubic lattice of spacing 2 r0"),

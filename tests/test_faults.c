@@ -37,7 +37,7 @@ static char dir[256];
 static char log_text[65536];
 
 #ifndef FAULT_CELLS
-#define FAULT_CELLS 90 /* ~0.3 s uninterrupted on an idle machine; the kill suite (test_kill.c) uses more */
+#define FAULT_CELLS 140 /* ~0.4 s uninterrupted on an idle machine; the kill suite (test_kill.c) uses more */
 #endif
 #ifndef FAULT_SUITE
 #define FAULT_SUITE faults
