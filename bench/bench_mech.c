@@ -8,7 +8,9 @@
  *   env BENCH_SKIN=s          relax.skin in r0 (default 0.5)
  *
  * One JSON object per line.  Throughput counts directed bonds (sum_j |H_j|, unbroken)
- * times force evaluations per second, per thread; 1 and 2 threads in the same process. */
+ * times force evaluations per second, per thread; 1 and 2 threads in the same process,
+ * alternately, best of ROUNDS rounds each, for the reference passes (fol_peri_forces)
+ * and the relaxation loop's kernels (fol_peri_bound_forces: portable, AVX-512). */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -23,6 +25,7 @@
 #include "folia/relax.h"
 
 #define R0 1e-5
+#define ROUNDS 5 /* throughput: best of this many rounds per thread count */
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
 
 static double now(void)
@@ -74,7 +77,7 @@ static void throughput(fol_clone *c, int reps_env)
     fol_peri_forces(&p, c->pos, &nl, flag, f);
     size_t bonds = fol_peri_bonds(&p, c->pos, &nl, flag);
     size_t cand = (size_t)nl.start[n];
-    int reps = reps_env > 0 ? reps_env : (int)(2e8 / (double)(bonds + 1)) + 1;
+    int reps = reps_env > 0 ? reps_env : (int)(5e7 / (double)(bonds + 1)) + 1;
     /* The relaxation loop's kernels on the bound list, against the reference
      * fol_peri_forces: same flags, bitwise the same forces. */
     double *fk = malloc(3 * n * sizeof *fk);
@@ -93,22 +96,30 @@ static void throughput(fol_clone *c, int reps_env)
             printf("{\"bench\":\"force_kernel_check\",\"cells\":%zu,\"kernel\":\"%s\","
                    "\"bitwise_equal_to_reference\":%s}\n", n, name, same ? "true" : "false");
         }
-        for (int th = 1; th <= 2; th++) {
-            omp_set_num_threads(th);
-            double t0 = now();
-            for (int r = 0; r < reps; r++) {
-                if (kernel)
-                    fol_peri_bound_forces(&p, c->pos, fk);
-                else
-                    fol_peri_forces(&p, c->pos, &nl, flag, f);
+        /* 1 and 2 threads alternately, ROUNDS times: the best round of each (the host's
+         * load drifts during a run; the best round is the least disturbed one) */
+        double best[3] = {0, INFINITY, INFINITY};
+        for (int round = 0; round < ROUNDS; round++)
+            for (int th = 1; th <= 2; th++) {
+                omp_set_num_threads(th);
+                double t0 = now();
+                for (int r = 0; r < reps; r++) {
+                    if (kernel)
+                        fol_peri_bound_forces(&p, c->pos, fk);
+                    else
+                        fol_peri_forces(&p, c->pos, &nl, flag, f);
+                }
+                double dt = now() - t0;
+                best[th] = dt < best[th] ? dt : best[th];
             }
-            double dt = now() - t0;
+        for (int th = 1; th <= 2; th++) {
+            double dt = best[th];
             rate[kk][th] = (double)bonds * reps / dt;
             printf("{\"bench\":\"force_throughput\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,"
                    "\"directed_bonds\":%zu,\"list_entries\":%zu,\"sliced_slots\":%lld,\"evaluations\":%d,"
-                   "\"seconds\":%.4f,\"bond_iter_per_s\":%.4g,\"bond_iter_per_s_per_core\":%.4g}\n",
+                   "\"rounds\":%d,\"best_seconds\":%.4f,\"bond_iter_per_s\":%.4g,\"bond_iter_per_s_per_core\":%.4g}\n",
                    name, n, th, bonds, cand, kernel ? (long long)p.sell.off[p.sell.nslice] : 0LL, reps,
-                   dt, rate[kk][th], rate[kk][th] / th);
+                   ROUNDS, dt, rate[kk][th], rate[kk][th] / th);
             fflush(stdout);
         }
         printf("{\"bench\":\"force_speedup\",\"kernel\":\"%s\",\"cells\":%zu,\"speedup_2_vs_1\":%.3f}\n",

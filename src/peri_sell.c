@@ -20,6 +20,7 @@
 
 #define L FOL_SELL_LANES
 #define PAR_MIN 2048
+#define CHUNK 256 /* rows per call of the passes in fol_peri_bound_forces (a multiple of L) */
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define HAVE_AVX512_KERNEL 1
@@ -112,6 +113,7 @@ int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_err
         goto nomem;
     s->n = n;
     s->nslice = nslice;
+    s->kernel = fol_peri_kernel(p);
     for (size_t j = 0; j < nslice * L; j++)
         s->len[j] = j < n ? (int32_t)(nl->start[j + 1] - nl->start[j]) : 0;
     int64_t off = 0;
@@ -394,7 +396,7 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
 
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
-    int avx = fol_peri_kernel(p) == FOL_KERNEL_AVX512;
+    int avx = p->sell.kernel == FOL_KERNEL_AVX512;
     for (size_t sl = j0 / L; sl * L < j1; sl++) {
 #ifdef HAVE_AVX512_KERNEL
         if (avx) {
@@ -409,7 +411,7 @@ void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)
 {
-    int avx = fol_peri_kernel(p) == FOL_KERNEL_AVX512;
+    int avx = p->sell.kernel == FOL_KERNEL_AVX512;
     for (size_t sl = j0 / L; sl * L < j1; sl++) {
 #ifdef HAVE_AVX512_KERNEL
         if (avx) {
@@ -424,10 +426,12 @@ void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force
 
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)
 {
-    long n = (long)p->n, nslice = (long)p->sell.nslice;
+    long n = (long)p->n, nchunk = (n + CHUNK - 1) / CHUNK;
     FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
-    FOL_FOR(sl, nslice, n >= PAR_MIN,
-            fol_peri_bound_pass1(p, (size_t)sl * L, (size_t)(sl + 1) * L););
-    FOL_FOR(sl, nslice, n >= PAR_MIN,
-            fol_peri_bound_pass2(p, (size_t)sl * L, (size_t)(sl + 1) * L, force););
+    FOL_FOR(c, nchunk, n >= PAR_MIN,
+            size_t j1 = (size_t)(c + 1) * CHUNK;
+            fol_peri_bound_pass1(p, (size_t)c * CHUNK, j1 < (size_t)n ? j1 : (size_t)n););
+    FOL_FOR(c, nchunk, n >= PAR_MIN,
+            size_t j1 = (size_t)(c + 1) * CHUNK;
+            fol_peri_bound_pass2(p, (size_t)c * CHUNK, j1 < (size_t)n ? j1 : (size_t)n, force););
 }

@@ -45,6 +45,7 @@ typedef struct fol_peri_node {
 #define FOL_SELL_LANES 8
 typedef struct fol_sell {
     size_t n, nslice;
+    int kernel;           /* fol_peri_kernel at the bind */
     int32_t *len;         /* entries of each row (L nslice rows, 0 past n) */
     int64_t *off;         /* nslice + 1 slot offsets */
     int32_t *slen;        /* slots per lane of each slice */
@@ -110,8 +111,9 @@ void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
 
-/* The kernel the bound passes use (FOL_KERNEL_PORTABLE or _AVX512) and its name.  AVX-512
- * only when the CPU has it; AUTO takes it unless FOLIA_KERNEL=portable is set. */
+/* The kernel the bound passes use (FOL_KERNEL_PORTABLE or _AVX512; fixed at the bind) and
+ * its name.  AVX-512 only when the CPU has it; AUTO takes it unless FOLIA_KERNEL=portable
+ * is set. */
 int fol_peri_kernel(const fol_peri *p);
 const char *fol_peri_kernel_name(int kernel);
 
