@@ -169,81 +169,88 @@ static inline void finish_row(fol_peri *p, size_t j, double m, double w)
     nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
 }
 
-/* ---- portable kernel: the lane loops written out ---------------------------------- */
+/* ---- portable kernel: each row in turn along its lane ---------------------------------
+ * Row by row (the accumulators stay in registers and row j's node is read once), over
+ * slots t L + l of the slice: the slice's few hundred bytes of k and flags stay cached
+ * while its L rows are done. */
 
 static void pass1_slice_portable(fol_peri *p, size_t sl)
 {
     fol_sell *s = &p->sell;
     const fol_peri_node *node = p->node;
-    size_t n = s->n, j0 = sl * L;
-    double m[L] = {0}, w[L] = {0};
     const double smax = p->s_max;
-    for (int32_t t = 0; t < s->slen[sl]; t++) {
-        int64_t e0 = s->off[sl] + (int64_t)t * L;
-        for (int l = 0; l < L; l++) {
-            size_t j = j0 + (size_t)l;
-            if (j >= n || t >= s->len[j])
-                continue;
-            const fol_peri_node *nj = &node[j], *nk = &node[s->k[e0 + l]];
-            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+    size_t n = s->n, j0 = sl * L;
+    for (size_t l = 0; l < L && j0 + l < n; l++) {
+        size_t j = j0 + l;
+        const fol_peri_node *nj = &node[j];
+        double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
+        double hz2 = nj->hz * nj->hz, aj = nj->a;
+        double m = 0.0, w = 0.0;
+        const int32_t *k = s->k + s->off[sl] + l;
+        uint8_t *flag = s->flag + s->off[sl] + l;
+        for (int32_t t = 0; t < s->len[j]; t++) {
+            const fol_peri_node *nk = &node[k[t * L]];
+            double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
             double d2 = dx * dx + dy * dy + dz * dz;
-            unsigned now = (unsigned)(d2 < nj->hz * nj->hz) | (unsigned)(d2 < nk->hz * nk->hz) << 1;
-            unsigned f = s->flag[e0 + l];
+            unsigned now = (unsigned)(d2 < hz2) | (unsigned)(d2 < nk->hz * nk->hz) << 1;
+            unsigned f = flag[t * L];
             f = f & 0x80u ? f | now : 0x80u | now;   /* sticky horizons, see peri.h */
-            s->flag[e0 + l] = (uint8_t)f;
-            double xi = nj->a + nk->a;               /* eqn 25 */
-            double ee = sqrt(d2) - xi;               /* eqn 30 */
-            if ((f & 1u) && ee < smax * xi) {        /* eqns 21, 26-28 */
-                m[l] += xi * xi * nk->dv;            /* eqn 29 */
-                w[l] += xi * ee * nk->dv;            /* eqn 31 numerator */
-            }
+            flag[t * L] = (uint8_t)f;
+            if (!(f & 1u))
+                continue;                            /* k not in H_j (eqn 21) */
+            double xi = aj + nk->a;                  /* eqn 25 */
+            double e = sqrt(d2) - xi;                /* eqn 30 */
+            if (!(e < smax * xi))
+                continue;                            /* eqns 26-28: omega = 0 */
+            m += xi * xi * nk->dv;                   /* eqn 29 */
+            w += xi * e * nk->dv;                    /* eqn 31 numerator */
         }
+        finish_row(p, j, m, w);
     }
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        finish_row(p, j0 + (size_t)l, m[l], w[l]);
 }
 
 static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
     const fol_peri_node *node = p->node;
-    size_t n = s->n, j0 = sl * L;
-    double fx[L] = {0}, fy[L] = {0}, fz[L] = {0};
     const double smax = p->s_max;
-    for (int32_t t = 0; t < s->slen[sl]; t++) {
-        int64_t e0 = s->off[sl] + (int64_t)t * L;
-        for (int l = 0; l < L; l++) {
-            unsigned fl = s->flag[e0 + l] & 3u;
+    size_t n = s->n, j0 = sl * L;
+    for (size_t l = 0; l < L && j0 + l < n; l++) {
+        size_t j = j0 + l;
+        const fol_peri_node *nj = &node[j];
+        double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
+        double aj = nj->a, alj = nj->alpha, bej = nj->beta;
+        double fx = 0.0, fy = 0.0, fz = 0.0;
+        const int32_t *kk = s->k + s->off[sl] + l;
+        const uint8_t *flag = s->flag + s->off[sl] + l;
+        for (int32_t t = 0; t < s->len[j]; t++) {
+            unsigned fl = flag[t * L] & 3u;
             if (!fl)
                 continue;
-            size_t j = j0 + (size_t)l;
-            int32_t k = s->k[e0 + l];
-            const fol_peri_node *nj = &node[j], *nk = &node[k];
-            double dx = nk->y[0] - nj->y[0], dy = nk->y[1] - nj->y[1], dz = nk->y[2] - nj->y[2];
+            int32_t k = kk[t * L];
+            const fol_peri_node *nk = &node[k];
+            double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
             double d = sqrt(dx * dx + dy * dy + dz * dz);
-            double xi = nj->a + nk->a;                                  /* eqn 25 */
+            double xi = aj + nk->a;                                     /* eqn 25 */
             double e = d - xi;                                          /* eqn 30 */
             if (!(e < smax * xi))
                 continue;                                               /* eqns 26-28 */
-            double tj = fl & 1 ? nj->alpha * xi + nj->beta * e : 0.0;   /* t_j<jk>, eqn 33 */
+            double tj = fl & 1 ? alj * xi + bej * e : 0.0;              /* t_j<jk>, eqn 33 */
             double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
             double tt = (tj + tk) * nk->dv;                             /* eqn 23 */
             if (d > 0.0) {                                              /* eqn 34 */
                 double q = tt / d;
-                fx[l] += q * dx;
-                fy[l] += q * dy;
-                fz[l] += q * dz;
+                fx += q * dx;
+                fy += q * dy;
+                fz += q * dz;
             } else {
-                fx[l] += (size_t)k > j ? tt : -tt;   /* coincident: fixed axis, see peri.h */
+                fx += (size_t)k > j ? tt : -tt;   /* coincident: fixed axis, see peri.h */
             }
         }
-    }
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++) {
-        double dv = node[j0 + (size_t)l].dv;
-        double *f = force + 3 * (j0 + (size_t)l);
-        f[0] = dv * fx[l];
-        f[1] = dv * fy[l];
-        f[2] = dv * fz[l];
+        double *f = force + 3 * j;
+        f[0] = nj->dv * fx;
+        f[1] = nj->dv * fy;
+        f[2] = nj->dv * fz;
     }
 }
 
