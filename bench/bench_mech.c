@@ -10,7 +10,7 @@
  * One JSON object per line.  Throughput counts directed bonds (sum_j |H_j|, unbroken)
  * times force evaluations per second, per thread; 1 and 2 threads in the same process,
  * alternately, best of ROUNDS rounds each, for the reference passes (fol_peri_forces)
- * and the relaxation loop's kernels (fol_peri_bound_forces: portable, AVX-512). */
+ * and the relaxation loop's kernels (fol_peri_bound_forces: portable, AVX2, AVX-512). */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -81,15 +81,15 @@ static void throughput(fol_clone *c, int reps_env)
     /* The relaxation loop's kernels on the bound list, against the reference
      * fol_peri_forces: same flags, bitwise the same forces. */
     double *fk = malloc(3 * n * sizeof *fk);
-    const int kernels[] = {0, FOL_KERNEL_PORTABLE, FOL_KERNEL_AVX512};
-    double rate[3][3] = {{0}};
-    for (int kk = 0; kk < 3; kk++) {
+    const int kernels[] = {0, FOL_KERNEL_PORTABLE, FOL_KERNEL_AVX2, FOL_KERNEL_AVX512};
+    double rate[4][3] = {{0}};
+    for (int kk = 0; kk < 4; kk++) {
         int kernel = kernels[kk];
         const char *name = kernel ? fol_peri_kernel_name(kernel) : "reference";
         if (kernel) {
             p.kernel = kernel;
             if (fol_peri_kernel(&p) != kernel)
-                continue; /* no AVX-512 on this CPU */
+                continue; /* the CPU cannot run it */
             fol_peri_bind(&p, &nl, flag, NULL);
             fol_peri_bound_forces(&p, c->pos, fk);
             int same = memcmp(fk, f, 3 * n * sizeof *f) == 0;
@@ -248,9 +248,19 @@ int main(int argc, char **argv)
         relax_timed(r, &c, &rp, "initial", 2);
         fol_clone eq;
         fol_clone_copy(&eq, &c, NULL);
-        for (size_t j = 0; j < c.n; j++)
-            c.g[j] += 0.01;
-        relax_timed(r, &c, &rp, "growth_step", 2);
+        /* the same growth step on 1 and 2 threads (bitwise the same relaxation) */
+        double sec[3];
+        for (int th = 1; th <= 2; th++) {
+            fol_clone_free(&c);
+            fol_clone_copy(&c, &eq, NULL);
+            for (size_t j = 0; j < c.n; j++)
+                c.g[j] += 0.01;
+            double t0 = now();
+            relax_timed(r, &c, &rp, "growth_step", th);
+            sec[th] = now() - t0;
+        }
+        printf("{\"bench\":\"relax_speedup\",\"cells\":%zu,\"speedup_2_vs_1\":%.3f}\n", c.n,
+               sec[1] / sec[2]);
         size_t bytes = fol_clone_bytes(&c) + fol_relaxer_bytes(r);
         printf("{\"bench\":\"memory\",\"cells\":%zu,\"clone_bytes_per_cell\":%.1f,"
                "\"relaxer_bytes_per_cell\":%.1f,\"total_bytes_per_cell\":%.1f,"

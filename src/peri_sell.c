@@ -23,7 +23,7 @@
 #define CHUNK 256 /* rows per call of the passes in fol_peri_bound_forces (a multiple of L) */
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#define HAVE_AVX512_KERNEL 1
+#define HAVE_VECTOR_KERNELS 1
 #include <immintrin.h>
 #endif
 
@@ -76,33 +76,45 @@ static int reserve(fol_sell *s, size_t rows, size_t slices, size_t slots)
     return 0;
 }
 
-static int cpu_has_avx512(void)
+/* The best kernel this CPU runs. */
+static int cpu_kernel(void)
 {
-#ifdef HAVE_AVX512_KERNEL
+#ifdef HAVE_VECTOR_KERNELS
     __builtin_cpu_init();
-    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
-#else
-    return 0;
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq"))
+        return FOL_KERNEL_AVX512;
+    if (__builtin_cpu_supports("avx2"))
+        return FOL_KERNEL_AVX2;
 #endif
+    return FOL_KERNEL_PORTABLE;
+}
+
+static int kernel_named(const char *name)
+{
+    for (int k = FOL_KERNEL_PORTABLE; k <= FOL_KERNEL_AVX512; k++)
+        if (strcmp(name, fol_peri_kernel_name(k)) == 0)
+            return k;
+    return FOL_KERNEL_AUTO;
 }
 
 int fol_peri_kernel(const fol_peri *p)
 {
-    static int avx = -1; /* the CPU does not change under us */
-    if (avx < 0)
-        avx = cpu_has_avx512();
-    if (p->kernel == FOL_KERNEL_PORTABLE || !avx)
-        return FOL_KERNEL_PORTABLE;
-    if (p->kernel == FOL_KERNEL_AVX512)
-        return FOL_KERNEL_AVX512;
-    const char *e = getenv("FOLIA_KERNEL");
-    return e && strcmp(e, "portable") == 0 ? FOL_KERNEL_PORTABLE : FOL_KERNEL_AVX512;
+    static int best = -1; /* the CPU does not change under us */
+    if (best < 0)
+        best = cpu_kernel();
+    int want = p->kernel;
+    if (want == FOL_KERNEL_AUTO) {
+        const char *e = getenv("FOLIA_KERNEL");
+        want = e ? kernel_named(e) : FOL_KERNEL_AUTO;
+    }
+    /* kernels are ordered: a CPU that runs one runs those below it */
+    return want == FOL_KERNEL_AUTO || want > best ? best : want;
 }
 
 const char *fol_peri_kernel_name(int kernel)
 {
-    return kernel == FOL_KERNEL_AVX512 ? "avx512" : "portable";
+    return kernel == FOL_KERNEL_AVX512 ? "avx512" : kernel == FOL_KERNEL_AVX2 ? "avx2" : "portable";
 }
 
 int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_error *err)
@@ -158,7 +170,7 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
     );
 }
 
-/* Coefficients of eqns 31 and 33 of row j from its sums (the tail of pass1_body). */
+/* Coefficients of eqns 31 and 33 of row j from its sums (the tail of pass 1 in peri.c). */
 static inline void finish_row(fol_peri *p, size_t j, double m, double w)
 {
     fol_peri_node *nj = &p->node[j];
@@ -256,17 +268,17 @@ static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
 
 /* ---- AVX-512 kernel: the same lanes as vectors ---------------------------------------- */
 
-#ifdef HAVE_AVX512_KERNEL
+#ifdef HAVE_VECTOR_KERNELS
 #define AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq")))
 
-/* Fields of 8 nodes (rows r[l] = node k[l]) as 8 vectors c[field] (8x8 transpose).
- * mask selects the fields read: pass 1 must not read alpha, beta (written by it). */
-AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k, __mmask8 mask,
+/* Fields of 8 cache-line records base[k[l]] (8 doubles each) as vectors c[field] (8x8
+ * transpose); mask selects the fields read. */
+AVX512 static inline void load_lines(const double *base, const int32_t *k, __mmask8 mask,
                                      __m512d c[8])
 {
     __m512d r[8], t[8], u[8];
     for (int l = 0; l < 8; l++)
-        r[l] = _mm512_maskz_load_pd(mask, (const double *)&node[k[l]]);
+        r[l] = _mm512_maskz_load_pd(mask, base + 8 * (size_t)k[l]);
     for (int l = 0; l < 8; l += 2) {
         t[l] = _mm512_unpacklo_pd(r[l], r[l + 1]);     /* fields 0 2 4 6 of rows l, l+1 */
         t[l + 1] = _mm512_unpackhi_pd(r[l], r[l + 1]); /* fields 1 3 5 7 */
@@ -293,6 +305,13 @@ AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k
 /* Node fields as vector indices (fol_peri_node order). */
 enum { FX = 0, FY = 1, FZ = 2, FA = 3, FHZ = 4, FDV = 5, FALPHA = 6, FBETA = 7 };
 
+/* Pass 1 reads 6 fields (not alpha, beta, which it writes), pass 2 all 8. */
+AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k, int all8,
+                                     __m512d c[8])
+{
+    load_lines((const double *)node, k, all8 ? 0xFF : 0x3F, c);
+}
+
 AVX512 static void rows_of(size_t n, size_t j0, int32_t jl[8])
 {
     for (int l = 0; l < 8; l++)
@@ -307,7 +326,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
     int32_t jl[8];
     rows_of(n, j0, jl);
     __m512d cj[8], ck[8];
-    load_nodes(node, jl, 0x3F, cj);
+    load_nodes(node, jl, 0, cj);
     const __m512d hz2 = _mm512_mul_pd(cj[FHZ], cj[FHZ]), smax = _mm512_set1_pd(p->s_max);
     const __m256i lenv = _mm256_loadu_si256((const __m256i *)(s->len + j0));
     const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2), top = _mm_set1_epi8((char)0x80);
@@ -315,7 +334,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
     for (int32_t t = 0; t < s->slen[sl]; t++) {
         int64_t e0 = s->off[sl] + (int64_t)t * L;
         __mmask8 valid = _mm256_cmpgt_epi32_mask(lenv, _mm256_set1_epi32(t));
-        load_nodes(node, s->k + e0, 0x3F, ck);
+        load_nodes(node, s->k + e0, 0, ck);
         __m512d dx = _mm512_sub_pd(ck[FX], cj[FX]);
         __m512d dy = _mm512_sub_pd(ck[FY], cj[FY]);
         __m512d dz = _mm512_sub_pd(ck[FZ], cj[FZ]);
@@ -348,12 +367,11 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
 AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
-    const fol_peri_node *node = p->node;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
     rows_of(n, j0, jl);
     __m512d cj[8], ck[8];
-    load_nodes(node, jl, 0xFF, cj);
+    load_nodes(p->node, jl, 1, cj);
     const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2);
     const __m512d smax = _mm512_set1_pd(p->s_max);
     const __m256i jv = _mm256_loadu_si256((const __m256i *)jl);
@@ -364,7 +382,7 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
         __mmask8 h0 = (__mmask8)_mm_test_epi8_mask(fv, one), h1 = (__mmask8)_mm_test_epi8_mask(fv, two);
         if (!(h0 | h1))
             continue; /* no horizon bit in any lane */
-        load_nodes(node, s->k + e0, 0xFF, ck);
+        load_nodes(p->node, s->k + e0, 1, ck);
         __m512d rx = _mm512_sub_pd(ck[FX], cj[FX]);
         __m512d ry = _mm512_sub_pd(ck[FY], cj[FY]);
         __m512d rz = _mm512_sub_pd(ck[FZ], cj[FZ]);
@@ -374,10 +392,8 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
         __m512d e = _mm512_sub_pd(d, xi);                            /* eqn 30 */
         __mmask8 keep = (__mmask8)((h0 | h1) & _mm512_cmp_pd_mask(e, _mm512_mul_pd(smax, xi), _CMP_LT_OQ));
         __mmask8 b0 = keep & h0, b1 = keep & h1;                     /* eqns 21-22, 26-28 */
-        __m512d tj = _mm512_maskz_mov_pd(b0, _mm512_add_pd(_mm512_mul_pd(cj[FALPHA], xi),
-                                                           _mm512_mul_pd(cj[FBETA], e)));
-        __m512d tk = _mm512_maskz_mov_pd(b1, _mm512_add_pd(_mm512_mul_pd(ck[FALPHA], xi),
-                                                           _mm512_mul_pd(ck[FBETA], e)));
+        __m512d tj = _mm512_maskz_mov_pd(b0, _mm512_add_pd(_mm512_mul_pd(cj[FALPHA], xi), _mm512_mul_pd(cj[FBETA], e)));
+        __m512d tk = _mm512_maskz_mov_pd(b1, _mm512_add_pd(_mm512_mul_pd(ck[FALPHA], xi), _mm512_mul_pd(ck[FBETA], e)));
         __m512d tt = _mm512_mul_pd(_mm512_add_pd(tj, tk), ck[FDV]);  /* eqns 23, 33 */
         __mmask8 pos = keep & _mm512_cmp_pd_mask(d, _mm512_setzero_pd(), _CMP_GT_OQ);
         __m512d q = _mm512_div_pd(tt, d);                            /* eqn 34 */
@@ -401,34 +417,194 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
 }
 #endif
 
+/* ---- AVX2 kernel: the slice as two groups of 4 lanes -----------------------------------
+ * Without mask registers, a lane's "no contribution" is an added +0.0, which leaves a sum
+ * unchanged: the sums start at +0.0 and can never become -0.0. */
+
+#ifdef HAVE_VECTOR_KERNELS
+#define AVX2 __attribute__((target("avx2")))
+
+/* 4x4 transpose: c[f][l] = r[l][f]. */
+AVX2 static inline void transpose4(const __m256d r[4], __m256d c[4])
+{
+    __m256d t0 = _mm256_unpacklo_pd(r[0], r[1]), t1 = _mm256_unpackhi_pd(r[0], r[1]);
+    __m256d t2 = _mm256_unpacklo_pd(r[2], r[3]), t3 = _mm256_unpackhi_pd(r[2], r[3]);
+    c[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+    c[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+    c[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+    c[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+/* Fields of 4 cache-line records base[k[l]] as vectors c[field]; all8 = 0 reads fields
+ * 0-5 only (pass 1's nodes). */
+AVX2 static inline void load_lines4(const double *base, const int32_t *k, int all8, __m256d c[8])
+{
+    __m256d lo[4], hi[4];
+    for (int l = 0; l < 4; l++) {
+        const double *q = base + 8 * (size_t)k[l];
+        lo[l] = _mm256_load_pd(q);
+        hi[l] = all8 ? _mm256_load_pd(q + 4) : _mm256_zextpd128_pd256(_mm_load_pd(q + 4));
+    }
+    transpose4(lo, c);
+    transpose4(hi, c + 4);
+}
+
+/* 4 flag bytes as 64-bit lanes, and back. */
+AVX2 static inline __m256i bytes_to_lanes(const uint8_t *b)
+{
+    int32_t v;
+    memcpy(&v, b, 4);
+    return _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(v));
+}
+
+AVX2 static inline void lanes_to_bytes(__m256i x, uint8_t *b)
+{
+    __m128i lo = _mm256_castsi256_si128(x), hi = _mm256_extracti128_si256(x, 1);
+    __m128i pk = _mm_packus_epi32(lo, hi);   /* 64-bit lanes hold values < 256 */
+    pk = _mm_packus_epi32(pk, pk);
+    pk = _mm_packus_epi16(pk, pk);
+    int32_t v = _mm_cvtsi128_si32(pk);
+    memcpy(b, &v, 4);
+}
+
+AVX2 static inline __m256d bits_set(__m256i x, __m256i bit)
+{
+    return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(x, bit), bit));
+}
+
+AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
+{
+    fol_sell *s = &p->sell;
+    const fol_peri_node *node = p->node;
+    size_t n = s->n, j0 = sl * L;
+    int32_t jl[8];
+    for (int l = 0; l < 8; l++)
+        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+    const __m256d smax = _mm256_set1_pd(p->s_max);
+    const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
+    double mv[8], wv[8];
+    for (int g = 0; g < 2; g++) {
+        __m256d cj[8], ck[8];
+        load_lines4((const double *)node, jl + 4 * g, 0, cj);
+        const __m256d hz2 = _mm256_mul_pd(cj[FHZ], cj[FHZ]);
+        const __m128i len4 = _mm_loadu_si128((const __m128i *)(s->len + j0 + 4 * g));
+        __m256d m = _mm256_setzero_pd(), w = _mm256_setzero_pd();
+        for (int32_t t = 0; t < s->slen[sl]; t++) {
+            int64_t e0 = s->off[sl] + (int64_t)t * L + 4 * g;
+            __m256i valid = _mm256_cvtepi32_epi64(_mm_cmpgt_epi32(len4, _mm_set1_epi32(t)));
+            load_lines4((const double *)node, s->k + e0, 0, ck);
+            __m256d dx = _mm256_sub_pd(ck[FX], cj[FX]);
+            __m256d dy = _mm256_sub_pd(ck[FY], cj[FY]);
+            __m256d dz = _mm256_sub_pd(ck[FZ], cj[FZ]);
+            __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                                       _mm256_mul_pd(dz, dz));
+            __m256i b0 = _mm256_castpd_si256(_mm256_cmp_pd(d2, hz2, _CMP_LT_OQ));
+            __m256i b1 = _mm256_castpd_si256(_mm256_cmp_pd(d2, _mm256_mul_pd(ck[FHZ], ck[FHZ]), _CMP_LT_OQ));
+            __m256i fv = bytes_to_lanes(s->flag + e0);
+            __m256i now = _mm256_or_si256(_mm256_and_si256(b0, one), _mm256_and_si256(b1, two));
+            __m256i ini = _mm256_cmpeq_epi64(_mm256_and_si256(fv, top), top);
+            __m256i nf = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(ini, fv), top), now);
+            nf = _mm256_and_si256(nf, valid);      /* sticky horizons, see peri.h */
+            lanes_to_bytes(nf, s->flag + e0);
+            __m256d g0 = bits_set(nf, one), g1 = bits_set(nf, two);
+            __m256d xi = _mm256_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
+            __m256d e = _mm256_sub_pd(_mm256_sqrt_pd(d2), xi);           /* eqn 30 */
+            __m256d keep = _mm256_and_pd(_mm256_or_pd(g0, g1),
+                                         _mm256_cmp_pd(e, _mm256_mul_pd(smax, xi), _CMP_LT_OQ));
+            __m256d own = _mm256_and_pd(keep, g0);
+            m = _mm256_add_pd(m, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, xi), ck[FDV]))); /* eqn 29 */
+            w = _mm256_add_pd(w, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, e), ck[FDV])));  /* eqn 31 */
+        }
+        _mm256_storeu_pd(mv + 4 * g, m);
+        _mm256_storeu_pd(wv + 4 * g, w);
+    }
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
+        finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+}
+
+AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
+{
+    const fol_sell *s = &p->sell;
+    size_t n = s->n, j0 = sl * L;
+    int32_t jl[8];
+    for (int l = 0; l < 8; l++)
+        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+    const __m256d smax = _mm256_set1_pd(p->s_max), zero = _mm256_setzero_pd();
+    const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2);
+    double v[3][8];
+    for (int g = 0; g < 2; g++) {
+        __m256d cj[8], ck[8];
+        load_lines4((const double *)p->node, jl + 4 * g, 1, cj);
+        const __m256i jv = _mm256_cvtepi32_epi64(_mm_loadu_si128((const __m128i *)(jl + 4 * g)));
+        __m256d fx = zero, fy = zero, fz = zero;
+        for (int32_t t = 0; t < s->slen[sl]; t++) {
+            int64_t e0 = s->off[sl] + (int64_t)t * L + 4 * g;
+            int32_t any;
+            memcpy(&any, s->flag + e0, 4);
+            if (!(any & 0x03030303))
+                continue; /* no horizon bit in any lane */
+            __m256i fv = bytes_to_lanes(s->flag + e0);
+            __m256d h0 = bits_set(fv, one), h1 = bits_set(fv, two);
+            load_lines4((const double *)p->node, s->k + e0, 1, ck);
+            __m256d rx = _mm256_sub_pd(ck[FX], cj[FX]);
+            __m256d ry = _mm256_sub_pd(ck[FY], cj[FY]);
+            __m256d rz = _mm256_sub_pd(ck[FZ], cj[FZ]);
+            __m256d d = _mm256_sqrt_pd(_mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry)), _mm256_mul_pd(rz, rz)));
+            __m256d xi = _mm256_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
+            __m256d e = _mm256_sub_pd(d, xi);                            /* eqn 30 */
+            __m256d keep = _mm256_and_pd(_mm256_or_pd(h0, h1),
+                                         _mm256_cmp_pd(e, _mm256_mul_pd(smax, xi), _CMP_LT_OQ));
+            __m256d tj = _mm256_and_pd(_mm256_and_pd(keep, h0),
+                                       _mm256_add_pd(_mm256_mul_pd(cj[FALPHA], xi), _mm256_mul_pd(cj[FBETA], e)));
+            __m256d tk = _mm256_and_pd(_mm256_and_pd(keep, h1),
+                                       _mm256_add_pd(_mm256_mul_pd(ck[FALPHA], xi), _mm256_mul_pd(ck[FBETA], e)));
+            __m256d tt = _mm256_mul_pd(_mm256_add_pd(tj, tk), ck[FDV]);  /* eqns 23, 33 */
+            __m256d pos = _mm256_and_pd(keep, _mm256_cmp_pd(d, zero, _CMP_GT_OQ));
+            __m256d q = _mm256_div_pd(tt, d);                            /* eqn 34 */
+            fx = _mm256_add_pd(fx, _mm256_and_pd(pos, _mm256_mul_pd(q, rx)));
+            fy = _mm256_add_pd(fy, _mm256_and_pd(pos, _mm256_mul_pd(q, ry)));
+            fz = _mm256_add_pd(fz, _mm256_and_pd(pos, _mm256_mul_pd(q, rz)));
+            __m256d coin = _mm256_andnot_pd(pos, keep);
+            if (_mm256_movemask_pd(coin)) { /* coincident: fixed axis by index, see peri.h */
+                __m256i kv = _mm256_cvtepi32_epi64(_mm_loadu_si128((const __m128i *)(s->k + e0)));
+                __m256d up = _mm256_castsi256_pd(_mm256_cmpgt_epi64(kv, jv));
+                fx = _mm256_add_pd(fx, _mm256_and_pd(_mm256_and_pd(coin, up), tt));
+                fx = _mm256_sub_pd(fx, _mm256_and_pd(_mm256_andnot_pd(up, coin), tt));
+            }
+        }
+        _mm256_storeu_pd(v[0] + 4 * g, _mm256_mul_pd(cj[FDV], fx));
+        _mm256_storeu_pd(v[1] + 4 * g, _mm256_mul_pd(cj[FDV], fy));
+        _mm256_storeu_pd(v[2] + 4 * g, _mm256_mul_pd(cj[FDV], fz));
+    }
+    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
+        for (int q = 0; q < 3; q++)
+            force[3 * (j0 + (size_t)l) + q] = v[q][l];
+}
+#endif
+
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
-    int avx = p->sell.kernel == FOL_KERNEL_AVX512;
-    for (size_t sl = j0 / L; sl * L < j1; sl++) {
-#ifdef HAVE_AVX512_KERNEL
-        if (avx) {
-            pass1_slice_avx512(p, sl);
-            continue;
-        }
+    for (size_t sl = j0 / L; sl * L < j1; sl++)
+        switch (p->sell.kernel) {
+#ifdef HAVE_VECTOR_KERNELS
+        case FOL_KERNEL_AVX512: pass1_slice_avx512(p, sl); break;
+        case FOL_KERNEL_AVX2: pass1_slice_avx2(p, sl); break;
 #endif
-        (void)avx;
-        pass1_slice_portable(p, sl);
-    }
+        default: pass1_slice_portable(p, sl);
+        }
 }
 
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)
 {
-    int avx = p->sell.kernel == FOL_KERNEL_AVX512;
-    for (size_t sl = j0 / L; sl * L < j1; sl++) {
-#ifdef HAVE_AVX512_KERNEL
-        if (avx) {
-            pass2_slice_avx512(p, sl, force);
-            continue;
-        }
+    for (size_t sl = j0 / L; sl * L < j1; sl++)
+        switch (p->sell.kernel) {
+#ifdef HAVE_VECTOR_KERNELS
+        case FOL_KERNEL_AVX512: pass2_slice_avx512(p, sl, force); break;
+        case FOL_KERNEL_AVX2: pass2_slice_avx2(p, sl, force); break;
 #endif
-        (void)avx;
-        pass2_slice_portable(p, sl, force);
-    }
+        default: pass2_slice_portable(p, sl, force);
+        }
 }
 
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)

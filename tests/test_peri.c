@@ -489,15 +489,15 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
 
 Test(peri, bound_kernels_equal_the_reference_bitwise)
 {
-    bound_kernel_matches_reference(FOL_KERNEL_PORTABLE, MECH.s_max, 5);
-    bound_kernel_matches_reference(FOL_KERNEL_PORTABLE, 0.02, 6); /* many broken bonds */
-    fol_peri probe;
-    fol_peri_init(&probe);
-    probe.kernel = FOL_KERNEL_AVX512;
-    if (fol_peri_kernel(&probe) != FOL_KERNEL_AVX512) {
-        cr_log_warn("no AVX-512 on this CPU: only the portable kernel was compared");
-        return;
+    for (int kernel = FOL_KERNEL_PORTABLE; kernel <= FOL_KERNEL_AVX512; kernel++) {
+        fol_peri probe;
+        fol_peri_init(&probe);
+        probe.kernel = kernel;
+        if (fol_peri_kernel(&probe) != kernel) {
+            cr_log_warn("this CPU cannot run the %s kernel: not compared", fol_peri_kernel_name(kernel));
+            continue;
+        }
+        bound_kernel_matches_reference(kernel, MECH.s_max, 5);
+        bound_kernel_matches_reference(kernel, 0.02, 6); /* many broken bonds */
     }
-    bound_kernel_matches_reference(FOL_KERNEL_AVX512, MECH.s_max, 5);
-    bound_kernel_matches_reference(FOL_KERNEL_AVX512, 0.02, 6);
 }

@@ -322,11 +322,11 @@ Test(relax, inside_an_outer_parallel_region)
 
 Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
 {
-    /* The kernel is chosen at run time (peri_sell.c); both must walk the same path,
+    /* The kernel is chosen at run time (peri_sell.c); all must walk the same path,
      * through list rebuilds (small skin) and bonds joining. */
-    fol_clone a, b;
-    random_blob(&a, 3000, 99);
-    cr_assert_eq(fol_clone_copy(&b, &a, NULL), FOL_OK);
+    fol_clone start, a, b;
+    random_blob(&start, 3000, 99);
+    cr_assert_eq(fol_clone_copy(&a, &start, NULL), FOL_OK);
     fol_relax_params rp = RELAX;
     rp.max_iter = 300;
     rp.skin = 0.05;
@@ -336,14 +336,21 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
     fol_error err;
     setenv("FOLIA_KERNEL", "portable", 1);
     cr_assert_eq(fol_relax(r, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
-    unsetenv("FOLIA_KERNEL");
-    cr_assert_eq(fol_relax(r, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
     cr_assert_gt(s1.rebuilds, 2);
-    cr_assert_eq(s1.iterations, s2.iterations);
-    cr_assert_eq(s1.rebuilds, s2.rebuilds);
-    cr_assert_eq(s1.residual, s2.residual);
-    cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0);
+    const char *other[] = {"avx2", "avx512"};
+    for (int k = 0; k < 2; k++) {
+        setenv("FOLIA_KERNEL", other[k], 1); /* the CPU's best if it cannot run this one */
+        cr_assert_eq(fol_clone_copy(&b, &start, NULL), FOL_OK);
+        cr_assert_eq(fol_relax(r, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
+        cr_assert_eq(s1.iterations, s2.iterations, "%s", other[k]);
+        cr_assert_eq(s1.rebuilds, s2.rebuilds, "%s", other[k]);
+        cr_assert_eq(s1.residual, s2.residual, "%s", other[k]);
+        cr_assert_eq(memcmp(a.id, b.id, a.n * sizeof *a.id), 0, "%s", other[k]);
+        cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0, "%s", other[k]);
+        fol_clone_free(&b);
+    }
+    unsetenv("FOLIA_KERNEL");
     fol_relaxer_destroy(r);
     fol_clone_free(&a);
-    fol_clone_free(&b);
+    fol_clone_free(&start);
 }

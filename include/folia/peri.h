@@ -54,7 +54,8 @@ typedef struct fol_sell {
     size_t cap_rows, cap_slices, cap_slots;
 } fol_sell;
 
-enum { FOL_KERNEL_AUTO = 0, FOL_KERNEL_PORTABLE = 1, FOL_KERNEL_AVX512 = 2 };
+/* Kernels of the bound passes, in order: a CPU that runs one runs those before it. */
+enum { FOL_KERNEL_AUTO = 0, FOL_KERNEL_PORTABLE = 1, FOL_KERNEL_AVX2 = 2, FOL_KERNEL_AVX512 = 3 };
 
 typedef struct fol_peri {
     size_t n, cap;
@@ -63,7 +64,7 @@ typedef struct fol_peri {
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
     double *work;         /* n doubles of scratch */
     fol_sell sell;        /* the bound list (fol_peri_bind) */
-    int kernel;           /* FOL_KERNEL_*: AUTO picks AVX-512 when the CPU has it */
+    int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
     double K, mu;         /* bulk and shear modulus [Pa] */
     double s_max;         /* eqn 27 */
     double hz_max;        /* largest horizon radius [m] */
@@ -111,9 +112,9 @@ void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
 
-/* The kernel the bound passes use (FOL_KERNEL_PORTABLE or _AVX512; fixed at the bind) and
- * its name.  AVX-512 only when the CPU has it; AUTO takes it unless FOLIA_KERNEL=portable
- * is set. */
+/* The kernel the bound passes use (fixed at the bind) and its name ("portable", "avx2",
+ * "avx512"): p->kernel, or with AUTO the FOLIA_KERNEL environment variable (one of the
+ * names), else the best the CPU runs; never one the CPU cannot run. */
 int fol_peri_kernel(const fol_peri *p);
 const char *fol_peri_kernel_name(int kernel);
 
