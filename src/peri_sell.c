@@ -9,8 +9,9 @@
  * fetched whole (one 64-byte line each) and transposed into field vectors, which is
  * cheaper than gathering field by field.
  *
- * Two kernels: AVX-512 (chosen at run time when the CPU has it) and portable C with
- * the same lane loops.  FOLIA_KERNEL=portable in the environment forces the second. */
+ * Three kernels, chosen at run time: AVX-512 (8 lanes), AVX2 (two groups of 4 lanes) and
+ * portable C (each row in turn); FOLIA_KERNEL=portable|avx2|avx512 in the environment
+ * chooses one the CPU can run. */
 #include "folia/peri.h"
 #include "par.h"
 
@@ -90,7 +91,7 @@ static int cpu_kernel(void)
     return FOL_KERNEL_PORTABLE;
 }
 
-static int kernel_named(const char *name)
+int fol_peri_kernel_from_name(const char *name)
 {
     for (int k = FOL_KERNEL_PORTABLE; k <= FOL_KERNEL_AVX512; k++)
         if (strcmp(name, fol_peri_kernel_name(k)) == 0)
@@ -106,7 +107,7 @@ int fol_peri_kernel(const fol_peri *p)
     int want = p->kernel;
     if (want == FOL_KERNEL_AUTO) {
         const char *e = getenv("FOLIA_KERNEL");
-        want = e ? kernel_named(e) : FOL_KERNEL_AUTO;
+        want = e ? fol_peri_kernel_from_name(e) : FOL_KERNEL_AUTO;
     }
     /* kernels are ordered: a CPU that runs one runs those below it */
     return want == FOL_KERNEL_AUTO || want > best ? best : want;

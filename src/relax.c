@@ -110,7 +110,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
            fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
            fol_peri_bytes(&r->peri) + r->cap * (20 * sizeof(double)) +
-           r->nblk_cap * (4 * sizeof(double) + sizeof(long));
+           r->nblk_cap * (5 * sizeof(double) + sizeof(long));
 }
 
 static int reserve(fol_relaxer *r, size_t n, fol_error *err)

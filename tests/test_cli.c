@@ -59,6 +59,17 @@ Test(cli, version_and_help)
     cr_assert(strstr(out, "unknown command 'frobnicate'"), "%s", out);
 }
 
+Test(cli, force_kernel_from_the_environment)
+{
+    setenv("FOLIA_KERNEL", "portable", 1);
+    cr_assert_eq(folia("--version"), 0);
+    cr_assert(strstr(out, "force kernel: portable"), "%s", out);
+    setenv("FOLIA_KERNEL", "avx-512", 1); /* a typo is an error, not silently the default */
+    cr_assert_eq(folia("--version"), 2);
+    cr_assert(strstr(out, "FOLIA_KERNEL is 'avx-512'; expected portable, avx2 or avx512"), "%s", out);
+    unsetenv("FOLIA_KERNEL");
+}
+
 Test(cli, bad_scene_exit_2_no_result)
 {
     write_file("bad.ini", "[scene]\nstages = stability\n[relax]\ntoll = 1\n");

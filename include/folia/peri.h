@@ -117,6 +117,8 @@ void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
  * names), else the best the CPU runs; never one the CPU cannot run. */
 int fol_peri_kernel(const fol_peri *p);
 const char *fol_peri_kernel_name(int kernel);
+/* The kernel of that name, or FOL_KERNEL_AUTO for any other string. */
+int fol_peri_kernel_from_name(const char *name);
 
 void fol_sell_free(fol_sell *s);
 size_t fol_sell_bytes(const fol_sell *s);

@@ -1,7 +1,9 @@
 /* folia: the command. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "folia/peri.h"
 #include "cli.h"
 #include "folia/error.h"
 #include "folia/scene.h"
@@ -36,8 +38,18 @@ int main(int argc, char **argv)
         return 2;
     }
     const char *cmd = argv[1];
+    const char *kernel = getenv("FOLIA_KERNEL");
+    if (kernel && fol_peri_kernel_from_name(kernel) == FOL_KERNEL_AUTO) {
+        fprintf(stderr, "folia: FOLIA_KERNEL is '%s'; expected portable, avx2 or avx512 "
+                        "(or unset for the best this CPU runs)\n", kernel);
+        return 2;
+    }
     if (!strcmp(cmd, "--version") || !strcmp(cmd, "version")) {
-        printf("folia %s (git %s)\n", FOL_VERSION, FOL_GIT_REV);
+        fol_peri p;
+        fol_peri_init(&p);
+        printf("folia %s (git %s)\nforce kernel: %s (FOLIA_KERNEL=portable|avx2|avx512 chooses; "
+               "all give the same results)\n",
+               FOL_VERSION, FOL_GIT_REV, fol_peri_kernel_name(fol_peri_kernel(&p)));
         return 0;
     }
     if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
