@@ -101,9 +101,11 @@ int fol_peri_kernel_from_name(const char *name)
 
 int fol_peri_kernel(const fol_peri *p)
 {
-    static int best = -1; /* the CPU does not change under us */
+    static _Atomic int cached = -1; /* the CPU does not change under us; clones of an
+                                       * ensemble bind on several threads at once */
+    int best = cached;
     if (best < 0)
-        best = cpu_kernel();
+        cached = best = cpu_kernel();
     int want = p->kernel;
     if (want == FOL_KERNEL_AUTO) {
         const char *e = getenv("FOLIA_KERNEL");
@@ -270,6 +272,13 @@ static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
 /* ---- AVX-512 kernel: the same lanes as vectors ---------------------------------------- */
 
 #ifdef HAVE_VECTOR_KERNELS
+/* The rows of slice j0 / L as lane indices (past n: row j0, a valid node). */
+static inline void rows_of(size_t n, size_t j0, int32_t jl[L])
+{
+    for (int l = 0; l < L; l++)
+        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+}
+
 #define AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq")))
 
 /* Fields of 8 cache-line records base[k[l]] (8 doubles each) as vectors c[field] (8x8
@@ -311,12 +320,6 @@ AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k
                                      __m512d c[8])
 {
     load_lines((const double *)node, k, all8 ? 0xFF : 0x3F, c);
-}
-
-AVX512 static void rows_of(size_t n, size_t j0, int32_t jl[8])
-{
-    for (int l = 0; l < 8; l++)
-        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
 }
 
 AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
@@ -479,8 +482,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
     const fol_peri_node *node = p->node;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    for (int l = 0; l < 8; l++)
-        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+    rows_of(n, j0, jl);
     const __m256d smax = _mm256_set1_pd(p->s_max);
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
     double mv[8], wv[8];
@@ -528,8 +530,7 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
     const fol_sell *s = &p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    for (int l = 0; l < 8; l++)
-        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+    rows_of(n, j0, jl);
     const __m256d smax = _mm256_set1_pd(p->s_max), zero = _mm256_setzero_pd();
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2);
     double v[3][8];
