@@ -381,8 +381,9 @@ typedef struct summary_ctx {
     int first;
 } summary_ctx;
 
-static void json_string(FILE *f, const char *s)
+void fol_json_string(void *file, const char *s)
 {
+    FILE *f = file;
     fputc('"', f);
     for (; *s; s++) {
         unsigned char c = (unsigned char)*s;
@@ -420,7 +421,7 @@ static herr_t visit(hid_t obj, const char *name, const H5O_info_t *info, void *o
     }
     if (c->json) {
         fprintf(c->f, "%s{\"path\": ", c->first ? "" : ", ");
-        json_string(c->f, name);
+        fol_json_string(c->f, name);
         fprintf(c->f, ", \"kind\": \"%s\"", info->type == H5O_TYPE_GROUP ? "group" : "dataset");
         if (info->type == H5O_TYPE_DATASET)
             fprintf(c->f, ", \"shape\": [%s]", shape);
@@ -473,10 +474,10 @@ static herr_t attr_visit(hid_t loc, const char *name, const H5A_info_t *ainfo, v
     H5Aclose(a);
     if (c->json) {
         fprintf(c->f, "%s", c->first ? "" : ", ");
-        json_string(c->f, name);
+        fol_json_string(c->f, name);
         fputs(": ", c->f);
         if (is_str)
-            json_string(c->f, val);
+            fol_json_string(c->f, val);
         else
             fputs(val, c->f);
     } else {
@@ -486,7 +487,7 @@ static herr_t attr_visit(hid_t loc, const char *name, const H5A_info_t *ainfo, v
     return 0;
 }
 
-int fol_h5_summary(const char *path, int json, void *file, fol_error *err)
+int fol_h5_summary(const char *path, int json, void *file, fol_summary_extra extra, fol_error *err)
 {
     FILE *f = file;
     fol_h5 h;
@@ -502,7 +503,7 @@ int fol_h5_summary(const char *path, int json, void *file, fol_error *err)
     fol_h5_read_text(&h, "/scene/text", &scene, NULL);
     if (json) {
         fputs("{\"file\": ", f);
-        json_string(f, path);
+        fol_json_string(f, path);
         fputs(", \"provenance\": {", f);
     } else {
         fprintf(f, "%s\nprovenance:\n", path);
@@ -510,7 +511,7 @@ int fol_h5_summary(const char *path, int json, void *file, fol_error *err)
     H5Aiterate2((hid_t)h.file, H5_INDEX_NAME, H5_ITER_INC, NULL, attr_visit, &c);
     if (json) {
         fputs("}, \"scene\": ", f);
-        json_string(f, scene ? scene : "");
+        fol_json_string(f, scene ? scene : "");
         fputs(", \"objects\": [", f);
     } else {
         fprintf(f, "scene:\n");
@@ -523,10 +524,14 @@ int fol_h5_summary(const char *path, int json, void *file, fol_error *err)
     }
     c.first = 1;
     H5Ovisit2((hid_t)h.file, H5_INDEX_NAME, H5_ITER_INC, visit, &c, H5O_INFO_BASIC);
-    if (json)
-        fputs("]}\n", f);
     free(scene);
     fol_h5_close(&h);
+    if (json)
+        fputs("]", f);
+    if (extra)
+        extra(path, f, json);
+    if (json)
+        fputs("}\n", f);
     return FOL_OK;
 }
 

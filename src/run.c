@@ -498,8 +498,9 @@ static int checkpoint_due(const run_ctx *x)
 }
 
 /* For a checkpoint, what it holds in a run's terms: finished clones per kappa and
- * whether a clone is in progress. */
-void fol_run_describe_checkpoint(const char *path, FILE *f)
+ * whether a clone is in progress; as text lines, or (json) as `, "checkpoint": {...}`
+ * to close the object of fol_h5_summary. */
+void fol_run_describe_checkpoint(const char *path, FILE *f, int json)
 {
     fol_h5 h;
     if (fol_h5_open_read(&h, path, NULL))
@@ -512,25 +513,40 @@ void fol_run_describe_checkpoint(const char *path, FILE *f)
     }
     int64_t *index = NULL;
     size_t n = 0;
-    fprintf(f, "checkpoint:\n  finished clones  ");
-    if (fol_h5_read_array(&h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) || n % 3) {
-        fprintf(f, "(unreadable)\n");
+    int readable = !fol_h5_read_array(&h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) && n % 3 == 0;
+    int in_progress = fol_h5_exists(&h, CKPT_SIM);
+    fputs(json ? ", \"checkpoint\": {\"finished_clones\": " : "checkpoint:\n  finished clones  ", f);
+    if (!readable) {
+        fputs(json ? "null" : "(unreadable)\n", f);
     } else {
-        fprintf(f, "%zu", n / 3);
+        fprintf(f, "%zu%s", n / 3, json ? ", \"finished_by_kappa_index\": {" : "");
         /* counts per kappa index, in the order the index lists them (kappa ascending) */
         for (size_t k = 0; k < n / 3;) {
             size_t m = k;
             while (m < n / 3 && index[3 * m] == index[3 * k])
                 m++;
-            fprintf(f, "%skappa_%lld: %zu", k ? ", " : " (", (long long)index[3 * k], m - k);
+            fprintf(f, json ? "%s\"%lld\": %zu" : "%skappa_%lld: %zu", k ? ", " : json ? "" : " (",
+                    (long long)index[3 * k], m - k);
             k = m;
         }
-        fprintf(f, "%s\n", n ? ")" : "");
+        fputs(json ? "}" : n ? ")\n" : "\n", f);
     }
-    fprintf(f, "  in progress      %s\n", fol_h5_exists(&h, CKPT_SIM) ? "one clone (/checkpoint/sim)" : "none");
+    if (json)
+        fprintf(f, ", \"in_progress\": %s", in_progress ? "true" : "false");
+    else
+        fprintf(f, "  in progress      %s\n", in_progress ? "one clone (/checkpoint/sim)" : "none");
     size_t l = strlen(path);
-    if (l > 5 && !strcmp(path + l - 5, ".ckpt"))
-        fprintf(f, "  continue with    folia run --resume %.*s\n", (int)(l - 5), path);
+    if (l > 5 && !strcmp(path + l - 5, ".ckpt")) {
+        if (json) {
+            char cmd[4200];
+            snprintf(cmd, sizeof cmd, "folia run --resume %.*s", (int)(l - 5), path);
+            fputs(", \"resume\": ", f);
+            fol_json_string(f, cmd);
+        } else
+            fprintf(f, "  continue with    folia run --resume %.*s\n", (int)(l - 5), path);
+    }
+    if (json)
+        fputs("}", f);
     free(index);
     free(kind);
     fol_h5_close(&h);

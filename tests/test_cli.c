@@ -133,4 +133,15 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     cr_assert(exists("e.h5.ckpt"), "no checkpoint of the finished clones: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt"), 0, "%s", out);
     cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
+    cr_assert_eq(folia("info e.h5.ckpt --json"), 0, "%s", out);
+    cr_assert(strstr(out, "\"checkpoint\": {\"finished_clones\": ") &&
+              strstr(out, "\"resume\": \"folia run --resume e.h5\"}}"), "%s", out);
+    /* one JSON object: Python's parser agrees on the finished clones */
+    char cmd2[1024];
+    snprintf(cmd2, sizeof cmd2,
+             "cd %s && %s info e.h5.ckpt --json | /usr/bin/python3 -c 'import json,sys; c=json.load(sys.stdin)[\"checkpoint\"]; "
+             "assert c[\"finished_clones\"] == sum(c[\"finished_by_kappa_index\"].values()); assert c[\"in_progress\"] in (True, False)'",
+             dir, exe);
+    cr_assert_eq(system(cmd2), 0, "the JSON of info does not parse: %s", out);
+    cr_assert_eq(folia("info e.h5.ckpt --json"), 0);
 }

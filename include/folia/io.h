@@ -48,8 +48,14 @@ int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_e
 int fol_h5_read_array(fol_h5 *h, const char *path, char type, void **data, size_t *n, fol_error *err);
 
 /* Print a summary (root attributes, groups, datasets with shapes) to f; json selects
- * a JSON object instead of text. */
-int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_error *err);
+ * a JSON object instead of text.  extra (may be NULL) is called at the end, before the
+ * JSON object closes, to add what other modules know of the file. */
+/* s as a JSON string literal (quotes, escapes) on f. */
+void fol_json_string(void *file /* FILE* */, const char *s);
+
+typedef void (*fol_summary_extra)(const char *path, void *file /* FILE* */, int json);
+int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_summary_extra extra,
+                   fol_error *err);
 
 /* Write a file atomically (temp + rename): used for checkpoints and the XDMF sidecar. */
 int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_error *err);

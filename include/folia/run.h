@@ -32,8 +32,9 @@ typedef struct fol_run_summary {
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
 
 /* If path is a checkpoint, print what it holds to f: finished clones per kappa, whether
- * a clone is in progress, and the command that continues it (for `folia info`). */
-void fol_run_describe_checkpoint(const char *path, FILE *f);
+ * a clone is in progress, and the command that continues it (for `folia info`); json:
+ * as a `, "checkpoint": {...}` member for the object of fol_h5_summary. */
+void fol_run_describe_checkpoint(const char *path, FILE *f, int json);
 
 /* Estimated peak memory of a scene's run, in bytes (for the up-front resource check). */
 double fol_run_memory_estimate(const fol_params *p, int threads);

@@ -27,6 +27,12 @@ int fol_cli_scene_from_checkpoint(fol_scene *sc, const char *ckpt, const char *c
     return rc;
 }
 
+/* What a checkpoint holds, for the summary (run.c knows the layout). */
+static void describe(const char *path, void *file, int json)
+{
+    fol_run_describe_checkpoint(path, file, json);
+}
+
 int fol_cli_info(int argc, char **argv)
 {
     static const struct option opts[] = {{"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
@@ -48,12 +54,10 @@ int fol_cli_info(int argc, char **argv)
         return 2;
     }
     fol_error err = {0};
-    int rc = fol_h5_summary(argv[optind], json, stdout, &err);
+    int rc = fol_h5_summary(argv[optind], json, stdout, describe, &err);
     if (rc) {
         fprintf(stderr, "folia info: %s\n", err.msg);
         return fol_cli_exit_status(rc);
     }
-    if (!json)
-        fol_run_describe_checkpoint(argv[optind], stdout);
     return 0;
 }
