@@ -1,6 +1,7 @@
 /* peri: linear peridynamic solid forces between cells (eqns 20-34). */
 #include "folia/peri.h"
 #include "par.h"
+#include "peri_rows.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -87,26 +88,13 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
     return FOL_OK;
 }
 
-/* Horizon membership of entry q (eqn 21 and its dual, eqn 22): bit 0 k in H_j, bit 1
- * j in H_k.  With flags (see peri.h), bit 7 marks them initialised from the horizons;
- * after that a bond can enter a horizon but not leave it. */
-static inline unsigned horizon_bits(double d2, double hzj2, double hzk)
-{
-    return (unsigned)(d2 < hzj2) | (unsigned)(d2 < hzk * hzk) << 1;
-}
-
-static inline unsigned update_flags(unsigned f, unsigned now)
-{
-    return f & 0x80u ? f | now : 0x80u | now;
-}
-
 /* Membership without updating: the flags' state if initialised, else the horizons. */
 static inline unsigned horizon_flags(const uint8_t *flag, int64_t q, double d2, double hzj2,
                                      double hzk)
 {
     if (flag && (flag[q] & 0x80u))
         return flag[q] & 3u;
-    return horizon_bits(d2, hzj2, hzk);
+    return fol_peri_horizon_bits(d2, hzj2, hzk);
 }
 
 /* Entry q (neighbour k) of row j outside the hot passes: its horizon bits (the flags'
@@ -126,44 +114,11 @@ static inline unsigned bond_at(const fol_peri *p, const uint8_t *flag, int64_t q
     return fl && *e < p->s_max * *xi ? fl : 0u;
 }
 
-/* Pass 1 for node j: weighted volume (eqn 29) and dilation (eqn 31) over H_j, with
- * bond damage (eqns 26-28, 30); stores the force-state coefficients of eqn 33.  The
- * reference form of the relaxation loop's pass (peri_sell.c), which must match it
- * operation for operation. */
+/* The reference passes over CSR rows (peri_rows.h). */
 static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 {
-    fol_peri_node *nj = &p->node[j];
-    const fol_peri_node *node = p->node;
-    const int32_t *idx = nl->idx;
-    double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
-    double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
-    double m = 0.0, w = 0.0;
-    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
-        const fol_peri_node *nk = &node[idx[q]];
-        double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
-        double d2 = dx * dx + dy * dy + dz * dz;
-        unsigned f = horizon_bits(d2, hz2, nk->hz);
-        if (flag) {
-            unsigned g = update_flags(flag[q], f);
-            if (g != flag[q])
-                flag[q] = (uint8_t)g;
-            f = g;
-        }
-        if (!(f & 1))
-            continue;                               /* k not in H_j (eqn 21) */
-        double xi = aj + nk->a;                     /* eqn 25 */
-        double e = sqrt(d2) - xi;                   /* eqn 30 */
-        if (!(e < smax * xi))
-            continue;                               /* eqns 26-28: omega = 0 */
-        m += xi * xi * nk->dv;                      /* eqn 29 */
-        w += xi * e * nk->dv;                       /* eqn 31 numerator */
-    }
-    double theta = m > 0.0 ? 3.0 * w / m : 0.0;     /* eqn 31, n = 3 */
-    p->m[j] = m;
-    p->theta[j] = theta;
-    /* eqn 33 regrouped: t = omega (alpha xi + beta e), e^d = e - theta xi / 3 (eqn 32) */
-    nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;
-    nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
+    int64_t q0 = nl->start[j];
+    fol_peri_pass1_row(p, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0);
 }
 
 static void load_positions(fol_peri *p, const double *pos)
@@ -179,49 +134,11 @@ static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8
     FOL_FOR(j, n, n >= PAR_MIN, pass1(p, nl, flag, (size_t)j););
 }
 
-/* Pass 2 for node j: gather of eqn 23 with eqn 34 directions.  Own bond states
- * (k in H_j) and the reaction states of neighbours (j in H_k) share e and omega, since
- * xi and the distance are symmetric in j, k. */
 static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
                   double *f)
 {
-    const fol_peri_node *nj = &p->node[j];
-    const fol_peri_node *node = p->node;
-    const int32_t *idx = nl->idx;
-    double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
-    double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
-    double alj = nj->alpha, bej = nj->beta;
-    double fx = 0.0, fy = 0.0, fz = 0.0;
-    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
-        if (flag && !(flag[q] & 3u))
-            continue;
-        int32_t k = idx[q];
-        const fol_peri_node *nk = &node[k];
-        double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
-        double d2 = dx * dx + dy * dy + dz * dz;
-        unsigned fl = flag ? flag[q] & 3u : horizon_bits(d2, hz2, nk->hz);
-        if (!fl)
-            continue;
-        double xi = aj + nk->a;
-        double d = sqrt(d2);
-        double e = d - xi;
-        if (!(e < smax * xi))
-            continue;
-        double tj = fl & 1 ? alj * xi + bej * e : 0.0;              /* t_j<jk>, eqn 33 */
-        double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
-        double t = (tj + tk) * nk->dv;                              /* eqn 23 */
-        if (d > 0.0) {                                              /* eqn 34 */
-            double s = t / d;
-            fx += s * dx;
-            fy += s * dy;
-            fz += s * dz;
-        } else {
-            fx += (size_t)k > j ? t : -t;        /* coincident: fixed axis, see peri.h */
-        }
-    }
-    f[0] = nj->dv * fx;
-    f[1] = nj->dv * fy;
-    f[2] = nj->dv * fz;
+    int64_t q0 = nl->start[j];
+    fol_peri_pass2_row(p, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0, f);
 }
 
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,

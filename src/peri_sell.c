@@ -14,6 +14,7 @@
  * chooses one the CPU can run. */
 #include "folia/peri.h"
 #include "par.h"
+#include "peri_rows.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -173,99 +174,24 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
     );
 }
 
-/* Coefficients of eqns 31 and 33 of row j from its sums (the tail of pass 1 in peri.c). */
-static inline void finish_row(fol_peri *p, size_t j, double m, double w)
-{
-    fol_peri_node *nj = &p->node[j];
-    double theta = m > 0.0 ? 3.0 * w / m : 0.0;     /* eqn 31, n = 3 */
-    p->m[j] = m;
-    p->theta[j] = theta;
-    nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;   /* eqn 33 */
-    nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
-}
-
-/* ---- portable kernel: each row in turn along its lane ---------------------------------
- * Row by row (the accumulators stay in registers and row j's node is read once), over
- * slots t L + l of the slice: the slice's few hundred bytes of k and flags stay cached
- * while its L rows are done. */
+/* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------
+ * The slice's few hundred bytes of k and flags stay cached while its L rows are done. */
 
 static void pass1_slice_portable(fol_peri *p, size_t sl)
 {
     fol_sell *s = &p->sell;
-    const fol_peri_node *node = p->node;
-    const double smax = p->s_max;
-    size_t n = s->n, j0 = sl * L;
-    for (size_t l = 0; l < L && j0 + l < n; l++) {
-        size_t j = j0 + l;
-        const fol_peri_node *nj = &node[j];
-        double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
-        double hz2 = nj->hz * nj->hz, aj = nj->a;
-        double m = 0.0, w = 0.0;
-        const int32_t *k = s->k + s->off[sl] + l;
-        uint8_t *flag = s->flag + s->off[sl] + l;
-        for (int32_t t = 0; t < s->len[j]; t++) {
-            const fol_peri_node *nk = &node[k[t * L]];
-            double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
-            double d2 = dx * dx + dy * dy + dz * dz;
-            unsigned now = (unsigned)(d2 < hz2) | (unsigned)(d2 < nk->hz * nk->hz) << 1;
-            unsigned f = flag[t * L];
-            f = f & 0x80u ? f | now : 0x80u | now;   /* sticky horizons, see peri.h */
-            flag[t * L] = (uint8_t)f;
-            if (!(f & 1u))
-                continue;                            /* k not in H_j (eqn 21) */
-            double xi = aj + nk->a;                  /* eqn 25 */
-            double e = sqrt(d2) - xi;                /* eqn 30 */
-            if (!(e < smax * xi))
-                continue;                            /* eqns 26-28: omega = 0 */
-            m += xi * xi * nk->dv;                   /* eqn 29 */
-            w += xi * e * nk->dv;                    /* eqn 31 numerator */
-        }
-        finish_row(p, j, m, w);
-    }
+    for (size_t l = 0; l < L && sl * L + l < s->n; l++)
+        fol_peri_pass1_row(p, sl * L + l, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L,
+                           s->len[sl * L + l]);
 }
 
 static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
-    const fol_peri_node *node = p->node;
-    const double smax = p->s_max;
-    size_t n = s->n, j0 = sl * L;
-    for (size_t l = 0; l < L && j0 + l < n; l++) {
-        size_t j = j0 + l;
-        const fol_peri_node *nj = &node[j];
-        double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
-        double aj = nj->a, alj = nj->alpha, bej = nj->beta;
-        double fx = 0.0, fy = 0.0, fz = 0.0;
-        const int32_t *kk = s->k + s->off[sl] + l;
-        const uint8_t *flag = s->flag + s->off[sl] + l;
-        for (int32_t t = 0; t < s->len[j]; t++) {
-            unsigned fl = flag[t * L] & 3u;
-            if (!fl)
-                continue;
-            int32_t k = kk[t * L];
-            const fol_peri_node *nk = &node[k];
-            double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
-            double d = sqrt(dx * dx + dy * dy + dz * dz);
-            double xi = aj + nk->a;                                     /* eqn 25 */
-            double e = d - xi;                                          /* eqn 30 */
-            if (!(e < smax * xi))
-                continue;                                               /* eqns 26-28 */
-            double tj = fl & 1 ? alj * xi + bej * e : 0.0;              /* t_j<jk>, eqn 33 */
-            double tk = fl & 2 ? nk->alpha * xi + nk->beta * e : 0.0;   /* t_k<kj>, eqn 33 */
-            double tt = (tj + tk) * nk->dv;                             /* eqn 23 */
-            if (d > 0.0) {                                              /* eqn 34 */
-                double q = tt / d;
-                fx += q * dx;
-                fy += q * dy;
-                fz += q * dz;
-            } else {
-                fx += (size_t)k > j ? tt : -tt;   /* coincident: fixed axis, see peri.h */
-            }
-        }
-        double *f = force + 3 * j;
-        f[0] = nj->dv * fx;
-        f[1] = nj->dv * fy;
-        f[2] = nj->dv * fz;
+    for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
+        size_t j = sl * L + l;
+        fol_peri_pass2_row(p, j, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L, s->len[j],
+                           force + 3 * j);
     }
 }
 
@@ -365,7 +291,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
     _mm512_storeu_pd(mv, m);
     _mm512_storeu_pd(wv, w);
     for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+        fol_peri_finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
 }
 
 AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
@@ -522,7 +448,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
         _mm256_storeu_pd(wv + 4 * g, w);
     }
     for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+        fol_peri_finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
 }
 
 AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
