@@ -277,7 +277,7 @@ static int neighbour_cells(const fol_grid *g, const double *p, int32_t out[27])
     return m;
 }
 
-/* Scan point i against the given cells: count (out == NULL) or write its neighbours. */
+/* Scan point i against the given cells: write its neighbours to out, return how many. */
 static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, size_t i,
                         const int32_t *cells, int m, int32_t *out)
 {
@@ -291,11 +291,8 @@ static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, 
             size_t j = g->order[s];
             double dx = pos[3 * j] - xi, dy = pos[3 * j + 1] - yi, dz = pos[3 * j + 2] - zi;
             double r = rc ? (rc[j] > rci ? rc[j] : rci) : rci;
-            if (dx * dx + dy * dy + dz * dz < r * r && j != i) {
-                if (out)
-                    out[cnt] = (int32_t)j;
-                cnt++;
-            }
+            if (dx * dx + dy * dy + dz * dz < r * r && j != i)
+                out[cnt++] = (int32_t)j;
         }
     }
     return cnt;
