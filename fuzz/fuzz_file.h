@@ -61,15 +61,22 @@ static int fuzz_cheap(const fol_params *p)
            p->relax.max_iter <= 20000;
 }
 
-/* Summarise in_path (text and JSON), then resume from it; any failure must come with a
- * message (abort otherwise, so the fuzzer reports it). */
+/* The checkpoint part of `folia info`. */
+static void fuzz_describe(const char *path, void *file, int json)
+{
+    fol_run_describe_checkpoint(path, file, json);
+}
+
+/* Summarise in_path (text and JSON, with the checkpoint part, as `folia info` does), then
+ * resume from it; any failure must come with a message (abort otherwise, so the fuzzer
+ * reports it). */
 static void fuzz_read_and_resume(const char *in_path, const char *out_path, const char *dir, FILE *devnull)
 {
     fol_error err = {0};
-    if (fol_h5_summary(in_path, 0, devnull, &err) && !err.msg[0])
+    if (fol_h5_summary(in_path, 0, devnull, fuzz_describe, &err) && !err.msg[0])
         abort();
     fol_error_clear(&err);
-    (void)fol_h5_summary(in_path, 1, devnull, &err);
+    (void)fol_h5_summary(in_path, 1, devnull, fuzz_describe, &err);
 
     fol_h5 h;
     if (fol_h5_open_read(&h, in_path, NULL))
