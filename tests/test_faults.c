@@ -659,9 +659,10 @@ static void assert_refused(const char *sub, const char *want, int with_scene)
     cr_assert(n0 == n1 && (!before || !memcmp(before, after, n0)), "%s: the checkpoint was changed", want);
 }
 
-/* Apply f to the /checkpoint/sim blob of dir/sub's checkpoint. */
-/* Apply f to the bytes of dataset `path` (u8) of dir/sub's checkpoint, in place. */
-static void edit_dataset(const char *sub, const char *path, void (*f)(uint8_t *b, size_t n))
+/* Read dataset `path` of dir/sub's checkpoint as n elements of memory type `type` (size
+ * `size`), let edit change them in place, and write them back. */
+static void rewrite_dataset(const char *sub, const char *path, hid_t type, size_t size,
+                            void (*edit)(void *b, size_t n, const void *arg), const void *arg)
 {
     char ck[512];
     path_in(ck, sizeof ck, sub, "out.h5.ckpt");
@@ -672,42 +673,48 @@ static void edit_dataset(const char *sub, const char *path, void (*f)(uint8_t *b
     cr_assert(ds >= 0, "no %s in the checkpoint", path);
     hid_t sp = H5Dget_space(ds);
     size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
-    uint8_t *b = malloc(n);
-    cr_assert(H5Dread(ds, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
-    f(b, n);
-    cr_assert(H5Dwrite(ds, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    void *b = malloc(n * size + 1);
+    cr_assert(H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    edit(b, n, arg);
+    cr_assert(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
     free(b);
     H5Sclose(sp);
     H5Dclose(ds);
     H5Fclose(file);
 }
 
+static void apply_bytes(void *b, size_t n, const void *arg)
+{
+    void (*const *f)(uint8_t *, size_t) = arg;
+    (*f)(b, n);
+}
+
+/* Apply f to the bytes of dataset `path` (u8) of dir/sub's checkpoint, in place. */
+static void edit_dataset(const char *sub, const char *path, void (*f)(uint8_t *b, size_t n))
+{
+    rewrite_dataset(sub, path, H5T_NATIVE_UINT8, 1, apply_bytes, &f);
+}
+
+/* Apply f to the /checkpoint/sim blob of dir/sub's checkpoint. */
 static void edit_blob(const char *sub, void (*f)(uint8_t *b, size_t n))
 {
     edit_dataset(sub, "/checkpoint/sim", f);
 }
 
+struct i64_entry { const char *path; size_t i; long long v; };
+
+static void set_entry(void *b, size_t n, const void *arg)
+{
+    const struct i64_entry *e = arg;
+    cr_assert(e->i < n, "%s has %zu entries", e->path, n);
+    ((long long *)b)[e->i] = e->v;
+}
+
 /* Replace entry i of the int64 dataset `path` of dir/sub's checkpoint by v. */
 static void set_i64_entry(const char *sub, const char *path, size_t i, long long v)
 {
-    char ck[512];
-    path_in(ck, sizeof ck, sub, "out.h5.ckpt");
-    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
-    hid_t file = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
-    cr_assert(file >= 0);
-    hid_t ds = H5Dopen2(file, path, H5P_DEFAULT);
-    cr_assert(ds >= 0, "no %s in the checkpoint", path);
-    hid_t sp = H5Dget_space(ds);
-    size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
-    cr_assert(i < n, "%s has %zu entries", path, n);
-    long long *b = malloc(n * sizeof *b);
-    cr_assert(H5Dread(ds, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
-    b[i] = v;
-    cr_assert(H5Dwrite(ds, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
-    free(b);
-    H5Sclose(sp);
-    H5Dclose(ds);
-    H5Fclose(file);
+    struct i64_entry e = {path, i, v};
+    rewrite_dataset(sub, path, H5T_NATIVE_LLONG, sizeof(long long), set_entry, &e);
 }
 
 static void flip_middle(uint8_t *b, size_t n) { b[n / 2] ^= 0x5a; }

@@ -54,16 +54,22 @@ static void check_against_brute(const double *pos, size_t n, const double *rc, d
     fol_grid_destroy(g);
 }
 
+/* n points uniform in a cube of side `side` about the origin, cutoffs in [h/2, h). */
+static void random_cloud(uint64_t seed, size_t n, double side, double h, double **pos, double **rc)
+{
+    *pos = malloc(3 * n * sizeof **pos);
+    *rc = malloc(n * sizeof **rc);
+    for (size_t i = 0; i < 3 * n; i++)
+        (*pos)[i] = side * (blob_uniform(&seed) - 0.5);
+    for (size_t i = 0; i < n; i++)
+        (*rc)[i] = h * (0.5 + 0.5 * blob_uniform(&seed));
+}
+
 Test(grid, random_cloud_matches_brute_force)
 {
-    uint64_t s = 42;
     size_t n = 800;
-    double *pos = malloc(3 * n * sizeof *pos), *rc = malloc(n * sizeof *rc);
-    double h = 2.5e-5;
-    for (size_t i = 0; i < 3 * n; i++)
-        pos[i] = 2e-4 * blob_uniform(&s) - 1e-4;
-    for (size_t i = 0; i < n; i++)
-        rc[i] = h * (0.5 + 0.5 * blob_uniform(&s));
+    double h = 2.5e-5, *pos, *rc;
+    random_cloud(42, n, 2e-4, h, &pos, &rc);
     check_against_brute(pos, n, rc, h);
     check_against_brute(pos, n, NULL, h);
     free(pos);
@@ -74,14 +80,9 @@ Test(grid, parallel_scan_matches_brute_force_and_one_thread)
 {
     /* Above the parallel threshold, in input (not Morton) order: chunks of cells hold
      * scattered rows. */
-    uint64_t s = 43;
     size_t n = 6000;
-    double *pos = malloc(3 * n * sizeof *pos), *rc = malloc(n * sizeof *rc);
-    double h = 2.5e-5;
-    for (size_t i = 0; i < 3 * n; i++)
-        pos[i] = 4e-4 * blob_uniform(&s) - 2e-4;
-    for (size_t i = 0; i < n; i++)
-        rc[i] = h * (0.5 + 0.5 * blob_uniform(&s));
+    double h = 2.5e-5, *pos, *rc;
+    random_cloud(43, n, 4e-4, h, &pos, &rc);
     omp_set_num_threads(2);
     check_against_brute(pos, n, rc, h);
     fol_grid *g;
