@@ -2,7 +2,8 @@
  * memory per cell, and position error against the relaxation tolerance.
  *
  *   bench_mech [N ...]        default: 1000 10000 100000
- *   env BENCH_REPS=k          force evaluations per throughput measurement (default auto)
+ *   env BENCH_REPS=k          force evaluations per round of a throughput measurement
+ *                             (default: about 5e7 bond-iterations)
  *   env BENCH_TOLSTUDY=0      skip the tolerance study (run at the smallest N)
  *   env BENCH_FORCE_ONLY=1    only the force throughput (e.g. under callgrind)
  *   env BENCH_SKIN=s          relax.skin in r0 (default 0.5)

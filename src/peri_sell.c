@@ -205,6 +205,21 @@ static inline void rows_of(size_t n, size_t j0, int32_t jl[L])
         jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
 }
 
+/* Results of a slice's lanes (past n: none) back to the rows: pass 1's sums, pass 2's
+ * forces (per axis, lane order). */
+static void finish_slice(fol_peri *p, size_t j0, const double m[L], const double w[L])
+{
+    for (size_t l = 0; l < L && j0 + l < p->sell.n; l++)
+        fol_peri_finish_row(p, j0 + l, m[l], w[l]);
+}
+
+static void store_slice_forces(size_t n, size_t j0, const double v[3][L], double *force)
+{
+    for (size_t l = 0; l < L && j0 + l < n; l++)
+        for (int q = 0; q < 3; q++)
+            force[3 * (j0 + l) + q] = v[q][l];
+}
+
 #define AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq")))
 
 /* Fields of 8 cache-line records base[k[l]] (8 doubles each) as vectors c[field] (8x8
@@ -290,8 +305,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
     double mv[8], wv[8];
     _mm512_storeu_pd(mv, m);
     _mm512_storeu_pd(wv, w);
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        fol_peri_finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+    finish_slice(p, j0, mv, wv);
 }
 
 AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
@@ -341,9 +355,7 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
     _mm512_storeu_pd(v[0], _mm512_mul_pd(cj[FDV], fx));
     _mm512_storeu_pd(v[1], _mm512_mul_pd(cj[FDV], fy));
     _mm512_storeu_pd(v[2], _mm512_mul_pd(cj[FDV], fz));
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        for (int q = 0; q < 3; q++)
-            force[3 * (j0 + (size_t)l) + q] = v[q][l];
+    store_slice_forces(n, j0, v, force);
 }
 #endif
 
@@ -447,8 +459,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
         _mm256_storeu_pd(mv + 4 * g, m);
         _mm256_storeu_pd(wv + 4 * g, w);
     }
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        fol_peri_finish_row(p, j0 + (size_t)l, mv[l], wv[l]);
+    finish_slice(p, j0, mv, wv);
 }
 
 AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
@@ -505,9 +516,7 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
         _mm256_storeu_pd(v[1] + 4 * g, _mm256_mul_pd(cj[FDV], fy));
         _mm256_storeu_pd(v[2] + 4 * g, _mm256_mul_pd(cj[FDV], fz));
     }
-    for (int l = 0; l < L && j0 + (size_t)l < n; l++)
-        for (int q = 0; q < 3; q++)
-            force[3 * (j0 + (size_t)l) + q] = v[q][l];
+    store_slice_forces(n, j0, v, force);
 }
 #endif
 

@@ -30,9 +30,10 @@
 #define PAR_MIN 2048     /* below this many cells, loops run serially */
 #define BLOCK 512        /* cells per deterministic partial sum (a multiple of FOL_SELL_LANES) */
 /* Fictitious mass = SAFETY * Gershgorin bound / 4.  The bound is exact for a pair
- * (highest pseudo-frequency omega^2 = 4/SAFETY, stable below 4); in packed clones it is
- * pessimistic.  1.25 converged about as fast as 1 and faster than 2 on 10^4-cell blobs,
- * keeping a margin for the pair. */
+ * (highest pseudo-frequency omega^2 = 4/SAFETY, stable below 4), and tight in grown
+ * clones too: a power iteration put the largest pseudo-frequency at 2.85-3.0 of the 3.2
+ * (doc/performance.md).  1.25 converged about as fast as 1 and faster than 2 on 10^4-cell
+ * blobs, keeping a margin for the pair. */
 #ifndef FOL_RELAX_SAFETY
 #define FOL_RELAX_SAFETY 1.25
 #endif
