@@ -3,8 +3,10 @@
  * each milestone: every doubling from 1024 cells and each power of ten from 10^3, up to
  * --cells (so a short or killed run still reports).  One JSON object per line.
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
+ *                    [--damping s]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
+ *   --damping s   relax.damping (default 0.5, the scene default)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations */
@@ -34,7 +36,7 @@ static long peak_kib(void)
 int main(int argc, char **argv)
 {
     long target = 10000;
-    double kappa = 2.0, tol = 1e-4, skin = 0.3;
+    double kappa = 2.0, tol = 1e-4, skin = 0.3, damping = 0.5;
     unsigned long long seed = 1;
     int block = 0, log = 0;
     const char *load = NULL, *save = NULL;
@@ -43,13 +45,14 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--kappa") && i + 1 < argc) kappa = atof(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc) tol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--skin") && i + 1 < argc) skin = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--damping") && i + 1 < argc) damping = atof(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
         else if (!strcmp(argv[i], "--save") && i + 1 < argc) save = argv[++i];
         else if (!strcmp(argv[i], "--log")) log = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--load F] [--save F] [--log]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--load F] [--save F] [--log]\n");
             return 2;
         }
     }
@@ -58,7 +61,7 @@ int main(int argc, char **argv)
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin};
+    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
     p.cells.block_n = block > 0 ? block : 1;
     p.cells.r_mean = 0.01;
@@ -117,10 +120,10 @@ int main(int argc, char **argv)
                    r.step, n, r.divisions, r.relax_growth.iterations, r.relax_division.iterations,
                    r.relax_growth.rebuilds + r.relax_division.rebuilds);
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
-            printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"cells\": %zu, "
-                   "\"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
+            printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
+                   "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld}\n",
-                   omp_get_max_threads(), kappa, tol, n, r.step, now() - t0, peak_kib(), iters,
+                   omp_get_max_threads(), kappa, tol, damping, n, r.step, now() - t0, peak_kib(), iters,
                    relaxations, capped, rebuilds);
             fflush(stdout);
             while (next2 <= (long)n)

@@ -7,6 +7,7 @@
  *   env BENCH_TOLSTUDY=0      skip the tolerance study (run at the smallest N)
  *   env BENCH_FORCE_ONLY=1    only the force throughput (e.g. under callgrind)
  *   env BENCH_SKIN=s          relax.skin in r0 (default 0.5)
+ *   env BENCH_DAMPING=s       relax.damping (default 0.5)
  *
  * One JSON object per line.  Throughput counts directed bonds (sum_j |H_j|, unbroken)
  * times force evaluations per second, per thread; 1 and 2 threads in the same process,
@@ -145,10 +146,10 @@ static int relax_timed(fol_relaxer *r, fol_clone *c, const fol_relax_params *rp,
     double t0 = now();
     int rc = fol_relax(r, c, &MECH, rp, &st, &err);
     double dt = now() - t0;
-    printf("{\"bench\":\"relax\",\"phase\":\"%s\",\"cells\":%zu,\"threads\":%d,\"tol\":%g,\"status\":%d,"
+    printf("{\"bench\":\"relax\",\"phase\":\"%s\",\"cells\":%zu,\"threads\":%d,\"tol\":%g,\"damping\":%g,\"status\":%d,"
            "\"iterations\":%d,\"rebuilds\":%d,\"residual\":%.3g,\"capped\":%d,\"seconds\":%.3f,"
            "\"seconds_per_iteration\":%.3g}\n",
-           what, c->n, threads, rp->tol, rc, st.iterations, st.rebuilds, st.residual, st.capped, dt,
+           what, c->n, threads, rp->tol, rp->damping, rc, st.iterations, st.rebuilds, st.residual, st.capped, dt,
            st.iterations ? dt / st.iterations : 0.0);
     if (rc)
         fprintf(stderr, "%s\n", err.msg);
@@ -229,12 +230,15 @@ int main(int argc, char **argv)
     int reps = e ? atoi(e) : 0;
     e = getenv("BENCH_TOLSTUDY");
     int tolstudy = e ? atoi(e) : 1;
-    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.5};
+    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.5, .damping = 0.5};
     e = getenv("BENCH_FORCE_ONLY");
     int force_only = e ? atoi(e) : 0;
     e = getenv("BENCH_SKIN");
     if (e)
         rp.skin = atof(e);
+    e = getenv("BENCH_DAMPING");
+    if (e)
+        rp.damping = atof(e);
     for (int s = 0; s < ns; s++) {
         fol_clone c;
         make_blob(&c, sizes[s], 12345);

@@ -3,7 +3,7 @@
  *
  * Unit pseudo time step; per-node fictitious mass lambda_j = (SAFETY/4) * bound_j with
  * bound_j the stiffness row-sum bound of fol_peri_stiffness; damping
- * c = 2 sqrt(u^T K u / u^T u) from the diagonal estimate
+ * c = s 2 sqrt(u^T K u / u^T u) (s = relax.damping, see damping_of) from the diagonal estimate
  * K_ii = -(F_i^n - F_i^{n-1}) / (lambda_i v_i^{n-1/2}), u the displacement since entry;
  * update v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 F^n / lambda) / (2 + c), y += v.
  *
@@ -246,10 +246,14 @@ static void block_rayleigh(const fol_relaxer *r, const double *y, size_t j0, siz
     *den = b;
 }
 
-/* Damping c = 2 sqrt(u^T K u / u^T u) from the summed quotient, in [0, 2]. */
-static double damping_of(double num, double den)
+/* Damping c = s 2 sqrt(u^T K u / u^T u) from the summed quotient, in [0, 2].  The
+ * Rayleigh quotient of u is never below the lowest eigenvalue, and u holds stiffer modes
+ * than the slowest one, so s = 1 (Kilic & Madenci) damps the slowest modes past critical;
+ * s = 0.5 took 2.5x fewer iterations on a 10^5-cell blob and 24 % fewer in grown clones
+ * (doc/performance.md). */
+static double damping_of(double scale, double num, double den)
 {
-    double c = (den > 0.0 && num > 0.0) ? 2.0 * sqrt(num / den) : 0.0;
+    double c = (den > 0.0 && num > 0.0) ? scale * 2.0 * sqrt(num / den) : 0.0;
     return c > 2.0 ? 2.0 : c;
 }
 
@@ -293,7 +297,7 @@ static long max_force(fol_relaxer *r, size_t n, double *fmax2)
 }
 
 /* Damping of the current state (fixed blocks: deterministic sums). */
-static double damping(fol_relaxer *r, const double *y, size_t n)
+static double damping(fol_relaxer *r, const double *y, size_t n, double scale)
 {
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     FOL_FOR(bk, nblk, n >= PAR_MIN,
@@ -302,7 +306,7 @@ static double damping(fol_relaxer *r, const double *y, size_t n)
     );
     double num, den;
     reduce_blocks(r, nblk, NULL, NULL, &num, &den);
-    return damping_of(num, den);
+    return damping_of(scale, num, den);
 }
 
 /* State shared by the threads of one run of iterations (between list rebuilds). */
@@ -398,7 +402,7 @@ static void finish_iteration(iter_ctx *it)
     double best, num, den;
     reduce_blocks(r, it->nblk, &best, &it->arg, &num, &den);
     st->residual = sqrt(best) / it->fscale;
-    it->cdamp = damping_of(num, den); /* from the local Rayleigh quotient */
+    it->cdamp = damping_of(it->rp->damping, num, den); /* from the local Rayleigh quotient */
     if (!isfinite(best) || st->residual > it->runaway)
         it->stop = 2;
     else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
@@ -420,6 +424,8 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return fol_error_set(err, FOL_EINPUT, "relax.max_iter must be >= 0 (got %d)", rp->max_iter);
     if (!(rp->skin > 0.0) || !isfinite(rp->skin))
         return fol_error_set(err, FOL_EINPUT, "relax.skin must be positive (got %g r0)", rp->skin);
+    if (!(rp->damping > 0.0 && rp->damping <= 1.0))
+        return fol_error_set(err, FOL_EINPUT, "relax.damping must be in (0, 1] (got %g)", rp->damping);
     size_t n = c->n;
     for (size_t j = 0; j < 3 * n; j++)
         if (!isfinite(c->pos[j]))
@@ -540,7 +546,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
             if (!isfinite(f2) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
                 stop = 2;
             else
-                cdamp = damping(r, c->pos, n);
+                cdamp = damping(r, c->pos, n, rp->damping);
         }
         if (stop == 2) {
             if (!isfinite(st.residual))

@@ -59,6 +59,9 @@ static const param params[] = {
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
     NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
         "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)"),
+    NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
+        "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
+        "which overdamps the slowest modes (doc/performance.md)"),
 
     CHOICE("cells", "initial", "single", "single|block", cells.initial,
            "initial clone: one cell, or a block_n^3 block on a cubic lattice of spacing 2 r0"),

@@ -51,7 +51,7 @@ static uint64_t params_hash(const fol_params *p)
     HASH(h, p->mech.E); HASH(h, p->mech.nu); HASH(h, p->mech.r0);
     HASH(h, p->mech.delta0); HASH(h, p->mech.s_max);
     HASH(h, p->relax.tol); HASH(h, p->relax.max_iter); HASH(h, p->relax.on_cap);
-    HASH(h, p->relax.skin);
+    HASH(h, p->relax.skin); HASH(h, p->relax.damping);
     const fol_cells_params *c = &p->cells;
     HASH(h, c->initial); HASH(h, c->block_n);
     HASH(h, c->r_mean); HASH(h, c->r_std); HASH(h, c->r_min);

@@ -144,9 +144,12 @@ Test(presets, one_relaxation_error_under_the_stated_bound)
 {
     bounds b[3];
     read_bounds(b);
-    /* the state: a 3x3x3 block grown to doubling (paper preset), then three growth
-     * substeps without relaxation */
-    fol_params p = scene("paper", NULL);
+    /* the state: a 3x3x3 block grown to doubling (paper preset, relaxed with
+     * relax.damping 1, the state the table was measured on), then three growth substeps
+     * without relaxation.  Grown with damping 0.5 the block lands in a state with a soft
+     * mode where tol 1e-4 leaves 0.44 r0 for every damping (doc/tradeoff.md): the bounds
+     * are typical, not guaranteed near a rearrangement. */
+    fol_params p = scene("paper", "[relax]\ndamping = 1\n");
     fol_sim *s = NULL;
     fol_error e = {0};
     cr_assert_eq(fol_sim_create(&s, &p, 0, 0, &e), FOL_OK, "%s", e.msg);
@@ -157,6 +160,7 @@ Test(presets, one_relaxation_error_under_the_stated_bound)
     fol_sim_destroy(s);
     for (int k = 0; k < 3; k++)
         fol_growth_grow(&start);
+    p = scene("paper", NULL); /* the reference relaxes with the presets' damping */
     fol_clone ref;
     double Fref[9];
     relax_at(&start, &p, 1e-11, &ref, Fref);

@@ -12,7 +12,8 @@
 
 #define R0 1e-5
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
-static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5};
+static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5,
+                                       .damping = 0.5};
 
 static void push(fol_clone *c, double x, double y, double z, double g)
 {
@@ -161,6 +162,85 @@ Test(relax, block_with_random_growth_and_a_growth_step)
     fol_clone_free(&c);
 }
 
+/* relax.damping from far below to Kilic & Madenci's value: tight runs of the block after a growth step land on
+ * equilibria of eqn 23 (checked with fresh horizons) within 0.01 r0 of each other, and a
+ * loosely relaxed pair, whose one mode oscillates when underdamped, still ends within the
+ * distance its force residual allows (stopped where the force falls below tol). */
+Test(relax, every_damping_reaches_the_same_equilibrium)
+{
+    const double damping[] = {0.05, 0.25, 0.5, 1.0};
+    double *first = NULL;
+    /* the block at an equilibrium, then a growth step: from there every damping should
+     * find the same nearby equilibrium (from far away, paths may end in different ones) */
+    uint64_t seed = 99;
+    fol_clone base;
+    fol_clone_init(&base, 32, NULL);
+    cr_assert_eq(blob_block(&base, 3, R0), 0);
+    for (size_t j = 0; j < base.n; j++)
+        base.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    fol_relax_params rp = RELAX;
+    rp.tol = 1e-10;
+    rp.max_iter = 200000;
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &base, &MECH, &rp, &st, &err), FOL_OK, "%s", err.msg);
+    fol_relaxer_destroy(r);
+    for (size_t j = 0; j < base.n; j++)
+        base.g[j] += 0.01;
+    for (int d = 0; d < 4; d++) {
+        fol_clone c;
+        cr_assert_eq(fol_clone_copy(&c, &base, NULL), FOL_OK);
+        rp = RELAX;
+        rp.damping = damping[d];
+        rp.tol = 1e-10;
+        rp.max_iter = 200000;
+        cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+        cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_OK, "%s", err.msg);
+        cr_assert_eq(st.capped, 0, "damping %g capped", damping[d]);
+        cr_assert_lt(residual(&c), 1e-9, "damping %g", damping[d]);
+        double *y = calloc(3 * c.n, sizeof *y);
+        for (size_t j = 0; j < c.n; j++)
+            memcpy(y + 3 * c.id[j], c.pos + 3 * j, 3 * sizeof *y);
+        if (!first) {
+            first = y;
+        } else {
+            double dmax = 0.0;
+            for (size_t i = 0; i < 3 * c.n; i++)
+                dmax = fmax(dmax, fabs(y[i] - first[i]));
+            /* not bitwise one equilibrium: a bond that a faster (less damped) path brings
+             * inside a horizon stays (sticky flags), so nearby equilibria differ slightly */
+            cr_log_info("damping %g lands %.3g r0 from damping %g", damping[d], dmax / R0, damping[0]);
+            cr_assert_lt(dmax, 1e-2 * R0, "damping %g lands %.3g r0 from damping %g", damping[d],
+                         dmax / R0, damping[0]);
+            free(y);
+        }
+        fol_relaxer_destroy(r);
+        fol_clone_free(&c);
+
+        /* the pair: one mode, released from 30 % compression */
+        fol_clone pc;
+        fol_clone_init(&pc, 4, NULL);
+        double xi = 2 * R0;
+        push(&pc, 0, 0, 0, 0.0);
+        push(&pc, 0.7 * xi, 0, 0, 0.0);
+        rp = RELAX;
+        rp.damping = damping[d];
+        rp.tol = 1e-3;
+        cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+        cr_assert_eq(fol_relax(r, &pc, &MECH, &rp, &st, &err), FOL_OK, "%s", err.msg);
+        cr_assert_eq(st.capped, 0);
+        /* force residual 18 K e dV / (xi^2 E r0^2) < tol: |e| < 2.1e-5 xi at tol 1e-3 */
+        cr_assert_lt(fabs(dist(&pc, 0, 1) - xi), 2.1e-5 * xi, "damping %g: d = %.10g, xi = %.10g",
+                     damping[d], dist(&pc, 0, 1), xi);
+        fol_relaxer_destroy(r);
+        fol_clone_free(&pc);
+    }
+    free(first);
+    fol_clone_free(&base);
+}
+
 Test(relax, small_skin_rebuilds_lists_mid_relaxation)
 {
     uint64_t seed = 31;
@@ -237,6 +317,13 @@ Test(relax, cap_warns_or_fails_and_bad_input_fails)
     rp = RELAX;
     rp.skin = -1;
     cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_EINPUT);
+    const double bad_damping[] = {0.0, -0.5, 1.5, NAN};
+    for (int k = 0; k < 4; k++) {
+        rp = RELAX;
+        rp.damping = bad_damping[k];
+        cr_assert_eq(fol_relax(r, &c, &MECH, &rp, &st, &err), FOL_EINPUT);
+        cr_assert(strstr(err.msg, "relax.damping") != NULL, "%s", err.msg);
+    }
     fol_mech_params mp = MECH;
     mp.nu = 0.6;
     cr_assert_eq(fol_relax(r, &c, &mp, &RELAX, &st, &err), FOL_EINPUT);

@@ -28,6 +28,7 @@ typedef struct fol_relax_params {
     int max_iter;      /* iteration cap per relaxation */
     int on_cap;        /* enum fol_on_cap */
     double skin;       /* neighbour-list skin, in units of r0 */
+    double damping;    /* scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
 } fol_relax_params;
 
 enum fol_sampler { FOL_VMF_WOOD = 0, FOL_VMF_INVERSE = 1 };
