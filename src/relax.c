@@ -249,7 +249,7 @@ static void block_rayleigh(const fol_relaxer *r, const double *y, size_t j0, siz
 /* Damping c = s 2 sqrt(u^T K u / u^T u) from the summed quotient, in [0, 2].  The
  * Rayleigh quotient of u is never below the lowest eigenvalue, and u holds stiffer modes
  * than the slowest one, so s = 1 (Kilic & Madenci) damps the slowest modes past critical;
- * s = 0.5 took 2.5x fewer iterations on a 10^5-cell blob and 24 % fewer in grown clones
+ * s = 0.5 took 2.5x fewer iterations on a 10^5-cell blob and 18 % fewer in grown clones
  * (doc/performance.md). */
 static double damping_of(double scale, double num, double den)
 {

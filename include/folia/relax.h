@@ -2,7 +2,8 @@
  *
  * Kilic & Madenci 2010 (paper ref 47): fictitious diagonal mass from a bound on the
  * bond stiffness, unit pseudo time step, damping from the local Rayleigh-quotient
- * stiffness (scaled by rp->damping), warm start from the clone's current positions (the previous equilibrium).
+ * stiffness (scaled by rp->damping), warm start from the clone's current positions (the
+ * previous equilibrium).
  * The residual is dimensionless: max_j |F_j| / (E r0^2), F_j the force on cell j
  * (force density of eqn 23 times the cell volume of eqn 24). */
 #ifndef FOLIA_RELAX_H
