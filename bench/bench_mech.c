@@ -93,6 +93,7 @@ static void throughput(fol_clone *c, int reps_env)
             if (fol_peri_kernel(&p) != kernel)
                 continue; /* the CPU cannot run it */
             fol_peri_bind(&p, &nl, flag, NULL);
+            fol_peri_forces(&p, c->pos, &nl, flag, f); /* the bind reordered the rows */
             fol_peri_bound_forces(&p, c->pos, fk);
             int same = memcmp(fk, f, 3 * n * sizeof *f) == 0;
             printf("{\"bench\":\"force_kernel_check\",\"cells\":%zu,\"kernel\":\"%s\","

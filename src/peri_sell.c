@@ -121,10 +121,67 @@ const char *fol_peri_kernel_name(int kernel)
     return kernel == FOL_KERNEL_AVX512 ? "avx512" : kernel == FOL_KERNEL_AVX2 ? "avx2" : "portable";
 }
 
-int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_error *err)
+/* Entry (j, k) with flag f is in a horizon: by its flag once initialised, else by
+ * eqn 21 at the nodes' positions (what the first pass 1 will set). */
+static inline int bonded(const fol_peri *p, size_t j, int32_t k, uint8_t f)
+{
+    if (f & 0x80u)
+        return (f & 3u) != 0;
+    const fol_peri_node *a = &p->node[j], *b = &p->node[k];
+    double dx = b->y[0] - a->y[0], dy = b->y[1] - a->y[1], dz = b->y[2] - a->y[2];
+    return fol_peri_horizon_bits(dx * dx + dy * dy + dz * dz, a->hz * a->hz, b->hz) != 0;
+}
+
+#define ROW_BUF 256 /* entries of a row partitioned through a stack buffer */
+
+/* Row j of nl (and its flags) with the entries in a horizon first, both parts in their
+ * previous order. */
+static void bonded_first_row(const fol_peri *p, fol_nlist *nl, uint8_t *flag, size_t j)
+{
+    int64_t q0 = nl->start[j], len = nl->start[j + 1] - q0, w = 0;
+    int32_t *k = nl->idx + q0;
+    uint8_t *f = flag ? flag + q0 : NULL;
+    if (len <= ROW_BUF) {
+        int32_t kt[ROW_BUF];
+        uint8_t ft[ROW_BUF];
+        int64_t nt = 0;
+        for (int64_t t = 0; t < len; t++) {
+            uint8_t ff = f ? f[t] : 0;
+            if (bonded(p, j, k[t], ff)) {
+                k[w] = k[t];
+                if (f)
+                    f[w] = ff;
+                w++;
+            } else {
+                kt[nt] = k[t];
+                ft[nt++] = ff;
+            }
+        }
+        memcpy(k + w, kt, (size_t)nt * sizeof *k);
+        if (f)
+            memcpy(f + w, ft, (size_t)nt);
+        return;
+    }
+    for (int64_t t = 0; t < len; t++) { /* long rows (dense clusters): rotate in place */
+        uint8_t ff = f ? f[t] : 0;
+        if (!bonded(p, j, k[t], ff))
+            continue;
+        int32_t kk = k[t];
+        memmove(k + w + 1, k + w, (size_t)(t - w) * sizeof *k);
+        k[w] = kk;
+        if (f) {
+            memmove(f + w + 1, f + w, (size_t)(t - w));
+            f[w] = ff;
+        }
+        w++;
+    }
+}
+
+int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, fol_error *err)
 {
     fol_sell *s = &p->sell;
     size_t n = p->n, nslice = (n + L - 1) / L;
+    FOL_FOR(j, n, n >= PAR_MIN, bonded_first_row(p, nl, flag, (size_t)j););
     if (reserve(s, nslice * L, nslice, 0))
         goto nomem;
     s->n = n;
@@ -294,6 +351,8 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
         __m128i nf = _mm_or_si128(_mm_maskz_mov_epi8(valid, top),
                                   _mm_or_si128(_mm_maskz_mov_epi8(g0, one), _mm_maskz_mov_epi8(g1, two)));
         _mm_storel_epi64((__m128i *)(s->flag + e0), nf);
+        if (!(g0 | g1))
+            continue; /* no lane in a horizon: a row's tail after bonded_first_row */
         __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
         __m512d d = _mm512_sqrt_pd(d2);
         __m512d e = _mm512_sub_pd(d, xi);                            /* eqn 30 */
@@ -423,6 +482,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
     rows_of(n, j0, jl);
     const __m256d smax = _mm256_set1_pd(p->s_max);
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
+    const __m256i three = _mm256_set1_epi64x(3);
     double mv[8], wv[8];
     for (int g = 0; g < 2; g++) {
         __m256d cj[8], ck[8];
@@ -447,6 +507,8 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
             __m256i nf = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(ini, fv), top), now);
             nf = _mm256_and_si256(nf, valid);      /* sticky horizons, see peri.h */
             lanes_to_bytes(nf, s->flag + e0);
+            if (_mm256_testz_si256(nf, three))
+                continue; /* no lane in a horizon: a row's tail after bonded_first_row */
             __m256d g0 = bits_set(nf, one), g1 = bits_set(nf, two);
             __m256d xi = _mm256_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
             __m256d e = _mm256_sub_pd(_mm256_sqrt_pd(d2), xi);           /* eqn 30 */

@@ -443,7 +443,8 @@ Test(peri, carry_flags_over_a_rebuild)
 }
 
 /* One cloud through a sequence of moves: the reference passes on the list with flags,
- * and a bound copy with the given kernel, must give bitwise the same forces and flags. */
+ * and a bound copy with the given kernel, must give bitwise the same forces and flags
+ * (bound once with cleared flags and once again with flags set). */
 static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t seed)
 {
     fol_clone c;
@@ -476,6 +477,11 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
             joined += (flag[q] & 3u) != 0;
         for (size_t i = 0; i < 3 * n; i++) /* move by up to 0.1 r0: bonds join */
             c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
+        if (step == 1) { /* bind again, now ordering the rows by initialised flags */
+            for (size_t j = 0; j < n; j++)
+                memcpy(s.p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
+            cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+        }
     }
     cr_assert_gt(joined, n); /* the comparison saw bonds */
     omp_set_num_threads(2);
@@ -485,6 +491,60 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
     free(back);
     unmake(&s);
     fol_clone_free(&c);
+}
+
+/* fol_peri_bind's row order: each row is the stable partition of the list's row into
+ * entries in a horizon (by an initialised flag, else by eqn 21 at the positions) and the
+ * rest, flags moving with their entries; rows longer than the stack buffer included. */
+static void check_bonded_first(size_t n, double spread, uint64_t seed)
+{
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    for (size_t j = 0; j < n; j++)
+        push(&c, spread * blob_uniform(&seed), spread * blob_uniform(&seed), spread * blob_uniform(&seed),
+             0.26 * blob_uniform(&seed), R0);
+    setup s;
+    make(&s, &c, &MECH);
+    size_t entries = (size_t)s.nl.start[n];
+    int32_t *idx0 = malloc((entries + 1) * sizeof *idx0);
+    uint8_t *flag = calloc(entries + 1, 1), *flag0 = malloc(entries + 1);
+    memcpy(idx0, s.nl.idx, entries * sizeof *idx0);
+    for (size_t q = 0; q < entries; q++) /* every third flag initialised, some in a horizon */
+        flag[q] = q % 3 ? 0 : (uint8_t)(0x80u | (q % 2 ? 1u : 0u));
+    memcpy(flag0, flag, entries);
+    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+    size_t longest = 0, in = 0;
+    for (size_t j = 0; j < n; j++) {
+        int64_t q0 = s.nl.start[j], q1 = s.nl.start[j + 1], w = q0;
+        longest = (size_t)(q1 - q0) > longest ? (size_t)(q1 - q0) : longest;
+        for (int pass = 0; pass < 2; pass++) /* expected: horizon entries, then the rest */
+            for (int64_t q = q0; q < q1; q++) {
+                const double *a = c.pos + 3 * j, *b = c.pos + 3 * idx0[q];
+                double d2 = pow(b[0] - a[0], 2) + pow(b[1] - a[1], 2) + pow(b[2] - a[2], 2);
+                double hj = s.p.node[j].hz, hk = s.p.node[idx0[q]].hz;
+                int h = flag0[q] & 0x80u ? (flag0[q] & 3u) != 0 : d2 < hj * hj || d2 < hk * hk;
+                if (h != (pass == 0))
+                    continue;
+                in += h;
+                cr_assert_eq(s.nl.idx[w], idx0[q], "row %zu entry %lld", j, (long long)(w - q0));
+                cr_assert_eq(flag[w], flag0[q], "row %zu entry %lld: flag", j, (long long)(w - q0));
+                w++;
+            }
+    }
+    cr_assert_gt(in, 0);
+    cr_assert_lt(in, entries);
+    cr_log_info("%zu cells, longest row %zu, %zu of %zu entries in a horizon", n, longest, in, entries);
+    free(idx0);
+    free(flag);
+    free(flag0);
+    unmake(&s);
+    fol_clone_free(&c);
+}
+
+Test(peri, bind_puts_horizon_entries_first)
+{
+    check_bonded_first(3000, 28 * R0, 21); /* rows of 10-60 entries, above the parallel threshold */
+    check_bonded_first(800, 6 * R0, 22);   /* a dense cluster: rows of hundreds */
 }
 
 Test(peri, bound_kernels_equal_the_reference_bitwise)

@@ -98,15 +98,20 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force);
 
-/* The relaxation loop's force evaluation, on a bound list: fol_peri_bind copies list nl
- * and its flags (NULL: cleared) into the sliced layout, which then holds the sticky flags
- * (the passes update them there); fol_peri_unbind_flags copies them back to nl's entries.
+/* The relaxation loop's force evaluation, on a bound list: fol_peri_bind reorders each
+ * row of nl (and flag) so that the entries in a horizon come first, both parts in their
+ * previous order (an uninitialised flag counts by eqn 21 at the nodes' positions), so the
+ * tail of a slice has no lane in a horizon and the vector passes skip its bond terms
+ * (15 % faster at 10^4-10^5 cells, doc/performance.md); then it copies
+ * the list and its flags (NULL: cleared) into the sliced layout, which then holds the
+ * sticky flags (the passes update them there); fol_peri_unbind_flags copies them back to
+ * nl's entries.  The reference passes on the reordered list sum in the same order.
  * Bind again after every change of the list or of the nodes (fol_peri_setup).  The
  * results are bitwise those of fol_peri_forces with the same flags, for either kernel.
  * Pass 1 (eqns 29-33) must have run on all nodes before pass 2 (eqns 23, 34) runs on
  * any; j0 is a multiple of FOL_SELL_LANES and j1 one too or n.  Callers of the passes
  * keep p->node[].y current themselves; fol_peri_bound_forces loads pos and runs both. */
-int fol_peri_bind(fol_peri *p, const fol_nlist *nl, const uint8_t *flag, fol_error *err);
+int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, fol_error *err);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
