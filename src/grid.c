@@ -291,8 +291,10 @@ static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, 
             size_t j = g->order[s];
             double dx = pos[3 * j] - xi, dy = pos[3 * j + 1] - yi, dz = pos[3 * j + 2] - zi;
             double r = rc ? (rc[j] > rci ? rc[j] : rci) : rci;
-            if (dx * dx + dy * dy + dz * dz < r * r && j != i)
-                out[cnt++] = (int32_t)j;
+            /* branch-free: whether a candidate is kept is unpredictable (1 in 6 on a
+             * packed clone); out has room for every candidate (scan_cells) */
+            out[cnt] = (int32_t)j;
+            cnt += (dx * dx + dy * dy + dz * dz < r * r) & (j != i);
         }
     }
     return cnt;

@@ -32,11 +32,12 @@ static inline unsigned fol_peri_update_flags(unsigned f, unsigned now)
 static inline void fol_peri_finish_row(fol_peri *p, size_t j, double m, double w)
 {
     fol_peri_node *nj = &p->node[j];
-    double theta = m > 0.0 ? 3.0 * w / m : 0.0;
+    double inv = m > 0.0 ? 1.0 / m : 0.0; /* one division: this runs per row and iteration */
+    double theta = 3.0 * w * inv;
     p->m[j] = m;
     p->theta[j] = theta;
-    nj->alpha = m > 0.0 ? theta * (3.0 * p->K - 5.0 * p->mu) / m : 0.0;
-    nj->beta = m > 0.0 ? 15.0 * p->mu / m : 0.0;
+    nj->alpha = theta * (3.0 * p->K - 5.0 * p->mu) * inv;
+    nj->beta = 15.0 * p->mu * inv;
 }
 
 /* Pass 1 for row j over its len entries k[t s], flags flag[t s] (NULL: eqn 21 as written):

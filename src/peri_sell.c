@@ -262,14 +262,9 @@ static inline void rows_of(size_t n, size_t j0, int32_t jl[L])
         jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
 }
 
-/* Results of a slice's lanes (past n: none) back to the rows: pass 1's sums, pass 2's
- * forces (per axis, lane order). */
-static void finish_slice(fol_peri *p, size_t j0, const double m[L], const double w[L])
-{
-    for (size_t l = 0; l < L && j0 + l < p->sell.n; l++)
-        fol_peri_finish_row(p, j0 + l, m[l], w[l]);
-}
-
+/* Pass 2's forces of a slice's lanes (past n: none) back to the rows (per axis, lane
+ * order).  Pass 1's results go back by finish_slice_avx512 / finish_lanes_avx2, the
+ * vector form of fol_peri_finish_row. */
 static void store_slice_forces(size_t n, size_t j0, const double v[3][L], double *force)
 {
     for (size_t l = 0; l < L && j0 + l < n; l++)
@@ -320,6 +315,27 @@ AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k
     load_lines((const double *)node, k, all8 ? 0xFF : 0x3F, c);
 }
 
+/* fol_peri_finish_row for a slice's lanes at once, with the same operations per lane
+ * (one division per lane; the scalar finish was a quarter of this kernel's time). */
+AVX512 static void finish_slice_avx512(fol_peri *p, size_t j0, __m512d m, __m512d w)
+{
+    const __m512d c1 = _mm512_set1_pd(3.0 * p->K - 5.0 * p->mu), c2 = _mm512_set1_pd(15.0 * p->mu);
+    __mmask8 has = _mm512_cmp_pd_mask(m, _mm512_setzero_pd(), _CMP_GT_OQ);
+    __m512d inv = _mm512_maskz_div_pd(has, _mm512_set1_pd(1.0), m);
+    __m512d theta = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(3.0), w), inv);
+    double mv[8], tv[8], av[8], bv[8];
+    _mm512_storeu_pd(mv, m);
+    _mm512_storeu_pd(tv, theta);
+    _mm512_storeu_pd(av, _mm512_mul_pd(_mm512_mul_pd(theta, c1), inv));
+    _mm512_storeu_pd(bv, _mm512_mul_pd(c2, inv));
+    for (size_t l = 0; l < L && j0 + l < p->sell.n; l++) {
+        p->m[j0 + l] = mv[l];
+        p->theta[j0 + l] = tv[l];
+        p->node[j0 + l].alpha = av[l];
+        p->node[j0 + l].beta = bv[l];
+    }
+}
+
 AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
 {
     fol_sell *s = &p->sell;
@@ -361,10 +377,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
         m = _mm512_mask_add_pd(m, own, m, _mm512_mul_pd(_mm512_mul_pd(xi, xi), ck[FDV])); /* eqn 29 */
         w = _mm512_mask_add_pd(w, own, w, _mm512_mul_pd(_mm512_mul_pd(xi, e), ck[FDV]));  /* eqn 31 */
     }
-    double mv[8], wv[8];
-    _mm512_storeu_pd(mv, m);
-    _mm512_storeu_pd(wv, w);
-    finish_slice(p, j0, mv, wv);
+    finish_slice_avx512(p, j0, m, w);
 }
 
 AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
@@ -473,6 +486,27 @@ AVX2 static inline __m256d bits_set(__m256i x, __m256i bit)
     return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(x, bit), bit));
 }
 
+/* fol_peri_finish_row for 4 lanes at once (rows j0 .. j0 + 3, those below n), with the
+ * same operations per lane; rows without bonds get +0.0 like the scalar code. */
+AVX2 static void finish_lanes_avx2(fol_peri *p, size_t j0, __m256d m, __m256d w)
+{
+    const __m256d c1 = _mm256_set1_pd(3.0 * p->K - 5.0 * p->mu), c2 = _mm256_set1_pd(15.0 * p->mu);
+    __m256d has = _mm256_cmp_pd(m, _mm256_setzero_pd(), _CMP_GT_OQ);
+    __m256d inv = _mm256_and_pd(has, _mm256_div_pd(_mm256_set1_pd(1.0), m));
+    __m256d theta = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(3.0), w), inv);
+    double mv[4], tv[4], av[4], bv[4];
+    _mm256_storeu_pd(mv, m);
+    _mm256_storeu_pd(tv, theta);
+    _mm256_storeu_pd(av, _mm256_mul_pd(_mm256_mul_pd(theta, c1), inv));
+    _mm256_storeu_pd(bv, _mm256_mul_pd(c2, inv));
+    for (size_t l = 0; l < 4 && j0 + l < p->sell.n; l++) {
+        p->m[j0 + l] = mv[l];
+        p->theta[j0 + l] = tv[l];
+        p->node[j0 + l].alpha = av[l];
+        p->node[j0 + l].beta = bv[l];
+    }
+}
+
 AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
 {
     fol_sell *s = &p->sell;
@@ -483,7 +517,6 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
     const __m256d smax = _mm256_set1_pd(p->s_max);
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
     const __m256i three = _mm256_set1_epi64x(3);
-    double mv[8], wv[8];
     for (int g = 0; g < 2; g++) {
         __m256d cj[8], ck[8];
         load_lines4((const double *)node, jl + 4 * g, 0, cj);
@@ -518,10 +551,8 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
             m = _mm256_add_pd(m, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, xi), ck[FDV]))); /* eqn 29 */
             w = _mm256_add_pd(w, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, e), ck[FDV])));  /* eqn 31 */
         }
-        _mm256_storeu_pd(mv + 4 * g, m);
-        _mm256_storeu_pd(wv + 4 * g, w);
+        finish_lanes_avx2(p, j0 + 4 * (size_t)g, m, w);
     }
-    finish_slice(p, j0, mv, wv);
 }
 
 AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)

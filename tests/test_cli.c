@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 static char dir[256];
-static char out[65536];
+static char out[1 << 22]; /* info on a checkpoint lists every finished clone's frames */
 
 /* Run `folia ARGS` in dir; stdout+stderr into out; returns the exit status. */
 static int folia(const char *args)
