@@ -5,6 +5,7 @@ bench_programs = [
   'stability',
   'vmf', 'clone',
   'tradeoff',
+  'kernel_loop',
 ]
 foreach b : bench_programs
   executable('bench_' + b, 'bench_' + b + '.c', dependencies : folia_dep)

@@ -102,7 +102,7 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
  * row of nl (and flag) so that the entries in a horizon come first, both parts in their
  * previous order (an uninitialised flag counts by eqn 21 at the nodes' positions), so the
  * tail of a slice has no lane in a horizon and the vector passes skip its bond terms
- * (15 % faster at 10^4-10^5 cells, doc/performance.md); then it copies
+ * (9-21 % faster, doc/performance.md); then it copies
  * the list and its flags (NULL: cleared) into the sliced layout, which then holds the
  * sticky flags (the passes update them there); fol_peri_unbind_flags copies them back to
  * nl's entries.  The reference passes on the reordered list sum in the same order.

@@ -1,0 +1,65 @@
+/* bench_kernel_loop: one force kernel in a plain loop, for thread and placement
+ * experiments (`taskset`, OMP_PROC_BIND, two processes at once): a packed blob of N cells
+ * (random g), bound once, then fol_peri_bound_forces REPS times on OMP_NUM_THREADS
+ * threads.  One JSON object.
+ * usage: bench_kernel_loop [N] [REPS]      (FOLIA_KERNEL chooses the kernel) */
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "bench/blob.h"
+#include "folia/grid.h"
+#include "folia/peri.h"
+
+int main(int argc, char **argv)
+{
+    size_t n = argc > 1 ? (size_t)atof(argv[1]) : 10000;
+    int reps = argc > 2 ? atoi(argv[2]) : 2000;
+    const double r0 = 1e-5, skin = 0.5 * r0;
+    const fol_mech_params mp = {.E = 1e3, .nu = 0.45, .r0 = r0, .delta0 = 1.05, .s_max = 1.15};
+    fol_clone c;
+    fol_clone_init(&c, n, NULL);
+    uint64_t seed = 5;
+    fol_peri p;
+    fol_peri_init(&p);
+    fol_grid *g;
+    fol_nlist nl;
+    fol_nlist_init(&nl);
+    if (blob_fcc(&c, n, r0) || fol_grid_create(&g, NULL)) {
+        fprintf(stderr, "out of memory\n");
+        return 1;
+    }
+    for (size_t j = 0; j < c.n; j++)
+        c.g[j] = 0.26 * blob_uniform(&seed);
+    /* Morton order, as the relaxer keeps it */
+    fol_peri_setup(&p, &c, &mp, NULL);
+    fol_grid_build(g, c.pos, c.n, p.hz_max + skin, NULL);
+    fol_clone_permute(&c, fol_grid_order(g), NULL, NULL);
+    fol_grid_reindex(g);
+    fol_peri_setup(&p, &c, &mp, NULL);
+    double *rc = malloc(c.n * sizeof *rc), *f = malloc(3 * c.n * sizeof *f);
+    for (size_t j = 0; j < c.n; j++)
+        rc[j] = p.node[j].hz + skin;
+    fol_grid_neighbours(g, c.pos, rc, &nl, NULL);
+    uint8_t *flag = calloc((size_t)nl.start[c.n] + 1, 1);
+    fol_peri_forces(&p, c.pos, &nl, flag, f); /* flags set, as inside a relaxation */
+    if (fol_peri_bind(&p, &nl, flag, NULL)) {
+        fprintf(stderr, "out of memory\n");
+        return 1;
+    }
+    double t0 = omp_get_wtime();
+    for (int r = 0; r < reps; r++)
+        fol_peri_bound_forces(&p, c.pos, f);
+    double dt = omp_get_wtime() - t0;
+    printf("{\"bench\":\"kernel_loop\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,\"evaluations\":%d,"
+           "\"ms_per_evaluation\":%.4f}\n",
+           fol_peri_kernel_name(p.sell.kernel), c.n, omp_get_max_threads(), reps, 1e3 * dt / reps);
+    free(rc);
+    free(f);
+    free(flag);
+    fol_nlist_free(&nl);
+    fol_grid_destroy(g);
+    fol_peri_free(&p);
+    fol_clone_free(&c);
+    return 0;
+}
