@@ -2,7 +2,12 @@
  * experiments (`taskset`, OMP_PROC_BIND, two processes at once): a packed blob of N cells
  * (random g), bound once, then fol_peri_bound_forces REPS times on OMP_NUM_THREADS
  * threads.  One JSON object.
- * usage: bench_kernel_loop [N] [REPS]      (FOLIA_KERNEL chooses the kernel) */
+ * usage: bench_kernel_loop [N] [REPS] [phases|phases-nocopy]   (FOLIA_KERNEL: kernel)
+ *   phases         the loop inside one parallel region, as the relaxer runs it (blocks
+ *                  of 512 rows): copy of the positions into the nodes, pass 1, pass 2,
+ *                  each timed on thread 0 (including its wait at the phase's barrier)
+ *   phases-nocopy  the same without the copy (positions already in the nodes) */
+#include <string.h>
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -46,6 +51,40 @@ int main(int argc, char **argv)
     if (fol_peri_bind(&p, &nl, flag, NULL)) {
         fprintf(stderr, "out of memory\n");
         return 1;
+    }
+    const char *mode = argc > 3 ? argv[3] : "";
+    if (!strncmp(mode, "phases", 6)) {
+        int copy = strcmp(mode, "phases-nocopy") != 0;
+        long nb = (long)((c.n + 511) / 512);
+        double tc = 0.0, t1 = 0.0, t2 = 0.0;
+#pragma omp parallel
+        for (int r = 0; r < reps; r++) {
+            double a = omp_get_wtime();
+            if (copy) {
+#pragma omp for schedule(static)
+                for (long b = 0; b < nb; b++)
+                    for (size_t j = (size_t)b * 512; j < c.n && j < (size_t)(b + 1) * 512; j++)
+                        memcpy(p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
+            }
+            double b1 = omp_get_wtime();
+#pragma omp for schedule(static)
+            for (long b = 0; b < nb; b++)
+                fol_peri_bound_pass1(&p, (size_t)b * 512, (size_t)(b + 1) * 512 < c.n ? (size_t)(b + 1) * 512 : c.n);
+            double b2 = omp_get_wtime();
+#pragma omp for schedule(static)
+            for (long b = 0; b < nb; b++)
+                fol_peri_bound_pass2(&p, (size_t)b * 512, (size_t)(b + 1) * 512 < c.n ? (size_t)(b + 1) * 512 : c.n, f);
+            if (omp_get_thread_num() == 0) {
+                tc += b1 - a;
+                t1 += b2 - b1;
+                t2 += omp_get_wtime() - b2;
+            }
+        }
+        printf("{\"bench\":\"kernel_phases\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,\"evaluations\":%d,"
+               "\"copy_us\":%.1f,\"pass1_us\":%.1f,\"pass2_us\":%.1f}\n",
+               fol_peri_kernel_name(p.sell.kernel), c.n, omp_get_max_threads(), reps, 1e6 * tc / reps,
+               1e6 * t1 / reps, 1e6 * t2 / reps);
+        return 0;
     }
     double t0 = omp_get_wtime();
     for (int r = 0; r < reps; r++)
