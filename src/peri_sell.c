@@ -262,9 +262,21 @@ static inline void rows_of(size_t n, size_t j0, int32_t jl[L])
         jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
 }
 
+/* Pass 1's results of `lanes` lanes from row j0 (past n: none) back to the rows: what
+ * fol_peri_finish_row stores, computed by the vector kernels' finish. */
+static void store_finished(fol_peri *p, size_t j0, size_t lanes, const double *m,
+                           const double *theta, const double *alpha, const double *beta)
+{
+    for (size_t l = 0; l < lanes && j0 + l < p->sell.n; l++) {
+        p->m[j0 + l] = m[l];
+        p->theta[j0 + l] = theta[l];
+        p->node[j0 + l].alpha = alpha[l];
+        p->node[j0 + l].beta = beta[l];
+    }
+}
+
 /* Pass 2's forces of a slice's lanes (past n: none) back to the rows (per axis, lane
- * order).  Pass 1's results go back by finish_slice_avx512 / finish_lanes_avx2, the
- * vector form of fol_peri_finish_row. */
+ * order). */
 static void store_slice_forces(size_t n, size_t j0, const double v[3][L], double *force)
 {
     for (size_t l = 0; l < L && j0 + l < n; l++)
@@ -328,12 +340,7 @@ AVX512 static void finish_slice_avx512(fol_peri *p, size_t j0, __m512d m, __m512
     _mm512_storeu_pd(tv, theta);
     _mm512_storeu_pd(av, _mm512_mul_pd(_mm512_mul_pd(theta, c1), inv));
     _mm512_storeu_pd(bv, _mm512_mul_pd(c2, inv));
-    for (size_t l = 0; l < L && j0 + l < p->sell.n; l++) {
-        p->m[j0 + l] = mv[l];
-        p->theta[j0 + l] = tv[l];
-        p->node[j0 + l].alpha = av[l];
-        p->node[j0 + l].beta = bv[l];
-    }
+    store_finished(p, j0, L, mv, tv, av, bv);
 }
 
 AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
@@ -499,12 +506,7 @@ AVX2 static void finish_lanes_avx2(fol_peri *p, size_t j0, __m256d m, __m256d w)
     _mm256_storeu_pd(tv, theta);
     _mm256_storeu_pd(av, _mm256_mul_pd(_mm256_mul_pd(theta, c1), inv));
     _mm256_storeu_pd(bv, _mm256_mul_pd(c2, inv));
-    for (size_t l = 0; l < 4 && j0 + l < p->sell.n; l++) {
-        p->m[j0 + l] = mv[l];
-        p->theta[j0 + l] = tv[l];
-        p->node[j0 + l].alpha = av[l];
-        p->node[j0 + l].beta = bv[l];
-    }
+    store_finished(p, j0, 4, mv, tv, av, bv);
 }
 
 AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)

@@ -126,14 +126,19 @@ static int relax_to_fixed_point(fol_relaxer *r, fol_clone *c)
     return 0;
 }
 
+/* The 3x3x3 block with random growth g in [0, g_max). */
+static void random_block(fol_clone *c, uint64_t seed)
+{
+    fol_clone_init(c, 32, NULL);
+    cr_assert_eq(blob_block(c, 3, R0), 0);
+    for (size_t j = 0; j < c->n; j++)
+        c->g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+}
+
 Test(relax, block_with_random_growth_and_a_growth_step)
 {
-    uint64_t seed = 99;
     fol_clone c;
-    fol_clone_init(&c, 32, NULL);
-    cr_assert_eq(blob_block(&c, 3, R0), 0);
-    for (size_t j = 0; j < c.n; j++)
-        c.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    random_block(&c, 99);
     cr_assert_gt(residual(&c), 1e-2);
     fol_relaxer *r;
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
@@ -162,22 +167,18 @@ Test(relax, block_with_random_growth_and_a_growth_step)
     fol_clone_free(&c);
 }
 
-/* relax.damping from far below to Kilic & Madenci's value: tight runs of the block after a growth step land on
- * equilibria of eqn 23 (checked with fresh horizons) within 0.01 r0 of each other, and a
- * loosely relaxed pair, whose one mode oscillates when underdamped, still ends within the
- * distance its force residual allows (stopped where the force falls below tol). */
+/* relax.damping from far below to Kilic & Madenci's value: tight runs of the block
+ * after a growth step land on equilibria of eqn 23 (checked with fresh horizons) within
+ * 0.01 r0 of each other, and a loosely relaxed pair, whose one mode oscillates when
+ * underdamped, still ends within the distance its force residual allows. */
 Test(relax, every_damping_reaches_the_same_equilibrium)
 {
     const double damping[] = {0.05, 0.25, 0.5, 1.0};
     double *first = NULL;
     /* the block at an equilibrium, then a growth step: from there every damping should
      * find the same nearby equilibrium (from far away, paths may end in different ones) */
-    uint64_t seed = 99;
     fol_clone base;
-    fol_clone_init(&base, 32, NULL);
-    cr_assert_eq(blob_block(&base, 3, R0), 0);
-    for (size_t j = 0; j < base.n; j++)
-        base.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    random_block(&base, 99);
     fol_relax_params rp = RELAX;
     rp.tol = 1e-10;
     rp.max_iter = 200000;

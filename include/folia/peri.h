@@ -102,10 +102,10 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
  * row of nl (and flag) so that the entries in a horizon come first, both parts in their
  * previous order (an uninitialised flag counts by eqn 21 at the nodes' positions), so the
  * tail of a slice has no lane in a horizon and the vector passes skip its bond terms
- * (9-21 % faster, doc/performance.md); then it copies
- * the list and its flags (NULL: cleared) into the sliced layout, which then holds the
- * sticky flags (the passes update them there); fol_peri_unbind_flags copies them back to
- * nl's entries.  The reference passes on the reordered list sum in the same order.
+ * (9-21 % faster, doc/performance.md); then it copies the list and its flags (NULL:
+ * cleared) into the sliced layout, which then holds the sticky flags (the passes update
+ * them there); fol_peri_unbind_flags copies them back to nl's entries.  The reference
+ * passes on the reordered list sum in the same order.
  * Bind again after every change of the list or of the nodes (fol_peri_setup).  The
  * results are bitwise those of fol_peri_forces with the same flags, for either kernel.
  * Pass 1 (eqns 29-33) must have run on all nodes before pass 2 (eqns 23, 34) runs on
