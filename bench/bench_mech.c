@@ -92,7 +92,7 @@ static void throughput(fol_clone *c, int reps_env)
             p.kernel = kernel;
             if (fol_peri_kernel(&p) != kernel)
                 continue; /* the CPU cannot run it */
-            fol_peri_bind(&p, &nl, flag, NULL);
+            fol_peri_bind(&p, &nl, flag, 1, NULL);
             fol_peri_forces(&p, c->pos, &nl, flag, f); /* the bind reordered the rows */
             fol_peri_bound_forces(&p, c->pos, fk);
             int same = memcmp(fk, f, 3 * n * sizeof *f) == 0;
@@ -105,6 +105,8 @@ static void throughput(fol_clone *c, int reps_env)
         for (int round = 0; round < ROUNDS; round++)
             for (int th = 1; th <= 2; th++) {
                 omp_set_num_threads(th);
+                if (kernel) /* one part per thread, as the relaxer binds */
+                    fol_peri_bind(&p, &nl, flag, th, NULL);
                 double t0 = now();
                 for (int r = 0; r < reps; r++) {
                     if (kernel)

@@ -118,7 +118,7 @@ static inline unsigned bond_at(const fol_peri *p, const uint8_t *flag, int64_t q
 static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 {
     int64_t q0 = nl->start[j];
-    fol_peri_pass1_row(p, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0);
+    fol_peri_pass1_row(p, p->node, j, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0);
 }
 
 static void load_positions(fol_peri *p, const double *pos)
@@ -138,7 +138,7 @@ static void pass2(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, s
                   double *f)
 {
     int64_t q0 = nl->start[j];
-    fol_peri_pass2_row(p, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0, f);
+    fol_peri_pass2_row(p, p->node, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0, f);
 }
 
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,

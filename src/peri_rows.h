@@ -26,12 +26,12 @@ static inline unsigned fol_peri_update_flags(unsigned f, unsigned now)
     return f & 0x80u ? f | now : 0x80u | now;
 }
 
-/* End of pass 1 for row j from its sums m (eqn 29) and w (eqn 31 numerator): m, theta
- * (eqn 31, n = 3) and the force-state coefficients, eqn 33 regrouped as
+/* End of pass 1 for row j (node nj) from its sums m (eqn 29) and w (eqn 31 numerator): m,
+ * theta (eqn 31, n = 3) and the force-state coefficients, eqn 33 regrouped as
  * t = omega (alpha xi + beta e), e^d = e - theta xi / 3 (eqn 32). */
-static inline void fol_peri_finish_row(fol_peri *p, size_t j, double m, double w)
+static inline void fol_peri_finish_row(fol_peri *p, fol_peri_node *nj, size_t j, double m,
+                                       double w)
 {
-    fol_peri_node *nj = &p->node[j];
     double inv = m > 0.0 ? 1.0 / m : 0.0; /* one division: this runs per row and iteration */
     double theta = 3.0 * w * inv;
     p->m[j] = m;
@@ -42,12 +42,13 @@ static inline void fol_peri_finish_row(fol_peri *p, size_t j, double m, double w
 
 /* Pass 1 for row j over its len entries k[t s], flags flag[t s] (NULL: eqn 21 as written):
  * weighted volume (eqn 29) and dilation (eqn 31) over H_j with bond damage (eqns 26-28,
- * 30); stores m, theta and the force-state coefficients of eqn 33. */
-static inline void fol_peri_pass1_row(fol_peri *p, size_t j, const int32_t *k, uint8_t *flag,
-                                      size_t s, int64_t len)
+ * 30); stores m, theta and the force-state coefficients of eqn 33.  The nodes are read
+ * from `node`, which holds row j at index jl and the neighbours at their k (p->node with
+ * jl = j, or a part's copy, see peri.h). */
+static inline void fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t jl, size_t j,
+                                      const int32_t *k, uint8_t *flag, size_t s, int64_t len)
 {
-    fol_peri_node *nj = &p->node[j];
-    const fol_peri_node *node = p->node;
+    fol_peri_node *nj = &node[jl];
     double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
     double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
     double m = 0.0, w = 0.0;
@@ -72,17 +73,19 @@ static inline void fol_peri_pass1_row(fol_peri *p, size_t j, const int32_t *k, u
         m += xi * xi * nk->dv;                      /* eqn 29 */
         w += xi * e * nk->dv;                       /* eqn 31 numerator */
     }
-    fol_peri_finish_row(p, j, m, w);                /* eqns 31, 33 */
+    fol_peri_finish_row(p, nj, j, m, w);            /* eqns 31, 33 */
 }
 
 /* Pass 2 for row j (pass 1 done on every node): the force on j, gathered by eqn 23 with
  * eqn 34 directions, into f[0..2].  Own bond states (k in H_j) and the reaction states of
- * neighbours (j in H_k) share e and omega, since xi and the distance are symmetric. */
-static inline void fol_peri_pass2_row(const fol_peri *p, size_t j, const int32_t *k,
-                                      const uint8_t *flag, size_t s, int64_t len, double *f)
+ * neighbours (j in H_k) share e and omega, since xi and the distance are symmetric.  Nodes
+ * as in pass 1: row j at index j of `node` (local indices keep the order of rows, which the
+ * coincident case uses). */
+static inline void fol_peri_pass2_row(const fol_peri *p, const fol_peri_node *node, size_t j,
+                                      const int32_t *k, const uint8_t *flag, size_t s, int64_t len,
+                                      double *f)
 {
-    const fol_peri_node *nj = &p->node[j];
-    const fol_peri_node *node = p->node;
+    const fol_peri_node *nj = &node[j];
     double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
     double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
     double alj = nj->alpha, bej = nj->beta;

@@ -29,8 +29,26 @@
 #include <immintrin.h>
 #endif
 
+static void free_part_copies(fol_sell_part *q)
+{
+    free(q->node);
+    free(q->ghost);
+    free(q->src);
+    free(q->exp_row);
+    free(q->exp);
+    q->node = NULL;
+    q->ghost = NULL;
+    q->src = NULL;
+    q->exp_row = NULL;
+    q->exp = NULL;
+    q->cap_node = q->cap_ghost = q->cap_exp = 0;
+}
+
 void fol_sell_free(fol_sell *s)
 {
+    for (int t = 0; t < s->cap_parts; t++)
+        free_part_copies(&s->part[t]);
+    free(s->part);
     free(s->len);
     free(s->off);
     free(s->slen);
@@ -41,8 +59,13 @@ void fol_sell_free(fol_sell *s)
 
 size_t fol_sell_bytes(const fol_sell *s)
 {
-    return s->cap_rows * sizeof(int32_t) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
-           s->cap_slots * (sizeof(int32_t) + 1);
+    size_t b = s->cap_rows * sizeof(int32_t) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
+               s->cap_slots * (sizeof(int32_t) + 1) + (size_t)s->cap_parts * sizeof(fol_sell_part);
+    for (int t = 0; t < s->cap_parts; t++)
+        b += s->part[t].cap_node * sizeof(fol_peri_node) +
+             s->part[t].cap_ghost * (sizeof(int32_t) + sizeof(fol_peri_node *)) +
+             s->part[t].cap_exp * (sizeof(int32_t) + sizeof(fol_peri_node));
+    return b;
 }
 
 static int grow(void **ptr, size_t bytes)
@@ -177,7 +200,268 @@ static void bonded_first_row(const fol_peri *p, fol_nlist *nl, uint8_t *flag, si
     }
 }
 
-int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, fol_error *err)
+/* Local index base of a part: local = row - koff for its own rows. */
+static inline size_t part_koff(const fol_sell_part *q) { return q->r0 - q->nbefore; }
+
+static inline const fol_peri_node *part_nodes(const fol_peri *p, const fol_sell_part *q)
+{
+    return q->node ? q->node : p->node;
+}
+
+/* The part holding row j. */
+static const fol_sell_part *part_of(const fol_sell *s, size_t j)
+{
+    int lo = 0, hi = s->nparts - 1;
+    while (lo < hi) {
+        int mid = (lo + hi + 1) / 2;
+        if (s->part[mid].r0 <= j)
+            lo = mid;
+        else
+            hi = mid - 1;
+    }
+    return &s->part[lo];
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* Part q's ghosts (the other parts' rows its slots name), its copy of the nodes, and its
+ * slots rewritten to local indices.  -1: out of memory. */
+static int build_part(fol_peri *p, fol_sell_part *q)
+{
+    fol_sell *s = &p->sell;
+    size_t sl0 = q->r0 / L, sl1 = (q->r1 + L - 1) / L, nown = q->r1 - q->r0;
+    int64_t e0 = s->off[sl0], e1 = s->off[sl1];
+    size_t nforeign = 0;
+    for (int64_t e = e0; e < e1; e++)
+        nforeign += (size_t)s->k[e] < q->r0 || (size_t)s->k[e] >= q->r1;
+    int32_t *g = malloc((nforeign ? nforeign : 1) * sizeof *g);
+    if (!g)
+        return -1;
+    size_t ng = 0;
+    for (int64_t e = e0; e < e1; e++)
+        if ((size_t)s->k[e] < q->r0 || (size_t)s->k[e] >= q->r1)
+            g[ng++] = s->k[e];
+    qsort(g, ng, sizeof *g, cmp_i32);
+    size_t u = 0;
+    for (size_t i = 0; i < ng; i++)
+        if (!u || g[i] != g[u - 1])
+            g[u++] = g[i];
+    ng = u;
+    size_t nnode = ng + nown;
+    if (nnode > q->cap_node) {
+        free(q->node);
+        size_t cap = nnode + nnode / 16 + 64; /* rebuilt at every bind: little slack */
+        q->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
+        q->cap_node = q->node ? cap : 0;
+    }
+    if (ng > q->cap_ghost || !q->ghost) {
+        size_t cap = ng + ng / 4 + 64;
+        free(q->ghost);
+        free(q->src);
+        q->ghost = malloc(cap * sizeof *q->ghost);
+        q->src = malloc(cap * sizeof *q->src);
+        q->cap_ghost = q->ghost && q->src ? cap : 0;
+    }
+    if (!q->node || !q->cap_ghost) {
+        free(g);
+        return -1;
+    }
+    memcpy(q->ghost, g, ng * sizeof *g);
+    free(g);
+    size_t nb = 0;
+    while (nb < ng && (size_t)q->ghost[nb] < q->r0)
+        nb++;
+    q->nbefore = nb;
+    q->nafter = ng - nb;
+    size_t koff = part_koff(q);
+    for (int64_t e = e0; e < e1; e++) {
+        size_t k = (size_t)s->k[e];
+        if (k >= q->r0 && k < q->r1) {
+            s->k[e] = (int32_t)(k - koff);
+        } else {
+            const int32_t *hit = bsearch(&s->k[e], q->ghost, ng, sizeof *q->ghost, cmp_i32);
+            size_t rank = (size_t)(hit - q->ghost);
+            s->k[e] = (int32_t)(rank < nb ? rank : rank + nown);
+        }
+    }
+    memcpy(q->node + nb, p->node + q->r0, nown * sizeof(fol_peri_node));
+    for (size_t i = 0; i < ng; i++)
+        q->node[i < nb ? i : i + nown] = p->node[q->ghost[i]];
+    return 0;
+}
+
+/* Split the bound rows into nparts parts (fol_sell_part). */
+static int bind_parts(fol_peri *p, int nparts)
+{
+    fol_sell *s = &p->sell;
+    size_t n = s->n, nb = (n + FOL_SELL_PART_ROWS - 1) / FOL_SELL_PART_ROWS;
+    if ((size_t)nparts > nb)
+        nparts = nb ? (int)nb : 1; /* no empty parts */
+    if (nparts < 1)
+        nparts = 1;
+    if (nparts > s->cap_parts) {
+        fol_sell_part *q = realloc(s->part, (size_t)nparts * sizeof *q);
+        if (!q)
+            return -1;
+        memset(q + s->cap_parts, 0, (size_t)(nparts - s->cap_parts) * sizeof *q);
+        s->part = q;
+        s->cap_parts = nparts;
+    }
+    s->nparts = nparts;
+    for (int t = 0; t < nparts; t++) {
+        fol_sell_part *q = &s->part[t];
+        size_t b0 = nb * (size_t)t / (size_t)nparts, b1 = nb * (size_t)(t + 1) / (size_t)nparts;
+        q->r0 = b0 * FOL_SELL_PART_ROWS;
+        q->r1 = b1 * FOL_SELL_PART_ROWS < n ? b1 * FOL_SELL_PART_ROWS : n;
+        q->nbefore = q->nafter = 0;
+    }
+    if (nparts == 1) { /* the slots keep their rows, the passes use p->node */
+        free_part_copies(&s->part[0]);
+        return 0;
+    }
+    int *fail = calloc((size_t)nparts, sizeof *fail);
+    if (!fail)
+        return -1;
+    FOL_FOR(t, nparts, n >= PAR_MIN, fail[t] = build_part(p, &s->part[t]););
+    int any = 0;
+    for (int t = 0; t < nparts; t++)
+        any |= fail[t];
+    free(fail);
+    if (any)
+        return -1;
+    /* Each part's exports: its rows that are ghosts of other parts (ghost lists are
+     * ascending, and ghosts of part t lie in parts u != t). */
+    for (int u = 0; u < nparts; u++)
+        s->part[u].nexp = 0;
+    for (int pass = 0; pass < 2; pass++) { /* count, then fill */
+        for (int t = 0; t < nparts; t++) {
+            const fol_sell_part *q = &s->part[t];
+            for (size_t i = 0; i < q->nbefore + q->nafter; i++) {
+                fol_sell_part *o = (fol_sell_part *)part_of(s, (size_t)q->ghost[i]);
+                if (pass)
+                    o->exp_row[o->nexp] = q->ghost[i];
+                o->nexp++;
+            }
+        }
+        if (pass)
+            break;
+        for (int u = 0; u < nparts; u++) {
+            fol_sell_part *o = &s->part[u];
+            if (o->nexp > o->cap_exp || !o->exp) {
+                size_t cap = o->nexp + o->nexp / 4 + 64;
+                free(o->exp_row);
+                free(o->exp);
+                o->exp_row = malloc(cap * sizeof *o->exp_row);
+                o->exp = aligned_alloc(64, cap * sizeof *o->exp);
+                o->cap_exp = o->exp_row && o->exp ? cap : 0;
+                if (!o->cap_exp)
+                    return -1;
+            }
+            o->nexp = 0;
+        }
+    }
+    for (int u = 0; u < nparts; u++) {
+        fol_sell_part *o = &s->part[u];
+        qsort(o->exp_row, o->nexp, sizeof *o->exp_row, cmp_i32);
+        size_t w = 0;
+        for (size_t i = 0; i < o->nexp; i++)
+            if (!w || o->exp_row[i] != o->exp_row[w - 1])
+                o->exp_row[w++] = o->exp_row[i];
+        o->nexp = w;
+        for (size_t i = 0; i < w; i++) /* coefficients are published by pass 1 */
+            o->exp[i] = o->node[(size_t)o->exp_row[i] - part_koff(o)];
+    }
+    for (int t = 0; t < nparts; t++) { /* where each ghost is published */
+        fol_sell_part *q = &s->part[t];
+        for (size_t i = 0; i < q->nbefore + q->nafter; i++) {
+            const fol_sell_part *o = part_of(s, (size_t)q->ghost[i]);
+            const int32_t *hit = bsearch(&q->ghost[i], o->exp_row, o->nexp, sizeof *o->exp_row, cmp_i32);
+            q->src[i] = o->exp + (hit - o->exp_row);
+        }
+    }
+    return 0;
+}
+
+void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1)
+{
+    *j0 = p->sell.part[t].r0;
+    *j1 = p->sell.part[t].r1;
+}
+
+fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j)
+{
+    fol_sell_part *q = &p->sell.part[t];
+    return (q->node ? q->node : p->node) + (j - part_koff(q));
+}
+
+/* The exports of part q among rows [j0, j1): [*e0, *e1). */
+static void exports_in(const fol_sell_part *q, size_t j0, size_t j1, size_t *e0, size_t *e1)
+{
+    size_t lo = 0, hi = q->nexp;
+    while (lo < hi) { /* first export >= j0 */
+        size_t mid = (lo + hi) / 2;
+        if ((size_t)q->exp_row[mid] < j0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    *e0 = lo;
+    while (lo < q->nexp && (size_t)q->exp_row[lo] < j1)
+        lo++;
+    *e1 = lo;
+}
+
+void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1)
+{
+    const fol_sell_part *q = part_of(&p->sell, j0);
+    if (!q->node)
+        return;
+    size_t e0, e1, koff = part_koff(q);
+    exports_in(q, j0, j1, &e0, &e1);
+    for (size_t e = e0; e < e1; e++)
+        memcpy(q->exp[e].y, q->node[(size_t)q->exp_row[e] - koff].y, 3 * sizeof(double));
+}
+
+/* Pass 1's coefficients of rows [j0, j1) of part q to its exports. */
+static void publish_coefficients(const fol_sell_part *q, size_t j0, size_t j1)
+{
+    size_t e0, e1, koff = part_koff(q);
+    exports_in(q, j0, j1, &e0, &e1);
+    for (size_t e = e0; e < e1; e++) {
+        const fol_peri_node *a = &q->node[(size_t)q->exp_row[e] - koff];
+        q->exp[e].alpha = a->alpha;
+        q->exp[e].beta = a->beta;
+    }
+}
+
+void fol_peri_bound_ghost_positions(fol_peri *p, int t)
+{
+    fol_sell_part *q = &p->sell.part[t];
+    size_t nb = q->nbefore, ng = nb + q->nafter, nown = q->r1 - q->r0;
+    if (!q->node)
+        return;
+    for (size_t i = 0; i < ng; i++)
+        memcpy(q->node[i < nb ? i : i + nown].y, q->src[i]->y, 3 * sizeof(double));
+}
+
+void fol_peri_bound_ghost_coefficients(fol_peri *p, int t)
+{
+    fol_sell_part *q = &p->sell.part[t];
+    size_t nb = q->nbefore, ng = nb + q->nafter, nown = q->r1 - q->r0;
+    if (!q->node)
+        return;
+    for (size_t i = 0; i < ng; i++) {
+        fol_peri_node *d = &q->node[i < nb ? i : i + nown];
+        d->alpha = q->src[i]->alpha;
+        d->beta = q->src[i]->beta;
+    }
+}
+
+int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err)
 {
     fol_sell *s = &p->sell;
     size_t n = p->n, nslice = (n + L - 1) / L;
@@ -214,6 +498,8 @@ int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, fol_error *err)
             }
         }
     );
+    if (bind_parts(p, nparts))
+        goto nomem;
     return FOL_OK;
 nomem:
     fol_sell_free(s);
@@ -234,44 +520,49 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
 /* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------
  * The slice's few hundred bytes of k and flags stay cached while its L rows are done. */
 
-static void pass1_slice_portable(fol_peri *p, size_t sl)
+static void pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
-    for (size_t l = 0; l < L && sl * L + l < s->n; l++)
-        fol_peri_pass1_row(p, sl * L + l, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L,
-                           s->len[sl * L + l]);
+    for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
+        size_t j = sl * L + l;
+        fol_peri_pass1_row(p, node, j - koff, j, s->k + s->off[sl] + l, s->flag + s->off[sl] + l,
+                           L, s->len[j]);
+    }
 }
 
-static void pass2_slice_portable(const fol_peri *p, size_t sl, double *force)
+static void pass2_slice_portable(const fol_peri *p, const fol_peri_node *node, size_t koff,
+                                 size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
     for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
         size_t j = sl * L + l;
-        fol_peri_pass2_row(p, j, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L, s->len[j],
-                           force + 3 * j);
+        fol_peri_pass2_row(p, node, j - koff, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L,
+                           s->len[j], force + 3 * j);
     }
 }
 
 /* ---- AVX-512 kernel: the same lanes as vectors ---------------------------------------- */
 
 #ifdef HAVE_VECTOR_KERNELS
-/* The rows of slice j0 / L as lane indices (past n: row j0, a valid node). */
-static inline void rows_of(size_t n, size_t j0, int32_t jl[L])
+/* The rows of slice j0 / L as lane indices (past n: row j0, a valid node), local to the
+ * part (koff, see part_koff). */
+static inline void rows_of(size_t n, size_t j0, size_t koff, int32_t jl[L])
 {
     for (int l = 0; l < L; l++)
-        jl[l] = (int32_t)(j0 + (size_t)l < n ? j0 + (size_t)l : j0);
+        jl[l] = (int32_t)((j0 + (size_t)l < n ? j0 + (size_t)l : j0) - koff);
 }
 
 /* Pass 1's results of `lanes` lanes from row j0 (past n: none) back to the rows: what
  * fol_peri_finish_row stores, computed by the vector kernels' finish. */
-static void store_finished(fol_peri *p, size_t j0, size_t lanes, const double *m,
-                           const double *theta, const double *alpha, const double *beta)
+static void store_finished(fol_peri *p, fol_peri_node *node, size_t koff, size_t j0,
+                           size_t lanes, const double *m, const double *theta,
+                           const double *alpha, const double *beta)
 {
     for (size_t l = 0; l < lanes && j0 + l < p->sell.n; l++) {
         p->m[j0 + l] = m[l];
         p->theta[j0 + l] = theta[l];
-        p->node[j0 + l].alpha = alpha[l];
-        p->node[j0 + l].beta = beta[l];
+        node[j0 + l - koff].alpha = alpha[l];
+        node[j0 + l - koff].beta = beta[l];
     }
 }
 
@@ -329,7 +620,8 @@ AVX512 static inline void load_nodes(const fol_peri_node *node, const int32_t *k
 
 /* fol_peri_finish_row for a slice's lanes at once, with the same operations per lane
  * (one division per lane; the scalar finish was a quarter of this kernel's time). */
-AVX512 static void finish_slice_avx512(fol_peri *p, size_t j0, __m512d m, __m512d w)
+AVX512 static void finish_slice_avx512(fol_peri *p, fol_peri_node *node, size_t koff, size_t j0,
+                                       __m512d m, __m512d w)
 {
     const __m512d c1 = _mm512_set1_pd(3.0 * p->K - 5.0 * p->mu), c2 = _mm512_set1_pd(15.0 * p->mu);
     __mmask8 has = _mm512_cmp_pd_mask(m, _mm512_setzero_pd(), _CMP_GT_OQ);
@@ -340,16 +632,15 @@ AVX512 static void finish_slice_avx512(fol_peri *p, size_t j0, __m512d m, __m512
     _mm512_storeu_pd(tv, theta);
     _mm512_storeu_pd(av, _mm512_mul_pd(_mm512_mul_pd(theta, c1), inv));
     _mm512_storeu_pd(bv, _mm512_mul_pd(c2, inv));
-    store_finished(p, j0, L, mv, tv, av, bv);
+    store_finished(p, node, koff, j0, L, mv, tv, av, bv);
 }
 
-AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
+AVX512 static void pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
-    const fol_peri_node *node = p->node;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    rows_of(n, j0, jl);
+    rows_of(n, j0, koff, jl);
     __m512d cj[8], ck[8];
     load_nodes(node, jl, 0, cj);
     const __m512d hz2 = _mm512_mul_pd(cj[FHZ], cj[FHZ]), smax = _mm512_set1_pd(p->s_max);
@@ -384,17 +675,18 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, size_t sl)
         m = _mm512_mask_add_pd(m, own, m, _mm512_mul_pd(_mm512_mul_pd(xi, xi), ck[FDV])); /* eqn 29 */
         w = _mm512_mask_add_pd(w, own, w, _mm512_mul_pd(_mm512_mul_pd(xi, e), ck[FDV]));  /* eqn 31 */
     }
-    finish_slice_avx512(p, j0, m, w);
+    finish_slice_avx512(p, node, koff, j0, m, w);
 }
 
-AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *force)
+AVX512 static void pass2_slice_avx512(const fol_peri *p, const fol_peri_node *node, size_t koff,
+                                      size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    rows_of(n, j0, jl);
+    rows_of(n, j0, koff, jl);
     __m512d cj[8], ck[8];
-    load_nodes(p->node, jl, 1, cj);
+    load_nodes(node, jl, 1, cj);
     const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2);
     const __m512d smax = _mm512_set1_pd(p->s_max);
     const __m256i jv = _mm256_loadu_si256((const __m256i *)jl);
@@ -405,7 +697,7 @@ AVX512 static void pass2_slice_avx512(const fol_peri *p, size_t sl, double *forc
         __mmask8 h0 = (__mmask8)_mm_test_epi8_mask(fv, one), h1 = (__mmask8)_mm_test_epi8_mask(fv, two);
         if (!(h0 | h1))
             continue; /* no horizon bit in any lane */
-        load_nodes(p->node, s->k + e0, 1, ck);
+        load_nodes(node, s->k + e0, 1, ck);
         __m512d rx = _mm512_sub_pd(ck[FX], cj[FX]);
         __m512d ry = _mm512_sub_pd(ck[FY], cj[FY]);
         __m512d rz = _mm512_sub_pd(ck[FZ], cj[FZ]);
@@ -495,7 +787,8 @@ AVX2 static inline __m256d bits_set(__m256i x, __m256i bit)
 
 /* fol_peri_finish_row for 4 lanes at once (rows j0 .. j0 + 3, those below n), with the
  * same operations per lane; rows without bonds get +0.0 like the scalar code. */
-AVX2 static void finish_lanes_avx2(fol_peri *p, size_t j0, __m256d m, __m256d w)
+AVX2 static void finish_lanes_avx2(fol_peri *p, fol_peri_node *node, size_t koff, size_t j0,
+                                   __m256d m, __m256d w)
 {
     const __m256d c1 = _mm256_set1_pd(3.0 * p->K - 5.0 * p->mu), c2 = _mm256_set1_pd(15.0 * p->mu);
     __m256d has = _mm256_cmp_pd(m, _mm256_setzero_pd(), _CMP_GT_OQ);
@@ -506,16 +799,15 @@ AVX2 static void finish_lanes_avx2(fol_peri *p, size_t j0, __m256d m, __m256d w)
     _mm256_storeu_pd(tv, theta);
     _mm256_storeu_pd(av, _mm256_mul_pd(_mm256_mul_pd(theta, c1), inv));
     _mm256_storeu_pd(bv, _mm256_mul_pd(c2, inv));
-    store_finished(p, j0, 4, mv, tv, av, bv);
+    store_finished(p, node, koff, j0, 4, mv, tv, av, bv);
 }
 
-AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
+AVX2 static void pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
-    const fol_peri_node *node = p->node;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    rows_of(n, j0, jl);
+    rows_of(n, j0, koff, jl);
     const __m256d smax = _mm256_set1_pd(p->s_max);
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
     const __m256i three = _mm256_set1_epi64x(3);
@@ -553,22 +845,23 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, size_t sl)
             m = _mm256_add_pd(m, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, xi), ck[FDV]))); /* eqn 29 */
             w = _mm256_add_pd(w, _mm256_and_pd(own, _mm256_mul_pd(_mm256_mul_pd(xi, e), ck[FDV])));  /* eqn 31 */
         }
-        finish_lanes_avx2(p, j0 + 4 * (size_t)g, m, w);
+        finish_lanes_avx2(p, node, koff, j0 + 4 * (size_t)g, m, w);
     }
 }
 
-AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
+AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, size_t koff,
+                                  size_t sl, double *force)
 {
     const fol_sell *s = &p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
-    rows_of(n, j0, jl);
+    rows_of(n, j0, koff, jl);
     const __m256d smax = _mm256_set1_pd(p->s_max), zero = _mm256_setzero_pd();
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2);
     double v[3][8];
     for (int g = 0; g < 2; g++) {
         __m256d cj[8], ck[8];
-        load_lines4((const double *)p->node, jl + 4 * g, 1, cj);
+        load_lines4((const double *)node, jl + 4 * g, 1, cj);
         const __m256i jv = _mm256_cvtepi32_epi64(_mm_loadu_si128((const __m128i *)(jl + 4 * g)));
         __m256d fx = zero, fy = zero, fz = zero;
         for (int32_t t = 0; t < s->slen[sl]; t++) {
@@ -579,7 +872,7 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
                 continue; /* no horizon bit in any lane */
             __m256i fv = bytes_to_lanes(s->flag + e0);
             __m256d h0 = bits_set(fv, one), h1 = bits_set(fv, two);
-            load_lines4((const double *)p->node, s->k + e0, 1, ck);
+            load_lines4((const double *)node, s->k + e0, 1, ck);
             __m256d rx = _mm256_sub_pd(ck[FX], cj[FX]);
             __m256d ry = _mm256_sub_pd(ck[FY], cj[FY]);
             __m256d rz = _mm256_sub_pd(ck[FZ], cj[FZ]);
@@ -617,31 +910,76 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, size_t sl, double *force)
 
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
+    const fol_sell_part *q = part_of(&p->sell, j0);
+    fol_peri_node *node = q->node ? q->node : p->node;
+    size_t koff = part_koff(q);
     for (size_t sl = j0 / L; sl * L < j1; sl++)
         switch (p->sell.kernel) {
 #ifdef HAVE_VECTOR_KERNELS
-        case FOL_KERNEL_AVX512: pass1_slice_avx512(p, sl); break;
-        case FOL_KERNEL_AVX2: pass1_slice_avx2(p, sl); break;
+        case FOL_KERNEL_AVX512: pass1_slice_avx512(p, node, koff, sl); break;
+        case FOL_KERNEL_AVX2: pass1_slice_avx2(p, node, koff, sl); break;
 #endif
-        default: pass1_slice_portable(p, sl);
+        default: pass1_slice_portable(p, node, koff, sl);
         }
+    if (q->node)
+        publish_coefficients(q, j0, j1);
 }
 
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)
 {
+    const fol_sell_part *q = part_of(&p->sell, j0);
+    const fol_peri_node *node = part_nodes(p, q);
+    size_t koff = part_koff(q);
     for (size_t sl = j0 / L; sl * L < j1; sl++)
         switch (p->sell.kernel) {
 #ifdef HAVE_VECTOR_KERNELS
-        case FOL_KERNEL_AVX512: pass2_slice_avx512(p, sl, force); break;
-        case FOL_KERNEL_AVX2: pass2_slice_avx2(p, sl, force); break;
+        case FOL_KERNEL_AVX512: pass2_slice_avx512(p, node, koff, sl, force); break;
+        case FOL_KERNEL_AVX2: pass2_slice_avx2(p, node, koff, sl, force); break;
 #endif
-        default: pass2_slice_portable(p, sl, force);
+        default: pass2_slice_portable(p, node, koff, sl, force);
         }
+}
+
+/* fol_peri_bound_forces on a bind of several parts: thread id of nt runs parts id,
+ * id + nt, ... */
+static void bound_forces_parts(fol_peri *p, const double *pos, double *force, int id, int nt)
+{
+    const fol_sell *s = &p->sell;
+    for (int t = id; t < s->nparts; t += nt) {
+        size_t j0 = s->part[t].r0, j1 = s->part[t].r1;
+        fol_peri_node *own = fol_peri_part_node(p, t, j0);
+        for (size_t j = j0; j < j1; j++)
+            memcpy(own[j - j0].y, pos + 3 * j, 3 * sizeof(double));
+        fol_peri_bound_publish_positions(p, j0, j1);
+    }
+    if (nt > 1) {
+#pragma omp barrier
+    }
+    for (int t = id; t < s->nparts; t += nt) {
+        fol_peri_bound_ghost_positions(p, t);
+        fol_peri_bound_pass1(p, s->part[t].r0, s->part[t].r1);
+    }
+    if (nt > 1) {
+#pragma omp barrier
+    }
+    for (int t = id; t < s->nparts; t += nt) {
+        fol_peri_bound_ghost_coefficients(p, t);
+        fol_peri_bound_pass2(p, s->part[t].r0, s->part[t].r1, force);
+    }
 }
 
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)
 {
     long n = (long)p->n, nchunk = (n + CHUNK - 1) / CHUNK;
+    if (p->sell.nparts > 1) {
+        if (fol_par_worth(n, PAR_MIN)) {
+#pragma omp parallel
+            bound_forces_parts(p, pos, force, omp_get_thread_num(), omp_get_num_threads());
+        } else {
+            bound_forces_parts(p, pos, force, 0, 1);
+        }
+        return;
+    }
     FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
     FOL_FOR(c, nchunk, n >= PAR_MIN,
             size_t j1 = (size_t)(c + 1) * CHUNK;

@@ -50,10 +50,9 @@ struct fol_relaxer {
     size_t cap;          /* cells allocated in the arrays below */
     double *v;           /* 3n velocities */
     double *f;           /* 3n forces at the current positions */
-    double *fold;        /* 3n forces of the previous iteration */
+    double *fold;        /* 3n forces of the previous iteration (scratch during a rebuild) */
     double *y0;          /* 3n positions at entry (u = y - y0) */
     double *ybuild;      /* 3n positions at the last neighbour-list build */
-    double *scratch;     /* 3n scratch for permutations */
     double *lam;         /* n fictitious masses [N/m] */
     double *rc;          /* n list cutoffs [m] */
     size_t nblk_cap;
@@ -82,9 +81,9 @@ int fol_relaxer_create(fol_relaxer **out, fol_error *err)
 
 static void free_arrays(fol_relaxer *r)
 {
-    free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild); free(r->scratch);
+    free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild);
     free(r->lam); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp); free(r->barg);
-    r->v = r->f = r->fold = r->y0 = r->ybuild = r->scratch = r->lam = r->rc = NULL;
+    r->v = r->f = r->fold = r->y0 = r->ybuild = r->lam = r->rc = NULL;
     r->bsum = r->bmax = r->bdisp = NULL;
     r->barg = NULL;
     r->cap = r->nblk_cap = 0;
@@ -110,7 +109,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
         return 0;
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
            fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
-           fol_peri_bytes(&r->peri) + r->cap * (20 * sizeof(double)) +
+           fol_peri_bytes(&r->peri) + r->cap * (17 * sizeof(double)) +
            r->nblk_cap * (5 * sizeof(double) + sizeof(long));
 }
 
@@ -127,14 +126,13 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->fold = malloc(3 * cap * sizeof(double));
     r->y0 = malloc(3 * cap * sizeof(double));
     r->ybuild = malloc(3 * cap * sizeof(double));
-    r->scratch = malloc(3 * cap * sizeof(double));
     r->lam = malloc(cap * sizeof(double));
     r->rc = malloc(cap * sizeof(double));
     r->bsum = malloc(2 * nblk * sizeof(double));
     r->bmax = malloc(nblk * sizeof(double));
     r->bdisp = malloc(2 * nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
-    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->scratch || !r->lam ||
+    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam ||
         !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg) {
         free_arrays(r);
         return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
@@ -158,7 +156,8 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     if (rc)
         return rc;
     if (entry) {
-        rc = fol_clone_permute(c, fol_grid_order(r->grid), r->scratch, err);
+        /* fold, v, y0 are set after the entry rebuild: fold is free as scratch */
+        rc = fol_clone_permute(c, fol_grid_order(r->grid), r->fold, err);
         if (rc)
             return rc;
         fol_grid_reindex(r->grid);
@@ -195,7 +194,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
      * horizon may have raised a cell's stiffness past its mass (a surface cell that
      * gained neighbours): masses then only grow, lam = max(lam, new bound), which keeps
      * the update stable without disturbing the cells whose bound did not change. */
-    double *bound = entry ? r->lam : r->scratch;
+    double *bound = entry ? r->lam : r->fold; /* fold is reset after a rebuild */
     fol_peri_stiffness(p, c->pos, nl, r->flag[nx], bound);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
@@ -205,7 +204,9 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
         r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
     }
-    return fol_peri_bind(p, nl, r->flag[nx], err);
+    /* one part per thread of the iteration loop's team (peri.h: fol_sell_part) */
+    int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1;
+    return fol_peri_bind(p, nl, r->flag[nx], nparts, err);
 }
 
 /* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */
@@ -329,10 +330,11 @@ typedef struct iter_ctx {
 
 /* Velocity and position update of block bk (the first step from rest is the half step
  * v^{1/2} = F^0 / (2 lambda)); records the block's largest move since the list build. */
-static void update_block(iter_ctx *it, long bk)
+static void update_block(iter_ctx *it, int part, long bk)
 {
     fol_relaxer *r = it->r;
     size_t n = it->n, j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
+    fol_peri_node *own = fol_peri_part_node(it->p, part, j0); /* the passes' copy of the rows */
     double a = 2.0 - it->cdamp, b = it->st->iterations ? 1.0 / (2.0 + it->cdamp) : 0.25;
     double *v = r->v, *y = it->y;
     const double *f = r->f, *lam = r->lam, *yb = r->ybuild;
@@ -343,7 +345,7 @@ static void update_block(iter_ctx *it, long bk)
             size_t i = 3 * j + q;
             v[i] = (a * v[i] + il * f[i]) * b;
             y[i] += v[i];
-            it->p->node[j].y[q] = y[i];
+            own[j - j0].y[q] = y[i];
             double dd = y[i] - yb[i];
             d2 += dd * dd;
         }
@@ -354,6 +356,7 @@ static void update_block(iter_ctx *it, long bk)
             d2nd = d2;
         }
     }
+    fol_peri_bound_publish_positions(it->p, j0, j1);
     r->bdisp[2 * bk] = d1;
     r->bdisp[2 * bk + 1] = d2nd;
 }
@@ -375,6 +378,17 @@ static int need_rebuild(iter_ctx *it)
     }
     return !(sqrt(d1) + sqrt(d2nd) <= it->skin);
 }
+
+/* Run stmt for each block bk of part t of the bound list (parts start at multiples of
+ * FOL_SELL_PART_ROWS, a multiple of BLOCK). */
+#define FOR_PART_BLOCKS(p, t, bk, stmt)                                                  \
+    do {                                                                                 \
+        size_t fol_j0_, fol_j1_;                                                         \
+        fol_peri_part_rows((p), (t), &fol_j0_, &fol_j1_);                                \
+        for (long bk = (long)(fol_j0_ / BLOCK); bk < (long)((fol_j1_ + BLOCK - 1) / BLOCK); bk++) \
+            stmt;                                                                        \
+    } while (0)
+_Static_assert(FOL_SELL_PART_ROWS % BLOCK == 0, "parts must hold whole blocks");
 
 static void pass1_block(iter_ctx *it, long bk)
 {
@@ -476,47 +490,61 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         }
         iter_ctx it = {r, p, c->pos, n, nblk, skin, fscale,
                        RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
+        int np = p->sell.nparts;
         if (fol_par_worth((long)n, PAR_MIN)) {
             /* one parallel region until convergence, the cap, a failure or a rebuild;
-             * 4 barriers per iteration */
+             * 4 barriers per iteration.  Thread id runs the parts id, id + nt, ...: each
+             * thread writes only its parts' nodes, and reads other parts' only in the
+             * ghost copies after a barrier. */
 #pragma omp parallel
-            while (1) {
-#pragma omp for schedule(static)
-                for (long bk = 0; bk < nblk; bk++)
-                    update_block(&it, bk);
-                if (need_rebuild(&it)) { /* every thread finds the same answer */
+            {
+                int id = omp_get_thread_num(), nt = omp_get_num_threads();
+                while (1) {
+                    for (int t = id; t < np; t += nt)
+                        FOR_PART_BLOCKS(p, t, bk, update_block(&it, t, bk));
+#pragma omp barrier
+                    if (need_rebuild(&it)) { /* every thread finds the same answer */
 #pragma omp single
-                    {
-                        st.iterations++;
-                        it.rebuild = 1;
+                        {
+                            st.iterations++;
+                            it.rebuild = 1;
+                        }
+                        break;
                     }
-                    break;
-                }
-#pragma omp for schedule(static)
-                for (long bk = 0; bk < nblk; bk++)
-                    pass1_block(&it, bk);
-#pragma omp for schedule(static)
-                for (long bk = 0; bk < nblk; bk++)
-                    force_block(&it, bk);
+                    for (int t = id; t < np; t += nt) {
+                        fol_peri_bound_ghost_positions(p, t);
+                        FOR_PART_BLOCKS(p, t, bk, pass1_block(&it, bk));
+                    }
+#pragma omp barrier
+                    for (int t = id; t < np; t += nt) {
+                        fol_peri_bound_ghost_coefficients(p, t);
+                        FOR_PART_BLOCKS(p, t, bk, force_block(&it, bk));
+                    }
+#pragma omp barrier
 #pragma omp single
-                finish_iteration(&it);
-                if (it.stop)
-                    break;
+                    finish_iteration(&it);
+                    if (it.stop)
+                        break;
+                }
             }
         } else {
             /* the same iterations without OpenMP: small clones, or inside an ensemble */
             while (1) {
-                for (long bk = 0; bk < nblk; bk++)
-                    update_block(&it, bk);
+                for (int t = 0; t < np; t++)
+                    FOR_PART_BLOCKS(p, t, bk, update_block(&it, t, bk));
                 if (need_rebuild(&it)) {
                     st.iterations++;
                     it.rebuild = 1;
                     break;
                 }
-                for (long bk = 0; bk < nblk; bk++)
-                    pass1_block(&it, bk);
-                for (long bk = 0; bk < nblk; bk++)
-                    force_block(&it, bk);
+                for (int t = 0; t < np; t++) {
+                    fol_peri_bound_ghost_positions(p, t);
+                    FOR_PART_BLOCKS(p, t, bk, pass1_block(&it, bk));
+                }
+                for (int t = 0; t < np; t++) {
+                    fol_peri_bound_ghost_coefficients(p, t);
+                    FOR_PART_BLOCKS(p, t, bk, force_block(&it, bk));
+                }
                 finish_iteration(&it);
                 if (it.stop)
                     break;

@@ -444,7 +444,9 @@ Test(peri, carry_flags_over_a_rebuild)
 
 /* One cloud through a sequence of moves: the reference passes on the list with flags,
  * and a bound copy with the given kernel, must give bitwise the same forces and flags
- * (bound once with cleared flags and once again with flags set). */
+ * (bound once with cleared flags and again with flags set), for binds of 2, 1, 3 and 5
+ * parts on 1 and 2 threads.  The cloud is in random order, so most neighbours of a part's
+ * rows are ghosts, and a coincident pair straddles two parts. */
 static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t seed)
 {
     fol_clone c;
@@ -455,6 +457,7 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
         push(&c, L * blob_uniform(&seed), L * blob_uniform(&seed), L * blob_uniform(&seed),
              0.26 * blob_uniform(&seed), R0 * (0.7 + 0.6 * blob_uniform(&seed)));
     memcpy(c.pos + 3 * 7, c.pos + 3 * 6, 3 * sizeof(double)); /* a coincident pair */
+    memcpy(c.pos + 3 * 100, c.pos + 3 * 600, 3 * sizeof(double)); /* one in two parts */
     fol_mech_params mp = MECH;
     mp.s_max = s_max;
     setup s;
@@ -464,9 +467,11 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
     double *f = malloc(3 * n * sizeof *f), *fb = malloc(3 * n * sizeof *fb);
     s.p.kernel = kernel;
     cr_assert_eq(fol_peri_kernel(&s.p), kernel);
-    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+    const int parts[4] = {2, 1, 3, 5};
+    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, parts[0], NULL), FOL_OK);
+    cr_assert_eq(s.p.sell.nparts, 2);
     size_t joined = 0;
-    for (int step = 0; step < 4; step++) {
+    for (int step = 0; step < 8; step++) {
         omp_set_num_threads(1 + step % 2);
         fol_peri_forces(&s.p, c.pos, &s.nl, flag, f);
         fol_peri_bound_forces(&s.p, c.pos, fb);
@@ -477,10 +482,12 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
             joined += (flag[q] & 3u) != 0;
         for (size_t i = 0; i < 3 * n; i++) /* move by up to 0.1 r0: bonds join */
             c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
-        if (step == 1) { /* bind again, now ordering the rows by initialised flags */
+        if (step % 2) { /* bind again, now ordering the rows by initialised flags */
             for (size_t j = 0; j < n; j++)
                 memcpy(s.p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
-            cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+            int np = parts[(step + 1) / 2 % 4];
+            cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, np, NULL), FOL_OK);
+            cr_assert_eq(s.p.sell.nparts, np);
         }
     }
     cr_assert_gt(joined, n); /* the comparison saw bonds */
@@ -512,7 +519,7 @@ static void check_bonded_first(size_t n, double spread, uint64_t seed)
     for (size_t q = 0; q < entries; q++) /* every third flag initialised, some in a horizon */
         flag[q] = q % 3 ? 0 : (uint8_t)(0x80u | (q % 2 ? 1u : 0u));
     memcpy(flag0, flag, entries);
-    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, NULL), FOL_OK);
+    cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, 1, NULL), FOL_OK);
     size_t longest = 0, in = 0;
     for (size_t j = 0; j < n; j++) {
         int64_t q0 = s.nl.start[j], q1 = s.nl.start[j + 1], w = q0;

@@ -347,32 +347,47 @@ static void random_blob(fol_clone *c, size_t n, uint64_t seed)
         c->g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
 }
 
+/* Also on 3 threads (oversubscribed here): the list is bound in one part per thread, and
+ * a middle part has ghosts on both sides. */
 Test(relax, one_and_two_threads_bitwise_identical_at_1e4_cells)
 {
-    fol_clone a, b;
+    fol_clone a, b, c;
     random_blob(&a, 10000, 2024);
     cr_assert_eq(fol_clone_copy(&b, &a, NULL), FOL_OK);
+    cr_assert_eq(fol_clone_copy(&c, &a, NULL), FOL_OK);
     fol_relax_params rp = RELAX;
     rp.max_iter = 120; /* bounded time; identity must hold whether or not it converges */
-    fol_relaxer *r1, *r2;
+    fol_relaxer *r1, *r2, *r3;
     cr_assert_eq(fol_relaxer_create(&r1, NULL), FOL_OK);
     cr_assert_eq(fol_relaxer_create(&r2, NULL), FOL_OK);
-    fol_relax_stats s1, s2;
+    cr_assert_eq(fol_relaxer_create(&r3, NULL), FOL_OK);
+    fol_relax_stats s1, s2, s3;
     fol_error err;
     omp_set_num_threads(1);
     cr_assert_eq(fol_relax(r1, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
     omp_set_num_threads(2);
     cr_assert_eq(fol_relax(r2, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
+    omp_set_num_threads(3);
+    cr_assert_eq(fol_relax(r3, &c, &MECH, &rp, &s3, &err), FOL_OK, "%s", err.msg);
+    omp_set_num_threads(2);
     cr_assert_eq(s1.iterations, s2.iterations);
     cr_assert_eq(s1.rebuilds, s2.rebuilds);
     cr_assert_eq(s1.residual, s2.residual);
+    cr_assert_eq(s1.iterations, s3.iterations);
+    cr_assert_eq(s1.rebuilds, s3.rebuilds);
+    cr_assert_eq(s1.residual, s3.residual);
     cr_assert_gt(s1.iterations, 10);
+    cr_assert_geq(s1.rebuilds, 2, "parts rebuilt during the relaxation");
     cr_assert_eq(memcmp(a.id, b.id, a.n * sizeof *a.id), 0);
     cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0);
+    cr_assert_eq(memcmp(a.id, c.id, a.n * sizeof *a.id), 0);
+    cr_assert_eq(memcmp(a.pos, c.pos, 3 * a.n * sizeof *a.pos), 0);
     fol_relaxer_destroy(r1);
     fol_relaxer_destroy(r2);
+    fol_relaxer_destroy(r3);
     fol_clone_free(&a);
     fol_clone_free(&b);
+    fol_clone_free(&c);
 }
 
 Test(relax, inside_an_outer_parallel_region)

@@ -43,6 +43,33 @@ typedef struct fol_peri_node {
  * fol_peri_bind): slot t of lane l of slice s is entry t of row L s + l, at
  * off[s] + t L + l; rows shorter than the slice's longest are padded. */
 #define FOL_SELL_LANES 8
+
+/* Part boundaries of a bound list fall on multiples of this many rows. */
+#define FOL_SELL_PART_ROWS 512
+
+/* One thread's share of a bound list (fol_peri_bind with nparts > 1): rows [r0, r1), with
+ * its own copy of their nodes and of the neighbour nodes of other parts that they read
+ * (ghosts), in a local order that keeps the order of the rows: nbefore ghosts of rows
+ * below r0, the part's rows, nafter ghosts of rows from r1 on.  A thread then never
+ * writes a cache line that another thread reads in the same pass; on the project's
+ * machine a shared node array made two threads no faster than one (doc/performance.md).
+ * Ghosts are copied from what the owning part publishes (exp), never from its nodes: a
+ * line another core has read comes back slowly, and the owner reads its nodes in every
+ * pass.
+ * The slots of the part's slices hold local indices: local = global - (r0 - nbefore)
+ * for the part's rows. */
+typedef struct fol_sell_part {
+    size_t r0, r1;             /* rows of the part */
+    size_t nbefore, nafter;    /* ghosts below r0, from r1 on */
+    fol_peri_node *node;       /* nbefore + (r1 - r0) + nafter nodes (NULL: p->node) */
+    int32_t *ghost;            /* row of each ghost, ascending (nbefore + nafter) */
+    const fol_peri_node **src; /* where the owning part publishes each ghost */
+    int32_t *exp_row;          /* rows of this part that are ghosts elsewhere, ascending */
+    fol_peri_node *exp;        /* their published positions and coefficients */
+    size_t nexp;
+    size_t cap_node, cap_ghost, cap_exp;
+} fol_sell_part;
+
 typedef struct fol_sell {
     size_t n, nslice;
     int kernel;           /* fol_peri_kernel at the bind */
@@ -52,6 +79,9 @@ typedef struct fol_sell {
     int32_t *k;           /* neighbour of each slot (padding: a valid node) */
     uint8_t *flag;        /* sticky horizon flags of each slot (as peri.h's flags) */
     size_t cap_rows, cap_slices, cap_slots;
+    int nparts;           /* parts of the bind (1: no copies, slots hold rows) */
+    fol_sell_part *part;  /* cap_parts parts */
+    int cap_parts;
 } fol_sell;
 
 /* Kernels of the bound passes, in order: a CPU that runs one runs those before it. */
@@ -108,11 +138,24 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
  * passes on the reordered list sum in the same order.
  * Bind again after every change of the list or of the nodes (fol_peri_setup).  The
  * results are bitwise those of fol_peri_forces with the same flags, for either kernel.
- * Pass 1 (eqns 29-33) must have run on all nodes before pass 2 (eqns 23, 34) runs on
- * any; j0 is a multiple of FOL_SELL_LANES and j1 one too or n.  Callers of the passes
- * keep p->node[].y current themselves; fol_peri_bound_forces loads pos and runs both. */
-int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, fol_error *err);
+ * nparts (>= 1) splits the rows into parts for as many threads (fol_sell_part), at
+ * multiples of FOL_SELL_PART_ROWS; results do not depend on it.
+ * fol_peri_bound_forces loads pos and runs everything.  A relaxation loop that runs the
+ * passes itself, per part t: sets the positions of the part's rows in its own nodes
+ * (fol_peri_part_node) and publishes them (fol_peri_bound_publish_positions); once every
+ * part has, fol_peri_bound_ghost_positions, then pass 1 on the part's rows (which
+ * publishes their coefficients); once pass 1 has run on every part,
+ * fol_peri_bound_ghost_coefficients, then pass 2.  The passes and the publishing take
+ * rows j0 .. j1 of one part, j0 a multiple of FOL_SELL_LANES and j1 one too or n. */
+int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
+/* Rows [*j0, *j1) of part t of the bind. */
+void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1);
+/* Part t's node of its row j (where the passes read its position). */
+fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j);
+void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1);
+void fol_peri_bound_ghost_positions(fol_peri *p, int t);
+void fol_peri_bound_ghost_coefficients(fol_peri *p, int t);
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
