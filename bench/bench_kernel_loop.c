@@ -4,9 +4,10 @@
  * threads.  One JSON object.
  * usage: bench_kernel_loop [N] [REPS] [phases|phases-nocopy]   (FOLIA_KERNEL: kernel)
  *   phases         the loop inside one parallel region, as the relaxer runs it (one part
- *                  of the bind per thread): copy of the positions into the part's nodes,
- *                  ghost positions + pass 1, ghost coefficients + pass 2, each timed on
- *                  thread 0 (including its wait at the phase's barrier; busy0: without)
+ *                  of the bind per thread): copy of the positions into the part's nodes
+ *                  (and their publishing), ghost positions + pass 1, ghost coefficients +
+ *                  pass 2, each timed on thread 0 (including its wait at the phase's
+ *                  barrier; busy0: without)
  *   phases-nocopy  the same without the copy (positions already in the nodes) */
 #include <string.h>
 #include <omp.h>
@@ -57,31 +58,34 @@ int main(int argc, char **argv)
     const char *mode = argc > 3 ? argv[3] : "";
     if (!strncmp(mode, "phases", 6)) {
         int copy = strcmp(mode, "phases-nocopy") != 0;
-        double tc = 0.0, t1 = 0.0, t2 = 0.0, busy[2] = {0.0, 0.0}, gather2 = 0.0;
+        double tc = 0.0, t1 = 0.0, t2 = 0.0, busy[2] = {0.0, 0.0};
 #pragma omp parallel
         {
-            int t = omp_get_thread_num();
-            size_t j0, j1;
-            fol_peri_part_rows(&p, t, &j0, &j1);
-            fol_peri_node *own = fol_peri_part_node(&p, t, j0);
+            int t = omp_get_thread_num(), mine = t < p.sell.nparts; /* one part per thread */
+            size_t j0 = 0, j1 = 0;
+            if (mine)
+                fol_peri_part_rows(&p, t, &j0, &j1);
+            fol_peri_node *own = mine ? fol_peri_part_node(&p, t, j0) : NULL;
             for (int r = 0; r < reps; r++) {
                 double a = omp_get_wtime();
-                if (copy) {
+                if (copy && mine) {
                     for (size_t j = j0; j < j1; j++)
                         memcpy(own[j - j0].y, c.pos + 3 * j, 3 * sizeof(double));
                     fol_peri_bound_publish_positions(&p, j0, j1);
                 }
 #pragma omp barrier
                 double b1 = omp_get_wtime();
-                if (!getenv("NOG1")) fol_peri_bound_ghost_positions(&p, t);
-                fol_peri_bound_pass1(&p, j0, j1);
+                if (mine) {
+                    fol_peri_bound_ghost_positions(&p, t);
+                    fol_peri_bound_pass1(&p, j0, j1);
+                }
                 double e1 = omp_get_wtime();
 #pragma omp barrier
                 double b2 = omp_get_wtime();
-                if (!getenv("NOG2")) fol_peri_bound_ghost_coefficients(&p, t);
-                double g2 = omp_get_wtime();
-                if (t == 0) gather2 += g2 - b2;
-                fol_peri_bound_pass2(&p, j0, j1, f);
+                if (mine) {
+                    fol_peri_bound_ghost_coefficients(&p, t);
+                    fol_peri_bound_pass2(&p, j0, j1, f);
+                }
                 double e2 = omp_get_wtime();
 #pragma omp barrier
                 if (t == 0) {
@@ -93,12 +97,12 @@ int main(int argc, char **argv)
                 }
             }
         }
-        fprintf(stderr, "gather2 %.1f us, ghosts %zu %zu\n", 1e6 * gather2 / reps, p.sell.part[0].nbefore + p.sell.part[0].nafter, p.sell.nparts > 1 ? p.sell.part[1].nbefore + p.sell.part[1].nafter : 0);
         printf("{\"bench\":\"kernel_phases\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,\"evaluations\":%d,"
                "\"copy_us\":%.1f,\"pass1_us\":%.1f,\"pass2_us\":%.1f,\"pass1_busy0_us\":%.1f,"
-               "\"pass2_busy0_us\":%.1f}\n",
+               "\"pass2_busy0_us\":%.1f,\"ghosts_part0\":%zu}\n",
                fol_peri_kernel_name(p.sell.kernel), c.n, omp_get_max_threads(), reps, 1e6 * tc / reps,
-               1e6 * t1 / reps, 1e6 * t2 / reps, 1e6 * busy[0] / reps, 1e6 * busy[1] / reps);
+               1e6 * t1 / reps, 1e6 * t2 / reps, 1e6 * busy[0] / reps, 1e6 * busy[1] / reps,
+               p.sell.part[0].nbefore + p.sell.part[0].nafter);
         return 0;
     }
     double t0 = omp_get_wtime();
