@@ -230,10 +230,10 @@ static void block_max(const double *f, size_t j0, size_t j1, double *best, long 
 
 /* Rayleigh-quotient sums of the damping over cells [j0, j1): u^T K u and u^T u with
  * K_ii = -(F_i - F_i^old) / (lambda_i v_i), u = y - y0. */
-static void block_rayleigh(const fol_relaxer *r, const double *y, size_t j0, size_t j1, double *num,
-                           double *den)
+static void block_rayleigh(const fol_relaxer *r, const double *f, const double *fo,
+                           const double *y, size_t j0, size_t j1, double *num, double *den)
 {
-    const double *f = r->f, *fo = r->fold, *v = r->v, *lam = r->lam, *y0 = r->y0;
+    const double *v = r->v, *lam = r->lam, *y0 = r->y0;
     double a = 0.0, b = 0.0;
     for (size_t j = j0; j < j1; j++)
         for (int q = 0; q < 3; q++) {
@@ -303,7 +303,7 @@ static double damping(fol_relaxer *r, const double *y, size_t n, double scale)
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     FOL_FOR(bk, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-        block_rayleigh(r, y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
+        block_rayleigh(r, r->f, r->fold, y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
     );
     double num, den;
     reduce_blocks(r, nblk, NULL, NULL, &num, &den);
@@ -396,15 +396,23 @@ static void pass1_block(iter_ctx *it, long bk)
     fol_peri_bound_pass1(it->p, j0, j1);
 }
 
-/* Forces of block bk, then its max |F|^2 and the Rayleigh sums of the damping. */
+/* Forces of block bk into r->fold (finish_iteration swaps it with r->f: no copy of the
+ * previous forces), then its max |F|^2 and the Rayleigh sums of the damping. */
 static void force_block(iter_ctx *it, long bk)
 {
     fol_relaxer *r = it->r;
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
-    memcpy(r->fold + 3 * j0, r->f + 3 * j0, 3 * (j1 - j0) * sizeof(double));
-    fol_peri_bound_pass2(it->p, j0, j1, r->f);
-    block_max(r->f, j0, j1, &r->bmax[bk], &r->barg[bk]);
-    block_rayleigh(r, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
+    double *fnew = r->fold;
+    fol_peri_bound_pass2(it->p, j0, j1, fnew);
+    block_max(fnew, j0, j1, &r->bmax[bk], &r->barg[bk]);
+    block_rayleigh(r, fnew, r->f, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
+}
+
+static void swap_forces(fol_relaxer *r)
+{
+    double *t = r->f;
+    r->f = r->fold;
+    r->fold = t;
 }
 
 /* One thread: block sums in block order (deterministic), residual, damping, stop test. */
@@ -413,6 +421,7 @@ static void finish_iteration(iter_ctx *it)
     fol_relaxer *r = it->r;
     fol_relax_stats *st = it->st;
     st->iterations++;
+    swap_forces(r); /* the forces of force_block become current */
     double best, num, den;
     reduce_blocks(r, it->nblk, &best, &it->arg, &num, &den);
     st->residual = sqrt(best) / it->fscale;
@@ -567,7 +576,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                 goto done;
             st.rebuilds++;
             /* forces at the moved positions with the new list, then go on */
-            memcpy(r->fold, r->f, 3 * n * sizeof(double));
+            swap_forces(r); /* fold: the forces before the rebuild (rebuild used it as scratch) */
             fol_peri_bound_forces(p, c->pos, r->f);
             arg = max_force(r, n, &f2);
             st.residual = sqrt(f2) / fscale;
