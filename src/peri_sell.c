@@ -517,6 +517,41 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
     );
 }
 
+/* The row of local index k of part q. */
+static inline size_t row_of_local(const fol_sell_part *q, int32_t k)
+{
+    size_t kk = (size_t)k, nown = q->r1 - q->r0;
+    if (!q->node)
+        return kk;
+    if (kk < q->nbefore)
+        return (size_t)q->ghost[kk];
+    if (kk < q->nbefore + nown)
+        return kk + part_koff(q);
+    return (size_t)q->ghost[kk - nown];
+}
+
+void fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
+{
+    const fol_sell *s = &p->sell;
+    long n = (long)nl->n;
+    FOL_FOR(j, n, n >= PAR_MIN,
+        const fol_sell_part *q = part_of(s, (size_t)j);
+        size_t sl = (size_t)j / L, l = (size_t)j % L;
+        const int32_t *k = s->k + s->off[sl] + l;
+        const uint8_t *f = s->flag + s->off[sl] + l;
+        int32_t len = s->len[j];
+        for (int64_t e = nl->start[j]; e < nl->start[j + 1]; e++) {
+            uint8_t g = 0;
+            for (int32_t t = 0; t < len; t++)
+                if (f[(size_t)t * L] && row_of_local(q, k[(size_t)t * L]) == (size_t)nl->idx[e]) {
+                    g = f[(size_t)t * L];
+                    break;
+                }
+            flag[e] = g;
+        }
+    );
+}
+
 /* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------
  * The slice's few hundred bytes of k and flags stay cached while its L rows are done. */
 

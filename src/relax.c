@@ -42,10 +42,9 @@
 
 struct fol_relaxer {
     fol_grid *grid;
-    fol_nlist nl[2];     /* candidate lists: current and the one before a rebuild */
-    uint8_t *flag[2];    /* sticky bond flags per list entry (fol_peri) */
-    size_t flag_cap[2];
-    int cur;             /* index of the current list */
+    fol_nlist nl;        /* candidate list of the last build (bound into peri) */
+    uint8_t *flag;       /* sticky bond flags per list entry (fol_peri) */
+    size_t flag_cap;
     fol_peri peri;
     size_t cap;          /* cells allocated in the arrays below */
     double *v;           /* 3n velocities */
@@ -72,8 +71,7 @@ int fol_relaxer_create(fol_relaxer **out, fol_error *err)
         free(r);
         return rc;
     }
-    fol_nlist_init(&r->nl[0]);
-    fol_nlist_init(&r->nl[1]);
+    fol_nlist_init(&r->nl);
     fol_peri_init(&r->peri);
     *out = r;
     return FOL_OK;
@@ -94,10 +92,8 @@ void fol_relaxer_destroy(fol_relaxer *r)
     if (!r)
         return;
     fol_grid_destroy(r->grid);
-    for (int i = 0; i < 2; i++) {
-        fol_nlist_free(&r->nl[i]);
-        free(r->flag[i]);
-    }
+    fol_nlist_free(&r->nl);
+    free(r->flag);
     fol_peri_free(&r->peri);
     free_arrays(r);
     free(r);
@@ -107,8 +103,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
 {
     if (!r)
         return 0;
-    return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl[0]) +
-           fol_nlist_bytes(&r->nl[1]) + r->flag_cap[0] + r->flag_cap[1] +
+    return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl) + r->flag_cap +
            fol_peri_bytes(&r->peri) + r->cap * (17 * sizeof(double)) +
            r->nblk_cap * (5 * sizeof(double) + sizeof(long));
 }
@@ -167,35 +162,32 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         for (size_t j = 0; j < n; j++)
             r->rc[j] = p->node[j].hz + skin;
     }
-    int nx = entry ? r->cur : 1 - r->cur;
-    fol_nlist *nl = &r->nl[nx];
+    /* The new list replaces the old one: the bound copy in p holds the old entries and
+     * their flags until the bind below. */
+    fol_nlist *nl = &r->nl;
     rc = fol_grid_neighbours(r->grid, c->pos, r->rc, nl, err);
     if (rc)
         return rc;
     size_t entries = (size_t)nl->start[n] + 1;
-    if (entries > r->flag_cap[nx]) {
+    if (entries > r->flag_cap) {
         size_t cap = entries + entries / 4 + 64;
-        uint8_t *f = realloc(r->flag[nx], cap);
+        uint8_t *f = realloc(r->flag, cap);
         if (!f)
             return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu bond flags", cap);
-        r->flag[nx] = f;
-        r->flag_cap[nx] = cap;
+        r->flag = f;
+        r->flag_cap = cap;
     }
-    if (entry) {
-        memset(r->flag[nx], 0, entries);
-    } else {
-        /* the bound list held the flags during the iterations */
-        fol_peri_unbind_flags(p, &r->nl[r->cur], r->flag[r->cur]);
-        fol_peri_carry_flags(&r->nl[r->cur], r->flag[r->cur], nl, r->flag[nx]);
-    }
-    r->cur = nx;
+    if (entry)
+        memset(r->flag, 0, entries);
+    else /* the bound list held the flags during the iterations */
+        fol_peri_carry_bound_flags(p, nl, r->flag);
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
     /* Masses from the stiffness bound on entry.  At later rebuilds bonds that joined a
      * horizon may have raised a cell's stiffness past its mass (a surface cell that
      * gained neighbours): masses then only grow, lam = max(lam, new bound), which keeps
      * the update stable without disturbing the cells whose bound did not change. */
     double *bound = entry ? r->lam : r->fold; /* fold is reset after a rebuild */
-    fol_peri_stiffness(p, c->pos, nl, r->flag[nx], bound);
+    fol_peri_stiffness(p, c->pos, nl, r->flag, bound);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
         if (bound[j] > bmax)
@@ -206,7 +198,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     }
     /* one part per thread of the iteration loop's team (peri.h: fol_sell_part) */
     int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1;
-    return fol_peri_bind(p, nl, r->flag[nx], nparts, err);
+    return fol_peri_bind(p, nl, r->flag, nparts, err);
 }
 
 /* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */

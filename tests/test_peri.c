@@ -554,6 +554,60 @@ Test(peri, bind_puts_horizon_entries_first)
     check_bonded_first(800, 6 * R0, 22);   /* a dense cluster: rows of hundreds */
 }
 
+/* Flags carried from a bound list to a new list (fol_peri_carry_bound_flags) equal the
+ * flags unbound to the old list and carried entry by entry (fol_peri_carry_flags), for
+ * binds of 1 and 3 parts: a random-order cloud, flags set by a few evaluations, then the
+ * cells moved and a new list built with a smaller skin (entries dropped and reordered). */
+Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
+{
+    for (int np = 1; np <= 3; np += 2) {
+        uint64_t seed = 40 + (uint64_t)np;
+        fol_clone c;
+        fol_clone_init(&c, 16, NULL);
+        size_t n = 2600;
+        for (size_t j = 0; j < n; j++)
+            push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
+                 27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+        setup s;
+        make(&s, &c, &MECH);
+        size_t entries = (size_t)s.nl.start[n];
+        uint8_t *flag = calloc(entries + 1, 1), *old = calloc(entries + 1, 1);
+        double *f = malloc(3 * n * sizeof *f);
+        cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, np, NULL), FOL_OK);
+        for (int step = 0; step < 3; step++) {
+            fol_peri_bound_forces(&s.p, c.pos, f);
+            for (size_t i = 0; i < 3 * n; i++)
+                c.pos[i] += 0.3 * R0 * (blob_uniform(&seed) - 0.5);
+        }
+        fol_peri_unbind_flags(&s.p, &s.nl, old);
+        fol_nlist nl2;
+        fol_nlist_init(&nl2);
+        double *rc = malloc(n * sizeof *rc);
+        for (size_t j = 0; j < n; j++)
+            rc[j] = s.p.node[j].hz + 0.2 * R0;
+        cr_assert_eq(fol_grid_build(s.g, c.pos, n, s.p.hz_max + 0.5 * R0, NULL), FOL_OK);
+        cr_assert_eq(fol_grid_neighbours(s.g, c.pos, rc, &nl2, NULL), FOL_OK);
+        size_t e2 = (size_t)nl2.start[n], set = 0;
+        uint8_t *want = malloc(e2 + 1), *got = malloc(e2 + 1);
+        fol_peri_carry_flags(&s.nl, old, &nl2, want);
+        fol_peri_carry_bound_flags(&s.p, &nl2, got);
+        for (size_t q = 0; q < e2; q++)
+            set += want[q] != 0;
+        cr_assert_gt(set, e2 / 4, "%zu parts: the comparison saw set flags", (size_t)np);
+        cr_assert_lt(set, e2);
+        cr_assert_eq(memcmp(want, got, e2), 0, "%d parts: carried flags differ", np);
+        free(want);
+        free(got);
+        free(rc);
+        fol_nlist_free(&nl2);
+        free(f);
+        free(flag);
+        free(old);
+        unmake(&s);
+        fol_clone_free(&c);
+    }
+}
+
 Test(peri, bound_kernels_equal_the_reference_bitwise)
 {
     for (int kernel = FOL_KERNEL_PORTABLE; kernel <= FOL_KERNEL_AVX512; kernel++) {

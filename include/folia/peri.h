@@ -149,6 +149,11 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
  * rows j0 .. j1 of one part, j0 a multiple of FOL_SELL_LANES and j1 one too or n. */
 int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
+/* The sticky flags of the bound list carried over to the entries of nl, a new list of
+ * the same nodes (as fol_peri_unbind_flags then fol_peri_carry_flags would, without
+ * keeping the old list): an entry (j, k) gets the flag of (j, k) if it was bound and
+ * set, else 0. */
+void fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 /* Rows [*j0, *j1) of part t of the bind. */
 void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1);
 /* Part t's node of its row j (where the passes read its position). */
