@@ -196,10 +196,20 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
  * absolute row sums are beta_j dV_k + |9K - 15 mu| v_k S_j / m_j^2, S_j = sum v; each
  * elongation couples two nodes (factor 2), and a bond under force t adds the geometric
  * stiffness |t| / d across it (d floored at xi/4 so near-coincident cells stay finite). */
-void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
-                        double *bound)
+/* Eqn 33's coefficients of node j from pass 1's m and theta (fol_peri_finish_row). */
+static inline void coefficients(const fol_peri *p, size_t j, double *alpha, double *beta)
 {
-    all_pass1(p, pos, nl, flag);
+    double m = p->m[j], inv = m > 0.0 ? 1.0 / m : 0.0;
+    *alpha = p->theta[j] * (3.0 * p->K - 5.0 * p->mu) * inv;
+    *beta = 15.0 * p->mu * inv;
+}
+
+/* The stiffness bound from pass 1's m and theta (eqn 33's coefficients recomputed from
+ * them with the operations of fol_peri_finish_row, so bitwise those of pass 1), at the
+ * positions in p->node. */
+static void stiffness_from_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
+                                 double *bound)
+{
     long n = (long)p->n;
     double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
     double *S = p->work;
@@ -219,6 +229,8 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
         double mj = p->m[j];
         double cj = mj > 0.0 ? c9 * S[j] / (mj * mj) : 0.0;
         double b = 0.0;
+        double alj, bej, alk, bek;
+        coefficients(p, (size_t)j, &alj, &bej);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             int32_t k = nl->idx[q];
             const fol_peri_node *nk = &p->node[k];
@@ -228,20 +240,34 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
                 continue;
             double stiff = 0.0, t = 0.0;
             if (fl & 1) {
-                stiff += nj->beta + cj * xi;
-                t += nj->alpha * xi + nj->beta * e;
+                stiff += bej + cj * xi;
+                t += alj * xi + bej * e;
             }
             if (fl & 2) {
                 double mk = p->m[k];
                 double ck = mk > 0.0 ? c9 * S[k] / (mk * mk) : 0.0;
-                stiff += nk->beta + ck * xi;
-                t += nk->alpha * xi + nk->beta * e;
+                coefficients(p, (size_t)k, &alk, &bek);
+                stiff += bek + ck * xi;
+                t += alk * xi + bek * e;
             }
             double dfl = d > 0.25 * xi ? d : 0.25 * xi;
             b += nk->dv * (2.0 * stiff + 2.0 * fabs(t) / dfl);
         }
         bound[j] = nj->dv * b;
     );
+}
+
+void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
+                        double *bound)
+{
+    all_pass1(p, pos, nl, flag);
+    stiffness_from_pass1(p, nl, flag, bound);
+}
+
+void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
+                                    double *bound)
+{
+    stiffness_from_pass1(p, nl, flag, bound);
 }
 
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,

@@ -144,12 +144,13 @@ const char *fol_peri_kernel_name(int kernel)
     return kernel == FOL_KERNEL_AVX512 ? "avx512" : kernel == FOL_KERNEL_AVX2 ? "avx2" : "portable";
 }
 
-/* Entry (j, k) with flag f is in a horizon: by its flag once initialised, else by
- * eqn 21 at the nodes' positions (what the first pass 1 will set). */
+/* Entry (j, k) with flag f is in a horizon after the next pass 1 at the nodes'
+ * positions: its flag updated by eqn 21 there (sticky: an initialised flag keeps its
+ * bits), so a bind before or after a pass 1 at these positions orders rows alike. */
 static inline int bonded(const fol_peri *p, size_t j, int32_t k, uint8_t f)
 {
-    if (f & 0x80u)
-        return (f & 3u) != 0;
+    if ((f & 0x83u) > 0x80u)
+        return 1;
     const fol_peri_node *a = &p->node[j], *b = &p->node[k];
     double dx = b->y[0] - a->y[0], dy = b->y[1] - a->y[1], dz = b->y[2] - a->y[2];
     return fol_peri_horizon_bits(dx * dx + dy * dy + dz * dz, a->hz * a->hz, b->hz) != 0;

@@ -137,10 +137,11 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     return FOL_OK;
 }
 
-/* Rebuild the Verlet lists (and on entry the fictitious masses).  On entry (`entry`), reorder the
- * cells along the Morton curve and start with empty sticky flags (horizons of eqn 21 at
- * the current positions); during a relaxation keep the order (v, f, y0 stay valid) and
- * carry the flags of bonds formed so far over to the new list. */
+/* Rebuild the Verlet lists (and on entry the fictitious masses), bind them, and compute
+ * the forces at the current positions into r->f.  On entry (`entry`), reorder the cells
+ * along the Morton curve and start with empty sticky flags (horizons of eqn 21 at the
+ * current positions); during a relaxation keep the order (v, y0 stay valid) and carry
+ * the flags of bonds formed so far over to the new list. */
 static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, double skin,
                    int entry, fol_error *err)
 {
@@ -181,13 +182,22 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         memset(r->flag, 0, entries);
     else /* the bound list held the flags during the iterations */
         fol_peri_carry_bound_flags(p, nl, r->flag);
-    memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
+    /* Bind (its row order needs the positions in p->node), then the forces: their pass 1
+     * leaves m, theta and the updated flags that the stiffness bound needs. */
+    for (size_t j = 0; j < n; j++)
+        memcpy(p->node[j].y, c->pos + 3 * j, 3 * sizeof(double));
+    int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1; /* per thread */
+    rc = fol_peri_bind(p, nl, r->flag, nparts, err);
+    if (rc)
+        return rc;
+    fol_peri_bound_forces(p, c->pos, r->f);
+    fol_peri_unbind_flags(p, nl, r->flag);
     /* Masses from the stiffness bound on entry.  At later rebuilds bonds that joined a
      * horizon may have raised a cell's stiffness past its mass (a surface cell that
      * gained neighbours): masses then only grow, lam = max(lam, new bound), which keeps
      * the update stable without disturbing the cells whose bound did not change. */
-    double *bound = entry ? r->lam : r->fold; /* fold is reset after a rebuild */
-    fol_peri_stiffness(p, c->pos, nl, r->flag, bound);
+    double *bound = entry ? r->lam : r->ybuild; /* ybuild is set below */
+    fol_peri_stiffness_after_pass1(p, nl, r->flag, bound);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
         if (bound[j] > bmax)
@@ -196,9 +206,8 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
         r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
     }
-    /* one part per thread of the iteration loop's team (peri.h: fol_sell_part) */
-    int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1;
-    return fol_peri_bind(p, nl, r->flag, nparts, err);
+    memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
+    return FOL_OK;
 }
 
 /* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */
@@ -461,7 +470,6 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     if (rc)
         return rc;
     st.rebuilds = 1;
-    fol_peri_bound_forces(&r->peri, c->pos, r->f);
     double f2;
     long arg = max_force(r, n, &f2);
     st.residual = sqrt(f2) / fscale;
@@ -563,13 +571,11 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                                            st.iterations, (long long)c->id[j / 3], st.residual);
                     goto done;
                 }
+            swap_forces(r); /* fold: the forces before the rebuild; r->f: the new ones */
             status = rebuild(r, c, mech, skin, 0, err);
             if (status)
                 goto done;
             st.rebuilds++;
-            /* forces at the moved positions with the new list, then go on */
-            swap_forces(r); /* fold: the forces before the rebuild (rebuild used it as scratch) */
-            fol_peri_bound_forces(p, c->pos, r->f);
             arg = max_force(r, n, &f2);
             st.residual = sqrt(f2) / fscale;
             if (!isfinite(f2) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))

@@ -501,8 +501,9 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
 }
 
 /* fol_peri_bind's row order: each row is the stable partition of the list's row into
- * entries in a horizon (by an initialised flag, else by eqn 21 at the positions) and the
- * rest, flags moving with their entries; rows longer than the stack buffer included. */
+ * entries in a horizon (as pass 1 at the positions will flag them: an initialised flag
+ * with a horizon bit, else eqn 21 there) and the rest, flags moving with their entries;
+ * rows longer than the stack buffer included. */
 static void check_bonded_first(size_t n, double spread, uint64_t seed)
 {
     fol_clone c;
@@ -529,7 +530,7 @@ static void check_bonded_first(size_t n, double spread, uint64_t seed)
                 const double *a = c.pos + 3 * j, *b = c.pos + 3 * idx0[q];
                 double d2 = pow(b[0] - a[0], 2) + pow(b[1] - a[1], 2) + pow(b[2] - a[2], 2);
                 double hj = s.p.node[j].hz, hk = s.p.node[idx0[q]].hz;
-                int h = flag0[q] & 0x80u ? (flag0[q] & 3u) != 0 : d2 < hj * hj || d2 < hk * hk;
+                int h = (flag0[q] & 0x83u) > 0x80u || d2 < hj * hj || d2 < hk * hk; /* pass 1's flags */
                 if (h != (pass == 0))
                     continue;
                 in += h;
@@ -603,6 +604,55 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
         free(f);
         free(flag);
         free(old);
+        unmake(&s);
+        fol_clone_free(&c);
+    }
+}
+
+/* The stiffness bound after a bound force evaluation (fol_peri_stiffness_after_pass1,
+ * what the relaxer runs at a list build) equals fol_peri_stiffness with its own pass 1,
+ * bitwise, and the flags too; 1 and 2 parts, flags from earlier evaluations. */
+Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
+{
+    for (int np = 1; np <= 2; np++) {
+        uint64_t seed = 60 + (uint64_t)np;
+        fol_clone c;
+        fol_clone_init(&c, 16, NULL);
+        size_t n = 2600;
+        for (size_t j = 0; j < n; j++)
+            push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
+                 27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+        setup s;
+        make(&s, &c, &MECH);
+        size_t entries = (size_t)s.nl.start[n];
+        uint8_t *fa = calloc(entries + 1, 1), *fb = calloc(entries + 1, 1);
+        double *f = malloc(3 * n * sizeof *f), *ba = malloc(n * sizeof *ba), *bb = malloc(n * sizeof *bb);
+        cr_assert_eq(fol_peri_bind(&s.p, &s.nl, fb, np, NULL), FOL_OK);
+        for (int step = 0; step < 2; step++) { /* set some flags, then move: bonds join */
+            fol_peri_bound_forces(&s.p, c.pos, f);
+            for (size_t i = 0; i < 3 * n; i++)
+                c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
+        }
+        fol_peri_unbind_flags(&s.p, &s.nl, fb);
+        for (size_t j = 0; j < n; j++)
+            memcpy(s.p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
+        cr_assert_eq(fol_peri_bind(&s.p, &s.nl, fb, np, NULL), FOL_OK); /* as the relaxer */
+        memcpy(fa, fb, entries);
+        fol_peri_stiffness(&s.p, c.pos, &s.nl, fa, ba);
+        fol_peri_bound_forces(&s.p, c.pos, f);
+        fol_peri_unbind_flags(&s.p, &s.nl, fb);
+        fol_peri_stiffness_after_pass1(&s.p, &s.nl, fb, bb);
+        cr_assert_eq(memcmp(fa, fb, entries), 0, "%d parts: flags differ", np);
+        cr_assert_eq(memcmp(ba, bb, n * sizeof *ba), 0, "%d parts: bounds differ", np);
+        size_t pos = 0;
+        for (size_t j = 0; j < n; j++)
+            pos += ba[j] > 0.0;
+        cr_assert_gt(pos, n / 2);
+        free(fa);
+        free(fb);
+        free(f);
+        free(ba);
+        free(bb);
         unmake(&s);
         fol_clone_free(&c);
     }

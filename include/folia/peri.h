@@ -130,7 +130,8 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
 
 /* The relaxation loop's force evaluation, on a bound list: fol_peri_bind reorders each
  * row of nl (and flag) so that the entries in a horizon come first, both parts in their
- * previous order (an uninitialised flag counts by eqn 21 at the nodes' positions), so the
+ * previous order (in a horizon as the next pass 1 at the nodes' positions will flag it:
+ * an initialised flag with a horizon bit, else eqn 21 there), so the
  * tail of a slice has no lane in a horizon and the vector passes skip its bond terms
  * (9-21 % faster, doc/performance.md); then it copies the list and its flags (NULL:
  * cleared) into the sliced layout, which then holds the sticky flags (the passes update
@@ -185,6 +186,11 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
  * adaptive dynamic relaxation). */
 void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                         double *bound);
+/* The same bound without pass 1, after a force evaluation at the positions in p->node
+ * on this list with these (updated) flags: fol_peri_bound_forces then
+ * fol_peri_unbind_flags, which the relaxer runs at every list build anyway. */
+void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
+                                    double *bound);
 
 /* Directed bonds (sum_j |H_j|, unbroken) at positions pos. */
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
