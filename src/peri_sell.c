@@ -540,14 +540,29 @@ void fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t 
         size_t sl = (size_t)j / L, l = (size_t)j % L;
         const int32_t *k = s->k + s->off[sl] + l;
         const uint8_t *f = s->flag + s->off[sl] + l;
-        int32_t len = s->len[j];
+        int32_t len = s->len[j], kept = 0, rows[ROW_BUF];
+        uint8_t fl[ROW_BUF];
+        for (int32_t t = 0; t < len && kept < ROW_BUF; t++) /* the set flags, by row */
+            if (f[(size_t)t * L]) {
+                rows[kept] = (int32_t)row_of_local(q, k[(size_t)t * L]);
+                fl[kept++] = f[(size_t)t * L];
+            }
+        int all = kept < ROW_BUF; /* else (a dense cluster) search the slots themselves */
         for (int64_t e = nl->start[j]; e < nl->start[j + 1]; e++) {
             uint8_t g = 0;
-            for (int32_t t = 0; t < len; t++)
-                if (f[(size_t)t * L] && row_of_local(q, k[(size_t)t * L]) == (size_t)nl->idx[e]) {
-                    g = f[(size_t)t * L];
-                    break;
-                }
+            if (all) {
+                for (int32_t t = 0; t < kept; t++)
+                    if (rows[t] == nl->idx[e]) {
+                        g = fl[t];
+                        break;
+                    }
+            } else {
+                for (int32_t t = 0; t < len; t++)
+                    if (f[(size_t)t * L] && row_of_local(q, k[(size_t)t * L]) == (size_t)nl->idx[e]) {
+                        g = f[(size_t)t * L];
+                        break;
+                    }
+            }
             flag[e] = g;
         }
     );

@@ -557,18 +557,21 @@ Test(peri, bind_puts_horizon_entries_first)
 
 /* Flags carried from a bound list to a new list (fol_peri_carry_bound_flags) equal the
  * flags unbound to the old list and carried entry by entry (fol_peri_carry_flags), for
- * binds of 1 and 3 parts: a random-order cloud, flags set by a few evaluations, then the
+ * binds of 1-4 parts: random-order clouds, flags set by a few evaluations, then the
  * cells moved and a new list built with a smaller skin (entries dropped and reordered). */
 Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
 {
-    for (int np = 1; np <= 3; np += 2) {
+    for (int np = 1; np <= 4; np++) {
         uint64_t seed = 40 + (uint64_t)np;
         fol_clone c;
         fol_clone_init(&c, 16, NULL);
-        size_t n = 2600;
+        /* 1, 3 parts: rows of 10-60 entries; 2, 4: a dense cluster, rows of hundreds
+         * (more set flags than the row buffer of the carry) */
+        size_t n = np % 2 ? 2600 : 1100;
+        double spread = np % 2 ? 27 * R0 : 7 * R0;
         for (size_t j = 0; j < n; j++)
-            push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
-                 27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+            push(&c, spread * blob_uniform(&seed), spread * blob_uniform(&seed),
+                 spread * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
         setup s;
         make(&s, &c, &MECH);
         size_t entries = (size_t)s.nl.start[n];
@@ -581,6 +584,15 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
                 c.pos[i] += 0.3 * R0 * (blob_uniform(&seed) - 0.5);
         }
         fol_peri_unbind_flags(&s.p, &s.nl, old);
+        size_t most = 0;
+        for (size_t j = 0; j < n; j++) {
+            size_t set = 0;
+            for (int64_t q = s.nl.start[j]; q < s.nl.start[j + 1]; q++)
+                set += old[q] != 0;
+            most = set > most ? set : most;
+        }
+        if (np % 2 == 0)
+            cr_assert_gt(most, 256, "dense cluster: %zu set flags in a row", most);
         fol_nlist nl2;
         fol_nlist_init(&nl2);
         double *rc = malloc(n * sizeof *rc);
