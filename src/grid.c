@@ -17,6 +17,12 @@
  * cells apart. */
 #define GRID_MARGIN 1e-8
 #define PAR_MIN 2048 /* below this many points, loops run serially */
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define HAVE_VECTOR_SCAN 1
+#include <immintrin.h>
+#define AVX512 __attribute__((target("avx512f,avx512vl")))
+#endif
 #define FOL_GRID_CHUNKS 64 /* most threads that scan cells at once */
 
 struct fol_grid {
@@ -37,6 +43,11 @@ struct fol_grid {
     int32_t *table;      /* hash table of occupied cells (-1 empty) */
     size_t table_size;   /* power of two */
     int reindexed;
+    int vector_scan;     /* scan candidates 8 at a time (AVX-512) */
+    /* The points in slot order for the scan (fol_grid_neighbours): x, y, z and cutoff
+     * blocks of cap doubles, and the point of each slot. */
+    double *sxyzr;
+    int32_t *spoint;
     /* One buffer of neighbour indices per chunk of cells (fol_grid_neighbours). */
     struct row_buf { int32_t *idx; size_t cap, len; int failed; } buf[FOL_GRID_CHUNKS];
 };
@@ -60,7 +71,21 @@ int fol_grid_create(fol_grid **out, fol_error *err)
     *out = calloc(1, sizeof **out);
     if (!*out)
         return fol_error_set(err, FOL_ENOMEM, "out of memory for the neighbour grid");
+    fol_grid_set_vector_scan(*out, 1);
     return FOL_OK;
+}
+
+int fol_grid_set_vector_scan(fol_grid *g, int on)
+{
+    int can = 0;
+#ifdef HAVE_VECTOR_SCAN
+    __builtin_cpu_init();
+    const char *k = getenv("FOLIA_KERNEL"); /* the force kernels' choice rules the scan too */
+    can = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+          !(k && (!strcmp(k, "portable") || !strcmp(k, "avx2")));
+#endif
+    g->vector_scan = on && can;
+    return g->vector_scan;
 }
 
 void fol_grid_destroy(fol_grid *g)
@@ -69,6 +94,7 @@ void fol_grid_destroy(fol_grid *g)
         return;
     free(g->key); free(g->key_tmp); free(g->order); free(g->order_tmp); free(g->slot_of);
     free(g->cell_of); free(g->cell_key); free(g->cell_start); free(g->table);
+    free(g->sxyzr); free(g->spoint);
     for (int b = 0; b < FOL_GRID_CHUNKS; b++)
         free(g->buf[b].idx);
     free(g);
@@ -78,7 +104,8 @@ size_t fol_grid_bytes(const fol_grid *g)
 {
     if (!g)
         return 0;
-    size_t bytes = sizeof *g + g->cap * (2 * sizeof(uint64_t) + 3 * sizeof(size_t) + sizeof(int32_t)) +
+    size_t bytes = sizeof *g + g->cap * (2 * sizeof(uint64_t) + 3 * sizeof(size_t) + 2 * sizeof(int32_t) +
+                                         4 * sizeof(double)) +
                    g->cap_cell * (sizeof(uint64_t) + sizeof(size_t)) + g->table_size * sizeof(int32_t);
     for (int b = 0; b < FOL_GRID_CHUNKS; b++)
         bytes += g->buf[b].cap * sizeof(int32_t);
@@ -151,6 +178,8 @@ static int reserve(fol_grid *g, size_t n, fol_error *err)
     REALLOC(g->cell_of, cap, "grid cells");
     REALLOC(g->cell_key, cap, "grid cells");
     REALLOC(g->cell_start, cap + 1, "grid cells");
+    REALLOC(g->sxyzr, 4 * cap, "grid points");
+    REALLOC(g->spoint, cap, "grid points");
     g->cap = cap;
     g->cap_cell = cap;
     return FOL_OK;
@@ -300,6 +329,40 @@ static int64_t scan_row(const fol_grid *g, const double *pos, const double *rc, 
     return cnt;
 }
 
+#ifdef HAVE_VECTOR_SCAN
+/* scan_row for the point in slot si, 8 candidates at a time from the slot-ordered copy:
+ * the same tests in the same order, the kept ones compressed into out. */
+AVX512 static int64_t scan_row_avx512(const fol_grid *g, size_t si, const int32_t *cells, int m,
+                                      int32_t *out)
+{
+    const double *X = g->sxyzr, *Y = X + g->cap, *Z = Y + g->cap, *R = Z + g->cap;
+    const __m512d xi = _mm512_set1_pd(X[si]), yi = _mm512_set1_pd(Y[si]), zi = _mm512_set1_pd(Z[si]);
+    const __m512d rci = _mm512_set1_pd(R[si]);
+    const __m256i self = _mm256_set1_epi32(g->spoint[si]);
+    int64_t cnt = 0;
+    for (int q = 0; q < m; q++) {
+        size_t s1 = g->cell_start[cells[q] + 1];
+        for (size_t s = g->cell_start[cells[q]]; s < s1; s += 8) {
+            __mmask8 lane = s1 - s >= 8 ? 0xFF : (__mmask8)((1u << (s1 - s)) - 1);
+            __m512d dx = _mm512_sub_pd(_mm512_maskz_loadu_pd(lane, X + s), xi);
+            __m512d dy = _mm512_sub_pd(_mm512_maskz_loadu_pd(lane, Y + s), yi);
+            __m512d dz = _mm512_sub_pd(_mm512_maskz_loadu_pd(lane, Z + s), zi);
+            __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                       _mm512_mul_pd(dz, dz));
+            __m512d r = _mm512_max_pd(_mm512_maskz_loadu_pd(lane, R + s), rci);
+            __m256i j = _mm256_maskz_loadu_epi32(lane, g->spoint + s);
+            __mmask8 keep = _mm512_mask_cmp_pd_mask(lane, d2, _mm512_mul_pd(r, r), _CMP_LT_OQ) &
+                            _mm256_cmpneq_epi32_mask(j, self);
+            /* compress in a register, then store all 8 lanes (out has 8 spare entries;
+             * a compressing store to memory is slow on AMD cores) */
+            _mm256_storeu_si256((__m256i *)(out + cnt), _mm256_maskz_compress_epi32(keep, j));
+            cnt += __builtin_popcount(keep);
+        }
+    }
+    return cnt;
+}
+#endif
+
 /* Rows of the points of occupied cells [c0, c1), in slot order, appended to buffer b;
  * each row's length goes to nl->start[i + 1]. */
 static void scan_cells(const fol_grid *g, const double *pos, const double *rc, size_t c0,
@@ -314,8 +377,8 @@ static void scan_cells(const fol_grid *g, const double *pos, const double *rc, s
         for (int q = 0; q < m; q++)
             most += g->cell_start[cells[q] + 1] - g->cell_start[cells[q]];
         for (size_t s = s0; s < s1; s++) {
-            if (b->len + most > b->cap) { /* room for the longest possible row */
-                size_t cap = 2 * (b->len + most) + 1024;
+            if (b->len + most + 8 > b->cap) { /* room for the longest possible row + 8 */
+                size_t cap = 2 * (b->len + most + 8) + 1024;
                 int32_t *q = realloc(b->idx, cap * sizeof *q);
                 if (!q) {
                     b->failed = 1;
@@ -325,7 +388,12 @@ static void scan_cells(const fol_grid *g, const double *pos, const double *rc, s
                 b->cap = cap;
             }
             size_t i = g->order[s];
+#ifdef HAVE_VECTOR_SCAN
+            int64_t cnt = g->vector_scan ? scan_row_avx512(g, s, cells, m, b->idx + b->len)
+                                         : scan_row(g, pos, rc, i, cells, m, b->idx + b->len);
+#else
             int64_t cnt = scan_row(g, pos, rc, i, cells, m, b->idx + b->len);
+#endif
             nl->start[i + 1] = cnt;
             b->len += (size_t)cnt;
         }
@@ -372,6 +440,18 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
      * rows hold the same neighbours in the same order whatever the chunks. */
     struct row_buf *buf = ((fol_grid *)g)->buf;
     size_t nc = g->ncell;
+    if (g->vector_scan) { /* the points in slot order (the grid's arrays, not const) */
+        double *X = g->sxyzr, *Y = X + g->cap, *Z = Y + g->cap, *R = Z + g->cap;
+        int32_t *sp = g->spoint;
+        FOL_FOR(s, n, n >= PAR_MIN,
+            size_t j = g->order[s];
+            X[s] = pos[3 * j];
+            Y[s] = pos[3 * j + 1];
+            Z[s] = pos[3 * j + 2];
+            R[s] = rc ? rc[j] : g->cut;
+            sp[s] = (int32_t)j;
+        );
+    }
     int nt = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1;
     nt = nt < FOL_GRID_CHUNKS ? nt : FOL_GRID_CHUNKS;
     FOL_FOR(c, nt, nt > 1,

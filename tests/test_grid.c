@@ -20,6 +20,7 @@ static void check_against_brute(const double *pos, size_t n, const double *rc, d
     fol_nlist nl;
     fol_nlist_init(&nl);
     cr_assert_eq(fol_grid_create(&g, NULL), FOL_OK);
+    cr_log_info("vector scan: %d", fol_grid_set_vector_scan(g, 1));
     fol_error err;
     cr_assert_eq(fol_grid_build(g, pos, n, h, &err), FOL_OK, "%s", err.msg);
     cr_assert_eq(fol_grid_neighbours(g, pos, rc, &nl, &err), FOL_OK, "%s", err.msg);
@@ -48,6 +49,15 @@ static void check_against_brute(const double *pos, size_t n, const double *rc, d
         total += m;
     }
     cr_assert_eq((size_t)nl.start[n], total);
+    /* the scan one by one gives the same rows in the same order as the default (8 at a
+     * time where the CPU has AVX-512) */
+    fol_nlist other;
+    fol_nlist_init(&other);
+    fol_grid_set_vector_scan(g, 0);
+    cr_assert_eq(fol_grid_neighbours(g, pos, rc, &other, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(memcmp(nl.start, other.start, (n + 1) * sizeof *nl.start), 0);
+    cr_assert_eq(memcmp(nl.idx, other.idx, total * sizeof *nl.idx), 0, "scans differ");
+    fol_nlist_free(&other);
     free(row);
     free(got);
     fol_nlist_free(&nl);

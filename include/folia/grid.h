@@ -61,4 +61,9 @@ int fol_grid_neighbours(const fol_grid *g, const double *pos, const double *rc,
 
 size_t fol_grid_bytes(const fol_grid *g);
 
+/* Scan candidates 8 at a time with AVX-512 (on = 1, the default where the CPU has it and
+ * FOLIA_KERNEL does not ask for portable or avx2) or one by one: the lists are the same.
+ * Returns whether the vector scan is on. */
+int fol_grid_set_vector_scan(fol_grid *g, int on);
+
 #endif
