@@ -294,12 +294,15 @@ static int neighbour_cells(const fol_grid *g, const double *p, int32_t out[27])
     int64_t c[3];
     for (int a = 0; a < 3; a++)
         c[a] = (int64_t)floor((p[a] - g->lo[a]) * g->inv_h) + 1;
+    uint64_t sp[3][3]; /* each axis' three coordinates spread once: morton() of the 27 */
+    for (int a = 0; a < 3; a++)
+        for (int d = 0; d < 3; d++)
+            sp[a][d] = spread3((uint64_t)(c[a] + d - 1)) << a;
     int m = 0;
-    for (int dz = -1; dz <= 1; dz++)
-        for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++) {
-                int32_t cc = find_cell(g, morton((uint64_t)(c[0] + dx), (uint64_t)(c[1] + dy),
-                                                 (uint64_t)(c[2] + dz)));
+    for (int dz = 0; dz < 3; dz++)
+        for (int dy = 0; dy < 3; dy++)
+            for (int dx = 0; dx < 3; dx++) {
+                int32_t cc = find_cell(g, sp[0][dx] | sp[1][dy] | sp[2][dz]);
                 if (cc >= 0)
                     out[m++] = cc;
             }

@@ -531,41 +531,34 @@ static inline size_t row_of_local(const fol_sell_part *q, int32_t k)
     return (size_t)q->ghost[kk - nown];
 }
 
-void fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
+/* Each row's set flags are marked in a per-thread array indexed by neighbour, read back
+ * for the new entries, then cleared: O(row length). */
+int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag,
+                               fol_error *err)
 {
     const fol_sell *s = &p->sell;
     long n = (long)nl->n;
+    int nt = fol_par_worth(n, PAR_MIN) ? omp_get_max_threads() : 1;
+    uint8_t *mark = calloc((size_t)nt * (size_t)n + 1, 1);
+    if (!mark)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory carrying the bond flags of %ld cells", n);
     FOL_FOR(j, n, n >= PAR_MIN,
         const fol_sell_part *q = part_of(s, (size_t)j);
         size_t sl = (size_t)j / L, l = (size_t)j % L;
         const int32_t *k = s->k + s->off[sl] + l;
         const uint8_t *f = s->flag + s->off[sl] + l;
-        int32_t len = s->len[j], kept = 0, rows[ROW_BUF];
-        uint8_t fl[ROW_BUF];
-        for (int32_t t = 0; t < len && kept < ROW_BUF; t++) /* the set flags, by row */
-            if (f[(size_t)t * L]) {
-                rows[kept] = (int32_t)row_of_local(q, k[(size_t)t * L]);
-                fl[kept++] = f[(size_t)t * L];
-            }
-        int all = kept < ROW_BUF; /* else (a dense cluster) search the slots themselves */
-        for (int64_t e = nl->start[j]; e < nl->start[j + 1]; e++) {
-            uint8_t g = 0;
-            if (all) {
-                for (int32_t t = 0; t < kept; t++)
-                    if (rows[t] == nl->idx[e]) {
-                        g = fl[t];
-                        break;
-                    }
-            } else {
-                for (int32_t t = 0; t < len; t++)
-                    if (f[(size_t)t * L] && row_of_local(q, k[(size_t)t * L]) == (size_t)nl->idx[e]) {
-                        g = f[(size_t)t * L];
-                        break;
-                    }
-            }
-            flag[e] = g;
-        }
+        int32_t len = s->len[j];
+        uint8_t *mk = mark + (size_t)(nt > 1 ? omp_get_thread_num() : 0) * (size_t)n;
+        for (int32_t t = 0; t < len; t++)
+            if (f[(size_t)t * L])
+                mk[row_of_local(q, k[(size_t)t * L])] = f[(size_t)t * L];
+        for (int64_t e = nl->start[j]; e < nl->start[j + 1]; e++)
+            flag[e] = mk[nl->idx[e]];
+        for (int32_t t = 0; t < len; t++)
+            mk[row_of_local(q, k[(size_t)t * L])] = 0;
     );
+    free(mark);
+    return FOL_OK;
 }
 
 /* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------

@@ -180,8 +180,8 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     }
     if (entry)
         memset(r->flag, 0, entries);
-    else /* the bound list held the flags during the iterations */
-        fol_peri_carry_bound_flags(p, nl, r->flag);
+    else if ((rc = fol_peri_carry_bound_flags(p, nl, r->flag, err))) /* held by the bound list */
+        return rc;
     /* Bind (its row order needs the positions in p->node), then the forces: their pass 1
      * leaves m, theta and the updated flags that the stiffness bound needs. */
     for (size_t j = 0; j < n; j++)

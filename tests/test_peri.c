@@ -565,8 +565,7 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
         uint64_t seed = 40 + (uint64_t)np;
         fol_clone c;
         fol_clone_init(&c, 16, NULL);
-        /* 1, 3 parts: rows of 10-60 entries; 2, 4: a dense cluster, rows of hundreds
-         * (more set flags than the row buffer of the carry) */
+        /* 1, 3 parts: rows of 10-60 entries; 2, 4: a dense cluster, rows of hundreds */
         size_t n = np % 2 ? 2600 : 1100;
         double spread = np % 2 ? 27 * R0 : 7 * R0;
         for (size_t j = 0; j < n; j++)
@@ -603,7 +602,7 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
         size_t e2 = (size_t)nl2.start[n], set = 0;
         uint8_t *want = malloc(e2 + 1), *got = malloc(e2 + 1);
         fol_peri_carry_flags(&s.nl, old, &nl2, want);
-        fol_peri_carry_bound_flags(&s.p, &nl2, got);
+        cr_assert_eq(fol_peri_carry_bound_flags(&s.p, &nl2, got, NULL), FOL_OK);
         for (size_t q = 0; q < e2; q++)
             set += want[q] != 0;
         cr_assert_gt(set, e2 / 4, "%zu parts: the comparison saw set flags", (size_t)np);

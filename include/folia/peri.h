@@ -154,7 +154,8 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
  * the same nodes (as fol_peri_unbind_flags then fol_peri_carry_flags would, without
  * keeping the old list): an entry (j, k) gets the flag of (j, k) if it was bound and
  * set, else 0. */
-void fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
+int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag,
+                               fol_error *err);
 /* Rows [*j0, *j1) of part t of the bind. */
 void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1);
 /* Part t's node of its row j (where the passes read its position). */
