@@ -300,10 +300,10 @@ static int bind_parts(fol_peri *p, int nparts)
 {
     fol_sell *s = &p->sell;
     size_t n = s->n, nb = (n + FOL_SELL_PART_ROWS - 1) / FOL_SELL_PART_ROWS;
-    if ((size_t)nparts > nb)
-        nparts = nb ? (int)nb : 1; /* no empty parts */
     if (nparts < 1)
         nparts = 1;
+    if ((size_t)nparts > nb)
+        nparts = nb ? (int)nb : 1; /* no empty parts */
     if (nparts > s->cap_parts) {
         fol_sell_part *q = realloc(s->part, (size_t)nparts * sizeof *q);
         if (!q)
