@@ -229,13 +229,12 @@ static int cmp_i32(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* Part q's ghosts (the other parts' rows its slots name), its copy of the nodes, and its
- * slots rewritten to local indices.  -1: out of memory. */
-static int build_part(fol_peri *p, fol_sell_part *q)
+/* Part q's ghosts: the other parts' rows its slots name, ascending, in a new array
+ * (*out, *count).  -1: out of memory. */
+static int find_ghosts(const fol_peri *p, const fol_sell_part *q, int32_t **out, size_t *count)
 {
-    fol_sell *s = &p->sell;
-    size_t sl0 = q->r0 / L, sl1 = (q->r1 + L - 1) / L, nown = q->r1 - q->r0;
-    int64_t e0 = s->off[sl0], e1 = s->off[sl1];
+    const fol_sell *s = &p->sell;
+    int64_t e0 = s->off[q->r0 / L], e1 = s->off[(q->r1 + L - 1) / L];
     size_t nforeign = 0;
     for (int64_t e = e0; e < e1; e++)
         nforeign += (size_t)s->k[e] < q->r0 || (size_t)s->k[e] >= q->r1;
@@ -251,11 +250,20 @@ static int build_part(fol_peri *p, fol_sell_part *q)
     for (size_t i = 0; i < ng; i++)
         if (!u || g[i] != g[u - 1])
             g[u++] = g[i];
-    ng = u;
-    size_t nnode = ng + nown;
-    if (nnode > q->cap_node) {
+    *out = g;
+    *count = u;
+    return 0;
+}
+
+/* Room in part q for ng ghosts (on the calling thread: the parts' long-lived arrays
+ * allocated by the worker threads' malloc arenas made a growing clone's peak RSS 25 %
+ * larger).  -1: out of memory. */
+static int reserve_part(fol_sell_part *q, size_t ng)
+{
+    size_t nnode = ng + (q->r1 - q->r0);
+    if (nnode > q->cap_node || !q->node) {
         free(q->node);
-        size_t cap = nnode + nnode / 16 + 64; /* rebuilt at every bind: little slack */
+        size_t cap = nnode + nnode / 4 + 64;
         q->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
         q->cap_node = q->node ? cap : 0;
     }
@@ -267,12 +275,17 @@ static int build_part(fol_peri *p, fol_sell_part *q)
         q->src = malloc(cap * sizeof *q->src);
         q->cap_ghost = q->ghost && q->src ? cap : 0;
     }
-    if (!q->node || !q->cap_ghost) {
-        free(g);
-        return -1;
-    }
+    return q->node && q->cap_ghost ? 0 : -1;
+}
+
+/* Part q's ghosts (g, ng: find_ghosts), its copy of the nodes, and its slots rewritten
+ * to local indices. */
+static void fill_part(fol_peri *p, fol_sell_part *q, const int32_t *g, size_t ng)
+{
+    fol_sell *s = &p->sell;
+    size_t nown = q->r1 - q->r0;
+    int64_t e0 = s->off[q->r0 / L], e1 = s->off[(q->r1 + L - 1) / L];
     memcpy(q->ghost, g, ng * sizeof *g);
-    free(g);
     size_t nb = 0;
     while (nb < ng && (size_t)q->ghost[nb] < q->r0)
         nb++;
@@ -292,7 +305,6 @@ static int build_part(fol_peri *p, fol_sell_part *q)
     memcpy(q->node + nb, p->node + q->r0, nown * sizeof(fol_peri_node));
     for (size_t i = 0; i < ng; i++)
         q->node[i < nb ? i : i + nown] = p->node[q->ghost[i]];
-    return 0;
 }
 
 /* Split the bound rows into nparts parts (fol_sell_part). */
@@ -324,15 +336,20 @@ static int bind_parts(fol_peri *p, int nparts)
         free_part_copies(&s->part[0]);
         return 0;
     }
-    int *fail = calloc((size_t)nparts, sizeof *fail);
+    int32_t **g = calloc((size_t)nparts, sizeof *g);
+    size_t *ng = calloc((size_t)nparts, sizeof *ng);
+    int fail = !g || !ng;
     if (!fail)
-        return -1;
-    FOL_FOR(t, nparts, n >= PAR_MIN, fail[t] = build_part(p, &s->part[t]););
-    int any = 0;
-    for (int t = 0; t < nparts; t++)
-        any |= fail[t];
-    free(fail);
-    if (any)
+        FOL_FOR(t, nparts, n >= PAR_MIN, find_ghosts(p, &s->part[t], &g[t], &ng[t]););
+    for (int t = 0; t < nparts && !fail; t++)
+        fail = !g[t] || reserve_part(&s->part[t], ng[t]);
+    if (!fail)
+        FOL_FOR(t, nparts, n >= PAR_MIN, fill_part(p, &s->part[t], g[t], ng[t]););
+    for (int t = 0; g && t < nparts; t++)
+        free(g[t]);
+    free(g);
+    free(ng);
+    if (fail)
         return -1;
     /* Each part's exports: its rows that are ghosts of other parts (ghost lists are
      * ascending, and ghosts of part t lie in parts u != t). */
