@@ -44,6 +44,31 @@ static long peak_rss_kb(void)
     return ru.ru_maxrss;
 }
 
+/* Peak RSS since the last reset_peak_rss [KiB] (VmHWM), or -1 where /proc has none. */
+static long phase_peak_rss_kb(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    long kb = -1;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "VmHWM: %ld kB", &kb) == 1)
+            break;
+    if (f)
+        fclose(f);
+    return kb;
+}
+
+/* Start a new peak (Linux: writing 5 to clear_refs resets VmHWM to the current RSS), so
+ * the relaxation's peak is not the force benchmark's. */
+static void reset_peak_rss(void)
+{
+    FILE *f = fopen("/proc/self/clear_refs", "w");
+    if (f) {
+        fputs("5", f);
+        fclose(f);
+    }
+}
+
 static void make_blob(fol_clone *c, size_t n, uint64_t seed)
 {
     fol_clone_init(c, n, NULL);
@@ -250,6 +275,7 @@ int main(int argc, char **argv)
             fol_clone_free(&c);
             continue;
         }
+        reset_peak_rss();
         fol_relaxer *r;
         fol_relaxer_create(&r, NULL);
         /* Initial equilibrium of the random-growth blob (untimed for the goal). */
@@ -272,9 +298,9 @@ int main(int argc, char **argv)
         size_t bytes = fol_clone_bytes(&c) + fol_relaxer_bytes(r);
         printf("{\"bench\":\"memory\",\"cells\":%zu,\"clone_bytes_per_cell\":%.1f,"
                "\"relaxer_bytes_per_cell\":%.1f,\"total_bytes_per_cell\":%.1f,"
-               "\"process_peak_rss_bytes_per_cell\":%.1f}\n",
+               "\"process_peak_rss_bytes_per_cell\":%.1f,\"relaxation_peak_rss_bytes_per_cell\":%.1f}\n",
                c.n, (double)fol_clone_bytes(&c) / c.n, (double)fol_relaxer_bytes(r) / c.n,
-               (double)bytes / c.n, 1024.0 * peak_rss_kb() / c.n);
+               (double)bytes / c.n, 1024.0 * peak_rss_kb() / c.n, 1024.0 * phase_peak_rss_kb() / c.n);
         fflush(stdout);
         if (tolstudy && s == 0)
             tol_study(&eq, &rp);

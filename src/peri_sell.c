@@ -255,15 +255,15 @@ static int find_ghosts(const fol_peri *p, const fol_sell_part *q, int32_t **out,
     return 0;
 }
 
-/* Room in part q for ng ghosts (on the calling thread: the parts' long-lived arrays
- * allocated by the worker threads' malloc arenas made a growing clone's peak RSS 25 %
- * larger).  -1: out of memory. */
+/* Room in part q for ng ghosts, on the calling thread: allocated by the worker threads
+ * (their own malloc arenas) these long-lived arrays made a growing clone's peak RSS 20 %
+ * larger.  -1: out of memory. */
 static int reserve_part(fol_sell_part *q, size_t ng)
 {
     size_t nnode = ng + (q->r1 - q->r0);
     if (nnode > q->cap_node || !q->node) {
         free(q->node);
-        size_t cap = nnode + nnode / 4 + 64;
+        size_t cap = nnode + nnode / 16 + 64;
         q->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
         q->cap_node = q->node ? cap : 0;
     }
