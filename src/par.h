@@ -25,4 +25,14 @@
 /* For a whole parallel region: true when it should run with a team. */
 static inline int fol_par_worth(long n, long min) { return n >= min && !omp_in_parallel(); }
 
+/* A barrier of a team of nt threads; none for one (code that runs as a team of nt in
+ * a parallel region or alone outside one, where an orphaned barrier would bind to an
+ * enclosing region, e.g. an ensemble's). */
+static inline void fol_par_sync(int nt)
+{
+    if (nt > 1) {
+        _Pragma("omp barrier")
+    }
+}
+
 #endif

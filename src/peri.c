@@ -121,7 +121,7 @@ static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
     fol_peri_pass1_row(p, p->node, j, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0);
 }
 
-static void load_positions(fol_peri *p, const double *pos)
+void fol_peri_load_positions(fol_peri *p, const double *pos)
 {
     long n = (long)p->n;
     FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
@@ -129,7 +129,7 @@ static void load_positions(fol_peri *p, const double *pos)
 
 static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag)
 {
-    load_positions(p, pos);
+    fol_peri_load_positions(p, pos);
     long n = (long)p->n;
     FOL_FOR(j, n, n >= PAR_MIN, pass1(p, nl, flag, (size_t)j););
 }
@@ -151,7 +151,7 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
 
 double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, const uint8_t *flag)
 {
-    load_positions(p, pos);
+    fol_peri_load_positions(p, pos);
     for (size_t j = 0; j < p->n; j++) /* pass 1 without touching the caller's flags */
         pass1(p, nl, NULL, j);
     if (flag)

@@ -204,7 +204,8 @@ static void bonded_first_row(const fol_peri *p, fol_nlist *nl, uint8_t *flag, si
 /* Local index base of a part: local = row - koff for its own rows. */
 static inline size_t part_koff(const fol_sell_part *q) { return q->r0 - q->nbefore; }
 
-static inline const fol_peri_node *part_nodes(const fol_peri *p, const fol_sell_part *q)
+/* The nodes the passes of part q read: its copy, or p->node with one part. */
+static inline fol_peri_node *part_nodes(const fol_peri *p, const fol_sell_part *q)
 {
     return q->node ? q->node : p->node;
 }
@@ -413,7 +414,7 @@ void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1)
 fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j)
 {
     fol_sell_part *q = &p->sell.part[t];
-    return (q->node ? q->node : p->node) + (j - part_koff(q));
+    return part_nodes(p, q) + (j - part_koff(q));
 }
 
 /* The exports of part q among rows [j0, j1): [*e0, *e1). */
@@ -972,7 +973,7 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, 
 void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
     const fol_sell_part *q = part_of(&p->sell, j0);
-    fol_peri_node *node = q->node ? q->node : p->node;
+    fol_peri_node *node = part_nodes(p, q);
     size_t koff = part_koff(q);
     for (size_t sl = j0 / L; sl * L < j1; sl++)
         switch (p->sell.kernel) {
@@ -1013,16 +1014,12 @@ static void bound_forces_parts(fol_peri *p, const double *pos, double *force, in
             memcpy(own[j - j0].y, pos + 3 * j, 3 * sizeof(double));
         fol_peri_bound_publish_positions(p, j0, j1);
     }
-    if (nt > 1) {
-#pragma omp barrier
-    }
+    fol_par_sync(nt);
     for (int t = id; t < s->nparts; t += nt) {
         fol_peri_bound_ghost_positions(p, t);
         fol_peri_bound_pass1(p, s->part[t].r0, s->part[t].r1);
     }
-    if (nt > 1) {
-#pragma omp barrier
-    }
+    fol_par_sync(nt);
     for (int t = id; t < s->nparts; t += nt) {
         fol_peri_bound_ghost_coefficients(p, t);
         fol_peri_bound_pass2(p, s->part[t].r0, s->part[t].r1, force);
@@ -1041,7 +1038,7 @@ void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)
         }
         return;
     }
-    FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
+    fol_peri_load_positions(p, pos);
     FOL_FOR(c, nchunk, n >= PAR_MIN,
             size_t j1 = (size_t)(c + 1) * CHUNK;
             fol_peri_bound_pass1(p, (size_t)c * CHUNK, j1 < (size_t)n ? j1 : (size_t)n););

@@ -184,8 +184,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         return rc;
     /* Bind (its row order needs the positions in p->node), then the forces: their pass 1
      * leaves m, theta and the updated flags that the stiffness bound needs. */
-    for (size_t j = 0; j < n; j++)
-        memcpy(p->node[j].y, c->pos + 3 * j, 3 * sizeof(double));
+    fol_peri_load_positions(p, c->pos);
     int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1; /* per thread */
     rc = fol_peri_bind(p, nl, r->flag, nparts, err);
     if (rc)
@@ -433,6 +432,43 @@ static void finish_iteration(iter_ctx *it)
         it->stop = 1;
 }
 
+/* Iterations until convergence, the cap, a failure or a rebuild, as thread id of a team
+ * of nt (one parallel region; alone: nt = 1).  Thread id runs the parts id, id + nt, ...:
+ * each thread writes only its parts' nodes and reads other parts' only in the ghost
+ * copies after a barrier; 4 barriers per iteration. */
+static void iterate(iter_ctx *it, int id, int nt)
+{
+    fol_peri *p = it->p;
+    int np = p->sell.nparts;
+    while (1) {
+        for (int t = id; t < np; t += nt)
+            FOR_PART_BLOCKS(p, t, bk, update_block(it, t, bk));
+        fol_par_sync(nt);
+        if (need_rebuild(it)) { /* every thread finds the same answer */
+            if (id == 0) {
+                it->st->iterations++;
+                it->rebuild = 1;
+            }
+            return;
+        }
+        for (int t = id; t < np; t += nt) {
+            fol_peri_bound_ghost_positions(p, t);
+            FOR_PART_BLOCKS(p, t, bk, pass1_block(it, bk));
+        }
+        fol_par_sync(nt);
+        for (int t = id; t < np; t += nt) {
+            fol_peri_bound_ghost_coefficients(p, t);
+            FOR_PART_BLOCKS(p, t, bk, force_block(it, bk));
+        }
+        fol_par_sync(nt);
+        if (id == 0)
+            finish_iteration(it);
+        fol_par_sync(nt);
+        if (it->stop)
+            return;
+    }
+}
+
 int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
               const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
 {
@@ -499,65 +535,11 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         }
         iter_ctx it = {r, p, c->pos, n, nblk, skin, fscale,
                        RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
-        int np = p->sell.nparts;
         if (fol_par_worth((long)n, PAR_MIN)) {
-            /* one parallel region until convergence, the cap, a failure or a rebuild;
-             * 4 barriers per iteration.  Thread id runs the parts id, id + nt, ...: each
-             * thread writes only its parts' nodes, and reads other parts' only in the
-             * ghost copies after a barrier. */
 #pragma omp parallel
-            {
-                int id = omp_get_thread_num(), nt = omp_get_num_threads();
-                while (1) {
-                    for (int t = id; t < np; t += nt)
-                        FOR_PART_BLOCKS(p, t, bk, update_block(&it, t, bk));
-#pragma omp barrier
-                    if (need_rebuild(&it)) { /* every thread finds the same answer */
-#pragma omp single
-                        {
-                            st.iterations++;
-                            it.rebuild = 1;
-                        }
-                        break;
-                    }
-                    for (int t = id; t < np; t += nt) {
-                        fol_peri_bound_ghost_positions(p, t);
-                        FOR_PART_BLOCKS(p, t, bk, pass1_block(&it, bk));
-                    }
-#pragma omp barrier
-                    for (int t = id; t < np; t += nt) {
-                        fol_peri_bound_ghost_coefficients(p, t);
-                        FOR_PART_BLOCKS(p, t, bk, force_block(&it, bk));
-                    }
-#pragma omp barrier
-#pragma omp single
-                    finish_iteration(&it);
-                    if (it.stop)
-                        break;
-                }
-            }
+            iterate(&it, omp_get_thread_num(), omp_get_num_threads());
         } else {
-            /* the same iterations without OpenMP: small clones, or inside an ensemble */
-            while (1) {
-                for (int t = 0; t < np; t++)
-                    FOR_PART_BLOCKS(p, t, bk, update_block(&it, t, bk));
-                if (need_rebuild(&it)) {
-                    st.iterations++;
-                    it.rebuild = 1;
-                    break;
-                }
-                for (int t = 0; t < np; t++) {
-                    fol_peri_bound_ghost_positions(p, t);
-                    FOR_PART_BLOCKS(p, t, bk, pass1_block(&it, bk));
-                }
-                for (int t = 0; t < np; t++) {
-                    fol_peri_bound_ghost_coefficients(p, t);
-                    FOR_PART_BLOCKS(p, t, bk, force_block(&it, bk));
-                }
-                finish_iteration(&it);
-                if (it.stop)
-                    break;
-            }
+            iterate(&it, 0, 1); /* small clones, or inside an ensemble */
         }
         cdamp = it.cdamp;
         arg = it.arg;

@@ -483,8 +483,7 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
         for (size_t i = 0; i < 3 * n; i++) /* move by up to 0.1 r0: bonds join */
             c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
         if (step % 2) { /* bind again, now ordering the rows by initialised flags */
-            for (size_t j = 0; j < n; j++)
-                memcpy(s.p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
+            fol_peri_load_positions(&s.p, c.pos);
             int np = parts[(step + 1) / 2 % 4];
             cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, np, NULL), FOL_OK);
             cr_assert_eq(s.p.sell.nparts, np);
@@ -565,7 +564,8 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
         uint64_t seed = 40 + (uint64_t)np;
         fol_clone c;
         fol_clone_init(&c, 16, NULL);
-        /* 1, 3 parts: rows of 10-60 entries; 2, 4: a dense cluster, rows of hundreds */
+        /* 1, 3 parts: rows of 10-60 entries; 2, 4: a dense cluster, rows of hundreds
+         * (longer than the bind's stack buffer: its in-place path reorders them) */
         size_t n = np % 2 ? 2600 : 1100;
         double spread = np % 2 ? 27 * R0 : 7 * R0;
         for (size_t j = 0; j < n; j++)
@@ -645,8 +645,7 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
                 c.pos[i] += 0.2 * R0 * (blob_uniform(&seed) - 0.5);
         }
         fol_peri_unbind_flags(&s.p, &s.nl, fb);
-        for (size_t j = 0; j < n; j++)
-            memcpy(s.p.node[j].y, c.pos + 3 * j, 3 * sizeof(double));
+        fol_peri_load_positions(&s.p, c.pos);
         cr_assert_eq(fol_peri_bind(&s.p, &s.nl, fb, np, NULL), FOL_OK); /* as the relaxer */
         memcpy(fa, fb, entries);
         fol_peri_stiffness(&s.p, c.pos, &s.nl, fa, ba);

@@ -124,6 +124,9 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
  *             horizons of eqn 21 (bonds that drifted out during the previous one drop).
  * Flags are updated by fol_peri_forces and fol_peri_stiffness. */
 
+/* Positions pos (3n) into the nodes (where fol_peri_bind's row order reads them). */
+void fol_peri_load_positions(fol_peri *p, const double *pos);
+
 /* Forces F_j (3n, newtons) at positions pos (3n).  Also fills p->m and p->theta. */
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force);
