@@ -4,7 +4,8 @@
 #   phb.py N|STATE.bin:MODE alpha beta reuse maxstep [bulk]
 # N: bench_mech's blob after its growth step; STATE.bin:0 the growth step of a saved
 # bench_clone state (skin 0.3), :1 a division step after it.  env RESTART=jump|grad,
-# CLAMP=global|cell, REG=mu (A + mu diag(row sums)), MAXIT.
+# CLAMP=global|cell, REG=mu (A + mu diag(row sums)), MAXIT, PREC=vcycle|add2 (add2: F / row-sum
+# bound plus the coarse correction of the hierarchy, additively).
 import os
 import sys, time, numpy as np
 from amg import *
@@ -22,7 +23,13 @@ while r >= 1e-4 and k < int(__import__('os').environ.get('MAXIT', '3000')):
         if mu_reg > 0:
             A = (A + mu_reg * sp.diags(np.asarray(abs(A).sum(1)).ravel())).tocsr()
         lv = sa_setup(A, X, Agraph=Ap, verbose=False); setups += 1
-    z = vcycle(lv, f)
+    if os.environ.get('PREC', 'vcycle') == 'add2':
+        # additive two-level: Jacobi on the row-sum bound (ADR's mass) + coarse correction
+        if k % reuse == 0 or 'rowsum_' not in globals():
+            globals()['rowsum_'] = np.asarray(abs(lv[0].A).sum(1)).ravel()
+        z = f / rowsum_ + lv[0].P @ vcycle(lv, lv[0].R @ f, 1)
+    else:
+        z = vcycle(lv, f)
     v = beta * v + alpha * z
     if os.environ.get('CLAMP', 'global') == 'global':
         dm = np.sqrt((v.reshape(-1, 3) ** 2).sum(1)).max() / 1e-5
