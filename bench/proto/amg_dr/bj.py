@@ -1,3 +1,5 @@
+# PCG on the Gauss-Newton matrix with scalar Jacobi, 3x3-block Jacobi and the row-sum bound
+# (ADR's mass) as preconditioners.   bj.py N|STATE.bin:MODE
 import sys, numpy as np, scipy.sparse as sp, scipy.sparse.linalg as sla
 from amg import *
 S = Sys(sys.argv[1] if not sys.argv[1].isdigit() else int(sys.argv[1]), adr=False)

@@ -1,3 +1,5 @@
+# Time of a V-cycle, an AMG setup and a product with A against one reference force
+# evaluation (fol_peri_forces), with and without the bulk term.   cost.py N
 import sys, time, numpy as np
 from amg import *
 S = Sys(int(sys.argv[1]), adr=False)

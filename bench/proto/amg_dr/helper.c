@@ -1,5 +1,7 @@
-/* prototype helper: a blob after a growth step (as bench_mech), forces with sticky flags and
- * list rebuilds, and the bonds for a Gauss-Newton matrix. Not part of folia. */
+/* Prototype helper (bench/proto/amg_dr, not part of folia): the input of one relaxation
+ * (bench_mech's blob after its growth step, or a saved bench_clone state's next growth or
+ * division step) with ADR's iteration count on it, forces with sticky flags and list
+ * rebuilds as in the relaxer, and the bonds for the Gauss-Newton matrix of amg.py. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
