@@ -207,8 +207,8 @@ static inline void coefficients(const fol_peri *p, size_t j, double *alpha, doub
 /* The stiffness bound from pass 1's m and theta (eqn 33's coefficients recomputed from
  * them with the operations of fol_peri_finish_row, so bitwise those of pass 1), at the
  * positions in p->node. */
-static void stiffness_from_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
-                                 double *bound)
+void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
+                                    double *bound)
 {
     long n = (long)p->n;
     double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
@@ -261,13 +261,7 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
                         double *bound)
 {
     all_pass1(p, pos, nl, flag);
-    stiffness_from_pass1(p, nl, flag, bound);
-}
-
-void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
-                                    double *bound)
-{
-    stiffness_from_pass1(p, nl, flag, bound);
+    fol_peri_stiffness_after_pass1(p, nl, flag, bound);
 }
 
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,

@@ -4,7 +4,7 @@
 #   W_j = (K/2 - 5 mu/6) theta_j^2 + (15 mu / (2 m_j)) sum_k omega e_jk^2 dV_k,
 # is A = sum_j dV_j [(K - 5 mu/3) g_j g_j^T + (15 mu/m_j) sum_k omega dV_k b_jk b_jk^T],
 # g_j = d theta_j / dy, b_jk = d e_jk / dy (the tangent without its geometric part).
-import ctypes, os, numpy as np, scipy.sparse as sp, time
+import ctypes, os, numpy as np, scipy.sparse as sp
 L = ctypes.CDLL(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'helper.so'))
 dp = np.ctypeslib.ndpointer(np.float64, flags='C')
 ip = np.ctypeslib.ndpointer(np.int32, flags='C')
@@ -37,7 +37,8 @@ class Sys:
         f = np.empty(3 * s.n); L.h_forces_frozen(np.ascontiguousarray(y), f); s.nf += 1; return f
     def res(s, f):
         return np.sqrt((f.reshape(-1, 3) ** 2).sum(1).max()) / s.fscale
-    def gn_matrix(s, y, bulk=True):
+    def gn_matrix(s, y):
+        # the pair-spring part and the bulk part of the matrix (full: their sum), positions
         n = s.n
         Km = ctypes.c_double(); mu = ctypes.c_double()
         z = np.zeros(1); zi = np.zeros(1, np.int32)
@@ -52,22 +53,11 @@ class Sys:
         vals = np.concatenate([u, -u], 1).ravel()
         B = sp.csr_matrix((vals, (rows, cols)), shape=(nb, 3 * n))
         w = dv[J] * 15 * mu * om * dv[K] / m[J]
-        A = (B.T @ sp.diags(w) @ B).tocsr()
-        if bulk:
-            S = sp.csr_matrix((3 * om * xi * dv[K] / m[J], (J, np.arange(nb))), shape=(n, nb))
-            G = (S @ B).tocsr()
-            A = A + (G.T @ sp.diags(dv * (Km - 5 * mu / 3)) @ G).tocsr()
-        return A.tocsr(), y.reshape(-1, 3).copy()
-
-def node_graph(A, b):
-    n = A.shape[0] // b
-    Ab = A.tocsr()
-    C = sp.csr_matrix((np.ones(Ab.nnz), Ab.indices // b, Ab.indptr), shape=(A.shape[0], n))
-    # rows to nodes
-    R = sp.csr_matrix((np.ones(A.shape[0]), (np.arange(A.shape[0]) // b, np.arange(A.shape[0]))), shape=(n, A.shape[0]))
-    Gm = (R @ C).tocsr()
-    Gm.setdiag(0); Gm.eliminate_zeros()
-    return Gm
+        Ap = (B.T @ sp.diags(w) @ B).tocsr()
+        S = sp.csr_matrix((3 * om * xi * dv[K] / m[J], (J, np.arange(nb))), shape=(n, nb))
+        G = (S @ B).tocsr()
+        Ab = (G.T @ sp.diags(dv * (Km - 5 * mu / 3)) @ G).tocsr()
+        return Ap, Ab, y.reshape(-1, 3).copy()
 
 def strength(A, b, theta=0.0):
     # node graph; with theta > 0 keep edges with ||A_ij||_F >= theta sqrt(||A_ii|| ||A_jj||)

@@ -4,7 +4,8 @@ import sys, numpy as np, scipy.sparse as sp, scipy.sparse.linalg as sla
 from amg import *
 S = Sys(sys.argv[1] if not sys.argv[1].isdigit() else int(sys.argv[1]), adr=False)
 y = S.y.copy(); f = S.F(y)
-A, X = S.gn_matrix(y)
+Ap, Ab, X = S.gn_matrix(y)
+A = (Ap + Ab).tocsr()
 n = S.n
 fp = f - np.repeat(f.reshape(-1,3).mean(0)[None], n, 0).ravel()
 Ab = sp.bsr_matrix(A, blocksize=(3, 3))

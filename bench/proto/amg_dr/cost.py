@@ -10,8 +10,9 @@ def tm(fn, k=5):
     return (time.time() - t) / k
 tf = tm(lambda: S.Ffrozen(y))
 for bulk in [1, 0]:
-    A, X = S.gn_matrix(y, bulk=bool(bulk)); Ap, _ = S.gn_matrix(y, bulk=False)
-    ta = tm(lambda: S.gn_matrix(y, bulk=bool(bulk)), 2)
+    Ap, Ab, X = S.gn_matrix(y)
+    A = (Ap + Ab).tocsr() if bulk else Ap
+    ta = tm(lambda: S.gn_matrix(y), 2)
     ts = tm(lambda: sa_setup(A, X, Agraph=Ap, verbose=False), 1)
     lv = sa_setup(A, X, Agraph=Ap, verbose=(bulk == 1))
     tv = tm(lambda: vcycle(lv, f))

@@ -36,6 +36,33 @@ static void build(const double *pos, int carry)
     REBUILDS++;
 }
 
+/* ADR's iterations on a copy of C (the baseline of the same input). */
+static int adr_iterations(fol_relaxer *r, const fol_relax_params *rp)
+{
+    fol_clone c2;
+    fol_relax_stats st = {0};
+    fol_clone_copy(&c2, &C, NULL);
+    fol_relax(r, &c2, &MECH, rp, &st, NULL);
+    fol_clone_free(&c2);
+    return st.iterations;
+}
+
+/* The prototype's own state for C: nodes, grid, the first list (flags cleared). */
+static long start(double skin)
+{
+    SKIN = skin * R0;
+    fol_peri_init(&P);
+    fol_peri_setup(&P, &C, &MECH, NULL);
+    fol_grid_create(&G, NULL);
+    fol_nlist_init(&NL);
+    fol_nlist_init(&NL2);
+    YB = malloc(3 * C.n * sizeof(double));
+    RC = malloc(C.n * sizeof(double));
+    build(C.pos, 0);
+    REBUILDS = 0;
+    return (long)C.n;
+}
+
 /* blob of n cells, initial ADR relaxation, g += 0.01, then ADR on a copy: returns n;
  * *adr_iter = ADR's iterations of the growth step. State: the pre-relaxation positions. */
 long h_blob(long n, double skin, int *adr_iter, int do_adr)
@@ -49,23 +76,10 @@ long h_blob(long n, double skin, int *adr_iter, int do_adr)
     fol_relax_stats st;
     fol_relax(r, &C, &MECH, &rp, &st, NULL);
     for (size_t j = 0; j < C.n; j++) C.g[j] += 0.01;
-    if (do_adr) {
-        fol_clone c2; fol_clone_copy(&c2, &C, NULL);
-        fol_relax(r, &c2, &MECH, &rp, &st, NULL);
-        *adr_iter = st.iterations;
-        fol_clone_free(&c2);
-    }
+    if (do_adr)
+        *adr_iter = adr_iterations(r, &rp);
     fol_relaxer_destroy(r);
-    SKIN = skin * R0;
-    fol_peri_init(&P);
-    fol_peri_setup(&P, &C, &MECH, NULL);
-    fol_grid_create(&G, NULL);
-    fol_nlist_init(&NL); fol_nlist_init(&NL2);
-    YB = malloc(3 * C.n * sizeof(double));
-    RC = malloc(C.n * sizeof(double));
-    build(C.pos, 0);
-    REBUILDS = 0;
-    return (long)C.n;
+    return start(skin);
 }
 
 void h_positions(double *pos) { memcpy(pos, C.pos, 3 * C.n * sizeof(double)); }
@@ -145,9 +159,12 @@ long h_load(const char *path, int mode, double skin, int *adr_iter)
     p.cells.mu[0] = 1.0; p.cells.sampler = FOL_VMF_WOOD; p.cells.kappa[0] = 2; p.cells.n_kappa = 1;
     p.cells.clones = 1; p.cells.stop_cells = 200000; p.cells.max_steps = 100000; p.fit.every = 1;
     FILE *fp = fopen(path, "rb");
+    if (!fp) { perror(path); return -1; }
     fseek(fp, 0, SEEK_END); long len = ftell(fp); rewind(fp);
     void *buf = malloc((size_t)len);
-    fread(buf, 1, (size_t)len, fp); fclose(fp);
+    size_t got = fread(buf, 1, (size_t)len, fp);
+    fclose(fp);
+    if (got != (size_t)len) { fprintf(stderr, "%s: cannot read\n", path); return -1; }
     fol_sim *s; fol_error err;
     if (fol_sim_deserialize(&s, &p, buf, (size_t)len, &err)) { fprintf(stderr, "%s\n", err.msg); return -1; }
     fol_clone_copy(&C, fol_sim_clone(s), NULL);
@@ -163,19 +180,7 @@ long h_load(const char *path, int mode, double skin, int *adr_iter)
         fol_growth_divide(&C, &p.cells, 2.0, 1000, &gs, &nd, &err);
         fprintf(stderr, "divisions %d, cells %zu\n", nd, C.n);
     }
-    fol_clone c2; fol_clone_copy(&c2, &C, NULL);
-    fol_relax(r, &c2, &MECH, &p.relax, &st, NULL);
-    *adr_iter = st.iterations;
-    fol_clone_free(&c2);
+    *adr_iter = adr_iterations(r, &p.relax);
     fol_relaxer_destroy(r);
-    SKIN = skin * R0;
-    fol_peri_init(&P);
-    fol_peri_setup(&P, &C, &MECH, NULL);
-    fol_grid_create(&G, NULL);
-    fol_nlist_init(&NL); fol_nlist_init(&NL2);
-    YB = malloc(3 * C.n * sizeof(double));
-    RC = malloc(C.n * sizeof(double));
-    build(C.pos, 0);
-    REBUILDS = 0;
-    return (long)C.n;
+    return start(skin);
 }

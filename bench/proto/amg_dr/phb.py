@@ -9,40 +9,41 @@
 import os
 import sys, time, numpy as np
 from amg import *
-n = int(sys.argv[1]) if sys.argv[1].isdigit() else sys.argv[1]; alpha = float(sys.argv[2]); beta = float(sys.argv[3]); reuse = int(sys.argv[4]); maxstep = float(sys.argv[5])
+n = int(sys.argv[1]) if sys.argv[1].isdigit() else sys.argv[1]
+alpha, beta = float(sys.argv[2]), float(sys.argv[3])
+reuse, maxstep = int(sys.argv[4]), float(sys.argv[5])
 bulk = int(sys.argv[6]) if len(sys.argv) > 6 else 1
-t0 = time.time(); S = Sys(n); print('n', S.n, 'ADR iterations', S.adr, flush=True)
+restart, clamp = os.environ.get('RESTART', 'jump'), os.environ.get('CLAMP', 'global')
+prec, mu_reg = os.environ.get('PREC', 'vcycle'), float(os.environ.get('REG', '0'))
+maxit = int(os.environ.get('MAXIT', '3000'))
+S = Sys(n); print('n', S.n, 'ADR iterations', S.adr, flush=True)
 y = S.y.copy(); f = S.F(y); r = S.res(f); print('entry residual', r)
-S.nf = 0; k = 0; setups = 0; v = np.zeros_like(y); lv = None
-t0 = time.time(); hist = []
-while r >= 1e-4 and k < int(__import__('os').environ.get('MAXIT', '3000')):
+S.nf = 0; k = 0; setups = 0; restarts = 0; v = np.zeros_like(y); lv = None
+t0 = time.time()
+while r >= 1e-4 and k < maxit:
     if lv is None or k % reuse == 0:
-        A, X = S.gn_matrix(y, bulk=bool(bulk)); Ap, _ = S.gn_matrix(y, bulk=False)
-        if not bulk: A = A * 3.0
-        mu_reg = float(os.environ.get('REG', '0'))
+        Ap, Ab, X = S.gn_matrix(y)                  # the pair part is the aggregation graph
+        # without the bulk term, 3x the pair matrix stands in for the missing stiffness
+        A = (Ap + Ab).tocsr() if bulk else 3.0 * Ap
         if mu_reg > 0:
             A = (A + mu_reg * sp.diags(np.asarray(abs(A).sum(1)).ravel())).tocsr()
         lv = sa_setup(A, X, Agraph=Ap, verbose=False); setups += 1
-    if os.environ.get('PREC', 'vcycle') == 'add2':
+        rowsum = np.asarray(abs(lv[0].A).sum(1)).ravel()
+    if prec == 'add2':
         # additive two-level: Jacobi on the row-sum bound (ADR's mass) + coarse correction
-        if k % reuse == 0 or 'rowsum_' not in globals():
-            globals()['rowsum_'] = np.asarray(abs(lv[0].A).sum(1)).ravel()
-        z = f / rowsum_ + lv[0].P @ vcycle(lv, lv[0].R @ f, 1)
+        z = f / rowsum + lv[0].P @ vcycle(lv, lv[0].R @ f, 1)
     else:
         z = vcycle(lv, f)
     v = beta * v + alpha * z
-    if os.environ.get('CLAMP', 'global') == 'global':
-        dm = np.sqrt((v.reshape(-1, 3) ** 2).sum(1)).max() / 1e-5
-        if dm > maxstep: v *= maxstep / dm
+    moves = np.sqrt((v.reshape(-1, 3) ** 2).sum(1)) / 1e-5
+    if clamp == 'global':
+        if moves.max() > maxstep: v *= maxstep / moves.max()
     else:
-        dc = np.sqrt((v.reshape(-1, 3) ** 2).sum(1)) / 1e-5
-        sc = np.minimum(1.0, maxstep / np.maximum(dc, 1e-300))
-        v = (v.reshape(-1, 3) * sc[:, None]).ravel()
+        v = (v.reshape(-1, 3) * np.minimum(1.0, maxstep / np.maximum(moves, 1e-300))[:, None]).ravel()
     y = y + v
     f2 = S.F(y); r2 = S.res(f2)
-    rs = __import__('os').environ.get('RESTART', 'jump')
-    if rs == 'jump' and r2 > 2 * r and beta > 0: v[:] = 0   # restart momentum on a jump up
-    if rs == 'grad' and f2 @ v < 0: v[:] = 0; nrest = globals().get('nrest', 0) + 1; globals()['nrest'] = nrest
-    f, r = f2, r2; k += 1; hist.append(r)
+    if (restart == 'jump' and r2 > 2 * r and beta > 0) or (restart == 'grad' and f2 @ v < 0):
+        v[:] = 0; restarts += 1                     # momentum restarted
+    f, r = f2, r2; k += 1
     if k % 10 == 0: print('it %d residual %.3e' % (k, r), flush=True)
-print('restarts', globals().get('nrest', 0), 'iterations', k, 'AMG setups', setups, 'rebuilds', L.h_rebuilds(), 'final', r, '%.1fs' % (time.time() - t0))
+print('restarts', restarts, 'iterations', k, 'AMG setups', setups, 'rebuilds', L.h_rebuilds(), 'final', r, '%.1fs' % (time.time() - t0))
