@@ -26,7 +26,8 @@ lapacke = dependency('lapacke')
 # The OpenMP build of OpenBLAS, so BLAS threads share the OpenMP pool instead of
 # fighting it (Debian: libopenblas-openmp-dev).
 openblas = dependency('openblas')
-hdf5 = dependency('hdf5', language : 'c')   # serial HDF5 (libhdf5-dev)
+# Serial HDF5 by name: once petsc-dev is installed, pkg-config 'hdf5' is the OpenMPI build.
+hdf5 = dependency('hdf5-serial')   # libhdf5-dev
 inih = dependency('inih')
 m = cc.find_library('m')
 
@@ -52,4 +53,4 @@ install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
 install_data('python/folia_plot.py', install_dir : get_option('datadir') / 'folia')
 pkg = import('pkgconfig')
 pkg.generate(libfolia_shared, name : 'folia', description : 'folia: oriented cell division and cerebellar folding',
-             requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5', 'inih'])
+             requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5-serial', 'inih'])
