@@ -4,6 +4,7 @@
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -63,8 +64,30 @@ void fol_ensemble_stats_free(fol_ensemble_stats *st)
 }
 
 int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
-                               const size_t *len, fol_ensemble_stats *st, fol_error *err)
+                               const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
+                               fol_error *err)
 {
+    if (keep && n_clones > 0) { /* the kept clones, in clone order */
+        const fol_step_record **kh = malloc((size_t)n_clones * sizeof *kh);
+        size_t *kl = malloc((size_t)n_clones * sizeof *kl);
+        if (!kh || !kl) {
+            free(kh);
+            free(kl);
+            return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %d clones",
+                                 n_clones);
+        }
+        int nk = 0;
+        for (int c = 0; c < n_clones; c++)
+            if (keep[c]) {
+                kh[nk] = hist[c];
+                kl[nk++] = len[c];
+            }
+        int rc = fol_ensemble_compute_stats(nk, kh, kl, NULL, st, err);
+        free(kh);
+        free(kl);
+        st->n_excluded = n_clones - nk;
+        return rc;
+    }
     memset(st, 0, sizeof *st);
     if (n_clones < 1)
         return fol_error_set(err, FOL_EINPUT, "ensemble statistics: no clones (%d)", n_clones);
@@ -306,7 +329,7 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     res->hist = hist;
     res->len = len;
     if (st == FOL_OK)
-        st = fol_ensemble_compute_stats(n, (const fol_step_record *const *)hist, len, &res->stats,
+        st = fol_ensemble_compute_stats(n, (const fol_step_record *const *)hist, len, NULL, &res->stats,
                                         err);
     if (st)
         fol_ensemble_free(res);

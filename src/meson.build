@@ -11,6 +11,7 @@ folia_sources = files(
   'growth.c',
   'sim.c',
   'fit.c',
+  'quality.c',
   'ensemble.c',
   'stability.c',
   'scene.c',

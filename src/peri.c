@@ -264,6 +264,25 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
     fol_peri_stiffness_after_pass1(p, nl, flag, bound);
 }
 
+size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                         const uint8_t *flag, uint8_t *lone)
+{
+    size_t count = 0;
+    for (size_t j = 0; j < p->n; j++) {
+        unsigned any = 0;
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1] && !any; q++) {
+            size_t k = (size_t)nl->idx[q];
+            double xi, d, e;
+            any = bond_at(p, flag, q, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi,
+                          &d, &e);
+        }
+        count += !any;
+        if (lone)
+            lone[j] = !any;
+    }
+    return count;
+}
+
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
                       const uint8_t *flag)
 {

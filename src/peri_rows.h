@@ -44,14 +44,16 @@ static inline void fol_peri_finish_row(fol_peri *p, fol_peri_node *nj, size_t j,
  * weighted volume (eqn 29) and dilation (eqn 31) over H_j with bond damage (eqns 26-28,
  * 30); stores m, theta and the force-state coefficients of eqn 33.  The nodes are read
  * from `node`, which holds row j at index jl and the neighbours at their k (p->node with
- * jl = j, or a part's copy, see peri.h). */
-static inline void fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t jl, size_t j,
+ * jl = j, or a part's copy, see peri.h).  Returns the entries whose initialised flags
+ * gained a horizon bit (bonds that joined a horizon: see fol_peri_bound_pass1). */
+static inline unsigned fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t jl, size_t j,
                                       const int32_t *k, uint8_t *flag, size_t s, int64_t len)
 {
     fol_peri_node *nj = &node[jl];
     double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
     double hz2 = nj->hz * nj->hz, aj = nj->a, smax = p->s_max;
     double m = 0.0, w = 0.0;
+    unsigned joined = 0;
     for (int64_t t = 0; t < len; t++) {
         const fol_peri_node *nk = &node[k[(size_t)t * s]];
         double dx = nk->y[0] - xj, dy = nk->y[1] - yj, dz = nk->y[2] - zj;
@@ -60,8 +62,10 @@ static inline void fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t j
         if (flag) {
             uint8_t *q = &flag[(size_t)t * s];
             unsigned g = fol_peri_update_flags(*q, f);
-            if (g != *q)
+            if (g != *q) {
+                joined += *q >> 7; /* an initialised flag that changed gained a bit */
                 *q = (uint8_t)g;
+            }
             f = g;
         }
         if (!(f & 1))
@@ -74,6 +78,7 @@ static inline void fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t j
         w += xi * e * nk->dv;                       /* eqn 31 numerator */
     }
     fol_peri_finish_row(p, nj, j, m, w);            /* eqns 31, 33 */
+    return joined;
 }
 
 /* Pass 2 for row j (pass 1 done on every node): the force on j, gathered by eqn 23 with

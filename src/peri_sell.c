@@ -582,14 +582,16 @@ int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *
 /* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------
  * The slice's few hundred bytes of k and flags stay cached while its L rows are done. */
 
-static void pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
+static size_t pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
+    size_t joined = 0;
     for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
         size_t j = sl * L + l;
-        fol_peri_pass1_row(p, node, j - koff, j, s->k + s->off[sl] + l, s->flag + s->off[sl] + l,
-                           L, s->len[j]);
+        joined += fol_peri_pass1_row(p, node, j - koff, j, s->k + s->off[sl] + l,
+                                     s->flag + s->off[sl] + l, L, s->len[j]);
     }
+    return joined;
 }
 
 static void pass2_slice_portable(const fol_peri *p, const fol_peri_node *node, size_t koff,
@@ -697,7 +699,7 @@ AVX512 static void finish_slice_avx512(fol_peri *p, fol_peri_node *node, size_t 
     store_finished(p, node, koff, j0, L, mv, tv, av, bv);
 }
 
-AVX512 static void pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
+AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
     size_t n = s->n, j0 = sl * L;
@@ -709,6 +711,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t k
     const __m256i lenv = _mm256_loadu_si256((const __m256i *)(s->len + j0));
     const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2), top = _mm_set1_epi8((char)0x80);
     __m512d m = _mm512_setzero_pd(), w = _mm512_setzero_pd();
+    size_t joined = 0;
     for (int32_t t = 0; t < s->slen[sl]; t++) {
         int64_t e0 = s->off[sl] + (int64_t)t * L;
         __mmask8 valid = _mm256_cmpgt_epi32_mask(lenv, _mm256_set1_epi32(t));
@@ -727,6 +730,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t k
         __m128i nf = _mm_or_si128(_mm_maskz_mov_epi8(valid, top),
                                   _mm_or_si128(_mm_maskz_mov_epi8(g0, one), _mm_maskz_mov_epi8(g1, two)));
         _mm_storel_epi64((__m128i *)(s->flag + e0), nf);
+        joined += (size_t)__builtin_popcount((unsigned)(_mm_cmpneq_epi8_mask(nf, fv) & ini & valid));
         if (!(g0 | g1))
             continue; /* no lane in a horizon: a row's tail after bonded_first_row */
         __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
@@ -738,6 +742,7 @@ AVX512 static void pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t k
         w = _mm512_mask_add_pd(w, own, w, _mm512_mul_pd(_mm512_mul_pd(xi, e), ck[FDV]));  /* eqn 31 */
     }
     finish_slice_avx512(p, node, koff, j0, m, w);
+    return joined;
 }
 
 AVX512 static void pass2_slice_avx512(const fol_peri *p, const fol_peri_node *node, size_t koff,
@@ -864,7 +869,7 @@ AVX2 static void finish_lanes_avx2(fol_peri *p, fol_peri_node *node, size_t koff
     store_finished(p, node, koff, j0, 4, mv, tv, av, bv);
 }
 
-AVX2 static void pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
+AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
     fol_sell *s = &p->sell;
     size_t n = s->n, j0 = sl * L;
@@ -873,6 +878,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff,
     const __m256d smax = _mm256_set1_pd(p->s_max);
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
     const __m256i three = _mm256_set1_epi64x(3);
+    size_t joined = 0;
     for (int g = 0; g < 2; g++) {
         __m256d cj[8], ck[8];
         load_lines4((const double *)node, jl + 4 * g, 0, cj);
@@ -896,6 +902,8 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff,
             __m256i nf = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(ini, fv), top), now);
             nf = _mm256_and_si256(nf, valid);      /* sticky horizons, see peri.h */
             lanes_to_bytes(nf, s->flag + e0);
+            __m256i chg = _mm256_andnot_si256(_mm256_cmpeq_epi64(nf, fv), _mm256_and_si256(ini, valid));
+            joined += (size_t)__builtin_popcount((unsigned)_mm256_movemask_pd(_mm256_castsi256_pd(chg)));
             if (_mm256_testz_si256(nf, three))
                 continue; /* no lane in a horizon: a row's tail after bonded_first_row */
             __m256d g0 = bits_set(nf, one), g1 = bits_set(nf, two);
@@ -909,6 +917,7 @@ AVX2 static void pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff,
         }
         finish_lanes_avx2(p, node, koff, j0 + 4 * (size_t)g, m, w);
     }
+    return joined;
 }
 
 AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, size_t koff,
@@ -970,21 +979,22 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, 
 }
 #endif
 
-void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
+size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
     const fol_sell_part *q = part_of(&p->sell, j0);
     fol_peri_node *node = part_nodes(p, q);
-    size_t koff = part_koff(q);
+    size_t koff = part_koff(q), joined = 0;
     for (size_t sl = j0 / L; sl * L < j1; sl++)
         switch (p->sell.kernel) {
 #ifdef HAVE_VECTOR_KERNELS
-        case FOL_KERNEL_AVX512: pass1_slice_avx512(p, node, koff, sl); break;
-        case FOL_KERNEL_AVX2: pass1_slice_avx2(p, node, koff, sl); break;
+        case FOL_KERNEL_AVX512: joined += pass1_slice_avx512(p, node, koff, sl); break;
+        case FOL_KERNEL_AVX2: joined += pass1_slice_avx2(p, node, koff, sl); break;
 #endif
-        default: pass1_slice_portable(p, node, koff, sl);
+        default: joined += pass1_slice_portable(p, node, koff, sl);
         }
     if (q->node)
         publish_coefficients(q, j0, j1);
+    return joined;
 }
 
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)

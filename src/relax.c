@@ -53,12 +53,14 @@ struct fol_relaxer {
     double *y0;          /* 3n positions at entry (u = y - y0) */
     double *ybuild;      /* 3n positions at the last neighbour-list build */
     double *lam;         /* n fictitious masses [N/m] */
+    double *bound;       /* n stiffness bounds (scratch of a mass update) */
     double *rc;          /* n list cutoffs [m] */
     size_t nblk_cap;
     double *bsum;        /* 2 per block: u^T K u, u^T u */
     double *bmax;        /* per block: max |F|^2 */
     double *bdisp;       /* 2 per block: the two largest displacements^2 since the list build */
     long *barg;          /* per block: argmax, or first non-finite cell */
+    size_t *bjoin;       /* per block: bonds that joined a horizon in the last pass 1 */
 };
 
 int fol_relaxer_create(fol_relaxer **out, fol_error *err)
@@ -80,10 +82,12 @@ int fol_relaxer_create(fol_relaxer **out, fol_error *err)
 static void free_arrays(fol_relaxer *r)
 {
     free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild);
-    free(r->lam); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp); free(r->barg);
-    r->v = r->f = r->fold = r->y0 = r->ybuild = r->lam = r->rc = NULL;
+    free(r->lam); free(r->bound); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp);
+    free(r->barg); free(r->bjoin);
+    r->v = r->f = r->fold = r->y0 = r->ybuild = r->lam = r->bound = r->rc = NULL;
     r->bsum = r->bmax = r->bdisp = NULL;
     r->barg = NULL;
+    r->bjoin = NULL;
     r->cap = r->nblk_cap = 0;
 }
 
@@ -104,8 +108,8 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
     if (!r)
         return 0;
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl) + r->flag_cap +
-           fol_peri_bytes(&r->peri) + r->cap * (17 * sizeof(double)) +
-           r->nblk_cap * (5 * sizeof(double) + sizeof(long));
+           fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double)) +
+           r->nblk_cap * (5 * sizeof(double) + sizeof(long) + sizeof(size_t));
 }
 
 static int reserve(fol_relaxer *r, size_t n, fol_error *err)
@@ -122,19 +126,43 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->y0 = malloc(3 * cap * sizeof(double));
     r->ybuild = malloc(3 * cap * sizeof(double));
     r->lam = malloc(cap * sizeof(double));
+    r->bound = malloc(cap * sizeof(double));
     r->rc = malloc(cap * sizeof(double));
     r->bsum = malloc(2 * nblk * sizeof(double));
     r->bmax = malloc(nblk * sizeof(double));
     r->bdisp = malloc(2 * nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
-    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam ||
-        !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg) {
+    r->bjoin = malloc(nblk * sizeof(size_t));
+    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam || !r->bound ||
+        !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg || !r->bjoin) {
         free_arrays(r);
         return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
     }
     r->cap = cap;
     r->nblk_cap = nblk;
     return FOL_OK;
+}
+
+/* Fictitious masses from the stiffness bound of the bonds in the horizons now (flags in
+ * r->flag on r->nl, m and theta of the last pass 1 at the positions in the nodes).  On
+ * entry they are set.  Later, bonds that joined a horizon have raised their cells'
+ * stiffness (a surface cell that gained a neighbour): masses then only grow, lam =
+ * max(lam, new bound), which keeps the update stable without disturbing the cells whose
+ * bound did not change.  A mass left below the stiffness it must bound makes the
+ * update unstable on that cell: its oscillation grows until its bonds break and it
+ * leaves the clone (doc/validity.md). */
+static void update_masses(fol_relaxer *r, size_t n, int entry)
+{
+    double *bound = r->bound;
+    fol_peri_stiffness_after_pass1(&r->peri, &r->nl, r->flag, bound);
+    double bmax = 0.0;
+    for (size_t j = 0; j < n; j++)
+        if (bound[j] > bmax)
+            bmax = bound[j];
+    for (size_t j = 0; j < n; j++) {
+        double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
+        r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
+    }
 }
 
 /* Rebuild the Verlet lists (and on entry the fictitious masses), bind them, and compute
@@ -191,20 +219,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         return rc;
     fol_peri_bound_forces(p, c->pos, r->f);
     fol_peri_unbind_flags(p, nl, r->flag);
-    /* Masses from the stiffness bound on entry.  At later rebuilds bonds that joined a
-     * horizon may have raised a cell's stiffness past its mass (a surface cell that
-     * gained neighbours): masses then only grow, lam = max(lam, new bound), which keeps
-     * the update stable without disturbing the cells whose bound did not change. */
-    double *bound = entry ? r->lam : r->ybuild; /* ybuild is set below */
-    fol_peri_stiffness_after_pass1(p, nl, r->flag, bound);
-    double bmax = 0.0;
-    for (size_t j = 0; j < n; j++)
-        if (bound[j] > bmax)
-            bmax = bound[j];
-    for (size_t j = 0; j < n; j++) {
-        double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
-        r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
-    }
+    update_masses(r, n, entry);
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
     return FOL_OK;
 }
@@ -326,6 +341,7 @@ typedef struct iter_ctx {
     long arg;            /* cell with the largest force */
     int stop;            /* 1 converged or capped, 2 diverged */
     int rebuild;         /* 1: leave to rebuild the neighbour list */
+    int remass;          /* 1: leave to raise the masses (bonds joined a horizon) */
 } iter_ctx;
 
 /* Velocity and position update of block bk (the first step from rest is the half step
@@ -393,7 +409,7 @@ _Static_assert(FOL_SELL_PART_ROWS % BLOCK == 0, "parts must hold whole blocks");
 static void pass1_block(iter_ctx *it, long bk)
 {
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
-    fol_peri_bound_pass1(it->p, j0, j1);
+    it->r->bjoin[bk] = fol_peri_bound_pass1(it->p, j0, j1);
 }
 
 /* Forces of block bk into r->fold (finish_iteration swaps it with r->f: no copy of the
@@ -424,12 +440,17 @@ static void finish_iteration(iter_ctx *it)
     swap_forces(r); /* the forces of force_block become current */
     double best, num, den;
     reduce_blocks(r, it->nblk, &best, &it->arg, &num, &den);
+    size_t joined = 0;
+    for (long bk = 0; bk < it->nblk; bk++)
+        joined += r->bjoin[bk];
     st->residual = sqrt(best) / it->fscale;
     it->cdamp = damping_of(it->rp->damping, num, den); /* from the local Rayleigh quotient */
     if (!isfinite(best) || st->residual > it->runaway)
         it->stop = 2;
     else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
         it->stop = 1;
+    else if (joined)
+        it->remass = 1; /* before the next update uses the forces of the new bonds */
 }
 
 /* Iterations until convergence, the cap, a failure or a rebuild, as thread id of a team
@@ -464,15 +485,43 @@ static void iterate(iter_ctx *it, int id, int nt)
         if (id == 0)
             finish_iteration(it);
         fol_par_sync(nt);
-        if (it->stop)
+        if (it->stop || it->remass)
             return;
     }
+}
+
+/* What the relaxation did to the clone: the largest move since entry, and the cells
+ * (and markers) left without a bond, from the final flags (doc/validity.md). */
+static int final_checks(fol_relaxer *r, const fol_clone *c, fol_relax_stats *st, fol_error *err)
+{
+    size_t n = c->n;
+    double m2 = 0.0;
+    for (size_t j = 0; j < 3 * n; j += 3) {
+        double dx = c->pos[j] - r->y0[j], dy = c->pos[j + 1] - r->y0[j + 1],
+               dz = c->pos[j + 2] - r->y0[j + 2];
+        double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 > m2)
+            m2 = d2;
+    }
+    st->max_move = sqrt(m2);
+    fol_peri *p = &r->peri;
+    fol_peri_unbind_flags(p, &r->nl, r->flag);
+    fol_peri_load_positions(p, c->pos);
+    uint8_t *lone = malloc(n);
+    if (!lone)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory checking %zu cells' bonds", n);
+    st->unbonded = (int)fol_peri_unbonded(p, c->pos, &r->nl, r->flag, lone);
+    st->unbonded_markers = 0;
+    for (size_t j = 0; j < n && st->unbonded; j++)
+        st->unbonded_markers += lone[j] && c->marker[j] >= 0;
+    free(lone);
+    return FOL_OK;
 }
 
 int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
               const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
 {
-    fol_relax_stats st = {0, 0.0, 0, 0};
+    fol_relax_stats st = {0};
     if (stats)
         *stats = st;
     int rc = fol_peri_check_params(mech, err);
@@ -534,7 +583,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
             break;
         }
         iter_ctx it = {r, p, c->pos, n, nblk, skin, fscale,
-                       RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0};
+                       RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0, 0};
         if (fol_par_worth((long)n, PAR_MIN)) {
 #pragma omp parallel
             iterate(&it, omp_get_thread_num(), omp_get_num_threads());
@@ -544,6 +593,13 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         cdamp = it.cdamp;
         arg = it.arg;
         stop = it.stop;
+        if (it.remass) {
+            /* The sliced list holds the flags: back to r->nl, positions to the nodes. */
+            fol_peri_unbind_flags(p, &r->nl, r->flag);
+            fol_peri_load_positions(p, c->pos);
+            update_masses(r, n, 0);
+            st.remasses++;
+        }
         if (it.rebuild) {
             for (size_t j = 0; j < 3 * n; j++)
                 if (!isfinite(c->pos[j])) {
@@ -581,6 +637,8 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         stop = 0;
     }
 done:
+    if (status == FOL_OK)
+        status = final_checks(r, c, &st, err);
     if (stats)
         *stats = st;
     return status;

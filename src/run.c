@@ -16,6 +16,7 @@
 #include "folia/io.h"
 #include "folia/hash.h"
 #include "folia/progress.h"
+#include "folia/quality.h"
 #include "folia/rng.h"
 #include "folia/sim.h"
 #include "folia/stability.h"
@@ -48,6 +49,9 @@ typedef struct kappa_result {
     fol_step_record **hist;   /* history per clone (copies) */
     fol_ensemble_stats stats; /* fit statistics (fit stage only) */
     int have_stats;
+    fol_clone_quality *quality; /* per clone, once every clone has run */
+    int flagged[FOL_QUALITY_NFLAGS]; /* clones with each flag */
+    int n_flagged;            /* clones with any flag */
 } kappa_result;
 
 typedef struct run_ctx {
@@ -714,12 +718,14 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
     int32_t *clone = malloc(total * sizeof *clone + 1), *step = malloc(total * sizeof *step + 1);
     int32_t *div = malloc(total * sizeof *div + 1), *iters = malloc(2 * total * sizeof *iters + 1);
     int32_t *capped = malloc(2 * total * sizeof *capped + 1);
+    int32_t *unb = malloc(2 * total * sizeof *unb + 1);
+    double *move = malloc(2 * total * sizeof *move + 1);
     int64_t *cells = malloc(total * sizeof *cells + 1), *offs = malloc((r->n_clones + 1) * sizeof *offs);
     double *dcn = malloc(total * sizeof *dcn + 1), *mm = malloc(total * sizeof *mm + 1);
     double *res = malloc(2 * total * sizeof *res + 1), *F = malloc(9 * total * sizeof *F + 1);
     double *det = malloc(total * sizeof *det + 1), *cond = malloc(total * sizeof *cond + 1);
     int rc = FOL_OK;
-    if (!clone || !step || !div || !iters || !capped || !cells || !offs || !dcn || !mm || !res || !F || !det || !cond)
+    if (!clone || !step || !div || !iters || !capped || !unb || !move || !cells || !offs || !dcn || !mm || !res || !F || !det || !cond)
         rc = fol_error_set(err, FOL_ENOMEM, "out of memory writing series");
     size_t k = 0;
     int window = fol_dcn_window(&x->p->cells);
@@ -739,6 +745,10 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
             res[2 * k + 1] = s->relax_division.residual;
             capped[2 * k] = s->relax_growth.capped;
             capped[2 * k + 1] = s->relax_division.capped;
+            unb[2 * k] = s->relax_growth.unbonded;
+            unb[2 * k + 1] = s->relax_division.unbonded;
+            move[2 * k] = s->relax_growth.max_move / x->p->mech.r0;
+            move[2 * k + 1] = s->relax_division.max_move / x->p->mech.r0;
             memcpy(F + 9 * k, s->F, sizeof s->F);
             det[k] = s->detF;
             cond[k] = s->fit_cond;
@@ -761,6 +771,8 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
     W(i32, "relax_iterations", iters, 2, d2)
     W(f64, "relax_residual", res, 2, d2)
     W(i32, "relax_capped", capped, 2, d2)
+    W(i32, "relax_unbonded", unb, 2, d2)
+    W(f64, "relax_max_move", move, 2, d2)
     if (fit) {
         W(f64, "F", F, 2, d9)
         W(f64, "detF", det, 1, &total)
@@ -769,8 +781,85 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
 #undef W
     if (!rc)
         rc = fol_h5_attr_i64(h, g, "dcn_window", window, err);
-    free(clone); free(step); free(div); free(iters); free(capped); free(cells); free(offs);
+    free(clone); free(step); free(div); free(iters); free(capped); free(unb); free(move);
+    free(cells); free(offs);
     free(dcn); free(mm); free(res); free(F); free(det); free(cond);
+    return rc;
+}
+
+/* ---- clone quality (folia/quality.h) -------------------------------------------------------- */
+
+static int compute_quality(run_ctx *x, fol_error *err)
+{
+    double max_move = x->p->relax.max_move * x->p->mech.r0;
+    for (int ki = 0; ki < x->p->cells.n_kappa; ki++) {
+        kappa_result *r = &x->kr[ki];
+        r->quality = malloc((size_t)r->n_clones * sizeof *r->quality);
+        if (!r->quality)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %d clones' quality", r->n_clones);
+        for (int c = 0; c < r->n_clones; c++) {
+            fol_clone_quality *q = &r->quality[c];
+            fol_clone_quality_of(r->hist[c], r->len[c], max_move, q);
+            r->n_flagged += q->flags != 0;
+            for (int i = 0; i < FOL_QUALITY_NFLAGS; i++)
+                r->flagged[i] += (q->flags >> i) & 1u;
+        }
+    }
+    return FOL_OK;
+}
+
+/* "detached 3, capped 1" for the flags with clones */
+static void flag_counts(const kappa_result *r, char *buf, size_t len)
+{
+    size_t k = 0;
+    buf[0] = 0;
+    for (int i = 0; i < FOL_QUALITY_NFLAGS && k < len; i++)
+        if (r->flagged[i])
+            k += (size_t)snprintf(buf + k, len - k, "%s%s %d", k ? ", " : "", fol_quality_flag_name(i),
+                                  r->flagged[i]);
+}
+
+static int write_quality(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
+{
+    const kappa_result *r = &x->kr[ki];
+    size_t nc = (size_t)r->n_clones;
+    int32_t *iv = malloc(5 * nc * sizeof *iv + 1);
+    double *mv = malloc(nc * sizeof *mv + 1);
+    int rc = !iv || !mv ? fol_error_set(err, FOL_ENOMEM, "out of memory writing clone quality") : FOL_OK;
+    for (size_t c = 0; !rc && c < nc; c++) {
+        const fol_clone_quality *q = &r->quality[c];
+        iv[c] = (int32_t)q->flags;
+        iv[nc + c] = q->detached;
+        iv[2 * nc + c] = q->lost_markers;
+        iv[3 * nc + c] = q->capped;
+        iv[4 * nc + c] = q->max_move_step;
+        mv[c] = q->max_move / x->p->mech.r0;
+    }
+    char g[128], path[192];
+    snprintf(g, sizeof g, "/cells/kappa_%d/quality", ki);
+    if (!rc) rc = fol_h5_group(h, g, err);
+#define W(kind, name, data)     if (!rc) { snprintf(path, sizeof path, "%s/%s", g, name); rc = fol_h5_write_##kind(h, path, data, 1, &nc, err); }
+    W(i32, "flags", iv)
+    W(i32, "detached", iv + nc)
+    W(i32, "lost_markers", iv + 2 * nc)
+    W(i32, "capped", iv + 3 * nc)
+    W(f64, "max_move", mv)
+    W(i32, "max_move_step", iv + 4 * nc)
+#undef W
+    if (!rc) rc = fol_h5_attr_i64(h, g, "clones_flagged", r->n_flagged, err);
+    for (int i = 0; !rc && i < FOL_QUALITY_NFLAGS; i++) {
+        char name[64];
+        snprintf(name, sizeof name, "clones_%s", fol_quality_flag_name(i));
+        rc = fol_h5_attr_i64(h, g, name, r->flagged[i], err);
+    }
+    if (!rc)
+        rc = fol_h5_attr_text(h, g, "definitions",
+                              "flags: bit 0 detached (a cell without a bond at the end), bit 1 capped (a "
+                              "relaxation reached relax.max_iter), bit 2 moved (a cell moved more than "
+                              "relax.max_move r0 in one relaxation), bit 3 lost_marker (a fiducial marker "
+                              "without a bond at the end); max_move in r0. See doc/validity.md.", err);
+    free(iv);
+    free(mv);
     return rc;
 }
 
@@ -786,6 +875,8 @@ static int write_cells(fol_h5 *h, const run_ctx *x, fol_error *err)
         if (!rc) rc = fol_h5_attr_i64(h, g, "clones", r->n_clones, err);
         if (!rc && x->p->out.series)
             rc = write_series(h, x, ki, err);
+        if (!rc)
+            rc = write_quality(h, x, ki, err);
         /* per-clone summary: always written (small) */
         int64_t *fc = malloc(r->n_clones * sizeof *fc + 1), *st = malloc(r->n_clones * sizeof *st + 1);
         int64_t *it = malloc(r->n_clones * sizeof *it + 1);
@@ -819,10 +910,34 @@ static int compute_fit(run_ctx *x, fol_error *err)
 {
     for (int ki = 0; ki < x->p->cells.n_kappa; ki++) {
         kappa_result *r = &x->kr[ki];
-        int rc = fol_ensemble_compute_stats(r->n_clones, (const fol_step_record *const *)r->hist, r->len, &r->stats, err);
+        double kappa = x->p->cells.kappa[ki];
+        uint8_t *keep = malloc((size_t)r->n_clones + 1);
+        if (!keep)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory");
+        for (int c = 0; c < r->n_clones; c++)
+            keep[c] = x->p->fit.keep_flagged || r->quality[c].flags == 0;
+        char why[256];
+        flag_counts(r, why, sizeof why);
+        int excluded = x->p->fit.keep_flagged ? 0 : r->n_flagged;
+        int rc = FOL_OK;
+        if (excluded == r->n_clones)
+            rc = fol_error_set(err, FOL_ENUMERIC,
+                               "every clone (%d) has a quality flag (%s): no admissible clone for the F "
+                               "statistics (doc/validity.md; [fit] keep_flagged = true keeps them)",
+                               r->n_clones, why);
+        if (!rc)
+            rc = fol_ensemble_compute_stats(r->n_clones, (const fol_step_record *const *)r->hist, r->len,
+                                            keep, &r->stats, err);
+        free(keep);
         if (rc)
-            return fol_error_prefix(err, "fit statistics for kappa %g: ", x->p->cells.kappa[ki]);
+            return fol_error_prefix(err, "fit statistics for kappa %g: ", kappa);
         r->have_stats = 1;
+        /* More than a small share left out can bias F: say so. */
+        if (excluded > 0 && 20 * excluded > r->n_clones && x->o->progress) {
+            fprintf(x->o->progress, "warning: kappa %g: %d of %d clones left out of the F statistics (%s); "
+                    "see `folia info`\n", kappa, excluded, r->n_clones, why);
+            x->sum->warnings++;
+        }
     }
     return FOL_OK;
 }
@@ -846,6 +961,8 @@ static int write_fit(fol_h5 *h, const run_ctx *x, fol_error *err)
         if (!rc) rc = fol_h5_attr_f64(h, g, "kappa", x->p->cells.kappa[ki], err);
         if (!rc) rc = fol_h5_attr_i64(h, g, "clones", st->n_clones, err);
         if (!rc) rc = fol_h5_attr_i64(h, g, "clones_with_final_F", st->n_final, err);
+        if (!rc) rc = fol_h5_attr_i64(h, g, "clones_excluded", st->n_excluded, err);
+        if (!rc) rc = fol_h5_attr_i64(h, g, "keep_flagged", x->p->fit.keep_flagged, err);
 #define W(kind, name, data, rank, dims) \
     if (!rc) { snprintf(path, sizeof path, "%s/%s", g, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
         W(f64, "F_mean", st->F_mean, 2, d9)
@@ -1055,6 +1172,7 @@ static void free_results(run_ctx *x)
                 free(r->hist[c]);
             free(r->hist);
             free(r->len);
+            free(r->quality);
             if (r->have_stats)
                 fol_ensemble_stats_free(&r->stats);
         }
@@ -1173,6 +1291,8 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
             }
         }
         fol_sim_destroy(resumed);
+        if (!rc)
+            rc = compute_quality(&x, err);
         if (!rc && (p->stages & FOL_STAGE_FIT))
             rc = compute_fit(&x, err);
     }

@@ -59,6 +59,9 @@ static const param params[] = {
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
     NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
         "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)"),
+    NUM("relax", "max_move", "r0", 1, "4", 0, 1e6, 1, 0, relax.max_move,
+        "a relaxation that moves a cell farther than this flags its clone (doc/validity.md: "
+        "at most 2.2 r0 in the figure scenes, ejected cells moved 14 to 160 r0)"),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
         "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
         "which overdamps the slowest modes (doc/performance.md)"),
@@ -85,6 +88,9 @@ static const param params[] = {
     INT("cells", "max_steps", "100000", 1, 1e8, cells.max_steps, "step cap of a clone"),
 
     INT("fit", "every", "1", 1, 1e6, fit.every, "fit F (eqn 8) every this many steps"),
+    BOOL("fit", "keep_flagged", "false", fit.keep_flagged,
+         "keep clones with a quality flag (detached cell, capped relaxation, too large a move, "
+         "lost marker) in the F statistics; by default they are left out and counted"),
 
     NUM("stability", "mu_ratio", "", 1, "10", 1, 1e6, 0, 0, stab.mu_ratio, "film/substrate shear modulus ratio mu_f/mu_s"),
     CHOICE("stability", "path", "curve", "eta|ratio|curve|fit", stab.path,

@@ -22,7 +22,7 @@
 #include "folia/rng.h"
 
 #define SIM_MAGIC "FOLIASIM"
-#define SIM_VERSION 1u
+#define SIM_VERSION 2u
 #define SIM_ENDIAN 0x01020304u
 #define HEADER_BYTES (8 + 4 + 4 + 8 + 8)
 
@@ -167,6 +167,8 @@ int fol_sim_create(fol_sim **out, const fol_params *p, int kappa_index, int clon
         rc = fol_clone_set_marker_reference(&s->c, err);
     if (!rc) {
         r0.relax_division.residual = r0.relax_growth.residual;
+        r0.relax_division.unbonded = r0.relax_growth.unbonded;
+        r0.relax_division.unbonded_markers = r0.relax_growth.unbonded_markers;
         s->n_initial = s->c.n;
         rc = maybe_fit(s, &r0, err);
     }
@@ -209,8 +211,10 @@ int fol_sim_step(fol_sim *s, fol_step_record *rec, fol_error *err)
         rc = fol_relax(s->rx, &s->c, &s->p.mech, &s->p.relax, &r.relax_division, err);
         if (rc)
             return fol_error_prefix(err, "step %d, relaxation after division: ", step);
-    } else {
-        r.relax_division.residual = r.relax_growth.residual; /* same state, 0 iterations */
+    } else { /* the same state, 0 iterations */
+        r.relax_division.residual = r.relax_growth.residual;
+        r.relax_division.unbonded = r.relax_growth.unbonded;
+        r.relax_division.unbonded_markers = r.relax_growth.unbonded_markers;
     }
     r.cells = s->c.n;
     r.dcn = fol_dcn(before, s->c.n); /* eqn 4 */
@@ -280,6 +284,10 @@ static void put_stats(wbuf *b, const fol_relax_stats *st)
     PUT(b, st->residual);
     PUT(b, (int32_t)st->capped);
     PUT(b, (int32_t)st->rebuilds);
+    PUT(b, (int32_t)st->remasses);
+    PUT(b, st->max_move);
+    PUT(b, (int32_t)st->unbonded);
+    PUT(b, (int32_t)st->unbonded_markers);
 }
 
 int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
@@ -377,6 +385,10 @@ static void get_stats(rbuf *b, fol_relax_stats *st)
     st->residual = get_f64(b);
     st->capped = get_i32(b);
     st->rebuilds = get_i32(b);
+    st->remasses = get_i32(b);
+    st->max_move = get_f64(b);
+    st->unbonded = get_i32(b);
+    st->unbonded_markers = get_i32(b);
 }
 
 #define CK "checkpoint refused: "

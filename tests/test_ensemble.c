@@ -62,7 +62,7 @@ static void hset_free(hset *h)
 
 static int hset_stats(const hset *h, fol_ensemble_stats *st, fol_error *err)
 {
-    return fol_ensemble_compute_stats(h->n, (const fol_step_record *const *)h->rec, h->len, st,
+    return fol_ensemble_compute_stats(h->n, (const fol_step_record *const *)h->rec, h->len, NULL, st,
                                       err);
 }
 

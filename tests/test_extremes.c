@@ -230,7 +230,7 @@ Test(extremes, one_cell_clone_relaxes_at_once_and_its_fit_is_an_error)
     cr_assert_eq(fol_clone_set_marker_reference(&c, NULL), FOL_OK);
     fol_relaxer *r;
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
-    fol_relax_stats st = {-1, -1.0, -1, -1};
+    fol_relax_stats st = {.iterations = -1, .residual = -1.0, .capped = -1, .rebuilds = -1};
     fol_error e = {0};
     cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &e), FOL_OK, "%s", e.msg);
     cr_assert_eq(st.residual, 0.0);

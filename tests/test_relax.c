@@ -272,7 +272,7 @@ Test(relax, single_and_isolated_cells_return_at_once)
     push(&c, 0, 0, 0, 0.1);
     fol_relaxer *r;
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
-    fol_relax_stats st = {-1, -1, -1, -1};
+    fol_relax_stats st = {.iterations = -1, .residual = -1, .capped = -1, .rebuilds = -1};
     cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, NULL), FOL_OK);
     cr_assert_eq(st.iterations, 0);
     cr_assert_eq(st.residual, 0.0);

@@ -20,6 +20,7 @@
 
 #include <signal.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "folia/error.h"
 #include "folia/params.h"
@@ -40,7 +41,8 @@
  * Final values: each clone's last record with a finite F (at doubling, or wherever the
  * clone stopped); clones with no finite F at all are left out (n_final counts the rest). */
 typedef struct fol_ensemble_stats {
-    int n_clones;
+    int n_clones;         /* clones in the statistics */
+    int n_excluded;       /* clones left out by the keep mask */
     size_t n_steps;       /* rows of the per-step arrays: the longest history */
     double *F_mean;       /* 9 n_steps, row-major F per row */
     double *F_std;        /* 9 n_steps */
@@ -64,10 +66,13 @@ typedef struct fol_ensemble_stats {
 } fol_ensemble_stats;
 
 /* Statistics of n_clones histories, clone c being hist[c][0 .. len[c]) (a pure function:
- * the runner calls it, tests feed it synthetic series).  An empty history is an input
- * error.  st is overwritten; free with fol_ensemble_stats_free. */
+ * the runner calls it, tests feed it synthetic series), over the clones with keep[c] != 0
+ * (keep NULL: all; the rest are counted in n_excluded, see folia/quality.h).  An empty
+ * history, or no clone kept, is an input error.  st is overwritten; free with
+ * fol_ensemble_stats_free. */
 int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
-                               const size_t *len, fol_ensemble_stats *st, fol_error *err);
+                               const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
+                               fol_error *err);
 void fol_ensemble_stats_free(fol_ensemble_stats *st);
 
 /* Optional caller hooks (any pointer may be NULL).  Both are called from the worker

@@ -29,6 +29,7 @@ typedef struct fol_relax_params {
     int on_cap;        /* enum fol_on_cap */
     double skin;       /* neighbour-list skin, in units of r0 */
     double damping;    /* scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
+    double max_move;   /* a larger move of one cell in one relaxation flags the clone [r0] */
 } fol_relax_params;
 
 enum fol_sampler { FOL_VMF_WOOD = 0, FOL_VMF_INVERSE = 1 };
@@ -53,6 +54,7 @@ typedef struct fol_cells_params {
 /* Fit of the growth deformation gradient (section 2.2). */
 typedef struct fol_fit_params {
     int every;        /* compute F every this many steps (1 = every step) */
+    int keep_flagged; /* 1: clones with quality flags stay in the F statistics */
 } fol_fit_params;
 
 enum fol_load_path { FOL_PATH_ETA = 0, FOL_PATH_RATIO = 1, FOL_PATH_CURVE = 2, FOL_PATH_FIT = 3 };

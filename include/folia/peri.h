@@ -166,7 +166,9 @@ fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j);
 void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_ghost_positions(fol_peri *p, int t);
 void fol_peri_bound_ghost_coefficients(fol_peri *p, int t);
-void fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
+/* Pass 1 returns how many bonds joined a horizon in it (initialised flags that gained a
+ * bit): the stiffness of their cells rose, which a relaxation must follow (relax.c). */
+size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
 
@@ -195,6 +197,12 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
  * fol_peri_unbind_flags, which the relaxer runs at every list build anyway. */
 void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
                                     double *bound);
+
+/* Cells with no unbroken bond in either direction (k in H_j or j in H_k, eqns 21-22, 27)
+ * at positions pos: lone[j] = 1 for them (lone may be NULL), their count returned.  A
+ * cell without a bond feels no force (eqn 23): it is detached from its clone. */
+size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                         const uint8_t *flag, uint8_t *lone);
 
 /* Directed bonds (sum_j |H_j|, unbroken) at positions pos. */
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,

@@ -18,6 +18,11 @@ typedef struct fol_relax_stats {
     double residual;    /* final dimensionless residual */
     int capped;         /* 1 if the iteration cap was reached before tol */
     int rebuilds;       /* neighbour-list rebuilds */
+    int remasses;       /* mass updates after bonds joined a horizon between rebuilds */
+    double max_move;    /* largest distance a cell moved in this relaxation [m] */
+    int unbonded;       /* cells left without any bond (eqns 21-22, 27) at the end; a
+                         * one-cell clone has none */
+    int unbonded_markers; /* fiducial markers among them */
 } fol_relax_stats;
 
 /* Workspace reused across relaxations of one clone: neighbour grid and lists,
