@@ -18,7 +18,7 @@ test_suites = [
   'stability',
   'rng', 'growth', 'sim',
   'faults', 'kill',
-  'extremes', 'presets',
+  'extremes', 'presets', 'validity',
 ]
 
 test_env = environment()

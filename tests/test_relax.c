@@ -440,6 +440,7 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
     setenv("FOLIA_KERNEL", "portable", 1);
     cr_assert_eq(fol_relax(r, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
     cr_assert_gt(s1.rebuilds, 2);
+    cr_assert_gt(s1.remasses, 0, "the kernels must be compared through bonds joining");
     const char *other[] = {"avx2", "avx512"};
     for (int k = 0; k < 2; k++) {
         setenv("FOLIA_KERNEL", other[k], 1); /* the CPU's best if it cannot run this one */
@@ -447,6 +448,7 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
         cr_assert_eq(fol_relax(r, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
         cr_assert_eq(s1.iterations, s2.iterations, "%s", other[k]);
         cr_assert_eq(s1.rebuilds, s2.rebuilds, "%s", other[k]);
+        cr_assert_eq(s1.remasses, s2.remasses, "%s: bonds joined differently", other[k]);
         cr_assert_eq(s1.residual, s2.residual, "%s", other[k]);
         cr_assert_eq(memcmp(a.id, b.id, a.n * sizeof *a.id), 0, "%s", other[k]);
         cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0, "%s", other[k]);
