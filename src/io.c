@@ -331,6 +331,17 @@ int fol_h5_read_attr_text(fol_h5 *h, const char *obj, const char *name, char **t
     return rc ? fol_error_set(err, FOL_EINPUT, "%s: attribute %s of %s is not text", h->path, name, obj) : FOL_OK;
 }
 
+int fol_h5_read_attr_f64(fol_h5 *h, const char *obj, const char *name, double *v, fol_error *err)
+{
+    if (H5Aexists_by_name((hid_t)h->file, obj, name, H5P_DEFAULT) <= 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: %s has no attribute %s", h->path, obj, name);
+    hid_t a = H5Aopen_by_name((hid_t)h->file, obj, name, H5P_DEFAULT, H5P_DEFAULT);
+    int rc = a >= 0 && H5Aread(a, H5T_NATIVE_DOUBLE, v) >= 0 ? FOL_OK : -1;
+    if (a >= 0)
+        H5Aclose(a);
+    return rc ? fol_error_set(err, FOL_EINPUT, "%s: cannot read attribute %s of %s", h->path, name, obj) : FOL_OK;
+}
+
 int fol_h5_read_array(fol_h5 *h, const char *path, char type, void **data, size_t *n, fol_error *err)
 {
     hid_t mt;

@@ -504,6 +504,97 @@ static int checkpoint_due(const run_ctx *x)
 /* For a checkpoint, what it holds in a run's terms: finished clones per kappa and
  * whether a clone is in progress; as text lines, or (json) as `, "checkpoint": {...}`
  * to close the object of fol_h5_summary. */
+/* One kappa's quality group: the flagged clones, one line (or JSON object) each. */
+static void describe_quality_kappa(fol_h5 *h, int ki, FILE *f, int json)
+{
+    char g[96], path[160];
+    snprintf(g, sizeof g, "/cells/kappa_%d", ki);
+    static const char *const names[] = {"flags", "detached", "lost_markers", "capped", "max_move_step"};
+    int32_t *v[5] = {0};
+    double *move = NULL, kappa = NAN, excluded = -1.0;
+    size_t n = 0, m;
+    int ok = 1;
+    for (int i = 0; i < 5; i++) {
+        snprintf(path, sizeof path, "%s/quality/%s", g, names[i]);
+        ok &= !fol_h5_read_array(h, path, 'i', (void **)&v[i], &m, NULL) && (i == 0 || m == n);
+        if (i == 0)
+            n = m;
+    }
+    snprintf(path, sizeof path, "%s/quality/max_move", g);
+    ok &= !fol_h5_read_array(h, path, 'd', (void **)&move, &m, NULL) && m == n;
+    fol_h5_read_attr_f64(h, g, "kappa", &kappa, NULL);
+    snprintf(path, sizeof path, "/fit/kappa_%d", ki);
+    if (fol_h5_exists(h, path))
+        fol_h5_read_attr_f64(h, path, "clones_excluded", &excluded, NULL);
+    if (ok) {
+        int flagged = 0, by[FOL_QUALITY_NFLAGS] = {0};
+        for (size_t c = 0; c < n; c++) {
+            flagged += v[0][c] != 0;
+            for (int i = 0; i < FOL_QUALITY_NFLAGS; i++)
+                by[i] += (v[0][c] >> i) & 1;
+        }
+        if (json) {
+            fprintf(f, "%s{\"kappa_index\": %d, \"kappa\": %.10g, \"clones\": %zu, \"flagged\": %d", ki ? ", " : "",
+                    ki, kappa, n, flagged);
+            for (int i = 0; i < FOL_QUALITY_NFLAGS; i++)
+                fprintf(f, ", \"%s\": %d", fol_quality_flag_name(i), by[i]);
+            if (excluded >= 0)
+                fprintf(f, ", \"excluded_from_fit\": %.0f", excluded);
+            fputs(", \"flagged_clones\": [", f);
+        } else {
+            fprintf(f, "  kappa %g: %zu clones, %d flagged", kappa, n, flagged);
+            for (int i = 0, k = 0; i < FOL_QUALITY_NFLAGS; i++)
+                if (by[i])
+                    fprintf(f, "%s%s %d", k++ ? ", " : " (", fol_quality_flag_name(i), by[i]);
+            fputs(flagged ? ")" : "", f);
+            if (excluded >= 0)
+                fprintf(f, "; left out of F: %.0f", excluded);
+            fputc('\n', f);
+        }
+        for (size_t c = 0, k = 0; c < n; c++) {
+            if (!v[0][c])
+                continue;
+            if (json) {
+                fprintf(f, "%s{\"clone\": %zu, \"flags\": [", k++ ? ", " : "", c);
+                for (int i = 0, q = 0; i < FOL_QUALITY_NFLAGS; i++)
+                    if ((v[0][c] >> i) & 1)
+                        fprintf(f, "%s\"%s\"", q++ ? ", " : "", fol_quality_flag_name(i));
+                fprintf(f, "], \"detached\": %d, \"lost_markers\": %d, \"capped\": %d, \"max_move_r0\": %.4g, "
+                        "\"max_move_step\": %d}", v[1][c], v[2][c], v[3][c], move[c], v[4][c]);
+            } else {
+                fprintf(f, "    clone %zu: detached cells %d, lost markers %d, capped relaxations %d, largest move "
+                        "%.3g r0 (step %d)\n", c, v[1][c], v[2][c], v[3][c], move[c], v[4][c]);
+            }
+        }
+        if (json)
+            fputs("]}", f);
+    }
+    for (int i = 0; i < 5; i++)
+        free(v[i]);
+    free(move);
+}
+
+void fol_run_describe_quality(const char *path, FILE *f, int json)
+{
+    fol_h5 h;
+    if (fol_h5_open_read(&h, path, NULL))
+        return;
+    char g[64];
+    snprintf(g, sizeof g, "/cells/kappa_0/quality");
+    if (fol_h5_exists(&h, g)) {
+        fputs(json ? ", \"quality\": [" : "quality (doc/validity.md):\n", f);
+        for (int ki = 0;; ki++) {
+            snprintf(g, sizeof g, "/cells/kappa_%d/quality", ki);
+            if (!fol_h5_exists(&h, g))
+                break;
+            describe_quality_kappa(&h, ki, f, json);
+        }
+        if (json)
+            fputs("]", f);
+    }
+    fol_h5_close(&h);
+}
+
 void fol_run_describe_checkpoint(const char *path, FILE *f, int json)
 {
     fol_h5 h;

@@ -145,3 +145,22 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     cr_assert_eq(system(cmd2), 0, "the JSON of info does not parse: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0);
 }
+
+Test(cli, quality_flags_reach_info_and_the_fit_leaves_flagged_clones_out)
+{
+    /* relax.max_move = 0.01 r0: every clone of the block moves more, so each is flagged */
+    write_file("q.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 3\n"
+                        "[relax]\nmax_move = 0.01\n");
+    cr_assert_eq(folia("run q.ini -o q.h5 --quiet"), 1, "%s", out);
+    cr_assert(strstr(out, "every clone (3) has a quality flag (moved 3)") && strstr(out, "keep_flagged"), "%s", out);
+    cr_assert(!exists("q.h5"));
+    cr_assert_eq(folia("run q.ini -o q.h5 --set fit.keep_flagged=true"), 0, "%s", out);
+    cr_assert_eq(folia("info q.h5"), 0, "%s", out);
+    cr_assert(strstr(out, "3 clones, 3 flagged (moved 3); left out of F: 0"), "%s", out);
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd,
+             "cd %s && %s info q.h5 --json | /usr/bin/python3 -c 'import json,sys; q=json.load(sys.stdin)[\"quality\"][0]; "
+             "assert q[\"moved\"] == 3 and q[\"excluded_from_fit\"] == 0 and len(q[\"flagged_clones\"]) == 3, q'",
+             dir, getenv("FOLIA_EXE"));
+    cr_assert_eq(system(cmd), 0, "info --json quality: %s", out);
+}

@@ -42,6 +42,8 @@ void fol_h5_close(fol_h5 *h);
 int fol_h5_exists(fol_h5 *h, const char *path);
 int fol_h5_read_text(fol_h5 *h, const char *path, char **text, fol_error *err);
 int fol_h5_read_attr_text(fol_h5 *h, const char *obj, const char *name, char **text, fol_error *err);
+/* A numeric attribute as a double. */
+int fol_h5_read_attr_f64(fol_h5 *h, const char *obj, const char *name, double *v, fol_error *err);
 int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_error *err);
 /* Read a whole numeric dataset converted to the named type ('d' double, 'i' int32,
  * 'l' int64, 'u' uint8); *data is malloc'd, *n the element count. */

@@ -30,6 +30,7 @@ int fol_cli_scene_from_checkpoint(fol_scene *sc, const char *ckpt, const char *c
 /* What a checkpoint holds, for the summary (run.c knows the layout). */
 static void describe(const char *path, void *file, int json)
 {
+    fol_run_describe_quality(path, file, json);
     fol_run_describe_checkpoint(path, file, json);
 }
 
