@@ -809,14 +809,14 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
     int32_t *clone = malloc(total * sizeof *clone + 1), *step = malloc(total * sizeof *step + 1);
     int32_t *div = malloc(total * sizeof *div + 1), *iters = malloc(2 * total * sizeof *iters + 1);
     int32_t *capped = malloc(2 * total * sizeof *capped + 1);
-    int32_t *unb = malloc(2 * total * sizeof *unb + 1);
+    int32_t *unb = malloc(2 * total * sizeof *unb + 1), *rem = malloc(2 * total * sizeof *rem + 1);
     double *move = malloc(2 * total * sizeof *move + 1);
     int64_t *cells = malloc(total * sizeof *cells + 1), *offs = malloc((r->n_clones + 1) * sizeof *offs);
     double *dcn = malloc(total * sizeof *dcn + 1), *mm = malloc(total * sizeof *mm + 1);
     double *res = malloc(2 * total * sizeof *res + 1), *F = malloc(9 * total * sizeof *F + 1);
     double *det = malloc(total * sizeof *det + 1), *cond = malloc(total * sizeof *cond + 1);
     int rc = FOL_OK;
-    if (!clone || !step || !div || !iters || !capped || !unb || !move || !cells || !offs || !dcn || !mm || !res || !F || !det || !cond)
+    if (!clone || !step || !div || !iters || !capped || !unb || !rem || !move || !cells || !offs || !dcn || !mm || !res || !F || !det || !cond)
         rc = fol_error_set(err, FOL_ENOMEM, "out of memory writing series");
     size_t k = 0;
     int window = fol_dcn_window(&x->p->cells);
@@ -836,6 +836,8 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
             res[2 * k + 1] = s->relax_division.residual;
             capped[2 * k] = s->relax_growth.capped;
             capped[2 * k + 1] = s->relax_division.capped;
+            rem[2 * k] = s->relax_growth.remasses;
+            rem[2 * k + 1] = s->relax_division.remasses;
             unb[2 * k] = s->relax_growth.unbonded;
             unb[2 * k + 1] = s->relax_division.unbonded;
             move[2 * k] = s->relax_growth.max_move / x->p->mech.r0;
@@ -863,6 +865,7 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
     W(f64, "relax_residual", res, 2, d2)
     W(i32, "relax_capped", capped, 2, d2)
     W(i32, "relax_unbonded", unb, 2, d2)
+    W(i32, "relax_mass_updates", rem, 2, d2)
     W(f64, "relax_max_move", move, 2, d2)
     if (fit) {
         W(f64, "F", F, 2, d9)
@@ -872,7 +875,7 @@ static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
 #undef W
     if (!rc)
         rc = fol_h5_attr_i64(h, g, "dcn_window", window, err);
-    free(clone); free(step); free(div); free(iters); free(capped); free(unb); free(move);
+    free(clone); free(step); free(div); free(iters); free(capped); free(unb); free(rem); free(move);
     free(cells); free(offs);
     free(dcn); free(mm); free(res); free(F); free(det); free(cond);
     return rc;
