@@ -11,6 +11,7 @@
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations */
 #include <omp.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -100,7 +101,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_clone: %s\n", err.msg);
         return 1;
     }
-    long iters = 0, capped = 0, rebuilds = 0;
+    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0;
+    double max_move = 0.0;
     long next2 = 1024, next10 = 1000, relaxations = 0;
     while (!fol_sim_finished(s)) {
         fol_step_record r;
@@ -113,6 +115,9 @@ int main(int argc, char **argv)
         relaxations += 1 + (r.divisions > 0);
         capped += r.relax_growth.capped + r.relax_division.capped;
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
+        remasses += r.relax_growth.remasses + r.relax_division.remasses;
+        unbonded = r.relax_division.unbonded;
+        max_move = fmax(max_move, fmax(r.relax_growth.max_move, r.relax_division.max_move));
         size_t n = fol_sim_clone(s)->n;
         if (log)
             printf("{\"bench\": \"step\", \"step\": %d, \"cells\": %zu, \"divisions\": %d, "
@@ -122,9 +127,10 @@ int main(int argc, char **argv)
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
                    "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
-                   "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld}\n",
+                   "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
+                   "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
                    omp_get_max_threads(), kappa, tol, damping, n, r.step, now() - t0, peak_kib(), iters,
-                   relaxations, capped, rebuilds);
+                   relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);
             while (next2 <= (long)n)
                 next2 *= 2;

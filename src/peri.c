@@ -18,13 +18,14 @@ void fol_peri_free(fol_peri *p)
     free(p->m);
     free(p->theta);
     free(p->work);
+    free(p->mark);
     fol_sell_free(&p->sell);
     memset(p, 0, sizeof *p);
 }
 
 size_t fol_peri_bytes(const fol_peri *p)
 {
-    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double)) + fol_sell_bytes(&p->sell);
+    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double) + 1) + fol_sell_bytes(&p->sell);
 }
 
 int fol_peri_check_params(const fol_mech_params *mp, fol_error *err)
@@ -54,11 +55,13 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
         free(p->m);
         free(p->theta);
         free(p->work);
+        free(p->mark);
         p->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
         p->work = malloc(cap * sizeof(double));
+        p->mark = calloc(cap, 1);
         p->m = malloc(cap * sizeof(double));
         p->theta = malloc(cap * sizeof(double));
-        if (!p->node || !p->m || !p->theta || !p->work) {
+        if (!p->node || !p->m || !p->theta || !p->work || !p->mark) {
             fol_peri_free(p);
             return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu peridynamic nodes", n);
         }
@@ -204,6 +207,58 @@ static inline void coefficients(const fol_peri *p, size_t j, double *alpha, doub
     *beta = 15.0 * p->mu * inv;
 }
 
+/* S_j = sum of xi dV over j's own bonds (the v of the comment above), positions at y[ys j]. */
+static double row_S(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
+                    const double *y, size_t ys)
+{
+    const fol_peri_node *nj = &p->node[j];
+    double s = 0.0;
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+        size_t k = (size_t)nl->idx[q];
+        const fol_peri_node *nk = &p->node[k];
+        double xi, d, e;
+        if (bond_at(p, flag, q, nj, y + ys * j, nk, y + ys * k, &xi, &d, &e) & 1)
+            s += xi * nk->dv;
+    }
+    return s;
+}
+
+/* The bound of row j from S (of j and its neighbours) and pass 1's m and theta. */
+static double row_bound(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
+                        const double *S, const double *y, size_t ys)
+{
+    double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
+    const fol_peri_node *nj = &p->node[j];
+    double mj = p->m[j];
+    double cj = mj > 0.0 ? c9 * S[j] / (mj * mj) : 0.0;
+    double b = 0.0;
+    double alj, bej, alk, bek;
+    coefficients(p, j, &alj, &bej);
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+        int32_t k = nl->idx[q];
+        const fol_peri_node *nk = &p->node[k];
+        double xi, d, e;
+        unsigned fl = bond_at(p, flag, q, nj, y + ys * j, nk, y + ys * (size_t)k, &xi, &d, &e);
+        if (!fl)
+            continue;
+        double stiff = 0.0, t = 0.0;
+        if (fl & 1) {
+            stiff += bej + cj * xi;
+            t += alj * xi + bej * e;
+        }
+        if (fl & 2) {
+            double mk = p->m[k];
+            double ck = mk > 0.0 ? c9 * S[k] / (mk * mk) : 0.0;
+            coefficients(p, (size_t)k, &alk, &bek);
+            stiff += bek + ck * xi;
+            t += alk * xi + bek * e;
+        }
+        double dfl = d > 0.25 * xi ? d : 0.25 * xi;
+        b += nk->dv * (2.0 * stiff + 2.0 * fabs(t) / dfl);
+    }
+    return nj->dv * b;
+}
+
 /* The stiffness bound from pass 1's m and theta (eqn 33's coefficients recomputed from
  * them with the operations of fol_peri_finish_row, so bitwise those of pass 1), at the
  * positions in p->node. */
@@ -211,50 +266,55 @@ void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint
                                     double *bound)
 {
     long n = (long)p->n;
-    double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
+    const double *y = p->node[0].y;
+    size_t ys = sizeof(fol_peri_node) / sizeof(double);
     double *S = p->work;
-    FOL_FOR(j, n, n >= PAR_MIN,
-        const fol_peri_node *nj = &p->node[j];
-        double s = 0.0;
-        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
-            const fol_peri_node *nk = &p->node[nl->idx[q]];
-            double xi, d, e;
-            if (bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1)
-                s += xi * nk->dv;
-        }
-        S[j] = s;
-    );
-    FOL_FOR(j, n, n >= PAR_MIN,
-        const fol_peri_node *nj = &p->node[j];
-        double mj = p->m[j];
-        double cj = mj > 0.0 ? c9 * S[j] / (mj * mj) : 0.0;
-        double b = 0.0;
-        double alj, bej, alk, bek;
-        coefficients(p, (size_t)j, &alj, &bej);
-        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
-            int32_t k = nl->idx[q];
-            const fol_peri_node *nk = &p->node[k];
-            double xi, d, e;
-            unsigned fl = bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e);
-            if (!fl)
-                continue;
-            double stiff = 0.0, t = 0.0;
-            if (fl & 1) {
-                stiff += bej + cj * xi;
-                t += alj * xi + bej * e;
-            }
-            if (fl & 2) {
-                double mk = p->m[k];
-                double ck = mk > 0.0 ? c9 * S[k] / (mk * mk) : 0.0;
-                coefficients(p, (size_t)k, &alk, &bek);
-                stiff += bek + ck * xi;
-                t += alk * xi + bek * e;
-            }
-            double dfl = d > 0.25 * xi ? d : 0.25 * xi;
-            b += nk->dv * (2.0 * stiff + 2.0 * fabs(t) / dfl);
-        }
-        bound[j] = nj->dv * b;
-    );
+    FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, flag, (size_t)j, y, ys););
+    FOL_FOR(j, n, n >= PAR_MIN, bound[j] = row_bound(p, nl, flag, (size_t)j, S, y, ys););
+}
+
+/* Row k into the rows whose S is known (bit 1 of p->mark): its flags back to `flag`. */
+static void need_S(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos, size_t k)
+{
+    if (p->mark[k] & 2u)
+        return;
+    p->mark[k] |= 2u;
+    fol_peri_unbind_row_flags(p, nl, flag, k);
+    p->work[k] = row_S(p, nl, flag, k, pos, 3);
+}
+
+size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
+                              int32_t *rows, double *bound)
+{
+    size_t n = p->n, na = 0;
+    uint8_t *mk = p->mark, *joined = p->sell.joined;
+    /* rows with a joined bond and their neighbours (bit 0) */
+#define ADD_ROW(k) do { if (!(mk[k] & 1u)) { mk[k] |= 1u; rows[na++] = (int32_t)(k); } } while (0)
+    for (size_t j = 0; j < n; j++) {
+        if (!joined[j])
+            continue;
+        joined[j] = 0;
+        ADD_ROW(j);
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
+            ADD_ROW((size_t)nl->idx[q]);
+    }
+#undef ADD_ROW
+    /* their bounds read the S of every neighbour */
+    for (size_t i = 0; i < na; i++) {
+        size_t j = (size_t)rows[i];
+        need_S(p, nl, flag, pos, j);
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
+            need_S(p, nl, flag, pos, (size_t)nl->idx[q]);
+    }
+    for (size_t i = 0; i < na; i++)
+        bound[rows[i]] = row_bound(p, nl, flag, (size_t)rows[i], p->work, pos, 3);
+    for (size_t i = 0; i < na; i++) {
+        size_t j = (size_t)rows[i];
+        mk[j] = 0;
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
+            mk[nl->idx[q]] = 0;
+    }
+    return na;
 }
 
 void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,

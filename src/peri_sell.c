@@ -54,12 +54,13 @@ void fol_sell_free(fol_sell *s)
     free(s->slen);
     free(s->k);
     free(s->flag);
+    free(s->joined);
     memset(s, 0, sizeof *s);
 }
 
 size_t fol_sell_bytes(const fol_sell *s)
 {
-    size_t b = s->cap_rows * sizeof(int32_t) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
+    size_t b = s->cap_rows * (sizeof(int32_t) + 1) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
                s->cap_slots * (sizeof(int32_t) + 1) + (size_t)s->cap_parts * sizeof(fol_sell_part);
     for (int t = 0; t < s->cap_parts; t++)
         b += s->part[t].cap_node * sizeof(fol_peri_node) +
@@ -81,7 +82,7 @@ static int reserve(fol_sell *s, size_t rows, size_t slices, size_t slots)
 {
     if (rows > s->cap_rows) {
         size_t cap = rows + rows / 4 + 64;
-        if (grow((void **)&s->len, cap * sizeof(int32_t)))
+        if (grow((void **)&s->len, cap * sizeof(int32_t)) || grow((void **)&s->joined, cap))
             return -1;
         s->cap_rows = cap;
     }
@@ -492,6 +493,7 @@ int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_err
     s->kernel = fol_peri_kernel(p);
     for (size_t j = 0; j < nslice * L; j++)
         s->len[j] = j < n ? (int32_t)(nl->start[j + 1] - nl->start[j]) : 0;
+    memset(s->joined, 0, nslice * L);
     int64_t off = 0;
     for (size_t sl = 0; sl < nslice; sl++) {
         int32_t m = 0;
@@ -525,15 +527,24 @@ nomem:
     return fol_error_set(err, FOL_ENOMEM, "out of memory for the sliced list of %zu cells", n);
 }
 
-void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
+void fol_peri_unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 {
     const fol_sell *s = &p->sell;
-    long n = (long)s->n;
-    FOL_FOR(j, n, n >= PAR_MIN,
-        size_t sl = (size_t)j / L, l = (size_t)j % L;
-        for (int32_t t = 0; t < s->len[j]; t++)
-            flag[nl->start[j] + t] = s->flag[s->off[sl] + (int64_t)t * L + (int64_t)l];
-    );
+    size_t sl = j / L, l = j % L;
+    for (int32_t t = 0; t < s->len[j]; t++)
+        flag[nl->start[j] + t] = s->flag[s->off[sl] + (int64_t)t * L + (int64_t)l];
+}
+
+void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
+{
+    long n = (long)p->sell.n;
+    FOL_FOR(j, n, n >= PAR_MIN, fol_peri_unbind_row_flags(p, nl, flag, (size_t)j););
+}
+
+void fol_peri_clear_joined(fol_peri *p)
+{
+    if (p->sell.joined)
+        memset(p->sell.joined, 0, p->sell.n);
 }
 
 /* The row of local index k of part q. */
@@ -588,8 +599,11 @@ static size_t pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff
     size_t joined = 0;
     for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
         size_t j = sl * L + l;
-        joined += fol_peri_pass1_row(p, node, j - koff, j, s->k + s->off[sl] + l,
-                                     s->flag + s->off[sl] + l, L, s->len[j]);
+        unsigned row = fol_peri_pass1_row(p, node, j - koff, j, s->k + s->off[sl] + l,
+                                          s->flag + s->off[sl] + l, L, s->len[j]);
+        if (row)
+            s->joined[j] = 1;
+        joined += row;
     }
     return joined;
 }
@@ -712,6 +726,7 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
     const __m128i one = _mm_set1_epi8(1), two = _mm_set1_epi8(2), top = _mm_set1_epi8((char)0x80);
     __m512d m = _mm512_setzero_pd(), w = _mm512_setzero_pd();
     size_t joined = 0;
+    unsigned rows = 0; /* lanes with a joined bond */
     for (int32_t t = 0; t < s->slen[sl]; t++) {
         int64_t e0 = s->off[sl] + (int64_t)t * L;
         __mmask8 valid = _mm256_cmpgt_epi32_mask(lenv, _mm256_set1_epi32(t));
@@ -730,7 +745,9 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
         __m128i nf = _mm_or_si128(_mm_maskz_mov_epi8(valid, top),
                                   _mm_or_si128(_mm_maskz_mov_epi8(g0, one), _mm_maskz_mov_epi8(g1, two)));
         _mm_storel_epi64((__m128i *)(s->flag + e0), nf);
-        joined += (size_t)__builtin_popcount((unsigned)(_mm_cmpneq_epi8_mask(nf, fv) & ini & valid));
+        unsigned chg = (unsigned)(_mm_cmpneq_epi8_mask(nf, fv) & ini & valid);
+        joined += (size_t)__builtin_popcount(chg);
+        rows |= chg;
         if (!(g0 | g1))
             continue; /* no lane in a horizon: a row's tail after bonded_first_row */
         __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
@@ -742,6 +759,9 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
         w = _mm512_mask_add_pd(w, own, w, _mm512_mul_pd(_mm512_mul_pd(xi, e), ck[FDV]));  /* eqn 31 */
     }
     finish_slice_avx512(p, node, koff, j0, m, w);
+    for (int l = 0; rows; l++, rows >>= 1)
+        if (rows & 1u)
+            s->joined[j0 + (size_t)l] = 1;
     return joined;
 }
 
@@ -879,6 +899,7 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
     const __m256i one = _mm256_set1_epi64x(1), two = _mm256_set1_epi64x(2), top = _mm256_set1_epi64x(0x80);
     const __m256i three = _mm256_set1_epi64x(3);
     size_t joined = 0;
+    unsigned rows = 0; /* lanes with a joined bond */
     for (int g = 0; g < 2; g++) {
         __m256d cj[8], ck[8];
         load_lines4((const double *)node, jl + 4 * g, 0, cj);
@@ -903,7 +924,9 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
             nf = _mm256_and_si256(nf, valid);      /* sticky horizons, see peri.h */
             lanes_to_bytes(nf, s->flag + e0);
             __m256i chg = _mm256_andnot_si256(_mm256_cmpeq_epi64(nf, fv), _mm256_and_si256(ini, valid));
-            joined += (size_t)__builtin_popcount((unsigned)_mm256_movemask_pd(_mm256_castsi256_pd(chg)));
+            unsigned cm = (unsigned)_mm256_movemask_pd(_mm256_castsi256_pd(chg));
+            joined += (size_t)__builtin_popcount(cm);
+            rows |= cm << (4 * g);
             if (_mm256_testz_si256(nf, three))
                 continue; /* no lane in a horizon: a row's tail after bonded_first_row */
             __m256d g0 = bits_set(nf, one), g1 = bits_set(nf, two);
@@ -917,6 +940,9 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
         }
         finish_lanes_avx2(p, node, koff, j0 + 4 * (size_t)g, m, w);
     }
+    for (int l = 0; rows; l++, rows >>= 1)
+        if (rows & 1u)
+            s->joined[j0 + (size_t)l] = 1;
     return joined;
 }
 

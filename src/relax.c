@@ -54,6 +54,7 @@ struct fol_relaxer {
     double *ybuild;      /* 3n positions at the last neighbour-list build */
     double *lam;         /* n fictitious masses [N/m] */
     double *bound;       /* n stiffness bounds (scratch of a mass update) */
+    int32_t *rows;       /* n: the rows of a mass update after joins */
     double *rc;          /* n list cutoffs [m] */
     size_t nblk_cap;
     double *bsum;        /* 2 per block: u^T K u, u^T u */
@@ -83,11 +84,12 @@ static void free_arrays(fol_relaxer *r)
 {
     free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild);
     free(r->lam); free(r->bound); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp);
-    free(r->barg); free(r->bjoin);
+    free(r->barg); free(r->bjoin); free(r->rows);
     r->v = r->f = r->fold = r->y0 = r->ybuild = r->lam = r->bound = r->rc = NULL;
     r->bsum = r->bmax = r->bdisp = NULL;
     r->barg = NULL;
     r->bjoin = NULL;
+    r->rows = NULL;
     r->cap = r->nblk_cap = 0;
 }
 
@@ -108,7 +110,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
     if (!r)
         return 0;
     return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl) + r->flag_cap +
-           fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double)) +
+           fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double) + sizeof(int32_t)) +
            r->nblk_cap * (5 * sizeof(double) + sizeof(long) + sizeof(size_t));
 }
 
@@ -127,13 +129,14 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->ybuild = malloc(3 * cap * sizeof(double));
     r->lam = malloc(cap * sizeof(double));
     r->bound = malloc(cap * sizeof(double));
+    r->rows = malloc(cap * sizeof(int32_t));
     r->rc = malloc(cap * sizeof(double));
     r->bsum = malloc(2 * nblk * sizeof(double));
     r->bmax = malloc(nblk * sizeof(double));
     r->bdisp = malloc(2 * nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
     r->bjoin = malloc(nblk * sizeof(size_t));
-    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam || !r->bound ||
+    if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam || !r->bound || !r->rows ||
         !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg || !r->bjoin) {
         free_arrays(r);
         return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
@@ -162,6 +165,21 @@ static void update_masses(fol_relaxer *r, size_t n, int entry)
     for (size_t j = 0; j < n; j++) {
         double lam = 0.25 * SAFETY * (bound[j] > 0.0 ? bound[j] : bmax > 0.0 ? bmax : 1.0);
         r->lam[j] = entry || lam > r->lam[j] ? lam : r->lam[j];
+    }
+    fol_peri_clear_joined(&r->peri); /* every bound is current */
+}
+
+/* After bonds joined a horizon: the masses of the cells whose bound they changed (the
+ * cells of the joined bonds and their neighbours) raised to it, as update_masses would
+ * raise them, at the cost of those few rows. */
+static void update_joined_masses(fol_relaxer *r, const fol_clone *c)
+{
+    size_t na = fol_peri_joined_bounds(&r->peri, &r->nl, r->flag, c->pos, r->rows, r->bound);
+    for (size_t i = 0; i < na; i++) {
+        size_t j = (size_t)r->rows[i];
+        double lam = 0.25 * SAFETY * r->bound[j];
+        if (lam > r->lam[j])
+            r->lam[j] = lam;
     }
 }
 
@@ -594,10 +612,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         arg = it.arg;
         stop = it.stop;
         if (it.remass) {
-            /* The sliced list holds the flags: back to r->nl, positions to the nodes. */
-            fol_peri_unbind_flags(p, &r->nl, r->flag);
-            fol_peri_load_positions(p, c->pos);
-            update_masses(r, n, 0);
+            update_joined_masses(r, c);
             st.remasses++;
         }
         if (it.rebuild) {

@@ -668,6 +668,71 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
     }
 }
 
+/* The mass update after joins (fol_peri_joined_bounds): for every kernel and part count,
+ * the rows it lists hold the bounds of a full fol_peri_stiffness_after_pass1, and it lists
+ * every row whose flags changed and all of their neighbours. */
+Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
+{
+    const char *kernels[] = {"portable", "avx2", "avx512"};
+    for (int kn = 0; kn < 3; kn++)
+        for (int np = 1; np <= 2; np++) {
+            setenv("FOLIA_KERNEL", kernels[kn], 1); /* the CPU's best if it cannot run this one */
+            uint64_t seed = 70 + (uint64_t)np;
+            fol_clone c;
+            fol_clone_init(&c, 16, NULL);
+            size_t n = 2600;
+            for (size_t j = 0; j < n; j++)
+                push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
+                     27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+            setup s;
+            make(&s, &c, &MECH);
+            size_t entries = (size_t)s.nl.start[n];
+            uint8_t *f0 = calloc(entries + 1, 1), *fj = malloc(entries + 1), *ff = malloc(entries + 1);
+            double *f = malloc(3 * n * sizeof *f), *bj = malloc(n * sizeof *bj), *bf = malloc(n * sizeof *bf);
+            int32_t *rows = malloc(n * sizeof *rows);
+            cr_assert_eq(fol_peri_bind(&s.p, &s.nl, f0, np, NULL), FOL_OK);
+            fol_peri_bound_forces(&s.p, c.pos, f); /* flags from the horizons */
+            fol_peri_clear_joined(&s.p);
+            fol_peri_unbind_flags(&s.p, &s.nl, f0);
+            for (size_t j = 0; j < n; j++) /* a few cells move: their bonds join */
+                if (blob_uniform(&seed) < 0.03)
+                    for (int a = 0; a < 3; a++)
+                        c.pos[3 * j + a] += 0.6 * R0 * (blob_uniform(&seed) - 0.5);
+            fol_peri_bound_forces(&s.p, c.pos, f); /* pass 1 marks the rows of joined bonds */
+            memcpy(fj, f0, entries);
+            size_t na = fol_peri_joined_bounds(&s.p, &s.nl, fj, c.pos, rows, bj);
+            fol_peri_unbind_flags(&s.p, &s.nl, ff);
+            fol_peri_load_positions(&s.p, c.pos);
+            fol_peri_stiffness_after_pass1(&s.p, &s.nl, ff, bf);
+            uint8_t *listed = calloc(n, 1);
+            for (size_t i = 0; i < na; i++) {
+                size_t j = (size_t)rows[i];
+                cr_assert_eq(listed[j], 0, "row %zu listed twice", j);
+                listed[j] = 1;
+                cr_assert_eq(memcmp(&bj[j], &bf[j], sizeof(double)), 0, "%s, %d parts: row %zu: %.17g vs %.17g",
+                             kernels[kn], np, j, bj[j], bf[j]);
+                cr_assert_eq(memcmp(fj + s.nl.start[j], ff + s.nl.start[j], (size_t)(s.nl.start[j + 1] - s.nl.start[j])), 0);
+            }
+            size_t changed = 0;
+            for (size_t j = 0; j < n; j++) {
+                int64_t q0 = s.nl.start[j], q1 = s.nl.start[j + 1];
+                if (!memcmp(f0 + q0, ff + q0, (size_t)(q1 - q0)))
+                    continue;
+                changed++;
+                cr_assert(listed[j], "%s, %d parts: row %zu has a joined bond but is not listed", kernels[kn], np, j);
+                for (int64_t q = q0; q < q1; q++)
+                    cr_assert(listed[s.nl.idx[q]], "row %zu: neighbour %d not listed", j, s.nl.idx[q]);
+            }
+            cr_assert_gt(changed, 10, "the test must make bonds join");
+            cr_assert_lt(na, n / 2, "only the rows near joined bonds");
+            cr_assert_eq(fol_peri_joined_bounds(&s.p, &s.nl, fj, c.pos, rows, bj), 0, "marks are cleared");
+            free(listed); free(f0); free(fj); free(ff); free(f); free(bj); free(bf); free(rows);
+            unmake(&s);
+            fol_clone_free(&c);
+        }
+    unsetenv("FOLIA_KERNEL");
+}
+
 Test(peri, bound_kernels_equal_the_reference_bitwise)
 {
     for (int kernel = FOL_KERNEL_PORTABLE; kernel <= FOL_KERNEL_AVX512; kernel++) {

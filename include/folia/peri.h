@@ -78,6 +78,8 @@ typedef struct fol_sell {
     int32_t *slen;        /* slots per lane of each slice */
     int32_t *k;           /* neighbour of each slot (padding: a valid node) */
     uint8_t *flag;        /* sticky horizon flags of each slot (as peri.h's flags) */
+    uint8_t *joined;      /* per row: 1 once a bond of the row joined a horizon in a pass 1
+                           * (see fol_peri_joined_bounds) */
     size_t cap_rows, cap_slices, cap_slots;
     int nparts;           /* parts of the bind (1: no copies, slots hold rows) */
     fol_sell_part *part;  /* cap_parts parts */
@@ -93,6 +95,7 @@ typedef struct fol_peri {
     double *m;            /* weighted volume m_j (eqn 29) of the last evaluation */
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
     double *work;         /* n doubles of scratch */
+    uint8_t *mark;        /* n bytes of scratch, all 0 between calls */
     fol_sell sell;        /* the bound list (fol_peri_bind) */
     int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
     double K, mu;         /* bulk and shear modulus [Pa] */
@@ -167,7 +170,8 @@ void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_ghost_positions(fol_peri *p, int t);
 void fol_peri_bound_ghost_coefficients(fol_peri *p, int t);
 /* Pass 1 returns how many bonds joined a horizon in it (initialised flags that gained a
- * bit): the stiffness of their cells rose, which a relaxation must follow (relax.c). */
+ * bit) and marks their rows (sell.joined): the stiffness of their cells rose, which a
+ * relaxation must follow (relax.c, fol_peri_joined_bounds). */
 size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
@@ -203,6 +207,19 @@ void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint
  * cell without a bond feels no force (eqn 23): it is detached from its clone. */
 size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
                          const uint8_t *flag, uint8_t *lone);
+
+/* The stiffness bounds that bonds joining a horizon changed, after the passes of an
+ * evaluation at positions pos (p->m, p->theta current) on the bound list nl: the rows
+ * marked by pass 1 and their neighbours, listed in rows[0 .. return value) with
+ * bound[row] = what fol_peri_stiffness_after_pass1 gives there; their flags and their
+ * neighbours' are copied back to flag (as fol_peri_unbind_flags does); the marks are
+ * cleared.  The cost is that of the few rows involved, not of the list. */
+size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
+                              int32_t *rows, double *bound);
+/* Forget the rows marked by pass 1 (after a bound of every row). */
+void fol_peri_clear_joined(fol_peri *p);
+/* fol_peri_unbind_flags for row j only. */
+void fol_peri_unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j);
 
 /* Directed bonds (sum_j |H_j|, unbroken) at positions pos. */
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
