@@ -133,7 +133,7 @@ Test(validity, fig6_ensemble_of_300_clones_has_no_ejected_cell, .timeout = 300)
     cr_assert_eq(flagged[1], 0, "capped relaxations");
     cr_assert_eq(flagged[2], 0, "moves beyond relax.max_move");
     /* A cell can still end just outside every horizon, force-free (measured: 1 of 300, at
-     * 1.09 contact distances); that is flagged, and rare. */
+     * 1.1 contact distances); that is flagged, and rare. */
     cr_assert_leq(flagged[0], 3, "%d clones with a detached cell", flagged[0]);
 }
 
