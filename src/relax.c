@@ -10,9 +10,12 @@
  * Horizons: on entry the cells are reordered along the Morton curve, the lists rebuilt
  * and the bond flags cleared, so each relaxation starts from the horizons of eqn 21 at
  * the entry positions; during it bonds may join a horizon but not leave (sticky flags,
- * see peri.h), which bounds the force jumps and lets it converge.  Lists are rebuilt
- * (same order, flags carried) when the two largest moves since the last build add up to
- * more than the skin (the most a pair outside the list can have closed in).
+ * see peri.h), which bounds the force jumps and lets it converge.  A bond that joins
+ * raises its cells' stiffness: their masses are raised to it before the next update
+ * (update_joined_masses), or the update turns unstable there (doc/validity.md).  Lists
+ * are rebuilt (same order, flags carried) when the two largest moves since the last
+ * build add up to more than the skin (the most a pair outside the list can have closed
+ * in).
  *
  * Determinism: every loop is a static-schedule loop over nodes whose per-node work does
  * not depend on the thread count, and sums are taken over fixed blocks of nodes and
@@ -171,10 +174,10 @@ static void update_masses(fol_relaxer *r, size_t n, int entry)
 
 /* After bonds joined a horizon: the masses of the cells whose bound they changed (the
  * cells of the joined bonds and their neighbours) raised to it, as update_masses would
- * raise them, at the cost of those few rows. */
-static void update_joined_masses(fol_relaxer *r, const fol_clone *c)
+ * raise them, at the cost of those few rows.  pos: the positions of the last pass 1. */
+static void update_joined_masses(fol_relaxer *r, const double *pos)
 {
-    size_t na = fol_peri_joined_bounds(&r->peri, &r->nl, r->flag, c->pos, r->rows, r->bound);
+    size_t na = fol_peri_joined_bounds(&r->peri, &r->nl, r->flag, pos, r->rows, r->bound);
     for (size_t i = 0; i < na; i++) {
         size_t j = (size_t)r->rows[i];
         double lam = 0.25 * SAFETY * r->bound[j];
@@ -359,7 +362,7 @@ typedef struct iter_ctx {
     long arg;            /* cell with the largest force */
     int stop;            /* 1 converged or capped, 2 diverged */
     int rebuild;         /* 1: leave to rebuild the neighbour list */
-    int remass;          /* 1: leave to raise the masses (bonds joined a horizon) */
+    int remass;          /* 1: bonds joined a horizon in this iteration */
 } iter_ctx;
 
 /* Velocity and position update of block bk (the first step from rest is the half step
@@ -468,7 +471,7 @@ static void finish_iteration(iter_ctx *it)
     else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
         it->stop = 1;
     else if (joined)
-        it->remass = 1; /* before the next update uses the forces of the new bonds */
+        it->remass = 1;
 }
 
 /* Iterations until convergence, the cap, a failure or a rebuild, as thread id of a team
@@ -500,10 +503,16 @@ static void iterate(iter_ctx *it, int id, int nt)
             FOR_PART_BLOCKS(p, t, bk, force_block(it, bk));
         }
         fol_par_sync(nt);
-        if (id == 0)
+        if (id == 0) {
             finish_iteration(it);
+            if (it->remass) { /* before the next update uses the new bonds' forces */
+                update_joined_masses(it->r, it->y);
+                it->st->remasses++;
+                it->remass = 0;
+            }
+        }
         fol_par_sync(nt);
-        if (it->stop || it->remass)
+        if (it->stop)
             return;
     }
 }
@@ -611,10 +620,6 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         cdamp = it.cdamp;
         arg = it.arg;
         stop = it.stop;
-        if (it.remass) {
-            update_joined_masses(r, c);
-            st.remasses++;
-        }
         if (it.rebuild) {
             for (size_t j = 0; j < 3 * n; j++)
                 if (!isfinite(c->pos[j])) {
