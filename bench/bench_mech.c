@@ -175,10 +175,10 @@ static int relax_timed(fol_relaxer *r, fol_clone *c, const fol_relax_params *rp,
     int rc = fol_relax(r, c, &MECH, rp, &st, &err);
     double dt = now() - t0;
     printf("{\"bench\":\"relax\",\"phase\":\"%s\",\"cells\":%zu,\"threads\":%d,\"tol\":%g,\"damping\":%g,\"status\":%d,"
-           "\"iterations\":%d,\"rebuilds\":%d,\"residual\":%.3g,\"capped\":%d,\"seconds\":%.3f,"
+           "\"iterations\":%d,\"rebuilds\":%d,\"mass_updates\":%d,\"residual\":%.3g,\"capped\":%d,\"seconds\":%.3f,"
            "\"seconds_per_iteration\":%.3g}\n",
-           what, c->n, threads, rp->tol, rp->damping, rc, st.iterations, st.rebuilds, st.residual, st.capped, dt,
-           st.iterations ? dt / st.iterations : 0.0);
+           what, c->n, threads, rp->tol, rp->damping, rc, st.iterations, st.rebuilds, st.remasses, st.residual,
+           st.capped, dt, st.iterations ? dt / st.iterations : 0.0);
     if (rc)
         fprintf(stderr, "%s\n", err.msg);
     fflush(stdout);
