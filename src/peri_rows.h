@@ -47,7 +47,7 @@ static inline void fol_peri_finish_row(fol_peri *p, fol_peri_node *nj, size_t j,
  * jl = j, or a part's copy, see peri.h).  Returns the entries whose initialised flags
  * gained a horizon bit (bonds that joined a horizon: see fol_peri_bound_pass1). */
 static inline unsigned fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size_t jl, size_t j,
-                                      const int32_t *k, uint8_t *flag, size_t s, int64_t len)
+                                          const int32_t *k, uint8_t *flag, size_t s, int64_t len)
 {
     fol_peri_node *nj = &node[jl];
     double xj = nj->y[0], yj = nj->y[1], zj = nj->y[2];
