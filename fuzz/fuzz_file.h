@@ -78,17 +78,8 @@ static void fuzz_read_and_resume(const char *in_path, const char *out_path, cons
     fol_error_clear(&err);
     (void)fol_h5_summary(in_path, 1, devnull, fuzz_describe, &err);
 
-    fol_h5 h;
-    if (fol_h5_open_read(&h, in_path, NULL))
-        return;
-    char *text = NULL;
-    int rc = fol_h5_read_text(&h, "/scene/resolved", &text, NULL);
-    fol_h5_close(&h);
-    if (rc)
-        return;
     fol_scene sc;
-    rc = fol_scene_parse(&sc, text, in_path, NULL, 0, &err);
-    free(text);
+    int rc = fol_run_checkpoint_scene(&sc, in_path, NULL, 0, &err);
     if (rc)
         return;
     if (fuzz_cheap(&sc.p)) {

@@ -7,8 +7,8 @@
  * replace attributes (folia's names or others) with other types and values, rewrite
  * /scene/resolved.  The file is then read the ways folia reads one:
  *   - `folia info` (fol_h5_summary, as text and as JSON);
- *   - `folia run --resume` without SCENE: the scene parsed from /scene/resolved (as
- *     src/cli/cli_info.c does), and for a cheap single-clone scene fol_run resuming from
+ *   - `folia run --resume` without SCENE: the scene parsed from /scene/resolved
+ *     (fol_run_checkpoint_scene), and for a cheap single-clone scene fol_run resuming from
  *     the file (checkpoint checks, /checkpoint/sim, the frames) into a scratch directory.
  * fuzz_h5raw fuzzes the raw bytes instead (mostly libhdf5's decoder). */
 #include <dirent.h>

@@ -3,8 +3,8 @@
  *
  * The input bytes are written to a file, which is then read the ways folia reads one:
  *   - `folia info` (fol_h5_summary, as text and as JSON);
- *   - `folia run --resume` without SCENE: the scene is parsed from /scene/resolved (as
- *     src/cli/cli_info.c does), and when that scene is a cheap single-clone run, fol_run
+ *   - `folia run --resume` without SCENE: the scene is parsed from /scene/resolved
+ *     (fol_run_checkpoint_scene), and when that scene is a cheap single-clone run, fol_run
  *     resumes from the file (the checkpoint checks, /checkpoint/sim, the frames) and
  *     finishes the run into a scratch directory. */
 #include <dirent.h>

@@ -17,6 +17,10 @@ folia_sources = files(
   'scene.c',
   'io.c',
   'progress.c',
+  'frames.c',
+  'results.c',
+  'checkpoint.c',
+  'stages.c',
   'run.c',
 )
 

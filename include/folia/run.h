@@ -35,6 +35,10 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
  * a clone is in progress, and the command that continues it (for `folia info`); json:
  * as a `, "checkpoint": {...}` member for the object of fol_h5_summary. */
 void fol_run_describe_checkpoint(const char *path, FILE *f, int json);
+/* The scene stored in checkpoint ckpt, with n_sets overrides SECTION.KEY=VALUE (for
+ * `folia run --resume` without SCENE). */
+int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
+                             fol_error *err);
 /* The clones' quality flags per kappa and what the fit left out (for `folia info`);
  * prints nothing for a file without the cells stage.  json: a ", \"quality\": [...]" member. */
 void fol_run_describe_quality(const char *path, FILE *f, int json);

@@ -9,12 +9,6 @@ int fol_cli_vmf(int argc, char **argv);
 int fol_cli_stability(int argc, char **argv);
 int fol_cli_plot(int argc, char **argv);
 
-struct fol_scene;
-struct fol_error;
-/* The scene stored in a checkpoint, with overrides (for `folia run --resume` without SCENE). */
-int fol_cli_scene_from_checkpoint(struct fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
-                                  struct fol_error *err);
-
 /* A whole token as a number: 0, or -1 when malformed or out of range. */
 int fol_cli_parse_double(const char *s, double *out);
 int fol_cli_parse_u64(const char *s, unsigned long long *out);
@@ -22,7 +16,7 @@ int fol_cli_parse_u64(const char *s, unsigned long long *out);
 /* "folia COMMAND: message" and a pointer to --help on stderr; returns 2. */
 int fol_cli_bad(const char *command, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
-/* Exit status for a library status code. */
+/* Exit status for a library status code: 0 ok, 2 bad input, 1 any other failure. */
 int fol_cli_exit_status(int code);
 
 #endif

@@ -7,27 +7,9 @@
 #include "cli.h"
 #include "folia/io.h"
 #include "folia/run.h"
-#include "folia/scene.h"
 
-/* The scene stored in a checkpoint (used by `folia run --resume` without SCENE). */
-int fol_cli_scene_from_checkpoint(fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
-                                  fol_error *err)
-{
-    fol_h5 h;
-    int rc = fol_h5_open_read(&h, ckpt, err);
-    if (rc)
-        return fol_error_prefix(err, "cannot resume: ");
-    char *text = NULL;
-    rc = fol_h5_read_text(&h, "/scene/resolved", &text, err);
-    fol_h5_close(&h);
-    if (rc)
-        return fol_error_prefix(err, "cannot resume: ");
-    rc = fol_scene_parse(sc, text, ckpt, sets, n_sets, err);
-    free(text);
-    return rc;
-}
-
-/* What a checkpoint holds, for the summary (run.c knows the layout). */
+/* What a checkpoint and the clones' quality hold, for the summary (the library knows both
+ * layouts). */
 static void describe(const char *path, void *file, int json)
 {
     fol_run_describe_quality(path, file, json);

@@ -92,7 +92,7 @@ int fol_cli_run(int argc, char **argv)
     if (scene_path) {
         rc = fol_scene_load(&sc, scene_path, (const char *const *)sets, n_sets, &err);
     } else if (resume) {
-        rc = fol_cli_scene_from_checkpoint(&sc, ckpt, (const char *const *)sets, n_sets, &err);
+        rc = fol_run_checkpoint_scene(&sc, ckpt, (const char *const *)sets, n_sets, &err);
     } else {
         fprintf(stderr, "folia run: no scene file given\n%s", usage);
         free(sets);

@@ -1,11 +1,12 @@
-/* Helpers shared by the folia subcommands: whole-token number parsing and the
- * "bad argument" message with exit status 2. */
+/* Helpers shared by the folia subcommands: whole-token number parsing, the exit status of
+ * a library status and the "bad argument" message with exit status 2. */
 #include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "cli.h"
+#include "folia/error.h"
 
 int fol_cli_parse_double(const char *s, double *out)
 {
@@ -40,4 +41,9 @@ int fol_cli_bad(const char *command, const char *fmt, ...)
     va_end(ap);
     fprintf(stderr, "\n(see folia %s --help)\n", command);
     return 2;
+}
+
+int fol_cli_exit_status(int code)
+{
+    return code == FOL_OK ? 0 : code == FOL_EINPUT ? 2 : 1;
 }

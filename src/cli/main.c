@@ -26,11 +26,6 @@ static const char *usage =
     "\n"
     "options: --help, --version.  Exit status: 0 ok, 2 bad input, 1 failure.\n";
 
-int fol_cli_exit_status(int code)
-{
-    return code == FOL_OK ? 0 : code == FOL_EINPUT ? 2 : 1;
-}
-
 int main(int argc, char **argv)
 {
     if (argc < 2) {

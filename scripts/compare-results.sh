@@ -1,0 +1,63 @@
+#!/bin/sh
+# compare-results.sh: run every scene in data/scenes with two folia binaries and check that
+# the result files agree bit for bit, invocation attributes aside (date, command_line,
+# wall_seconds, git_revision on the root group).  For refactors that must change no result.
+#
+#   scripts/compare-results.sh OLD_FOLIA NEW_FOLIA [WORKDIR]
+#
+# Big scenes are shortened with --set (the same overrides for both binaries); both runs use
+# --threads 2 and the scene's seed.  With REUSE_OLD=1 the old results already in WORKDIR/old
+# are kept (run the old binary once, compare several new ones).  Exit status 0 when every
+# scene agrees, 1 otherwise.
+set -eu
+old=$1
+new=$2
+work=${3:-/tmp/folia-compare}
+scenes=$(cd "$(dirname "$0")/../data/scenes" && pwd)
+mkdir -p "$work/old" "$work/new"
+
+overrides() {
+    case $1 in
+    large-clone) echo "--set cells.stop_cells=2000 --set output.checkpoint_minutes=0" ;;
+    fig6-growth-tensor | fig7-anisotropy) echo "--set cells.clones=20" ;;
+    *) echo "" ;;
+    esac
+}
+
+# Root attributes other than the invocation's, one h5dump block each, in a fixed order.
+root_attrs() {
+    for a in $(h5dump -A -H "$1" | sed -n 's/^   ATTRIBUTE "\(.*\)" {$/\1/p'); do
+        case $a in
+        date | command_line | wall_seconds | git_revision) ;;
+        *) h5dump -a "/$a" "$1" | tail -n +2 ;;
+        esac
+    done
+}
+
+status=0
+for f in "$scenes"/*.ini; do
+    name=$(basename "$f" .ini)
+    for side in old new; do
+        bin=$old
+        [ $side = new ] && bin=$new
+        [ $side = old ] && [ "${REUSE_OLD:-0}" = 1 ] && [ -f "$work/old/$name.h5" ] && continue
+        # shellcheck disable=SC2046
+        (cd "$work/$side" && "$bin" run "$f" -o "$name.h5" --threads 2 --quiet $(overrides "$name") \
+            >"$name.log" 2>&1) || { echo "$name: $side run failed (see $work/$side/$name.log)"; status=1; continue 2; }
+    done
+    a=$work/old/$name.h5
+    b=$work/new/$name.h5
+    if ! h5diff -q --exclude-attribute / "$a" "$b" >/dev/null 2>&1; then
+        echo "$name: DIFFERENT datasets or group attributes (h5diff -r --exclude-attribute / $a $b)"
+        status=1
+    elif [ "$(root_attrs "$a")" != "$(root_attrs "$b")" ]; then
+        echo "$name: DIFFERENT root attributes"
+        status=1
+    elif [ -f "${a%.h5}.xmf" ] && ! cmp -s "${a%.h5}.xmf" "${b%.h5}.xmf"; then
+        echo "$name: DIFFERENT XDMF sidecar"
+        status=1
+    else
+        echo "$name: identical (datasets, attributes$( [ -f "${a%.h5}.xmf" ] && echo ", XDMF"))"
+    fi
+done
+exit $status

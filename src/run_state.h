@@ -1,0 +1,40 @@
+/* Internal: the state of one run, shared by the modules that make it up: src/run.c (the
+ * run), src/stages.c (the stage drivers), src/checkpoint.c (the checkpoint format),
+ * src/results.c (the result schema) and src/frames.c. */
+#ifndef FOLIA_SRC_RUN_STATE_H
+#define FOLIA_SRC_RUN_STATE_H
+
+#include <stddef.h>
+
+#include "folia/ensemble.h"
+#include "folia/quality.h"
+#include "folia/run.h"
+#include "folia/sim.h"
+
+#include "frames.h"
+
+/* Per-kappa results of the cells (and fit) stages. */
+typedef struct kappa_result {
+    int n_clones;
+    size_t *len;              /* history length per clone */
+    fol_step_record **hist;   /* history per clone (copies) */
+    fol_ensemble_stats stats; /* fit statistics (fit stage only) */
+    int have_stats;
+    fol_clone_quality *quality; /* per clone, once every clone has run */
+    int flagged[FOL_QUALITY_NFLAGS]; /* clones with each flag */
+    int n_flagged;            /* clones with any flag */
+} kappa_result;
+
+typedef struct run_ctx {
+    const fol_scene *sc;
+    const fol_params *p;
+    const fol_run_options *o;
+    fol_run_summary *sum;
+    int threads;
+    fol_frame_list frames;
+    kappa_result *kr;
+    char ckpt_path[4200];
+    double last_ckpt;         /* wall time of the last checkpoint (or of the start) */
+} run_ctx;
+
+#endif
