@@ -1,9 +1,12 @@
-/* bench_fit: eqn 8 in O(m) against the literal O(m^2) pair sums, and the wall time of a
- * Fig 6-like ensemble (3x3x3 block to doubling, kappa = 0, 1, 2, 4, 6, 16).
+/* bench_fit: eqn 8 in O(m) against the literal O(m^2) pair sums; the fit of many clones as
+ * one batch (fol_fit_points_batch) on 1 and 2 threads, with the speedup and whether the
+ * results are bitwise equal; and the wall time of a Fig 6-like ensemble (3x3x3 block to
+ * doubling, kappa = 0, 1, 2, 4, 6, 16).
  *
- *   bench_fit [--fit] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]
+ *   bench_fit [--fit] [--batch] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]
  *
- * Without --fit/--ensemble both parts run.  One JSON object per line on stdout; no
+ * Without --fit/--batch/--ensemble all parts run; --clones (default 300) sizes the batch
+ * and the ensemble.  One JSON object per line on stdout; no
  * timing is asserted. */
 #include <math.h>
 #include <omp.h>
@@ -87,6 +90,67 @@ static void bench_fit(size_t max_m, size_t max_pairs_m)
     free(cur);
 }
 
+/* Seconds per batch fit of `clones` marker sets of m markers each on `threads` threads. */
+static double time_batch(int clones, const double *const *ref, const double *const *cur,
+                         const size_t *m, int threads, double *F, double *cond)
+{
+    int reps = 0;
+    double t0 = now(), t;
+    do {
+        fol_error err = {0};
+        if (fol_fit_points_batch((size_t)clones, ref, cur, m, threads, F, cond, NULL, &err)) {
+            fprintf(stderr, "bench_fit: %s\n", err.msg);
+            exit(1);
+        }
+        reps++;
+        t = now() - t0;
+    } while (t < 0.3);
+    return t / reps;
+}
+
+/* The final fit of `clones` clones: m markers each (27: a Fig 6 block's fiducial cells;
+ * 1000 and 10000: large clones), each set its own random affine map. */
+static void bench_batch(int clones)
+{
+    static const size_t ms[] = {27, 1000, 10000};
+    for (int k = 0; k < 3; k++) {
+        size_t mk = ms[k];
+        double *pts = malloc(6 * mk * (size_t)clones * sizeof *pts);
+        const double **ref = malloc((size_t)clones * sizeof *ref), **cur = malloc((size_t)clones * sizeof *cur);
+        size_t *m = malloc((size_t)clones * sizeof *m);
+        double *F[3] = {NULL, malloc(9 * (size_t)clones * sizeof(double)), malloc(9 * (size_t)clones * sizeof(double))};
+        double *cond[3] = {NULL, malloc((size_t)clones * sizeof(double)), malloc((size_t)clones * sizeof(double))};
+        if (!pts || !ref || !cur || !m || !F[1] || !F[2] || !cond[1] || !cond[2])
+            exit(1);
+        uint64_t s = 7;
+        for (int c = 0; c < clones; c++) {
+            double *r = pts + 6 * mk * (size_t)c, *y = r + 3 * mk;
+            double a = 1.2 + 0.2 * urand(&s), b = 1.0 + 0.1 * urand(&s);
+            for (size_t j = 0; j < 3 * mk; j++) {
+                r[j] = 1e-4 * urand(&s);
+                y[j] = (j % 3 == 0 ? a : b) * r[j] + 1e-7 * (urand(&s) - 0.5);
+            }
+            ref[c] = r;
+            cur[c] = y;
+            m[c] = mk;
+        }
+        double t[3];
+        for (int th = 1; th <= 2; th++)
+            t[th] = time_batch(clones, ref, cur, m, th, F[th], cond[th]);
+        int same = !memcmp(F[1], F[2], 9 * (size_t)clones * sizeof(double)) &&
+                   !memcmp(cond[1], cond[2], (size_t)clones * sizeof(double));
+        printf("{\"bench\":\"fit_batch\",\"clones\":%d,\"markers\":%zu,\"s_1_thread\":%.6e,"
+               "\"s_2_threads\":%.6e,\"speedup\":%.3f,\"bitwise_equal\":%s}\n",
+               clones, mk, t[1], t[2], t[1] / t[2], same ? "true" : "false");
+        fflush(stdout);
+        free(pts); free(ref); free(cur); free(m);
+        for (int th = 1; th <= 2; th++) {
+            free(F[th]);
+            free(cond[th]);
+        }
+    }
+}
+
 /* The Fig 6 scene's parameters: the scene defaults with a block start and six kappas. */
 static void fig6_params(fol_params *p, int clones)
 {
@@ -133,11 +197,13 @@ static int bench_ensemble(int clones)
 
 int main(int argc, char **argv)
 {
-    int do_fit = 0, do_ens = 0, clones = 300;
+    int do_fit = 0, do_batch = 0, do_ens = 0, clones = 300;
     size_t max_m = 100000, max_pairs_m = 10000;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--fit"))
             do_fit = 1;
+        else if (!strcmp(argv[i], "--batch"))
+            do_batch = 1;
         else if (!strcmp(argv[i], "--ensemble"))
             do_ens = 1;
         else if (!strcmp(argv[i], "--clones") && i + 1 < argc)
@@ -148,17 +214,19 @@ int main(int argc, char **argv)
             max_pairs_m = (size_t)atol(argv[++i]);
         else {
             fprintf(stderr,
-                    "usage: %s [--fit] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]\n",
+                    "usage: %s [--fit] [--batch] [--ensemble] [--clones N] [--max-m M] [--max-pairs-m M]\n",
                     argv[0]);
             return 2;
         }
     }
-    if (!do_fit && !do_ens)
-        do_fit = do_ens = 1;
+    if (!do_fit && !do_batch && !do_ens)
+        do_fit = do_batch = do_ens = 1;
     if (clones < 1 || max_m < 100)
         return 2;
     if (do_fit)
         bench_fit(max_m, max_pairs_m);
+    if (do_batch)
+        bench_batch(clones);
     if (do_ens && bench_ensemble(clones))
         return 1;
     return 0;

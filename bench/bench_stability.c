@@ -1,7 +1,9 @@
 /* bench_stability: cost of the wrinkling-onset analysis.  One JSON object per line:
  *   {"bench":"det", ...}          time per determinant evaluation
- *   {"bench":"onset", ...}        time per onset point (one thread)
- *   {"bench":"curve", ...}        a 100-point Fig 8 curve on 1 and 2 threads
+ *   {"bench":"onset", ...}        time per onset point on 1 and 2 threads (the grid's
+ *                                 columns are a batch), bitwise equal across them
+ *   {"bench":"curve", ...}        the 121-point Fig 8 curve on 1 and 2 threads, speedup and
+ *                                 bitwise equality (thread counts passed to the library)
  *   {"bench":"tolerance", ...}    error vs time for accuracy settings, relative to the tightest
  * Usage: bench_stability [--quick]   (--quick: fewer repetitions).  Never asserts time. */
 #include <math.h>
@@ -52,38 +54,39 @@ int main(int argc, char **argv)
                1e9 * dt / n, acc);
     }
 
-    /* single onset points, one thread */
-    omp_set_num_threads(1);
+    /* single onset points, 1 and 2 threads */
     const double mrs[] = {1.0, 10.0, 1e2, 1e3, 1e4};
     for (int m = 0; m < 5; m++) {
         p.mu_ratio = mrs[m];
         int reps = quick ? 5 : 20;
-        fol_onset o;
-        long evals = 0;
-        double t0 = now();
-        for (int r = 0; r < reps; r++) {
-            if (fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, &o, &e))
-                return die(&e);
-            evals += o.evals;
+        fol_onset o[3];
+        double dt[3] = {0};
+        for (int th = 1; th <= 2; th++) {
+            double t0 = now();
+            for (int r = 0; r < reps; r++)
+                if (fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, th, &o[th], &e))
+                    return die(&e);
+            dt[th] = (now() - t0) / reps;
+            printf("{\"bench\": \"onset\", \"mu_ratio\": %g, \"eps_ratio\": 0.5, \"threads\": %d, "
+                   "\"ms_per_point\": %.4f, \"evals_per_point\": %ld, \"eps_xx\": %.12g}\n",
+                   mrs[m], th, 1e3 * dt[th], o[th].evals, o[th].eps_xx);
         }
-        double dt = (now() - t0) / reps;
-        printf("{\"bench\": \"onset\", \"mu_ratio\": %g, \"eps_ratio\": 0.5, \"threads\": 1, "
-               "\"ms_per_point\": %.4f, \"evals_per_point\": %ld, \"eps_xx\": %.12g}\n",
-               mrs[m], 1e3 * dt, evals / reps, o.eps_xx);
+        printf("{\"bench\": \"onset_speedup\", \"mu_ratio\": %g, \"threads\": 2, \"speedup\": %.3f, "
+               "\"bitwise_equal\": %s}\n",
+               mrs[m], dt[1] / dt[2], memcmp(&o[1], &o[2], sizeof o[1]) ? "false" : "true");
     }
 
-    /* the Fig 8 curve, 100 points, 1 and 2 threads */
+    /* the Fig 8 curve, 121 points (the scene's), 1 and 2 threads */
     p.mu_ratio = 10.0;
-    enum { NC = 100 };
+    enum { NC = 121 };
     static fol_onset c1[NC], c2[NC];
     double tc[3] = {0};
     int reps = quick ? 1 : 3;
     for (int th = 1; th <= 2; th++) {
-        omp_set_num_threads(th);
         double best = INFINITY, bcpu = 0.0;
         for (int r = 0; r < reps; r++) {
             double t0 = now(), c0 = cpu();
-            if (fol_stability_curve(&p, NC, th == 1 ? c1 : c2, &e))
+            if (fol_stability_curve(&p, NC, th, th == 1 ? c1 : c2, &e))
                 return die(&e);
             double dt = now() - t0;
             if (dt < best) { best = dt; bcpu = cpu() - c0; }
@@ -98,7 +101,6 @@ int main(int argc, char **argv)
            tc[1] / tc[2], memcmp(c1, c2, sizeof c1) ? "false" : "true");
 
     /* error vs time for accuracy settings on a 21-point curve, against the tightest */
-    omp_set_num_threads(1);
     enum { NT = 21 };
     static fol_onset ref[NT], cur[NT];
     const struct { double root_tol, min_tol; int grid; } set[] = {
@@ -109,7 +111,7 @@ int main(int argc, char **argv)
         q.min_tol = set[s].min_tol;
         q.grid = set[s].grid;
         double t0 = now();
-        if (fol_stability_curve(&q, NT, s == 0 ? ref : cur, &e))
+        if (fol_stability_curve(&q, NT, 1, s == 0 ? ref : cur, &e))
             return die(&e);
         double dt = now() - t0;
         double err = 0.0;

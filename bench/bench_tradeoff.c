@@ -473,7 +473,7 @@ static double stab_run(const fol_stab_params *base, double eps[NPOINTS], double 
             q.mu_ratio = POINTS[i].mu_ratio;
             fol_onset o;
             fol_error e = {0};
-            if (fol_stability_onset(&q, FOL_PATH_RATIO, POINTS[i].eps_ratio, &o, &e))
+            if (fol_stability_onset(&q, FOL_PATH_RATIO, POINTS[i].eps_ratio, 0, &o, &e))
                 die("onset", &e);
             eps[i] = lead(&o);
             ev += o.evals;
@@ -703,7 +703,7 @@ static void bench_presets(void)
     double truth_sec = now() - t0;
     fol_stab_params tq = stab_tightest();
     fol_onset to;
-    if (fol_stability_onset(&tq, FOL_PATH_RATIO, 1.0 / truth.stats.strain_ratio, &to, &e))
+    if (fol_stability_onset(&tq, FOL_PATH_RATIO, 1.0 / truth.stats.strain_ratio, 0, &to, &e))
         die("truth onset", &e);
     double truth_chain = lead(&to);
     printf("{\"stage\": \"preset\", \"knob\": \"truth\", \"clones\": %d, \"seconds_cells_fit\": %.3f, "
@@ -736,7 +736,7 @@ static void bench_presets(void)
         /* the Fig 9 chain: eps_yy/eps_xx = 1/strain_ratio from this preset's ensemble */
         fol_onset o;
         double c1 = now();
-        if (fol_stability_onset(&p.stab, FOL_PATH_RATIO, 1.0 / res.stats.strain_ratio, &o, &e))
+        if (fol_stability_onset(&p.stab, FOL_PATH_RATIO, 1.0 / res.stats.strain_ratio, 0, &o, &e))
             die("preset onset", &e);
         double chain_sec = now() - c1;
         omp_set_num_threads(2);

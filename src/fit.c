@@ -147,6 +147,35 @@ int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double 
     return FOL_OK;
 }
 
+typedef struct {
+    const double *const *ref, *const *cur;
+    const size_t *m;
+    double *F, *cond;
+    int *status;
+} fit_batch;
+
+static int fit_item(size_t i, void *vp, fol_error *err)
+{
+    fit_batch *b = vp;
+    double k = INFINITY;
+    int st = fol_fit_points(b->ref[i], b->cur[i], b->m[i], b->F + 9 * i, &k, err);
+    if (b->cond)
+        b->cond[i] = k;
+    if (b->status)
+        b->status[i] = st;
+    if (st)
+        fol_error_prefix(err, "marker set %zu: ", i);
+    return st;
+}
+
+int fol_fit_points_batch(size_t count, const double *const *ref, const double *const *cur,
+                         const size_t *m, int threads, double *F, double *cond, int *status,
+                         fol_error *err)
+{
+    fit_batch b = {ref, cur, m, F, cond, status};
+    return fol_batch_run(count, threads, fit_item, &b, err);
+}
+
 int fol_fit_clone(const fol_clone *c, double F[9], double *cond, fol_error *err)
 {
     size_t m = c->n_markers;

@@ -1,10 +1,11 @@
-/* linalg: LAPACKE wrappers with status codes, messages and condition estimates. */
+/* linalg: LAPACKE wrappers with status codes, messages and condition estimates, and the
+ * deterministic OpenMP batch. */
 #include "folia/linalg.h"
 
-#include <complex.h>
 #include <float.h>
 #include <limits.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -167,95 +168,41 @@ int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, f
     return st;
 }
 
-int fol_det(int n, const double *a, int lda, double *det, fol_error *err)
+int fol_batch_threads(int threads, size_t count)
 {
-    int st = check_dims(n, n, lda, "fol_det", err);
-    if (st)
-        return st;
-    size_t na = (size_t)n * (size_t)n;
-    double *c = malloc(na * sizeof *c + (size_t)(n ? n : 1) * sizeof(lapack_int));
-    if (!c)
-        return fol_error_set(err, FOL_ENOMEM, "fol_det: no memory for a %d x %d copy", n, n);
-    lapack_int *piv = (lapack_int *)(c + na);
-    for (int i = 0; i < n; i++)
-        memcpy(c + (size_t)i * n, a + (size_t)i * lda, (size_t)n * sizeof *c);
-    double d = 1.0;
-    if (n > 0) {
-        SERIAL_BEGIN;
-        lapack_int info = LAPACKE_dgetrf(LAPACK_ROW_MAJOR, n, n, c, n, piv);
-        SERIAL_END;
-        if (info > 0) {
-            d = 0.0;
-        } else if ((st = lapack_status(info, "LAPACKE_dgetrf", err)) == FOL_OK) {
-            for (int i = 0; i < n; i++)
-                d *= (piv[i] != i + 1 ? -1.0 : 1.0) * c[(size_t)i * n + i];
-        }
-    }
-    if (st == FOL_OK)
-        *det = d;
-    free(c);
-    return st;
+    if (threads <= 0)
+        threads = omp_get_max_threads();
+    if (omp_in_parallel())
+        threads = 1; /* the caller's team already holds the cores: no nested team */
+    if ((size_t)threads > count)
+        threads = count > 0 ? (int)count : 1;
+    return threads;
 }
 
-int fol_zdet(int n, const double _Complex *a, int lda, double _Complex *mant, int *exp2,
-             fol_error *err)
+int fol_batch_run(size_t count, int threads, fol_batch_item item, void *ctx, fol_error *err)
 {
-    int st = check_dims(n, n, lda, "fol_zdet", err);
-    if (st)
-        return st;
-    size_t na = (size_t)n * (size_t)n;
-    double _Complex *c = malloc(na * sizeof *c + (size_t)(n ? n : 1) * sizeof(lapack_int));
-    if (!c)
-        return fol_error_set(err, FOL_ENOMEM, "fol_zdet: no memory for a %d x %d copy", n, n);
-    lapack_int *piv = (lapack_int *)(c + na);
-    for (int i = 0; i < n; i++)
-        memcpy(c + (size_t)i * n, a + (size_t)i * lda, (size_t)n * sizeof *c);
-    double _Complex m = 1.0;
-    int e = 0;
-    if (n > 0) {
-        SERIAL_BEGIN;
-        lapack_int info = LAPACKE_zgetrf(LAPACK_ROW_MAJOR, n, n, c, n, piv);
-        SERIAL_END;
-        if (info > 0) {
-            m = 0.0;
-        } else if ((st = lapack_status(info, "LAPACKE_zgetrf", err)) == FOL_OK) {
-            /* Renormalise after every factor so the product neither overflows nor
-             * underflows however the pivots are scaled. */
-            for (int i = 0; i < n && m != 0.0; i++) {
-                m *= (piv[i] != i + 1 ? -1.0 : 1.0) * c[(size_t)i * n + i];
-                double mag = cabs(m);
-                if (mag == 0.0)
-                    break;
-                int ei;
-                frexp(mag, &ei);
-                m = m * ldexp(1.0, 1 - ei);
-                e += ei - 1;
+    int nt = fol_batch_threads(threads, count);
+    size_t first = SIZE_MAX; /* lowest failing item, its status and message */
+    int first_rc = FOL_OK;
+    fol_error first_err = {0};
+#pragma omp parallel num_threads(nt) if (nt > 1)
+    {
+        fol_error e = {0};
+#pragma omp for schedule(dynamic, 1)
+        for (size_t i = 0; i < count; i++) {
+            int rc = item(i, ctx, &e);
+            if (rc != FOL_OK) {
+#pragma omp critical(fol_batch_first)
+                if (i < first) {
+                    first = i;
+                    first_rc = rc;
+                    first_err = e;
+                }
+                fol_error_clear(&e);
             }
         }
     }
-    if (st == FOL_OK) {
-        if (m == 0.0)
-            e = 0;
-        *mant = m;
-        *exp2 = e;
-    }
-    free(c);
-    return st;
-}
-
-size_t fol_solve3_batch(size_t count, const double *a, const double *b, double *x, int *status)
-{
-    size_t bad = 0;
-    /* Items are independent and each is computed alone: thread count cannot change bits. */
-#pragma omp parallel for schedule(static) reduction(+ : bad) if (count >= 256)
-    for (size_t i = 0; i < count; i++) {
-        int r = fol_solve3(a + 9 * i, b + 3 * i, x + 3 * i);
-        if (r != 0) {
-            x[3 * i] = x[3 * i + 1] = x[3 * i + 2] = NAN;
-            bad++;
-        }
-        if (status)
-            status[i] = r;
-    }
-    return bad;
+    if (first_rc != FOL_OK && err)
+        *err = first_err;
+    return first_rc;
 }

@@ -35,6 +35,8 @@
 #include <gsl/gsl_multimin.h>
 #include <gsl/gsl_roots.h>
 
+#include "folia/linalg.h"
+
 #define ST_PI_2 1.57079632679489661923
 #define ST_PI_4 0.78539816339744830962
 #define ST_SQRT1_2 0.70710678118654752440
@@ -90,36 +92,6 @@ int fol_stab_check(const fol_stab_params *p, fol_error *err)
 }
 
 /* ---- the determinant ------------------------------------------------------------- */
-
-/* Determinant of a 6x6 matrix by Gaussian elimination with partial pivoting (the row
- * swaps enter the sign, so the result is the continuous determinant). */
-static double det6(double m[6][6])
-{
-    double d = 1.0;
-    for (int k = 0; k < 6; k++) {
-        int p = k;
-        for (int i = k + 1; i < 6; i++)
-            if (fabs(m[i][k]) > fabs(m[p][k]))
-                p = i;
-        if (m[p][k] == 0.0)
-            return 0.0;
-        if (p != k) {
-            for (int j = k; j < 6; j++) {
-                double t = m[k][j]; m[k][j] = m[p][j]; m[p][j] = t;
-            }
-            d = -d;
-        }
-        double piv = m[k][k];
-        d *= piv;
-        for (int i = k + 1; i < 6; i++) {
-            double f = m[i][k] / piv;
-            if (f != 0.0)
-                for (int j = k + 1; j < 6; j++)
-                    m[i][j] -= f * m[k][j];
-        }
-    }
-    return d;
-}
 
 /* State (V, U3, T_V, T_3) of mode "a" (P = 0, V = s e, U3 = -beta e) of side s = +-1
  * at a point where e = e^{-tau}, tau the distance from the mode's reference face.
@@ -197,7 +169,7 @@ static double bilayer_det(double beta, double gamma, double H, double mr)
         m[4][4 + j] = -w * sub[j][2];
         m[5][4 + j] = -w * sub[j][3];
     }
-    return det6(m);
+    return fol_det_small(6, &m[0][0]);
 }
 
 /* beta = r1/r2 = gamma |(k/lambda, rho/eta)| / |(k, rho)| (eqn 40) for the wave
@@ -553,7 +525,92 @@ static double nm_obj(const gsl_vector *x, void *vp)
     return crit_at(m, exp(u), theta_of_phi(gsl_vector_get(x, 1))) + pen;
 }
 
-static int onset_path(const fol_stab_params *p, const load_path *lp, fol_onset *out,
+/* The coarse grid on (log qh, theta): t_c changes little with theta, so each column of
+ * theta is swept from the previous root, and each column starts from the first root of
+ * the column before.  The first angle of every column is therefore a serial chain (run
+ * first, on the caller's context); the rest of each column depends only on that root, so
+ * the columns then run as a batch, each on its own context, and give the values of one
+ * serial sweep. */
+typedef struct {
+    const fol_stab_params *p;
+    const load_path *lp;
+    int n;
+    double ulo, uhi, tol;
+    double *hint;        /* per column: the hint after its first angle */
+    double *t;           /* n x n critical t: t[i n + j] at column i (|k|h), angle j */
+    int *fail;           /* per column: its first hard failure (0: none) ... */
+    double *wave;        /* ... and that wave vector (H, cos, sin) */
+    long *evals;         /* per column: determinant evaluations */
+} grid_ctx;
+
+static double grid_u(const grid_ctx *g, int i) { return g->ulo + (g->uhi - g->ulo) * i / (g->n - 1); }
+
+static double grid_theta(int j, int n)
+{
+    return (j == n - 1) ? ST_PI_2 : (2 * j == n - 1) ? ST_PI_4 : ST_PI_2 * j / (n - 1);
+}
+
+static void keep_wave(const stab_ctx *c, double *wave)
+{
+    wave[0] = c->H;
+    wave[1] = c->c;
+    wave[2] = c->s;
+}
+
+/* Column i of the grid after its first angle (a fol_batch_item). */
+static int grid_column(size_t i, void *vp, fol_error *err)
+{
+    grid_ctx *g = vp;
+    int n = g->n;
+    stab_ctx c;
+    int rc = ctx_init(&c, g->p, g->lp, err);
+    if (rc)
+        return rc;
+    min_ctx m = {&c, g->hint[i], 0.15, g->tol, 0};
+    double H = exp(grid_u(g, (int)i));
+    for (int j = 1; j < n && !m.fail; j++)
+        g->t[i * n + j] = crit_at(&m, H, grid_theta(j, n));
+    g->fail[i] = m.fail;
+    if (m.fail)
+        keep_wave(&c, g->wave + 3 * i);
+    g->evals[i] = c.evals;
+    ctx_free(&c);
+    return FOL_OK;
+}
+
+/* Fill g->t over the whole grid (m: the caller's context, with its starting hint).
+ * *fail receives 0, or the first hard root failure in the order of a serial sweep (its
+ * wave vector in fail_wave).  Returns FOL_OK, or FOL_ENOMEM with a message. */
+static int grid_search(grid_ctx *g, min_ctx *m, int threads, int *fail, double fail_wave[3],
+                       fol_error *err)
+{
+    int n = g->n, k = n; /* k: first column whose first angle failed (n: none) */
+    *fail = 0;
+    for (int i = 0; i < n; i++) {
+        g->t[i * n] = crit_at(m, exp(grid_u(g, i)), grid_theta(0, n));
+        g->hint[i] = m->hint;
+        if (m->fail) {
+            k = i;
+            keep_wave(m->c, fail_wave);
+            break;
+        }
+    }
+    int rc = fol_batch_run((size_t)k, threads, grid_column, g, err);
+    if (rc)
+        return rc;
+    for (int i = 0; i < k; i++) {
+        m->c->evals += g->evals[i];
+        if (g->fail[i]) {
+            memcpy(fail_wave, g->wave + 3 * i, 3 * sizeof *fail_wave);
+            *fail = g->fail[i];
+            return FOL_OK;
+        }
+    }
+    *fail = m->fail;
+    return FOL_OK;
+}
+
+static int onset_path(const fol_stab_params *p, const load_path *lp, int threads, fol_onset *out,
                       fol_error *err)
 {
     stab_ctx c;
@@ -563,28 +620,37 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, fol_onset *
     /* the grid only ranks wave vectors: a loose root tolerance will do */
     min_ctx m = {&c, 0.0, 0.15, fmax(p->root_tol, 1e-4), 0};
     /* a first guess from the stiff-film limit, capped near Biot's value */
-    double g = 0.25 * pow(3.0 / p->mu_ratio, 2.0 / 3.0);
-    m.hint = g < 0.3 ? g : 0.3;
+    double g0 = 0.25 * pow(3.0 / p->mu_ratio, 2.0 / 3.0);
+    m.hint = g0 < 0.3 ? g0 : 0.3;
 
-    /* coarse grid on (log qh, theta); t_c changes little with theta, so each column of
-     * theta is swept from the previous root, and each column starts from the last one */
     int n = p->grid;
     double ulo = log(STAB_H_MIN), uhi = log(STAB_H_MAX);
-    double best = INFINITY, bu = 0.0, bth = 0.0;
-    double col_hint = m.hint;
-    for (int i = 0; i < n && !m.fail; i++) {
-        double u = ulo + (uhi - ulo) * i / (n - 1);
-        m.hint = col_hint;
-        for (int j = 0; j < n && !m.fail; j++) {
-            double th = (j == n - 1) ? ST_PI_2 : (2 * j == n - 1) ? ST_PI_4 : ST_PI_2 * j / (n - 1);
-            double t = crit_at(&m, exp(u), th);
-            if (j == 0)
-                col_hint = m.hint;
-            if (t < best) { best = t; bu = u; bth = th; }
-        }
+    double *buf = malloc((size_t)n * (n + 4) * sizeof *buf);
+    int *fail = calloc((size_t)n, sizeof *fail);
+    long *evals = calloc((size_t)n, sizeof *evals);
+    if (!buf || !fail || !evals) {
+        free(buf); free(fail); free(evals);
+        ctx_free(&c);
+        return fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate a %d x %d grid", n, n);
     }
-    if (m.fail) {
-        rc = root_error(m.fail, &c, err);
+    grid_ctx g = {p, lp, n, ulo, uhi, m.tol, buf + n * n, buf, fail, buf + n * n + n, evals};
+    double fail_wave[3];
+    int gf = 0;
+    rc = grid_search(&g, &m, threads, &gf, fail_wave, err);
+    double best = INFINITY, bu = 0.0, bth = 0.0;
+    for (int i = 0; i < n && !rc && !gf; i++)
+        for (int j = 0; j < n; j++)
+            if (g.t[i * n + j] < best) {
+                best = g.t[i * n + j];
+                bu = grid_u(&g, i);
+                bth = grid_theta(j, n);
+            }
+    free(buf); free(fail); free(evals);
+    if (rc)
+        goto done;
+    if (gf) {
+        c.H = fail_wave[0]; c.c = fail_wave[1]; c.s = fail_wave[2];
+        rc = root_error(gf, &c, err);
         goto done;
     }
     if (!(best < STAB_NO_ROOT)) {
@@ -699,8 +765,8 @@ done:
     return rc;
 }
 
-int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, fol_onset *out,
-                            fol_error *err)
+int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
+                            fol_onset *out, fol_error *err)
 {
     int rc = fol_stab_check(p, err);
     if (rc)
@@ -709,11 +775,11 @@ int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, fol_
         return fol_error_set(err, FOL_EINPUT,
                              "stability: direction (%g, %g) must be >= 0 with max component 1", dx, dy);
     load_path lp = {0, 1.0, dx, dy};
-    return onset_path(p, &lp, out, err);
+    return onset_path(p, &lp, threads, out, err);
 }
 
-int fol_stability_onset(const fol_stab_params *p, int path, double value, fol_onset *out,
-                        fol_error *err)
+int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
+                        fol_onset *out, fol_error *err)
 {
     int rc = fol_stab_check(p, err);
     if (rc)
@@ -725,58 +791,55 @@ int fol_stability_onset(const fol_stab_params *p, int path, double value, fol_on
         /* the start (lambda = 1, eta) must itself be stable: compare with the onset of
          * compression along X2 alone */
         fol_onset o2;
-        if ((rc = fol_stability_onset_dir(p, 0.0, 1.0, &o2, err)))
+        if ((rc = fol_stability_onset_dir(p, 0.0, 1.0, threads, &o2, err)))
             return fol_error_prefix(err, "checking the start of the eta path: ");
         if (1.0 - value >= o2.eps_yy)
             return fol_error_set(err, FOL_EINPUT,
                                  "stability: eta = %g is already past the onset at lambda = 1 "
                                  "(compression along X2 alone buckles at eta = %.9g)", value, o2.eta);
-        rc = onset_path(p, &lp, out, err);
+        rc = onset_path(p, &lp, threads, out, err);
         if (rc == FOL_OK)
             out->evals += o2.evals;
         return rc;
     }
-    return onset_path(p, &lp, out, err);
+    return onset_path(p, &lp, threads, out, err);
 }
 
-int fol_stability_curve(const fol_stab_params *p, int n, fol_onset *out, fol_error *err)
+typedef struct {
+    const fol_stab_params *p;
+    int n;
+    fol_onset *out;
+} curve_ctx;
+
+/* Point i of the curve (a fol_batch_item): direction angle psi_i = (pi/2) i/(n-1), the
+ * ends and the diagonal exact. */
+static int curve_point(size_t k, void *vp, fol_error *err)
+{
+    const curve_ctx *cv = vp;
+    int i = (int)k, n = cv->n;
+    double dx, dy;
+    if (i == 0) { dx = 1.0; dy = 0.0; }
+    else if (i == n - 1) { dx = 0.0; dy = 1.0; }
+    else if (2 * i == n - 1) { dx = 1.0; dy = 1.0; }
+    else {
+        double psi = ST_PI_2 * i / (n - 1), cs = cos(psi), sn = sin(psi);
+        if (cs >= sn) { dx = 1.0; dy = sn / cs; }
+        else { dx = cs / sn; dy = 1.0; }
+    }
+    int rc = fol_stability_onset_dir(cv->p, dx, dy, 1, &cv->out[i], err);
+    if (rc)
+        fol_error_prefix(err, "curve point %d of %d: ", i, n);
+    return rc;
+}
+
+int fol_stability_curve(const fol_stab_params *p, int n, int threads, fol_onset *out,
+                        fol_error *err)
 {
     int rc = fol_stab_check(p, err);
     if (rc)
         return rc;
     if (n < 2)
         return fol_error_set(err, FOL_EINPUT, "stability: curve needs at least 2 points, got %d", n);
-    int *st = calloc((size_t)n, sizeof *st);
-    fol_error *errs = calloc((size_t)n, sizeof *errs);
-    if (!st || !errs) {
-        free(st);
-        free(errs);
-        return fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate %d curve points", n);
-    }
-    #pragma omp parallel for schedule(dynamic, 1)
-    for (int i = 0; i < n; i++) {
-        double dx, dy;
-        if (i == 0) { dx = 1.0; dy = 0.0; }
-        else if (i == n - 1) { dx = 0.0; dy = 1.0; }
-        else if (2 * i == n - 1) { dx = 1.0; dy = 1.0; }
-        else {
-            double psi = ST_PI_2 * i / (n - 1), cs = cos(psi), sn = sin(psi);
-            if (cs >= sn) { dx = 1.0; dy = sn / cs; }
-            else { dx = cs / sn; dy = 1.0; }
-        }
-        st[i] = fol_stability_onset_dir(p, dx, dy, &out[i], &errs[i]);
-    }
-    rc = FOL_OK;
-    for (int i = 0; i < n; i++)
-        if (st[i]) {
-            rc = st[i];
-            if (err) {
-                *err = errs[i];
-                fol_error_prefix(err, "curve point %d of %d: ", i, n);
-            }
-            break;
-        }
-    free(st);
-    free(errs);
-    return rc;
+    curve_ctx cv = {p, n, out};
+    return fol_batch_run((size_t)n, threads, curve_point, &cv, err);
 }

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "folia/linalg.h"
 #include "folia/progress.h"
 #include "folia/quality.h"
 #include "folia/rng.h"
@@ -280,35 +281,59 @@ int fol_stage_fit(run_ctx *x, fol_error *err)
 
 /* ---- stability stage ---------------------------------------------------------------------- */
 
-int fol_stage_stability(run_ctx *x, fol_h5 *h, fol_error *err)
+static int stability_onset(run_ctx *x, fol_h5 *h, fol_error *err)
 {
     const fol_stab_params *sp = &x->p->stab;
-    int rc = fol_h5_group(h, "/stability", err);
-    if (!rc) rc = fol_h5_attr_f64(h, "/stability", "mu_ratio", sp->mu_ratio, err);
+    fol_onset on;
+    int rc = fol_stability_onset(sp, sp->path, sp->path == FOL_PATH_ETA ? sp->eta : sp->eps_ratio, x->threads, &on,
+                                 err);
+    if (!rc) rc = fol_results_write_onsets(h, "/stability/onset", &on, 1, err);
+    if (!rc && x->o->progress)
+        fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s\n", on.eps_xx,
+                on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "");
+    return rc;
+}
+
+static int stability_curve(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    const fol_stab_params *sp = &x->p->stab;
+    fol_onset *on = calloc((size_t)sp->points, sizeof *on);
+    if (!on)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    double t0 = fol_wall_seconds();
+    int rc = fol_stability_curve(sp, sp->points, x->threads, on, err);
+    if (!rc) rc = fol_results_write_onsets(h, "/stability/curve", on, (size_t)sp->points, err);
+    if (!rc && x->o->progress)
+        fprintf(x->o->progress, "onset curve: %d points in %.3g s\n", sp->points, fol_wall_seconds() - t0);
+    free(on);
+    return rc;
+}
+
+typedef struct {
+    const fol_params *p;
+    const kappa_result *kr;
+    double *ratio;
+    fol_onset *on;
+} fit_onsets;
+
+/* The onset of kappa index ki along its ensemble's strain ratio (a fol_batch_item). */
+static int fit_onset(size_t ki, void *vp, fol_error *err)
+{
+    fit_onsets *f = vp;
+    double kappa = f->p->cells.kappa[ki];
+    f->ratio[ki] = f->kr[ki].stats.strain_ratio; /* eps_xx / eps_yy */
+    if (!(f->ratio[ki] > 0) || !isfinite(f->ratio[ki]))
+        return fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_xx/eps_yy (%g)",
+                             kappa, f->ratio[ki]);
+    int rc = fol_stability_onset(&f->p->stab, FOL_PATH_RATIO, 1.0 / f->ratio[ki], 1, &f->on[ki], err);
     if (rc)
-        return rc;
-    if (sp->path == FOL_PATH_ETA || sp->path == FOL_PATH_RATIO) {
-        fol_onset on;
-        rc = fol_stability_onset(sp, sp->path, sp->path == FOL_PATH_ETA ? sp->eta : sp->eps_ratio, &on, err);
-        if (!rc) rc = fol_results_write_onsets(h, "/stability/onset", &on, 1, err);
-        if (!rc && x->o->progress)
-            fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s\n", on.eps_xx,
-                    on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "");
-        return rc;
-    }
-    if (sp->path == FOL_PATH_CURVE) {
-        fol_onset *on = calloc((size_t)sp->points, sizeof *on);
-        if (!on)
-            return fol_error_set(err, FOL_ENOMEM, "out of memory");
-        double t0 = fol_wall_seconds();
-        rc = fol_stability_curve(sp, sp->points, on, err);
-        if (!rc) rc = fol_results_write_onsets(h, "/stability/curve", on, (size_t)sp->points, err);
-        if (!rc && x->o->progress)
-            fprintf(x->o->progress, "onset curve: %d points in %.3g s\n", sp->points, fol_wall_seconds() - t0);
-        free(on);
-        return rc;
-    }
-    /* path = fit: the equivalent compressive strain ratio of each kappa's ensemble */
+        fol_error_prefix(err, "kappa %g: ", kappa);
+    return rc;
+}
+
+/* path = fit: the equivalent compressive strain ratio of each kappa's ensemble */
+static int stability_fit(run_ctx *x, fol_h5 *h, fol_error *err)
+{
     int nk = x->p->cells.n_kappa;
     fol_onset *on = calloc((size_t)nk, sizeof *on);
     double *ratio = malloc(nk * sizeof *ratio + 1);
@@ -316,25 +341,16 @@ int fol_stage_stability(run_ctx *x, fol_h5 *h, fol_error *err)
         free(on); free(ratio);
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
     }
-    for (int ki = 0; !rc && ki < nk; ki++) {
-        ratio[ki] = x->kr[ki].stats.strain_ratio; /* eps_xx / eps_yy */
-        if (!(ratio[ki] > 0) || !isfinite(ratio[ki])) {
-            rc = fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_xx/eps_yy (%g)",
-                               x->p->cells.kappa[ki], ratio[ki]);
-            break;
-        }
-        rc = fol_stability_onset(sp, FOL_PATH_RATIO, 1.0 / ratio[ki], &on[ki], err);
-        if (rc)
-            fol_error_prefix(err, "kappa %g: ", x->p->cells.kappa[ki]);
-        else if (x->o->progress)
-            fprintf(x->o->progress,
-                    "kappa %g: eps_xx/eps_yy = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
-                    x->p->cells.kappa[ki], ratio[ki], fol_mode_name(on[ki].mode), on[ki].tie ? " (tie)" : "",
-                    on[ki].eps_xx, on[ki].kh, on[ki].rho_h,
-                    on[ki].mode == FOL_MODE_UNIAXIAL_X1
-                        ? ": wave vector along X1, the dominant expansion direction; folds run perpendicular to it"
-                        : "");
-    }
+    fit_onsets f = {x->p, x->kr, ratio, on};
+    int rc = fol_batch_run((size_t)nk, x->threads, fit_onset, &f, err);
+    for (int ki = 0; !rc && ki < nk && x->o->progress; ki++)
+        fprintf(x->o->progress,
+                "kappa %g: eps_xx/eps_yy = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
+                x->p->cells.kappa[ki], ratio[ki], fol_mode_name(on[ki].mode), on[ki].tie ? " (tie)" : "",
+                on[ki].eps_xx, on[ki].kh, on[ki].rho_h,
+                on[ki].mode == FOL_MODE_UNIAXIAL_X1
+                    ? ": wave vector along X1, the dominant expansion direction; folds run perpendicular to it"
+                    : "");
     size_t n = (size_t)nk;
     if (!rc) rc = fol_results_write_onsets(h, "/stability/fit", on, n, err);
     if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/strain_ratio", ratio, 1, &n, err);
@@ -342,6 +358,20 @@ int fol_stage_stability(run_ctx *x, fol_h5 *h, fol_error *err)
     free(on);
     free(ratio);
     return rc;
+}
+
+int fol_stage_stability(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    const fol_stab_params *sp = &x->p->stab;
+    int rc = fol_h5_group(h, "/stability", err);
+    if (!rc) rc = fol_h5_attr_f64(h, "/stability", "mu_ratio", sp->mu_ratio, err);
+    if (rc)
+        return rc;
+    if (sp->path == FOL_PATH_ETA || sp->path == FOL_PATH_RATIO)
+        return stability_onset(x, h, err);
+    if (sp->path == FOL_PATH_CURVE)
+        return stability_curve(x, h, err);
+    return stability_fit(x, h, err);
 }
 
 /* ---- planes stage (Fig 4) ------------------------------------------------------------------- */

@@ -450,10 +450,10 @@ Test(extremes, mu_ratio_one_is_biot)
     fol_stab_params p = stab(1.0);
     fol_onset o;
     fol_error e = {0};
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_lt(fabs(o.lambda - BIOT_PLANE), 1e-7, "lambda_c %.10f", o.lambda);
     cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X1);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_lt(fabs(o.lambda - BIOT_EQUI), 1e-6, "lambda_c %.10f", o.lambda);
     cr_assert_eq(o.lambda, o.eta);
     cr_assert(o.tie);
@@ -464,7 +464,7 @@ Test(extremes, mu_ratio_1e4_approaches_the_stiff_film_asymptote)
     fol_stab_params p = stab(1e4);
     fol_onset o;
     fol_error e = {0};
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
     double eps_a = 0.25 * pow(3e-4, 2.0 / 3.0), kh_a = cbrt(3e-4);
     cr_assert(isfinite(o.eps_xx) && isfinite(o.kh));
     cr_assert_lt(fabs(o.eps_xx - eps_a) / eps_a, 3e-3, "eps_c %.8g vs %.8g", o.eps_xx, eps_a);
@@ -473,12 +473,12 @@ Test(extremes, mu_ratio_1e4_approaches_the_stiff_film_asymptote)
     /* the asymptote is approached monotonically: 1e3 is further from it than 1e4 */
     fol_stab_params q = stab(1e3);
     fol_onset o3;
-    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_ETA, 1.0, &o3, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_ETA, 1.0, 0, &o3, &e), FOL_OK, "%s", e.msg);
     double a3 = 0.25 * pow(3e-3, 2.0 / 3.0);
     cr_assert_gt(fabs(o3.eps_xx - a3) / a3, fabs(o.eps_xx - eps_a) / eps_a);
     /* the largest ratio a scene accepts still gives a finite onset */
     fol_stab_params big = stab(1e6);
-    cr_assert_eq(fol_stability_onset(&big, FOL_PATH_RATIO, 0.5, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&big, FOL_PATH_RATIO, 0.5, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert(isfinite(o.eps_xx) && o.eps_xx > 0.0 && o.eps_xx < 1e-3, "eps_c %g", o.eps_xx);
 }
 
@@ -533,7 +533,7 @@ Test(extremes, stability_bracket_failures_are_clear_errors)
     fol_onset o;
     fol_error e = {0};
     /* eta beyond the onset of compression along X2 alone: the path starts unstable */
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.5, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.5, 0, &o, &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "already past the onset") != NULL, "%s", e.msg);
     /* the same for one wave vector (crests along X1, wave along X2) */
     int rc = fol_stability_critical(&p, FOL_PATH_ETA, 0.5, 0.0, 1.0, &o, &e);
@@ -541,8 +541,8 @@ Test(extremes, stability_bracket_failures_are_clear_errors)
     cr_assert(strstr(e.msg, "unstable at its start") != NULL, "%s", e.msg);
     /* just inside the onset is fine: the eta path then buckles almost at once */
     fol_onset o2;
-    cr_assert_eq(fol_stability_onset_dir(&p, 0.0, 1.0, &o2, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset_dir(&p, 0.0, 1.0, 0, &o2, &e), FOL_OK, "%s", e.msg);
     double eta_in = o2.eta + 1e-3;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, eta_in, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, eta_in, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert(isfinite(o.eps_xx) && o.eps_xx >= 0.0 && o.eps_xx < 0.05, "eps_xx %g", o.eps_xx);
 }

@@ -270,3 +270,42 @@ Test(fit, large_fit_independent_of_thread_count)
     free(ref);
     free(cur);
 }
+
+Test(fit, batch_equals_single_fits_on_1_and_2_threads)
+{
+    enum { N = 300 };
+    uint64_t s = 5;
+    static double pts[N][2][3 * 64];
+    const double *ref[N], *cur[N];
+    size_t m[N];
+    for (int i = 0; i < N; i++) {
+        m[i] = 4 + (size_t)i % 61;
+        double c[3] = {1e-4 * i, 0, 0};
+        random_points(&s, m[i], 1e-4, c, pts[i][0]);
+        for (size_t j = 0; j < 3 * m[i]; j++)
+            pts[i][1][j] = (j % 3 == 0 ? 1.3 : 1.05) * pts[i][0][j] + 1e-6 * nrand(&s);
+        ref[i] = pts[i][0];
+        cur[i] = pts[i][1];
+    }
+    for (size_t j = 0; j < 3 * m[200]; j++) /* set 200 coplanar: z = 0 */
+        if (j % 3 == 2)
+            pts[200][0][j] = 0.0;
+    static double F1[9 * N], F2[9 * N], k1[N], k2[N];
+    int st1[N], st2[N];
+    fol_error e1 = {0}, e2 = {0};
+    cr_assert_eq(fol_fit_points_batch(N, ref, cur, m, 1, F1, k1, st1, &e1), FOL_ENUMERIC);
+    cr_assert_eq(fol_fit_points_batch(N, ref, cur, m, 2, F2, k2, st2, &e2), FOL_ENUMERIC);
+    cr_assert(strncmp(e1.msg, "marker set 200: ", 16) == 0, "%s", e1.msg);
+    cr_assert_str_eq(e1.msg, e2.msg);
+    for (int i = 0; i < N; i++) {
+        cr_assert_eq(st1[i], i == 200 ? FOL_ENUMERIC : FOL_OK);
+        cr_assert_eq(st2[i], st1[i]);
+        if (i == 200)
+            continue;
+        double F[9], k;
+        cr_assert_eq(fol_fit_points(ref[i], cur[i], m[i], F, &k, NULL), FOL_OK);
+        cr_assert(memcmp(F, F1 + 9 * i, sizeof F) == 0, "set %d differs from its single fit", i);
+        cr_assert(memcmp(F, F2 + 9 * i, sizeof F) == 0, "set %d differs on 2 threads", i);
+        cr_assert(memcmp(&k, &k2[i], sizeof k) == 0 && memcmp(&k, &k1[i], sizeof k) == 0);
+    }
+}

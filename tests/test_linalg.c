@@ -1,8 +1,9 @@
-/* linalg: the LAPACKE wrappers (least squares, solve, condition, determinants, batches). */
-#include <complex.h>
+/* linalg: the LAPACKE wrappers (least squares, solve, condition), the small determinant and
+ * the batch. */
 #include <criterion/criterion.h>
 #include <float.h>
 #include <math.h>
+#include <omp.h>
 #include <string.h>
 
 #include "folia/linalg.h"
@@ -116,56 +117,86 @@ Test(linalg, cond2_of_known_matrices)
     cr_assert(cond > 1e15);
 }
 
-Test(linalg, determinants)
+Test(linalg, small_determinants)
 {
-    double a[9] = {4, -2, 1, 3, 6, -4, 2, 1, 8}, det = 0;
-    cr_assert_eq(fol_det(3, a, 3, &det, NULL), FOL_OK);
-    cr_assert_float_eq(det, fol_det3(a), 1e-12);
-    double p[4] = {0, 1, 1, 0}; /* a swap: det -1 */
-    cr_assert_eq(fol_det(2, p, 2, &det, NULL), FOL_OK);
-    cr_assert_float_eq(det, -1.0, 1e-15);
+    double a[9] = {4, -2, 1, 3, 6, -4, 2, 1, 8}, c[9];
+    memcpy(c, a, sizeof a);
+    double d = fol_det_small(3, c); /* (the assertion macros evaluate twice; c is destroyed) */
+    cr_assert_float_eq(d, fol_det3(a), 1e-12);
+    double p[4] = {0, 1, 1, 0}; /* a swap: det -1, the sign kept */
+    d = fol_det_small(2, p);
+    cr_assert_eq(d, -1.0);
     double s[4] = {1, 2, 2, 4};
-    cr_assert_eq(fol_det(2, s, 2, &det, NULL), FOL_OK);
-    cr_assert_eq(det, 0.0);
-
-    /* Complex: diag(1e200 i, 1e200, -3) has det -3e400 i, beyond double range. */
-    double _Complex z[9] = {1e200 * I, 0, 0, 0, 1e200, 0, 0, 0, -3};
-    double _Complex mant;
-    int e = 0;
-    cr_assert_eq(fol_zdet(3, z, 3, &mant, &e, NULL), FOL_OK);
-    cr_assert(cabs(mant) >= 1.0 && cabs(mant) < 2.0);
-    double log10det = log10(cabs(mant)) + e * log10(2.0);
-    cr_assert_float_eq(log10det, 400 + log10(3.0), 1e-12);
-    cr_assert(fabs(creal(mant)) < 1e-15 * cabs(mant) && cimag(mant) < 0, "phase of -i");
-    double _Complex w[4] = {1 + I, 2, 3, 4 - I};
-    cr_assert_eq(fol_zdet(2, w, 2, &mant, &e, NULL), FOL_OK);
-    double _Complex d = mant * ldexp(1.0, e), ex = (1 + I) * (4 - I) - 6;
-    cr_assert(cabs(d - ex) < 1e-14 * cabs(ex));
+    d = fol_det_small(2, s);
+    cr_assert_eq(d, 0.0);
+    double z[4] = {0, 1, 0, 2}; /* a zero pivot column */
+    d = fol_det_small(2, z);
+    cr_assert_eq(d, 0.0);
+    /* 6x6: a permuted diagonal diag(1..6) with rows 0 and 5 swapped has det -720 */
+    double m[36] = {0};
+    for (int i = 0; i < 6; i++)
+        m[(i == 0 ? 5 : i == 5 ? 0 : i) * 6 + i] = i + 1;
+    d = fol_det_small(6, m);
+    cr_assert_float_eq(d, -720.0, 1e-12);
 }
 
-Test(linalg, solve3_batch_matches_single)
+typedef struct {
+    const double *a, *b;
+    double *x;
+} solves;
+
+static int solve_item(size_t i, void *vp, fol_error *err)
+{
+    solves *s = vp;
+    if (fol_solve3(s->a + 9 * i, s->b + 3 * i, s->x + 3 * i))
+        return fol_error_set(err, FOL_ENUMERIC, "item %zu is singular", i);
+    return FOL_OK;
+}
+
+Test(linalg, batch_is_bitwise_equal_on_1_and_2_threads_and_names_the_first_failure)
 {
     enum { N = 1000 };
-    static double a[9 * N], b[3 * N], x[3 * N];
-    static int st[N];
+    static double a[9 * N], b[3 * N], x1[3 * N], x2[3 * N];
     for (int i = 0; i < N; i++) {
         for (int k = 0; k < 9; k++)
             a[9 * i + k] = sin(1.0 + i * 9 + k) + (k % 4 == 0 ? 3.0 : 0.0);
         for (int k = 0; k < 3; k++)
             b[3 * i + k] = cos(i + k);
     }
-    for (int k = 0; k < 9; k++) /* item 7 singular */
-        a[63 + k] = 1.0;
-    cr_assert_eq(fol_solve3_batch(N, a, b, x, st), 1);
-    cr_assert_eq(st[7], -1);
-    cr_assert(isnan(x[21]));
+    for (int k = 0; k < 9; k++) /* items 7 and 900 singular */
+        a[63 + k] = a[9 * 900 + k] = 1.0;
+    solves s1 = {a, b, x1}, s2 = {a, b, x2};
+    fol_error e1 = {0}, e2 = {0};
+    cr_assert_eq(fol_batch_run(N, 1, solve_item, &s1, &e1), FOL_ENUMERIC);
+    cr_assert_eq(fol_batch_run(N, 2, solve_item, &s2, &e2), FOL_ENUMERIC);
+    cr_assert_str_eq(e1.msg, "item 7 is singular");
+    cr_assert_str_eq(e2.msg, "item 7 is singular", "the lowest failing item, whichever thread");
     for (int i = 0; i < N; i++) {
-        if (i == 7)
+        if (i == 7 || i == 900)
             continue;
         double y[3];
         cr_assert_eq(fol_solve3(a + 9 * i, b + 3 * i, y), 0);
-        cr_assert(memcmp(y, x + 3 * i, sizeof y) == 0, "item %d differs", i);
+        cr_assert(memcmp(y, x1 + 3 * i, sizeof y) == 0, "item %d differs", i);
+        cr_assert(memcmp(y, x2 + 3 * i, sizeof y) == 0, "item %d differs on 2 threads", i);
     }
+    cr_assert_eq(fol_batch_run(0, 2, solve_item, &s1, NULL), FOL_OK, "an empty batch");
+}
+
+Test(linalg, batch_threads_never_nest)
+{
+    cr_assert_eq(fol_batch_threads(2, 100), 2);
+    cr_assert_eq(fol_batch_threads(4, 3), 3, "no more threads than items");
+    cr_assert_eq(fol_batch_threads(2, 0), 1);
+    cr_assert(fol_batch_threads(0, 100) >= 1);
+    int inside[2] = {-1, -1}, team = 0;
+#pragma omp parallel num_threads(2)
+    {
+        inside[omp_get_thread_num() & 1] = fol_batch_threads(2, 100);
+        team = omp_get_num_threads();
+    }
+    cr_assert_eq(inside[0], 1, "inside a team the batch runs on the calling thread");
+    if (team == 2)
+        cr_assert_eq(inside[1], 1);
 }
 
 Test(linalg, lstsq_colmajor_equals_rowmajor)

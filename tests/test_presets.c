@@ -231,7 +231,7 @@ Test(presets, onset_error_under_the_stated_bound)
         q.min_tol = 1e-9;
         q.grid = 32;
         fol_onset o;
-        cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, pts[i].c, &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, pts[i].c, 0, &o, &e), FOL_OK, "%s", e.msg);
         ref[i] = fmax(o.eps_xx, o.eps_yy);
     }
     for (int a = 0; a < 3; a++) {
@@ -245,7 +245,7 @@ Test(presets, onset_error_under_the_stated_bound)
             fol_stab_params q = sc.p.stab;
             q.mu_ratio = pts[i].mr;
             fol_onset o;
-            cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, pts[i].c, &o, &e), FOL_OK, "%s", e.msg);
+            cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, pts[i].c, 0, &o, &e), FOL_OK, "%s", e.msg);
             worst = fmax(worst, fabs(fmax(o.eps_xx, o.eps_yy) - ref[i]) / ref[i]);
         }
         cr_log_info("%s: relative eps_c error %.3g (bound %.3g)", NAMES[a], worst, b[a].eps);

@@ -44,7 +44,7 @@ Test(stability, biot_plane_strain_half_space)
     fol_stab_params p = defaults(1.0);
     fol_onset o;
     fol_error e;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_lt(fabs(o.lambda - 0.543689), 1e-6, "lambda_c = %.9f", o.lambda);
     cr_assert_lt(fabs(o.lambda - sqrt(biot_xi())), 1e-8, "lambda_c = %.12f", o.lambda);
     cr_assert_eq(o.eta, 1.0);
@@ -65,7 +65,7 @@ Test(stability, biot_equibiaxial_half_space)
     fol_stab_params p = defaults(1.0);
     fol_onset o;
     fol_error e;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_lt(fabs(o.lambda - 0.666142), 1e-6, "lambda_c = %.9f", o.lambda);
     cr_assert_lt(fabs(o.lambda - cbrt(biot_xi())), 1e-8);
     cr_assert_eq(o.lambda, o.eta);
@@ -85,7 +85,7 @@ Test(stability, stiff_film_limit_from_below)
         fol_stab_params p = defaults(mr[i]);
         fol_onset o;
         fol_error e;
-        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
         double eps_a = 0.25 * pow(3.0 / mr[i], 2.0 / 3.0), kh_a = cbrt(3.0 / mr[i]);
         cr_assert_lt(o.eps_xx, eps_a, "mu_ratio %g: eps_c %.6g not below %.6g", mr[i], o.eps_xx, eps_a);
         cr_assert_lt(rel(o.eps_xx, eps_a), tol[i], "mu_ratio %g: eps_c %.6g vs %.6g", mr[i], o.eps_xx,
@@ -102,8 +102,8 @@ Test(stability, swapping_lambda_and_eta_swaps_mode_and_wave_vector)
     const double c[] = {0.0, 0.4, 0.8};
     for (size_t i = 0; i < 3; i++) {
         fol_onset a, b;
-        cr_assert_eq(fol_stability_onset_dir(&p, 1.0, c[i], &a, &e), FOL_OK, "%s", e.msg);
-        cr_assert_eq(fol_stability_onset_dir(&p, c[i], 1.0, &b, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset_dir(&p, 1.0, c[i], 0, &a, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset_dir(&p, c[i], 1.0, 0, &b, &e), FOL_OK, "%s", e.msg);
         cr_assert_lt(rel(a.eps_xx, b.eps_yy), 1e-9);
         cr_assert_lt(fabs(a.eps_yy - b.eps_xx), 1e-9 * a.eps_xx);
         cr_assert_lt(rel(a.kh, b.rho_h), 1e-5);
@@ -115,8 +115,8 @@ Test(stability, swapping_lambda_and_eta_swaps_mode_and_wave_vector)
     }
     /* the ratio path with c and 1/c */
     fol_onset a, b;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, &a, &e), FOL_OK);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 2.0, &b, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, 0, &a, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 2.0, 0, &b, &e), FOL_OK);
     cr_assert_lt(rel(a.eps_xx, b.eps_yy), 1e-9);
     cr_assert_lt(rel(a.eps_yy, b.eps_xx), 1e-9);
     /* and the determinant itself */
@@ -206,7 +206,7 @@ Test(stability, onset_continuous_and_decreasing_in_mu_ratio)
     for (int i = 0; i <= 8; i++) {
         fol_stab_params p = defaults(pow(10.0, i / 2.0));
         fol_onset o;
-        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.25, &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.25, 0, &o, &e), FOL_OK, "%s", e.msg);
         cr_assert_lt(o.eps_xx, prev);
         cr_assert_gt(o.eps_xx, 0.7 * prev * pow(10.0, -1.0 / 3.0));
         prev = o.eps_xx;
@@ -220,7 +220,7 @@ Test(stability, onset_is_minimum_over_wave_vectors)
     fol_stab_params p = defaults(30.0);
     fol_error e;
     fol_onset o;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.6, &o, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.6, 0, &o, &e), FOL_OK);
     for (int i = 0; i < 9; i++)
         for (int j = 0; j < 7; j++) {
             double q = o.kh * pow(2.0, (i - 4) / 3.0), th = 1.57079632679489661923 * j / 6.0;
@@ -236,17 +236,17 @@ Test(stability, eta_path_fig8)
     fol_stab_params p = defaults(10.0);
     fol_error e;
     fol_onset o, s;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.95, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.95, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_eq(o.eta, 0.95);
     cr_assert_lt(o.lambda, 0.95);
     cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X1);
     /* the same point lies on the proportional path through it */
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, o.eps_yy / o.eps_xx, &s, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, o.eps_yy / o.eps_xx, 0, &s, &e), FOL_OK);
     cr_assert_lt(rel(s.eps_xx, o.eps_xx), 1e-8);
     /* eta on the X2 branch: the first mode is along X2 */
     fol_onset x2;
-    cr_assert_eq(fol_stability_onset_dir(&p, 0.0, 1.0, &x2, &e), FOL_OK);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, x2.eta + 0.002, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset_dir(&p, 0.0, 1.0, 0, &x2, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, x2.eta + 0.002, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X2);
     cr_assert_gt(o.lambda, o.eta);
 }
@@ -257,30 +257,30 @@ Test(stability, bad_input)
     fol_error e;
     fol_onset o;
     double d;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.1, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 1.1, 0, &o, &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "eta") != NULL);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.0, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, NAN, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.5, &o, &e), FOL_EINPUT); /* past onset */
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.0, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, NAN, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, 0.5, 0, &o, &e), FOL_EINPUT); /* past onset */
     cr_assert(strstr(e.msg, "past the onset") != NULL, "%s", e.msg);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, -0.5, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_CURVE, 0.5, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_onset_dir(&p, 0.5, 0.5, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_curve(&p, 1, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, -0.5, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_CURVE, 0.5, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset_dir(&p, 0.5, 0.5, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_curve(&p, 1, 0, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_critical(&p, FOL_PATH_RATIO, 0.5, 0.0, 0.0, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_det(0.0, 1.0, 1.0, 0.0, 10.0, &d, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_det(1.0, 1.0, -1.0, 0.0, 10.0, &d, &e), FOL_EINPUT);
     fol_stab_params q = p;
     q.mu_ratio = 0.5;
-    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, 0, &o, &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "mu_ratio") != NULL);
     q = p; q.mu_ratio = NAN;
-    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, 0, &o, &e), FOL_EINPUT);
     q = p; q.grid = 2;
-    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, 0, &o, &e), FOL_EINPUT);
     q = p; q.root_tol = 0.0;
-    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_onset(NULL, FOL_PATH_RATIO, 0.5, &o, NULL), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(&q, FOL_PATH_RATIO, 0.5, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_onset(NULL, FOL_PATH_RATIO, 0.5, 0, &o, NULL), FOL_EINPUT);
     cr_assert_str_eq(fol_mode_name(FOL_MODE_CHECKERBOARD), "checkerboard");
     cr_assert_str_eq(fol_mode_name(42), "unknown");
 }
@@ -291,11 +291,9 @@ Test(stability, curve_symmetric_and_thread_independent)
     enum { N = 41 };
     fol_onset a[N], b[N], c[N];
     fol_error e;
-    omp_set_num_threads(1);
-    cr_assert_eq(fol_stability_curve(&p, N, a, &e), FOL_OK, "%s", e.msg);
-    omp_set_num_threads(2);
-    cr_assert_eq(fol_stability_curve(&p, N, b, &e), FOL_OK, "%s", e.msg);
-    cr_assert_eq(fol_stability_curve(&p, N, c, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 1, a, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 2, b, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 2, c, &e), FOL_OK, "%s", e.msg);
     for (int i = 0; i < N; i++) {
         cr_assert_eq(memcmp(&a[i], &b[i], sizeof a[i]), 0, "point %d depends on the thread count", i);
         cr_assert_eq(memcmp(&b[i], &c[i], sizeof a[i]), 0, "point %d differs between runs", i);
@@ -316,16 +314,37 @@ Test(stability, curve_symmetric_and_thread_independent)
     }
 }
 
+Test(stability, onset_grid_thread_independent)
+{
+    /* The coarse grid's columns run as a batch: 1 and 2 threads, and a call from inside a
+     * parallel region (serial there), give the same bits, evaluation count included. */
+    fol_error e;
+    for (int k = 0; k < 3; k++) {
+        fol_stab_params p = defaults(k == 0 ? 1.0 : k == 1 ? 10.0 : 1e4);
+        p.grid = k == 2 ? 11 : 8;
+        fol_onset a, b, c;
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, 1, &a, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, 2, &b, &e), FOL_OK, "%s", e.msg);
+        int rc = FOL_OK;
+#pragma omp parallel num_threads(2)
+#pragma omp single
+        rc = fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, 2, &c, NULL);
+        cr_assert_eq(rc, FOL_OK);
+        cr_assert_eq(memcmp(&a, &b, sizeof a), 0, "mu_ratio %g: the onset depends on the thread count", p.mu_ratio);
+        cr_assert_eq(memcmp(&a, &c, sizeof a), 0, "mu_ratio %g: nested call differs", p.mu_ratio);
+    }
+}
+
 Test(stability, looser_tolerances_stay_close)
 {
     fol_stab_params p = defaults(100.0);
     fol_error e;
     fol_onset tight, loose;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, &tight, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, 0, &tight, &e), FOL_OK);
     p.root_tol = 1e-5;
     p.min_tol = 1e-3;
     p.grid = 4;
-    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, &loose, &e), FOL_OK);
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.3, 0, &loose, &e), FOL_OK);
     cr_assert_lt(rel(loose.eps_xx, tight.eps_xx), 1e-4);
     cr_assert_lt(loose.evals, tight.evals);
 }
@@ -446,7 +465,7 @@ Test(stability, independent_plane_strain_method_agrees)
         double t_ind = ps_onset(mr[i], eta[i]);
         fol_stab_params p = defaults(mr[i]);
         fol_onset o;
-        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, eta[i], &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, eta[i], 0, &o, &e), FOL_OK, "%s", e.msg);
         cr_assert_lt(rel(o.eps_xx, t_ind), 1e-6, "mu_ratio %g: %.12g vs independent %.12g", mr[i],
                      o.eps_xx, t_ind);
     }

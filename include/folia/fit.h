@@ -35,6 +35,17 @@ int fol_fit_points(const double *ref, const double *cur, size_t m, double F[9], 
 int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double F[9],
                          double *cond, fol_error *err);
 
+/* fol_fit_points for count independent marker sets (the clones of an ensemble, say): set i
+ * has m[i] markers at ref[i], cur[i] (3 m[i] doubles each) and gives F + 9 i, cond[i] (cond
+ * may be NULL) and status[i] (status may be NULL).  The sets are a batch on `threads`
+ * threads (fol_batch_run in folia/linalg.h: <= 0 the OpenMP default, 1 inside a parallel
+ * region); every set is fitted alone, so the results are the same bits for any thread
+ * count.  Returns FOL_OK when every set fitted, else the status of the first failing set,
+ * with its message (prefixed "marker set i: ") in err. */
+int fol_fit_points_batch(size_t count, const double *const *ref, const double *const *cur,
+                         const size_t *m, int threads, double *F, double *cond, int *status,
+                         fol_error *err);
+
 /* fol_fit_points on the fiducial markers of a clone (marker_ref vs current positions).
  * Every marker index 0..n_markers-1 must be carried by exactly one cell (FOL_EINPUT
  * otherwise). */

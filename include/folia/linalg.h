@@ -1,7 +1,9 @@
-/* folia: the one linear-algebra layer.
+/* folia: the one dense linear-algebra layer (fit and stability use nothing else).
  *
- * Inline 3x3 kernels for hot paths (row-major double[9]), plus LAPACKE/BLAS wrappers
- * for dense problems (declared below the kernels). */
+ * Inline kernels for hot paths: 3x3 (row-major double[9]) and small n x n determinants;
+ * LAPACKE wrappers for dense problems (least squares, solves, condition numbers); and
+ * fol_batch_run, which spreads independent problems over OpenMP threads, so callers
+ * that loop over many small problems hold no threading of their own. */
 #ifndef FOLIA_LINALG_H
 #define FOLIA_LINALG_H
 
@@ -87,6 +89,42 @@ static inline int fol_solve3(const double a[9], const double b[3], double x[3])
     return 0;
 }
 
+/* Largest order fol_det_small takes. */
+#define FOL_DET_SMALL_MAX 8
+
+/* Determinant of the n x n row-major matrix a (n <= FOL_DET_SMALL_MAX; a is destroyed) by
+ * Gaussian elimination with partial pivoting.  The row swaps enter the sign, so the result
+ * is the continuous determinant, not its modulus; an exactly zero pivot column gives 0.
+ * For small matrices in hot loops (the stability stage's 6x6 block of det Q): no
+ * allocation and no LAPACK call. */
+static inline double fol_det_small(int n, double *a)
+{
+    double d = 1.0;
+    for (int k = 0; k < n; k++) {
+        int p = k;
+        for (int i = k + 1; i < n; i++)
+            if (fabs(a[i * n + k]) > fabs(a[p * n + k]))
+                p = i;
+        if (a[p * n + k] == 0.0)
+            return 0.0;
+        if (p != k) {
+            for (int j = k; j < n; j++) {
+                double t = a[k * n + j]; a[k * n + j] = a[p * n + j]; a[p * n + j] = t;
+            }
+            d = -d;
+        }
+        double piv = a[k * n + k];
+        d *= piv;
+        for (int i = k + 1; i < n; i++) {
+            double f = a[i * n + k] / piv;
+            if (f != 0.0)
+                for (int j = k + 1; j < n; j++)
+                    a[i * n + j] -= f * a[k * n + j];
+        }
+    }
+    return d;
+}
+
 /* --- LAPACKE/BLAS wrappers (src/linalg.c) ------------------------------------------ */
 /* Dense matrices are row-major (like the kernels above): element (i, j) of a matrix with
  * leading dimension ld is a[i * ld + j], ld >= number of columns.  Sizes are int because
@@ -94,7 +132,7 @@ static inline int fol_solve3(const double a[9], const double b[3], double x[3])
  * FOL_EINPUT for bad sizes, FOL_ENOMEM when LAPACKE cannot allocate its workspace,
  * FOL_ENUMERIC for singular or non-convergent problems.  LAPACK runs single-threaded
  * inside the wrappers (small problems: threads cost more than they give, and results stay
- * independent of the thread count); parallelise over problems instead (batches, clones). */
+ * independent of the thread count); parallelise over problems instead (fol_batch_run). */
 
 /* Dense least squares min ||A X - B||_2 by SVD (LAPACKE_dgelsd).  A is m x n (destroyed),
  * B is max(m, n) x nrhs with ldb >= nrhs; on return its first n rows hold X.  Singular
@@ -124,22 +162,22 @@ int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *r
  * singular values in decreasing order. */
 int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, fol_error *err);
 
-/* Determinant of a square matrix by LU (LAPACKE_dgetrf); A is not modified.  A singular
- * matrix gives *det = 0 and FOL_OK. */
-int fol_det(int n, const double *a, int lda, double *det, fol_error *err);
+/* --- batches ------------------------------------------------------------------------ */
 
-/* Complex determinant by LU (LAPACKE_zgetrf), for the stability stage's det Q = 0 search.
- * To survive entries of very different magnitude it returns det = mant * 2^exp2 with
- * 1 <= |mant| < 2 (mant = 0 and exp2 = 0 for a singular matrix). */
-int fol_zdet(int n, const double _Complex *a, int lda, double _Complex *mant, int *exp2,
-             fol_error *err);
+/* One item of a batch: solve problem i of ctx, writing only item i's outputs; FOL_OK or a
+ * status with a message in err. */
+typedef int (*fol_batch_item)(size_t i, void *ctx, fol_error *err);
 
-/* Batch of independent 3x3 solves a_i x_i = b_i (a: 9 count doubles, b and x: 3 count),
- * spread over OpenMP threads when called outside a parallel region (each item is
- * computed alone, so results do not depend on the thread count).  status (may be NULL)
- * receives 0 or -1 (singular, x_i set to NaN) per item; returns the number of singular
- * items. */
-size_t fol_solve3_batch(size_t count, const double *a, const double *b, double *x, int *status);
+/* The number of threads fol_batch_run gives a batch of count items when asked for
+ * `threads` (<= 0: the OpenMP default, omp_get_max_threads()): 1 inside a parallel region
+ * (a caller's team is not nested into), never more than count. */
+int fol_batch_threads(int threads, size_t count);
 
+/* Run item(i, ctx, .) for every i in [0, count) on fol_batch_threads(threads, count)
+ * threads, dynamically scheduled (items may differ in cost).  Every item runs, even after
+ * another has failed.  Items that write only their own outputs give the same bits for any
+ * thread count.  Returns FOL_OK, or the status of the lowest-numbered failing item with its
+ * message in err (whichever thread ran it). */
+int fol_batch_run(size_t count, int threads, fol_batch_item item, void *ctx, fol_error *err);
 
 #endif

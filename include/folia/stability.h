@@ -52,7 +52,12 @@ int fol_stability_det(double lambda, double eta, double kh, double rho_h, double
 
 /* Loading paths of the onset functions: path FOL_PATH_ETA holds eta = value in (0, 1]
  * fixed and lowers lambda from 1 (Fig 8 procedure); FOL_PATH_RATIO follows
- * eps_yy = value * eps_xx (value >= 0).  Other paths are rejected. */
+ * eps_yy = value * eps_xx (value >= 0).  Other paths are rejected.
+ *
+ * threads: how many OpenMP threads the independent problems of one call (the columns of
+ * the onset's coarse grid, the points of the curve) spread over, by fol_batch_run
+ * (folia/linalg.h): <= 0 the OpenMP default, and 1 inside a parallel region.  Results are
+ * the same bits for any thread count. */
 
 /* Least compression along a path at which the fixed wave vector (kh, rho_h) becomes
  * unstable (first root of det Q).  out->mode classifies the given wave vector.
@@ -69,21 +74,22 @@ int fol_stability_critical(const fol_stab_params *p, int path, double value, dou
  * max(min_tol, sqrt(root_tol)) while the onset strain is good to root_tol.  The result
  * snaps to an axis or the diagonal when that costs nothing within the tolerance, and
  * tie is set when another of those shapes is within 4 root_tol. */
-int fol_stability_onset(const fol_stab_params *p, int path, double value, fol_onset *out,
-                        fol_error *err);
+int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
+                        fol_onset *out, fol_error *err);
 
 /* The onset curve of Fig 8: n >= 2 proportional paths with direction angle
  * psi_i = (pi/2) i/(n-1), i.e. (eps_xx, eps_yy) proportional to (cos psi, sin psi):
  * from uniaxial X1 (psi = 0, eps_yy = 0) through the diagonal (psi = pi/4, exactly a
- * point when n is odd) to uniaxial X2 (psi = pi/2, eps_xx = 0).  Points run in
- * parallel (OpenMP); each is independent, so results do not depend on thread count.
- * On failure out[] holds what was computed and err names the first failing point. */
-int fol_stability_curve(const fol_stab_params *p, int n, fol_onset *out, fol_error *err);
+ * point when n is odd) to uniaxial X2 (psi = pi/2, eps_xx = 0).  The points are a batch
+ * on `threads` threads (each point's grid then runs on its thread alone).  On failure
+ * out[] holds what was computed and err names the first failing point. */
+int fol_stability_curve(const fol_stab_params *p, int n, int threads, fol_onset *out,
+                        fol_error *err);
 
 /* Onset along the proportional path with unit-max direction (dx, dy) >= 0,
  * max(dx, dy) = 1: eps_xx = t dx, eps_yy = t dy (the curve's per-point routine). */
-int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, fol_onset *out,
-                            fol_error *err);
+int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
+                            fol_onset *out, fol_error *err);
 
 /* "uniaxial-x1", "uniaxial-x2", "checkerboard", "oblique"; "unknown" otherwise. */
 const char *fol_mode_name(int mode);

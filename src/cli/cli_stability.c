@@ -108,7 +108,7 @@ int fol_cli_stability(int argc, char **argv)
     fol_error err;
     fol_error_clear(&err);
     fol_onset o;
-    int rc = fol_stability_onset(&p, p.path, value, &o, &err);
+    int rc = fol_stability_onset(&p, p.path, value, 0, &o, &err);
     if (rc) {
         fprintf(stderr, "folia %s\n", err.msg);   /* the message starts "stability: " */
         return fol_cli_exit_status(rc);
