@@ -90,22 +90,22 @@ static void bench_fit(size_t max_m, size_t max_pairs_m)
     free(cur);
 }
 
-/* Seconds per batch fit of `clones` marker sets of m markers each on `threads` threads. */
+/* Best seconds of a batch fit of `clones` marker sets on `threads` threads, over 0.5 s of
+ * repetitions (on a shared machine the mean mostly measures the other processes). */
 static double time_batch(int clones, const double *const *ref, const double *const *cur,
                          const size_t *m, int threads, double *F, double *cond)
 {
-    int reps = 0;
-    double t0 = now(), t;
+    double t0 = now(), best = INFINITY;
     do {
         fol_error err = {0};
+        double t1 = now();
         if (fol_fit_points_batch((size_t)clones, ref, cur, m, threads, F, cond, NULL, &err)) {
             fprintf(stderr, "bench_fit: %s\n", err.msg);
             exit(1);
         }
-        reps++;
-        t = now() - t0;
-    } while (t < 0.3);
-    return t / reps;
+        best = fmin(best, now() - t1);
+    } while (now() - t0 < 0.5);
+    return best;
 }
 
 /* The final fit of `clones` clones: m markers each (27: a Fig 6 block's fiducial cells;

@@ -1,8 +1,9 @@
 /* bench_stability: cost of the wrinkling-onset analysis.  One JSON object per line:
  *   {"bench":"det", ...}          time per determinant evaluation
- *   {"bench":"onset", ...}        time per onset point on 1 and 2 threads (the grid's
+ *   {"bench":"onset", ...}        best time per onset point on 1 and 2 threads (the grid's
  *                                 columns are a batch), bitwise equal across them
- *   {"bench":"curve", ...}        the 121-point Fig 8 curve on 1 and 2 threads, speedup and
+ *   {"bench":"curve", ...}        the 121-point Fig 8 curve on 1 and 2 threads (best of 20),
+ *                                 speedup and
  *                                 bitwise equality (thread counts passed to the library)
  *   {"bench":"tolerance", ...}    error vs time for accuracy settings, relative to the tightest
  * Usage: bench_stability [--quick]   (--quick: fewer repetitions).  Never asserts time. */
@@ -58,15 +59,18 @@ int main(int argc, char **argv)
     const double mrs[] = {1.0, 10.0, 1e2, 1e3, 1e4};
     for (int m = 0; m < 5; m++) {
         p.mu_ratio = mrs[m];
-        int reps = quick ? 5 : 20;
+        int reps = quick ? 5 : 50;
         fol_onset o[3];
         double dt[3] = {0};
         for (int th = 1; th <= 2; th++) {
-            double t0 = now();
-            for (int r = 0; r < reps; r++)
+            /* best of reps: on a shared machine the mean mostly measures the others */
+            dt[th] = INFINITY;
+            for (int r = 0; r < reps; r++) {
+                double t0 = now();
                 if (fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, th, &o[th], &e))
                     return die(&e);
-            dt[th] = (now() - t0) / reps;
+                dt[th] = fmin(dt[th], now() - t0);
+            }
             printf("{\"bench\": \"onset\", \"mu_ratio\": %g, \"eps_ratio\": 0.5, \"threads\": %d, "
                    "\"ms_per_point\": %.4f, \"evals_per_point\": %ld, \"eps_xx\": %.12g}\n",
                    mrs[m], th, 1e3 * dt[th], o[th].evals, o[th].eps_xx);
@@ -81,7 +85,7 @@ int main(int argc, char **argv)
     enum { NC = 121 };
     static fol_onset c1[NC], c2[NC];
     double tc[3] = {0};
-    int reps = quick ? 1 : 3;
+    int reps = quick ? 2 : 20;
     for (int th = 1; th <= 2; th++) {
         double best = INFINITY, bcpu = 0.0;
         for (int r = 0; r < reps; r++) {
