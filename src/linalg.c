@@ -46,18 +46,13 @@ static int check_dims(int m, int n, int ld, const char *what, fol_error *err)
     return FOL_OK;
 }
 
-static int lstsq(int layout, int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
-                 double rcond, double *s, int *rank, double *cond, fol_error *err)
+int fol_lstsq_colmajor(int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
+                       double rcond, double *s, int *rank, double *cond, fol_error *err)
 {
     int st, mb = m > n ? m : n;
-    if (layout == LAPACK_ROW_MAJOR) {
-        if ((st = check_dims(m, n, lda, "fol_lstsq (A)", err)) ||
-            (st = check_dims(mb, nrhs, ldb, "fol_lstsq (B)", err)))
-            return st;
-    } else if ((st = check_dims(n, m, lda, "fol_lstsq_colmajor (A)", err)) ||
-               (st = check_dims(nrhs, mb, ldb, "fol_lstsq_colmajor (B)", err))) {
+    if ((st = check_dims(n, m, lda, "fol_lstsq_colmajor (A)", err)) ||
+        (st = check_dims(nrhs, mb, ldb, "fol_lstsq_colmajor (B)", err)))
         return st;
-    }
     if (m == 0 || n == 0)
         return fol_error_set(err, FOL_EINPUT, "fol_lstsq: empty %d x %d system", m, n);
     int k = m < n ? m : n;
@@ -67,7 +62,7 @@ static int lstsq(int layout, int m, int n, int nrhs, double *a, int lda, double 
         return fol_error_set(err, FOL_ENOMEM, "fol_lstsq: no memory for %d singular values", k);
     lapack_int r = 0;
     SERIAL_BEGIN;
-    lapack_int info = LAPACKE_dgelsd(layout, m, n, nrhs, a, lda, b, ldb, sv, rcond, &r);
+    lapack_int info = LAPACKE_dgelsd(LAPACK_COL_MAJOR, m, n, nrhs, a, lda, b, ldb, sv, rcond, &r);
     SERIAL_END;
     st = lapack_status(info, "LAPACKE_dgelsd", err);
     if (st == FOL_OK) {
@@ -81,18 +76,6 @@ static int lstsq(int layout, int m, int n, int nrhs, double *a, int lda, double 
     if (sv != sbuf)
         free(sv);
     return st;
-}
-
-int fol_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double rcond,
-              double *s, int *rank, double *cond, fol_error *err)
-{
-    return lstsq(LAPACK_ROW_MAJOR, m, n, nrhs, a, lda, b, ldb, rcond, s, rank, cond, err);
-}
-
-int fol_lstsq_colmajor(int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
-                       double rcond, double *s, int *rank, double *cond, fol_error *err)
-{
-    return lstsq(LAPACK_COL_MAJOR, m, n, nrhs, a, lda, b, ldb, rcond, s, rank, cond, err);
 }
 
 int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *rcond,

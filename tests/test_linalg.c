@@ -8,6 +8,18 @@
 
 #include "folia/linalg.h"
 
+/* fol_lstsq_colmajor on a row-major m x n A (n <= 4, m <= 8) and one right-hand side b
+ * (max(m, n) long, X in its first n entries on return). */
+static int lstsq_rows(int m, int n, const double *a, double *b, double rcond, double *s, int *rank,
+                      double *cond, fol_error *err)
+{
+    double c[32];
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < n; j++)
+            c[j * m + i] = a[i * n + j];
+    return fol_lstsq_colmajor(m, n, 1, c, m, b, m > n ? m : n, rcond, s, rank, cond, err);
+}
+
 Test(linalg, lstsq_exact_overdetermined_system)
 {
     /* 5 x 2 system with exact solution x = (2, -3): residual zero, X exact. */
@@ -16,7 +28,7 @@ Test(linalg, lstsq_exact_overdetermined_system)
     double s[2], cond = 0;
     int rank = 0;
     fol_error err = {0};
-    cr_assert_eq(fol_lstsq(5, 2, 1, a, 2, b, 1, -1.0, s, &rank, &cond, &err), FOL_OK, "%s",
+    cr_assert_eq(lstsq_rows(5, 2, a, b, -1.0, s, &rank, &cond, &err), FOL_OK, "%s",
                  err.msg);
     cr_assert_float_eq(b[0], 2.0, 1e-14);
     cr_assert_float_eq(b[1], -3.0, 1e-14);
@@ -35,7 +47,7 @@ Test(linalg, lstsq_matches_normal_equations)
         a[2 * i + 1] = t[i];
         b[i] = y[i];
     }
-    cr_assert_eq(fol_lstsq(4, 2, 1, a, 2, b, 1, -1.0, NULL, NULL, NULL, NULL), FOL_OK);
+    cr_assert_eq(lstsq_rows(4, 2, a, b, -1.0, NULL, NULL, NULL, NULL), FOL_OK);
     /* slope = 1.1, intercept = 1.1 - 1.5 * 1.1 + ... exact: mean t 1.5, mean y 2.75. */
     double slope = ((0 - 1.5) * (1 - 2.75) + (1 - 1.5) * (3 - 2.75) + (2 - 1.5) * (2 - 2.75) +
                     (3 - 1.5) * (5 - 2.75)) / 5.0;
@@ -47,7 +59,7 @@ Test(linalg, lstsq_reports_rank_deficiency)
 {
     double a[6] = {1, 2, 2, 4, 3, 6}, b[3] = {1, 2, 3}, cond = 0;
     int rank = 9;
-    cr_assert_eq(fol_lstsq(3, 2, 1, a, 2, b, 1, 1e-12, NULL, &rank, &cond, NULL), FOL_OK);
+    cr_assert_eq(lstsq_rows(3, 2, a, b, 1e-12, NULL, &rank, &cond, NULL), FOL_OK);
     cr_assert_eq(rank, 1);
     cr_assert(cond > 1e12);
 }
@@ -56,9 +68,9 @@ Test(linalg, lstsq_bad_sizes)
 {
     double a[4] = {0}, b[2] = {0};
     fol_error err = {0};
-    cr_assert_eq(fol_lstsq(2, 2, 1, a, 1, b, 1, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
+    cr_assert_eq(fol_lstsq_colmajor(2, 2, 1, a, 1, b, 2, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
     cr_assert(strstr(err.msg, "leading dimension") != NULL, "%s", err.msg);
-    cr_assert_eq(fol_lstsq(0, 2, 1, a, 2, b, 1, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
+    cr_assert_eq(fol_lstsq_colmajor(0, 2, 1, a, 2, b, 2, -1, NULL, NULL, NULL, &err), FOL_EINPUT);
 }
 
 Test(linalg, solve_and_condition)
@@ -199,26 +211,25 @@ Test(linalg, batch_threads_never_nest)
         cr_assert_eq(inside[1], 1);
 }
 
-Test(linalg, lstsq_colmajor_equals_rowmajor)
+Test(linalg, lstsq_two_right_hand_sides)
 {
-    /* The 5 x 2 system of lstsq_exact_overdetermined_system, plus a second, inconsistent
-     * right-hand side; the column-major path must give the same X. */
+    /* The 5 x 2 system of lstsq_exact_overdetermined_system with a second, inconsistent
+     * right-hand side: each column of X is the fit of its own right-hand side. */
     double ar[10] = {1, 0, 0, 1, 1, 1, 2, -1, -1, 3}, ac[10];
-    double br[10] = {2, 1, -3, 0, -1, 2, 7, 0, -11, 1}, bc[10];
-    for (int i = 0; i < 5; i++)
+    double br[10] = {2, 1, -3, 0, -1, 2, 7, 0, -11, 1}, bc[10], b1[5];
+    for (int i = 0; i < 5; i++) {
+        b1[i] = br[2 * i + 1];
         for (int j = 0; j < 2; j++) {
             ac[j * 5 + i] = ar[i * 2 + j];
             bc[j * 5 + i] = br[i * 2 + j];
         }
-    double kr = 0, kc = 0;
-    cr_assert_eq(fol_lstsq(5, 2, 2, ar, 2, br, 2, -1, NULL, NULL, &kr, NULL), FOL_OK);
-    cr_assert_eq(fol_lstsq_colmajor(5, 2, 2, ac, 5, bc, 5, -1, NULL, NULL, &kc, NULL), FOL_OK);
-    for (int i = 0; i < 2; i++)
-        for (int j = 0; j < 2; j++)
-            cr_assert_float_eq(br[i * 2 + j], bc[j * 5 + i], 1e-14);
+    }
+    cr_assert_eq(fol_lstsq_colmajor(5, 2, 2, ac, 5, bc, 5, -1, NULL, NULL, NULL, NULL), FOL_OK);
     cr_assert_float_eq(bc[0], 2.0, 1e-14);
     cr_assert_float_eq(bc[1], -3.0, 1e-14);
-    cr_assert_float_eq(kr, kc, 1e-14 * kr);
+    cr_assert_eq(lstsq_rows(5, 2, ar, b1, -1, NULL, NULL, NULL, NULL), FOL_OK);
+    cr_assert_float_eq(bc[5], b1[0], 1e-14);
+    cr_assert_float_eq(bc[6], b1[1], 1e-14);
     cr_assert_eq(fol_lstsq_colmajor(5, 2, 1, ac, 4, bc, 5, -1, NULL, NULL, NULL, NULL),
                  FOL_EINPUT, "lda < m");
 }

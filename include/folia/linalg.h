@@ -126,27 +126,24 @@ static inline double fol_det_small(int n, double *a)
 }
 
 /* --- LAPACKE/BLAS wrappers (src/linalg.c) ------------------------------------------ */
-/* Dense matrices are row-major (like the kernels above): element (i, j) of a matrix with
- * leading dimension ld is a[i * ld + j], ld >= number of columns.  Sizes are int because
+/* Dense matrices are row-major (like the kernels above) unless a name says _colmajor:
+ * element (i, j) of a matrix with leading dimension ld is a[i * ld + j], ld >= number of
+ * columns.  Sizes are int because
  * LAPACK's are.  Every wrapper returns FOL_OK or a status with a message in err:
  * FOL_EINPUT for bad sizes, FOL_ENOMEM when LAPACKE cannot allocate its workspace,
  * FOL_ENUMERIC for singular or non-convergent problems.  LAPACK runs single-threaded
  * inside the wrappers (small problems: threads cost more than they give, and results stay
  * independent of the thread count); parallelise over problems instead (fol_batch_run). */
 
-/* Dense least squares min ||A X - B||_2 by SVD (LAPACKE_dgelsd).  A is m x n (destroyed),
- * B is max(m, n) x nrhs with ldb >= nrhs; on return its first n rows hold X.  Singular
- * values below rcond * s_max count as zero (rcond < 0: machine precision).  s (may be
- * NULL) receives the min(m, n) singular values of A in decreasing order, *rank (may be
- * NULL) the effective rank, *cond (may be NULL) the 2-norm condition s_max / s_min
- * (INFINITY when s_min == 0).  Rank deficiency is not an error here: the caller judges
- * *cond; X is then the minimum-norm solution. */
-int fol_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double rcond,
-              double *s, int *rank, double *cond, fol_error *err);
-
-/* fol_lstsq for column-major A (lda >= m) and B (ldb >= max(m, n)): LAPACK's own layout,
- * so no transposed copy is made (5x faster for tall m x 3 systems, where LAPACKE's
- * row-major transposition costs more than the solve). */
+/* Dense least squares min ||A X - B||_2 by SVD (LAPACKE_dgelsd), column-major (LAPACK's
+ * own layout, so no transposed copy is made: 5x faster for the tall m x 3 systems of the
+ * fit than a row-major call, whose transposition costs more than the solve).  A is m x n
+ * with lda >= m (destroyed), B is max(m, n) x nrhs with ldb >= max(m, n); on return its
+ * first n rows hold X.  Singular values below rcond * s_max count as zero (rcond < 0:
+ * machine precision).  s (may be NULL) receives the min(m, n) singular values of A in
+ * decreasing order, *rank (may be NULL) the effective rank, *cond (may be NULL) the 2-norm
+ * condition s_max / s_min (INFINITY when s_min == 0).  Rank deficiency is not an error
+ * here: the caller judges *cond; X is then the minimum-norm solution. */
 int fol_lstsq_colmajor(int m, int n, int nrhs, double *a, int lda, double *b, int ldb,
                        double rcond, double *s, int *rank, double *cond, fol_error *err);
 
