@@ -610,58 +610,53 @@ static int grid_search(grid_ctx *g, min_ctx *m, int threads, int *fail, double f
     return FOL_OK;
 }
 
-static int onset_path(const fol_stab_params *p, const load_path *lp, int threads, fol_onset *out,
-                      fol_error *err)
+/* The best wave vector of the coarse grid: *best = t_c at (u, theta) = (*bu, *bth). */
+static int grid_best(const fol_stab_params *p, const load_path *lp, min_ctx *m, int threads,
+                     double *best, double *bu, double *bth, fol_error *err)
 {
-    stab_ctx c;
-    int rc = ctx_init(&c, p, lp, err);
-    if (rc)
-        return rc;
-    /* the grid only ranks wave vectors: a loose root tolerance will do */
-    min_ctx m = {&c, 0.0, 0.15, fmax(p->root_tol, 1e-4), 0};
-    /* a first guess from the stiff-film limit, capped near Biot's value */
-    double g0 = 0.25 * pow(3.0 / p->mu_ratio, 2.0 / 3.0);
-    m.hint = g0 < 0.3 ? g0 : 0.3;
-
     int n = p->grid;
-    double ulo = log(STAB_H_MIN), uhi = log(STAB_H_MAX);
     double *buf = malloc((size_t)n * (n + 4) * sizeof *buf);
     int *fail = calloc((size_t)n, sizeof *fail);
     long *evals = calloc((size_t)n, sizeof *evals);
-    if (!buf || !fail || !evals) {
-        free(buf); free(fail); free(evals);
-        ctx_free(&c);
-        return fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate a %d x %d grid", n, n);
-    }
-    grid_ctx g = {p, lp, n, ulo, uhi, m.tol, buf + n * n, buf, fail, buf + n * n + n, evals};
+    int rc = FOL_OK, gf = 0;
     double fail_wave[3];
-    int gf = 0;
-    rc = grid_search(&g, &m, threads, &gf, fail_wave, err);
-    double best = INFINITY, bu = 0.0, bth = 0.0;
+    grid_ctx g = {p, lp, n, log(STAB_H_MIN), log(STAB_H_MAX), m->tol, buf + n * n, buf, fail,
+                  buf + n * n + n, evals};
+    if (!buf || !fail || !evals)
+        rc = fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate a %d x %d grid", n, n);
+    if (!rc)
+        rc = grid_search(&g, m, threads, &gf, fail_wave, err);
+    *best = INFINITY;
     for (int i = 0; i < n && !rc && !gf; i++)
         for (int j = 0; j < n; j++)
-            if (g.t[i * n + j] < best) {
-                best = g.t[i * n + j];
-                bu = grid_u(&g, i);
-                bth = grid_theta(j, n);
+            if (g.t[i * n + j] < *best) {
+                *best = g.t[i * n + j];
+                *bu = grid_u(&g, i);
+                *bth = grid_theta(j, n);
             }
     free(buf); free(fail); free(evals);
     if (rc)
-        goto done;
+        return rc;
     if (gf) {
-        c.H = fail_wave[0]; c.c = fail_wave[1]; c.s = fail_wave[2];
-        rc = root_error(gf, &c, err);
-        goto done;
+        stab_ctx at = *m->c;   /* the failing wave vector, for the message */
+        at.H = fail_wave[0]; at.c = fail_wave[1]; at.s = fail_wave[2];
+        return root_error(gf, &at, err);
     }
-    if (!(best < STAB_NO_ROOT)) {
-        rc = fol_error_set(err, FOL_ENUMERIC,
-                           "stability: failed to bracket an onset: no wave vector with |k|h in [%g, %g] "
-                           "buckles before a stretch of 0.02 (mu_ratio = %g)",
-                           STAB_H_MIN, STAB_H_MAX, p->mu_ratio);
-        goto done;
-    }
+    if (!(*best < STAB_NO_ROOT))
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "stability: failed to bracket an onset: no wave vector with |k|h in [%g, %g] "
+                             "buckles before a stretch of 0.02 (mu_ratio = %g)",
+                             STAB_H_MIN, STAB_H_MAX, p->mu_ratio);
+    return FOL_OK;
+}
 
-    /* refine with Nelder-Mead on (u, phi) */
+/* Nelder-Mead on (u, phi) from the grid's best (best at bu, bth): the wave vector (*H,
+ * *th) and its t_c (*tbest) to root_tol. */
+static int refine(const fol_stab_params *p, min_ctx *m, double best, double bu, double bth,
+                  double *H, double *th, double *tbest, fol_error *err)
+{
+    int n = p->grid;
+    double ulo = log(STAB_H_MIN), uhi = log(STAB_H_MAX);
     const gsl_multimin_fminimizer_type *T = gsl_multimin_fminimizer_nmsimplex2;
     gsl_multimin_fminimizer *s = gsl_multimin_fminimizer_alloc(T, 2);
     gsl_vector *x = gsl_vector_alloc(2), *step = gsl_vector_alloc(2);
@@ -669,21 +664,20 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, int threads
         if (s) gsl_multimin_fminimizer_free(s);
         if (x) gsl_vector_free(x);
         if (step) gsl_vector_free(step);
-        rc = fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate the minimiser");
-        goto done;
+        return fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate the minimiser");
     }
     gsl_vector_set(x, 0, bu);
     gsl_vector_set(x, 1, acos(1.0 - bth / ST_PI_4));
     gsl_vector_set(step, 0, 0.5 * (uhi - ulo) / (n - 1));
     gsl_vector_set(step, 1, ST_PI_2 / (n - 1));
-    gsl_multimin_function F = {nm_obj, 2, &m};
-    m.hint = best;
-    m.w = 0.02;
-    m.tol = p->root_tol;
+    gsl_multimin_function F = {nm_obj, 2, m};
+    m->hint = best;
+    m->w = 0.02;
+    m->tol = p->root_tol;
     gsl_multimin_fminimizer_set(s, &F, x, step);
     double fbest = INFINITY;   /* (s->fval is only set by the first iteration) */
     int stall = 0, iters = 0;
-    for (int it = 0; it < 500 && !m.fail; it++) {
+    for (int it = 0; it < 500 && !m->fail; it++) {
         if (gsl_multimin_fminimizer_iterate(s) != GSL_SUCCESS)
             break;
         iters++;
@@ -699,41 +693,43 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, int threads
             break;
         }
         /* vertices differ in t by about size^2: bracket the next root that tightly */
-        m.w = fmin(fmax(20.0 * size * size, 1e-9), 0.05);
-        m.hint = s->fval;
+        m->w = fmin(fmax(20.0 * size * size, 1e-9), 0.05);
+        m->hint = s->fval;
     }
-    double u = bu, phi = acos(1.0 - bth / ST_PI_4), tbest;
+    double u = bu, phi = acos(1.0 - bth / ST_PI_4);
     if (iters > 0) {
         u = gsl_vector_get(s->x, 0);
         phi = gsl_vector_get(s->x, 1);
-        tbest = s->fval;
+        *tbest = s->fval;
     } else {   /* the grid value was found at the loose tolerance */
-        m.hint = best;
-        tbest = crit_at(&m, exp(bu), bth);
+        m->hint = best;
+        *tbest = crit_at(m, exp(bu), bth);
     }
     gsl_multimin_fminimizer_free(s);
     gsl_vector_free(x);
     gsl_vector_free(step);
-    if (m.fail) {
-        rc = root_error(m.fail, &c, err);
-        goto done;
-    }
-    u = fmin(fmax(u, ulo), uhi);
-    double H = exp(u), th = theta_of_phi(phi);
+    if (m->fail)
+        return root_error(m->fail, m->c, err);
+    *H = exp(fmin(fmax(u, ulo), uhi));
+    *th = theta_of_phi(phi);
+    return FOL_OK;
+}
 
-    /* snap to an axis or the diagonal when that costs nothing within the tolerance */
+/* Snap to an axis or the diagonal when that costs nothing within the tolerance, flag a
+ * tie of those shapes, and fill out. */
+static int snap_and_fill(const fol_stab_params *p, const load_path *lp, min_ctx *m, double H,
+                         double th, double tbest, fol_onset *out, fol_error *err)
+{
     double tie_tol = 4.0 * p->root_tol * tbest + 1e-15;
     const double special[3] = {0.0, ST_PI_2, ST_PI_4};
     const int smode[3] = {FOL_MODE_UNIAXIAL_X1, FOL_MODE_UNIAXIAL_X2, FOL_MODE_CHECKERBOARD};
     double tsp[3];
-    m.hint = tbest;
-    m.w = 1e-4;
+    m->hint = tbest;
+    m->w = 1e-4;
     for (int k = 0; k < 3; k++)
-        tsp[k] = crit_at(&m, H, special[k]);
-    if (m.fail) {
-        rc = root_error(m.fail, &c, err);
-        goto done;
-    }
+        tsp[k] = crit_at(m, H, special[k]);
+    if (m->fail)
+        return root_error(m->fail, m->c, err);
     int near = -1;
     for (int k = 0; k < 3; k++)
         if (fabs(th - special[k]) < 1e-3 && tsp[k] <= tbest + tie_tol)
@@ -754,13 +750,34 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, int threads
         th = ST_PI_4;
         tbest = tsp[2];
     }
-    ctx_set_wave(&c, H, th);
-    fill_onset(lp, tbest, H, c.c, c.s, out);
+    ctx_set_wave(m->c, H, th);
+    fill_onset(lp, tbest, H, m->c->c, m->c->s, out);
     if (near >= 0 || (out->tie && has_cb))
         out->mode = smode[th == 0.0 ? 0 : th == ST_PI_2 ? 1 : 2];
-    out->evals = c.evals;
-    rc = FOL_OK;
-done:
+    return FOL_OK;
+}
+
+/* The onset along one path: the coarse grid, Nelder-Mead, then the snap to a shape. */
+static int onset_path(const fol_stab_params *p, const load_path *lp, int threads, fol_onset *out,
+                      fol_error *err)
+{
+    stab_ctx c;
+    int rc = ctx_init(&c, p, lp, err);
+    if (rc)
+        return rc;
+    /* the grid only ranks wave vectors: a loose root tolerance will do */
+    min_ctx m = {&c, 0.0, 0.15, fmax(p->root_tol, 1e-4), 0};
+    /* a first guess from the stiff-film limit, capped near Biot's value */
+    double g0 = 0.25 * pow(3.0 / p->mu_ratio, 2.0 / 3.0);
+    m.hint = g0 < 0.3 ? g0 : 0.3;
+    double best = INFINITY, bu = 0.0, bth = 0.0, H = 0.0, th = 0.0, tbest = 0.0;
+    rc = grid_best(p, lp, &m, threads, &best, &bu, &bth, err);
+    if (!rc)
+        rc = refine(p, &m, best, bu, bth, &H, &th, &tbest, err);
+    if (!rc)
+        rc = snap_and_fill(p, lp, &m, H, th, tbest, out, err);
+    if (!rc)
+        out->evals = c.evals;
     ctx_free(&c);
     return rc;
 }
