@@ -168,20 +168,36 @@ int fol_batch_run(size_t count, int threads, fol_batch_item item, void *ctx, fol
     size_t first = SIZE_MAX; /* lowest failing item, its status and message */
     int first_rc = FOL_OK;
     fol_error first_err = {0};
-#pragma omp parallel num_threads(nt) if (nt > 1)
-    {
+    if (nt == 1) {
+        /* no parallel construct at all: even an inactive nested region costs libgomp a
+         * team start (and the onset's grid runs inside the curve's team) */
         fol_error e = {0};
-#pragma omp for schedule(dynamic, 1)
         for (size_t i = 0; i < count; i++) {
             int rc = item(i, ctx, &e);
-            if (rc != FOL_OK) {
-#pragma omp critical(fol_batch_first)
-                if (i < first) {
-                    first = i;
-                    first_rc = rc;
-                    first_err = e;
-                }
+            if (rc != FOL_OK && first == SIZE_MAX) {
+                first = i;
+                first_rc = rc;
+                first_err = e;
+            }
+            if (rc != FOL_OK)
                 fol_error_clear(&e);
+        }
+    } else {
+#pragma omp parallel num_threads(nt)
+        {
+            fol_error e = {0};
+#pragma omp for schedule(dynamic, 1)
+            for (size_t i = 0; i < count; i++) {
+                int rc = item(i, ctx, &e);
+                if (rc != FOL_OK) {
+#pragma omp critical(fol_batch_first)
+                    if (i < first) {
+                        first = i;
+                        first_rc = rc;
+                        first_err = e;
+                    }
+                    fol_error_clear(&e);
+                }
             }
         }
     }
