@@ -13,6 +13,10 @@ folia_sources = files(
   'fit.c',
   'ensemble.c',
   'stability.c',
+  'spline.c',
+  'tissue_elem.c',
+  'tissue_params.c',
+  have_tissue ? 'tissue.c' : 'tissue_none.c',
   'scene.c',
   'io.c',
   'progress.c',
@@ -29,5 +33,5 @@ folia_dep = declare_dependency(link_with : libfolia_static, include_directories 
 
 folia_exe = executable('folia',
   files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c',
-        'cli/cli_plot.c', 'cli/cli_util.c'),
+        'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c'),
   dependencies : folia_dep, install : true)

@@ -7,6 +7,7 @@ int fol_cli_run(int argc, char **argv);
 int fol_cli_info(int argc, char **argv);
 int fol_cli_vmf(int argc, char **argv);
 int fol_cli_stability(int argc, char **argv);
+int fol_cli_tissue(int argc, char **argv);
 int fol_cli_plot(int argc, char **argv);
 
 struct fol_scene;

@@ -21,6 +21,9 @@ static const char *usage =
     "      division-plane statistics of a von Mises-Fisher distribution (Fig 4)\n"
     "  stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
     "      wrinkling onset of a film on a substrate (Fig 8)\n"
+    "  tissue --mu-ratio R (--eta E | --eps-ratio C) [--loading compression|film-growth|bilayer-growth]\n"
+    "         [--e3-growth] [--set tissue.KEY=VALUE]... [--json]\n"
+    "      onset of the numerical bilayer (B-splines, Newton, inertia; PETSc, SLEPc)\n"
     "  plot OUT.h5 [-o DIR]             the paper's figures from a result file (PNG and SVG)\n"
     "  help [COMMAND | scene]           this text, a command's help, or the scene reference\n"
     "\n"
@@ -67,6 +70,7 @@ int main(int argc, char **argv)
             if (!strcmp(argv[2], "info")) return fol_cli_info(2, hargv);
             if (!strcmp(argv[2], "vmf")) return fol_cli_vmf(2, hargv);
             if (!strcmp(argv[2], "stability")) return fol_cli_stability(2, hargv);
+            if (!strcmp(argv[2], "tissue")) return fol_cli_tissue(2, hargv);
             if (!strcmp(argv[2], "plot")) return fol_cli_plot(2, hargv);
             fprintf(stderr, "folia help: unknown command '%s'\n", argv[2]);
             return 2;
@@ -78,6 +82,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "info")) return fol_cli_info(argc - 1, argv + 1);
     if (!strcmp(cmd, "vmf")) return fol_cli_vmf(argc - 1, argv + 1);
     if (!strcmp(cmd, "stability")) return fol_cli_stability(argc - 1, argv + 1);
+    if (!strcmp(cmd, "tissue")) return fol_cli_tissue(argc - 1, argv + 1);
     if (!strcmp(cmd, "plot")) return fol_cli_plot(argc - 1, argv + 1);
     fprintf(stderr, "folia: unknown command '%s'\n\n%s", cmd, usage);
     return 2;

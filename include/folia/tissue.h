@@ -1,0 +1,105 @@
+/* folia: the numerical tissue model (Section 2.3, Fig 8): growth F = F^e F^g of a
+ * neo-Hookean film/substrate bilayer, discretised with B-splines, solved by Newton's
+ * method on PETSc, the onset where the tangent stiffness first has a negative
+ * eigenvalue (inertia of a MUMPS LDL^T factor, bisected on the load), the mode from
+ * SLEPc (shift-invert at zero) at the unstable end of the bracket.
+ *
+ * The cell: periodic in-plane, one or more wavelengths 2 pi h / kh wide (kh from the
+ * analytical onset unless given), a substrate of depth `depth` wavelengths clamped at
+ * the bottom, a film of thickness h = 1 with a free top; mu_s = 1, mu_f = mu_ratio.
+ * Quadratic B-splines with a C0 knot at the interface, the bulk term on a reduced
+ * Gauss rule (SRI).  This part is plane strain (dim = 2, wrinkles along X1) with a
+ * prescribed out-of-plane stretch; see doc/tissue.md.
+ *
+ * Loadings along a path with load parameter t (the path of include/folia/stability.h:
+ * eps_xx = t, and eps_yy = 1 - eta or eps_yy = c t):
+ *   compression     the cell compressed through its boundary: F = diag(1 - eps_xx,
+ *                   1 - eps_yy) in-plane (the analytical setting, validation)
+ *   film-growth     the cell held, the film grows F^g = diag(g1, g2, g3),
+ *                   g1 = 1/(1 - eps_xx), g2 = 1/(1 - eps_yy)
+ *   bilayer-growth  film and substrate grow so
+ * with e3 growth g3 = sqrt(g1 g2), else g3 = 1.  eps_xx, eps_yy are then the
+ * equivalent strains 1 - 1/g.
+ *
+ * PETSc is initialised by fol_tissue_init (only the tissue command and stage call it). */
+#ifndef FOLIA_TISSUE_H
+#define FOLIA_TISSUE_H
+
+#include <stdio.h>
+
+#include "folia/error.h"
+
+enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1, FOL_TISSUE_BILAYER_GROWTH = 2 };
+enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
+
+typedef struct fol_tissue_params {
+    double mu_ratio;   /* mu_f / mu_s, >= 1 */
+    int path;          /* FOL_PATH_ETA or FOL_PATH_RATIO (folia/params.h) */
+    double path_value; /* eta in (0, 1] or eps_ratio >= 0 */
+    int loading;       /* enum fol_tissue_loading */
+    int e3_growth;     /* 1: the growing layers also grow along X3 */
+    /* tissue.KEY settings (fol_tissue_set): */
+    int dim;           /* 2 (plane strain) */
+    int degree;        /* B-spline degree */
+    int nx;            /* elements per wavelength along X1 */
+    int nf;            /* elements through the film thickness */
+    int ns;            /* elements through the substrate (graded towards the bottom) */
+    double depth;      /* substrate depth in wavelengths (at least 10 h) */
+    double kh;         /* cell wavenumber k h; 0: from the analytical onset */
+    int waves;         /* wavelengths in the cell */
+    double shrink;     /* reference cell width times (1 - shrink) (growth on a pre-shrunk cell) */
+    double nu;         /* Poisson ratio of both layers (bulk modulus) */
+    int integration;   /* enum fol_tissue_integration */
+    int interface_c0;  /* 1: a C0 knot at the film/substrate interface */
+    double tol;        /* relative width of the final load bracket */
+    int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
+} fol_tissue_params;
+
+typedef struct fol_tissue_result {
+    double eps_xx, eps_yy;  /* (equivalent) compressive strains at onset */
+    double g[3];            /* growth of the growing layers at onset (1 for compression) */
+    double t_lo, t_hi;      /* load bracket: stable at t_lo, unstable at t_hi */
+    double eig_lo, eig_hi;  /* smallest eigenvalue of the tangent at the bracket ends */
+    double kh, rho_h;       /* wave numbers of the mode (top surface Fourier content) x h,
+                             * in the stress-free (grown) configuration of the film */
+    int mode;               /* enum fol_mode of folia/stability.h, -1 unknown */
+    int wave_m;             /* the mode's dominant Fourier index across the cell */
+    double kh_cell;         /* 2 pi waves h / L of the cell in that configuration */
+    double kh_analytic, eps_analytic; /* the analytical onset along the same path */
+    int el_x, el_z;         /* elements along X1 and X3 */
+    long dofs;
+    int steps;              /* converged load steps (Newton solves) */
+    int newton_its;         /* Newton iterations over all steps */
+    int ranks;              /* MPI processes */
+    double seconds;         /* wall time */
+} fol_tissue_result;
+
+/* PETSc and SLEPc up (idempotent; MPI_COMM_WORLD).  Errors return, never abort. */
+int fol_tissue_init(fol_error *err);
+/* Shut them down (after the last tissue call of the process). */
+void fol_tissue_finalize(void);
+/* 1 when folia was built with the tissue stage (PETSc and SLEPc found). */
+int fol_tissue_available(void);
+/* 1 on MPI rank 0 (or before fol_tissue_init): the process that prints. */
+int fol_tissue_is_root(void);
+
+/* Defaults: mu_ratio 10, path eta = 1, compression, no e3 growth; tissue.KEY defaults
+ * as listed by fol_tissue_write_keys (a 1 %-accurate onset). */
+void fol_tissue_defaults(fol_tissue_params *p);
+
+/* Set tissue.KEY from text ("nx", "16"); FOL_EINPUT with the key's range on bad input. */
+int fol_tissue_set(fol_tissue_params *p, const char *key, const char *value, fol_error *err);
+
+/* One line per key: name, default, range, meaning. */
+void fol_tissue_write_keys(FILE *f);
+
+/* Whole-parameter check (ranges, a path the dimension can follow); FOL_EINPUT. */
+int fol_tissue_check(const fol_tissue_params *p, fol_error *err);
+
+/* Onset and mode of one point.  FOL_ENUMERIC (with the load step and what failed) when
+ * a Newton solve or eigen-solve fails; *out is complete only on FOL_OK. */
+int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
+
+const char *fol_tissue_loading_name(int loading);
+
+#endif

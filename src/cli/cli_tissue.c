@@ -1,0 +1,179 @@
+/* folia tissue: one onset point of the numerical bilayer (Section 2.3, Fig 8). */
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_errno.h>
+
+#include "cli.h"
+#include "folia/params.h"
+#include "folia/stability.h"
+#include "folia/tissue.h"
+
+static void usage(FILE *f)
+{
+    fputs("usage: folia tissue --mu-ratio R (--eta E | --eps-ratio C)\n"
+          "                    [--loading compression|film-growth|bilayer-growth] [--e3-growth]\n"
+          "                    [--set tissue.KEY=VALUE]... [--json]\n"
+          "\n"
+          "Onset of wrinkling of the numerical film/substrate bilayer: neo-Hookean layers\n"
+          "(mu_f / mu_s = R, nearly incompressible) on quadratic B-splines, loaded step by step\n"
+          "with Newton's method until the tangent stiffness has a negative eigenvalue (MUMPS\n"
+          "inertia, bisected on the load); the mode is its eigenvector (SLEPc), named from the\n"
+          "top surface's Fourier content.  The cell is plane strain in (X1, X3), periodic, one\n"
+          "wavelength wide at the analytical critical kh, so it follows the uniaxial-x1 family.\n"
+          "\n"
+          "  --mu-ratio R    mu_f / mu_s, in [1, 1e4]\n"
+          "  --eta E         eps_yy = 1 - E held, E in (0, 1]: plane strain is --eta 1\n"
+          "  --eps-ratio C   eps_yy = C eps_xx, C in [0, 1]\n"
+          "  --loading L     compression (default): the cell compressed through its boundary;\n"
+          "                  film-growth: the film grows F^g = diag(1/(1 - eps_xx), 1/(1 - eps_yy), g3);\n"
+          "                  bilayer-growth: film and substrate grow so\n"
+          "  --e3-growth     growth also along X3, g3 = sqrt(g1 g2) (else g3 = 1)\n"
+          "  --set tissue.KEY=VALUE   mesh and solver settings:\n",
+          f);
+    fol_tissue_write_keys(f);
+    fputs("  --json          one JSON object: eps_xx, eps_yy, mode, kh, rho_h, mesh, eig_lo, eig_hi, ...\n"
+          "\n"
+          "eps_xx, eps_yy are the compressive strains at onset (growth: the equivalent strains\n"
+          "1 - 1/g); kh, rho_h the mode's wave numbers times h in the film's stress-free\n"
+          "configuration; eig_lo > 0 > eig_hi the smallest eigenvalue of the tangent at the ends\n"
+          "of the final load bracket [t_lo, t_hi].  PETSc options (PETSC_OPTIONS) with prefix\n"
+          "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n",
+          f);
+}
+
+static int parse(int argc, char **argv, fol_tissue_params *p, int *json)
+{
+    static const struct option opts[] = {
+        {"mu-ratio", required_argument, NULL, 'm'}, {"eta", required_argument, NULL, 'e'},
+        {"eps-ratio", required_argument, NULL, 'c'}, {"loading", required_argument, NULL, 'l'},
+        {"e3-growth", no_argument, NULL, '3'},       {"set", required_argument, NULL, 's'},
+        {"json", no_argument, NULL, 'j'},            {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+    int have_mu = 0, have_eta = 0, have_c = 0;
+    fol_error err;
+    optind = 1;
+    opterr = 0;
+    for (;;) {
+        int o = getopt_long(argc, argv, "", opts, NULL);
+        if (o == -1)
+            break;
+        switch (o) {
+        case 'm':
+            if (fol_cli_parse_double(optarg, &p->mu_ratio))
+                return fol_cli_bad("tissue", "--mu-ratio: '%s' is not a number", optarg);
+            have_mu = 1;
+            break;
+        case 'e':
+        case 'c':
+            if (fol_cli_parse_double(optarg, &p->path_value))
+                return fol_cli_bad("tissue", "--%s: '%s' is not a number", o == 'e' ? "eta" : "eps-ratio", optarg);
+            p->path = o == 'e' ? FOL_PATH_ETA : FOL_PATH_RATIO;
+            *(o == 'e' ? &have_eta : &have_c) = 1;
+            break;
+        case 'l':
+            if (!strcmp(optarg, "compression"))
+                p->loading = FOL_TISSUE_COMPRESSION;
+            else if (!strcmp(optarg, "film-growth"))
+                p->loading = FOL_TISSUE_FILM_GROWTH;
+            else if (!strcmp(optarg, "bilayer-growth"))
+                p->loading = FOL_TISSUE_BILAYER_GROWTH;
+            else
+                return fol_cli_bad("tissue", "--loading: '%s' is not compression, film-growth or bilayer-growth", optarg);
+            break;
+        case '3':
+            p->e3_growth = 1;
+            break;
+        case 's': {
+            const char *eq = strchr(optarg, '=');
+            if (strncmp(optarg, "tissue.", 7) || !eq)
+                return fol_cli_bad("tissue", "--set '%s': expected tissue.KEY=VALUE", optarg);
+            char key[64];
+            snprintf(key, sizeof key, "%.*s", (int)(eq - optarg - 7), optarg + 7);
+            if (fol_tissue_set(p, key, eq + 1, &err))
+                return fol_cli_bad("tissue", "--set: %s", err.msg + strlen("tissue: ") * !strncmp(err.msg, "tissue: ", 8));
+            break;
+        }
+        case 'j':
+            *json = 1;
+            break;
+        case 'h':
+            usage(stdout);
+            return -1;
+        default:
+            return fol_cli_bad("tissue", "option '%s' is unknown or needs a value", argv[optind - 1]);
+        }
+    }
+    if (optind < argc)
+        return fol_cli_bad("tissue", "unexpected argument '%s'", argv[optind]);
+    if (!have_mu)
+        return fol_cli_bad("tissue", "--mu-ratio is required");
+    if (have_eta + have_c != 1)
+        return fol_cli_bad("tissue", "give exactly one of --eta and --eps-ratio");
+    if (fol_tissue_check(p, &err)) {
+        fprintf(stderr, "folia %s\n", err.msg);
+        return 2;
+    }
+    return 0;
+}
+
+static void print(const fol_tissue_params *p, const fol_tissue_result *r, int json)
+{
+    const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
+    if (json) {
+        printf("{\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, "
+               "\"wave_m\": %d, \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
+               "\"g\": [%.10g, %.10g, %.10g], \"t_lo\": %.10g, \"t_hi\": %.10g, \"eig_lo\": %.6g, \"eig_hi\": %.6g, "
+               "\"mesh\": {\"dim\": %d, \"degree\": %d, \"el_x\": %d, \"el_z\": %d, \"dofs\": %ld, "
+               "\"integration\": \"%s\", \"kh_cell\": %.8g}, "
+               "\"eps_analytic\": %.10g, \"kh_analytic\": %.8g, \"rel_error\": %.4g, \"steps\": %d, "
+               "\"newton_its\": %d, \"ranks\": %d, \"seconds\": %.3f}\n",
+               r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->kh, r->rho_h, r->wave_m, p->mu_ratio,
+               fol_tissue_loading_name(p->loading), p->e3_growth ? "true" : "false", r->g[0], r->g[1], r->g[2],
+               r->t_lo, r->t_hi, r->eig_lo, r->eig_hi, p->dim, p->degree, r->el_x, r->el_z, r->dofs,
+               p->integration == FOL_TISSUE_SRI ? "sri" : "full", r->kh_cell, r->eps_analytic, r->kh_analytic, err,
+               r->steps, r->newton_its, r->ranks, r->seconds);
+        return;
+    }
+    printf("tissue onset for mu_f/mu_s = %g, %s%s:\n", p->mu_ratio, fol_tissue_loading_name(p->loading),
+           p->e3_growth ? " with e3 growth" : "");
+    printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical, compression: eps_xx = %.8g; %+.3f %%)\n", r->eps_xx,
+           r->eps_yy, r->eps_analytic, 100.0 * err);
+    printf("  mode = %s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g, analytical kh = %.6g)\n", fol_mode_name(r->mode),
+           r->kh, r->rho_h, r->kh_cell, r->kh_analytic);
+    printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
+    printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
+    printf("  mesh: %d-D, degree %d, %d x %d elements, %ld dofs, %s integration\n", p->dim, p->degree, r->el_x,
+           r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
+    printf("  %d load steps, %d Newton iterations, %.2f s on %d process%s\n", r->steps, r->newton_its, r->seconds,
+           r->ranks, r->ranks == 1 ? "" : "es");
+}
+
+int fol_cli_tissue(int argc, char **argv)
+{
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    int json = 0, rc = parse(argc, argv, &p, &json);
+    if (rc)
+        return rc < 0 ? 0 : rc;
+    gsl_set_error_handler_off();
+    fol_error err;
+    fol_error_clear(&err);
+    fol_tissue_result r;
+    if ((rc = fol_tissue_init(&err))) {
+        fprintf(stderr, "folia %s\n", err.msg);
+        return fol_cli_exit_status(rc);
+    }
+    rc = fol_tissue_onset(&p, &r, &err);
+    int root = fol_tissue_is_root();
+    if (rc && root)
+        fprintf(stderr, "folia %s\n", err.msg); /* the message starts "tissue: " */
+    else if (!rc && root)
+        print(&p, &r, json);
+    fflush(stdout);
+    fol_tissue_finalize();
+    return fol_cli_exit_status(rc);
+}

@@ -1,0 +1,806 @@
+/* folia: the numerical tissue model on PETSc and SLEPc (see include/folia/tissue.h,
+ * doc/tissue.md).  Layout: a tensor-product B-spline patch on a DMDA (one control point
+ * per DMDA node, d displacement components, a box stencil of width p: the support of
+ * an element), periodic along X1, open along X3.  Element loops only compute local
+ * residuals and tangents (src/tissue_elem.c); SNES does Newton, a MUMPS LDL^T factor
+ * gives the inertia, SLEPc the mode. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <omp.h>
+#include <petscdmda.h>
+#include <petscsnes.h>
+#include <slepceps.h>
+
+#include "folia/params.h"
+#include "folia/spline.h"
+#include "folia/stability.h"
+#include "folia/tissue.h"
+#include "src/tissue_elem.h"
+
+enum { FILM = 0, SUBSTRATE = 1 };
+
+typedef struct cell {
+    const fol_tissue_params *par;
+    int d, p, nb;            /* dimension, degree, basis functions per element */
+    fol_spline sx, sz;       /* X1 (periodic), X3 (open, bottom at -D, top at h = 1) */
+    double Lx, L, D;         /* cell width, wavelength, substrate depth (reference) */
+    int *layer;              /* per X3 element: FILM or SUBSTRATE */
+    int nqs, nqb;            /* quadrature points per element: shear, bulk rule */
+    fol_tissue_qp *qs, *qb;  /* per X3 element (all X1 elements are alike) */
+    /* load state */
+    double Fbar[9];
+    fol_tissue_mat mat[2];
+    double g[3];             /* growth of the growing layers (X1, X2, X3) */
+    double eps_yy;
+    /* PETSc objects */
+    DM da;
+    Mat K;
+    Vec r;
+    SNES snes;
+    KSP kin;                 /* LDL^T factor for the inertia */
+    int domain_error;
+    long newton_its;
+    int steps;
+} cell;
+
+/* ---- mesh and quadrature (pure C) ---------------------------------------------- */
+
+/* grading ratio r with a0 (r^n - 1)/(r - 1) = D (r = 1 when n a0 >= D: uniform) */
+static double grading(double a0, int n, double D)
+{
+    if (n * a0 >= D)
+        return 1.0;
+    double lo = 1.0, hi = 10.0;
+    for (int it = 0; it < 200; it++) {
+        double r = 0.5 * (lo + hi), s = a0 * (pow(r, n) - 1.0) / (r - 1.0);
+        if (s < D)
+            lo = r;
+        else
+            hi = r;
+    }
+    return 0.5 * (lo + hi);
+}
+
+static int build_splines(cell *c, double kh, fol_error *err)
+{
+    const fol_tissue_params *p = c->par;
+    c->L = 2.0 * M_PI / kh;
+    c->Lx = p->waves * c->L * (1.0 - p->shrink);
+    c->D = fmax(p->depth * c->L, 10.0);
+    int rc = fol_spline_periodic(&c->sx, c->p, c->Lx, p->nx * p->waves, err);
+    if (rc)
+        return rc;
+    int nz = p->ns + p->nf + 1;
+    double *z = malloc((size_t)nz * sizeof *z);
+    int *mult = malloc((size_t)nz * sizeof *mult);
+    if (!z || !mult) {
+        free(z);
+        free(mult);
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
+    }
+    double a0 = fmin(1.0 / p->nf, c->L / p->nx), r = grading(a0, p->ns, c->D);
+    if (r == 1.0)
+        a0 = c->D / p->ns;
+    z[p->ns] = 0.0;
+    for (int k = 0; k < p->ns; k++)
+        z[p->ns - k - 1] = z[p->ns - k] - a0 * pow(r, k);
+    z[0] = -c->D; /* exact, whatever the rounding of the sum */
+    for (int k = 1; k <= p->nf; k++)
+        z[p->ns + k] = (double)k / p->nf;
+    for (int i = 0; i < nz; i++)
+        mult[i] = 1;
+    mult[p->ns] = p->interface_c0 ? c->p : 1;
+    rc = fol_spline_open(&c->sz, c->p, z, mult, nz, err);
+    free(z);
+    free(mult);
+    if (rc)
+        return rc;
+    c->layer = malloc((size_t)c->sz.n_el * sizeof *c->layer);
+    if (!c->layer)
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
+    for (int e = 0; e < c->sz.n_el; e++)
+        c->layer[e] = fol_spline_el_lo(&c->sz, e) >= -1e-12 ? FILM : SUBSTRATE;
+    return FOL_OK;
+}
+
+/* the tensor-product rule of n points per direction on X3 element ez (X1 element 0) */
+static void rule(const cell *c, int ez, int n, fol_tissue_qp *q)
+{
+    double gx[8], gw[8], Nx[8][FOL_SPLINE_MAX_P + 1], dNx[8][FOL_SPLINE_MAX_P + 1];
+    double Nz[FOL_SPLINE_MAX_P + 1], dNz[FOL_SPLINE_MAX_P + 1];
+    fol_gauss_legendre(n, gx, gw);
+    const int p1 = c->p + 1;
+    double x0 = fol_spline_el_lo(&c->sx, 0), hx = fol_spline_el_hi(&c->sx, 0) - x0;
+    double z0 = fol_spline_el_lo(&c->sz, ez), hz = fol_spline_el_hi(&c->sz, ez) - z0;
+    for (int i = 0; i < n; i++)
+        fol_spline_eval(&c->sx, 0, x0 + gx[i] * hx, Nx[i], dNx[i]);
+    for (int j = 0; j < n; j++) {
+        fol_spline_eval(&c->sz, ez, z0 + gx[j] * hz, Nz, dNz);
+        for (int i = 0; i < n; i++) {
+            fol_tissue_qp *Q = &q[j * n + i];
+            Q->w = gw[i] * gw[j] * hx * hz;
+            for (int az = 0; az < p1; az++)
+                for (int ax = 0; ax < p1; ax++) {
+                    int a = az * p1 + ax;
+                    Q->dN[a * 2 + 0] = dNx[i][ax] * Nz[az];
+                    Q->dN[a * 2 + 1] = Nx[i][ax] * dNz[az];
+                }
+        }
+    }
+}
+
+static int build_quadrature(cell *c, fol_error *err)
+{
+    const int nz = c->sz.n_el, ns = c->p + 1, nb = c->par->integration == FOL_TISSUE_SRI ? c->p : c->p + 1;
+    c->nqs = ns * ns;
+    c->nqb = nb * nb;
+    c->qs = malloc((size_t)(nz * c->nqs) * sizeof *c->qs);
+    c->qb = malloc((size_t)(nz * c->nqb) * sizeof *c->qb);
+    if (!c->qs || !c->qb)
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
+    for (int e = 0; e < nz; e++) {
+        rule(c, e, ns, c->qs + (size_t)e * c->nqs);
+        rule(c, e, nb, c->qb + (size_t)e * c->nqb);
+    }
+    return FOL_OK;
+}
+
+/* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t) */
+static void set_load(cell *c, double t)
+{
+    const fol_tissue_params *p = c->par;
+    c->eps_yy = p->path == FOL_PATH_ETA ? 1.0 - p->path_value : p->path_value * t;
+    memset(c->Fbar, 0, sizeof c->Fbar);
+    c->Fbar[0] = c->Fbar[3] = 1.0;
+    double g1 = 1.0, g2 = 1.0, g3 = 1.0, f_out = 1.0;
+    if (p->loading == FOL_TISSUE_COMPRESSION) {
+        c->Fbar[0] = 1.0 - t;
+        f_out = 1.0 - c->eps_yy;
+    } else {
+        g1 = 1.0 / (1.0 - t);
+        g2 = 1.0 / (1.0 - c->eps_yy);
+        g3 = p->e3_growth ? sqrt(g1 * g2) : 1.0;
+    }
+    c->g[0] = g1;
+    c->g[1] = g2;
+    c->g[2] = g3;
+    for (int l = 0; l < 2; l++) {
+        int grows = (l == FILM && p->loading != FOL_TISSUE_COMPRESSION) || p->loading == FOL_TISSUE_BILAYER_GROWTH;
+        fol_tissue_mat *m = &c->mat[l];
+        m->mu = l == FILM ? p->mu_ratio : 1.0; /* mu_s = 1 sets the unit of stress */
+        m->lam = 2.0 * m->mu * p->nu / (1.0 - 2.0 * p->nu);
+        m->g[0] = grows ? g1 : 1.0;
+        m->g[1] = grows ? g3 : 1.0;
+        m->g_out = grows ? g2 : 1.0;
+        m->f_out = f_out;
+    }
+}
+
+/* ---- assembly ---------------------------------------------------------------------- */
+
+/* the clamped bottom (X3 = -D, control points j = 0): u = 0 as rows and columns of
+ * the tangent with unit diagonal (the tangent stays symmetric), r = u in the residual */
+static PetscErrorCode bottom_clamp(cell *c, Vec X, Vec F, Mat J)
+{
+    PetscInt xs, ys, xm, ym;
+    const int d = c->d;
+
+    PetscFunctionBeginUser;
+    PetscCall(DMDAGetCorners(c->da, &xs, &ys, NULL, &xm, &ym, NULL));
+    if (F && ys == 0) {
+        const PetscScalar ***x;
+        PetscScalar ***f;
+        PetscCall(DMDAVecGetArrayDOFRead(c->da, X, &x));
+        PetscCall(DMDAVecGetArrayDOF(c->da, F, &f));
+        for (PetscInt i = xs; i < xs + xm; i++)
+            for (int k = 0; k < d; k++)
+                f[0][i][k] = x[0][i][k];
+        PetscCall(DMDAVecRestoreArrayDOF(c->da, F, &f));
+        PetscCall(DMDAVecRestoreArrayDOFRead(c->da, X, &x));
+    }
+    if (J) {
+        PetscCall(MatAssemblyBegin(J, MAT_FINAL_ASSEMBLY));
+        PetscCall(MatAssemblyEnd(J, MAT_FINAL_ASSEMBLY));
+        PetscInt nrow = ys == 0 ? xm * d : 0;
+        MatStencil *rows;
+        PetscCall(PetscMalloc1(nrow + 1, &rows));
+        for (PetscInt r = 0; r < nrow; r++)
+            rows[r] = (MatStencil){.k = 0, .j = 0, .i = xs + r / d, .c = (PetscInt)(r % d)};
+        PetscCall(MatZeroRowsColumnsStencil(J, nrow, rows, 1.0, NULL, NULL));
+        PetscCall(PetscFree(rows));
+    }
+    PetscFunctionReturn(0);
+}
+
+/* residual into F (if F) and tangent into J (if J) at X */
+static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
+{
+    DM da = c->da;
+    Vec Xl, Fl = NULL;
+    PetscScalar ***x, ***f = NULL;
+    PetscInt xs, ys, xm, ym;
+    const int d = c->d, p1 = c->p + 1, nb = c->nb, n = nb * d;
+    double u[FOL_TISSUE_MAX_NB * 3], R[FOL_TISSUE_MAX_NB * 3], Ke[(FOL_TISSUE_MAX_NB * 3) * (FOL_TISSUE_MAX_NB * 3)];
+    MatStencil st[FOL_TISSUE_MAX_NB];
+
+    PetscFunctionBeginUser;
+    PetscCall(DMGetLocalVector(da, &Xl));
+    PetscCall(DMGlobalToLocalBegin(da, X, INSERT_VALUES, Xl));
+    PetscCall(DMGlobalToLocalEnd(da, X, INSERT_VALUES, Xl));
+    PetscCall(DMDAVecGetArrayDOFRead(da, Xl, &x));
+    if (F) {
+        PetscCall(DMGetLocalVector(da, &Fl));
+        PetscCall(VecZeroEntries(Fl));
+        PetscCall(DMDAVecGetArrayDOF(da, Fl, &f));
+    }
+    if (J)
+        PetscCall(MatZeroEntries(J));
+    PetscCall(DMDAGetCorners(da, &xs, &ys, NULL, &xm, &ym, NULL));
+    int bad = 0;
+    for (int ez = 0; ez < c->sz.n_el && !bad; ez++) {
+        const int j0 = c->sz.first[ez];
+        if (j0 < ys || j0 >= ys + ym)
+            continue;
+        const fol_tissue_qp *qs = c->qs + (size_t)ez * c->nqs, *qb = c->qb + (size_t)ez * c->nqb;
+        const int same = c->par->integration == FOL_TISSUE_FULL;
+        for (int ex = (int)xs; ex < xs + xm && !bad; ex++) {
+            for (int az = 0; az < p1; az++)
+                for (int ax = 0; ax < p1; ax++)
+                    for (int i = 0; i < d; i++)
+                        u[(az * p1 + ax) * d + i] = x[j0 + az][ex + ax][i];
+            if (F)
+                memset(R, 0, (size_t)n * sizeof *R);
+            if (J)
+                memset(Ke, 0, (size_t)(n * n) * sizeof *Ke);
+            if (fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, same ? qs : qb,
+                                   same ? c->nqs : c->nqb, NULL, F ? R : NULL, J ? Ke : NULL)) {
+                bad = 1;
+                break;
+            }
+            for (int az = 0; az < p1; az++)
+                for (int ax = 0; ax < p1; ax++) {
+                    int a = az * p1 + ax;
+                    if (F)
+                        for (int i = 0; i < d; i++)
+                            f[j0 + az][ex + ax][i] += R[a * d + i];
+                    st[a] = (MatStencil){.k = 0, .j = j0 + az, .i = ex + ax, .c = 0};
+                }
+            if (J)
+                PetscCall(MatSetValuesBlockedStencil(J, nb, st, nb, st, Ke, ADD_VALUES));
+        }
+    }
+    PetscCall(DMDAVecRestoreArrayDOFRead(da, Xl, &x));
+    PetscCall(DMRestoreLocalVector(da, &Xl));
+    if (F) {
+        PetscCall(DMDAVecRestoreArrayDOF(da, Fl, &f));
+        PetscCall(VecZeroEntries(F));
+        PetscCall(DMLocalToGlobalBegin(da, Fl, ADD_VALUES, F));
+        PetscCall(DMLocalToGlobalEnd(da, Fl, ADD_VALUES, F));
+        PetscCall(DMRestoreLocalVector(da, &Fl));
+    }
+    PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_MAX, PetscObjectComm((PetscObject)da)));
+    c->domain_error = bad;
+    PetscCall(bottom_clamp(c, X, F, J));
+    PetscFunctionReturn(0);
+}
+
+static PetscErrorCode snes_residual(SNES snes, Vec X, Vec F, void *ctx)
+{
+    cell *c = ctx;
+    PetscFunctionBeginUser;
+    PetscCall(form(c, X, F, NULL));
+    if (c->domain_error)
+        PetscCall(SNESSetFunctionDomainError(snes));
+    PetscFunctionReturn(0);
+}
+
+static PetscErrorCode snes_tangent(SNES snes, Vec X, Mat A, Mat P, void *ctx)
+{
+    (void)snes;
+    (void)A;
+    PetscFunctionBeginUser;
+    PetscCall(form(ctx, X, NULL, P));
+    PetscFunctionReturn(0);
+}
+
+/* a direct LDL^T solve: MUMPS Cholesky of a symmetric indefinite matrix */
+static PetscErrorCode ldlt(KSP ksp)
+{
+    PC pc;
+    PetscFunctionBeginUser;
+    PetscCall(KSPSetType(ksp, KSPPREONLY));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCCHOLESKY));
+    PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+    PetscFunctionReturn(0);
+}
+
+/* ---- setup and teardown ---------------------------------------------------------- */
+
+static PetscErrorCode petsc_setup(cell *c)
+{
+    const PetscInt M = c->sx.n_basis, N = c->sz.n_basis;
+    KSP ksp;
+    PC pc;
+    Mat Fm;
+
+    PetscFunctionBeginUser;
+    PetscCall(DMDACreate2d(PETSC_COMM_WORLD, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, M, N,
+                           PETSC_DECIDE, PETSC_DECIDE, c->d, c->p, NULL, NULL, &c->da));
+    PetscCall(DMSetMatType(c->da, MATAIJ));
+    PetscCall(DMSetUp(c->da));
+    PetscCall(DMCreateMatrix(c->da, &c->K));
+    PetscCall(MatSetOption(c->K, MAT_SYMMETRIC, PETSC_TRUE));
+    PetscCall(DMCreateGlobalVector(c->da, &c->r));
+
+    PetscCall(SNESCreate(PETSC_COMM_WORLD, &c->snes));
+    PetscCall(SNESSetOptionsPrefix(c->snes, "tissue_"));
+    PetscCall(SNESSetFunction(c->snes, c->r, snes_residual, c));
+    PetscCall(SNESSetJacobian(c->snes, c->K, c->K, snes_tangent, c));
+    PetscCall(SNESSetTolerances(c->snes, 1e-10 * c->par->mu_ratio, 1e-10, 1e-14, 30, 1000));
+    PetscCall(SNESGetKSP(c->snes, &ksp));
+    PetscCall(ldlt(ksp));
+    PetscCall(SNESSetFromOptions(c->snes));
+
+    PetscCall(KSPCreate(PETSC_COMM_WORLD, &c->kin));
+    PetscCall(KSPSetOptionsPrefix(c->kin, "tissue_inertia_"));
+    PetscCall(ldlt(c->kin));
+    PetscCall(KSPSetOperators(c->kin, c->K, c->K));
+    PetscCall(KSPGetPC(c->kin, &pc));
+    PetscCall(PCFactorSetUpMatSolverType(pc));
+    PetscCall(PCFactorGetMatrix(pc, &Fm));
+    PetscCall(MatMumpsSetIcntl(Fm, 13, 1)); /* the inertia on several ranks needs it */
+    PetscCall(MatMumpsSetIcntl(Fm, 24, 1)); /* null pivots detected (and counted as zero) */
+    PetscCall(KSPSetFromOptions(c->kin));
+    PetscFunctionReturn(0);
+}
+
+static void cell_free(cell *c)
+{
+    if (c->kin)
+        KSPDestroy(&c->kin);
+    if (c->snes)
+        SNESDestroy(&c->snes);
+    if (c->r)
+        VecDestroy(&c->r);
+    if (c->K)
+        MatDestroy(&c->K);
+    if (c->da)
+        DMDestroy(&c->da);
+    fol_spline_free(&c->sx);
+    fol_spline_free(&c->sz);
+    free(c->layer);
+    free(c->qs);
+    free(c->qb);
+}
+
+/* ---- one load step: Newton, then the inertia ---------------------------------------- */
+
+/* Newton from `from` at load t into x; *ok = 0 when SNES did not converge (*why set) */
+static PetscErrorCode newton(cell *c, double t, Vec from, Vec x, int *ok, const char **why)
+{
+    SNESConvergedReason reason;
+    PetscInt its;
+    PetscFunctionBeginUser;
+    set_load(c, t);
+    PetscCall(VecCopy(from, x));
+    PetscCall(SNESSolve(c->snes, NULL, x));
+    PetscCall(SNESGetConvergedReason(c->snes, &reason));
+    PetscCall(SNESGetIterationNumber(c->snes, &its));
+    c->newton_its += its;
+    *ok = reason > 0;
+    *why = SNESConvergedReasons[reason];
+    if (*ok)
+        c->steps++;
+    PetscFunctionReturn(0);
+}
+
+/* number of negative eigenvalues of the tangent at x */
+static PetscErrorCode inertia(cell *c, Vec x, PetscInt *nneg)
+{
+    PC pc;
+    Mat Fm;
+    PetscInt nzero, npos;
+    PetscFunctionBeginUser;
+    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(KSPSetOperators(c->kin, c->K, c->K));
+    PetscCall(KSPSetUp(c->kin));
+    PetscCall(KSPGetPC(c->kin, &pc));
+    PetscCall(PCFactorGetMatrix(pc, &Fm));
+    PetscCall(MatGetInertia(Fm, nneg, &nzero, &npos));
+    PetscFunctionReturn(0);
+}
+
+/* smallest eigenvalue of the tangent at x among the few nearest zero (shift-invert at
+ * 0, Krylov-Schur); its vector into v (if v).  *ok = 0 when none converged. */
+static PetscErrorCode smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
+{
+    EPS eps;
+    ST st;
+    KSP ksp;
+    PetscInt nconv;
+    PetscFunctionBeginUser;
+    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(EPSCreate(PETSC_COMM_WORLD, &eps));
+    PetscCall(EPSSetOptionsPrefix(eps, "tissue_"));
+    PetscCall(EPSSetOperators(eps, c->K, NULL));
+    PetscCall(EPSSetProblemType(eps, EPS_HEP));
+    PetscCall(EPSSetTarget(eps, 0.0));
+    PetscCall(EPSSetWhichEigenpairs(eps, EPS_TARGET_MAGNITUDE));
+    PetscCall(EPSSetDimensions(eps, 4, PETSC_DEFAULT, PETSC_DEFAULT));
+    PetscCall(EPSSetTolerances(eps, 1e-10, 500));
+    PetscCall(EPSGetST(eps, &st));
+    PetscCall(STSetType(st, STSINVERT));
+    PetscCall(STGetKSP(st, &ksp));
+    PetscCall(ldlt(ksp));
+    PetscCall(EPSSetFromOptions(eps));
+    PetscCall(EPSSolve(eps));
+    PetscCall(EPSGetConverged(eps, &nconv));
+    *ok = nconv > 0;
+    *lam = INFINITY;
+    int best = -1;
+    for (PetscInt i = 0; i < nconv; i++) {
+        PetscScalar kr;
+        PetscCall(EPSGetEigenvalue(eps, i, &kr, NULL));
+        if (PetscRealPart(kr) < *lam) {
+            *lam = PetscRealPart(kr);
+            best = (int)i;
+        }
+    }
+    if (v && best >= 0)
+        PetscCall(EPSGetEigenvector(eps, best, v, NULL));
+    PetscCall(EPSDestroy(&eps));
+    PetscFunctionReturn(0);
+}
+
+/* ---- the mode's wave number ---------------------------------------------------------- */
+
+/* Dominant Fourier index m >= 1 across the cell of the top surface's normal
+ * displacement of v (sampled on 8 points per element), and the fraction of the top's
+ * wave energy in it; m = -1 when the top hardly moves (a k = 0 shear mode). */
+static PetscErrorCode top_fourier(cell *c, Vec v, int *m_out, double *frac_out)
+{
+    Vec nat, seq;
+    VecScatter sc;
+    PetscMPIInt rank;
+    int m = -1;
+    double frac = 0.0;
+    PetscFunctionBeginUser;
+    PetscCall(DMDACreateNaturalVector(c->da, &nat));
+    PetscCall(DMDAGlobalToNaturalBegin(c->da, v, INSERT_VALUES, nat));
+    PetscCall(DMDAGlobalToNaturalEnd(c->da, v, INSERT_VALUES, nat));
+    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
+    PetscCall(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    if (rank == 0) {
+        const PetscScalar *a;
+        PetscInt n;
+        const int M = c->sx.n_basis, N = c->sz.n_basis, d = c->d, ns = 8 * M;
+        double vmax = 0.0, *u;
+        PetscCall(VecGetArrayRead(seq, &a));
+        PetscCall(VecGetLocalSize(seq, &n));
+        for (PetscInt i = 0; i < n; i++)
+            vmax = fmax(vmax, fabs(a[i]));
+        PetscCall(PetscMalloc1(ns, &u));
+        double rms = 0.0;
+        for (int s = 0; s < ns; s++) {
+            double x = (s + 0.5) * c->Lx / ns, N1[FOL_SPLINE_MAX_P + 1];
+            int e = fol_spline_find_el(&c->sx, x);
+            fol_spline_eval(&c->sx, e, x, N1, NULL);
+            u[s] = 0.0;
+            for (int k = 0; k <= c->p; k++)
+                u[s] += N1[k] * a[((PetscInt)(N - 1) * M + (c->sx.first[e] + k) % M) * d + d - 1];
+            rms += u[s] * u[s] / ns;
+        }
+        double total = 0.0, best = -1.0;
+        for (int k = 1; k <= ns / 2; k++) {
+            double re = 0.0, im = 0.0;
+            for (int s = 0; s < ns; s++) {
+                re += u[s] * cos(2.0 * M_PI * k * s / ns);
+                im -= u[s] * sin(2.0 * M_PI * k * s / ns);
+            }
+            double e2 = re * re + im * im;
+            total += e2;
+            if (e2 > best) {
+                best = e2;
+                m = k;
+            }
+        }
+        if (!(sqrt(rms) > 1e-6 * vmax) || !(total > 0))
+            m = -1;
+        else
+            frac = best / total;
+        PetscCall(PetscFree(u));
+        PetscCall(VecRestoreArrayRead(seq, &a));
+    }
+    PetscCallMPI(MPI_Bcast(&m, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Bcast(&frac, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+    *m_out = m;
+    *frac_out = frac;
+    PetscCall(VecScatterDestroy(&sc));
+    PetscCall(VecDestroy(&seq));
+    PetscCall(VecDestroy(&nat));
+    PetscFunctionReturn(0);
+}
+
+/* ---- the onset search ------------------------------------------------------------------ */
+
+typedef struct search {
+    double t_lo, t_hi;
+    Vec u_lo, u_hi, u;
+    double fail_t;       /* load of a failed Newton solve */
+    const char *why;     /* its SNES reason */
+} search;
+
+/* Converged state at t (or at a sub-step on the way, if that is already unstable) in
+ * s->u with its inertia: Newton from the stable state at s->t_lo, halving the step up
+ * to `depth` times when Newton fails.  *ok = 0: failed (s->fail_t, s->why). */
+static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t_at, PetscInt *nneg, int *ok)
+{
+    PetscFunctionBeginUser;
+    PetscCall(newton(c, t, s->u_lo, s->u, ok, &s->why));
+    if (*ok) {
+        PetscCall(inertia(c, s->u, nneg));
+        *t_at = t;
+        PetscFunctionReturn(0);
+    }
+    if (depth == 0) {
+        s->fail_t = t;
+        PetscFunctionReturn(0);
+    }
+    double tm = 0.5 * (s->t_lo + t);
+    PetscCall(advance(c, s, tm, depth - 1, t_at, nneg, ok));
+    if (!*ok || *nneg > 0)
+        PetscFunctionReturn(0);
+    s->t_lo = tm;
+    PetscCall(VecCopy(s->u, s->u_lo));
+    PetscCall(advance(c, s, t, depth - 1, t_at, nneg, ok));
+    PetscFunctionReturn(0);
+}
+
+enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2 };
+
+/* Load steps t_guess x (0.5 .. 4) until the tangent has a negative eigenvalue, then
+ * bisection on the inertia (integer decisions only: the same on any number of ranks)
+ * to a bracket of relative width tol. */
+static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *status)
+{
+    static const double f[] = {0.5, 0.8, 0.9, 0.95, 0.98, 1.0, 1.02, 1.05, 1.1, 1.2, 1.35, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0};
+    const double t_max = 0.9;
+    double t_at;
+    PetscInt nneg = 0;
+    int ok;
+    PetscFunctionBeginUser;
+    s->t_lo = 0.0;
+    s->t_hi = -1.0;
+    PetscCall(VecZeroEntries(s->u_lo));
+    for (size_t k = 0; k < sizeof f / sizeof f[0] && s->t_hi < 0; k++) {
+        double t = fmin(f[k] * t_guess, t_max);
+        if (t <= s->t_lo)
+            break;
+        PetscCall(advance(c, s, t, 4, &t_at, &nneg, &ok));
+        if (!ok) {
+            *status = SEARCH_NEWTON;
+            PetscFunctionReturn(0);
+        }
+        if (nneg == 0) {
+            s->t_lo = t_at;
+            PetscCall(VecCopy(s->u, s->u_lo));
+        } else {
+            s->t_hi = t_at;
+            PetscCall(VecCopy(s->u, s->u_hi));
+        }
+    }
+    if (s->t_hi < 0) {
+        *status = SEARCH_NONE;
+        PetscFunctionReturn(0);
+    }
+    while (s->t_hi - s->t_lo > c->par->tol * s->t_hi) {
+        PetscCall(advance(c, s, 0.5 * (s->t_lo + s->t_hi), 4, &t_at, &nneg, &ok));
+        if (!ok) {
+            *status = SEARCH_NEWTON;
+            PetscFunctionReturn(0);
+        }
+        if (nneg == 0) {
+            s->t_lo = t_at;
+            PetscCall(VecCopy(s->u, s->u_lo));
+        } else {
+            s->t_hi = t_at;
+            PetscCall(VecCopy(s->u, s->u_hi));
+        }
+    }
+    *status = SEARCH_OK;
+    PetscFunctionReturn(0);
+}
+
+/* eigenvalues at the bracket ends, the mode at the unstable end and its wave number */
+static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *eig_ok)
+{
+    int ok_lo, ok_hi;
+    double frac;
+    PetscFunctionBeginUser;
+    set_load(c, s->t_lo);
+    PetscCall(smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
+    set_load(c, s->t_hi);
+    PetscCall(smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
+    *eig_ok = ok_lo && ok_hi;
+    if (!*eig_ok)
+        PetscFunctionReturn(0);
+    PetscCall(top_fourier(c, s->u, &out->wave_m, &frac));
+    double t = 0.5 * (s->t_lo + s->t_hi);
+    set_load(c, t);
+    const fol_tissue_mat *film = &c->mat[FILM];
+    double Lx_free = c->Lx * film->g[0], h_free = film->g[1]; /* the film's stress-free configuration */
+    out->kh_cell = 2.0 * M_PI * c->par->waves * h_free / Lx_free;
+    out->kh = out->wave_m > 0 ? 2.0 * M_PI * out->wave_m * h_free / Lx_free : 0.0;
+    out->rho_h = 0.0;
+    out->mode = out->wave_m > 0 ? FOL_MODE_UNIAXIAL_X1 : -1;
+    out->t_lo = s->t_lo;
+    out->t_hi = s->t_hi;
+    if (c->par->loading == FOL_TISSUE_COMPRESSION) {
+        out->eps_xx = t;
+        out->eps_yy = c->eps_yy;
+    } else {
+        out->eps_xx = 1.0 - 1.0 / c->g[0];
+        out->eps_yy = 1.0 - 1.0 / c->g[1];
+    }
+    memcpy(out->g, c->g, sizeof out->g);
+    PetscFunctionReturn(0);
+}
+
+/* ---- the public functions ---------------------------------------------------------------- */
+
+int fol_tissue_available(void) { return 1; }
+
+int fol_tissue_is_root(void)
+{
+    PetscMPIInt rank = 0;
+    if (PetscInitializeCalled && !PetscFinalizeCalled)
+        MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+    return rank == 0;
+}
+
+/* PETSc's message of the first error of the current failure (PETSc's error handler is
+ * process-global state, so is this; it is only written by the handler below) */
+static char petsc_message[512];
+
+static PetscErrorCode keep_message(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n,
+                                   PetscErrorType p, const char *mess, void *ctx)
+{
+    (void)comm;
+    (void)ctx;
+    if (p == PETSC_ERROR_INITIAL)
+        snprintf(petsc_message, sizeof petsc_message, "%s (%s, %s:%d)", mess ? mess : "", fun, file, line);
+    return n;
+}
+
+int fol_tissue_init(fol_error *err)
+{
+    if (PetscInitializeCalled)
+        return FOL_OK;
+    /* folia's own error handling: no PETSc signal handlers, errors returned, not printed */
+    PetscErrorCode ierr = PetscOptionsSetValue(NULL, "-no_signal_handler", NULL);
+    if (!ierr)
+        ierr = SlepcInitialize(NULL, NULL, NULL, NULL);
+    if (!ierr)
+        ierr = PetscPushErrorHandler(keep_message, NULL);
+    if (ierr)
+        return fol_error_set(err, FOL_ENUMERIC, "tissue: PETSc/SLEPc initialisation failed (error %d)", (int)ierr);
+    return FOL_OK;
+}
+
+void fol_tissue_finalize(void)
+{
+    if (PetscInitializeCalled && !PetscFinalizeCalled)
+        (void)SlepcFinalize();
+}
+
+static int petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
+{
+    const char *text = NULL;
+    PetscErrorMessage(ierr, &text, NULL);
+    return fol_error_set(err, FOL_ENUMERIC, "tissue: PETSc error %d (%s) %s: %s", (int)ierr, text ? text : "unknown",
+                         what, petsc_message);
+}
+
+/* the cell's kh: given, or the analytical critical one (1 in the Biot limit) */
+static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *kh, fol_error *err)
+{
+    fol_stab_params sp;
+    fol_onset o;
+    fol_stab_defaults(&sp);
+    sp.mu_ratio = p->mu_ratio;
+    int rc = fol_stability_onset(&sp, p->path, p->path_value, &o, err);
+    if (rc)
+        return fol_error_prefix(err, "tissue: the analytical onset (the load steps' guess): ");
+    out->eps_analytic = o.eps_xx;
+    out->kh_analytic = o.kh;
+    *kh = p->kh > 0 ? p->kh : (o.kh >= 0.01 ? o.kh : 1.0);
+    return FOL_OK;
+}
+
+static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out, int *status, search *s)
+{
+    int eig_ok = 0;
+    PetscFunctionBeginUser;
+    PetscCall(petsc_setup(c));
+    PetscCall(DMCreateGlobalVector(c->da, &s->u));
+    PetscCall(VecDuplicate(s->u, &s->u_lo));
+    PetscCall(VecDuplicate(s->u, &s->u_hi));
+    PetscCall(bracket_onset(c, t_guess, s, status));
+    if (*status == SEARCH_OK) {
+        PetscCall(finish(c, s, out, &eig_ok));
+        if (!eig_ok)
+            *status = 3;
+    }
+    PetscFunctionReturn(0);
+}
+
+int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
+{
+    int rc = fol_tissue_check(p, err);
+    if (rc)
+        return rc;
+    if (!PetscInitializeCalled)
+        return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
+    memset(out, 0, sizeof *out);
+    double t0 = MPI_Wtime(), kh = 1.0;
+    if ((rc = analytic(p, out, &kh, err)))
+        return rc;
+    cell c = {0};
+    c.par = p;
+    c.d = p->dim;
+    c.p = p->degree;
+    c.nb = (c.p + 1) * (c.p + 1);
+    search s = {0};
+    int status = SEARCH_OK;
+    /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
+     * costs more than it gains (0.25 s instead of 8 ms per factorisation of 1440 dofs on
+     * a loaded 2-core machine), so they get tissue.blas_threads (the calling thread's
+     * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
+    const int threads_saved = omp_get_max_threads();
+    omp_set_num_threads(p->blas_threads);
+    if (!(rc = build_splines(&c, kh, err)) && !(rc = build_quadrature(&c, err))) {
+        PetscErrorCode ierr = solve_cell(&c, out->eps_analytic, out, &status, &s);
+        if (ierr)
+            rc = petsc_fail(err, ierr, "while searching the onset");
+        else if (status == SEARCH_NEWTON)
+            rc = fol_error_set(err, FOL_ENUMERIC,
+                               "tissue: Newton did not converge at load step %d (t = %.6g, from the stable state at "
+                               "t = %.6g, after 4 step halvings): SNES %s",
+                               c.steps + 1, s.fail_t, s.t_lo, s.why);
+        else if (status == SEARCH_NONE)
+            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s.t_lo, c.steps);
+        else if (status == 3)
+            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
+                                                  "[%.8g, %.8g] returned no eigenpair", s.t_lo, s.t_hi);
+    }
+    if (!rc) {
+        PetscInt n = 0;
+        VecGetSize(s.u, &n);
+        out->dofs = n;
+        out->el_x = c.sx.n_el;
+        out->el_z = c.sz.n_el;
+        out->steps = c.steps;
+        out->newton_its = (int)c.newton_its;
+        PetscMPIInt size;
+        MPI_Comm_size(PETSC_COMM_WORLD, &size);
+        out->ranks = size;
+        out->seconds = MPI_Wtime() - t0;
+    }
+    if (s.u)
+        VecDestroy(&s.u);
+    if (s.u_lo)
+        VecDestroy(&s.u_lo);
+    if (s.u_hi)
+        VecDestroy(&s.u_hi);
+    cell_free(&c);
+    omp_set_num_threads(threads_saved);
+    if (rc)
+        memset(out, 0, sizeof *out);
+    return rc;
+}

@@ -1,0 +1,22 @@
+/* folia: the tissue stage in a build without PETSc and SLEPc (meson -Dtissue=disabled,
+ * or auto without petsc-dev / slepc-dev): every entry point says so. */
+#include "folia/tissue.h"
+
+static int unavailable(fol_error *err)
+{
+    return fol_error_set(err, FOL_EINPUT,
+                         "tissue: this folia was built without the tissue stage (PETSc and SLEPc); install "
+                         "petsc-dev and slepc-dev (scripts/install-deps.sh) and reconfigure with -Dtissue=enabled");
+}
+
+int fol_tissue_available(void) { return 0; }
+int fol_tissue_is_root(void) { return 1; }
+int fol_tissue_init(fol_error *err) { return unavailable(err); }
+void fol_tissue_finalize(void) {}
+
+int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
+{
+    (void)p;
+    (void)out;
+    return unavailable(err);
+}
