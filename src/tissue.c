@@ -340,7 +340,11 @@ static PetscErrorCode petsc_setup(cell *c)
     PetscCall(SNESSetOptionsPrefix(c->snes, "tissue_"));
     PetscCall(SNESSetFunction(c->snes, c->r, snes_residual, c));
     PetscCall(SNESSetJacobian(c->snes, c->K, c->K, snes_tangent, c));
-    PetscCall(SNESSetTolerances(c->snes, 1e-10 * c->par->mu_ratio, 1e-10, 1e-14, 30, 1000));
+    /* absolute tolerance on the forces from the largest modulus (the bulk term of the
+     * film): the residual of a converged state sits at round-off of lam_f, below which
+     * Newton cannot go */
+    const double lam_f = 2.0 * c->par->mu_ratio * c->par->nu / (1.0 - 2.0 * c->par->nu);
+    PetscCall(SNESSetTolerances(c->snes, 1e-10 * lam_f, 1e-10, 1e-14, 30, 1000));
     PetscCall(SNESGetKSP(c->snes, &ksp));
     PetscCall(ldlt(ksp));
     PetscCall(SNESSetFromOptions(c->snes));
@@ -707,7 +711,7 @@ static int petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
                          what, petsc_message);
 }
 
-/* the cell's kh: given, or the analytical critical one (1 in the Biot limit) */
+/* the cell's kh: given, or the analytical critical one (0.25 in the Biot limit) */
 static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *kh, fol_error *err)
 {
     fol_stab_params sp;
@@ -719,7 +723,9 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
         return fol_error_prefix(err, "tissue: the analytical onset (the load steps' guess): ");
     out->eps_analytic = o.eps_xx;
     out->kh_analytic = o.kh;
-    *kh = p->kh > 0 ? p->kh : (o.kh >= 0.01 ? o.kh : 1.0);
+    /* Biot limit (mu_f/mu_s -> 1): every kh is critical; a long wave is resolved best by
+     * the film's elements (measured at nx = 24, nf = 3: kh = 1 +3.7 %, 0.5 +0.28 %, 0.25 +0.02 %) */
+    *kh = p->kh > 0 ? p->kh : (o.kh >= 0.01 ? o.kh : 0.25);
     return FOL_OK;
 }
 

@@ -29,7 +29,7 @@ static const key keys[] = {
     {"nf", K_INT, OFF(nf), "3", 1, 64, NULL, "elements through the film thickness h"},
     {"ns", K_INT, OFF(ns), "24", 2, 1024, NULL, "elements through the substrate, graded from the film's size"},
     {"depth", K_NUM, OFF(depth), "2", 0.25, 100, NULL, "substrate depth in wavelengths (at least 10 h)"},
-    {"kh", K_NUM, OFF(kh), "0", 0, 100, NULL, "cell wavenumber k h; 0: the analytical critical kh (1 when that is < 0.01, the Biot limit)"},
+    {"kh", K_NUM, OFF(kh), "0", 0, 100, NULL, "cell wavenumber k h; 0: the analytical critical kh (0.25 when that is < 0.01, the Biot limit)"},
     {"waves", K_INT, OFF(waves), "1", 1, 64, NULL, "wavelengths across the cell"},
     {"shrink", K_NUM, OFF(shrink), "0", 0, 0.9, NULL, "the reference cell is (1 - shrink) times one wavelength per wave (growth on a pre-shrunk cell)"},
     {"nu", K_NUM, OFF(nu), "0.4999", 0.3, 0.49999, NULL, "Poisson ratio of film and substrate (the analytical model is incompressible)"},

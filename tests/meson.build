@@ -19,12 +19,19 @@ test_suites = [
   'rng', 'growth', 'sim',
   'faults', 'kill',
   'extremes', 'presets',
+  'spline',
 ]
+if have_tissue
+  test_suites += ['tissue']
+endif
 
 test_env = environment()
 test_env.set('OMP_NUM_THREADS', '2')
 test_env.set('FOLIA_EXE', folia_exe.full_path())
 test_env.set('FOLIA_SOURCE_ROOT', meson.project_source_root())
+# PETSc's OpenMPI refuses to run as root (CI containers) without these two
+test_env.set('OMPI_ALLOW_RUN_AS_ROOT', '1')
+test_env.set('OMPI_ALLOW_RUN_AS_ROOT_CONFIRM', '1')
 
 foreach t : test_suites
   exe = executable('test_' + t, 'test_' + t + '.c',

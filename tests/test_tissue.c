@@ -1,0 +1,335 @@
+/* Tests of the tissue model.  References independent of the code under test: the
+ * analytical onset of the stability module (appendix A.2: a different method, the
+ * incompressible half-space determinant), finite differences of the element's energy
+ * and residual, and the identities growth <-> compression.  Meshes: the command's
+ * defaults (24 elements per wavelength, 3 per film thickness) unless said. */
+#define _GNU_SOURCE /* dladdr */
+#include <criterion/criterion.h>
+#include <dlfcn.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+
+#include <hdf5.h>
+
+#include "folia/params.h"
+#include "folia/stability.h"
+#include "folia/tissue.h"
+#include "src/tissue_elem.h"
+
+static void init(void)
+{
+    fol_error e;
+    cr_assert_eq(fol_tissue_init(&e), FOL_OK, "%s", e.msg);
+}
+
+static void fini(void) { fol_tissue_finalize(); }
+
+static fol_tissue_params params(double mu_ratio, int loading)
+{
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.mu_ratio = mu_ratio;
+    p.loading = loading;
+    return p;
+}
+
+static fol_tissue_result onset(const fol_tissue_params *p)
+{
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_onset(p, &r, &e), FOL_OK, "%s", e.msg);
+    return r;
+}
+
+static fol_onset analytic(double mu_ratio)
+{
+    fol_stab_params sp;
+    fol_stab_defaults(&sp);
+    sp.mu_ratio = mu_ratio;
+    fol_onset o;
+    fol_error e;
+    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    return o;
+}
+
+/* ---- the element: tangent and residual against finite differences -------------------- */
+
+static void qp_random(fol_tissue_qp *q, int nq, int nb, unsigned seed)
+{
+    srand(seed);
+    for (int g = 0; g < nq; g++) {
+        q[g].w = 0.1 + 0.1 * g;
+        for (int a = 0; a < 2 * nb; a++)
+            q[g].dN[a] = (double)rand() / RAND_MAX - 0.5;
+    }
+}
+
+Test(tissue, element_residual_and_tangent_are_derivatives)
+{
+    const int nb = 9, n = 18;
+    fol_tissue_qp qs[9], qb[4];
+    qp_random(qs, 9, nb, 1);
+    qp_random(qb, 4, nb, 2);
+    fol_tissue_mat m = {.mu = 3.0, .lam = 40.0, .g = {1.2, 1.1}, .g_out = 0.9, .f_out = 0.95};
+    double u[18], Fbar[4] = {0.93, 0.0, 0.0, 1.0};
+    for (int a = 0; a < n; a++)
+        u[a] = 0.02 * sin(1.0 + a);
+    double W = 0, R[18] = {0}, K[324] = {0};
+    cr_assert_eq(fol_tissue_element(2, nb, u, Fbar, &m, qs, 9, qb, 4, &W, R, K), 0);
+    const double h = 1e-6;
+    for (int b = 0; b < n; b++) {
+        double up[18], um[18], Wp = 0, Wm = 0, Rp[18] = {0}, Rm[18] = {0};
+        memcpy(up, u, sizeof u);
+        memcpy(um, u, sizeof u);
+        up[b] += h;
+        um[b] -= h;
+        cr_assert_eq(fol_tissue_element(2, nb, up, Fbar, &m, qs, 9, qb, 4, &Wp, Rp, NULL), 0);
+        cr_assert_eq(fol_tissue_element(2, nb, um, Fbar, &m, qs, 9, qb, 4, &Wm, Rm, NULL), 0);
+        cr_assert_float_eq(R[b], (Wp - Wm) / (2 * h), 1e-6 * (1 + fabs(R[b])), "R[%d]", b);
+        for (int a = 0; a < n; a++)
+            cr_assert_float_eq(K[a * n + b], (Rp[a] - Rm[a]) / (2 * h), 1e-6 * (1 + fabs(K[a * n + b])),
+                               "K[%d][%d]", a, b);
+        for (int a = 0; a < n; a++) /* hyperelastic: symmetric */
+            cr_assert_float_eq(K[a * n + b], K[b * n + a], 1e-10 * (1 + fabs(K[a * n + b])));
+    }
+}
+
+Test(tissue, point_growth_is_the_elastic_part)
+{
+    /* growth g on a stress-free body: F = G gives no stress; F = diag(1,1) on a grown
+     * body is the compression F^e = G^-1, and P = J^g P^e G^-T */
+    fol_tissue_mat m = {.mu = 1.0, .lam = 100.0, .g = {1.25, 1.1}, .g_out = 1.05, .f_out = 1.05};
+    double F[4] = {1.25, 0, 0, 1.1}, P[4], W = 0;
+    cr_assert_eq(fol_tissue_point(2, F, &m, FOL_TISSUE_BOTH, &W, P, NULL), 0);
+    for (int i = 0; i < 4; i++)
+        cr_assert_float_eq(P[i], 0.0, 1e-12);
+    cr_assert_float_eq(W, 0.0, 1e-12);
+    fol_tissue_mat e = {.mu = 1.0, .lam = 100.0, .g = {1, 1}, .g_out = 1, .f_out = 1.0 / 1.05};
+    double I[4] = {1, 0, 0, 1}, Fe[4] = {1 / 1.25, 0, 0, 1 / 1.1}, Pg[4], Pe[4];
+    m.f_out = 1.0;
+    cr_assert_eq(fol_tissue_point(2, I, &m, FOL_TISSUE_BOTH, NULL, Pg, NULL), 0);
+    cr_assert_eq(fol_tissue_point(2, Fe, &e, FOL_TISSUE_BOTH, NULL, Pe, NULL), 0);
+    const double Jg = 1.25 * 1.1 * 1.05;
+    cr_assert_float_eq(Pg[0], Jg * Pe[0] / 1.25, 1e-12);
+    cr_assert_float_eq(Pg[3], Jg * Pe[3] / 1.1, 1e-12);
+    double bad[4] = {-1, 0, 0, 1};
+    cr_assert_eq(fol_tissue_point(2, bad, &e, FOL_TISSUE_BOTH, NULL, Pe, NULL), -1);
+}
+
+/* ---- compression against the analytical onset ------------------------------------------- */
+
+static void check_compression(double mu_ratio)
+{
+    fol_tissue_params p = params(mu_ratio, FOL_TISSUE_COMPRESSION);
+    fol_tissue_result r = onset(&p);
+    fol_onset o = analytic(mu_ratio);
+    double err = (r.eps_xx - o.eps_xx) / o.eps_xx;
+    cr_assert_lt(fabs(err), 0.01, "mu_f/mu_s = %g: eps_c %.6f vs analytical %.6f (%+.3f %%)", mu_ratio, r.eps_xx,
+                 o.eps_xx, 100 * err);
+    cr_assert_gt(err, -1e-3, "the discrete onset comes from above (%+.3f %%)", 100 * err);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1, "mode %s", fol_mode_name(r.mode));
+    cr_assert_eq(r.wave_m, 1);
+    cr_assert_eq(r.rho_h, 0.0);
+    cr_assert_eq(r.eps_yy, 0.0);
+    cr_assert_gt(r.eig_lo, 0.0);
+    cr_assert_lt(r.eig_hi, 0.0);
+    cr_assert_lt(r.t_hi - r.t_lo, 2e-4 * r.t_hi);
+}
+
+Test(tissue, compression_onset_mu1_biot, .init = init, .fini = fini) { check_compression(1.0); }
+Test(tissue, compression_onset_mu10, .init = init, .fini = fini) { check_compression(10.0); }
+Test(tissue, compression_onset_mu100, .init = init, .fini = fini) { check_compression(100.0); }
+
+/* The critical wavenumber: onsets on cells of kh = kh_a (1 + s), s in {-0.1, 0, 0.1}, a
+ * parabola through them in log kh; its vertex is the numerical critical kh (the same
+ * fit to the analytical eps_c(kh) is off by 0.25 %, 0.19 % at mu_f/mu_s = 10, 100). */
+static void check_kh(double mu_ratio)
+{
+    fol_onset o = analytic(mu_ratio);
+    const double s[] = {-0.1, 0.0, 0.1};
+    double y[3], x[3];
+    for (int i = 0; i < 3; i++) {
+        fol_tissue_params p = params(mu_ratio, FOL_TISSUE_COMPRESSION);
+        p.kh = o.kh * (1.0 + s[i]);
+        p.tol = 1e-6;
+        fol_tissue_result r = onset(&p);
+        cr_assert_float_eq(r.kh, p.kh, 1e-12 * p.kh, "the mode's kh is the cell's");
+        x[i] = log(p.kh);
+        y[i] = r.eps_xx;
+    }
+    /* vertex of the parabola through (x_i, y_i) */
+    double d1 = (y[1] - y[0]) / (x[1] - x[0]), d2 = (y[2] - y[1]) / (x[2] - x[1]);
+    double a = (d2 - d1) / (x[2] - x[0]), b = d1 - a * (x[0] + x[1]);
+    cr_assert_gt(a, 0.0, "eps_c(kh) has a minimum");
+    double kh = exp(-b / (2 * a));
+    cr_assert_lt(fabs(kh / o.kh - 1.0), 0.02, "mu_f/mu_s = %g: kh %.5f vs analytical %.5f", mu_ratio, kh, o.kh);
+}
+
+Test(tissue, critical_kh_mu10, .init = init, .fini = fini) { check_kh(10.0); }
+Test(tissue, critical_kh_mu100, .init = init, .fini = fini) { check_kh(100.0); }
+
+Test(tissue, two_wavelengths_give_the_same_onset_with_m_2, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.tol = 1e-6;
+    fol_tissue_result one = onset(&p);
+    p.waves = 2;
+    fol_tissue_result two = onset(&p);
+    cr_assert_eq(two.wave_m, 2, "the mode has %d waves across a two-wavelength cell", two.wave_m);
+    cr_assert_float_eq(two.kh, one.kh, 1e-12);
+    cr_assert_float_eq(two.eps_xx, one.eps_xx, 3e-6 * one.eps_xx, "%.8f vs %.8f", two.eps_xx, one.eps_xx);
+}
+
+/* ---- SRI against locking ------------------------------------------------------------------ */
+
+Test(tissue, full_integration_locks_sri_does_not, .init = init, .fini = fini)
+{
+    fol_onset o = analytic(10.0);
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.nx = 16;
+    p.nf = 2;
+    p.ns = 16;
+    double err[2];
+    for (int i = 0; i < 2; i++) {
+        p.integration = i == 0 ? FOL_TISSUE_SRI : FOL_TISSUE_FULL;
+        fol_tissue_result r = onset(&p);
+        err[i] = (r.eps_xx - o.eps_xx) / o.eps_xx;
+    }
+    cr_assert_lt(fabs(err[0]), 0.01, "SRI at 16/2: %+.3f %%", 100 * err[0]);
+    cr_assert_gt(err[1], 2.0 * fabs(err[0]), "full integration %+.3f %% vs SRI %+.3f %%", 100 * err[1], 100 * err[0]);
+}
+
+/* ---- growth ---------------------------------------------------------------------------------- */
+
+Test(tissue, bilayer_growth_on_a_preshrunk_cell_is_compression, .init = init, .fini = fini)
+{
+    /* both layers grown by g = 1/(1 - t) on a cell (1 - eps_c) as wide: at t = eps_c the
+     * grown cell is the compression cell at its onset, so the onset is eps_c again */
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.tol = 1e-7;
+    fol_tissue_result c = onset(&p);
+    fol_tissue_params g = params(10.0, FOL_TISSUE_BILAYER_GROWTH);
+    g.tol = 1e-7;
+    g.shrink = c.eps_xx;
+    fol_tissue_result r = onset(&g);
+    cr_assert_float_eq(r.eps_xx, c.eps_xx, 3e-7 * c.eps_xx, "growth %.9f vs compression %.9f", r.eps_xx, c.eps_xx);
+    cr_assert_float_eq(r.g[0], 1.0 / (1.0 - r.eps_xx), 1e-12);
+    cr_assert_eq(r.g[2], 1.0);
+    cr_assert_float_eq(r.kh, c.kh, 1e-5 * c.kh, "the mode in the grown configuration: kh %.6f vs %.6f", r.kh, c.kh);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+}
+
+Test(tissue, film_growth_is_another_problem, .init = init, .fini = fini)
+{
+    /* the paper's point: differential growth is not compression; the film grown on a
+     * held substrate buckles later (the substrate is not pre-compressed) */
+    fol_tissue_params p = params(10.0, FOL_TISSUE_FILM_GROWTH);
+    fol_tissue_result r = onset(&p);
+    fol_onset o = analytic(10.0);
+    cr_assert_gt(r.eps_xx, 1.01 * o.eps_xx, "film growth %.6f vs compression %.6f", r.eps_xx, o.eps_xx);
+    cr_assert_lt(r.eps_xx, 1.05 * o.eps_xx);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+    cr_assert_float_eq(r.kh, o.kh * (1.0 - r.eps_xx), 1e-9, "kh in the grown film: the cell is 1/(1 - eps) wider");
+}
+
+/* ---- input, libraries ------------------------------------------------------------------------- */
+
+Test(tissue, bad_input_is_rejected_with_a_message)
+{
+    fol_tissue_params p = params(0.5, FOL_TISSUE_COMPRESSION);
+    fol_error e;
+    cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "mu_ratio = 0.5 is outside [1, 1e4]"), "%s", e.msg);
+    p = params(10.0, FOL_TISSUE_COMPRESSION);
+    cr_assert_eq(fol_tissue_set(&p, "nx", "2", &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "tissue.nx = 2 is outside [4, 1024]"), "%s", e.msg);
+    cr_assert_eq(fol_tissue_set(&p, "nx", "16.5", &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "not an integer"), "%s", e.msg);
+    cr_assert_eq(fol_tissue_set(&p, "mesh", "16", &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "unknown key 'mesh'") && strstr(e.msg, "nx"), "%s", e.msg);
+    cr_assert_eq(fol_tissue_set(&p, "integration", "reduced", &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "sri|full"), "%s", e.msg);
+    p.e3_growth = 1;
+    cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "--e3-growth needs a growth loading"), "%s", e.msg);
+    p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = 2.0;
+    cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "eps_ratio = 2"), "%s", e.msg);
+    fol_tissue_result r;
+    cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_EINPUT);
+}
+
+static int folia(const char *args, char *out, size_t n)
+{
+    const char *exe = getenv("FOLIA_EXE");
+    cr_assert_not_null(exe, "FOLIA_EXE is not set (run through meson test)");
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "%s %s 2>&1", exe, args);
+    FILE *p = popen(cmd, "r");
+    size_t k = fread(out, 1, n - 1, p);
+    out[k] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+Test(tissue, command_rejects_bad_input)
+{
+    char out[8192];
+    cr_assert_eq(folia("tissue --mu-ratio 10", out, sizeof out), 2, "%s", out);
+    cr_assert(strstr(out, "give exactly one of --eta and --eps-ratio"), "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1 --set tissue.nf=0", out, sizeof out), 2, "%s", out);
+    cr_assert(strstr(out, "tissue.nf = 0 is outside [1, 64]"), "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1 --loading swelling", out, sizeof out), 2, "%s", out);
+    cr_assert(strstr(out, "'swelling' is not compression, film-growth or bilayer-growth"), "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1.5", out, sizeof out), 2, "%s", out);
+    cr_assert(strstr(out, "eta = 1.5 is outside (0, 1]"), "%s", out);
+}
+
+Test(tissue, command_json_and_two_ranks_agree)
+{
+    /* the onset is found by integer (inertia) decisions only: 2 MPI ranks give the
+     * same bracket, so the same eps to all printed digits */
+    char one[8192], two[8192], cmd[1024];
+    const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.nx=16 --set tissue.nf=2 --set tissue.ns=16 --json";
+    cr_assert_eq(folia(args, one, sizeof one), 0, "%s", one);
+    const char *exe = getenv("FOLIA_EXE");
+    snprintf(cmd, sizeof cmd, "mpirun -np 2 %s %s 2>&1", exe, args);
+    FILE *p = popen(cmd, "r");
+    size_t k = fread(two, 1, sizeof two - 1, p);
+    two[k] = '\0';
+    cr_assert_eq(pclose(p), 0, "%s", two);
+    const char *keys[] = {"\"eps_xx\"", "\"mode\"", "\"kh\"", "\"dofs\""};
+    for (int i = 0; i < 4; i++) {
+        const char *a = strstr(one, keys[i]), *b = strstr(two, keys[i]);
+        cr_assert(a && b, "%s missing:\n%s\n%s", keys[i], one, two);
+        size_t la = strcspn(a, ",}"), lb = strcspn(b, ",}");
+        cr_assert(la == lb && !strncmp(a, b, la), "1 rank %.*s, 2 ranks %.*s", (int)la, a, (int)lb, b);
+    }
+    cr_assert(strstr(two, "\"ranks\": 2"), "%s", two);
+    cr_assert(strstr(one, "\"mode\": \"uniaxial-x1\""), "%s", one);
+}
+
+Test(tissue, hdf5_calls_bind_to_the_serial_library)
+{
+    /* libpetsc needs libhdf5_openmpi; folia's own H5 calls must reach the serial one */
+    Dl_info info;
+    cr_assert_neq(dladdr((void *)H5Fcreate, &info), 0);
+    cr_assert(strstr(info.dli_fname, "serial") && !strstr(info.dli_fname, "openmpi"), "H5Fcreate from %s",
+              info.dli_fname);
+    /* and the folia executable names the serial library itself, ahead of PETSc's */
+    char out[8192], cmd[1024];
+    snprintf(cmd, sizeof cmd, "readelf -d %s | grep NEEDED", getenv("FOLIA_EXE"));
+    FILE *p = popen(cmd, "r");
+    size_t k = fread(out, 1, sizeof out - 1, p);
+    out[k] = '\0';
+    pclose(p);
+    const char *ser = strstr(out, "libhdf5_serial.so"), *pet = strstr(out, "libpetsc");
+    cr_assert(ser, "folia does not link libhdf5_serial directly:\n%s", out);
+    cr_assert(!strstr(out, "libhdf5_openmpi"), "folia links libhdf5_openmpi directly:\n%s", out);
+    cr_assert(!pet || ser < pet, "libhdf5_serial must come before libpetsc:\n%s", out);
+}
