@@ -7,6 +7,9 @@ bench_programs = [
   'tradeoff',
   'kernel_loop',
 ]
+if have_tissue
+  bench_programs += ['tissue']
+endif
 foreach b : bench_programs
   executable('bench_' + b, 'bench_' + b + '.c', dependencies : folia_dep)
 endforeach

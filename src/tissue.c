@@ -215,16 +215,50 @@ static PetscErrorCode bottom_clamp(cell *c, Vec X, Vec F, Mat J)
     PetscFunctionReturn(0);
 }
 
-/* residual into F (if F) and tangent into J (if J) at X */
+/* element (ex, ez): gather its coefficients from x, add its residual to f (if f) and
+ * its tangent to J (if J); *bad = 1 when det F^e <= 0 at one of its points */
+static PetscErrorCode element(cell *c, int ex, int ez, PetscScalar ***x, PetscScalar ***f, Mat J, int *bad)
+{
+    const int d = c->d, p1 = c->p + 1, nb = c->nb, n = nb * d, j0 = c->sz.first[ez];
+    const int same = c->par->integration == FOL_TISSUE_FULL;
+    const fol_tissue_qp *qs = c->qs + (size_t)ez * c->nqs, *qb = same ? qs : c->qb + (size_t)ez * c->nqb;
+    double u[FOL_TISSUE_MAX_NB * 3], R[FOL_TISSUE_MAX_NB * 3], Ke[(FOL_TISSUE_MAX_NB * 3) * (FOL_TISSUE_MAX_NB * 3)];
+    MatStencil st[FOL_TISSUE_MAX_NB];
+
+    PetscFunctionBeginUser;
+    for (int az = 0; az < p1; az++)
+        for (int ax = 0; ax < p1; ax++) {
+            int a = az * p1 + ax;
+            for (int i = 0; i < d; i++)
+                u[a * d + i] = x[j0 + az][ex + ax][i];
+            st[a] = (MatStencil){.k = 0, .j = j0 + az, .i = ex + ax, .c = 0};
+        }
+    if (f)
+        memset(R, 0, (size_t)n * sizeof *R);
+    if (J)
+        memset(Ke, 0, (size_t)(n * n) * sizeof *Ke);
+    if (fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb,
+                           NULL, f ? R : NULL, J ? Ke : NULL)) {
+        *bad = 1;
+        PetscFunctionReturn(0);
+    }
+    if (f)
+        for (int a = 0; a < nb; a++)
+            for (int i = 0; i < d; i++)
+                f[st[a].j][st[a].i][i] += R[a * d + i];
+    if (J)
+        PetscCall(MatSetValuesBlockedStencil(J, nb, st, nb, st, Ke, ADD_VALUES));
+    PetscFunctionReturn(0);
+}
+
+/* residual into F (if F) and tangent into J (if J) at X: the elements whose first
+ * control point this rank owns, then the clamp */
 static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
 {
     DM da = c->da;
     Vec Xl, Fl = NULL;
     PetscScalar ***x, ***f = NULL;
     PetscInt xs, ys, xm, ym;
-    const int d = c->d, p1 = c->p + 1, nb = c->nb, n = nb * d;
-    double u[FOL_TISSUE_MAX_NB * 3], R[FOL_TISSUE_MAX_NB * 3], Ke[(FOL_TISSUE_MAX_NB * 3) * (FOL_TISSUE_MAX_NB * 3)];
-    MatStencil st[FOL_TISSUE_MAX_NB];
 
     PetscFunctionBeginUser;
     PetscCall(DMGetLocalVector(da, &Xl));
@@ -241,36 +275,10 @@ static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
     PetscCall(DMDAGetCorners(da, &xs, &ys, NULL, &xm, &ym, NULL));
     int bad = 0;
     for (int ez = 0; ez < c->sz.n_el && !bad; ez++) {
-        const int j0 = c->sz.first[ez];
-        if (j0 < ys || j0 >= ys + ym)
+        if (c->sz.first[ez] < ys || c->sz.first[ez] >= ys + ym)
             continue;
-        const fol_tissue_qp *qs = c->qs + (size_t)ez * c->nqs, *qb = c->qb + (size_t)ez * c->nqb;
-        const int same = c->par->integration == FOL_TISSUE_FULL;
-        for (int ex = (int)xs; ex < xs + xm && !bad; ex++) {
-            for (int az = 0; az < p1; az++)
-                for (int ax = 0; ax < p1; ax++)
-                    for (int i = 0; i < d; i++)
-                        u[(az * p1 + ax) * d + i] = x[j0 + az][ex + ax][i];
-            if (F)
-                memset(R, 0, (size_t)n * sizeof *R);
-            if (J)
-                memset(Ke, 0, (size_t)(n * n) * sizeof *Ke);
-            if (fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, same ? qs : qb,
-                                   same ? c->nqs : c->nqb, NULL, F ? R : NULL, J ? Ke : NULL)) {
-                bad = 1;
-                break;
-            }
-            for (int az = 0; az < p1; az++)
-                for (int ax = 0; ax < p1; ax++) {
-                    int a = az * p1 + ax;
-                    if (F)
-                        for (int i = 0; i < d; i++)
-                            f[j0 + az][ex + ax][i] += R[a * d + i];
-                    st[a] = (MatStencil){.k = 0, .j = j0 + az, .i = ex + ax, .c = 0};
-                }
-            if (J)
-                PetscCall(MatSetValuesBlockedStencil(J, nb, st, nb, st, Ke, ADD_VALUES));
-        }
+        for (int ex = (int)xs; ex < xs + xm && !bad; ex++)
+            PetscCall(element(c, ex, ez, x, f, J, &bad));
     }
     PetscCall(DMDAVecRestoreArrayDOFRead(da, Xl, &x));
     PetscCall(DMRestoreLocalVector(da, &Xl));

@@ -1,0 +1,96 @@
+/* bench_tissue: time and accuracy of one onset point of the numerical tissue model
+ * against its degrees of freedom.  One JSON object per line:
+ *   {"bench":"tissue", "mu_ratio":..., "nx":..., "nf":..., "ns":..., "dofs":...,
+ *    "eps":..., "eps_analytic":..., "rel_error":..., "seconds":..., "cpu":..., ...}
+ * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth]
+ *                     [--meshes NX/NF/NS,...] [--tol T]
+ * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
+ * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "folia/tissue.h"
+
+static double cpu(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+int main(int argc, char **argv)
+{
+    double mus[16];
+    int n_mu = 0, full = 0, loading = FOL_TISSUE_COMPRESSION;
+    double nu = 0.4999, tol = 1e-7;
+    const char *meshes = "16/2/16,24/3/24,32/4/32,48/6/48,64/8/64";
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--mu") && i + 1 < argc && n_mu < 16)
+            mus[n_mu++] = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--full"))
+            full = 1;
+        else if (!strcmp(argv[i], "--nu") && i + 1 < argc)
+            nu = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--tol") && i + 1 < argc)
+            tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--meshes") && i + 1 < argc)
+            meshes = argv[++i];
+        else if (!strcmp(argv[i], "--loading") && i + 1 < argc)
+            loading = !strcmp(argv[++i], "film-growth") ? FOL_TISSUE_FILM_GROWTH : FOL_TISSUE_COMPRESSION;
+        else {
+            fprintf(stderr, "bench_tissue: unknown argument '%s'\n", argv[i]);
+            return 2;
+        }
+    }
+    if (!n_mu) {
+        mus[n_mu++] = 1.0;
+        mus[n_mu++] = 10.0;
+        mus[n_mu++] = 100.0;
+    }
+    fol_error e;
+    if (fol_tissue_init(&e)) {
+        fprintf(stderr, "bench_tissue: %s\n", e.msg);
+        return 1;
+    }
+    int rc = 0;
+    for (int m = 0; m < n_mu && !rc; m++)
+        for (const char *s = meshes; *s && !rc;) {
+            int nx, nf, ns, used = 0;
+            if (sscanf(s, "%d/%d/%d%n", &nx, &nf, &ns, &used) != 3) {
+                fprintf(stderr, "bench_tissue: bad mesh list at '%s'\n", s);
+                rc = 2;
+                break;
+            }
+            s += used + (s[used] == ',');
+            fol_tissue_params p;
+            fol_tissue_defaults(&p);
+            p.mu_ratio = mus[m];
+            p.loading = loading;
+            p.nx = nx;
+            p.nf = nf;
+            p.ns = ns;
+            p.nu = nu;
+            p.tol = tol;
+            p.integration = full ? FOL_TISSUE_FULL : FOL_TISSUE_SRI;
+            fol_tissue_result r;
+            double c0 = cpu();
+            if ((rc = fol_tissue_onset(&p, &r, &e))) {
+                fprintf(stderr, "bench_tissue: %s\n", e.msg);
+                break;
+            }
+            double c1 = cpu();
+            if (fol_tissue_is_root())
+                printf("{\"bench\":\"tissue\",\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
+                       "\"nx\":%d,\"nf\":%d,\"ns\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_analytic\":%.9f,"
+                       "\"rel_error\":%.3e,\"kh\":%.6f,\"mode\":%d,\"steps\":%d,\"newton_its\":%d,"
+                       "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f}\n",
+                       fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
+                       r.eps_xx, r.eps_analytic, (r.eps_xx - r.eps_analytic) / r.eps_analytic, r.kh, r.mode,
+                       r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0);
+            fflush(stdout);
+        }
+    fol_tissue_finalize();
+    return rc;
+}
