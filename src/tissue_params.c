@@ -114,7 +114,7 @@ void fol_tissue_write_keys(FILE *f)
             snprintf(range, sizeof range, "%s", k->choices);
         else
             snprintf(range, sizeof range, "[%g, %g]", k->min, k->max);
-        fprintf(f, "  tissue.%-12s %-7s %-16s %s\n", k->name, k->def, range, k->doc);
+        fprintf(f, "  tissue.%-13s %-7s %-16s %s\n", k->name, k->def, range, k->doc);
     }
 }
 
