@@ -25,8 +25,8 @@ enum { FILM = 0, SUBSTRATE = 1 };
 typedef struct cell {
     const fol_tissue_params *par;
     int d, p, nb;            /* dimension, degree, basis functions per element */
-    fol_spline sx, sz;       /* X1 (periodic), X3 (open, bottom at -D, top at h = 1) */
-    double Lx, L, D;         /* cell width, wavelength, substrate depth (reference) */
+    fol_spline sx, sy, sz;   /* X1, X2 (periodic; X2 only in 3-D), X3 (open, bottom at -D, top at h = 1) */
+    double Lx, Ly, L, D;     /* cell widths, wavelength, substrate depth (reference) */
     int *layer;              /* per X3 element: FILM or SUBSTRATE */
     int nqs, nqb;            /* quadrature points per element: shear, bulk rule */
     fol_tissue_qp *qs, *qb;  /* per X3 element (all X1 elements are alike) */
@@ -64,15 +64,29 @@ static double grading(double a0, int n, double D)
     return 0.5 * (lo + hi);
 }
 
-static int build_splines(cell *c, double kh, fol_error *err)
+/* the cell: widths from the wave vector (kx, ky) (3-D: a zero component takes the
+ * other's wavelength, a square cell), substrate, splines */
+static int build_splines(cell *c, double kx, double ky, fol_error *err)
 {
     const fol_tissue_params *p = c->par;
-    c->L = 2.0 * M_PI / kh;
-    c->Lx = p->waves * c->L * (1.0 - p->shrink);
-    c->D = fmax(p->depth * c->L, 10.0);
-    int rc = fol_spline_periodic(&c->sx, c->p, c->Lx, p->nx * p->waves, err);
+    if (!(kx > 0))
+        kx = ky;
+    if (!(ky > 0))
+        ky = kx;
+    c->L = 2.0 * M_PI / fmax(kx, ky); /* the shorter wavelength sets the mesh size */
+    c->Lx = p->waves * (2.0 * M_PI / kx) * (1.0 - p->shrink);
+    c->Ly = p->waves * (2.0 * M_PI / ky) * (1.0 - p->shrink);
+    c->D = fmax(p->depth * 2.0 * M_PI / (c->d == 3 ? fmin(kx, ky) : kx), 10.0); /* the longest wave's */
+    /* nx elements per wavelength of the shorter wave (the shrink scales the elements) */
+    int nex = (int)lround(p->nx * (2.0 * M_PI / kx) / c->L) * p->waves;
+    int rc = fol_spline_periodic(&c->sx, c->p, c->Lx, nex, err);
     if (rc)
         return rc;
+    if (c->d == 3) {
+        int ney = (int)lround(p->nx * (2.0 * M_PI / ky) / c->L) * p->waves;
+        if ((rc = fol_spline_periodic(&c->sy, c->p, c->Ly, ney, err)))
+            return rc;
+    }
     int nz = p->ns + p->nf + 1;
     double *z = malloc((size_t)nz * sizeof *z);
     int *mult = malloc((size_t)nz * sizeof *mult);
@@ -106,37 +120,54 @@ static int build_splines(cell *c, double kh, fol_error *err)
     return FOL_OK;
 }
 
-/* the tensor-product rule of n points per direction on X3 element ez (X1 element 0) */
+/* the tensor-product rule of n points per direction on X3 element ez (the X1 and X2
+ * elements are all alike): point (kz, jy, ix) at q[(kz ny + jy) n + ix], ny = n in 3-D
+ * and 1 in 2-D; basis function (az, ay, ax) at a = (az py + ay) p1 + ax likewise */
 static void rule(const cell *c, int ez, int n, fol_tissue_qp *q)
 {
     double gx[8], gw[8], Nx[8][FOL_SPLINE_MAX_P + 1], dNx[8][FOL_SPLINE_MAX_P + 1];
+    double Ny[8][FOL_SPLINE_MAX_P + 1], dNy[8][FOL_SPLINE_MAX_P + 1];
     double Nz[FOL_SPLINE_MAX_P + 1], dNz[FOL_SPLINE_MAX_P + 1];
     fol_gauss_legendre(n, gx, gw);
-    const int p1 = c->p + 1;
-    double x0 = fol_spline_el_lo(&c->sx, 0), hx = fol_spline_el_hi(&c->sx, 0) - x0;
+    const int d = c->d, p1 = c->p + 1, py = d == 3 ? p1 : 1, ny = d == 3 ? n : 1;
+    double x0 = fol_spline_el_lo(&c->sx, 0), hx = fol_spline_el_hi(&c->sx, 0) - x0, hy = 1.0;
     double z0 = fol_spline_el_lo(&c->sz, ez), hz = fol_spline_el_hi(&c->sz, ez) - z0;
     for (int i = 0; i < n; i++)
         fol_spline_eval(&c->sx, 0, x0 + gx[i] * hx, Nx[i], dNx[i]);
-    for (int j = 0; j < n; j++) {
-        fol_spline_eval(&c->sz, ez, z0 + gx[j] * hz, Nz, dNz);
-        for (int i = 0; i < n; i++) {
-            fol_tissue_qp *Q = &q[j * n + i];
-            Q->w = gw[i] * gw[j] * hx * hz;
-            for (int az = 0; az < p1; az++)
-                for (int ax = 0; ax < p1; ax++) {
-                    int a = az * p1 + ax;
-                    Q->dN[a * 2 + 0] = dNx[i][ax] * Nz[az];
-                    Q->dN[a * 2 + 1] = Nx[i][ax] * dNz[az];
-                }
-        }
+    if (d == 3) {
+        double y0 = fol_spline_el_lo(&c->sy, 0);
+        hy = fol_spline_el_hi(&c->sy, 0) - y0;
+        for (int j = 0; j < n; j++)
+            fol_spline_eval(&c->sy, 0, y0 + gx[j] * hy, Ny[j], dNy[j]);
+    } else {
+        Ny[0][0] = 1.0;
+        dNy[0][0] = 0.0;
+    }
+    for (int k = 0; k < n; k++) {
+        fol_spline_eval(&c->sz, ez, z0 + gx[k] * hz, Nz, dNz);
+        for (int j = 0; j < ny; j++)
+            for (int i = 0; i < n; i++) {
+                fol_tissue_qp *Q = &q[(k * ny + j) * n + i];
+                Q->w = gw[i] * gw[k] * hx * hz * (d == 3 ? gw[j] * hy : 1.0);
+                for (int az = 0; az < p1; az++)
+                    for (int ay = 0; ay < py; ay++)
+                        for (int ax = 0; ax < p1; ax++) {
+                            int a = (az * py + ay) * p1 + ax;
+                            double *g = &Q->dN[a * d];
+                            g[0] = dNx[i][ax] * Ny[j][ay] * Nz[az];
+                            if (d == 3)
+                                g[1] = Nx[i][ax] * dNy[j][ay] * Nz[az];
+                            g[d - 1] = Nx[i][ax] * Ny[j][ay] * dNz[az];
+                        }
+            }
     }
 }
 
 static int build_quadrature(cell *c, fol_error *err)
 {
     const int nz = c->sz.n_el, ns = c->p + 1, nb = c->par->integration == FOL_TISSUE_SRI ? c->p : c->p + 1;
-    c->nqs = ns * ns;
-    c->nqb = nb * nb;
+    c->nqs = c->d == 3 ? ns * ns * ns : ns * ns;
+    c->nqb = c->d == 3 ? nb * nb * nb : nb * nb;
     c->qs = malloc((size_t)(nz * c->nqs) * sizeof *c->qs);
     c->qb = malloc((size_t)(nz * c->nqb) * sizeof *c->qb);
     if (!c->qs || !c->qb)
@@ -153,12 +184,17 @@ static void set_load(cell *c, double t)
 {
     const fol_tissue_params *p = c->par;
     c->eps_yy = p->path == FOL_PATH_ETA ? 1.0 - p->path_value : p->path_value * t;
+    const int d = c->d;
     memset(c->Fbar, 0, sizeof c->Fbar);
-    c->Fbar[0] = c->Fbar[3] = 1.0;
+    for (int i = 0; i < d; i++)
+        c->Fbar[i * d + i] = 1.0;
     double g1 = 1.0, g2 = 1.0, g3 = 1.0, f_out = 1.0;
     if (p->loading == FOL_TISSUE_COMPRESSION) {
         c->Fbar[0] = 1.0 - t;
-        f_out = 1.0 - c->eps_yy;
+        if (d == 3)
+            c->Fbar[4] = 1.0 - c->eps_yy;
+        else
+            f_out = 1.0 - c->eps_yy;
     } else {
         g1 = 1.0 / (1.0 - t);
         g2 = 1.0 / (1.0 - c->eps_yy);
@@ -173,66 +209,106 @@ static void set_load(cell *c, double t)
         m->mu = l == FILM ? p->mu_ratio : 1.0; /* mu_s = 1 sets the unit of stress */
         m->lam = 2.0 * m->mu * p->nu / (1.0 - 2.0 * p->nu);
         m->g[0] = grows ? g1 : 1.0;
-        m->g[1] = grows ? g3 : 1.0;
-        m->g_out = grows ? g2 : 1.0;
+        m->g[1] = grows ? (d == 3 ? g2 : g3) : 1.0;
+        m->g[2] = grows ? g3 : 1.0;
+        m->g_out = grows ? g2 : 1.0; /* 2-D: X2 is out of plane */
         m->f_out = f_out;
     }
 }
 
 /* ---- assembly ---------------------------------------------------------------------- */
 
-/* the clamped bottom (X3 = -D, control points j = 0): u = 0 as rows and columns of
- * the tangent with unit diagonal (the tangent stays symmetric), r = u in the residual */
+/* ---- indexing: X1, X2, X3 on the DMDA's (i, j) in 2-D, (i, j, k) in 3-D -------------- */
+
+typedef struct box {
+    PetscInt x0, y0, z0, nx, ny, nz; /* first node and extent along X1, X2, X3 */
+} box;
+
+static PetscErrorCode corners(const cell *c, int ghosted, box *b)
+{
+    PetscInt s[3], m[3];
+    PetscFunctionBeginUser;
+    if (ghosted)
+        PetscCall(DMDAGetGhostCorners(c->da, &s[0], &s[1], &s[2], &m[0], &m[1], &m[2]));
+    else
+        PetscCall(DMDAGetCorners(c->da, &s[0], &s[1], &s[2], &m[0], &m[1], &m[2]));
+    if (c->d == 2)
+        *b = (box){.x0 = s[0], .y0 = 0, .z0 = s[1], .nx = m[0], .ny = 1, .nz = m[1]};
+    else
+        *b = (box){.x0 = s[0], .y0 = s[1], .z0 = s[2], .nx = m[0], .ny = m[1], .nz = m[2]};
+    PetscFunctionReturn(0);
+}
+
+/* node (ix, iy, iz) in the array of a vector laid out on box b */
+static inline PetscInt node(const box *b, PetscInt ix, PetscInt iy, PetscInt iz)
+{
+    return ((iz - b->z0) * b->ny + (iy - b->y0)) * b->nx + (ix - b->x0);
+}
+
+static inline MatStencil stencil(int d, PetscInt ix, PetscInt iy, PetscInt iz, PetscInt comp)
+{
+    if (d == 2)
+        return (MatStencil){.k = 0, .j = iz, .i = ix, .c = comp};
+    return (MatStencil){.k = iz, .j = iy, .i = ix, .c = comp};
+}
+
+/* the clamped bottom (X3 = -D, the first layer of control points): u = 0 as rows and
+ * columns of the tangent with unit diagonal (the elements leave those rows and columns
+ * out, so the tangent stays symmetric), r = u in the residual */
 static PetscErrorCode bottom_clamp(cell *c, Vec X, Vec F, Mat J)
 {
-    PetscInt xs, ys, xm, ym;
+    box o;
     const int d = c->d;
 
     PetscFunctionBeginUser;
-    PetscCall(DMDAGetCorners(c->da, &xs, &ys, NULL, &xm, &ym, NULL));
-    if (F && ys == 0) {
-        const PetscScalar ***x;
-        PetscScalar ***f;
-        PetscCall(DMDAVecGetArrayDOFRead(c->da, X, &x));
-        PetscCall(DMDAVecGetArrayDOF(c->da, F, &f));
-        for (PetscInt i = xs; i < xs + xm; i++)
-            for (int k = 0; k < d; k++)
-                f[0][i][k] = x[0][i][k];
-        PetscCall(DMDAVecRestoreArrayDOF(c->da, F, &f));
-        PetscCall(DMDAVecRestoreArrayDOFRead(c->da, X, &x));
+    PetscCall(corners(c, 0, &o));
+    const PetscInt nrow = o.z0 == 0 ? o.nx * o.ny * d : 0;
+    if (F && nrow) {
+        const PetscScalar *x;
+        PetscScalar *f;
+        PetscCall(VecGetArrayRead(X, &x));
+        PetscCall(VecGetArray(F, &f));
+        for (PetscInt r = 0; r < nrow; r++) /* the bottom layer is the first nx ny nodes */
+            f[r] = x[r];
+        PetscCall(VecRestoreArray(F, &f));
+        PetscCall(VecRestoreArrayRead(X, &x));
     }
     if (J) {
+        const double one[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, one2[4] = {1, 0, 0, 1};
+        for (PetscInt n = 0; n < nrow / d; n++) {
+            MatStencil st = stencil(d, o.x0 + n % o.nx, o.y0 + n / o.nx, 0, 0);
+            PetscCall(MatSetValuesBlockedStencil(J, 1, &st, 1, &st, d == 3 ? one : one2, ADD_VALUES));
+        }
         PetscCall(MatAssemblyBegin(J, MAT_FINAL_ASSEMBLY));
         PetscCall(MatAssemblyEnd(J, MAT_FINAL_ASSEMBLY));
-        PetscInt nrow = ys == 0 ? xm * d : 0;
-        MatStencil *rows;
-        PetscCall(PetscMalloc1(nrow + 1, &rows));
-        for (PetscInt r = 0; r < nrow; r++)
-            rows[r] = (MatStencil){.k = 0, .j = 0, .i = xs + r / d, .c = (PetscInt)(r % d)};
-        PetscCall(MatZeroRowsColumnsStencil(J, nrow, rows, 1.0, NULL, NULL));
-        PetscCall(PetscFree(rows));
     }
     PetscFunctionReturn(0);
 }
 
-/* element (ex, ez): gather its coefficients from x, add its residual to f (if f) and
- * its tangent to J (if J); *bad = 1 when det F^e <= 0 at one of its points */
-static PetscErrorCode element(cell *c, int ex, int ez, PetscScalar ***x, PetscScalar ***f, Mat J, int *bad)
+/* element (ex, ey, ez): gather its coefficients from the ghosted x (box g), add its
+ * residual to f (if f) and its tangent to J (if J); *bad = 1 when det F^e <= 0 at one
+ * of its points */
+static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, const PetscScalar *x, PetscScalar *f,
+                              Mat J, int *bad)
 {
-    const int d = c->d, p1 = c->p + 1, nb = c->nb, n = nb * d, j0 = c->sz.first[ez];
+    const int d = c->d, p1 = c->p + 1, py = d == 3 ? p1 : 1, nb = c->nb, n = nb * d, j0 = c->sz.first[ez];
     const int same = c->par->integration == FOL_TISSUE_FULL;
     const fol_tissue_qp *qs = c->qs + (size_t)ez * c->nqs, *qb = same ? qs : c->qb + (size_t)ez * c->nqb;
-    double u[FOL_TISSUE_MAX_NB * 3], R[FOL_TISSUE_MAX_NB * 3], Ke[(FOL_TISSUE_MAX_NB * 3) * (FOL_TISSUE_MAX_NB * 3)];
+    double u[FOL_TISSUE_MAX_NB * 3] = {0}, R[FOL_TISSUE_MAX_NB * 3];
+    double Ke[(FOL_TISSUE_MAX_NB * 3) * (FOL_TISSUE_MAX_NB * 3)];
     MatStencil st[FOL_TISSUE_MAX_NB];
+    PetscInt at[FOL_TISSUE_MAX_NB];
 
     PetscFunctionBeginUser;
     for (int az = 0; az < p1; az++)
-        for (int ax = 0; ax < p1; ax++) {
-            int a = az * p1 + ax;
-            for (int i = 0; i < d; i++)
-                u[a * d + i] = x[j0 + az][ex + ax][i];
-            st[a] = (MatStencil){.k = 0, .j = j0 + az, .i = ex + ax, .c = 0};
-        }
+        for (int ay = 0; ay < py; ay++)
+            for (int ax = 0; ax < p1; ax++) {
+                int a = (az * py + ay) * p1 + ax;
+                at[a] = node(g, ex + ax, ey + ay, j0 + az) * d;
+                for (int i = 0; i < d; i++)
+                    u[a * d + i] = x[at[a] + i];
+                st[a] = stencil(d, ex + ax, ey + ay, j0 + az, 0);
+            }
     if (f)
         memset(R, 0, (size_t)n * sizeof *R);
     if (J)
@@ -245,7 +321,12 @@ static PetscErrorCode element(cell *c, int ex, int ez, PetscScalar ***x, PetscSc
     if (f)
         for (int a = 0; a < nb; a++)
             for (int i = 0; i < d; i++)
-                f[st[a].j][st[a].i][i] += R[a * d + i];
+                f[at[a] + i] += R[a * d + i];
+    if (J && j0 == 0) /* the clamped layer's rows and columns stay out (bottom_clamp) */
+        for (int a = 0; a < p1 * py; a++)
+            for (int i = 0; i < d; i++)
+                for (int r = 0; r < n; r++)
+                    Ke[(a * d + i) * n + r] = Ke[r * n + a * d + i] = 0.0;
     if (J)
         PetscCall(MatSetValuesBlockedStencil(J, nb, st, nb, st, Ke, ADD_VALUES));
     PetscFunctionReturn(0);
@@ -257,33 +338,36 @@ static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
 {
     DM da = c->da;
     Vec Xl, Fl = NULL;
-    PetscScalar ***x, ***f = NULL;
-    PetscInt xs, ys, xm, ym;
+    const PetscScalar *x;
+    PetscScalar *f = NULL;
+    box o, g;
 
     PetscFunctionBeginUser;
     PetscCall(DMGetLocalVector(da, &Xl));
     PetscCall(DMGlobalToLocalBegin(da, X, INSERT_VALUES, Xl));
     PetscCall(DMGlobalToLocalEnd(da, X, INSERT_VALUES, Xl));
-    PetscCall(DMDAVecGetArrayDOFRead(da, Xl, &x));
+    PetscCall(VecGetArrayRead(Xl, &x));
     if (F) {
         PetscCall(DMGetLocalVector(da, &Fl));
         PetscCall(VecZeroEntries(Fl));
-        PetscCall(DMDAVecGetArrayDOF(da, Fl, &f));
+        PetscCall(VecGetArray(Fl, &f));
     }
     if (J)
         PetscCall(MatZeroEntries(J));
-    PetscCall(DMDAGetCorners(da, &xs, &ys, NULL, &xm, &ym, NULL));
+    PetscCall(corners(c, 0, &o));
+    PetscCall(corners(c, 1, &g));
     int bad = 0;
     for (int ez = 0; ez < c->sz.n_el && !bad; ez++) {
-        if (c->sz.first[ez] < ys || c->sz.first[ez] >= ys + ym)
+        if (c->sz.first[ez] < o.z0 || c->sz.first[ez] >= o.z0 + o.nz)
             continue;
-        for (int ex = (int)xs; ex < xs + xm && !bad; ex++)
-            PetscCall(element(c, ex, ez, x, f, J, &bad));
+        for (int ey = (int)o.y0; ey < o.y0 + o.ny && !bad; ey++)
+            for (int ex = (int)o.x0; ex < o.x0 + o.nx && !bad; ex++)
+                PetscCall(element(c, &g, ex, ey, ez, x, f, J, &bad));
     }
-    PetscCall(DMDAVecRestoreArrayDOFRead(da, Xl, &x));
+    PetscCall(VecRestoreArrayRead(Xl, &x));
     PetscCall(DMRestoreLocalVector(da, &Xl));
     if (F) {
-        PetscCall(DMDAVecRestoreArrayDOF(da, Fl, &f));
+        PetscCall(VecRestoreArray(Fl, &f));
         PetscCall(VecZeroEntries(F));
         PetscCall(DMLocalToGlobalBegin(da, Fl, ADD_VALUES, F));
         PetscCall(DMLocalToGlobalEnd(da, Fl, ADD_VALUES, F));
@@ -331,16 +415,25 @@ static PetscErrorCode ldlt(KSP ksp)
 static PetscErrorCode petsc_setup(cell *c)
 {
     const PetscInt M = c->sx.n_basis, N = c->sz.n_basis;
+    const PetscInt My = c->d == 3 ? c->sy.n_basis : 1;
     KSP ksp;
     PC pc;
     Mat Fm;
 
     PetscFunctionBeginUser;
-    PetscCall(DMDACreate2d(PETSC_COMM_WORLD, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, M, N,
-                           PETSC_DECIDE, PETSC_DECIDE, c->d, c->p, NULL, NULL, &c->da));
-    PetscCall(DMSetMatType(c->da, MATAIJ));
+    if (c->d == 2)
+        PetscCall(DMDACreate2d(PETSC_COMM_WORLD, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, M, N,
+                               PETSC_DECIDE, PETSC_DECIDE, c->d, c->p, NULL, NULL, &c->da));
+    else
+        PetscCall(DMDACreate3d(PETSC_COMM_WORLD, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_PERIODIC, DM_BOUNDARY_NONE,
+                               DMDA_STENCIL_BOX, M, My, N, PETSC_DECIDE, PETSC_DECIDE, PETSC_DECIDE, c->d, c->p, NULL,
+                               NULL, NULL, &c->da));
+    /* symmetric block storage: the upper blocks of each element, inserted block-wise
+     * (point-wise AIJ insertion cost 6x the element kernel in 3-D) */
+    PetscCall(DMSetMatType(c->da, MATSBAIJ));
     PetscCall(DMSetUp(c->da));
     PetscCall(DMCreateMatrix(c->da, &c->K));
+    PetscCall(MatSetOption(c->K, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE));
     PetscCall(MatSetOption(c->K, MAT_SYMMETRIC, PETSC_TRUE));
     PetscCall(DMCreateGlobalVector(c->da, &c->r));
 
@@ -383,6 +476,7 @@ static void cell_free(cell *c)
     if (c->da)
         DMDestroy(&c->da);
     fol_spline_free(&c->sx);
+    fol_spline_free(&c->sy);
     fol_spline_free(&c->sz);
     free(c->layer);
     free(c->qs);
@@ -470,15 +564,41 @@ static PetscErrorCode smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
 
 /* ---- the mode's wave number ---------------------------------------------------------- */
 
-/* Dominant Fourier index m >= 1 across the cell of the top surface's normal
- * displacement of v (sampled on 8 points per element), and the fraction of the top's
- * wave energy in it; m = -1 when the top hardly moves (a k = 0 shear mode). */
-static PetscErrorCode top_fourier(cell *c, Vec v, int *m_out, double *frac_out)
+/* the top surface's normal displacement of the coefficients a (natural ordering) at
+ * sample (sx, sy) of an n1 x n2 grid */
+static double top_value(const cell *c, const PetscScalar *a, int sx, int sy, int n1, int n2)
+{
+    const int d = c->d, M = c->sx.n_basis, My = d == 3 ? c->sy.n_basis : 1, N = c->sz.n_basis;
+    double x = (sx + 0.5) * c->Lx / n1, Nx[FOL_SPLINE_MAX_P + 1], Ny[FOL_SPLINE_MAX_P + 1] = {1.0};
+    int ex = fol_spline_find_el(&c->sx, x), ey = 0, py = 0;
+    fol_spline_eval(&c->sx, ex, x, Nx, NULL);
+    if (d == 3) {
+        double y = (sy + 0.5) * c->Ly / n2;
+        ey = fol_spline_find_el(&c->sy, y);
+        fol_spline_eval(&c->sy, ey, y, Ny, NULL);
+        py = c->p;
+    }
+    double v = 0.0;
+    for (int b = 0; b <= py; b++) {
+        PetscInt iy = d == 3 ? (c->sy.first[ey] + b) % My : 0;
+        for (int k = 0; k <= c->p; k++) {
+            PetscInt ix = (c->sx.first[ex] + k) % M;
+            v += Nx[k] * Ny[b] * a[(((PetscInt)(N - 1) * My + iy) * M + ix) * d + d - 1];
+        }
+    }
+    return v;
+}
+
+/* Dominant Fourier indices (m1 >= 0, m2) across the cell of the top surface's normal
+ * displacement of v (sampled on 8 points per element in 2-D, 4 x 4 in 3-D; a separable
+ * DFT), and the fraction of the top's wave energy in that mode and its mirror (m1, -m2);
+ * m1 = m2 = 0 (mode unknown) when the top hardly moves (a k = 0 shear mode). */
+static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
 {
     Vec nat, seq;
     VecScatter sc;
     PetscMPIInt rank;
-    int m = -1;
+    int m[2] = {0, 0};
     double frac = 0.0;
     PetscFunctionBeginUser;
     PetscCall(DMDACreateNaturalVector(c->da, &nat));
@@ -491,47 +611,60 @@ static PetscErrorCode top_fourier(cell *c, Vec v, int *m_out, double *frac_out)
     if (rank == 0) {
         const PetscScalar *a;
         PetscInt n;
-        const int M = c->sx.n_basis, N = c->sz.n_basis, d = c->d, ns = 8 * M;
-        double vmax = 0.0, *u;
+        const int n1 = (c->d == 3 ? 4 : 8) * c->sx.n_basis, n2 = c->d == 3 ? 4 * c->sy.n_basis : 1;
+        const int h1 = n1 / 2 + 1;
+        double vmax = 0.0, rms = 0.0, *u, *re, *im;
         PetscCall(VecGetArrayRead(seq, &a));
         PetscCall(VecGetLocalSize(seq, &n));
         for (PetscInt i = 0; i < n; i++)
             vmax = fmax(vmax, fabs(a[i]));
-        PetscCall(PetscMalloc1(ns, &u));
-        double rms = 0.0;
-        for (int s = 0; s < ns; s++) {
-            double x = (s + 0.5) * c->Lx / ns, N1[FOL_SPLINE_MAX_P + 1];
-            int e = fol_spline_find_el(&c->sx, x);
-            fol_spline_eval(&c->sx, e, x, N1, NULL);
-            u[s] = 0.0;
-            for (int k = 0; k <= c->p; k++)
-                u[s] += N1[k] * a[((PetscInt)(N - 1) * M + (c->sx.first[e] + k) % M) * d + d - 1];
-            rms += u[s] * u[s] / ns;
-        }
+        PetscCall(PetscMalloc3(n1 * n2, &u, h1 * n2, &re, h1 * n2, &im));
+        for (int j = 0; j < n2; j++)
+            for (int i = 0; i < n1; i++) {
+                u[j * n1 + i] = top_value(c, a, i, j, n1, n2);
+                rms += u[j * n1 + i] * u[j * n1 + i] / (n1 * n2);
+            }
+        for (int j = 0; j < n2; j++) /* along X1 */
+            for (int k = 0; k < h1; k++) {
+                double r = 0.0, s = 0.0;
+                for (int i = 0; i < n1; i++) {
+                    r += u[j * n1 + i] * cos(2.0 * M_PI * k * i / n1);
+                    s -= u[j * n1 + i] * sin(2.0 * M_PI * k * i / n1);
+                }
+                re[k * n2 + j] = r;
+                im[k * n2 + j] = s;
+            }
         double total = 0.0, best = -1.0;
-        for (int k = 1; k <= ns / 2; k++) {
-            double re = 0.0, im = 0.0;
-            for (int s = 0; s < ns; s++) {
-                re += u[s] * cos(2.0 * M_PI * k * s / ns);
-                im -= u[s] * sin(2.0 * M_PI * k * s / ns);
+        for (int k = 0; k < h1; k++) /* along X2, then the energy of (k, l) */
+            for (int l = 0; l < n2; l++) {
+                double r = 0.0, s = 0.0;
+                for (int j = 0; j < n2; j++) {
+                    double cs = cos(2.0 * M_PI * l * j / n2), sn = sin(2.0 * M_PI * l * j / n2);
+                    r += re[k * n2 + j] * cs + im[k * n2 + j] * sn;
+                    s += im[k * n2 + j] * cs - re[k * n2 + j] * sn;
+                }
+                double e2 = r * r + s * s;
+                int ml = l <= n2 / 2 ? l : l - n2;
+                if (k == 0 && ml <= 0) /* (0, 0) is no wave; (0, -l) is (0, l) */
+                    continue;
+                total += e2;
+                if (e2 > best * (1.0 + 1e-9)) {
+                    best = e2;
+                    m[0] = k;
+                    m[1] = ml;
+                }
             }
-            double e2 = re * re + im * im;
-            total += e2;
-            if (e2 > best) {
-                best = e2;
-                m = k;
-            }
-        }
         if (!(sqrt(rms) > 1e-6 * vmax) || !(total > 0))
-            m = -1;
+            m[0] = m[1] = 0;
         else
             frac = best / total;
-        PetscCall(PetscFree(u));
+        PetscCall(PetscFree3(u, re, im));
         PetscCall(VecRestoreArrayRead(seq, &a));
     }
-    PetscCallMPI(MPI_Bcast(&m, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Bcast(m, 2, MPI_INT, 0, PETSC_COMM_WORLD));
     PetscCallMPI(MPI_Bcast(&frac, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
-    *m_out = m;
+    m_out[0] = m[0];
+    m_out[1] = m[1];
     *frac_out = frac;
     PetscCall(VecScatterDestroy(&sc));
     PetscCall(VecDestroy(&seq));
@@ -633,7 +766,7 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
 static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *eig_ok)
 {
     int ok_lo, ok_hi;
-    double frac;
+    double frac = 0.0;
     PetscFunctionBeginUser;
     set_load(c, s->t_lo);
     PetscCall(smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
@@ -642,15 +775,31 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     *eig_ok = ok_lo && ok_hi;
     if (!*eig_ok)
         PetscFunctionReturn(0);
-    PetscCall(top_fourier(c, s->u, &out->wave_m, &frac));
+    int m[2] = {0, 0};
+    PetscCall(top_fourier(c, s->u, m, &frac));
     double t = 0.5 * (s->t_lo + s->t_hi);
     set_load(c, t);
+    /* wave numbers in the film's stress-free configuration */
     const fol_tissue_mat *film = &c->mat[FILM];
-    double Lx_free = c->Lx * film->g[0], h_free = film->g[1]; /* the film's stress-free configuration */
+    const int d = c->d;
+    double Lx_free = c->Lx * film->g[0], h_free = film->g[d - 1];
+    double Ly_free = d == 3 ? c->Ly * film->g[1] : 1.0;
+    out->wave_m = m[0];
+    out->wave_m2 = m[1];
     out->kh_cell = 2.0 * M_PI * c->par->waves * h_free / Lx_free;
-    out->kh = out->wave_m > 0 ? 2.0 * M_PI * out->wave_m * h_free / Lx_free : 0.0;
-    out->rho_h = 0.0;
-    out->mode = out->wave_m > 0 ? FOL_MODE_UNIAXIAL_X1 : -1;
+    out->kh = 2.0 * M_PI * m[0] * h_free / Lx_free;
+    out->rho_h = d == 3 ? 2.0 * M_PI * abs(m[1]) * h_free / Ly_free : 0.0;
+    if (m[0] == 0 && m[1] == 0)
+        out->mode = -1;
+    else if (m[1] == 0)
+        out->mode = FOL_MODE_UNIAXIAL_X1;
+    else if (m[0] == 0)
+        out->mode = FOL_MODE_UNIAXIAL_X2;
+    else if (fabs(out->kh - out->rho_h) <= 1e-9 * out->kh)
+        out->mode = FOL_MODE_CHECKERBOARD;
+    else
+        out->mode = FOL_MODE_OBLIQUE;
+    out->mode_fraction = frac;
     out->t_lo = s->t_lo;
     out->t_hi = s->t_hi;
     if (c->par->loading == FOL_TISSUE_COMPRESSION) {
@@ -720,7 +869,7 @@ static int petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
 }
 
 /* the cell's kh: given, or the analytical critical one (0.25 in the Biot limit) */
-static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *kh, fol_error *err)
+static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *kh, double *rho, fol_error *err)
 {
     fol_stab_params sp;
     fol_onset o;
@@ -731,9 +880,16 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
         return fol_error_prefix(err, "tissue: the analytical onset (the load steps' guess): ");
     out->eps_analytic = o.eps_xx;
     out->kh_analytic = o.kh;
+    out->rho_analytic = o.rho_h;
+    out->mode_analytic = o.mode;
+    *rho = p->dim == 3 ? o.rho_h : 0.0;
     /* Biot limit (mu_f/mu_s -> 1): every kh is critical; a long wave is resolved best by
      * the film's elements (measured at nx = 24, nf = 3: kh = 1 +3.7 %, 0.5 +0.28 %, 0.25 +0.02 %) */
     *kh = p->kh > 0 ? p->kh : (o.kh >= 0.01 ? o.kh : 0.25);
+    if (p->dim == 2 || *rho < 0.01 || p->kh > 0)
+        *rho = 0.0; /* (3-D: a zero component makes the cell square) */
+    if (p->dim == 3 && p->kh == 0 && o.kh < 0.01 && *rho > 0)
+        *kh = 0.0; /* uniaxial along X2: a square cell of its wavelength */
     return FOL_OK;
 }
 
@@ -762,14 +918,14 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     if (!PetscInitializeCalled)
         return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
     memset(out, 0, sizeof *out);
-    double t0 = MPI_Wtime(), kh = 1.0;
-    if ((rc = analytic(p, out, &kh, err)))
+    double t0 = MPI_Wtime(), kh = 1.0, rho = 0.0;
+    if ((rc = analytic(p, out, &kh, &rho, err)))
         return rc;
     cell c = {0};
     c.par = p;
     c.d = p->dim;
     c.p = p->degree;
-    c.nb = (c.p + 1) * (c.p + 1);
+    c.nb = c.d == 3 ? (c.p + 1) * (c.p + 1) * (c.p + 1) : (c.p + 1) * (c.p + 1);
     search s = {0};
     int status = SEARCH_OK;
     /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
@@ -778,7 +934,7 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
      * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
     const int threads_saved = omp_get_max_threads();
     omp_set_num_threads(p->blas_threads);
-    if (!(rc = build_splines(&c, kh, err)) && !(rc = build_quadrature(&c, err))) {
+    if (!(rc = build_splines(&c, kh, rho, err)) && !(rc = build_quadrature(&c, err))) {
         PetscErrorCode ierr = solve_cell(&c, out->eps_analytic, out, &status, &s);
         if (ierr)
             rc = petsc_fail(err, ierr, "while searching the onset");
@@ -798,6 +954,7 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
         VecGetSize(s.u, &n);
         out->dofs = n;
         out->el_x = c.sx.n_el;
+        out->el_y = c.d == 3 ? c.sy.n_el : 0;
         out->el_z = c.sz.n_el;
         out->steps = c.steps;
         out->newton_its = (int)c.newton_its;

@@ -23,7 +23,7 @@ typedef struct key {
 
 #define OFF(f) offsetof(fol_tissue_params, f)
 static const key keys[] = {
-    {"dim", K_INT, OFF(dim), "2", 2, 2, NULL, "dimension: 2 = plane strain in (X1, X3), wrinkles along X1"},
+    {"dim", K_INT, OFF(dim), "2", 2, 3, NULL, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"},
     {"degree", K_INT, OFF(degree), "2", 2, 3, NULL, "B-spline degree"},
     {"nx", K_INT, OFF(nx), "24", 4, 1024, NULL, "elements per wavelength along X1"},
     {"nf", K_INT, OFF(nf), "3", 1, 64, NULL, "elements through the film thickness h"},
@@ -125,6 +125,9 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
     if (p->path == FOL_PATH_ETA) {
         if (!(p->path_value > 0.0 && p->path_value <= 1.0))
             return fol_error_set(err, FOL_EINPUT, "tissue: eta = %g is outside (0, 1]", p->path_value);
+    } else if (p->path == FOL_PATH_RATIO && p->dim == 3) {
+        if (!(p->path_value >= 0.0 && p->path_value <= 1e3))
+            return fol_error_set(err, FOL_EINPUT, "tissue: eps_ratio = %g is outside [0, 1e3]", p->path_value);
     } else if (p->path == FOL_PATH_RATIO) {
         if (!(p->path_value >= 0.0 && p->path_value <= 1.0))
             return fol_error_set(err, FOL_EINPUT,
@@ -140,6 +143,8 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
         return fol_error_set(err, FOL_EINPUT, "tissue: --e3-growth needs a growth loading (film-growth or bilayer-growth)");
     if (p->shrink > 0 && p->loading == FOL_TISSUE_COMPRESSION)
         return fol_error_set(err, FOL_EINPUT, "tissue.shrink needs a growth loading (a compressed cell is not pre-shrunk)");
+    if (p->dim == 3 && p->degree > 2)
+        return fol_error_set(err, FOL_EINPUT, "tissue: the 3-D cell takes degree 2 (tissue.degree = %d)", p->degree);
     if (p->nx * p->waves < p->degree + 1)
         return fol_error_set(err, FOL_EINPUT, "tissue: %d elements across the cell; degree %d needs at least %d",
                              p->nx * p->waves, p->degree, p->degree + 1);

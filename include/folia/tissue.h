@@ -63,10 +63,12 @@ typedef struct fol_tissue_result {
     double kh, rho_h;       /* wave numbers of the mode (top surface Fourier content) x h,
                              * in the stress-free (grown) configuration of the film */
     int mode;               /* enum fol_mode of folia/stability.h, -1 unknown */
-    int wave_m;             /* the mode's dominant Fourier index across the cell */
+    int wave_m, wave_m2;    /* the mode's dominant Fourier indices across the cell (X1, X2) */
+    double mode_fraction;   /* share of the top surface's wave energy in that component */
     double kh_cell;         /* 2 pi waves h / L of the cell in that configuration */
-    double kh_analytic, eps_analytic; /* the analytical onset along the same path */
-    int el_x, el_z;         /* elements along X1 and X3 */
+    double kh_analytic, rho_analytic, eps_analytic; /* the analytical onset along the same path */
+    int mode_analytic;      /* and its mode */
+    int el_x, el_y, el_z;   /* elements along X1, X2 (3-D) and X3 */
     long dofs;
     int steps;              /* converged load steps (Newton solves) */
     int newton_its;         /* Newton iterations over all steps */

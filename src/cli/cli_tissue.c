@@ -125,15 +125,16 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
     const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
     if (json) {
         printf("{\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, "
-               "\"wave_m\": %d, \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
+               "\"wave_m\": [%d, %d], \"mode_fraction\": %.4f, \"mode_analytic\": \"%s\", \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
                "\"g\": [%.10g, %.10g, %.10g], \"t_lo\": %.10g, \"t_hi\": %.10g, \"eig_lo\": %.6g, \"eig_hi\": %.6g, "
-               "\"mesh\": {\"dim\": %d, \"degree\": %d, \"el_x\": %d, \"el_z\": %d, \"dofs\": %ld, "
+               "\"mesh\": {\"dim\": %d, \"degree\": %d, \"el_x\": %d, \"el_y\": %d, \"el_z\": %d, \"dofs\": %ld, "
                "\"integration\": \"%s\", \"kh_cell\": %.8g}, "
                "\"eps_analytic\": %.10g, \"kh_analytic\": %.8g, \"rel_error\": %.4g, \"steps\": %d, "
                "\"newton_its\": %d, \"ranks\": %d, \"seconds\": %.3f}\n",
-               r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->kh, r->rho_h, r->wave_m, p->mu_ratio,
+               r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->kh, r->rho_h, r->wave_m, r->wave_m2, r->mode_fraction,
+               fol_mode_name(r->mode_analytic), p->mu_ratio,
                fol_tissue_loading_name(p->loading), p->e3_growth ? "true" : "false", r->g[0], r->g[1], r->g[2],
-               r->t_lo, r->t_hi, r->eig_lo, r->eig_hi, p->dim, p->degree, r->el_x, r->el_z, r->dofs,
+               r->t_lo, r->t_hi, r->eig_lo, r->eig_hi, p->dim, p->degree, r->el_x, r->el_y, r->el_z, r->dofs,
                p->integration == FOL_TISSUE_SRI ? "sri" : "full", r->kh_cell, r->eps_analytic, r->kh_analytic, err,
                r->steps, r->newton_its, r->ranks, r->seconds);
         return;
@@ -146,8 +147,12 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
            r->kh, r->rho_h, r->kh_cell, r->kh_analytic);
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
-    printf("  mesh: %d-D, degree %d, %d x %d elements, %ld dofs, %s integration\n", p->dim, p->degree, r->el_x,
-           r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
+    if (p->dim == 3)
+        printf("  mesh: 3-D, degree %d, %d x %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x,
+               r->el_y, r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
+    else
+        printf("  mesh: 2-D, degree %d, %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x, r->el_z,
+               r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
     printf("  %d load steps, %d Newton iterations, %.2f s on %d process%s\n", r->steps, r->newton_its, r->seconds,
            r->ranks, r->ranks == 1 ? "" : "es");
 }
