@@ -235,6 +235,56 @@ Test(tissue, film_growth_is_another_problem, .init = init, .fini = fini)
     cr_assert_float_eq(r.kh, o.kh * (1.0 - r.eps_xx), 1e-9, "kh in the grown film: the cell is 1/(1 - eps) wider");
 }
 
+/* ---- the 3-D cell --------------------------------------------------------------------------- */
+
+static fol_tissue_params coarse3d(double mu_ratio, int path, double value)
+{
+    fol_tissue_params p = params(mu_ratio, FOL_TISSUE_COMPRESSION);
+    p.dim = 3;
+    p.nx = 6;
+    p.nf = 2;
+    p.ns = 6;
+    p.path = path;
+    p.path_value = value;
+    p.tol = 1e-6;
+    return p;
+}
+
+Test(tissue, three_d_plane_strain_is_the_2d_cell, .init = init, .fini = fini)
+{
+    /* a mode uniform along X2 on the tensor-product basis is the plane-strain mode: the
+     * 3-D onset at eta = 1 is the 2-D one on the same mesh (no 3-D mode comes first) */
+    fol_tissue_params p = coarse3d(10.0, FOL_PATH_ETA, 1.0);
+    fol_tissue_result r3 = onset(&p);
+    p.dim = 2;
+    fol_tissue_result r2 = onset(&p);
+    cr_assert_float_eq(r3.eps_xx, r2.eps_xx, 2e-6 * r2.eps_xx, "3-D %.9f vs 2-D %.9f", r3.eps_xx, r2.eps_xx);
+    cr_assert_eq(r3.mode, FOL_MODE_UNIAXIAL_X1, "mode %s", fol_mode_name(r3.mode));
+    cr_assert_eq(r3.wave_m, 1);
+    cr_assert_eq(r3.wave_m2, 0);
+    cr_assert_gt(r3.mode_fraction, 0.99);
+    cr_assert_eq(r3.el_x, r3.el_y);
+}
+
+Test(tissue, three_d_x1_x2_mirror, .init = init, .fini = fini)
+{
+    /* eps_yy = c eps_xx and eps_yy = eps_xx / c on the same square cell are mirror
+     * images: the strains swap, the mode turns from uniaxial-x1 to uniaxial-x2 */
+    fol_tissue_params p = coarse3d(10.0, FOL_PATH_RATIO, 0.5);
+    p.kh = analytic(10.0).kh;
+    fol_tissue_result a = onset(&p);
+    p.path_value = 2.0;
+    fol_tissue_result b = onset(&p);
+    cr_assert_float_eq(a.eps_xx, b.eps_yy, 3e-6 * a.eps_xx, "%.9f vs %.9f", a.eps_xx, b.eps_yy);
+    cr_assert_float_eq(a.eps_yy, b.eps_xx, 3e-6 * a.eps_yy, "%.9f vs %.9f", a.eps_yy, b.eps_xx);
+    cr_assert_float_eq(a.eps_yy, 0.5 * a.eps_xx, 1e-12);
+    cr_assert_eq(a.mode, FOL_MODE_UNIAXIAL_X1, "ratio 0.5: %s", fol_mode_name(a.mode));
+    cr_assert_eq(b.mode, FOL_MODE_UNIAXIAL_X2, "ratio 2: %s", fol_mode_name(b.mode));
+    cr_assert_float_eq(a.kh, b.rho_h, 1e-12 * a.kh);
+    cr_assert_eq(a.rho_h, 0.0);
+    cr_assert_eq(b.kh, 0.0);
+}
+
 /* ---- input, libraries ------------------------------------------------------------------------- */
 
 Test(tissue, bad_input_is_rejected_with_a_message)
