@@ -3,7 +3,7 @@
  *   {"bench":"tissue", "mu_ratio":..., "nx":..., "nf":..., "ns":..., "dofs":...,
  *    "eps":..., "eps_analytic":..., "rel_error":..., "seconds":..., "cpu":..., ...}
  * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth]
- *                     [--meshes NX/NF/NS,...] [--tol T]
+ *                     [--meshes NX/NF/NS,...] [--tol T] [--dim 2|3] [--eps-ratio C]
  * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
  * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
 #include <stdio.h>
@@ -11,6 +11,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "folia/params.h"
 #include "folia/tissue.h"
 
 static double cpu(void)
@@ -24,7 +25,8 @@ int main(int argc, char **argv)
 {
     double mus[16];
     int n_mu = 0, full = 0, loading = FOL_TISSUE_COMPRESSION;
-    double nu = 0.4999, tol = 1e-7;
+    double nu = 0.4999, tol = 1e-7, ratio = -1.0;
+    int dim = 2;
     const char *meshes = "16/2/16,24/3/24,32/4/32,48/6/48,64/8/64";
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--mu") && i + 1 < argc && n_mu < 16)
@@ -35,6 +37,10 @@ int main(int argc, char **argv)
             nu = atof(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc)
             tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--dim") && i + 1 < argc)
+            dim = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--eps-ratio") && i + 1 < argc)
+            ratio = atof(argv[++i]);
         else if (!strcmp(argv[i], "--meshes") && i + 1 < argc)
             meshes = argv[++i];
         else if (!strcmp(argv[i], "--loading") && i + 1 < argc)
@@ -74,6 +80,11 @@ int main(int argc, char **argv)
             p.nu = nu;
             p.tol = tol;
             p.integration = full ? FOL_TISSUE_FULL : FOL_TISSUE_SRI;
+            p.dim = dim;
+            if (ratio >= 0) {
+                p.path = FOL_PATH_RATIO;
+                p.path_value = ratio;
+            }
             fol_tissue_result r;
             double c0 = cpu();
             if ((rc = fol_tissue_onset(&p, &r, &e))) {
@@ -82,13 +93,13 @@ int main(int argc, char **argv)
             }
             double c1 = cpu();
             if (fol_tissue_is_root())
-                printf("{\"bench\":\"tissue\",\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
+                printf("{\"bench\":\"tissue\",\"dim\":%d,\"eps_ratio\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
                        "\"nx\":%d,\"nf\":%d,\"ns\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_analytic\":%.9f,"
                        "\"rel_error\":%.3e,\"kh\":%.6f,\"mode\":%d,\"steps\":%d,\"newton_its\":%d,"
-                       "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f}\n",
-                       fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
+                       "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f,\"eps_yy\":%.9f,\"rho_h\":%.6f}\n",
+                       dim, ratio < 0 ? 0.0 : ratio, fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
                        r.eps_xx, r.eps_analytic, (r.eps_xx - r.eps_analytic) / r.eps_analytic, r.kh, r.mode,
-                       r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0);
+                       r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0, r.eps_yy, r.rho_h);
             fflush(stdout);
         }
     fol_tissue_finalize();

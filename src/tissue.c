@@ -485,14 +485,17 @@ static void cell_free(cell *c)
 
 /* ---- one load step: Newton, then the inertia ---------------------------------------- */
 
-/* Newton from `from` at load t into x; *ok = 0 when SNES did not converge (*why set) */
-static PetscErrorCode newton(cell *c, double t, Vec from, Vec x, int *ok, const char **why)
+/* Newton at load t into x from the predictor from + dt v (v: du/dt along the stable
+ * branch, or NULL); *ok = 0 when SNES did not converge (*why set) */
+static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
 {
     SNESConvergedReason reason;
     PetscInt its;
     PetscFunctionBeginUser;
     set_load(c, t);
     PetscCall(VecCopy(from, x));
+    if (v)
+        PetscCall(VecAXPY(x, dt, v));
     PetscCall(SNESSolve(c->snes, NULL, x));
     PetscCall(SNESGetConvergedReason(c->snes, &reason));
     PetscCall(SNESGetIterationNumber(c->snes, &its));
@@ -676,10 +679,23 @@ static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out
 
 typedef struct search {
     double t_lo, t_hi;
+    PetscInt nneg_hi;    /* negative eigenvalues at t_hi */
     Vec u_lo, u_hi, u;
+    Vec v;               /* secant du/dt of the last two stable states (the predictor) */
     double fail_t;       /* load of a failed Newton solve */
     const char *why;     /* its SNES reason */
 } search;
+
+/* the stable end moves to (t, s->u); the secant through the old end is the predictor */
+static PetscErrorCode move_lo(search *s, double t)
+{
+    PetscFunctionBeginUser;
+    PetscCall(VecWAXPY(s->v, -1.0, s->u_lo, s->u));
+    PetscCall(VecScale(s->v, 1.0 / (t - s->t_lo)));
+    PetscCall(VecCopy(s->u, s->u_lo));
+    s->t_lo = t;
+    PetscFunctionReturn(0);
+}
 
 /* Converged state at t (or at a sub-step on the way, if that is already unstable) in
  * s->u with its inertia: Newton from the stable state at s->t_lo, halving the step up
@@ -687,7 +703,7 @@ typedef struct search {
 static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t_at, PetscInt *nneg, int *ok)
 {
     PetscFunctionBeginUser;
-    PetscCall(newton(c, t, s->u_lo, s->u, ok, &s->why));
+    PetscCall(newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
     if (*ok) {
         PetscCall(inertia(c, s->u, nneg));
         *t_at = t;
@@ -701,8 +717,7 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
     PetscCall(advance(c, s, tm, depth - 1, t_at, nneg, ok));
     if (!*ok || *nneg > 0)
         PetscFunctionReturn(0);
-    s->t_lo = tm;
-    PetscCall(VecCopy(s->u, s->u_lo));
+    PetscCall(move_lo(s, tm));
     PetscCall(advance(c, s, t, depth - 1, t_at, nneg, ok));
     PetscFunctionReturn(0);
 }
@@ -723,6 +738,7 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     s->t_lo = 0.0;
     s->t_hi = -1.0;
     PetscCall(VecZeroEntries(s->u_lo));
+    PetscCall(VecZeroEntries(s->v));
     for (size_t k = 0; k < sizeof f / sizeof f[0] && s->t_hi < 0; k++) {
         double t = fmin(f[k] * t_guess, t_max);
         if (t <= s->t_lo)
@@ -733,10 +749,10 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
             PetscFunctionReturn(0);
         }
         if (nneg == 0) {
-            s->t_lo = t_at;
-            PetscCall(VecCopy(s->u, s->u_lo));
+            PetscCall(move_lo(s, t_at));
         } else {
             s->t_hi = t_at;
+            s->nneg_hi = nneg;
             PetscCall(VecCopy(s->u, s->u_hi));
         }
     }
@@ -751,10 +767,10 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
             PetscFunctionReturn(0);
         }
         if (nneg == 0) {
-            s->t_lo = t_at;
-            PetscCall(VecCopy(s->u, s->u_lo));
+            PetscCall(move_lo(s, t_at));
         } else {
             s->t_hi = t_at;
+            s->nneg_hi = nneg;
             PetscCall(VecCopy(s->u, s->u_hi));
         }
     }
@@ -800,6 +816,8 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     else
         out->mode = FOL_MODE_OBLIQUE;
     out->mode_fraction = frac;
+    out->n_neg = (int)s->nneg_hi;
+    out->tie = s->nneg_hi > 1;
     out->t_lo = s->t_lo;
     out->t_hi = s->t_hi;
     if (c->par->loading == FOL_TISSUE_COMPRESSION) {
@@ -901,6 +919,7 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
     PetscCall(DMCreateGlobalVector(c->da, &s->u));
     PetscCall(VecDuplicate(s->u, &s->u_lo));
     PetscCall(VecDuplicate(s->u, &s->u_hi));
+    PetscCall(VecDuplicate(s->u, &s->v));
     PetscCall(bracket_onset(c, t_guess, s, status));
     if (*status == SEARCH_OK) {
         PetscCall(finish(c, s, out, &eig_ok));
@@ -969,6 +988,8 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
         VecDestroy(&s.u_lo);
     if (s.u_hi)
         VecDestroy(&s.u_hi);
+    if (s.v)
+        VecDestroy(&s.v);
     cell_free(&c);
     omp_set_num_threads(threads_saved);
     if (rc)

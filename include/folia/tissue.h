@@ -8,8 +8,9 @@
  * analytical onset unless given), a substrate of depth `depth` wavelengths clamped at
  * the bottom, a film of thickness h = 1 with a free top; mu_s = 1, mu_f = mu_ratio.
  * Quadratic B-splines with a C0 knot at the interface, the bulk term on a reduced
- * Gauss rule (SRI).  This part is plane strain (dim = 2, wrinkles along X1) with a
- * prescribed out-of-plane stretch; see doc/tissue.md.
+ * Gauss rule (SRI).  dim = 2: plane strain in (X1, X3) with a prescribed out-of-plane
+ * stretch (wrinkles along X1 only); dim = 3: the periodic cell, rho from the analytical
+ * onset too (a zero component: a square cell), every mode; see doc/tissue.md.
  *
  * Loadings along a path with load parameter t (the path of include/folia/stability.h:
  * eps_xx = t, and eps_yy = 1 - eta or eps_yy = c t):
@@ -65,6 +66,9 @@ typedef struct fol_tissue_result {
     int mode;               /* enum fol_mode of folia/stability.h, -1 unknown */
     int wave_m, wave_m2;    /* the mode's dominant Fourier indices across the cell (X1, X2) */
     double mode_fraction;   /* share of the top surface's wave energy in that component */
+    int n_neg;              /* negative eigenvalues of the tangent at t_hi */
+    int tie;                /* n_neg > 1: several modes cross within the bracket (the
+                             * equi-biaxial onset: mirror or rotated modes tie) */
     double kh_cell;         /* 2 pi waves h / L of the cell in that configuration */
     double kh_analytic, rho_analytic, eps_analytic; /* the analytical onset along the same path */
     int mode_analytic;      /* and its mode */

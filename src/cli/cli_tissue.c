@@ -22,12 +22,13 @@ static void usage(FILE *f)
           "(mu_f / mu_s = R, nearly incompressible) on quadratic B-splines, loaded step by step\n"
           "with Newton's method until the tangent stiffness has a negative eigenvalue (MUMPS\n"
           "inertia, bisected on the load); the mode is its eigenvector (SLEPc), named from the\n"
-          "top surface's Fourier content.  The cell is plane strain in (X1, X3), periodic, one\n"
-          "wavelength wide at the analytical critical kh, so it follows the uniaxial-x1 family.\n"
+          "top surface's Fourier content.  The cell is periodic, one wavelength wide at the\n"
+          "analytical critical wave vector: plane strain in (X1, X3) by default (tissue.dim = 2,\n"
+          "the uniaxial-x1 family only), or the 3-D cell (tissue.dim = 3, every mode).\n"
           "\n"
           "  --mu-ratio R    mu_f / mu_s, in [1, 1e4]\n"
           "  --eta E         eps_yy = 1 - E held, E in (0, 1]: plane strain is --eta 1\n"
-          "  --eps-ratio C   eps_yy = C eps_xx, C in [0, 1]\n"
+          "  --eps-ratio C   eps_yy = C eps_xx, C in [0, 1] (2-D) or [0, 1e3] (3-D)\n"
           "  --loading L     compression (default): the cell compressed through its boundary;\n"
           "                  film-growth: the film grows F^g = diag(1/(1 - eps_xx), 1/(1 - eps_yy), g3);\n"
           "                  bilayer-growth: film and substrate grow so\n"
@@ -125,14 +126,14 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
     const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
     if (json) {
         printf("{\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, "
-               "\"wave_m\": [%d, %d], \"mode_fraction\": %.4f, \"mode_analytic\": \"%s\", \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
+               "\"wave_m\": [%d, %d], \"mode_fraction\": %.4f, \"mode_analytic\": \"%s\", \"tie\": %s, \"n_neg\": %d, \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
                "\"g\": [%.10g, %.10g, %.10g], \"t_lo\": %.10g, \"t_hi\": %.10g, \"eig_lo\": %.6g, \"eig_hi\": %.6g, "
                "\"mesh\": {\"dim\": %d, \"degree\": %d, \"el_x\": %d, \"el_y\": %d, \"el_z\": %d, \"dofs\": %ld, "
                "\"integration\": \"%s\", \"kh_cell\": %.8g}, "
                "\"eps_analytic\": %.10g, \"kh_analytic\": %.8g, \"rel_error\": %.4g, \"steps\": %d, "
                "\"newton_its\": %d, \"ranks\": %d, \"seconds\": %.3f}\n",
                r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->kh, r->rho_h, r->wave_m, r->wave_m2, r->mode_fraction,
-               fol_mode_name(r->mode_analytic), p->mu_ratio,
+               fol_mode_name(r->mode_analytic), r->tie ? "true" : "false", r->n_neg, p->mu_ratio,
                fol_tissue_loading_name(p->loading), p->e3_growth ? "true" : "false", r->g[0], r->g[1], r->g[2],
                r->t_lo, r->t_hi, r->eig_lo, r->eig_hi, p->dim, p->degree, r->el_x, r->el_y, r->el_z, r->dofs,
                p->integration == FOL_TISSUE_SRI ? "sri" : "full", r->kh_cell, r->eps_analytic, r->kh_analytic, err,
@@ -143,8 +144,9 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
            p->e3_growth ? " with e3 growth" : "");
     printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical, compression: eps_xx = %.8g; %+.3f %%)\n", r->eps_xx,
            r->eps_yy, r->eps_analytic, 100.0 * err);
-    printf("  mode = %s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g, analytical kh = %.6g)\n", fol_mode_name(r->mode),
-           r->kh, r->rho_h, r->kh_cell, r->kh_analytic);
+    printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g; analytical: %s, kh = %.6g, rho_h = %.6g)\n",
+           fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh, r->rho_h, r->kh_cell,
+           fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
     if (p->dim == 3)
