@@ -817,7 +817,7 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
         out->mode = FOL_MODE_OBLIQUE;
     out->mode_fraction = frac;
     out->n_neg = (int)s->nneg_hi;
-    out->tie = s->nneg_hi > 1;
+    out->tie = s->nneg_hi > 2; /* one wave crossing is a cos/sin pair (the cell's translations) */
     out->t_lo = s->t_lo;
     out->t_hi = s->t_hi;
     if (c->par->loading == FOL_TISSUE_COMPRESSION) {

@@ -137,6 +137,20 @@ static void check_compression(double mu_ratio)
     cr_assert_gt(r.eig_lo, 0.0);
     cr_assert_lt(r.eig_hi, 0.0);
     cr_assert_lt(r.t_hi - r.t_lo, 2e-4 * r.t_hi);
+    cr_assert_eq(r.n_neg, 2, "one wave crossing is a cos/sin pair: %d negative eigenvalues", r.n_neg);
+    cr_assert(!r.tie);
+}
+
+Test(tissue, thin_film_limit, .init = init, .fini = fini)
+{
+    /* mu_f/mu_s = 1000: eps_c -> (1/4)(3 mu_s/mu_f)^(2/3), kh -> (3 mu_s/mu_f)^(1/3) (DESIGN);
+     * the numerical onset within 1 % of the analytical one and within 1.5 % of the limit */
+    fol_tissue_params p = params(1000.0, FOL_TISSUE_COMPRESSION);
+    fol_tissue_result r = onset(&p);
+    fol_onset o = analytic(1000.0);
+    cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "%.7f vs %.7f", r.eps_xx, o.eps_xx);
+    cr_assert_lt(fabs(r.eps_xx / (0.25 * pow(3e-3, 2.0 / 3.0)) - 1.0), 0.015, "%.7f", r.eps_xx);
+    cr_assert_lt(fabs(r.kh / cbrt(3e-3) - 1.0), 0.015, "kh %.5f", r.kh);
 }
 
 Test(tissue, compression_onset_mu1_biot, .init = init, .fini = fini) { check_compression(1.0); }
@@ -264,6 +278,22 @@ Test(tissue, three_d_plane_strain_is_the_2d_cell, .init = init, .fini = fini)
     cr_assert_eq(r3.wave_m2, 0);
     cr_assert_gt(r3.mode_fraction, 0.99);
     cr_assert_eq(r3.el_x, r3.el_y);
+}
+
+Test(tissue, three_d_equibiaxial_tie_is_a_checkerboard, .init = init, .fini = fini)
+{
+    /* eps_yy = eps_xx is isotropic in-plane: the analytical onset is a checkerboard
+     * (k = rho) tied with the uniaxial modes; on its square cell the (1, 1) and (1, -1)
+     * waves cross together: a tie of two cos/sin pairs */
+    fol_tissue_params p = coarse3d(10.0, FOL_PATH_RATIO, 1.0);
+    p.tol = 1e-4;
+    fol_tissue_result r = onset(&p);
+    cr_assert_eq(r.mode, FOL_MODE_CHECKERBOARD, "mode %s", fol_mode_name(r.mode));
+    cr_assert_float_eq(r.kh, r.rho_h, 1e-9 * r.kh);
+    cr_assert_eq(r.mode_analytic, FOL_MODE_CHECKERBOARD);
+    cr_assert(r.tie, "%d negative eigenvalues", r.n_neg);
+    cr_assert_eq(r.n_neg, 4);
+    cr_assert_float_eq(r.eps_yy, r.eps_xx, 1e-12);
 }
 
 Test(tissue, three_d_x1_x2_mirror, .init = init, .fini = fini)

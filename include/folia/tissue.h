@@ -66,8 +66,9 @@ typedef struct fol_tissue_result {
     int mode;               /* enum fol_mode of folia/stability.h, -1 unknown */
     int wave_m, wave_m2;    /* the mode's dominant Fourier indices across the cell (X1, X2) */
     double mode_fraction;   /* share of the top surface's wave energy in that component */
-    int n_neg;              /* negative eigenvalues of the tangent at t_hi */
-    int tie;                /* n_neg > 1: several modes cross within the bracket (the
+    int n_neg;              /* negative eigenvalues of the tangent at t_hi: a wave crossing
+                             * is a cos/sin pair (the cell's translations), so 2 */
+    int tie;                /* n_neg > 2: several waves cross within the bracket (the
                              * equi-biaxial onset: mirror or rotated modes tie) */
     double kh_cell;         /* 2 pi waves h / L of the cell in that configuration */
     double kh_analytic, rho_analytic, eps_analytic; /* the analytical onset along the same path */
