@@ -4,6 +4,7 @@
  *    "eps":..., "eps_analytic":..., "rel_error":..., "seconds":..., "cpu":..., ...}
  * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth]
  *                     [--meshes NX/NF/NS,...] [--tol T] [--dim 2|3] [--eps-ratio C]
+ * peak_mib is the process's peak RSS so far (rank 0; monotone over the rows).
  * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
  * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
 #include <stdio.h>
@@ -13,6 +14,20 @@
 
 #include "folia/params.h"
 #include "folia/tissue.h"
+
+/* peak resident memory of the process so far [MiB] (VmHWM) */
+static double peak_mib(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    double kb = 0.0;
+    while (f && fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmHWM:", 6))
+            kb = atof(line + 6);
+    if (f)
+        fclose(f);
+    return kb / 1024.0;
+}
 
 static double cpu(void)
 {
@@ -96,10 +111,10 @@ int main(int argc, char **argv)
                 printf("{\"bench\":\"tissue\",\"dim\":%d,\"eps_ratio\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
                        "\"nx\":%d,\"nf\":%d,\"ns\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_analytic\":%.9f,"
                        "\"rel_error\":%.3e,\"kh\":%.6f,\"mode\":%d,\"steps\":%d,\"newton_its\":%d,"
-                       "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f,\"eps_yy\":%.9f,\"rho_h\":%.6f}\n",
+                       "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f,\"eps_yy\":%.9f,\"rho_h\":%.6f,\"peak_mib\":%.0f}\n",
                        dim, ratio < 0 ? 0.0 : ratio, fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
                        r.eps_xx, r.eps_analytic, (r.eps_xx - r.eps_analytic) / r.eps_analytic, r.kh, r.mode,
-                       r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0, r.eps_yy, r.rho_h);
+                       r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0, r.eps_yy, r.rho_h, peak_mib());
             fflush(stdout);
         }
     fol_tissue_finalize();

@@ -370,6 +370,22 @@ Test(tissue, command_rejects_bad_input)
     cr_assert(strstr(out, "eta = 1.5 is outside (0, 1]"), "%s", out);
 }
 
+Test(tissue, a_failing_newton_step_says_where_and_writes_no_result)
+{
+    /* one Newton iteration allowed (a PETSc option through PETSC_OPTIONS): the first
+     * load step cannot converge, after four step halvings */
+    char out[8192];
+    setenv("PETSC_OPTIONS", "-tissue_snes_max_it 1 -tissue_snes_rtol 1e-30 -tissue_snes_atol 1e-300", 1);
+    int rc = folia("tissue --mu-ratio 10 --eta 1 --set tissue.nx=8 --set tissue.ns=8 --set tissue.nf=1 --json", out,
+                   sizeof out);
+    unsetenv("PETSC_OPTIONS");
+    cr_assert_eq(rc, 1, "%s", out);
+    cr_assert(strstr(out, "Newton did not converge at load step 1") && strstr(out, "after 4 step halvings") &&
+                  strstr(out, "SNES DIVERGED_MAX_IT"),
+              "%s", out);
+    cr_assert(!strstr(out, "eps_xx"), "a failed point printed a result:\n%s", out);
+}
+
 Test(tissue, command_json_and_two_ranks_agree)
 {
     /* the onset is found by integer (inertia) decisions only: 2 MPI ranks give the
