@@ -1,12 +1,13 @@
 #!/bin/sh
 # Installs the Debian packages folia needs that are missing.  Idempotent; prints
 # nothing when everything is already there.  Needs root (or sudo) only to install.
-# petsc-dev / slepc-dev (with OpenMPI) are for the tissue stage; a build without them
+# petsc-dev / slepc-dev (with OpenMPI; openmpi-bin for mpirun, binutils for readelf in the
+# tests) are for the tissue stage; a build without them
 # is `meson setup -Dtissue=disabled`.
 set -eu
 PACKAGES="meson ninja-build gcc pkg-config libgsl-dev liblapacke-dev libopenblas-openmp-dev \
 libhdf5-dev libinih-dev libcriterion-dev python3-h5py python3-matplotlib python3-numpy \
-python3-meshio hdf5-tools clang libclang-rt-14-dev petsc-dev slepc-dev libopenmpi-dev"
+python3-meshio hdf5-tools clang libclang-rt-14-dev petsc-dev slepc-dev libopenmpi-dev openmpi-bin binutils"
 missing=""
 for p in $PACKAGES; do
     status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)

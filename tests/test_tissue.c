@@ -394,7 +394,7 @@ Test(tissue, command_json_and_two_ranks_agree)
     const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.nx=16 --set tissue.nf=2 --set tissue.ns=16 --json";
     cr_assert_eq(folia(args, one, sizeof one), 0, "%s", one);
     const char *exe = getenv("FOLIA_EXE");
-    snprintf(cmd, sizeof cmd, "mpirun -np 2 %s %s 2>&1", exe, args);
+    snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s %s 2>&1", exe, args); /* one core is enough */
     FILE *p = popen(cmd, "r");
     size_t k = fread(two, 1, sizeof two - 1, p);
     two[k] = '\0';
