@@ -40,7 +40,8 @@ typedef struct cell {
     Mat K;
     Vec r;
     SNES snes;
-    KSP kin;                 /* LDL^T factor for the inertia */
+    KSP kin;                 /* LDL^T factor of K for the inertia (and Newton's preconditioner) */
+    Mat J;                   /* Newton's tangent when the preconditioner is lagged (else K) */
     int domain_error;
     long newton_its;
     int steps;
@@ -410,6 +411,16 @@ static PetscErrorCode ldlt(KSP ksp)
     PetscFunctionReturn(0);
 }
 
+/* Newton's preconditioner when lagged: a solve with the inertia's factor as it stands */
+static PetscErrorCode pc_last_factor(PC pc, Vec x, Vec y)
+{
+    cell *c;
+    PetscFunctionBeginUser;
+    PetscCall(PCShellGetContext(pc, &c));
+    PetscCall(KSPSolve(c->kin, x, y));
+    PetscFunctionReturn(0);
+}
+
 /* ---- setup and teardown ---------------------------------------------------------- */
 
 static PetscErrorCode petsc_setup(cell *c)
@@ -440,14 +451,31 @@ static PetscErrorCode petsc_setup(cell *c)
     PetscCall(SNESCreate(PETSC_COMM_WORLD, &c->snes));
     PetscCall(SNESSetOptionsPrefix(c->snes, "tissue_"));
     PetscCall(SNESSetFunction(c->snes, c->r, snes_residual, c));
-    PetscCall(SNESSetJacobian(c->snes, c->K, c->K, snes_tangent, c));
+    const int lagged = c->par->newton_pc == FOL_TISSUE_PC_LAGGED;
+    if (lagged)
+        PetscCall(MatDuplicate(c->K, MAT_DO_NOT_COPY_VALUES, &c->J));
+    PetscCall(SNESSetJacobian(c->snes, lagged ? c->J : c->K, lagged ? c->J : c->K, snes_tangent, c));
     /* absolute tolerance on the forces from the largest modulus (the bulk term of the
      * film): the residual of a converged state sits at round-off of lam_f, below which
      * Newton cannot go */
     const double lam_f = 2.0 * c->par->mu_ratio * c->par->nu / (1.0 - 2.0 * c->par->nu);
     PetscCall(SNESSetTolerances(c->snes, 1e-10 * lam_f, 1e-10, 1e-14, 30, 1000));
     PetscCall(SNESGetKSP(c->snes, &ksp));
-    PetscCall(ldlt(ksp));
+    if (lagged) {
+        /* GMRES on the tangent, preconditioned by the LDL^T factor of the last state whose
+         * inertia was taken: no factorisation per Newton iteration */
+        PetscCall(KSPSetType(ksp, KSPGMRES));
+        PetscCall(KSPGMRESSetRestart(ksp, 100));
+        PetscCall(KSPSetPCSide(ksp, PC_RIGHT));
+        PetscCall(KSPSetTolerances(ksp, 1e-10, PETSC_DEFAULT, PETSC_DEFAULT, 100));
+        PetscCall(KSPGetPC(ksp, &pc));
+        PetscCall(PCSetType(pc, PCSHELL));
+        PetscCall(PCShellSetContext(pc, c));
+        PetscCall(PCShellSetApply(pc, pc_last_factor));
+        PetscCall(PCShellSetName(pc, "LDL^T of the last inertia state"));
+    } else {
+        PetscCall(ldlt(ksp));
+    }
     PetscCall(SNESSetFromOptions(c->snes));
 
     PetscCall(KSPCreate(PETSC_COMM_WORLD, &c->kin));
@@ -473,6 +501,8 @@ static void cell_free(cell *c)
         VecDestroy(&c->r);
     if (c->K)
         MatDestroy(&c->K);
+    if (c->J)
+        MatDestroy(&c->J);
     if (c->da)
         DMDestroy(&c->da);
     fol_spline_free(&c->sx);
@@ -493,13 +523,22 @@ static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec 
     PetscInt its;
     PetscFunctionBeginUser;
     set_load(c, t);
-    PetscCall(VecCopy(from, x));
-    if (v)
-        PetscCall(VecAXPY(x, dt, v));
-    PetscCall(SNESSolve(c->snes, NULL, x));
-    PetscCall(SNESGetConvergedReason(c->snes, &reason));
-    PetscCall(SNESGetIterationNumber(c->snes, &its));
-    c->newton_its += its;
+    for (int attempt = 0; attempt < 2; attempt++) {
+        PetscCall(VecCopy(from, x));
+        if (v)
+            PetscCall(VecAXPY(x, dt, v));
+        if (attempt) { /* a lagged preconditioner failed: a fresh factor at the predictor */
+            PetscCall(form(c, x, NULL, c->K));
+            PetscCall(KSPSetOperators(c->kin, c->K, c->K));
+            PetscCall(KSPSetUp(c->kin));
+        }
+        PetscCall(SNESSolve(c->snes, NULL, x));
+        PetscCall(SNESGetConvergedReason(c->snes, &reason));
+        PetscCall(SNESGetIterationNumber(c->snes, &its));
+        c->newton_its += its;
+        if (reason > 0 || c->par->newton_pc != FOL_TISSUE_PC_LAGGED)
+            break;
+    }
     *ok = reason > 0;
     *why = SNESConvergedReasons[reason];
     if (*ok)
@@ -739,6 +778,8 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     s->t_hi = -1.0;
     PetscCall(VecZeroEntries(s->u_lo));
     PetscCall(VecZeroEntries(s->v));
+    set_load(c, 0.0);
+    PetscCall(inertia(c, s->u_lo, &nneg)); /* the unloaded state: the first factor */
     for (size_t k = 0; k < sizeof f / sizeof f[0] && s->t_hi < 0; k++) {
         double t = fmin(f[k] * t_guess, t_max);
         if (t <= s->t_lo)

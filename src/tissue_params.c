@@ -35,6 +35,7 @@ static const key keys[] = {
     {"nu", K_NUM, OFF(nu), "0.4999", 0.3, 0.49999, NULL, "Poisson ratio of film and substrate (the analytical model is incompressible)"},
     {"integration", K_CHOICE, OFF(integration), "sri", 0, 0, "sri|full", "sri: bulk term on the reduced Gauss rule (p points); full: p + 1 points (locks)"},
     {"interface", K_CHOICE, OFF(interface_c0), "c0", 0, 0, "c1|c0", "continuity of the basis at the film/substrate interface"},
+    {"newton_pc", K_CHOICE, OFF(newton_pc), "lagged", 0, 0, "lagged|fresh", "Newton's linear solve: GMRES preconditioned by the last inertia factor (lagged) or a new LDL^T per iteration (fresh)"},
     {"blas_threads", K_INT, OFF(blas_threads), "1", 1, 256, NULL, "OpenMP threads of the BLAS inside MUMPS and SLEPc (per MPI rank)"},
     {"tol", K_NUM, OFF(tol), "1e-4", 1e-9, 0.1, NULL, "relative width of the final load bracket"},
 };

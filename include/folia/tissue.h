@@ -32,6 +32,7 @@
 
 enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1, FOL_TISSUE_BILAYER_GROWTH = 2 };
 enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
+enum fol_tissue_newton_pc { FOL_TISSUE_PC_LAGGED = 0, FOL_TISSUE_PC_FRESH = 1 };
 
 typedef struct fol_tissue_params {
     double mu_ratio;   /* mu_f / mu_s, >= 1 */
@@ -54,6 +55,7 @@ typedef struct fol_tissue_params {
     int interface_c0;  /* 1: a C0 knot at the film/substrate interface */
     double tol;        /* relative width of the final load bracket */
     int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
+    int newton_pc;     /* enum fol_tissue_newton_pc */
 } fol_tissue_params;
 
 typedef struct fol_tissue_result {
