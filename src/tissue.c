@@ -763,12 +763,15 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
 
 enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2 };
 
-/* Load steps t_guess x (0.5 .. 4) until the tangent has a negative eigenvalue, then
+/* Load steps t_guess x (0.6 .. 4) until the tangent has a negative eigenvalue, then
  * bisection on the inertia (integer decisions only: the same on any number of ranks)
  * to a bracket of relative width tol. */
 static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *status)
 {
-    static const double f[] = {0.5, 0.8, 0.9, 0.95, 0.98, 1.0, 1.02, 1.05, 1.1, 1.2, 1.35, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0};
+    /* dense just above the analytical onset, where a converged mesh's onset lies (the
+     * discrete cell is stiffer): 11 steps to a 1e-4 bracket at +0.2 %, 15 before */
+    static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
+                               1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
     const double t_max = 0.9;
     double t_at;
     PetscInt nneg = 0;
