@@ -631,6 +631,48 @@ static double top_value(const cell *c, const PetscScalar *a, int sx, int sy, int
     return v;
 }
 
+/* dominant wave (m1 >= 0, m2; m1 = m2 = 0 when there is none) of the n1 x n2 samples u
+ * (row-major, X1 fastest) by a separable DFT, and its share of the wave energy; re, im:
+ * scratch of (n1/2 + 1) n2 */
+static void dominant_wave(const double *u, int n1, int n2, double *re, double *im, int m[2], double *frac)
+{
+    const int h1 = n1 / 2 + 1;
+    m[0] = m[1] = 0;
+    for (int j = 0; j < n2; j++) /* along X1 */
+        for (int k = 0; k < h1; k++) {
+            double r = 0.0, s = 0.0;
+            for (int i = 0; i < n1; i++) {
+                r += u[j * n1 + i] * cos(2.0 * M_PI * k * i / n1);
+                s -= u[j * n1 + i] * sin(2.0 * M_PI * k * i / n1);
+            }
+            re[k * n2 + j] = r;
+            im[k * n2 + j] = s;
+        }
+    double total = 0.0, best = -1.0;
+    for (int k = 0; k < h1; k++) /* along X2, then the energy of (k, l) */
+        for (int l = 0; l < n2; l++) {
+            double r = 0.0, s = 0.0;
+            for (int j = 0; j < n2; j++) {
+                double cs = cos(2.0 * M_PI * l * j / n2), sn = sin(2.0 * M_PI * l * j / n2);
+                r += re[k * n2 + j] * cs + im[k * n2 + j] * sn;
+                s += im[k * n2 + j] * cs - re[k * n2 + j] * sn;
+            }
+            double e2 = r * r + s * s;
+            int ml = l <= n2 / 2 ? l : l - n2;
+            if (k == 0 && ml <= 0) /* (0, 0) is no wave; (0, -l) is (0, l) */
+                continue;
+            total += e2;
+            if (e2 > best * (1.0 + 1e-9)) {
+                best = e2;
+                m[0] = k;
+                m[1] = ml;
+            }
+        }
+    if (!(total > 0))
+        m[0] = m[1] = 0;
+    *frac = total > 0 ? best / total : 0.0;
+}
+
 /* Dominant Fourier indices (m1 >= 0, m2) across the cell of the top surface's normal
  * displacement of v (sampled on 8 points per element in 2-D, 4 x 4 in 3-D; a separable
  * DFT), and the fraction of the top's wave energy in that mode and its mirror (m1, -m2);
@@ -666,40 +708,9 @@ static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out
                 u[j * n1 + i] = top_value(c, a, i, j, n1, n2);
                 rms += u[j * n1 + i] * u[j * n1 + i] / (n1 * n2);
             }
-        for (int j = 0; j < n2; j++) /* along X1 */
-            for (int k = 0; k < h1; k++) {
-                double r = 0.0, s = 0.0;
-                for (int i = 0; i < n1; i++) {
-                    r += u[j * n1 + i] * cos(2.0 * M_PI * k * i / n1);
-                    s -= u[j * n1 + i] * sin(2.0 * M_PI * k * i / n1);
-                }
-                re[k * n2 + j] = r;
-                im[k * n2 + j] = s;
-            }
-        double total = 0.0, best = -1.0;
-        for (int k = 0; k < h1; k++) /* along X2, then the energy of (k, l) */
-            for (int l = 0; l < n2; l++) {
-                double r = 0.0, s = 0.0;
-                for (int j = 0; j < n2; j++) {
-                    double cs = cos(2.0 * M_PI * l * j / n2), sn = sin(2.0 * M_PI * l * j / n2);
-                    r += re[k * n2 + j] * cs + im[k * n2 + j] * sn;
-                    s += im[k * n2 + j] * cs - re[k * n2 + j] * sn;
-                }
-                double e2 = r * r + s * s;
-                int ml = l <= n2 / 2 ? l : l - n2;
-                if (k == 0 && ml <= 0) /* (0, 0) is no wave; (0, -l) is (0, l) */
-                    continue;
-                total += e2;
-                if (e2 > best * (1.0 + 1e-9)) {
-                    best = e2;
-                    m[0] = k;
-                    m[1] = ml;
-                }
-            }
-        if (!(sqrt(rms) > 1e-6 * vmax) || !(total > 0))
+        dominant_wave(u, n1, n2, re, im, m, &frac);
+        if (!(sqrt(rms) > 1e-6 * vmax)) /* the top hardly moves: no wave */
             m[0] = m[1] = 0;
-        else
-            frac = best / total;
         PetscCall(PetscFree3(u, re, im));
         PetscCall(VecRestoreArrayRead(seq, &a));
     }
