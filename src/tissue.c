@@ -958,7 +958,10 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
     *rho = p->dim == 3 ? o.rho_h : 0.0;
     /* Biot limit (mu_f/mu_s -> 1): every kh is critical; a long wave is resolved best by
      * the film's elements (measured at nx = 24, nf = 3: kh = 1 +3.7 %, 0.5 +0.28 %, 0.25 +0.02 %) */
-    *kh = p->kh > 0 ? p->kh : (o.kh >= 0.01 ? o.kh : 0.25);
+    /* 2-D follows waves along X1: the analytical |k| (at the equi-biaxial tie every
+     * direction of the same |k| is critical, so the X1 wave is one of them) */
+    double k_abs = p->dim == 2 ? hypot(o.kh, o.rho_h) : o.kh;
+    *kh = p->kh > 0 ? p->kh : (k_abs >= 0.01 ? k_abs : 0.25);
     if (p->dim == 2 || *rho < 0.01 || p->kh > 0)
         *rho = 0.0; /* (3-D: a zero component makes the cell square) */
     if (p->dim == 3 && p->kh == 0 && o.kh < 0.01 && *rho > 0)

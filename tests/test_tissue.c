@@ -157,6 +157,31 @@ Test(tissue, compression_onset_mu1_biot, .init = init, .fini = fini) { check_com
 Test(tissue, compression_onset_mu10, .init = init, .fini = fini) { check_compression(10.0); }
 Test(tissue, compression_onset_mu100, .init = init, .fini = fini) { check_compression(100.0); }
 
+Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
+{
+    /* eps_yy = c eps_xx, c = 0.5 and 1 (the equi-biaxial tie: an X1 wave of the
+     * analytical |k| is one of the critical modes): the plane-strain cell with the
+     * out-of-plane stretch 1 - eps_yy within 1 % of the analytical onset */
+    const double c[] = {0.5, 1.0};
+    for (int i = 0; i < 2; i++) {
+        fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+        p.path = FOL_PATH_RATIO;
+        p.path_value = c[i];
+        fol_tissue_result r = onset(&p);
+        fol_stab_params sp;
+        fol_stab_defaults(&sp);
+        sp.mu_ratio = 10.0;
+        fol_onset o;
+        fol_error e;
+        cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_RATIO, c[i], &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "c = %g: %.6f vs %.6f", c[i], r.eps_xx, o.eps_xx);
+        cr_assert_float_eq(r.eps_yy, c[i] * r.eps_xx, 1e-12);
+        cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+        cr_assert_eq(o.mode, c[i] < 1 ? FOL_MODE_UNIAXIAL_X1 : FOL_MODE_CHECKERBOARD);
+        cr_assert_float_eq(r.kh, hypot(o.kh, o.rho_h), 1e-9, "the cell takes the analytical |k|");
+    }
+}
+
 /* The critical wavenumber: onsets on cells of kh = kh_a (1 + s), s in {-0.1, 0, 0.1}, a
  * parabola through them in log kh; its vertex is the numerical critical kh (the same
  * fit to the analytical eps_c(kh) is off by 0.25 %, 0.19 % at mu_f/mu_s = 10, 100). */
