@@ -261,6 +261,28 @@ Test(tissue, bilayer_growth_on_a_preshrunk_cell_is_compression, .init = init, .f
     cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
 }
 
+Test(tissue, isotropic_bilayer_growth_is_compression, .init = init, .fini = fini)
+{
+    /* eps_yy = eps_xx with e3 growth: g1 = g2 = g3, the grown cell is the reference cell
+     * scaled by g, film and mesh included, so its elastic problem is the compressed
+     * cell's and the onset the same (no pre-shrinking needed) */
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = 1.0;
+    p.tol = 1e-7;
+    fol_tissue_result c = onset(&p);
+    p.loading = FOL_TISSUE_BILAYER_GROWTH;
+    p.e3_growth = 1;
+    fol_tissue_result g = onset(&p);
+    cr_assert_float_eq(g.eps_xx, c.eps_xx, 3e-7 * c.eps_xx, "growth %.9f vs compression %.9f", g.eps_xx, c.eps_xx);
+    cr_assert_float_eq(g.g[2], g.g[0], 1e-12);
+    cr_assert_float_eq(g.kh, c.kh, 1e-6 * c.kh);
+    /* without e3 growth the film is relatively thinner: another onset */
+    p.e3_growth = 0;
+    fol_tissue_result n = onset(&p);
+    cr_assert_gt(fabs(n.eps_xx / c.eps_xx - 1.0), 1e-3, "%.6f vs %.6f", n.eps_xx, c.eps_xx);
+}
+
 Test(tissue, film_growth_is_another_problem, .init = init, .fini = fini)
 {
     /* the paper's point: differential growth is not compression; the film grown on a
