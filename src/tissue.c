@@ -421,13 +421,37 @@ static PetscErrorCode pc_last_factor(PC pc, Vec x, Vec y)
     PetscFunctionReturn(0);
 }
 
+/* Newton's linear solver: lagged, GMRES on the tangent preconditioned by the LDL^T
+ * factor of the last state whose inertia was taken (no factorisation per Newton
+ * iteration); else a MUMPS LDL^T of each tangent */
+static PetscErrorCode newton_solver(cell *c, int lagged)
+{
+    KSP ksp;
+    PC pc;
+    PetscFunctionBeginUser;
+    PetscCall(SNESGetKSP(c->snes, &ksp));
+    if (!lagged) {
+        PetscCall(ldlt(ksp));
+        PetscFunctionReturn(0);
+    }
+    PetscCall(KSPSetType(ksp, KSPGMRES));
+    PetscCall(KSPGMRESSetRestart(ksp, 100));
+    PetscCall(KSPSetPCSide(ksp, PC_RIGHT));
+    PetscCall(KSPSetTolerances(ksp, 1e-10, PETSC_DEFAULT, PETSC_DEFAULT, 100));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCSHELL));
+    PetscCall(PCShellSetContext(pc, c));
+    PetscCall(PCShellSetApply(pc, pc_last_factor));
+    PetscCall(PCShellSetName(pc, "LDL^T of the last inertia state"));
+    PetscFunctionReturn(0);
+}
+
 /* ---- setup and teardown ---------------------------------------------------------- */
 
 static PetscErrorCode petsc_setup(cell *c)
 {
     const PetscInt M = c->sx.n_basis, N = c->sz.n_basis;
     const PetscInt My = c->d == 3 ? c->sy.n_basis : 1;
-    KSP ksp;
     PC pc;
     Mat Fm;
 
@@ -460,22 +484,7 @@ static PetscErrorCode petsc_setup(cell *c)
      * Newton cannot go */
     const double lam_f = 2.0 * c->par->mu_ratio * c->par->nu / (1.0 - 2.0 * c->par->nu);
     PetscCall(SNESSetTolerances(c->snes, 1e-10 * lam_f, 1e-10, 1e-14, 30, 1000));
-    PetscCall(SNESGetKSP(c->snes, &ksp));
-    if (lagged) {
-        /* GMRES on the tangent, preconditioned by the LDL^T factor of the last state whose
-         * inertia was taken: no factorisation per Newton iteration */
-        PetscCall(KSPSetType(ksp, KSPGMRES));
-        PetscCall(KSPGMRESSetRestart(ksp, 100));
-        PetscCall(KSPSetPCSide(ksp, PC_RIGHT));
-        PetscCall(KSPSetTolerances(ksp, 1e-10, PETSC_DEFAULT, PETSC_DEFAULT, 100));
-        PetscCall(KSPGetPC(ksp, &pc));
-        PetscCall(PCSetType(pc, PCSHELL));
-        PetscCall(PCShellSetContext(pc, c));
-        PetscCall(PCShellSetApply(pc, pc_last_factor));
-        PetscCall(PCShellSetName(pc, "LDL^T of the last inertia state"));
-    } else {
-        PetscCall(ldlt(ksp));
-    }
+    PetscCall(newton_solver(c, lagged));
     PetscCall(SNESSetFromOptions(c->snes));
 
     PetscCall(KSPCreate(PETSC_COMM_WORLD, &c->kin));
@@ -523,20 +532,20 @@ static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec 
     PetscInt its;
     PetscFunctionBeginUser;
     set_load(c, t);
-    for (int attempt = 0; attempt < 2; attempt++) {
+    const int lagged = c->par->newton_pc == FOL_TISSUE_PC_LAGGED;
+    for (int attempt = 0; attempt < 1 + lagged; attempt++) {
         PetscCall(VecCopy(from, x));
         if (v)
             PetscCall(VecAXPY(x, dt, v));
-        if (attempt) { /* a lagged preconditioner failed: a fresh factor at the predictor */
-            PetscCall(form(c, x, NULL, c->K));
-            PetscCall(KSPSetOperators(c->kin, c->K, c->K));
-            PetscCall(KSPSetUp(c->kin));
-        }
+        if (attempt) /* the lagged preconditioner failed: this step with a fresh LDL^T per iteration */
+            PetscCall(newton_solver(c, 0));
         PetscCall(SNESSolve(c->snes, NULL, x));
         PetscCall(SNESGetConvergedReason(c->snes, &reason));
         PetscCall(SNESGetIterationNumber(c->snes, &its));
         c->newton_its += its;
-        if (reason > 0 || c->par->newton_pc != FOL_TISSUE_PC_LAGGED)
+        if (attempt)
+            PetscCall(newton_solver(c, 1));
+        if (reason > 0)
             break;
     }
     *ok = reason > 0;
@@ -772,9 +781,10 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
     PetscFunctionReturn(0);
 }
 
-enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2 };
+enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4 };
 
-/* Load steps t_guess x (0.6 .. 4) until the tangent has a negative eigenvalue, then
+/* Load steps t_guess x (0.6 .. 4, then 1.5 per step up to t = 0.9) until the tangent
+ * has a negative eigenvalue, then
  * bisection on the inertia (integer decisions only: the same on any number of ranks)
  * to a bracket of relative width tol. */
 static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *status)
@@ -792,10 +802,25 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     s->t_hi = -1.0;
     PetscCall(VecZeroEntries(s->u_lo));
     PetscCall(VecZeroEntries(s->v));
+    /* the start t = 0: equilibrium under the held eps_yy of an eta path (u = 0 otherwise) */
     set_load(c, 0.0);
-    PetscCall(inertia(c, s->u_lo, &nneg)); /* the unloaded state: the first factor */
-    for (size_t k = 0; k < sizeof f / sizeof f[0] && s->t_hi < 0; k++) {
-        double t = fmin(f[k] * t_guess, t_max);
+    PetscCall(inertia(c, s->u_lo, &nneg)); /* the first factor */
+    PetscCall(newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
+    if (!ok) {
+        s->fail_t = 0.0;
+        *status = SEARCH_NEWTON;
+        PetscFunctionReturn(0);
+    }
+    c->steps = 0; /* load steps count from this start */
+    PetscCall(inertia(c, s->u, &nneg));
+    PetscCall(VecCopy(s->u, s->u_lo));
+    if (nneg > 0) {
+        *status = SEARCH_UNSTABLE_START;
+        PetscFunctionReturn(0);
+    }
+    const size_t nf = sizeof f / sizeof f[0];
+    for (size_t k = 0; s->t_hi < 0; k++) { /* past the list: x 1.5 per step up to t_max */
+        double t = fmin(k < nf ? f[k] * t_guess : 1.5 * s->t_lo, t_max);
         if (t <= s->t_lo)
             break;
         PetscCall(advance(c, s, t, 4, &t_at, &nneg, &ok));
@@ -1022,6 +1047,11 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
                                c.steps + 1, s.fail_t, s.t_lo, s.why);
         else if (status == SEARCH_NONE)
             rc = fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s.t_lo, c.steps);
+        else if (status == SEARCH_UNSTABLE_START)
+            rc = fol_error_set(err, FOL_EINPUT,
+                               "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
+                               "(eta = %g): the onset of this path is at its start",
+                               1.0 - p->path_value, p->path_value);
         else if (status == 3)
             rc = fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
                                                   "[%.8g, %.8g] returned no eigenpair", s.t_lo, s.t_hi);

@@ -182,6 +182,24 @@ Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
     }
 }
 
+Test(tissue, eta_path_holds_eps_yy_from_the_start, .init = init, .fini = fini)
+{
+    /* eta = 0.95: eps_yy = 0.05 is in place (an equilibrium solved first) before eps_xx
+     * grows; the analytical mode is still uniaxial-x1 */
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path_value = 0.95;
+    fol_tissue_result r = onset(&p);
+    fol_stab_params sp;
+    fol_stab_defaults(&sp);
+    sp.mu_ratio = 10.0;
+    fol_onset o;
+    fol_error e;
+    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 0.95, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X1);
+    cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "%.6f vs %.6f", r.eps_xx, o.eps_xx);
+    cr_assert_float_eq(r.eps_yy, 0.05, 1e-12);
+}
+
 /* The critical wavenumber: onsets on cells of kh = kh_a (1 + s), s in {-0.1, 0, 0.1}, a
  * parabola through them in log kh; its vertex is the numerical critical kh (the same
  * fit to the analytical eps_c(kh) is off by 0.25 %, 0.19 % at mu_f/mu_s = 10, 100). */

@@ -147,6 +147,10 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
     printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g; analytical: %s, kh = %.6g, rho_h = %.6g)\n",
            fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh, r->rho_h, r->kh_cell,
            fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
+    if (p->dim == 2 && (r->mode_analytic == FOL_MODE_UNIAXIAL_X2 || r->mode_analytic == FOL_MODE_OBLIQUE))
+        printf("  note: the analytical critical mode is %s, which the plane-strain cell cannot take; this is the\n"
+               "        onset of the uniaxial-x1 family (the 3-D cell: --set tissue.dim=3)\n",
+               fol_mode_name(r->mode_analytic));
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
     if (p->dim == 3)
