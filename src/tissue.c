@@ -1,9 +1,10 @@
 /* folia: the numerical tissue model on PETSc and SLEPc (see include/folia/tissue.h,
  * doc/tissue.md).  Layout: a tensor-product B-spline patch on a DMDA (one control point
  * per DMDA node, d displacement components, a box stencil of width p: the support of
- * an element), periodic along X1, open along X3.  Element loops only compute local
- * residuals and tangents (src/tissue_elem.c); SNES does Newton, a MUMPS LDL^T factor
- * gives the inertia, SLEPc the mode. */
+ * an element), periodic along X1 (and X2 in 3-D), open along X3.  Element loops only
+ * compute local residuals and tangents (src/tissue_elem.c); SNES does Newton (GMRES
+ * preconditioned by the last inertia factor), a MUMPS LDL^T factor gives the inertia,
+ * SLEPc the mode. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
