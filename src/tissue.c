@@ -974,7 +974,7 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
     fol_onset o;
     fol_stab_defaults(&sp);
     sp.mu_ratio = p->mu_ratio;
-    int rc = fol_stability_onset(&sp, p->path, p->path_value, &o, err);
+    int rc = fol_stability_onset(&sp, p->path, p->path_value, 1, &o, err);
     if (rc)
         return fol_error_prefix(err, "tissue: the analytical onset (the load steps' guess): ");
     out->eps_analytic = o.eps_xx;

@@ -51,7 +51,7 @@ static fol_onset analytic(double mu_ratio)
     sp.mu_ratio = mu_ratio;
     fol_onset o;
     fol_error e;
-    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 1.0, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 1.0, 1, &o, &e), FOL_OK, "%s", e.msg);
     return o;
 }
 
@@ -173,7 +173,7 @@ Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
         sp.mu_ratio = 10.0;
         fol_onset o;
         fol_error e;
-        cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_RATIO, c[i], &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_RATIO, c[i], 1, &o, &e), FOL_OK, "%s", e.msg);
         cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "c = %g: %.6f vs %.6f", c[i], r.eps_xx, o.eps_xx);
         cr_assert_float_eq(r.eps_yy, c[i] * r.eps_xx, 1e-12);
         cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
@@ -194,7 +194,7 @@ Test(tissue, eta_path_holds_eps_yy_from_the_start, .init = init, .fini = fini)
     sp.mu_ratio = 10.0;
     fol_onset o;
     fol_error e;
-    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 0.95, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 0.95, 1, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X1);
     cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "%.6f vs %.6f", r.eps_xx, o.eps_xx);
     cr_assert_float_eq(r.eps_yy, 0.05, 1e-12);
