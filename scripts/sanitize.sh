@@ -3,7 +3,7 @@
 # FOLIA_ASAN_BUILD) and runs the test suite under them with OMP_NUM_THREADS=2.  Any
 # sanitizer report aborts the test that triggered it (halt_on_error), so the run fails.
 #
-#   scripts/sanitize.sh [meson test args...]     e.g. scripts/sanitize.sh --suite faults
+#   scripts/sanitize.sh [SUITE...]     e.g. scripts/sanitize.sh faults validity
 #
 # About 6-7 minutes on 2 loaded cores; the slow suites under ASan are relax, sim and
 # ensemble.  FOLIA_ASAN_SKIP="relax ensemble" skips suites by name to save time.
@@ -20,9 +20,24 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$PWD/fuzz/lsan.supp:print_suppressions=0"
 export OMP_NUM_THREADS=2
 
-if [ -n "${FOLIA_ASAN_SKIP:-}" ] && [ $# -eq 0 ]; then
+# OpenMPI (under PETSc) leaves allocations at exit that LeakSanitizer cannot attribute:
+# they come from its plugins, unloaded before the check ("<unknown module>"), so no
+# suppression can name them.  The tissue suite therefore runs with leak detection off
+# (address and undefined-behaviour errors still abort it); every other suite with it on.
+NOLEAK="tissue"
+if [ $# -eq 0 ]; then
     for t in $(meson test -C "$B" --list 2>/dev/null | grep -E '^[A-Za-z0-9_:.-]+$'); do
-        case " $FOLIA_ASAN_SKIP " in *" $t "*) ;; *) set -- "$@" "$t" ;; esac
+        case " ${FOLIA_ASAN_SKIP:-} " in *" $t "*) ;; *) set -- "$@" "$t" ;; esac
     done
 fi
-exec meson test -C "$B" --print-errorlogs --timeout-multiplier 3 "$@"
+leak="" noleak=""
+for t in "$@"; do
+    case " $NOLEAK " in *" $t "*) noleak="$noleak $t" ;; *) leak="$leak $t" ;; esac
+done
+rc=0
+# shellcheck disable=SC2086
+[ -z "$leak" ] || meson test -C "$B" --print-errorlogs --timeout-multiplier 3 $leak || rc=1
+# shellcheck disable=SC2086
+[ -z "$noleak" ] || ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0" \
+    meson test -C "$B" --print-errorlogs --timeout-multiplier 3 $noleak || rc=1
+exit $rc
