@@ -147,7 +147,7 @@ static int write_quality(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
 {
     const kappa_result *r = &x->kr[ki];
     size_t nc = (size_t)r->n_clones;
-    int32_t *iv = malloc(5 * nc * sizeof *iv + 1);
+    int32_t *iv = malloc(6 * nc * sizeof *iv + 1);
     double *mv = malloc(nc * sizeof *mv + 1);
     int rc = !iv || !mv ? fol_error_set(err, FOL_ENOMEM, "out of memory writing clone quality") : FOL_OK;
     for (size_t c = 0; !rc && c < nc; c++) {
@@ -157,6 +157,7 @@ static int write_quality(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
         iv[2 * nc + c] = q->lost_markers;
         iv[3 * nc + c] = q->capped;
         iv[4 * nc + c] = q->max_move_step;
+        iv[5 * nc + c] = q->capped_step;
         mv[c] = q->max_move / x->p->mech.r0;
     }
     char g[128], path[192];
@@ -169,6 +170,7 @@ static int write_quality(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
     W(i32, "capped", iv + 3 * nc)
     W(f64, "max_move", mv)
     W(i32, "max_move_step", iv + 4 * nc)
+    W(i32, "capped_step", iv + 5 * nc)
 #undef W
     if (!rc) rc = fol_h5_attr_i64(h, g, "clones_flagged", r->n_flagged, err);
     for (int i = 0; !rc && i < FOL_QUALITY_NFLAGS; i++) {
@@ -181,7 +183,8 @@ static int write_quality(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
                               "flags: bit 0 detached (a cell without a bond at the end), bit 1 capped (a "
                               "relaxation reached relax.max_iter), bit 2 moved (a cell moved more than "
                               "relax.max_move r0 in one relaxation), bit 3 lost_marker (a fiducial marker "
-                              "without a bond at the end); max_move in r0. See doc/validity.md.", err);
+                              "without a bond at the end); max_move in r0; capped_step the step of the first "
+                              "capped relaxation (-1: none). See doc/validity.md.", err);
     free(iv);
     free(mv);
     return rc;
@@ -354,12 +357,13 @@ static void describe_quality_kappa(fol_h5 *h, int ki, FILE *f, int json)
 {
     char g[96], path[160];
     snprintf(g, sizeof g, "/cells/kappa_%d", ki);
-    static const char *const names[] = {"flags", "detached", "lost_markers", "capped", "max_move_step"};
-    int32_t *v[5] = {0};
+    static const char *const names[] = {"flags", "detached", "lost_markers", "capped", "max_move_step",
+                                        "capped_step"};
+    int32_t *v[6] = {0};
     double *move = NULL, kappa = NAN, excluded = -1.0;
     size_t n = 0, m;
     int ok = 1;
-    for (int i = 0; i < 5; i++) {
+    for (int i = 0; i < 6; i++) {
         snprintf(path, sizeof path, "%s/quality/%s", g, names[i]);
         ok &= !fol_h5_read_array(h, path, 'i', (void **)&v[i], &m, NULL) && (i == 0 || m == n);
         if (i == 0)
@@ -404,17 +408,21 @@ static void describe_quality_kappa(fol_h5 *h, int ki, FILE *f, int json)
                 for (int i = 0, q = 0; i < FOL_QUALITY_NFLAGS; i++)
                     if ((v[0][c] >> i) & 1)
                         fprintf(f, "%s\"%s\"", q++ ? ", " : "", fol_quality_flag_name(i));
-                fprintf(f, "], \"detached\": %d, \"lost_markers\": %d, \"capped\": %d, \"max_move_r0\": %.4g, "
-                        "\"max_move_step\": %d}", v[1][c], v[2][c], v[3][c], move[c], v[4][c]);
+                fprintf(f, "], \"detached\": %d, \"lost_markers\": %d, \"capped\": %d, \"capped_step\": %d, "
+                        "\"max_move_r0\": %.4g, \"max_move_step\": %d}", v[1][c], v[2][c], v[3][c], v[5][c], move[c],
+                        v[4][c]);
             } else {
-                fprintf(f, "    clone %zu: detached cells %d, lost markers %d, capped relaxations %d, largest move "
-                        "%.3g r0 (step %d)\n", c, v[1][c], v[2][c], v[3][c], move[c], v[4][c]);
+                fprintf(f, "    clone %zu: detached cells %d, lost markers %d, capped relaxations %d", c, v[1][c], v[2][c],
+                        v[3][c]);
+                if (v[3][c])
+                    fprintf(f, " (the first at step %d)", v[5][c]);
+                fprintf(f, ", largest move %.3g r0 (step %d)\n", move[c], v[4][c]);
             }
         }
         if (json)
             fputs("]}", f);
     }
-    for (int i = 0; i < 5; i++)
+    for (int i = 0; i < 6; i++)
         free(v[i]);
     free(move);
 }
