@@ -17,7 +17,7 @@ void fol_peri_free(fol_peri *p)
     free(p->node);
     free(p->m);
     free(p->theta);
-    free(p->work);
+    free(p->S);
     free(p->mark);
     fol_sell_free(&p->sell);
     memset(p, 0, sizeof *p);
@@ -54,14 +54,14 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
         free(p->node);
         free(p->m);
         free(p->theta);
-        free(p->work);
+        free(p->S);
         free(p->mark);
         p->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
-        p->work = malloc(cap * sizeof(double));
+        p->S = malloc(cap * sizeof(double));
         p->mark = calloc(cap, 1);
         p->m = malloc(cap * sizeof(double));
         p->theta = malloc(cap * sizeof(double));
-        if (!p->node || !p->m || !p->theta || !p->work || !p->mark) {
+        if (!p->node || !p->m || !p->theta || !p->S || !p->mark) {
             fol_peri_free(p);
             return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu peridynamic nodes", n);
         }
@@ -268,19 +268,9 @@ void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint
     long n = (long)p->n;
     const double *y = p->node[0].y;
     size_t ys = sizeof(fol_peri_node) / sizeof(double);
-    double *S = p->work;
+    double *S = p->S;
     FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, flag, (size_t)j, y, ys););
     FOL_FOR(j, n, n >= PAR_MIN, bound[j] = row_bound(p, nl, flag, (size_t)j, S, y, ys););
-}
-
-/* Row k into the rows whose S is known (bit 1 of p->mark): its flags back to `flag`. */
-static void need_S(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos, size_t k)
-{
-    if (p->mark[k] & 2u)
-        return;
-    p->mark[k] |= 2u;
-    fol_peri_unbind_row_flags(p, nl, flag, k);
-    p->work[k] = row_S(p, nl, flag, k, pos, 3);
 }
 
 size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
@@ -288,31 +278,24 @@ size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, c
 {
     size_t n = p->n, na = 0;
     uint8_t *mk = p->mark, *joined = p->sell.joined;
-    /* rows with a joined bond and their neighbours (bit 0) */
-#define ADD_ROW(k) do { if (!(mk[k] & 1u)) { mk[k] |= 1u; rows[na++] = (int32_t)(k); } } while (0)
+    /* the marked rows' own bonds changed: their flags and S; they and their neighbours
+     * (whose bounds read the marked rows' m, theta and S) are listed once (mark) */
+#define ADD_ROW(k) do { if (!mk[k]) { mk[k] = 1; rows[na++] = (int32_t)(k); } } while (0)
     for (size_t j = 0; j < n; j++) {
         if (!joined[j])
             continue;
         joined[j] = 0;
+        fol_peri_unbind_row_flags(p, nl, flag, j);
+        p->S[j] = row_S(p, nl, flag, j, pos, 3);
         ADD_ROW(j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
             ADD_ROW((size_t)nl->idx[q]);
     }
 #undef ADD_ROW
-    /* their bounds read the S of every neighbour */
     for (size_t i = 0; i < na; i++) {
         size_t j = (size_t)rows[i];
-        need_S(p, nl, flag, pos, j);
-        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
-            need_S(p, nl, flag, pos, (size_t)nl->idx[q]);
-    }
-    for (size_t i = 0; i < na; i++)
-        bound[rows[i]] = row_bound(p, nl, flag, (size_t)rows[i], p->work, pos, 3);
-    for (size_t i = 0; i < na; i++) {
-        size_t j = (size_t)rows[i];
+        bound[j] = row_bound(p, nl, flag, j, p->S, pos, 3);
         mk[j] = 0;
-        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
-            mk[nl->idx[q]] = 0;
     }
     return na;
 }

@@ -669,8 +669,9 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
 }
 
 /* The mass update after joins (fol_peri_joined_bounds): for every kernel and part count,
- * the rows it lists hold the bounds of a full fol_peri_stiffness_after_pass1, and it lists
- * every row whose flags changed and all of their neighbours. */
+ * the rows it lists hold the bounds of a full fol_peri_stiffness_after_pass1 (no bond
+ * breaks here, so the S it keeps for unmarked rows is theirs), and it lists every row
+ * whose flags changed and all of their neighbours. */
 Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
 {
     const char *kernels[] = {"portable", "avx2", "avx512"};
@@ -694,6 +695,8 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
             fol_peri_bound_forces(&s.p, c.pos, f); /* flags from the horizons */
             fol_peri_clear_joined(&s.p);
             fol_peri_unbind_flags(&s.p, &s.nl, f0);
+            fol_peri_load_positions(&s.p, c.pos);
+            fol_peri_stiffness_after_pass1(&s.p, &s.nl, f0, bf); /* S, as at the relaxer's list build */
             for (size_t j = 0; j < n; j++) /* a few cells move: their bonds join */
                 if (blob_uniform(&seed) < 0.03)
                     for (int a = 0; a < 3; a++)

@@ -94,7 +94,8 @@ typedef struct fol_peri {
     fol_peri_node *node;  /* n nodes, 64-byte aligned */
     double *m;            /* weighted volume m_j (eqn 29) of the last evaluation */
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
-    double *work;         /* n doubles of scratch */
+    double *S;            /* n: sum of xi dV over each node's own bonds at the last stiffness
+                           * bound (fol_peri_joined_bounds keeps it current) */
     uint8_t *mark;        /* n bytes of scratch, all 0 between calls */
     fol_sell sell;        /* the bound list (fol_peri_bind) */
     int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
@@ -211,9 +212,11 @@ size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *
 /* The stiffness bounds that bonds joining a horizon changed, after the passes of an
  * evaluation at positions pos (p->m, p->theta current) on the bound list nl: the rows
  * marked by pass 1 and their neighbours, listed in rows[0 .. return value) with
- * bound[row] = what fol_peri_stiffness_after_pass1 gives there; their flags and their
- * neighbours' are copied back to flag (as fol_peri_unbind_flags does); the marks are
- * cleared.  The cost is that of the few rows involved, not of the list. */
+ * bound[row] = what fol_peri_stiffness_after_pass1 gives there; their flags are copied
+ * back to flag (as fol_peri_unbind_flags does); the marks are cleared.  A node's S
+ * changes only when its own bonds do (xi and dV are fixed), so only the marked rows' S
+ * is recomputed: the cost is that of the few rows involved, not of the list.  Needs a
+ * fol_peri_stiffness_after_pass1 on this bind first (it sets S). */
 size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
                               int32_t *rows, double *bound);
 /* Forget the rows marked by pass 1 (after a bound of every row). */
