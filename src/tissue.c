@@ -784,6 +784,26 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
 
 enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4 };
 
+/* One load step of the bracket to t: the stable end moves up, or t becomes the unstable
+ * end.  *ok = 0: Newton failed (advance). */
+static PetscErrorCode bracket_step(cell *c, search *s, double t, int *ok)
+{
+    double t_at;
+    PetscInt nneg;
+    PetscFunctionBeginUser;
+    PetscCall(advance(c, s, t, 4, &t_at, &nneg, ok));
+    if (!*ok)
+        PetscFunctionReturn(0);
+    if (nneg == 0) {
+        PetscCall(move_lo(s, t_at));
+    } else {
+        s->t_hi = t_at;
+        s->nneg_hi = nneg;
+        PetscCall(VecCopy(s->u, s->u_hi));
+    }
+    PetscFunctionReturn(0);
+}
+
 /* Load steps t_guess x (0.6 .. 4, then 1.5 per step up to t = 0.9) until the tangent
  * has a negative eigenvalue, then
  * bisection on the inertia (integer decisions only: the same on any number of ranks)
@@ -795,7 +815,6 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
                                1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
     const double t_max = 0.9;
-    double t_at;
     PetscInt nneg = 0;
     int ok;
     PetscFunctionBeginUser;
@@ -824,17 +843,10 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
         double t = fmin(k < nf ? f[k] * t_guess : 1.5 * s->t_lo, t_max);
         if (t <= s->t_lo)
             break;
-        PetscCall(advance(c, s, t, 4, &t_at, &nneg, &ok));
+        PetscCall(bracket_step(c, s, t, &ok));
         if (!ok) {
             *status = SEARCH_NEWTON;
             PetscFunctionReturn(0);
-        }
-        if (nneg == 0) {
-            PetscCall(move_lo(s, t_at));
-        } else {
-            s->t_hi = t_at;
-            s->nneg_hi = nneg;
-            PetscCall(VecCopy(s->u, s->u_hi));
         }
     }
     if (s->t_hi < 0) {
@@ -842,17 +854,10 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
         PetscFunctionReturn(0);
     }
     while (s->t_hi - s->t_lo > c->par->tol * s->t_hi) {
-        PetscCall(advance(c, s, 0.5 * (s->t_lo + s->t_hi), 4, &t_at, &nneg, &ok));
+        PetscCall(bracket_step(c, s, 0.5 * (s->t_lo + s->t_hi), &ok));
         if (!ok) {
             *status = SEARCH_NEWTON;
             PetscFunctionReturn(0);
-        }
-        if (nneg == 0) {
-            PetscCall(move_lo(s, t_at));
-        } else {
-            s->t_hi = t_at;
-            s->nneg_hi = nneg;
-            PetscCall(VecCopy(s->u, s->u_hi));
         }
     }
     *status = SEARCH_OK;

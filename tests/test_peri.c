@@ -620,6 +620,16 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
     }
 }
 
+/* n cells uniform in a 27 r0 cube, g uniform in [0, 0.26): a loose cloud with bonds of
+ * every stretch. */
+static void random_cloud(fol_clone *c, size_t n, uint64_t *seed)
+{
+    fol_clone_init(c, 16, NULL);
+    for (size_t j = 0; j < n; j++)
+        push(c, 27 * R0 * blob_uniform(seed), 27 * R0 * blob_uniform(seed),
+             27 * R0 * blob_uniform(seed), 0.26 * blob_uniform(seed), R0);
+}
+
 /* The stiffness bound after a bound force evaluation (fol_peri_stiffness_after_pass1,
  * what the relaxer runs at a list build) equals fol_peri_stiffness with its own pass 1,
  * bitwise, and the flags too; 1 and 2 parts, flags from earlier evaluations. */
@@ -627,12 +637,9 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
 {
     for (int np = 1; np <= 2; np++) {
         uint64_t seed = 60 + (uint64_t)np;
-        fol_clone c;
-        fol_clone_init(&c, 16, NULL);
         size_t n = 2600;
-        for (size_t j = 0; j < n; j++)
-            push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
-                 27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+        fol_clone c;
+        random_cloud(&c, n, &seed);
         setup s;
         make(&s, &c, &MECH);
         size_t entries = (size_t)s.nl.start[n];
@@ -678,13 +685,10 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
     for (int kn = 0; kn < 3; kn++)
         for (int np = 1; np <= 2; np++) {
             setenv("FOLIA_KERNEL", kernels[kn], 1); /* the CPU's best if it cannot run this one */
-            uint64_t seed = 70 + (uint64_t)np;
-            fol_clone c;
-            fol_clone_init(&c, 16, NULL);
             size_t n = 2600;
-            for (size_t j = 0; j < n; j++)
-                push(&c, 27 * R0 * blob_uniform(&seed), 27 * R0 * blob_uniform(&seed),
-                     27 * R0 * blob_uniform(&seed), 0.26 * blob_uniform(&seed), R0);
+            fol_clone c;
+            uint64_t seed = 70 + (uint64_t)np;
+            random_cloud(&c, n, &seed);
             setup s;
             make(&s, &c, &MECH);
             size_t entries = (size_t)s.nl.start[n];

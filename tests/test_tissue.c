@@ -44,16 +44,20 @@ static fol_tissue_result onset(const fol_tissue_params *p)
     return r;
 }
 
-static fol_onset analytic(double mu_ratio)
+/* The stability stage's onset at mu_ratio along a path (FOL_PATH_ETA or _RATIO). */
+static fol_onset analytic_path(double mu_ratio, int path, double value)
 {
     fol_stab_params sp;
     fol_stab_defaults(&sp);
     sp.mu_ratio = mu_ratio;
     fol_onset o;
     fol_error e;
-    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 1.0, 1, &o, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_onset(&sp, path, value, 1, &o, &e), FOL_OK, "%s", e.msg);
     return o;
 }
+
+/* Plane strain (eta = 1). */
+static fol_onset analytic(double mu_ratio) { return analytic_path(mu_ratio, FOL_PATH_ETA, 1.0); }
 
 /* ---- the element: tangent and residual against finite differences -------------------- */
 
@@ -168,12 +172,7 @@ Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
         p.path = FOL_PATH_RATIO;
         p.path_value = c[i];
         fol_tissue_result r = onset(&p);
-        fol_stab_params sp;
-        fol_stab_defaults(&sp);
-        sp.mu_ratio = 10.0;
-        fol_onset o;
-        fol_error e;
-        cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_RATIO, c[i], 1, &o, &e), FOL_OK, "%s", e.msg);
+        fol_onset o = analytic_path(10.0, FOL_PATH_RATIO, c[i]);
         cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "c = %g: %.6f vs %.6f", c[i], r.eps_xx, o.eps_xx);
         cr_assert_float_eq(r.eps_yy, c[i] * r.eps_xx, 1e-12);
         cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
@@ -189,12 +188,7 @@ Test(tissue, eta_path_holds_eps_yy_from_the_start, .init = init, .fini = fini)
     fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
     p.path_value = 0.95;
     fol_tissue_result r = onset(&p);
-    fol_stab_params sp;
-    fol_stab_defaults(&sp);
-    sp.mu_ratio = 10.0;
-    fol_onset o;
-    fol_error e;
-    cr_assert_eq(fol_stability_onset(&sp, FOL_PATH_ETA, 0.95, 1, &o, &e), FOL_OK, "%s", e.msg);
+    fol_onset o = analytic_path(10.0, FOL_PATH_ETA, 0.95);
     cr_assert_eq(o.mode, FOL_MODE_UNIAXIAL_X1);
     cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "%.6f vs %.6f", r.eps_xx, o.eps_xx);
     cr_assert_float_eq(r.eps_yy, 0.05, 1e-12);
