@@ -212,10 +212,12 @@ size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *
 /* The stiffness bounds that bonds joining a horizon changed, after the passes of an
  * evaluation at positions pos (p->m, p->theta current) on the bound list nl: the rows
  * marked by pass 1 and their neighbours, listed in rows[0 .. return value) with
- * bound[row] = what fol_peri_stiffness_after_pass1 gives there; their flags are copied
- * back to flag (as fol_peri_unbind_flags does); the marks are cleared.  A node's S
- * changes only when its own bonds do (xi and dV are fixed), so only the marked rows' S
- * is recomputed: the cost is that of the few rows involved, not of the list.  Needs a
+ * bound[row] = what fol_peri_stiffness_after_pass1 gives there; the marked rows' flags
+ * are copied back to flag (as fol_peri_unbind_flags does; the other rows' flags did not
+ * change since their last copy); the marks are cleared.  A node's S changes only when
+ * its own bonds do (xi and dV are fixed; a bond that breaks by eqn 27 leaves S larger,
+ * so the bound only overestimates), so only the marked rows' S is recomputed: the cost is
+ * that of the few rows involved, not of the list.  Needs a
  * fol_peri_stiffness_after_pass1 on this bind first (it sets S). */
 size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
                               int32_t *rows, double *bound);
