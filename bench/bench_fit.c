@@ -173,7 +173,7 @@ static int bench_ensemble(int clones)
         fol_ensemble r;
         fol_error err = {0};
         double t0 = now();
-        if (fol_ensemble_run(&p, k, NULL, &r, &err) != FOL_OK) {
+        if (fol_ensemble_run(&p, k, NULL, &r, &err) != FOL_OK || fol_ensemble_summarise(&r, NULL, &err) != FOL_OK) {
             fprintf(stderr, "bench_fit: %s\n", err.msg);
             return 1;
         }

@@ -360,7 +360,7 @@ static void bench_ensemble(void)
         p.cells.clones = sizes[i];
         fol_error e = {0};
         double t0 = now(), c0 = cpu();
-        if (fol_ensemble_run(&p, 0, NULL, &res[i], &e))
+        if (fol_ensemble_run(&p, 0, NULL, &res[i], &e) || fol_ensemble_summarise(&res[i], NULL, &e))
             die("ensemble", &e);
         sec[i] = now() - t0;
         csec[i] = cpu() - c0;
@@ -399,7 +399,7 @@ static void bench_relax_ensemble(void)
     fol_ensemble ref;
     p.relax.tol = 1e-9;
     double t0 = now(), c0 = cpu();
-    if (fol_ensemble_run(&p, 0, NULL, &ref, &e))
+    if (fol_ensemble_run(&p, 0, NULL, &ref, &e) || fol_ensemble_summarise(&ref, NULL, &e))
         die("ensemble", &e);
     printf("{\"stage\": \"relax\", \"knob\": \"relax.tol\", \"setting\": 1e-9, \"series\": "
            "\"ensemble mean (reference)\", \"clones\": %d, \"seconds\": %.3f, \"cpu_seconds\": %.3f, "
@@ -414,7 +414,7 @@ static void bench_relax_ensemble(void)
         fol_ensemble res;
         t0 = now();
         c0 = cpu();
-        if (fol_ensemble_run(&p, 0, NULL, &res, &e))
+        if (fol_ensemble_run(&p, 0, NULL, &res, &e) || fol_ensemble_summarise(&res, NULL, &e))
             die("ensemble", &e);
         double sec = now() - t0, csec = cpu() - c0;
         double d = 0.0, z = 0.0, sem = 0.0;
@@ -698,7 +698,7 @@ static void bench_presets(void)
     fol_ensemble truth;
     fol_error e = {0};
     double t0 = now();
-    if (fol_ensemble_run(&t, 0, NULL, &truth, &e))
+    if (fol_ensemble_run(&t, 0, NULL, &truth, &e) || fol_ensemble_summarise(&truth, NULL, &e))
         die("truth ensemble", &e);
     double truth_sec = now() - t0;
     fol_stab_params tq = stab_tightest();
@@ -717,7 +717,7 @@ static void bench_presets(void)
         fol_ensemble res;
         double c0 = cpu();
         t0 = now();
-        if (fol_ensemble_run(&p, 0, NULL, &res, &e))
+        if (fol_ensemble_run(&p, 0, NULL, &res, &e) || fol_ensemble_summarise(&res, NULL, &e))
             die("preset ensemble", &e);
         double sec = now() - t0, csec = cpu() - c0;
         double ef_mean = f_err(res.stats.final_F_mean, truth.stats.final_F_mean), ef_clone = 0.0;

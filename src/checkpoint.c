@@ -12,6 +12,7 @@
 #include "folia/progress.h"
 
 #include "results.h"
+#include "step_record.h"
 
 /* Checkpoint layout (see below and doc/results.md). */
 #define CKPT_DONE_INDEX "/checkpoint/done/index"
@@ -30,9 +31,11 @@
  * Clones of an ensemble are independent and deterministic, so a resumed ensemble runs
  * only the clones not in the index and ends bit for bit where an uninterrupted one does. */
 
-#define HIST_MAGIC "FOLHIST1"
+#define HIST_MAGIC "FOLHIST2" /* 2: records field by field (1: raw structs) */
 
-/* The finished clones (every kappa_result slot with a history) as index and blob. */
+/* The finished clones (every kappa_result slot with a history) as an index of (kappa,
+ * clone, records) and a blob: magic, record size, record count, the records in index
+ * order (src/step_record.h), FNV-1a checksum. */
 static int write_done(run_ctx *x, fol_h5 *h, fol_error *err)
 {
     const fol_params *p = x->p;
@@ -43,41 +46,57 @@ static int write_done(run_ctx *x, fol_h5 *h, fol_error *err)
                 count++;
                 records += x->kr[ki].len[ci];
             }
-    size_t rs = sizeof(fol_step_record), head = 8 + 2 * sizeof(uint64_t);
-    size_t bytes = head + records * rs + sizeof(uint64_t);
     int64_t *index = malloc((3 * count + 1) * sizeof *index);
-    uint8_t *blob = malloc(bytes);
-    if (!index || !blob) {
-        free(index);
-        free(blob);
-        return fol_error_set(err, FOL_ENOMEM, "out of memory writing a checkpoint");
-    }
-    memcpy(blob, HIST_MAGIC, 8);
-    uint64_t u = rs;
-    memcpy(blob + 8, &u, sizeof u);
-    u = records;
-    memcpy(blob + 8 + sizeof u, &u, sizeof u);
-    size_t at = head, k = 0;
+    fol_wbuf b = {0};
+    fol_wbuf_put(&b, HIST_MAGIC, 8);
+    FOL_PUT(&b, (uint64_t)FOL_STEP_RECORD_BYTES);
+    FOL_PUT(&b, (uint64_t)records);
+    size_t k = 0;
     for (int ki = 0; ki < p->cells.n_kappa; ki++)
         for (int ci = 0; ci < x->kr[ki].n_clones; ci++)
             if (x->kr[ki].hist[ci]) {
                 size_t n = x->kr[ki].len[ci];
-                index[3 * k] = ki;
-                index[3 * k + 1] = ci;
-                index[3 * k + 2] = (int64_t)n;
+                if (index) {
+                    index[3 * k] = ki;
+                    index[3 * k + 1] = ci;
+                    index[3 * k + 2] = (int64_t)n;
+                }
                 k++;
-                memcpy(blob + at, x->kr[ki].hist[ci], n * rs);
-                at += n * rs;
+                for (size_t i = 0; i < n; i++)
+                    fol_step_record_put(&b, &x->kr[ki].hist[ci][i]);
             }
-    u = fol_fnv1a(FOL_FNV_INIT, blob, at);
-    memcpy(blob + at, &u, sizeof u);
+    if (!b.oom)
+        FOL_PUT(&b, fol_fnv1a(FOL_FNV_INIT, b.p, b.len));
+    int rc = FOL_OK;
+    if (!index || b.oom)
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory writing a checkpoint");
     size_t dims[2] = {count, 3};
-    int rc = fol_h5_group(h, "/checkpoint/done", err);
+    if (!rc) rc = fol_h5_group(h, "/checkpoint/done", err);
     if (!rc) rc = fol_h5_write_i64(h, CKPT_DONE_INDEX, index, 2, dims, err);
-    if (!rc) rc = fol_h5_write_u8(h, CKPT_DONE_RECORDS, blob, bytes, err);
+    if (!rc) rc = fol_h5_write_u8(h, CKPT_DONE_RECORDS, b.p, b.len, err);
     free(index);
-    free(blob);
+    free(b.p);
     return rc;
+}
+
+/* The header of write_done's blob checked; *records its record count. */
+static int check_done_blob(const fol_h5 *h, const uint8_t *blob, size_t bytes, size_t ni, uint64_t *records,
+                           fol_error *err)
+{
+    size_t head = 8 + 2 * sizeof(uint64_t);
+    uint64_t u[2], sum;
+    if (ni % 3 || bytes < head + sizeof sum || memcmp(blob, HIST_MAGIC, 8))
+        return fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories are truncated or corrupted", h->path);
+    memcpy(u, blob + 8, sizeof u);
+    memcpy(&sum, blob + bytes - sizeof sum, sizeof sum);
+    if (u[0] != FOL_STEP_RECORD_BYTES || u[1] > (bytes - head) / FOL_STEP_RECORD_BYTES ||
+        head + u[1] * FOL_STEP_RECORD_BYTES + sizeof sum != bytes)
+        return fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories have the wrong size (written by another build?)",
+                             h->path);
+    if (fol_fnv1a(FOL_FNV_INIT, blob, bytes - sizeof sum) != sum)
+        return fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories fail their checksum (corrupted)", h->path);
+    *records = u[1];
+    return FOL_OK;
 }
 
 /* Inverse of write_done, into x->kr (every slot checked before it is filled). */
@@ -86,42 +105,32 @@ static int read_done(run_ctx *x, fol_h5 *h, fol_error *err)
     int64_t *index = NULL;
     uint8_t *blob = NULL;
     size_t ni = 0, bytes = 0;
+    uint64_t records = 0;
     int rc = fol_h5_read_array(h, CKPT_DONE_INDEX, 'l', (void **)&index, &ni, err);
     if (!rc) rc = fol_h5_read_u8(h, CKPT_DONE_RECORDS, &blob, &bytes, err);
-    size_t rs = sizeof(fol_step_record), head = 8 + 2 * sizeof(uint64_t);
-    uint64_t u[2], sum;
-    if (!rc && (ni % 3 || bytes < head + sizeof sum || memcmp(blob, HIST_MAGIC, 8)))
-        rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories are truncated or corrupted", h->path);
-    if (!rc) {
-        memcpy(u, blob + 8, sizeof u);
-        memcpy(&sum, blob + bytes - sizeof sum, sizeof sum);
-        if (u[0] != rs || u[1] > (bytes - head) / rs || head + u[1] * rs + sizeof sum != bytes)
-            rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories have the wrong size (written by another build?)",
-                               h->path);
-        else if (fol_fnv1a(FOL_FNV_INIT, blob, bytes - sizeof sum) != sum)
-            rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' histories fail their checksum (corrupted)", h->path);
-    }
-    size_t at = head, total = 0;
+    if (!rc) rc = check_done_blob(h, blob, bytes, ni, &records, err);
+    fol_rbuf b = {blob, bytes, 8 + 2 * sizeof(uint64_t), 0};
+    size_t total = 0;
     for (size_t k = 0; !rc && k < ni / 3; k++) {
         int64_t ki = index[3 * k], ci = index[3 * k + 1], n = index[3 * k + 2];
         if (ki < 0 || ki >= x->p->cells.n_kappa || ci < 0 || ci >= x->kr[ki].n_clones || n < 1 ||
-            (uint64_t)n > u[1] - total || x->kr[ki].hist[ci]) {
+            (uint64_t)n > records - total || x->kr[ki].hist[ci]) {
             rc = fol_error_set(err, FOL_EINPUT, "%s: finished clone %zu (kappa %lld, clone %lld, %lld records) does not fit the scene",
                                h->path, k, (long long)ki, (long long)ci, (long long)n);
             break;
         }
-        fol_step_record *hist = malloc((size_t)n * rs);
+        fol_step_record *hist = malloc((size_t)n * sizeof *hist);
         if (!hist) {
             rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
             break;
         }
-        memcpy(hist, blob + at, (size_t)n * rs);
-        at += (size_t)n * rs;
+        for (int64_t i = 0; i < n; i++)
+            fol_step_record_get(&b, &hist[i]);
         total += (size_t)n;
         x->kr[ki].hist[ci] = hist;
         x->kr[ki].len[ci] = (size_t)n;
     }
-    if (!rc && total != u[1])
+    if (!rc && total != records)
         rc = fol_error_set(err, FOL_EINPUT, "%s: the finished clones' index and histories disagree", h->path);
     free(index);
     free(blob);

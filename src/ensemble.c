@@ -10,6 +10,8 @@
 
 #include "folia/linalg.h"
 
+#include "step_record.h"
+
 static int rec_has_F(const fol_step_record *r)
 {
     for (int i = 0; i < 9; i++)
@@ -231,14 +233,11 @@ static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ens
             return st;
         }
     }
-    size_t len = fol_sim_history_len(sim);
-    *hist = malloc((len ? len : 1) * sizeof **hist);
-    if (!*hist) {
+    *hlen = fol_sim_history_len(sim);
+    if ((st = fol_step_records_dup(fol_sim_history(sim), *hlen, hist, err))) {
         fol_sim_destroy(sim);
-        return fol_error_set(err, FOL_ENOMEM, "no memory for a history of %zu steps", len);
+        return st;
     }
-    memcpy(*hist, fol_sim_history(sim), len * sizeof **hist);
-    *hlen = len;
     if (hooks && hooks->on_clone_done) {
 #pragma omp critical(fol_ensemble_hook)
         hooks->on_clone_done(hooks->ctx, ci, sim);
@@ -273,19 +272,16 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     const fol_step_record *const *have = hooks ? hooks->have : NULL;
     for (int ci = 0; have && ci < n; ci++) /* clones finished before a checkpoint */
         if (have[ci]) {
-            size_t m = hooks->have_len[ci];
-            hist[ci] = malloc((m ? m : 1) * sizeof **hist);
-            if (!hist[ci]) {
+            len[ci] = hooks->have_len[ci];
+            if (fol_step_records_dup(have[ci], len[ci], &hist[ci], err)) {
                 for (int c = 0; c < ci; c++)
                     free(hist[c]);
                 free(hist);
                 free(len);
                 free(status);
                 free(errs);
-                return fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for the histories");
+                return FOL_ENOMEM;
             }
-            memcpy(hist[ci], have[ci], m * sizeof **hist);
-            len[ci] = m;
             done++;
         }
 
@@ -328,10 +324,14 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     res->n_clones = n;
     res->hist = hist;
     res->len = len;
-    if (st == FOL_OK)
-        st = fol_ensemble_compute_stats(n, (const fol_step_record *const *)hist, len, NULL, &res->stats,
-                                        err);
     if (st)
         fol_ensemble_free(res);
     return st;
+}
+
+int fol_ensemble_summarise(fol_ensemble *res, const uint8_t *keep, fol_error *err)
+{
+    fol_ensemble_stats_free(&res->stats);
+    return fol_ensemble_compute_stats(res->n_clones, (const fol_step_record *const *)res->hist, res->len, keep,
+                                      &res->stats, err);
 }

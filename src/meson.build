@@ -9,6 +9,8 @@ folia_sources = files(
   'peri_sell.c',
   'relax.c',
   'growth.c',
+  'bytes.c',
+  'step_record.c',
   'sim.c',
   'fit.c',
   'quality.c',

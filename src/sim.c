@@ -21,6 +21,9 @@
 #include "folia/linalg.h"
 #include "folia/rng.h"
 
+#include "bytes.h"
+#include "step_record.h"
+
 #define SIM_MAGIC "FOLIASIM"
 #define SIM_VERSION 2u
 #define SIM_ENDIAN 0x01020304u
@@ -251,94 +254,46 @@ const fol_step_record *fol_sim_history(const fol_sim *s) { return s->hist; }
 
 /* ---- checkpoint ---- */
 
-typedef struct wbuf {
-    unsigned char *p;
-    size_t len, cap;
-    int oom;
-} wbuf;
-
-static void put(wbuf *b, const void *data, size_t n)
-{
-    if (b->oom)
-        return;
-    if (b->len + n > b->cap) {
-        size_t cap = b->cap ? b->cap : 4096;
-        while (cap < b->len + n)
-            cap *= 2;
-        unsigned char *q = realloc(b->p, cap);
-        if (!q) {
-            b->oom = 1;
-            return;
-        }
-        b->p = q;
-        b->cap = cap;
-    }
-    memcpy(b->p + b->len, data, n);
-    b->len += n;
-}
-#define PUT(b, v) do { __typeof__(v) v_ = (v); put(b, &v_, sizeof v_); } while (0)
-
-static void put_stats(wbuf *b, const fol_relax_stats *st)
-{
-    PUT(b, (int32_t)st->iterations);
-    PUT(b, st->residual);
-    PUT(b, (int32_t)st->capped);
-    PUT(b, (int32_t)st->rebuilds);
-    PUT(b, (int32_t)st->remasses);
-    PUT(b, st->max_move);
-    PUT(b, (int32_t)st->unbonded);
-    PUT(b, (int32_t)st->unbonded_markers);
-}
-
 int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
 {
     *buf = NULL;
     *len = 0;
-    wbuf b = {0};
-    put(&b, SIM_MAGIC, 8);
-    PUT(&b, (uint32_t)SIM_VERSION);
-    PUT(&b, (uint32_t)SIM_ENDIAN);
-    PUT(&b, params_hash(&s->p));
-    PUT(&b, (uint64_t)0); /* payload bytes, patched below */
+    fol_wbuf b = {0};
+    fol_wbuf_put(&b, SIM_MAGIC, 8);
+    FOL_PUT(&b, (uint32_t)SIM_VERSION);
+    FOL_PUT(&b, (uint32_t)SIM_ENDIAN);
+    FOL_PUT(&b, params_hash(&s->p));
+    FOL_PUT(&b, (uint64_t)0); /* payload bytes, patched below */
     size_t start = b.len;
-    PUT(&b, (int32_t)s->kappa_index);
-    PUT(&b, (int32_t)s->clone_index);
-    PUT(&b, s->kappa);
-    PUT(&b, (int32_t)s->step);
-    PUT(&b, (uint64_t)s->n_initial);
+    FOL_PUT(&b, (int32_t)s->kappa_index);
+    FOL_PUT(&b, (int32_t)s->clone_index);
+    FOL_PUT(&b, s->kappa);
+    FOL_PUT(&b, (int32_t)s->step);
+    FOL_PUT(&b, (uint64_t)s->n_initial);
     const fol_rng *rs[4] = {&s->st.sizes, &s->st.rates, &s->st.directions, &s->st.markers};
     for (int i = 0; i < 4; i++) {
         uint64_t w[FOL_RNG_STATE_WORDS];
         fol_rng_save(rs[i], w);
-        put(&b, w, sizeof w);
+        fol_wbuf_put(&b, w, sizeof w);
     }
     const fol_clone *c = &s->c;
     size_t n = c->n;
-    PUT(&b, (uint64_t)n);
-    PUT(&b, (int64_t)c->next_id);
-    PUT(&b, (uint64_t)c->n_markers);
-    put(&b, c->pos, 3 * n * sizeof(double));
-    put(&b, c->g, n * sizeof(double));
-    put(&b, c->rate, n * sizeof(double));
-    put(&b, c->radius, n * sizeof(double));
-    put(&b, c->label, n * sizeof(int32_t));
-    put(&b, c->marker, n * sizeof(int32_t));
-    put(&b, c->id, n * sizeof(int64_t));
-    put(&b, c->parent, n * sizeof(int64_t));
-    put(&b, c->birth, n * sizeof(int32_t));
-    put(&b, c->marker_ref, 3 * c->n_markers * sizeof(double));
-    PUT(&b, (uint64_t)s->hist_len);
+    FOL_PUT(&b, (uint64_t)n);
+    FOL_PUT(&b, (int64_t)c->next_id);
+    FOL_PUT(&b, (uint64_t)c->n_markers);
+    fol_wbuf_put(&b, c->pos, 3 * n * sizeof(double));
+    fol_wbuf_put(&b, c->g, n * sizeof(double));
+    fol_wbuf_put(&b, c->rate, n * sizeof(double));
+    fol_wbuf_put(&b, c->radius, n * sizeof(double));
+    fol_wbuf_put(&b, c->label, n * sizeof(int32_t));
+    fol_wbuf_put(&b, c->marker, n * sizeof(int32_t));
+    fol_wbuf_put(&b, c->id, n * sizeof(int64_t));
+    fol_wbuf_put(&b, c->parent, n * sizeof(int64_t));
+    fol_wbuf_put(&b, c->birth, n * sizeof(int32_t));
+    fol_wbuf_put(&b, c->marker_ref, 3 * c->n_markers * sizeof(double));
+    FOL_PUT(&b, (uint64_t)s->hist_len);
     for (size_t k = 0; k < s->hist_len; k++) {
-        const fol_step_record *r = &s->hist[k];
-        PUT(&b, (int32_t)r->step);
-        PUT(&b, (uint64_t)r->cells);
-        PUT(&b, (int32_t)r->divisions);
-        PUT(&b, r->dcn);
-        put_stats(&b, &r->relax_growth);
-        put_stats(&b, &r->relax_division);
-        put(&b, r->F, sizeof r->F);
-        PUT(&b, r->detF);
-        PUT(&b, r->fit_cond);
+        fol_step_record_put(&b, &s->hist[k]);
     }
     if (b.oom) {
         free(b.p);
@@ -347,7 +302,7 @@ int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
     uint64_t payload = b.len - start;
     memcpy(b.p + HEADER_BYTES - 8, &payload, 8);
     uint64_t sum = fol_fnv1a(FOL_FNV_INIT, b.p, b.len);
-    PUT(&b, sum);
+    FOL_PUT(&b, sum);
     if (b.oom) {
         free(b.p);
         return fol_error_set(err, FOL_ENOMEM, "out of memory serialising a clone of %zu cells", n);
@@ -357,49 +312,15 @@ int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
     return FOL_OK;
 }
 
-typedef struct rbuf {
-    const unsigned char *p;
-    size_t len, pos;
-    int bad;
-} rbuf;
-
-static void get(rbuf *b, void *out, size_t n)
-{
-    if (b->bad || n > b->len - b->pos) {
-        b->bad = 1;
-        memset(out, 0, n);
-        return;
-    }
-    memcpy(out, b->p + b->pos, n);
-    b->pos += n;
-}
-
-static int32_t get_i32(rbuf *b) { int32_t v; get(b, &v, sizeof v); return v; }
-static uint64_t get_u64(rbuf *b) { uint64_t v; get(b, &v, sizeof v); return v; }
-static int64_t get_i64(rbuf *b) { int64_t v; get(b, &v, sizeof v); return v; }
-static double get_f64(rbuf *b) { double v; get(b, &v, sizeof v); return v; }
-
-static void get_stats(rbuf *b, fol_relax_stats *st)
-{
-    st->iterations = get_i32(b);
-    st->residual = get_f64(b);
-    st->capped = get_i32(b);
-    st->rebuilds = get_i32(b);
-    st->remasses = get_i32(b);
-    st->max_move = get_f64(b);
-    st->unbonded = get_i32(b);
-    st->unbonded_markers = get_i32(b);
-}
-
 #define CK "checkpoint refused: "
 
 /* Parse the payload into s (allocated, streams and clone empty). */
-static int parse_payload(fol_sim *s, rbuf *b, fol_error *err)
+static int parse_payload(fol_sim *s, fol_rbuf *b, fol_error *err)
 {
-    int ki = get_i32(b), ci = get_i32(b);
-    double kappa = get_f64(b);
-    int step = get_i32(b);
-    uint64_t n_initial = get_u64(b);
+    int ki = fol_rbuf_i32(b), ci = fol_rbuf_i32(b);
+    double kappa = fol_rbuf_f64(b);
+    int step = fol_rbuf_i32(b);
+    uint64_t n_initial = fol_rbuf_u64(b);
     if (b->bad)
         return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the run indices");
     if (ki != s->kappa_index || ci != s->clone_index)
@@ -413,16 +334,16 @@ static int parse_payload(fol_sim *s, rbuf *b, fol_error *err)
     fol_rng *rs[4] = {&s->st.sizes, &s->st.rates, &s->st.directions, &s->st.markers};
     for (int i = 0; i < 4; i++) {
         uint64_t w[FOL_RNG_STATE_WORDS];
-        get(b, w, sizeof w);
+        fol_rbuf_get(b, w, sizeof w);
         if (b->bad)
             return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the random streams");
         int rc = fol_rng_load(rs[i], w, err);
         if (rc)
             return fol_error_prefix(err, CK "stream %d: ", i);
     }
-    uint64_t n = get_u64(b);
-    int64_t next_id = get_i64(b);
-    uint64_t nm = get_u64(b);
+    uint64_t n = fol_rbuf_u64(b);
+    int64_t next_id = fol_rbuf_i64(b);
+    uint64_t nm = fol_rbuf_u64(b);
     size_t per_cell = 6 * sizeof(double) + 3 * sizeof(int32_t) + 2 * sizeof(int64_t);
     if (b->bad || n > (b->len - b->pos) / per_cell || nm > n || n_initial == 0 || n == 0)
         return fol_error_set(err, FOL_EINPUT, CK "inconsistent clone size (%llu cells, %llu markers)",
@@ -433,45 +354,35 @@ static int parse_payload(fol_sim *s, rbuf *b, fol_error *err)
         return rc;
     c->n = (size_t)n;
     c->next_id = next_id;
-    get(b, c->pos, 3 * n * sizeof(double));
-    get(b, c->g, n * sizeof(double));
-    get(b, c->rate, n * sizeof(double));
-    get(b, c->radius, n * sizeof(double));
-    get(b, c->label, n * sizeof(int32_t));
-    get(b, c->marker, n * sizeof(int32_t));
-    get(b, c->id, n * sizeof(int64_t));
-    get(b, c->parent, n * sizeof(int64_t));
-    get(b, c->birth, n * sizeof(int32_t));
+    fol_rbuf_get(b, c->pos, 3 * n * sizeof(double));
+    fol_rbuf_get(b, c->g, n * sizeof(double));
+    fol_rbuf_get(b, c->rate, n * sizeof(double));
+    fol_rbuf_get(b, c->radius, n * sizeof(double));
+    fol_rbuf_get(b, c->label, n * sizeof(int32_t));
+    fol_rbuf_get(b, c->marker, n * sizeof(int32_t));
+    fol_rbuf_get(b, c->id, n * sizeof(int64_t));
+    fol_rbuf_get(b, c->parent, n * sizeof(int64_t));
+    fol_rbuf_get(b, c->birth, n * sizeof(int32_t));
     if (b->bad)
         return fol_error_set(err, FOL_EINPUT, CK "payload truncated in the cell arrays");
     c->marker_ref = malloc(3 * (nm ? nm : 1) * sizeof(double));
     if (!c->marker_ref)
         return fol_error_set(err, FOL_ENOMEM, "out of memory for %llu markers", (unsigned long long)nm);
     c->n_markers = (size_t)nm;
-    get(b, c->marker_ref, 3 * nm * sizeof(double));
+    fol_rbuf_get(b, c->marker_ref, 3 * nm * sizeof(double));
     for (size_t i = 0; i < c->n; i++)
         if (c->marker[i] < -1 || c->marker[i] >= (int64_t)nm || c->id[i] < 0 || c->id[i] >= next_id)
             return fol_error_set(err, FOL_EINPUT, CK "cell %zu has marker %d or id %lld out of range",
                                  i, c->marker[i], (long long)c->id[i]);
-    uint64_t hl = get_u64(b);
-    if (b->bad || hl == 0 || hl > (b->len - b->pos) / 64)
+    uint64_t hl = fol_rbuf_u64(b);
+    if (b->bad || hl == 0 || hl > (b->len - b->pos) / FOL_STEP_RECORD_BYTES)
         return fol_error_set(err, FOL_EINPUT, CK "inconsistent history length %llu", (unsigned long long)hl);
     s->hist = malloc((size_t)hl * sizeof *s->hist);
     if (!s->hist)
         return fol_error_set(err, FOL_ENOMEM, "out of memory for %llu history records", (unsigned long long)hl);
     s->hist_cap = (size_t)hl;
     for (size_t k = 0; k < hl; k++) {
-        fol_step_record *r = &s->hist[k];
-        memset(r, 0, sizeof *r);
-        r->step = get_i32(b);
-        r->cells = (size_t)get_u64(b);
-        r->divisions = get_i32(b);
-        r->dcn = get_f64(b);
-        get_stats(b, &r->relax_growth);
-        get_stats(b, &r->relax_division);
-        get(b, r->F, sizeof r->F);
-        r->detF = get_f64(b);
-        r->fit_cond = get_f64(b);
+        fol_step_record_get(b, &s->hist[k]);
     }
     s->hist_len = (size_t)hl;
     if (b->bad)
@@ -527,7 +438,7 @@ int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, siz
     rc = sim_alloc(&s, p, ki, ci, err);
     if (rc)
         return rc;
-    rbuf b = {q + HEADER_BYTES, (size_t)payload, 0, 0};
+    fol_rbuf b = {q + HEADER_BYTES, (size_t)payload, 0, 0};
     rc = parse_payload(s, &b, err);
     if (rc) {
         fol_sim_destroy(s);

@@ -15,6 +15,7 @@
 
 #include "checkpoint.h"
 #include "results.h"
+#include "step_record.h"
 
 /* ---- cells stage -------------------------------------------------------------------------- */
 
@@ -29,13 +30,8 @@ static int clones_done(const kappa_result *r)
 
 static int keep_history(kappa_result *r, int ci, const fol_sim *s, fol_error *err)
 {
-    size_t n = fol_sim_history_len(s);
-    r->hist[ci] = malloc((n ? n : 1) * sizeof(fol_step_record));
-    if (!r->hist[ci])
-        return fol_error_set(err, FOL_ENOMEM, "out of memory keeping a clone history");
-    memcpy(r->hist[ci], fol_sim_history(s), n * sizeof(fol_step_record));
-    r->len[ci] = n;
-    return FOL_OK;
+    r->len[ci] = fol_sim_history_len(s);
+    return fol_step_records_dup(fol_sim_history(s), r->len[ci], &r->hist[ci], err);
 }
 
 static int count_capped(run_ctx *x, int ki, int ci, const fol_step_record *rec)
@@ -174,12 +170,9 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
     for (int ci = 0; !rc && ci < r->n_clones; ci++) {
         if (r->hist[ci]) /* kept when it finished, or from the checkpoint */
             continue;
-        r->len[ci] = ens.len[ci];
-        r->hist[ci] = malloc((ens.len[ci] ? ens.len[ci] : 1) * sizeof(fol_step_record));
-        if (!r->hist[ci])
-            rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
-        else
-            memcpy(r->hist[ci], ens.hist[ci], ens.len[ci] * sizeof(fol_step_record));
+        r->len[ci] = ens.len[ci]; /* taken over, not copied */
+        r->hist[ci] = ens.hist[ci];
+        ens.hist[ci] = NULL;
     }
     if (!rc)
         fol_progress_finish(&pr, r->n_clones);

@@ -322,6 +322,8 @@ Test(ensemble, bitwise_identical_for_1_and_2_threads)
         cr_assert(same_history(&r1, c, &r2, c), "clone %d differs", c);
         cr_assert(r1.len[c] > 1);
     }
+    cr_assert_eq(fol_ensemble_summarise(&r1, NULL, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(fol_ensemble_summarise(&r2, NULL, &err), FOL_OK, "%s", err.msg);
     cr_assert(memcmp(r1.stats.final_F_mean, r2.stats.final_F_mean, sizeof r1.stats.final_F_mean) ==
               0);
     cr_assert(memcmp(r1.stats.F_mean, r2.stats.F_mean, 9 * r1.stats.n_steps * sizeof(double)) ==
@@ -404,6 +406,7 @@ static void run_physics(fol_ensemble *r, double kappa)
     test_params(&p, PHYS_CLONES, kappa);
     fol_error err = {0};
     cr_assert_eq(fol_ensemble_run(&p, 0, NULL, r, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(fol_ensemble_summarise(r, NULL, &err), FOL_OK, "%s", err.msg);
     const fol_ensemble_stats *s = &r->stats;
     cr_assert_eq(s->n_final, PHYS_CLONES);
     /* Every clone stopped at doubling, with F fitted at its last step. */

@@ -394,6 +394,7 @@ Test(extremes, kappa_zero_and_huge_in_a_small_clone_run)
         fol_ensemble res;
         fol_error e = {0};
         cr_assert_eq(fol_ensemble_run(&p, 0, NULL, &res, &e), FOL_OK, "kappa %g: %s", ks[k], e.msg);
+        cr_assert_eq(fol_ensemble_summarise(&res, NULL, &e), FOL_OK, "kappa %g: %s", ks[k], e.msg);
         cr_assert_eq(res.stats.n_final, 6);
         for (int i = 0; i < 9; i++) {
             cr_assert(isfinite(res.stats.final_F_mean[i]), "kappa %g F[%d]", ks[k], i);

@@ -196,10 +196,12 @@ Test(presets, ensemble_mean_F_bias_under_the_stated_bound, .timeout = 120)
     fol_ensemble ref;
     fol_error e = {0};
     cr_assert_eq(fol_ensemble_run(&p, 0, NULL, &ref, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_ensemble_summarise(&ref, NULL, &e), FOL_OK, "%s", e.msg);
     for (int a = 0; a < 2; a++) { /* draft and paper against the reference preset */
         fol_params q = scene(NAMES[a], "clones = 10\n");
         fol_ensemble res;
         cr_assert_eq(fol_ensemble_run(&q, 0, NULL, &res, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(fol_ensemble_summarise(&res, NULL, &e), FOL_OK, "%s", e.msg);
         for (int i = 0; i < 9; i += 4) {
             double d = fabs(res.stats.final_F_mean[i] - ref.stats.final_F_mean[i]);
             double sem = sqrt(0.5 * (pow(res.stats.final_F_sem[i], 2) + pow(ref.stats.final_F_sem[i], 2)));

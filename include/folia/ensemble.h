@@ -97,7 +97,9 @@ typedef struct fol_ensemble_hooks {
 } fol_ensemble_hooks;
 
 /* The result of one ensemble: every clone's full history (a copy of fol_sim_history,
- * record 0 the initial state) and the statistics. */
+ * record 0 the initial state) and, once fol_ensemble_summarise ran, the statistics.
+ * The run itself computes none: which clones enter them is the caller's choice (the
+ * fit stage leaves out the flagged ones, folia/quality.h), and it computes them once. */
 typedef struct fol_ensemble {
     int kappa_index;
     double kappa;
@@ -110,13 +112,17 @@ typedef struct fol_ensemble {
 /* Run the ensemble of kappa p->cells.kappa[kappa_index]: p->cells.clones clones in
  * parallel (`omp parallel for schedule(dynamic, 1)`; each clone fol_sim_create(p,
  * kappa_index, i) then fol_sim_step until fol_sim_finished, its relaxations
- * single-threaded inside the loop), keep every history and compute the statistics.
+ * single-threaded inside the loop) and keep every history (res->stats stays empty).
  * A failing clone stops the clones of higher index; the error reported is that of the
  * lowest failing clone index (whatever the schedule), prefixed with the clone and kappa,
  * and res is then left empty.  res is overwritten; free with fol_ensemble_free. */
 int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_hooks *hooks,
                      fol_ensemble *res, fol_error *err);
 void fol_ensemble_free(fol_ensemble *res);
+
+/* res->stats = fol_ensemble_compute_stats of res's histories over the clones with
+ * keep[c] != 0 (keep NULL: all). */
+int fol_ensemble_summarise(fol_ensemble *res, const uint8_t *keep, fol_error *err);
 
 #endif
 
