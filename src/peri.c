@@ -32,8 +32,10 @@ int fol_peri_check_params(const fol_mech_params *mp, fol_error *err)
 {
     if (!(mp->E > 0.0) || !isfinite(mp->E))
         return fol_error_set(err, FOL_EINPUT, "mech.E must be positive (got %g Pa)", mp->E);
-    if (!(mp->nu > -1.0 && mp->nu < 0.5))
-        return fol_error_set(err, FOL_EINPUT, "mech.nu must lie in (-1, 0.5) (got %g)", mp->nu);
+    /* the scene table's range: the relaxation is stable down to nu -> -1, but an auxetic
+     * clone settles with nearly coincident cells (doc/tradeoff.md) */
+    if (!(mp->nu >= 0.0 && mp->nu <= 0.499))
+        return fol_error_set(err, FOL_EINPUT, "mech.nu must lie in [0, 0.499] (got %g)", mp->nu);
     if (!(mp->r0 > 0.0) || !isfinite(mp->r0))
         return fol_error_set(err, FOL_EINPUT, "mech.r0 must be positive (got %g m)", mp->r0);
     if (!(mp->delta0 > 0.0) || !isfinite(mp->delta0))

@@ -1,6 +1,7 @@
 /* folia: scene files.  The table `params` below is the one place where every scene
  * parameter is named, typed, documented, defaulted and range-checked. */
 #include "folia/scene.h"
+#include "folia/hash.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -26,68 +27,77 @@ typedef struct param {
     int max_len;        /* T_LIST: maximum length; T_STRING: buffer size */
     int required;       /* 1: the scene must set it */
     const char *doc;
+    int role;           /* enum prole */
 } param;
 
+/* What a parameter does to a checkpointed run.  TRAJ: it shapes a clone's trajectory, so
+ * it enters the clone checkpoint's hash (fol_params_trajectory_hash) and must match on
+ * resume.  RUN (the default): it must match on resume (the result would mix two scenes)
+ * but no clone depends on it.  RESUMABLE: a resumed run may change it (when to stop,
+ * how often to checkpoint). */
+enum prole { RUN = 0, TRAJ = 1, RESUMABLE = 2 };
+
 #define OFF(f) offsetof(fol_params, f)
-#define NUM(s, k, u, sc, d, lo, hi, ol, oh, f, doc) \
-    {s, k, T_NUM, u, sc, d, lo, hi, ol, oh, NULL, OFF(f), 0, 0, 0, doc}
-#define INT(s, k, d, lo, hi, f, doc) {s, k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
-#define CHOICE(s, k, d, ch, f, doc) {s, k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(f), 0, 0, 0, doc}
-#define BOOL(s, k, d, f, doc) {s, k, T_BOOL, "", 1, d, 0, 1, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
+/* The last arguments are the doc text and, optionally, the role. */
+#define NUM(s, k, u, sc, d, lo, hi, ol, oh, f, ...) \
+    {s, k, T_NUM, u, sc, d, lo, hi, ol, oh, NULL, OFF(f), 0, 0, 0, __VA_ARGS__}
+#define INT(s, k, d, lo, hi, f, ...) {s, k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(f), 0, 0, 0, __VA_ARGS__}
+#define CHOICE(s, k, d, ch, f, ...) {s, k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(f), 0, 0, 0, __VA_ARGS__}
+#define BOOL(s, k, d, f, ...) {s, k, T_BOOL, "", 1, d, 0, 1, 0, 0, NULL, OFF(f), 0, 0, 0, __VA_ARGS__}
 
 static const param params[] = {
     {"scene", "name", T_STRING, "", 1, "", 0, 0, 0, 0, NULL, OFF(name), 0, 128, 0,
      "name of the scene (default: the file's base name)"},
     {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability|planes", OFF(stages), 0, 0, 1,
-     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset), planes (Fig 4 division-plane statistics)"},
+     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset), planes (Fig 4 division-plane statistics)", TRAJ},
     CHOICE("scene", "accuracy", "paper", "draft|paper|reference", accuracy,
            "accuracy preset: sets every accuracy knob not set explicitly (see the preset table)"),
     {"scene", "seed", T_U64, "", 1, "1", 0, 18446744073709551615.0, 0, 0, NULL, OFF(seed), 0, 0, 0,
-     "seed from which every random stream of the run derives"},
+     "seed from which every random stream of the run derives", TRAJ},
 
-    NUM("mechanics", "E", "kPa", 1e3, "1", 0, 1e6, 1, 0, mech.E, "Young's modulus of a cell (Table 1)"),
+    NUM("mechanics", "E", "kPa", 1e3, "1", 0, 1e6, 1, 0, mech.E, "Young's modulus of a cell (Table 1)", TRAJ),
     NUM("mechanics", "nu", "", 1, "0.45", 0, 0.499, 0, 0, mech.nu,
-        "Poisson ratio (Table 1); below 0.5 (K finite), not negative (auxetic cells collapse onto each other)"),
-    NUM("mechanics", "r0", "um", 1e-6, "10", 1e-3, 1e4, 0, 0, mech.r0, "initial cell radius r0 (Table 1, eqns 20, 25)"),
-    NUM("mechanics", "delta0", "", 1, "1.05", 1, 2, 1, 0, mech.delta0, "horizon factor delta0 of eqn 20 (Table 1)"),
-    NUM("mechanics", "s_max", "", 1, "1.15", 0, 10, 1, 0, mech.s_max, "bond-breaking stretch s_max of eqn 27 (Table 1)"),
+        "Poisson ratio (Table 1); below 0.5 (K finite), not negative (auxetic cells collapse onto each other)", TRAJ),
+    NUM("mechanics", "r0", "um", 1e-6, "10", 1e-3, 1e4, 0, 0, mech.r0, "initial cell radius r0 (Table 1, eqns 20, 25)", TRAJ),
+    NUM("mechanics", "delta0", "", 1, "1.05", 1, 2, 1, 0, mech.delta0, "horizon factor delta0 of eqn 20 (Table 1)", TRAJ),
+    NUM("mechanics", "s_max", "", 1, "1.15", 0, 10, 1, 0, mech.s_max, "bond-breaking stretch s_max of eqn 27 (Table 1)", TRAJ),
 
     NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
-        "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)"),
-    INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation"),
+        "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)", TRAJ),
+    INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation", TRAJ),
     CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
-           "what reaching max_iter does: warn (recorded in the results) or error (stops the run)"),
+           "what reaching max_iter does: warn (recorded in the results) or error (stops the run)", TRAJ),
     NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
-        "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)"),
+        "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)", TRAJ),
     NUM("relax", "max_move", "r0", 1, "4", 0, 1e6, 1, 0, relax.max_move,
         "a relaxation that moves a cell farther than this flags its clone (doc/validity.md: "
         "at most 2.2 r0 in the figure scenes, ejected cells moved 14 to 160 r0)"),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
         "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
-        "which overdamps the slowest modes (doc/performance.md)"),
+        "which overdamps the slowest modes (doc/performance.md)", TRAJ),
 
     CHOICE("cells", "initial", "single", "single|block", cells.initial,
-           "initial clone: one cell, or a block_n^3 block on a cubic lattice of spacing 2 r0"),
-    INT("cells", "block_n", "3", 1, 100, cells.block_n, "edge of the initial block (3: the 27 cells of Figs 6-7)"),
-    NUM("cells", "r_mean", "", 1, "0.01", 1e-6, 0.26, 0, 0, cells.r_mean, "mean growth rate per step (eqn 2)"),
-    NUM("cells", "r_std", "", 1, "0.005", 0, 1, 0, 0, cells.r_std, "standard deviation of the growth rate (eqn 2)"),
-    NUM("cells", "r_min", "", 1, "0.001", 1e-6, 0.26, 0, 0, cells.r_min, "smallest growth rate; lower draws are clamped (eqn 2)"),
+           "initial clone: one cell, or a block_n^3 block on a cubic lattice of spacing 2 r0", TRAJ),
+    INT("cells", "block_n", "3", 1, 100, cells.block_n, "edge of the initial block (3: the 27 cells of Figs 6-7)", TRAJ),
+    NUM("cells", "r_mean", "", 1, "0.01", 1e-6, 0.26, 0, 0, cells.r_mean, "mean growth rate per step (eqn 2)", TRAJ),
+    NUM("cells", "r_std", "", 1, "0.005", 0, 1, 0, 0, cells.r_std, "standard deviation of the growth rate (eqn 2)", TRAJ),
+    NUM("cells", "r_min", "", 1, "0.001", 1e-6, 0.26, 0, 0, cells.r_min, "smallest growth rate; lower draws are clamped (eqn 2)", TRAJ),
     {"cells", "mu", T_VEC3, "", 1, "1, 0, 0", -1e6, 1e6, 0, 0, NULL, OFF(cells.mu), 0, 3, 0,
-     "mean division direction of the von Mises-Fisher distribution (eqn 5); any length, normalised when sampling"},
+     "mean division direction of the von Mises-Fisher distribution (eqn 5); any length, normalised when sampling", TRAJ},
     CHOICE("cells", "sampler", "wood", "wood|inverse", cells.sampler,
-           "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)"),
+           "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)", TRAJ),
     {"cells", "kappa", T_LIST, "", 1, "2", 0, 1e8, 0, 0, NULL, OFF(cells.kappa), OFF(cells.n_kappa),
-     FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value"},
+     FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value", TRAJ},
     BOOL("cells", "equal_initial", "false", cells.equal_initial,
-         "start every initial cell at g = 0 instead of eqn 1's U(0, g_max) (with r_std = 0: synchronous growth)"),
+         "start every initial cell at g = 0 instead of eqn 1's U(0, g_max) (with r_std = 0: synchronous growth)", TRAJ),
     INT("cells", "clones", "1", 1, 1e6, cells.clones, "clones per kappa (an ensemble when > 1)"),
     {"cells", "stop_cells", T_LONG, "", 1, "0", 0, 1e9, 0, 0, NULL, OFF(cells.stop_cells), 0, 0, 0,
-     "stop a clone at this many cells (0: off)"},
+     "stop a clone at this many cells (0: off)", RESUMABLE},
     NUM("cells", "stop_factor", "", 1, "2", 0, 1e9, 0, 0, cells.stop_factor,
-        "stop a clone at this multiple of its initial cell count (0: off; 2 = doubling)"),
-    INT("cells", "max_steps", "100000", 1, 1e8, cells.max_steps, "step cap of a clone"),
+        "stop a clone at this multiple of its initial cell count (0: off; 2 = doubling)", RESUMABLE),
+    INT("cells", "max_steps", "100000", 1, 1e8, cells.max_steps, "step cap of a clone", RESUMABLE),
 
-    INT("fit", "every", "1", 1, 1e6, fit.every, "fit F (eqn 8) every this many steps"),
+    INT("fit", "every", "1", 1, 1e6, fit.every, "fit F (eqn 8) every this many steps", TRAJ),
     BOOL("fit", "keep_flagged", "false", fit.keep_flagged,
          "keep clones with a quality flag (detached cell, capped relaxation, too large a move, "
          "lost marker) in the F statistics; by default they are left out and counted"),
@@ -111,7 +121,7 @@ static const param params[] = {
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
     BOOL("output", "final_frame", "true", out.final_frame, "write the final clone of each run as a frame"),
     NUM("output", "checkpoint_minutes", "min", 1, "5", 0, 1e6, 0, 0, out.checkpoint_min,
-        "checkpoint interval of runs with the cells stage (0: only on SIGINT/SIGTERM)"),
+        "checkpoint interval of runs with the cells stage (0: only on SIGINT/SIGTERM)", RESUMABLE),
 };
 
 #define N_PARAMS (sizeof params / sizeof params[0])
@@ -896,33 +906,49 @@ char *fol_scene_resolved_text(const fol_scene *sc)
     return out;
 }
 
-/* Parameters a resumed run may change: when it stops and how often it checkpoints.
- * Everything else shapes the trajectory, so it must match the checkpoint. */
-static const char *const RESUMABLE[] = {"cells.stop_cells", "cells.stop_factor", "cells.max_steps",
-                                        "output.checkpoint_minutes"};
-
-static int resumable(const param *q)
+/* The value bytes of parameter q in p (a list: its count, then its elements). */
+static uint64_t hash_param(uint64_t h, const fol_params *p, const param *q)
 {
-    char name[128];
-    snprintf(name, sizeof name, "%s.%s", q->section, q->key);
-    for (size_t i = 0; i < sizeof RESUMABLE / sizeof *RESUMABLE; i++)
-        if (!strcmp(name, RESUMABLE[i]))
-            return 1;
-    return 0;
+    const char *base = (const char *)p + q->off;
+    switch (q->type) {
+    case T_NUM: return fol_fnv1a(h, base, sizeof(double));
+    case T_INT: case T_BOOL: case T_CHOICE: case T_STAGES: return fol_fnv1a(h, base, sizeof(int));
+    case T_LONG: return fol_fnv1a(h, base, sizeof(long));
+    case T_U64: return fol_fnv1a(h, base, sizeof(uint64_t));
+    case T_VEC3: return fol_fnv1a(h, base, 3 * sizeof(double));
+    case T_LIST: {
+        int n = *(const int *)((const char *)p + q->count_off);
+        h = fol_fnv1a(h, &n, sizeof n);
+        return fol_fnv1a(h, base, (size_t)(n > 0 ? n : 0) * sizeof(double));
+    }
+    case T_STRING: return fol_fnv1a(h, base, strlen(base));
+    }
+    return h;
+}
+
+uint64_t fol_params_trajectory_hash(const fol_params *p)
+{
+    uint64_t h = FOL_FNV_INIT;
+    for (size_t i = 0; i < N_PARAMS; i++)
+        if (params[i].role == TRAJ)
+            h = hash_param(h, p, &params[i]);
+    return h;
 }
 
 int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_error *err)
 {
     static char a[LIST_TEXT_MAX], b[LIST_TEXT_MAX];
     for (size_t i = 0; i < N_PARAMS; i++) {
-        if (resumable(&params[i]))
+        if (params[i].role == RESUMABLE)
             continue;
         fol_scene_format_value(&saved->p, i, a, sizeof a);
         fol_scene_format_value(&now->p, i, b, sizeof b);
         if (strcmp(a, b)) {
             char may[256] = "";
-            for (size_t k = 0; k < sizeof RESUMABLE / sizeof *RESUMABLE; k++)
-                snprintf(may + strlen(may), sizeof may - strlen(may), "%s%s", k ? ", " : "", RESUMABLE[k]);
+            for (size_t k = 0; k < N_PARAMS; k++)
+                if (params[k].role == RESUMABLE)
+                    snprintf(may + strlen(may), sizeof may - strlen(may), "%s%s.%s", may[0] ? ", " : "",
+                             params[k].section, params[k].key);
             return fol_error_set(err, FOL_EINPUT,
                                  "checkpoint is from a different scene: %s.%s is %s in the "
                                  "checkpoint but %s in %s (a resumed run may change only %s)",

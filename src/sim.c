@@ -1,13 +1,12 @@
 /* sim: one clone run (include/folia/sim.h).
  *
- * Checkpoint format (version 1, native byte order, refused on a foreign one):
+ * Checkpoint format (version 3, native byte order, refused on a foreign one):
  *   header  "FOLIASIM" | u32 version | u32 0x01020304 | u64 parameter hash | u64 payload bytes
  *   payload indices, kappa, step, initial count, 4 rng states, clone arrays, history
  *   trailer u64 FNV-1a checksum of header + payload
- * The parameter hash covers everything that changes the trajectory (seed, mechanics,
- * relaxation, growth/division parameters, kappa list, fit stage and interval), but not
- * the stopping rules, clones per kappa or output settings, so a checkpointed run can be
- * continued with a larger cap. */
+ * The parameter hash (fol_params_trajectory_hash) covers the parameters that the scene
+ * table marks as shaping the trajectory, not the stopping rules, clones per kappa or
+ * output settings, so a checkpointed run can be continued with a larger cap. */
 #include "folia/sim.h"
 #include "folia/hash.h"
 
@@ -20,12 +19,13 @@
 #include "folia/growth.h"
 #include "folia/linalg.h"
 #include "folia/rng.h"
+#include "folia/scene.h"
 
 #include "bytes.h"
 #include "step_record.h"
 
 #define SIM_MAGIC "FOLIASIM"
-#define SIM_VERSION 2u
+#define SIM_VERSION 3u /* 3: the parameter hash from the scene table */
 #define SIM_ENDIAN 0x01020304u
 #define HEADER_BYTES (8 + 4 + 4 + 8 + 8)
 
@@ -41,31 +41,6 @@ struct fol_sim {
     fol_step_record *hist;
     size_t hist_len, hist_cap;
 };
-
-/* ---- hashing ---- */
-
-#define HASH(h, v) do { __typeof__(v) v_ = (v); h = fol_fnv1a(h, &v_, sizeof v_); } while (0)
-
-static uint64_t params_hash(const fol_params *p)
-{
-    uint64_t h = FOL_FNV_INIT;
-    HASH(h, (int)((p->stages & FOL_STAGE_FIT) != 0));
-    HASH(h, p->seed);
-    HASH(h, p->mech.E); HASH(h, p->mech.nu); HASH(h, p->mech.r0);
-    HASH(h, p->mech.delta0); HASH(h, p->mech.s_max);
-    HASH(h, p->relax.tol); HASH(h, p->relax.max_iter); HASH(h, p->relax.on_cap);
-    HASH(h, p->relax.skin); HASH(h, p->relax.damping);
-    const fol_cells_params *c = &p->cells;
-    HASH(h, c->initial); HASH(h, c->block_n);
-    HASH(h, c->r_mean); HASH(h, c->r_std); HASH(h, c->r_min);
-    HASH(h, c->mu[0]); HASH(h, c->mu[1]); HASH(h, c->mu[2]);
-    HASH(h, c->sampler); HASH(h, c->n_kappa);
-    for (int i = 0; i < c->n_kappa && i < FOL_MAX_LIST; i++)
-        HASH(h, c->kappa[i]);
-    HASH(h, c->equal_initial);
-    HASH(h, (p->stages & FOL_STAGE_FIT) ? p->fit.every : 0);
-    return h;
-}
 
 /* ---- records ---- */
 
@@ -262,7 +237,7 @@ int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err)
     fol_wbuf_put(&b, SIM_MAGIC, 8);
     FOL_PUT(&b, (uint32_t)SIM_VERSION);
     FOL_PUT(&b, (uint32_t)SIM_ENDIAN);
-    FOL_PUT(&b, params_hash(&s->p));
+    FOL_PUT(&b, fol_params_trajectory_hash(&s->p));
     FOL_PUT(&b, (uint64_t)0); /* payload bytes, patched below */
     size_t start = b.len;
     FOL_PUT(&b, (int32_t)s->kappa_index);
@@ -422,7 +397,7 @@ int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, siz
     memcpy(&sum, q + len - 8, 8);
     if (fol_fnv1a(FOL_FNV_INIT, q, len - 8) != sum)
         return fol_error_set(err, FOL_EINPUT, CK "checksum mismatch: the data are corrupted");
-    uint64_t want = params_hash(p);
+    uint64_t want = fol_params_trajectory_hash(p);
     if (hash != want)
         return fol_error_set(err, FOL_EINPUT,
                              CK "written with other parameters (hash %016llx, these parameters %016llx)",

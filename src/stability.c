@@ -36,6 +36,7 @@
 #include <gsl/gsl_roots.h>
 
 #include "folia/linalg.h"
+#include "folia/scene.h"
 
 #define ST_PI_2 1.57079632679489661923
 #define ST_PI_4 0.78539816339744830962
@@ -61,24 +62,18 @@ const char *fol_mode_name(int mode)
 
 void fol_stab_defaults(fol_stab_params *p)
 {
-    memset(p, 0, sizeof *p);
-    p->mu_ratio = 10.0;
-    p->path = FOL_PATH_RATIO;
-    p->eta = 1.0;
-    p->eps_ratio = 0.0;
-    p->points = 121;
-    p->root_tol = 1e-10;
-    p->min_tol = 1e-5;
-    p->grid = 8;
+    fol_params all; /* the scene table's defaults: one source */
+    fol_params_defaults(&all);
+    *p = all.stab;
 }
 
 int fol_stab_check(const fol_stab_params *p, fol_error *err)
 {
     if (!p)
         return fol_error_set(err, FOL_EINPUT, "stability: no parameters given");
-    if (!(p->mu_ratio >= 1.0 && p->mu_ratio <= 1e8))
+    if (!(p->mu_ratio >= 1.0 && p->mu_ratio <= 1e6))
         return fol_error_set(err, FOL_EINPUT,
-                             "stability: mu_ratio = %g must be in [1, 1e8] (film stiffer than substrate)",
+                             "stability: mu_ratio = %g must be in [1, 1e6] (film stiffer than substrate)",
                              p->mu_ratio);
     if (!(p->root_tol > 0.0 && p->root_tol < 0.1))
         return fol_error_set(err, FOL_EINPUT, "stability: root_tol = %g must be in (0, 0.1)",

@@ -369,8 +369,6 @@ int fol_stage_stability(run_ctx *x, fol_h5 *h, fol_error *err)
 
 /* ---- planes stage (Fig 4) ------------------------------------------------------------------- */
 
-/* Stream purpose of the division-plane statistics: beyond those of a clone run. */
-#define PLANES_STREAM 4
 
 int fol_stage_planes(run_ctx *x, fol_h5 *h, fol_error *err)
 {
@@ -381,7 +379,7 @@ int fol_stage_planes(run_ctx *x, fol_h5 *h, fol_error *err)
     int rc = fol_results_write_planes_group(h, err);
     for (int ki = 0; !rc && ki < p->cells.n_kappa; ki++) {
         fol_rng r;
-        rc = fol_rng_init(&r, p->seed, ki, 0, PLANES_STREAM, err);
+        rc = fol_rng_init(&r, p->seed, ki, 0, FOL_STREAM_PLANES, err);
         if (!rc)
             rc = fol_plane_stats_sample(&r, p->cells.mu, p->cells.kappa[ki], p->cells.sampler, (size_t)p->planes.samples,
                                         p->planes.bins, st, err);

@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "folia/io.h"
+
 static char dir[256];
 static char out[1 << 22]; /* info on a checkpoint lists every finished clone's frames */
 
@@ -163,4 +165,40 @@ Test(cli, quality_flags_reach_info_and_the_fit_leaves_flagged_clones_out)
              "assert q[\"moved\"] == 3 and q[\"excluded_from_fit\"] == 0 and len(q[\"flagged_clones\"]) == 3, q'",
              dir, getenv("FOLIA_EXE"));
     cr_assert_eq(system(cmd), 0, "info --json quality: %s", out);
+}
+
+/* `folia vmf` draws from the planes stage's stream: the same seed, kappa, samples and
+ * bins give the same histograms as the first kappa of a planes scene. */
+Test(cli, vmf_and_the_planes_stage_share_a_stream)
+{
+    write_file("planes.ini", "[scene]\nstages = planes\nseed = 5\n[cells]\nkappa = 3\n"
+                             "[planes]\nsamples = 3000\nbins = 6\n");
+    cr_assert_eq(folia("run planes.ini -o planes.h5 --quiet"), 0, "%s", out);
+    cr_assert_eq(folia("vmf --kappa 3 --samples 3000 --bins 6 --seed 5 --json"), 0, "%s", out);
+    char path[512];
+    snprintf(path, sizeof path, "%s/planes.h5", dir);
+    fol_h5 h;
+    fol_error e;
+    cr_assert_eq(fol_h5_open_read(&h, path, &e), FOL_OK, "%s", e.msg);
+    int64_t *hist;
+    size_t n;
+    cr_assert_eq(fol_h5_read_array(&h, "/planes/kappa_0/histogram", 'l', (void **)&hist, &n, &e), FOL_OK, "%s", e.msg);
+    fol_h5_close(&h);
+    cr_assert_eq(n, 18);
+    const char *cuts[3] = {"\"sagittal\"", "\"transverse\"", "\"coronal\""};
+    for (int c = 0; c < 3; c++) {
+        const char *at = strstr(out, cuts[c]);
+        cr_assert_not_null(at, "%s", out);
+        at = strstr(at, "\"histogram\": [");
+        cr_assert_not_null(at);
+        at += strlen("\"histogram\": [");
+        for (int b = 0; b < 6; b++) {
+            char *end;
+            long v = strtol(at, &end, 10);
+            cr_assert_eq(v, hist[6 * c + b], "cut %d bin %d: vmf %ld, planes stage %lld", c, b, v,
+                         (long long)hist[6 * c + b]);
+            at = end + 1;
+        }
+    }
+    free(hist);
 }

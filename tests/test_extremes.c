@@ -163,10 +163,10 @@ Test(extremes, relaxation_cannot_diverge_non_finite_input_is_an_error)
     cr_assert_eq(fol_relax(r, &c, &MECH, &RELAX, &st, &e), FOL_ENUMERIC);
     fol_clone_free(&c);
     /* Stiffness extremes do not destabilise the pseudo dynamics: the mass is scaled by the
-     * stiffness bound, so the largest E, nu near 1/2, nu = -0.99 and the widest skin all
+     * stiffness bound, so the largest E, both ends of nu's range and the widest skin all
      * converge below tol with finite positions. */
     const struct { double E, nu, skin; } cases[] = {
-        {1e3 * 1048576.0, 0.45, 0.3}, {1e9, 0.45, 0.3}, {1e-3, 0.45, 0.3}, {1e3, 0.499, 0.3}, {1e3, -0.99, 0.3}, {1e3, 0.45, 2.0},
+        {1e3 * 1048576.0, 0.45, 0.3}, {1e9, 0.45, 0.3}, {1e-3, 0.45, 0.3}, {1e3, 0.499, 0.3}, {1e3, 0.0, 0.3}, {1e3, 0.45, 2.0},
         {1e9, 0.499, 2.0}};
     fol_clone base;
     compressed_block(&base, 3);
@@ -204,14 +204,9 @@ Test(extremes, relaxation_cannot_diverge_non_finite_input_is_an_error)
             double lim = m.E == 1e3 * 1048576.0 ? 1e-12 * R0 : 0.1 * R0;
             cr_assert_lt(d, lim, "E %g skin %g: equilibrium moved by %g r0", m.E, rp.skin, d / R0);
         }
-        /* no pair collapses (for nu < 0 the LPS bulk modulus K = E / (3 (1 - 2 nu)) becomes
-         * small against mu = E / (2 (1 + nu)) and a compressed block settles with nearly
-         * coincident pairs, 0.0125 r0 apart at nu = -0.99: see doc/tradeoff.md) */
-        if (m.nu >= 0.0)
-            cr_assert_gt(min_dist(&b), R0, "E %g nu %g: min distance %g r0", m.E, m.nu,
-                         min_dist(&b) / R0);
-        else
-            cr_assert_gt(min_dist(&b), 0.0, "E %g nu %g: cells coincide", m.E, m.nu);
+        /* no pair collapses (nu < 0, refused, would let a compressed block settle with
+         * nearly coincident pairs: see doc/tradeoff.md) */
+        cr_assert_gt(min_dist(&b), R0, "E %g nu %g: min distance %g r0", m.E, m.nu, min_dist(&b) / R0);
         fol_clone_free(&b);
     }
     fol_clone_free(&base);

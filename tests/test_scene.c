@@ -4,7 +4,9 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "folia/peri.h"
 #include "folia/scene.h"
+#include "folia/stability.h"
 
 static int parse(const char *text, fol_scene *sc, fol_error *err)
 {
@@ -242,4 +244,95 @@ Test(scene, long_lists_continue_over_indented_lines_and_round_trip)
     free(resolved);
     fol_scene_free(&sc);
     fol_scene_free(&again);
+}
+
+/* The table's roles drive the clone checkpoint's hash and the resume check: a change of
+ * a trajectory parameter changes the hash and is refused on resume; a stopping rule
+ * changes neither; a run parameter (clones, stability, output) is refused on resume
+ * but leaves the clones' hash alone. */
+static void two_scenes(const char *ov, fol_scene *a, fol_scene *b)
+{
+    const char *text = "[scene]\nstages = cells, fit, stability\n[cells]\nkappa = 2, 4\ninitial = block\n";
+    fol_error err = {0};
+    cr_assert_eq(fol_scene_parse(a, text, "t.ini", NULL, 0, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(fol_scene_parse(b, text, "t.ini", &ov, 1, &err), FOL_OK, "%s: %s", ov, err.msg);
+}
+
+Test(scene, roles_drive_the_checkpoint_hash_and_the_resume_check)
+{
+    static const char *const traj[] = {"scene.seed=2", "mechanics.delta0=1.06", "relax.damping=0.4",
+                                       "relax.tol=1e-5", "cells.kappa=2, 5", "cells.mu=0, 1, 0",
+                                       "cells.sampler=inverse", "fit.every=2", "scene.stages=cells, fit"};
+    static const char *const resumable[] = {"cells.stop_cells=50", "cells.stop_factor=3", "cells.max_steps=7",
+                                            "output.checkpoint_minutes=1"};
+    static const char *const run[] = {"cells.clones=4", "stability.mu_ratio=20", "output.series=false",
+                                      "relax.max_move=3", "fit.keep_flagged=true"};
+    fol_scene a, b;
+    fol_error err = {0};
+    for (size_t i = 0; i < sizeof traj / sizeof *traj; i++) {
+        two_scenes(traj[i], &a, &b);
+        cr_assert_neq(fol_params_trajectory_hash(&a.p), fol_params_trajectory_hash(&b.p), "%s", traj[i]);
+        cr_assert_eq(fol_scene_check_resume(&a, &b, &err), FOL_EINPUT, "%s", traj[i]);
+        fol_scene_free(&a);
+        fol_scene_free(&b);
+    }
+    for (size_t i = 0; i < sizeof resumable / sizeof *resumable; i++) {
+        two_scenes(resumable[i], &a, &b);
+        cr_assert_eq(fol_params_trajectory_hash(&a.p), fol_params_trajectory_hash(&b.p), "%s", resumable[i]);
+        cr_assert_eq(fol_scene_check_resume(&a, &b, &err), FOL_OK, "%s: %s", resumable[i], err.msg);
+        fol_scene_free(&a);
+        fol_scene_free(&b);
+    }
+    for (size_t i = 0; i < sizeof run / sizeof *run; i++) {
+        two_scenes(run[i], &a, &b);
+        cr_assert_eq(fol_params_trajectory_hash(&a.p), fol_params_trajectory_hash(&b.p), "%s", run[i]);
+        cr_assert_eq(fol_scene_check_resume(&a, &b, &err), FOL_EINPUT, "%s", run[i]);
+        cr_assert(strstr(err.msg, "cells.stop_cells, cells.stop_factor, cells.max_steps, output.checkpoint_minutes"),
+                  "%s", err.msg);
+        fol_scene_free(&a);
+        fol_scene_free(&b);
+    }
+}
+
+/* The library's own checks accept exactly the table's ranges (the table is the one
+ * source; a library caller cannot pass what a scene refuses, or the other way round). */
+static int scene_accepts(const char *ov)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    int rc = fol_scene_parse(&sc, "[scene]\nstages = cells, stability\n", "t.ini", &ov, 1, &err);
+    if (!rc)
+        fol_scene_free(&sc);
+    return rc == FOL_OK;
+}
+
+Test(scene, scene_ranges_are_the_library_ranges)
+{
+    fol_params d;
+    fol_params_defaults(&d);
+    fol_error err;
+    const double nus[] = {-1e-9, 0.0, 0.3, 0.499, 0.4991};
+    for (int i = 0; i < 5; i++) {
+        fol_mech_params m = d.mech;
+        m.nu = nus[i];
+        char ov[64];
+        snprintf(ov, sizeof ov, "mechanics.nu=%.17g", nus[i]);
+        cr_assert_eq(fol_peri_check_params(&m, &err) == FOL_OK, scene_accepts(ov), "nu = %g", nus[i]);
+    }
+    const double mus[] = {0.999, 1.0, 1e6, 1.0000001e6};
+    for (int i = 0; i < 4; i++) {
+        fol_stab_params s;
+        fol_stab_defaults(&s);
+        s.mu_ratio = mus[i];
+        char ov[64];
+        snprintf(ov, sizeof ov, "stability.mu_ratio=%.17g", mus[i]);
+        cr_assert_eq(fol_stab_check(&s, &err) == FOL_OK, scene_accepts(ov), "mu_ratio = %g", mus[i]);
+    }
+    /* and the stability defaults are the table's */
+    fol_stab_params s;
+    fol_stab_defaults(&s);
+    cr_assert_eq(s.path, d.stab.path);
+    cr_assert_eq(s.points, d.stab.points);
+    cr_assert_eq(s.mu_ratio, d.stab.mu_ratio);
+    cr_assert_eq(s.root_tol, d.stab.root_tol);
 }

@@ -28,7 +28,9 @@ enum fol_stream_purpose {
     FOL_STREAM_SIZES = 0,      /* initial g of eqn 1 */
     FOL_STREAM_RATES = 1,      /* growth rates of eqn 2 */
     FOL_STREAM_DIRECTIONS = 2, /* division directions of eqn 5 */
-    FOL_STREAM_MARKERS = 3     /* which daughter keeps the fiducial marker */
+    FOL_STREAM_MARKERS = 3,    /* which daughter keeps the fiducial marker */
+    FOL_STREAM_PLANES = 4      /* division-plane statistics (Fig 4): the planes stage and
+                                * `folia vmf`, stream (seed, kappa index, 0, planes) */
 };
 
 typedef struct fol_rng {

@@ -7,6 +7,7 @@
 #ifndef FOLIA_SCENE_H
 #define FOLIA_SCENE_H
 
+#include <stdint.h>
 #include <stdio.h>
 
 #include "folia/error.h"
@@ -20,6 +21,11 @@ typedef struct fol_scene {
 
 /* Fill p with the documented defaults of every parameter. */
 void fol_params_defaults(fol_params *p);
+
+/* FNV-1a hash of the parameters that shape a clone's trajectory (the table's TRAJ
+ * role: seed, stages, mechanics, relaxation, growth and division, kappa list, fit
+ * interval); a clone checkpoint carries it and is refused under another. */
+uint64_t fol_params_trajectory_hash(const fol_params *p);
 
 /* Parse a scene file, then apply overrides "section.key=value" (same checks, reported
  * as coming from --set).  Any bad input: FOL_EINPUT, with a message naming the file,

@@ -33,8 +33,9 @@ typedef struct fol_onset {
     long evals;             /* determinant evaluations spent on this point */
 } fol_onset;
 
-/* Accuracy defaults: root_tol 1e-10, min_tol 1e-5, grid 8; mu_ratio 10,
- * path FOL_PATH_RATIO with eps_ratio 0, eta 1, points 121. */
+/* The scene table's [stability] defaults (src/scene.c): root_tol 1e-10, min_tol 1e-5,
+ * grid 8, mu_ratio 10, path curve with 121 points; eta and eps_ratio unset (NaN): the
+ * onset functions take the path and its value as arguments. */
 void fol_stab_defaults(fol_stab_params *p);
 
 /* Check a parameter set (mu_ratio >= 1 finite, tolerances in (0, 0.1), grid in

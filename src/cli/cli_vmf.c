@@ -25,7 +25,8 @@ static const char *vmf_usage =
     "\n"
     "  --kappa K      concentration, finite and >= 0 (0: uniform)\n"
     "  --samples N    number of directions, >= 1\n"
-    "  --seed S       random seed (default 1); the stream is (S, 0, 0, directions)\n"
+    "  --seed S       random seed (default 1); the stream is (S, 0, 0, planes): the planes\n"
+    "                 stage's first kappa under [scene] seed = S\n"
     "  --sampler      wood (Ulrich-Wood, default, as the paper) or inverse (exact inverse CDF)\n"
     "  --bins B       histogram bins over [0, 90] degrees (default 18, max 360)\n"
     "  --json         one JSON object: cuts.<cut>.fractions = [h, o, v], .stderr, .histogram\n";
@@ -101,7 +102,7 @@ int fol_cli_vmf(int argc, char **argv)
         return 1;
     }
     const double mu[3] = {1.0, 0.0, 0.0};
-    int rc = fol_rng_init(&r, (uint64_t)seed, 0, 0, FOL_STREAM_DIRECTIONS, &err);
+    int rc = fol_rng_init(&r, (uint64_t)seed, 0, 0, FOL_STREAM_PLANES, &err);
     if (!rc)
         rc = fol_plane_stats_sample(&r, mu, kappa, sampler, (size_t)samples, (int)bins, st, &err);
     if (rc) {
