@@ -29,6 +29,8 @@ int main(int argc, char **argv)
     uint64_t seed = 5;
     fol_peri p;
     fol_peri_init(&p);
+    const char *kname = getenv("FOLIA_KERNEL"); /* the benchmark, not the library, reads it */
+    p.kernel = kname ? fol_peri_kernel_from_name(kname) : FOL_KERNEL_AUTO;
     fol_grid *g;
     fol_nlist nl;
     fol_nlist_init(&nl);

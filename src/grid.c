@@ -80,9 +80,7 @@ int fol_grid_set_vector_scan(fol_grid *g, int on)
     int can = 0;
 #ifdef HAVE_VECTOR_SCAN
     __builtin_cpu_init();
-    const char *k = getenv("FOLIA_KERNEL"); /* the force kernels' choice rules the scan too */
-    can = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
-          !(k && (!strcmp(k, "portable") || !strcmp(k, "avx2")));
+    can = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
 #endif
     g->vector_scan = on && can;
     return g->vector_scan;

@@ -10,8 +10,8 @@
  * cheaper than gathering field by field.
  *
  * Three kernels, chosen at run time: AVX-512 (8 lanes), AVX2 (two groups of 4 lanes) and
- * portable C (each row in turn); FOLIA_KERNEL=portable|avx2|avx512 in the environment
- * chooses one the CPU can run. */
+ * portable C (each row in turn); fol_peri.kernel chooses one the CPU can run (the
+ * command fills it from FOLIA_KERNEL=portable|avx2|avx512). */
 #include "folia/peri.h"
 #include "par.h"
 #include "peri_rows.h"
@@ -132,10 +132,6 @@ int fol_peri_kernel(const fol_peri *p)
     if (best < 0)
         cached = best = cpu_kernel();
     int want = p->kernel;
-    if (want == FOL_KERNEL_AUTO) {
-        const char *e = getenv("FOLIA_KERNEL");
-        want = e ? fol_peri_kernel_from_name(e) : FOL_KERNEL_AUTO;
-    }
     /* kernels are ordered: a CPU that runs one runs those below it */
     return want == FOL_KERNEL_AUTO || want > best ? best : want;
 }

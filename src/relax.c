@@ -572,6 +572,9 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     rc = reserve(r, n, err);
     if (rc)
         return rc;
+    /* the force kernel's choice rules the neighbour scan's too (AVX-512 or not) */
+    r->peri.kernel = rp->kernel;
+    fol_grid_set_vector_scan(r->grid, rp->kernel == FOL_KERNEL_AUTO || rp->kernel == FOL_KERNEL_AVX512);
     double skin = rp->skin * mech->r0;
     double fscale = mech->E * mech->r0 * mech->r0;
     rc = fol_peri_setup(&r->peri, c, mech, err);

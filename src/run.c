@@ -121,11 +121,11 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         sum = &local;
     memset(sum, 0, sizeof *sum);
     double t0 = fol_wall_seconds();
-    if (o->threads > 0)
-        omp_set_num_threads(o->threads);
-    run_ctx x = {.sc = sc, .p = &sc->p, .o = o, .sum = sum, .threads = omp_get_max_threads()};
+    fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
+    run_params.relax.kernel = o->kernel;
+    run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads()};
     snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
-    const fol_params *p = &sc->p;
+    const fol_params *p = x.p;
     /* temp files of earlier runs killed mid-write (never a live run's) */
     fol_remove_stale_temps(o->output);
     fol_remove_stale_temps(x.ckpt_path);

@@ -67,7 +67,7 @@ static const param params[] = {
     INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation", TRAJ),
     CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)", TRAJ),
-    NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 0, 0, relax.skin,
+    NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 1, 0, relax.skin,
         "neighbour-list skin in units of r0 (lists rebuilt when the two largest moves add up to it)", TRAJ),
     NUM("relax", "max_move", "r0", 1, "4", 0, 1e6, 1, 0, relax.max_move,
         "a relaxation that moves a cell farther than this flags its clone (doc/validity.md: "

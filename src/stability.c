@@ -67,6 +67,20 @@ void fol_stab_defaults(fol_stab_params *p)
     *p = all.stab;
 }
 
+/* Every entry point that reaches GSL: GSL's default handler aborts the process on an
+ * error; folia checks the return codes instead.  (Once per process: the handler is
+ * GSL's one global, set under a lock because ensembles call in from several threads.) */
+static int stab_enter(const fol_stab_params *p, fol_error *err)
+{
+    static int quiet;
+#pragma omp critical(fol_gsl_handler)
+    if (!quiet) {
+        gsl_set_error_handler_off();
+        quiet = 1;
+    }
+    return fol_stab_check(p, err);
+}
+
 int fol_stab_check(const fol_stab_params *p, fol_error *err)
 {
     if (!p)
@@ -263,7 +277,8 @@ static int hidden_pair(stab_ctx *c, double a, double fa, double m, double fm, do
         GSL_SUCCESS)
         return 0;
     for (int it = 0; it < 100; it++) {
-        gsl_min_fminimizer_iterate(c->minimizer);
+        if (gsl_min_fminimizer_iterate(c->minimizer) != GSL_SUCCESS)
+            return 0; /* no minimum found: no hidden pair claimed */
         double xm = gsl_min_fminimizer_x_minimum(c->minimizer);
         double gm = gsl_min_fminimizer_f_minimum(c->minimizer);
         if (gm <= 0.0) {
@@ -343,9 +358,11 @@ static int crit_root(stab_ctx *c, double hint, double w, double tol, double *tc)
     if (fhi == 0.0) { *tc = hi; return ROOT_OK; }
 
     gsl_function F = {ctx_det, c};
-    gsl_root_fsolver_set(c->solver, &F, lo, hi);
+    if (gsl_root_fsolver_set(c->solver, &F, lo, hi) != GSL_SUCCESS)
+        return ROOT_FAIL;
     for (int it = 0; it < 200; it++) {
-        gsl_root_fsolver_iterate(c->solver);
+        if (gsl_root_fsolver_iterate(c->solver) != GSL_SUCCESS)
+            return ROOT_FAIL;
         lo = gsl_root_fsolver_x_lower(c->solver);
         hi = gsl_root_fsolver_x_upper(c->solver);
         if (gsl_root_test_interval(lo, hi, 0.0, tol) == GSL_SUCCESS) {
@@ -451,7 +468,7 @@ static int root_error(int rc, const stab_ctx *c, fol_error *err)
 int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
                            double rho_h, fol_onset *out, fol_error *err)
 {
-    int rc = fol_stab_check(p, err);
+    int rc = stab_enter(p, err);
     if (rc)
         return rc;
     load_path lp;
@@ -669,10 +686,11 @@ static int refine(const fol_stab_params *p, min_ctx *m, double best, double bu, 
     m->hint = best;
     m->w = 0.02;
     m->tol = p->root_tol;
-    gsl_multimin_fminimizer_set(s, &F, x, step);
+    /* a failed set leaves iters = 0: the grid's point, refined below, is the answer */
+    int set = gsl_multimin_fminimizer_set(s, &F, x, step) == GSL_SUCCESS;
     double fbest = INFINITY;   /* (s->fval is only set by the first iteration) */
     int stall = 0, iters = 0;
-    for (int it = 0; it < 500 && !m->fail; it++) {
+    for (int it = 0; set && it < 500 && !m->fail; it++) {
         if (gsl_multimin_fminimizer_iterate(s) != GSL_SUCCESS)
             break;
         iters++;
@@ -780,7 +798,7 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, int threads
 int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
                             fol_onset *out, fol_error *err)
 {
-    int rc = fol_stab_check(p, err);
+    int rc = stab_enter(p, err);
     if (rc)
         return rc;
     if (!(dx >= 0.0 && dy >= 0.0 && dx <= 1.0 && dy <= 1.0 && (dx == 1.0 || dy == 1.0)))
@@ -793,7 +811,7 @@ int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int 
 int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
                         fol_onset *out, fol_error *err)
 {
-    int rc = fol_stab_check(p, err);
+    int rc = stab_enter(p, err);
     if (rc)
         return rc;
     load_path lp;
@@ -847,7 +865,7 @@ static int curve_point(size_t k, void *vp, fol_error *err)
 int fol_stability_curve(const fol_stab_params *p, int n, int threads, fol_onset *out,
                         fol_error *err)
 {
-    int rc = fol_stab_check(p, err);
+    int rc = stab_enter(p, err);
     if (rc)
         return rc;
     if (n < 2)

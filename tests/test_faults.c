@@ -1165,12 +1165,12 @@ Test(FAULT_SUITE, resume_from_a_step_0_checkpoint)
     path_in(out, sizeof out, "", "out.h5");
     snprintf(ck, sizeof ck, "%s.ckpt", out);
     static volatile sig_atomic_t stop = 1;
-    fol_run_options o = {.output = out, .threads = 1, .stop = &stop, .command_line = "test"};
+    fol_run_options o = {.output = out, .stop = &stop, .command_line = "test"};
     fol_run_summary sum;
     int rc = fol_run(&sc, &o, &sum, &err);
     cr_assert_eq(rc, FOL_EINTERRUPT, "%s", err.msg);
     cr_assert(strstr(err.msg, "interrupted at step 0"), "%s", err.msg);
-    fol_run_options o2 = {.output = out, .threads = 1, .resume = ck, .command_line = "test"};
+    fol_run_options o2 = {.output = out, .resume = ck, .command_line = "test"};
     rc = fol_run(&sc, &o2, &sum, &err);
     fol_scene_free(&sc);
     cr_assert_eq(rc, 0, "resume from a step-0 checkpoint: %s", err.msg);

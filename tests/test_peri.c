@@ -684,13 +684,13 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
     const char *kernels[] = {"portable", "avx2", "avx512"};
     for (int kn = 0; kn < 3; kn++)
         for (int np = 1; np <= 2; np++) {
-            setenv("FOLIA_KERNEL", kernels[kn], 1); /* the CPU's best if it cannot run this one */
             size_t n = 2600;
             fol_clone c;
             uint64_t seed = 70 + (uint64_t)np;
             random_cloud(&c, n, &seed);
             setup s;
             make(&s, &c, &MECH);
+            s.p.kernel = fol_peri_kernel_from_name(kernels[kn]); /* the CPU's best if it cannot run it */
             size_t entries = (size_t)s.nl.start[n];
             uint8_t *f0 = calloc(entries + 1, 1), *fj = malloc(entries + 1), *ff = malloc(entries + 1);
             double *f = malloc(3 * n * sizeof *f), *bj = malloc(n * sizeof *bj), *bf = malloc(n * sizeof *bf);
@@ -737,7 +737,6 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
             unmake(&s);
             fol_clone_free(&c);
         }
-    unsetenv("FOLIA_KERNEL");
 }
 
 Test(peri, bound_kernels_equal_the_reference_bitwise)

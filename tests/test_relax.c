@@ -437,13 +437,13 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
     fol_relax_stats s1, s2;
     fol_error err;
-    setenv("FOLIA_KERNEL", "portable", 1);
+    rp.kernel = FOL_KERNEL_PORTABLE;
     cr_assert_eq(fol_relax(r, &a, &MECH, &rp, &s1, &err), FOL_OK, "%s", err.msg);
     cr_assert_gt(s1.rebuilds, 2);
     cr_assert_gt(s1.remasses, 0, "the kernels must be compared through bonds joining");
     const char *other[] = {"avx2", "avx512"};
     for (int k = 0; k < 2; k++) {
-        setenv("FOLIA_KERNEL", other[k], 1); /* the CPU's best if it cannot run this one */
+        rp.kernel = fol_peri_kernel_from_name(other[k]); /* the CPU's best if it cannot run this one */
         cr_assert_eq(fol_clone_copy(&b, &start, NULL), FOL_OK);
         cr_assert_eq(fol_relax(r, &b, &MECH, &rp, &s2, &err), FOL_OK, "%s", err.msg);
         cr_assert_eq(s1.iterations, s2.iterations, "%s", other[k]);
@@ -454,7 +454,6 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
         cr_assert_eq(memcmp(a.pos, b.pos, 3 * a.n * sizeof *a.pos), 0, "%s", other[k]);
         fol_clone_free(&b);
     }
-    unsetenv("FOLIA_KERNEL");
     fol_relaxer_destroy(r);
     fol_clone_free(&a);
     fol_clone_free(&start);

@@ -26,7 +26,7 @@ static int run_text(const char *text, const char *out, const char *const *sets, 
     int rc = fol_scene_parse(&sc, text, "test.ini", sets, n, err);
     if (rc)
         return rc;
-    fol_run_options o = {.output = out, .threads = 0};
+    fol_run_options o = {.output = out};
     rc = fol_run(&sc, &o, sum, err);
     fol_scene_free(&sc);
     return rc;
@@ -152,7 +152,7 @@ Test(run, single_clone_progress_counts_cells_added)
     cr_assert_eq(fol_scene_parse(&sc, text, "test.ini", NULL, 0, &err), FOL_OK, "%s", err.msg);
     FILE *log = tmpfile();
     cr_assert_not_null(log);
-    fol_run_options o = {.output = out, .threads = 0, .progress = log};
+    fol_run_options o = {.output = out, .progress = log};
     cr_assert_eq(fol_run(&sc, &o, NULL, &err), FOL_OK, "%s", err.msg);
     fol_scene_free(&sc);
     rewind(log);

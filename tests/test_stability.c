@@ -616,3 +616,16 @@ Test(stability, command_line)
     cr_assert_eq(run_cmd("--help", out, sizeof out), 0);
     cr_assert(strstr(out, "--mu-ratio") != NULL);
 }
+
+/* The library switches GSL's aborting error handler off itself (a library caller need
+ * not know that GSL is inside): after a first call, the handler is no longer GSL's
+ * default (NULL, which aborts the process). */
+Test(stability, entry_points_turn_gsl_abort_off)
+{
+    fol_stab_params p = defaults(10.0);
+    fol_onset o;
+    fol_error e;
+    cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 0.5, 1, &o, &e), FOL_OK, "%s", e.msg);
+    gsl_error_handler_t *before = gsl_set_error_handler(NULL);
+    cr_assert_not_null(before, "GSL's default (aborting) handler is still installed");
+}

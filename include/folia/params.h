@@ -30,6 +30,9 @@ typedef struct fol_relax_params {
     double skin;       /* neighbour-list skin, in units of r0 */
     double damping;    /* scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
     double max_move;   /* a larger move of one cell in one relaxation flags the clone [r0] */
+    /* How to compute, not what (not a scene parameter, in no hash or result): */
+    int kernel;        /* force kernel, FOL_KERNEL_* of folia/peri.h; 0 (auto): the best this
+                        * CPU runs.  Every kernel gives bitwise the same results. */
 } fol_relax_params;
 
 enum fol_sampler { FOL_VMF_WOOD = 0, FOL_VMF_INVERSE = 1 };

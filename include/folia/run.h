@@ -12,7 +12,7 @@
 
 typedef struct fol_run_options {
     const char *output;                 /* result file (.h5) */
-    int threads;                        /* OpenMP threads (0: the OpenMP default) */
+    int kernel;                         /* force kernel (FOL_KERNEL_*, folia/peri.h; 0: the best) */
     FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
     const char *resume;                 /* checkpoint to resume a run from, or NULL */
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
@@ -27,7 +27,9 @@ typedef struct fol_run_summary {
     char checkpoint[4200]; /* last checkpoint written ("" if none) */
 } fol_run_summary;
 
-/* Run every stage the scene names.  On failure no result file is left behind (the
+/* Run every stage the scene names, on the calling thread's OpenMP team size
+ * (omp_get_max_threads(); the caller sets it, e.g. `folia run --threads`: the library
+ * changes no OpenMP setting).  Results do not depend on it.  On failure no result file is left behind (the
  * checkpoint of a run with the cells stage is kept, so --resume can continue it). */
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
 

@@ -1,11 +1,13 @@
 /* folia run: a scene into a result file. */
 #include <getopt.h>
+#include <omp.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
+#include "folia/peri.h"
 #include "folia/run.h"
 #include "folia/scene.h"
 
@@ -113,7 +115,10 @@ int fol_cli_run(int argc, char **argv)
     for (int i = 0; i < argc && used < sizeof cmdline; i++)
         used += (size_t)snprintf(cmdline + used, sizeof cmdline - used, " %s", argv[i]);
 
-    fol_run_options o = {.output = output, .threads = threads, .progress = quiet ? NULL : stderr,
+    if (threads > 0)
+        omp_set_num_threads(threads); /* the process's choice: the library takes it as given */
+    const char *kernel = getenv("FOLIA_KERNEL"); /* checked by main() */
+    fol_run_options o = {.output = output, .kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO, .progress = quiet ? NULL : stderr,
                          .resume = resume ? ckpt : NULL, .stop = &stop_requested, .command_line = cmdline};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);

@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <gsl/gsl_errno.h>
 
 #include "cli.h"
 #include "folia/stability.h"
@@ -21,7 +20,7 @@ static const char *stab_usage =
     "lambda (X1) and eta (X2): the least compression at which some wave vector\n"
     "(k, rho) becomes unstable, minimised over all wave vectors.\n"
     "\n"
-    "  --mu-ratio R    mu_f / mu_s, in [1, 1e8]\n"
+    "  --mu-ratio R    mu_f / mu_s, in [1, 1e6] (the scene's range)\n"
     "  --eta E         hold eta = E in (0, 1] and lower lambda from 1 (Fig 8 procedure)\n"
     "  --eps-ratio C   proportional path eps_yy = C eps_xx, C >= 0 (eps = 1 - stretch)\n"
     "  --root-tol T    relative tolerance of the onset strain (default 1e-10)\n"
@@ -103,8 +102,6 @@ int fol_cli_stability(int argc, char **argv)
     p.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
     double value = have_eta ? p.eta : p.eps_ratio;
 
-    /* the library never hands GSL a bad argument; this keeps any surprise from aborting */
-    gsl_set_error_handler_off();
     fol_error err;
     fol_error_clear(&err);
     fol_onset o;

@@ -45,6 +45,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "--version") || !strcmp(cmd, "version")) {
         fol_peri p;
         fol_peri_init(&p);
+        p.kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO;
         printf("folia %s (git %s)\nforce kernel: %s (FOLIA_KERNEL=portable|avx2|avx512 chooses; "
                "all give the same results)\n",
                FOL_VERSION, FOL_GIT_REV, fol_peri_kernel_name(fol_peri_kernel(&p)));
