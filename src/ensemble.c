@@ -65,66 +65,12 @@ void fol_ensemble_stats_free(fol_ensemble_stats *st)
     memset(st, 0, sizeof *st);
 }
 
-int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
-                               const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
-                               fol_error *err)
+/* Rows k of the per-step arrays, in clone order; v (10 n_clones scratch) is laid out
+ * component-major so each mean_std sees the clones of one component contiguously. */
+static void step_rows(int n_clones, const fol_step_record *const *hist, const size_t *len,
+                      const fol_step_record **fin, double *v, fol_ensemble_stats *st)
 {
-    if (keep && n_clones > 0) { /* the kept clones, in clone order */
-        const fol_step_record **kh = malloc((size_t)n_clones * sizeof *kh);
-        size_t *kl = malloc((size_t)n_clones * sizeof *kl);
-        if (!kh || !kl) {
-            free(kh);
-            free(kl);
-            return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %d clones",
-                                 n_clones);
-        }
-        int nk = 0;
-        for (int c = 0; c < n_clones; c++)
-            if (keep[c]) {
-                kh[nk] = hist[c];
-                kl[nk++] = len[c];
-            }
-        int rc = fol_ensemble_compute_stats(nk, kh, kl, NULL, st, err);
-        free(kh);
-        free(kl);
-        st->n_excluded = n_clones - nk;
-        return rc;
-    }
-    memset(st, 0, sizeof *st);
-    if (n_clones < 1)
-        return fol_error_set(err, FOL_EINPUT, "ensemble statistics: no clones (%d)", n_clones);
-    size_t ns = 0;
-    for (int c = 0; c < n_clones; c++) {
-        if (len[c] == 0 || !hist[c])
-            return fol_error_set(err, FOL_EINPUT, "ensemble statistics: clone %d has no history",
-                                 c);
-        if (len[c] > ns)
-            ns = len[c];
-    }
-    st->n_clones = n_clones;
-    st->n_steps = ns;
-    st->F_mean = malloc(9 * ns * sizeof(double));
-    st->F_std = malloc(9 * ns * sizeof(double));
-    st->detF_mean = malloc(ns * sizeof(double));
-    st->detF_std = malloc(ns * sizeof(double));
-    st->n_running = malloc(ns * sizeof(int));
-    st->n_valid = malloc(ns * sizeof(int));
-    const fol_step_record **fin = malloc((size_t)n_clones * sizeof *fin);
-    double *v = malloc(10 * (size_t)n_clones * sizeof *v); /* 9 components + det, per clone */
-    if (!st->F_mean || !st->F_std || !st->detF_mean || !st->detF_std || !st->n_running ||
-        !st->n_valid || !fin || !v) {
-        free(fin);
-        free(v);
-        fol_ensemble_stats_free(st);
-        return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %zu steps",
-                             ns);
-    }
-    for (int c = 0; c < n_clones; c++)
-        fin[c] = final_record(hist[c], len[c]);
-
-    /* Per step, in clone order; v is laid out component-major so each mean_std sees the
-     * clones of one component contiguously. */
-    for (size_t k = 0; k < ns; k++) {
+    for (size_t k = 0; k < st->n_steps; k++) {
         int n = 0, running = 0;
         for (int c = 0; c < n_clones; c++) {
             const fol_step_record *r;
@@ -148,8 +94,12 @@ int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
                      NULL);
         mean_std(v + (size_t)9 * n_clones, n, &st->detF_mean[k], &st->detF_std[k], NULL);
     }
+}
 
-    /* Final values. */
+/* The final values and the ratios of their means (folia/ensemble.h). */
+static void final_values(int n_clones, const fol_step_record *const *hist, const size_t *len,
+                         const fol_step_record **fin, double *v, fol_ensemble_stats *st)
+{
     int n = 0;
     double cells = 0.0, steps = 0.0;
     for (int c = 0; c < n_clones; c++) {
@@ -183,6 +133,71 @@ int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
         st->eps[i] = 1.0 - 1.0 / Fm[4 * i];
     st->strain_ratio = st->eps[0] / st->eps[1];
     st->strain_ratio_xz = st->eps[0] / st->eps[2];
+}
+
+/* The statistics of the clones with keep[c] != 0, in clone order. */
+static int stats_of_kept(int n_clones, const fol_step_record *const *hist, const size_t *len,
+                         const uint8_t *keep, fol_ensemble_stats *st, fol_error *err)
+{
+    const fol_step_record **kh = malloc((size_t)n_clones * sizeof *kh);
+    size_t *kl = malloc((size_t)n_clones * sizeof *kl);
+    if (!kh || !kl) {
+        free(kh);
+        free(kl);
+        return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %d clones", n_clones);
+    }
+    int nk = 0;
+    for (int c = 0; c < n_clones; c++)
+        if (keep[c]) {
+            kh[nk] = hist[c];
+            kl[nk++] = len[c];
+        }
+    int rc = fol_ensemble_compute_stats(nk, kh, kl, NULL, st, err);
+    free(kh);
+    free(kl);
+    st->n_excluded = n_clones - nk;
+    return rc;
+}
+
+int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
+                               const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
+                               fol_error *err)
+{
+    if (keep && n_clones > 0)
+        return stats_of_kept(n_clones, hist, len, keep, st, err);
+    memset(st, 0, sizeof *st);
+    if (n_clones < 1)
+        return fol_error_set(err, FOL_EINPUT, "ensemble statistics: no clones (%d)", n_clones);
+    size_t ns = 0;
+    for (int c = 0; c < n_clones; c++) {
+        if (len[c] == 0 || !hist[c])
+            return fol_error_set(err, FOL_EINPUT, "ensemble statistics: clone %d has no history",
+                                 c);
+        if (len[c] > ns)
+            ns = len[c];
+    }
+    st->n_clones = n_clones;
+    st->n_steps = ns;
+    st->F_mean = malloc(9 * ns * sizeof(double));
+    st->F_std = malloc(9 * ns * sizeof(double));
+    st->detF_mean = malloc(ns * sizeof(double));
+    st->detF_std = malloc(ns * sizeof(double));
+    st->n_running = malloc(ns * sizeof(int));
+    st->n_valid = malloc(ns * sizeof(int));
+    const fol_step_record **fin = malloc((size_t)n_clones * sizeof *fin);
+    double *v = malloc(10 * (size_t)n_clones * sizeof *v); /* 9 components + det, per clone */
+    if (!st->F_mean || !st->F_std || !st->detF_mean || !st->detF_std || !st->n_running ||
+        !st->n_valid || !fin || !v) {
+        free(fin);
+        free(v);
+        fol_ensemble_stats_free(st);
+        return fol_error_set(err, FOL_ENOMEM, "ensemble statistics: no memory for %zu steps",
+                             ns);
+    }
+    for (int c = 0; c < n_clones; c++)
+        fin[c] = final_record(hist[c], len[c]);
+    step_rows(n_clones, hist, len, fin, v, st);
+    final_values(n_clones, hist, len, fin, v, st);
     free(fin);
     free(v);
     return FOL_OK;
@@ -257,33 +272,29 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     if (n < 1)
         return fol_error_set(err, FOL_EINPUT, "ensemble: clones = %d, need at least 1", n);
     double kappa = p->cells.kappa[kappa_index];
-    fol_step_record **hist = calloc((size_t)n, sizeof *hist);
-    size_t *len = calloc((size_t)n, sizeof *len);
+    res->kappa_index = kappa_index;
+    res->kappa = kappa;
+    res->n_clones = n;
+    fol_step_record **hist = res->hist = calloc((size_t)n, sizeof *hist);
+    size_t *len = res->len = calloc((size_t)n, sizeof *len);
     int *status = calloc((size_t)n, sizeof *status);
     fol_error *errs = malloc((size_t)n * sizeof *errs);
-    if (!hist || !len || !status || !errs) {
-        free(hist);
-        free(len);
-        free(status);
-        free(errs);
-        return fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for %d clones", n);
-    }
     int first_bad = INT_MAX, done = 0;
+    int st = hist && len && status && errs ? FOL_OK
+                                           : fol_error_set(err, FOL_ENOMEM, "ensemble: no memory for %d clones", n);
     const fol_step_record *const *have = hooks ? hooks->have : NULL;
-    for (int ci = 0; have && ci < n; ci++) /* clones finished before a checkpoint */
+    for (int ci = 0; !st && have && ci < n; ci++) /* clones finished before a checkpoint */
         if (have[ci]) {
             len[ci] = hooks->have_len[ci];
-            if (fol_step_records_dup(have[ci], len[ci], &hist[ci], err)) {
-                for (int c = 0; c < ci; c++)
-                    free(hist[c]);
-                free(hist);
-                free(len);
-                free(status);
-                free(errs);
-                return FOL_ENOMEM;
-            }
+            st = fol_step_records_dup(have[ci], len[ci], &hist[ci], err);
             done++;
         }
+    if (st) {
+        free(status);
+        free(errs);
+        fol_ensemble_free(res);
+        return st;
+    }
 
     /* Clones are independent values; their results land in per-clone slots and are
      * reduced in clone order afterwards, so completion order never matters. */
@@ -296,10 +307,10 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
             continue;
         fol_error_clear(&errs[ci]);
         int skipped = 0;
-        int st = run_clone(p, kappa_index, ci, hooks, &first_bad, &hist[ci], &len[ci], &skipped,
+        int rc = run_clone(p, kappa_index, ci, hooks, &first_bad, &hist[ci], &len[ci], &skipped,
                            &errs[ci]);
-        status[ci] = st;
-        if (st) {
+        status[ci] = rc;
+        if (rc) {
 #pragma omp critical(fol_ensemble_error)
             if (ci < first_bad) {
 #pragma omp atomic write
@@ -311,7 +322,6 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
         }
     }
 
-    int st = FOL_OK;
     if (first_bad != INT_MAX) {
         st = status[first_bad];
         fol_error_set(err, st, "ensemble kappa = %g, clone %d: %s", kappa, first_bad,
@@ -319,11 +329,6 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
     }
     free(status);
     free(errs);
-    res->kappa_index = kappa_index;
-    res->kappa = kappa;
-    res->n_clones = n;
-    res->hist = hist;
-    res->len = len;
     if (st)
         fol_ensemble_free(res);
     return st;

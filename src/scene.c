@@ -346,128 +346,151 @@ static int split_list(char *s, char **tok, int max)
 }
 
 /* Set parameter q of p from text.  where = "file:line" for messages. */
+/* The value parsers of set_value, one per type: each stores v at base and returns NULL,
+ * or returns what is wrong with v (in `what` when it needs the element or value). */
+typedef const char *(*value_parser)(const param *q, const char *v, char *base, char *what, size_t wlen);
+
+static const char *parse_num(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    (void)what, (void)wlen;
+    double x;
+    int rc = parse_number(v, &x);
+    if (rc == -1) return "not a number";
+    if (rc == -2) return "not finite";
+    if (!in_range(q, x)) return "out of range";
+    *(double *)base = x * q->scale;
+    return NULL;
+}
+
+static const char *parse_integer(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    (void)what, (void)wlen;
+    double x;
+    int rc = parse_number(v, &x);
+    if (rc == -1) return "not a number";
+    if (rc == -2) return "not finite";
+    if (x != floor(x)) return "not an integer";
+    if (!in_range(q, x)) return "out of range";
+    if (q->type == T_U64) {
+        char *end;
+        errno = 0;
+        unsigned long long u = strtoull(v, &end, 10);
+        if (errno || *trim(end) || v[0] == '-') return "not a plain unsigned integer";
+        *(uint64_t *)base = (uint64_t)u;
+    } else if (q->type == T_LONG) {
+        *(long *)base = (long)x;
+    } else {
+        *(int *)base = (int)x;
+    }
+    return NULL;
+}
+
+static const char *parse_bool(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    (void)q, (void)what, (void)wlen;
+    if (!strcmp(v, "true") || !strcmp(v, "yes") || !strcmp(v, "1")) *(int *)base = 1;
+    else if (!strcmp(v, "false") || !strcmp(v, "no") || !strcmp(v, "0")) *(int *)base = 0;
+    else return "not a boolean";
+    return NULL;
+}
+
+static const char *parse_choice(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    (void)what, (void)wlen;
+    int c = choice_index(q->choices, v);
+    if (c < 0) return "unknown choice";
+    *(int *)base = c;
+    return NULL;
+}
+
+static const char *parse_stages(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    char *tok[8];
+    char tmp[LIST_TEXT_MAX];
+    snprintf(tmp, sizeof tmp, "%s", v);
+    int n = split_list(tmp, tok, 7), stages = 1;
+    for (const char *c = q->choices; *c; c++)
+        stages += *c == '|';
+    if (n <= 0) return "empty list";
+    if (n > stages) return "too many stages";
+    int set = 0;
+    for (int i = 0; i < n; i++) {
+        int c = choice_index(q->choices, tok[i]);
+        if (c < 0) {
+            snprintf(what, wlen, "unknown stage '%.60s'", tok[i]);
+            return what;
+        }
+        if (set & (1 << c)) return "a stage is named twice";
+        set |= 1 << c;
+    }
+    *(int *)base = set; /* bit order = the choices' order = FOL_STAGE_* */
+    return NULL;
+}
+
+/* T_LIST and T_VEC3: comma-separated numbers, each range-checked. */
+static const char *parse_list(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    char *tok[FOL_MAX_LIST + 2];
+    char tmp[LIST_TEXT_MAX];
+    snprintf(tmp, sizeof tmp, "%s", v);
+    int want = q->type == T_VEC3 ? 3 : q->max_len;
+    int n = split_list(tmp, tok, want);
+    if (n < 0) return "empty list element";
+    if (n == 0) return "empty list";
+    if ((q->type == T_VEC3 && n != 3) || n > want) {
+        snprintf(what, wlen, "wrong list length (%s%d values)", n > want ? "more than " : "", n > want ? want : n);
+        return what;
+    }
+    double vals[FOL_MAX_LIST];
+    for (int i = 0; i < n; i++) {
+        int rc = parse_number(tok[i], &vals[i]);
+        if (rc == -1) { snprintf(what, wlen, "element %d ('%.40s') is not a number", i + 1, tok[i]); return what; }
+        if (rc == -2) { snprintf(what, wlen, "element %d ('%.40s') is not finite", i + 1, tok[i]); return what; }
+        if (!in_range(q, vals[i])) { snprintf(what, wlen, "element %d (%g) out of range", i + 1, vals[i]); return what; }
+    }
+    if (q->type == T_VEC3) {
+        /* kept as written (the sampler normalises), so the resolved text round-trips */
+        double nn = sqrt(vals[0] * vals[0] + vals[1] * vals[1] + vals[2] * vals[2]);
+        if (!(nn > 0) || !isfinite(nn)) return "zero or overflowing vector";
+        for (int i = 0; i < 3; i++)
+            ((double *)base)[i] = vals[i];
+        return NULL;
+    }
+    for (int i = 0; i < n; i++)
+        ((double *)base)[i] = vals[i] * q->scale;
+    *(int *)(base - q->off + q->count_off) = n;
+    return NULL;
+}
+
+static const char *parse_string(const param *q, const char *v, char *base, char *what, size_t wlen)
+{
+    (void)what, (void)wlen;
+    if ((int)strlen(v) >= q->max_len) return "too long";
+    /* the name becomes the default output file name, and must survive the resolved text */
+    for (const char *ch = v; *ch; ch++)
+        if (!isalnum((unsigned char)*ch) && !strchr("._+-", *ch)) return "character not allowed";
+    snprintf(base, (size_t)q->max_len, "%s", v);
+    return NULL;
+}
+
+static const value_parser parsers[] = {
+    [T_NUM] = parse_num, [T_INT] = parse_integer, [T_LONG] = parse_integer, [T_U64] = parse_integer,
+    [T_BOOL] = parse_bool, [T_CHOICE] = parse_choice, [T_LIST] = parse_list, [T_VEC3] = parse_list,
+    [T_STAGES] = parse_stages, [T_STRING] = parse_string,
+};
+
 static int set_value(fol_params *p, const param *q, const char *text, const char *where, fol_error *err)
 {
-    char allowed[256];
-    allowed_text(q, allowed, sizeof allowed);
-    char buf[LIST_TEXT_MAX];
+    char buf[LIST_TEXT_MAX], what[160];
     snprintf(buf, sizeof buf, "%s", text);
     char *v = trim(buf);
-    char *base = (char *)p + q->off;
-#define BAD(what) \
-    return fol_error_set(err, FOL_EINPUT, "%s: [%s] %s = '%s': %s; expected %s", where, q->section, q->key, v, what, allowed)
-    switch (q->type) {
-    case T_NUM: {
-        double x;
-        int rc = parse_number(v, &x);
-        if (rc == -1) BAD("not a number");
-        if (rc == -2) BAD("not finite");
-        if (!in_range(q, x)) BAD("out of range");
-        *(double *)base = x * q->scale;
-        break;
-    }
-    case T_INT:
-    case T_LONG:
-    case T_U64: {
-        double x;
-        int rc = parse_number(v, &x);
-        if (rc == -1) BAD("not a number");
-        if (rc == -2) BAD("not finite");
-        if (x != floor(x)) BAD("not an integer");
-        if (!in_range(q, x)) BAD("out of range");
-        if (q->type == T_U64) {
-            char *end;
-            errno = 0;
-            unsigned long long u = strtoull(v, &end, 10);
-            if (errno || *trim(end) || v[0] == '-') BAD("not a plain unsigned integer");
-            *(uint64_t *)base = (uint64_t)u;
-        } else if (q->type == T_LONG) {
-            *(long *)base = (long)x;
-        } else {
-            *(int *)base = (int)x;
-        }
-        break;
-    }
-    case T_BOOL: {
-        int b;
-        if (!strcmp(v, "true") || !strcmp(v, "yes") || !strcmp(v, "1")) b = 1;
-        else if (!strcmp(v, "false") || !strcmp(v, "no") || !strcmp(v, "0")) b = 0;
-        else BAD("not a boolean");
-        *(int *)base = b;
-        break;
-    }
-    case T_CHOICE: {
-        int c = choice_index(q->choices, v);
-        if (c < 0) BAD("unknown choice");
-        *(int *)base = c;
-        break;
-    }
-    case T_STAGES: {
-        char *tok[8];
-        char tmp[LIST_TEXT_MAX];
-        snprintf(tmp, sizeof tmp, "%s", v);
-        int n = split_list(tmp, tok, 7);
-        if (n <= 0) BAD("empty list");
-        int set = 0;
-        if (n > 4) BAD("too many stages");
-        for (int i = 0; i < n; i++) {
-            int c = choice_index(q->choices, tok[i]);
-            if (c < 0) {
-                char what[128];
-                snprintf(what, sizeof what, "unknown stage '%.60s'", tok[i]);
-                BAD(what);
-            }
-            if (set & (1 << c)) BAD("a stage is named twice");
-            set |= 1 << c;
-        }
-        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY, _PLANES */
-        break;
-    }
-    case T_LIST:
-    case T_VEC3: {
-        char *tok[FOL_MAX_LIST + 2];
-        char tmp[LIST_TEXT_MAX];
-        snprintf(tmp, sizeof tmp, "%s", v);
-        int want = q->type == T_VEC3 ? 3 : q->max_len;
-        int n = split_list(tmp, tok, want);
-        if (n < 0) BAD("empty list element");
-        if (n == 0) BAD("empty list");
-        if ((q->type == T_VEC3 && n != 3) || n > want) {
-            char what[96];
-            snprintf(what, sizeof what, "wrong list length (%s%d values)", n > want ? "more than " : "", n > want ? want : n);
-            BAD(what);
-        }
-        double vals[FOL_MAX_LIST];
-        for (int i = 0; i < n; i++) {
-            int rc = parse_number(tok[i], &vals[i]);
-            char what[128];
-            if (rc == -1) { snprintf(what, sizeof what, "element %d ('%.40s') is not a number", i + 1, tok[i]); BAD(what); }
-            if (rc == -2) { snprintf(what, sizeof what, "element %d ('%.40s') is not finite", i + 1, tok[i]); BAD(what); }
-            if (!in_range(q, vals[i])) { snprintf(what, sizeof what, "element %d (%g) out of range", i + 1, vals[i]); BAD(what); }
-        }
-        if (q->type == T_VEC3) {
-            /* kept as written (the sampler normalises), so the resolved text round-trips */
-            double nn = sqrt(vals[0] * vals[0] + vals[1] * vals[1] + vals[2] * vals[2]);
-            if (!(nn > 0) || !isfinite(nn)) BAD("zero or overflowing vector");
-            for (int i = 0; i < 3; i++)
-                ((double *)base)[i] = vals[i];
-        } else {
-            for (int i = 0; i < n; i++)
-                ((double *)base)[i] = vals[i] * q->scale;
-            *(int *)((char *)p + q->count_off) = n;
-        }
-        break;
-    }
-    case T_STRING:
-        if ((int)strlen(v) >= q->max_len) BAD("too long");
-        /* the name becomes the default output file name, and must survive the resolved text */
-        for (const char *ch = v; *ch; ch++)
-            if (!isalnum((unsigned char)*ch) && !strchr("._+-", *ch)) BAD("character not allowed");
-        snprintf(base, (size_t)q->max_len, "%s", v);
-        break;
-    }
-#undef BAD
-    return FOL_OK;
+    const char *bad = parsers[q->type](q, v, (char *)p + q->off, what, sizeof what);
+    if (!bad)
+        return FOL_OK;
+    char allowed[256];
+    allowed_text(q, allowed, sizeof allowed);
+    return fol_error_set(err, FOL_EINPUT, "%s: [%s] %s = '%s': %s; expected %s", where, q->section, q->key, v, bad,
+                         allowed);
 }
 
 void fol_params_defaults(fol_params *p)
