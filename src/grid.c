@@ -183,17 +183,10 @@ static int reserve(fol_grid *g, size_t n, fol_error *err)
     return FOL_OK;
 }
 
-int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error *err)
+/* The bounding box of the points (checked finite) and the cell size: h with a margin,
+ * or larger where an axis would need more than GRID_MAX_AXIS cells. */
+static int grid_box(fol_grid *g, const double *pos, size_t n, double h, fol_error *err)
 {
-    if (!(h > 0.0) || !isfinite(h))
-        return fol_error_set(err, FOL_EINPUT, "grid cell size must be positive and finite (got %g)", h);
-    if (n > (size_t)INT32_MAX)
-        return fol_error_set(err, FOL_EINPUT, "too many points for the grid (%zu)", n);
-    int rc = reserve(g, n + 1, err);
-    if (rc)
-        return rc;
-    g->n = n;
-    g->reindexed = 0;
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (size_t i = 0; i < n; i++)
         for (int a = 0; a < 3; a++) {
@@ -214,12 +207,18 @@ int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error
     g->cut = h;
     g->inv_h = 1.0 / cell;
     memcpy(g->lo, lo, sizeof lo);
+    return FOL_OK;
+}
 
+/* Morton keys of the points' cells, then a stable LSD radix sort on the bits in use
+ * (ties keep index order): g->order, g->slot_of. */
+static void sort_by_cell(fol_grid *g, const double *pos, size_t n)
+{
     uint64_t maxc = 0;
     for (size_t i = 0; i < n; i++) {
         uint64_t c[3];
         for (int a = 0; a < 3; a++) {
-            double t = floor((pos[3 * i + a] - lo[a]) * g->inv_h);
+            double t = floor((pos[3 * i + a] - g->lo[a]) * g->inv_h);
             c[a] = (uint64_t)t + 1; /* +1: a neighbour cell coordinate is never negative */
             if (c[a] > maxc)
                 maxc = c[a];
@@ -227,7 +226,6 @@ int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error
         g->key[i] = morton(c[0], c[1], c[2]);
         g->order[i] = i;
     }
-    /* Stable LSD radix sort on the bits in use: ties keep index order. */
     int bits = 0;
     while (bits < 21 && (maxc + 1) >> bits)
         bits++;
@@ -254,8 +252,11 @@ int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error
     }
     for (size_t s = 0; s < n; s++)
         g->slot_of[g->order[s]] = s;
+}
 
-    /* Occupied cells: runs of equal keys. */
+/* Occupied cells (runs of equal keys) and their open-addressing hash table. */
+static int index_cells(fol_grid *g, size_t n, fol_error *err)
+{
     size_t nc = 0;
     for (size_t s = 0; s < n; s++) {
         if (s == 0 || g->key[s] != g->key[s - 1]) {
@@ -284,6 +285,23 @@ int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error
         g->table[s] = (int32_t)c;
     }
     return FOL_OK;
+}
+
+int fol_grid_build(fol_grid *g, const double *pos, size_t n, double h, fol_error *err)
+{
+    if (!(h > 0.0) || !isfinite(h))
+        return fol_error_set(err, FOL_EINPUT, "grid cell size must be positive and finite (got %g)", h);
+    if (n > (size_t)INT32_MAX)
+        return fol_error_set(err, FOL_EINPUT, "too many points for the grid (%zu)", n);
+    int rc = reserve(g, n + 1, err);
+    if (rc)
+        return rc;
+    g->n = n;
+    g->reindexed = 0;
+    if ((rc = grid_box(g, pos, n, h, err)))
+        return rc;
+    sort_by_cell(g, pos, n);
+    return index_cells(g, n, err);
 }
 
 /* Occupied neighbour cells (up to 27, fixed order) of the cell holding point p. */

@@ -306,51 +306,11 @@ static void fill_part(fol_peri *p, fol_sell_part *q, const int32_t *g, size_t ng
 }
 
 /* Split the bound rows into nparts parts (fol_sell_part). */
-static int bind_parts(fol_peri *p, int nparts)
+/* Each part's exports: its rows that are ghosts of other parts (ghost lists are
+ * ascending, and ghosts of part t lie in parts u != t), sorted and unique, and for each
+ * ghost where it is published. */
+static int link_exports(fol_sell *s, int nparts)
 {
-    fol_sell *s = &p->sell;
-    size_t n = s->n, nb = (n + FOL_SELL_PART_ROWS - 1) / FOL_SELL_PART_ROWS;
-    if (nparts < 1)
-        nparts = 1;
-    if ((size_t)nparts > nb)
-        nparts = nb ? (int)nb : 1; /* no empty parts */
-    if (nparts > s->cap_parts) {
-        fol_sell_part *q = realloc(s->part, (size_t)nparts * sizeof *q);
-        if (!q)
-            return -1;
-        memset(q + s->cap_parts, 0, (size_t)(nparts - s->cap_parts) * sizeof *q);
-        s->part = q;
-        s->cap_parts = nparts;
-    }
-    s->nparts = nparts;
-    for (int t = 0; t < nparts; t++) {
-        fol_sell_part *q = &s->part[t];
-        size_t b0 = nb * (size_t)t / (size_t)nparts, b1 = nb * (size_t)(t + 1) / (size_t)nparts;
-        q->r0 = b0 * FOL_SELL_PART_ROWS;
-        q->r1 = b1 * FOL_SELL_PART_ROWS < n ? b1 * FOL_SELL_PART_ROWS : n;
-        q->nbefore = q->nafter = 0;
-    }
-    if (nparts == 1) { /* the slots keep their rows, the passes use p->node */
-        free_part_copies(&s->part[0]);
-        return 0;
-    }
-    int32_t **g = calloc((size_t)nparts, sizeof *g);
-    size_t *ng = calloc((size_t)nparts, sizeof *ng);
-    int fail = !g || !ng;
-    if (!fail)
-        FOL_FOR(t, nparts, n >= PAR_MIN, find_ghosts(p, &s->part[t], &g[t], &ng[t]););
-    for (int t = 0; t < nparts && !fail; t++)
-        fail = !g[t] || reserve_part(&s->part[t], ng[t]);
-    if (!fail)
-        FOL_FOR(t, nparts, n >= PAR_MIN, fill_part(p, &s->part[t], g[t], ng[t]););
-    for (int t = 0; g && t < nparts; t++)
-        free(g[t]);
-    free(g);
-    free(ng);
-    if (fail)
-        return -1;
-    /* Each part's exports: its rows that are ghosts of other parts (ghost lists are
-     * ascending, and ghosts of part t lie in parts u != t). */
     for (int u = 0; u < nparts; u++)
         s->part[u].nexp = 0;
     for (int pass = 0; pass < 2; pass++) { /* count, then fill */
@@ -400,6 +360,52 @@ static int bind_parts(fol_peri *p, int nparts)
         }
     }
     return 0;
+}
+
+static int bind_parts(fol_peri *p, int nparts)
+{
+    fol_sell *s = &p->sell;
+    size_t n = s->n, nb = (n + FOL_SELL_PART_ROWS - 1) / FOL_SELL_PART_ROWS;
+    if (nparts < 1)
+        nparts = 1;
+    if ((size_t)nparts > nb)
+        nparts = nb ? (int)nb : 1; /* no empty parts */
+    if (nparts > s->cap_parts) {
+        fol_sell_part *q = realloc(s->part, (size_t)nparts * sizeof *q);
+        if (!q)
+            return -1;
+        memset(q + s->cap_parts, 0, (size_t)(nparts - s->cap_parts) * sizeof *q);
+        s->part = q;
+        s->cap_parts = nparts;
+    }
+    s->nparts = nparts;
+    for (int t = 0; t < nparts; t++) {
+        fol_sell_part *q = &s->part[t];
+        size_t b0 = nb * (size_t)t / (size_t)nparts, b1 = nb * (size_t)(t + 1) / (size_t)nparts;
+        q->r0 = b0 * FOL_SELL_PART_ROWS;
+        q->r1 = b1 * FOL_SELL_PART_ROWS < n ? b1 * FOL_SELL_PART_ROWS : n;
+        q->nbefore = q->nafter = 0;
+    }
+    if (nparts == 1) { /* the slots keep their rows, the passes use p->node */
+        free_part_copies(&s->part[0]);
+        return 0;
+    }
+    int32_t **g = calloc((size_t)nparts, sizeof *g);
+    size_t *ng = calloc((size_t)nparts, sizeof *ng);
+    int fail = !g || !ng;
+    if (!fail)
+        FOL_FOR(t, nparts, n >= PAR_MIN, find_ghosts(p, &s->part[t], &g[t], &ng[t]););
+    for (int t = 0; t < nparts && !fail; t++)
+        fail = !g[t] || reserve_part(&s->part[t], ng[t]);
+    if (!fail)
+        FOL_FOR(t, nparts, n >= PAR_MIN, fill_part(p, &s->part[t], g[t], ng[t]););
+    for (int t = 0; g && t < nparts; t++)
+        free(g[t]);
+    free(g);
+    free(ng);
+    if (fail)
+        return -1;
+    return link_exports(s, nparts);
 }
 
 void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1)

@@ -545,12 +545,9 @@ static int final_checks(fol_relaxer *r, const fol_clone *c, fol_relax_stats *st,
     return FOL_OK;
 }
 
-int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
-              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
+static int check_inputs(const fol_clone *c, const fol_mech_params *mech, const fol_relax_params *rp,
+                        fol_error *err)
 {
-    fol_relax_stats st = {0};
-    if (stats)
-        *stats = st;
     int rc = fol_peri_check_params(mech, err);
     if (rc)
         return rc;
@@ -562,58 +559,96 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return fol_error_set(err, FOL_EINPUT, "relax.skin must be positive (got %g r0)", rp->skin);
     if (!(rp->damping > 0.0 && rp->damping <= 1.0))
         return fol_error_set(err, FOL_EINPUT, "relax.damping must be in (0, 1] (got %g)", rp->damping);
-    size_t n = c->n;
-    for (size_t j = 0; j < 3 * n; j++)
+    for (size_t j = 0; j < 3 * c->n; j++)
         if (!isfinite(c->pos[j]))
             return fol_error_set(err, FOL_ENUMERIC, "cell %lld has a non-finite position",
                                  (long long)c->id[j / 3]);
-    if (n < 2)
-        return FOL_OK;
-    rc = reserve(r, n, err);
+    return FOL_OK;
+}
+
+/* The neighbour lists rebuilt during a relaxation (the skin used up): the new residual,
+ * and *stop = 2 when it ran away, else the damping at the new list. */
+static int rebuild_during(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, const fol_relax_params *rp,
+                          double skin, double fscale, double runaway, fol_relax_stats *st, long *arg,
+                          double *cdamp, int *stop, fol_error *err)
+{
+    size_t n = c->n;
+    for (size_t j = 0; j < 3 * n; j++)
+        if (!isfinite(c->pos[j]))
+            return fol_error_set(err, FOL_ENUMERIC,
+                                 "relaxation diverged at iteration %d: cell %lld has a non-finite position "
+                                 "(residual %.3g)",
+                                 st->iterations, (long long)c->id[j / 3], st->residual);
+    swap_forces(r); /* fold: the forces before the rebuild; r->f: the new ones */
+    int rc = rebuild(r, c, mech, skin, 0, err);
     if (rc)
+        return rc;
+    st->rebuilds++;
+    double f2;
+    *arg = max_force(r, n, &f2);
+    st->residual = sqrt(f2) / fscale;
+    if (!isfinite(f2) || st->residual > runaway)
+        *stop = 2;
+    else
+        *cdamp = damping(r, c->pos, n, rp->damping);
+    return FOL_OK;
+}
+
+static int diverged(const fol_relax_stats *st, double res_entry, const fol_clone *c, long arg, fol_error *err)
+{
+    if (!isfinite(st->residual))
+        return fol_error_set(err, FOL_ENUMERIC, "relaxation diverged at iteration %d: non-finite force on cell %lld",
+                             st->iterations, (long long)c->id[arg]);
+    return fol_error_set(err, FOL_ENUMERIC, "relaxation diverged at iteration %d: residual %.3g (from %.3g) at cell %lld",
+                         st->iterations, st->residual, res_entry, (long long)c->id[arg]);
+}
+
+int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
+              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
+{
+    fol_relax_stats st = {0};
+    if (stats)
+        *stats = st;
+    int rc = check_inputs(c, mech, rp, err);
+    size_t n = c->n;
+    if (rc || n < 2)
+        return rc;
+    if ((rc = reserve(r, n, err)))
         return rc;
     /* the force kernel's choice rules the neighbour scan's too (AVX-512 or not) */
     r->peri.kernel = rp->kernel;
     fol_grid_set_vector_scan(r->grid, rp->kernel == FOL_KERNEL_AUTO || rp->kernel == FOL_KERNEL_AVX512);
     double skin = rp->skin * mech->r0;
     double fscale = mech->E * mech->r0 * mech->r0;
-    rc = fol_peri_setup(&r->peri, c, mech, err);
-    if (rc)
+    if ((rc = fol_peri_setup(&r->peri, c, mech, err)))
         return rc;
     /* Radii and g may have changed since the last call: always rebuild on entry. */
-    rc = rebuild(r, c, mech, skin, 1, err);
-    if (rc)
+    if ((rc = rebuild(r, c, mech, skin, 1, err)))
         return rc;
     st.rebuilds = 1;
     double f2;
     long arg = max_force(r, n, &f2);
     st.residual = sqrt(f2) / fscale;
     if (!isfinite(f2))
-        return fol_error_set(err, FOL_ENUMERIC,
-                             "non-finite force on cell %lld before relaxation",
+        return fol_error_set(err, FOL_ENUMERIC, "non-finite force on cell %lld before relaxation",
                              (long long)c->id[arg]);
-    double res_entry = st.residual;
+    double res_entry = st.residual, runaway = RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol);
     memcpy(r->y0, c->pos, 3 * n * sizeof(double));
     memset(r->v, 0, 3 * n * sizeof(double));
     double cdamp = 0.0;
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
-    int status = FOL_OK, stop = 0;
-    fol_peri *p = &r->peri;
-    while (!stop) {
-        if (st.residual < rp->tol)
-            break;
+    int status = FOL_OK;
+    while (!status && st.residual >= rp->tol) {
         if (st.iterations >= rp->max_iter) {
             st.capped = 1;
             if (rp->on_cap == FOL_CAP_ERROR)
                 status = fol_error_set(err, FOL_ECAP,
                                        "relaxation of %zu cells hit the cap of %d iterations "
                                        "with residual %.3g (tol %.3g) at cell %lld",
-                                       n, rp->max_iter, st.residual, rp->tol,
-                                       (long long)c->id[arg]);
+                                       n, rp->max_iter, st.residual, rp->tol, (long long)c->id[arg]);
             break;
         }
-        iter_ctx it = {r, p, c->pos, n, nblk, skin, fscale,
-                       RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol), rp, &st, cdamp, arg, 0, 0, 0};
+        iter_ctx it = {r, &r->peri, c->pos, n, nblk, skin, fscale, runaway, rp, &st, cdamp, arg, 0, 0, 0};
         if (fol_par_worth((long)n, PAR_MIN)) {
 #pragma omp parallel
             iterate(&it, omp_get_thread_num(), omp_get_num_threads());
@@ -622,44 +657,13 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         }
         cdamp = it.cdamp;
         arg = it.arg;
-        stop = it.stop;
-        if (it.rebuild) {
-            for (size_t j = 0; j < 3 * n; j++)
-                if (!isfinite(c->pos[j])) {
-                    status = fol_error_set(err, FOL_ENUMERIC,
-                                           "relaxation diverged at iteration %d: cell %lld has a "
-                                           "non-finite position (residual %.3g)",
-                                           st.iterations, (long long)c->id[j / 3], st.residual);
-                    goto done;
-                }
-            swap_forces(r); /* fold: the forces before the rebuild; r->f: the new ones */
-            status = rebuild(r, c, mech, skin, 0, err);
-            if (status)
-                goto done;
-            st.rebuilds++;
-            arg = max_force(r, n, &f2);
-            st.residual = sqrt(f2) / fscale;
-            if (!isfinite(f2) || st.residual > RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol))
-                stop = 2;
-            else
-                cdamp = damping(r, c->pos, n, rp->damping);
-        }
-        if (stop == 2) {
-            if (!isfinite(st.residual))
-                status = fol_error_set(err, FOL_ENUMERIC,
-                                       "relaxation diverged at iteration %d: non-finite force on "
-                                       "cell %lld",
-                                       st.iterations, (long long)c->id[arg]);
-            else
-                status = fol_error_set(err, FOL_ENUMERIC,
-                                       "relaxation diverged at iteration %d: residual %.3g (from "
-                                       "%.3g) at cell %lld",
-                                       st.iterations, st.residual, res_entry, (long long)c->id[arg]);
-            goto done;
-        }
-        stop = 0;
+        int stop = it.stop;
+        if (it.rebuild)
+            status = rebuild_during(r, c, mech, rp, skin, fscale, runaway, &st, &arg, &cdamp, &stop, err);
+        if (!status && stop == 2)
+            status = diverged(&st, res_entry, c, arg, err);
+        /* stop = 1 (tol or the cap reached): the loop's tests say which */
     }
-done:
     if (status == FOL_OK)
         status = final_checks(r, c, &st, err);
     if (stats)
