@@ -61,85 +61,121 @@ int fol_results_write_provenance(const run_ctx *x, fol_h5 *h, const char *kind, 
 /* ---- cells ------------------------------------------------------------------------------ */
 
 /* Per-clone series, concatenated over the clones of one kappa (column `clone`). */
+/* The columns of /cells/kappa_i/series: one row per step record of every clone, in clone
+ * order; the relaxation columns hold (growth, division) pairs. */
+typedef struct series_cols {
+    size_t total;
+    int32_t *clone, *step, *div, *iters, *capped, *unb, *rem;
+    int64_t *cells, *offs;
+    double *move, *dcn, *mm, *res, *F, *det, *cond;
+} series_cols;
+
+static void series_free(series_cols *sc)
+{
+    free(sc->clone); free(sc->step); free(sc->div); free(sc->iters); free(sc->capped); free(sc->unb);
+    free(sc->rem); free(sc->move); free(sc->cells); free(sc->offs);
+    free(sc->dcn); free(sc->mm); free(sc->res); free(sc->F); free(sc->det); free(sc->cond);
+}
+
+static int series_alloc(series_cols *sc, size_t total, int n_clones, fol_error *err)
+{
+    memset(sc, 0, sizeof *sc);
+    sc->total = total;
+    sc->clone = malloc(total * sizeof *sc->clone + 1), sc->step = malloc(total * sizeof *sc->step + 1);
+    sc->div = malloc(total * sizeof *sc->div + 1), sc->iters = malloc(2 * total * sizeof *sc->iters + 1);
+    sc->capped = malloc(2 * total * sizeof *sc->capped + 1);
+    sc->unb = malloc(2 * total * sizeof *sc->unb + 1), sc->rem = malloc(2 * total * sizeof *sc->rem + 1);
+    sc->move = malloc(2 * total * sizeof *sc->move + 1);
+    sc->cells = malloc(total * sizeof *sc->cells + 1), sc->offs = malloc(((size_t)n_clones + 1) * sizeof *sc->offs);
+    sc->dcn = malloc(total * sizeof *sc->dcn + 1), sc->mm = malloc(total * sizeof *sc->mm + 1);
+    sc->res = malloc(2 * total * sizeof *sc->res + 1), sc->F = malloc(9 * total * sizeof *sc->F + 1);
+    sc->det = malloc(total * sizeof *sc->det + 1), sc->cond = malloc(total * sizeof *sc->cond + 1);
+    if (!sc->clone || !sc->step || !sc->div || !sc->iters || !sc->capped || !sc->unb || !sc->rem || !sc->move ||
+        !sc->cells || !sc->offs || !sc->dcn || !sc->mm || !sc->res || !sc->F || !sc->det || !sc->cond) {
+        series_free(sc);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory writing series");
+    }
+    return FOL_OK;
+}
+
+/* Row k from clone c's record s (max_move in units of r0). */
+static void series_row(series_cols *sc, size_t k, int c, const fol_step_record *s, double r0)
+{
+    const fol_relax_stats *rx[2] = {&s->relax_growth, &s->relax_division};
+    sc->clone[k] = c;
+    sc->step[k] = s->step;
+    sc->cells[k] = (int64_t)s->cells;
+    sc->div[k] = s->divisions;
+    sc->dcn[k] = s->dcn;
+    for (int a = 0; a < 2; a++) {
+        sc->iters[2 * k + a] = rx[a]->iterations;
+        sc->res[2 * k + a] = rx[a]->residual;
+        sc->capped[2 * k + a] = rx[a]->capped;
+        sc->rem[2 * k + a] = rx[a]->remasses;
+        sc->unb[2 * k + a] = rx[a]->unbonded;
+        sc->move[2 * k + a] = rx[a]->max_move / r0;
+    }
+    memcpy(sc->F + 9 * k, s->F, sizeof s->F);
+    sc->det[k] = s->detF;
+    sc->cond[k] = s->fit_cond;
+}
+
+static int series_write(fol_h5 *h, const series_cols *sc, const char *g, int n_clones, int fit, fol_error *err)
+{
+    char path[192];
+    size_t total = sc->total, d2[2] = {total, 2}, d9[2] = {total, 9}, no = (size_t)n_clones + 1;
+    int rc = FOL_OK;
+#define W(kind, name, data, rank, dims) \
+    if (!rc) { snprintf(path, sizeof path, "%s/%s", g, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
+    W(i32, "clone", sc->clone, 1, &total)
+    W(i64, "offsets", sc->offs, 1, &no)
+    W(i32, "step", sc->step, 1, &total)
+    W(i64, "cells", sc->cells, 1, &total)
+    W(i32, "divisions", sc->div, 1, &total)
+    W(f64, "dcn", sc->dcn, 1, &total)
+    W(f64, "dcn_moving_max", sc->mm, 1, &total)
+    W(i32, "relax_iterations", sc->iters, 2, d2)
+    W(f64, "relax_residual", sc->res, 2, d2)
+    W(i32, "relax_capped", sc->capped, 2, d2)
+    W(i32, "relax_unbonded", sc->unb, 2, d2)
+    W(i32, "relax_mass_updates", sc->rem, 2, d2)
+    W(f64, "relax_max_move", sc->move, 2, d2)
+    if (fit) {
+        W(f64, "F", sc->F, 2, d9)
+        W(f64, "detF", sc->det, 1, &total)
+        W(f64, "fit_condition", sc->cond, 1, &total)
+    }
+#undef W
+    return rc;
+}
+
 static int write_series(fol_h5 *h, const run_ctx *x, int ki, fol_error *err)
 {
     const kappa_result *r = &x->kr[ki];
     size_t total = 0;
     for (int c = 0; c < r->n_clones; c++)
         total += r->len[c];
-    int fit = x->p->stages & FOL_STAGE_FIT;
-    int32_t *clone = malloc(total * sizeof *clone + 1), *step = malloc(total * sizeof *step + 1);
-    int32_t *div = malloc(total * sizeof *div + 1), *iters = malloc(2 * total * sizeof *iters + 1);
-    int32_t *capped = malloc(2 * total * sizeof *capped + 1);
-    int32_t *unb = malloc(2 * total * sizeof *unb + 1), *rem = malloc(2 * total * sizeof *rem + 1);
-    double *move = malloc(2 * total * sizeof *move + 1);
-    int64_t *cells = malloc(total * sizeof *cells + 1), *offs = malloc((r->n_clones + 1) * sizeof *offs);
-    double *dcn = malloc(total * sizeof *dcn + 1), *mm = malloc(total * sizeof *mm + 1);
-    double *res = malloc(2 * total * sizeof *res + 1), *F = malloc(9 * total * sizeof *F + 1);
-    double *det = malloc(total * sizeof *det + 1), *cond = malloc(total * sizeof *cond + 1);
-    int rc = FOL_OK;
-    if (!clone || !step || !div || !iters || !capped || !unb || !rem || !move || !cells || !offs || !dcn || !mm || !res || !F || !det || !cond)
-        rc = fol_error_set(err, FOL_ENOMEM, "out of memory writing series");
+    series_cols sc;
+    int rc = series_alloc(&sc, total, r->n_clones, err);
+    if (rc)
+        return rc;
     size_t k = 0;
     int window = fol_dcn_window(&x->p->cells);
     for (int c = 0; !rc && c < r->n_clones; c++) {
-        offs[c] = (int64_t)k;
+        sc.offs[c] = (int64_t)k;
         size_t k0 = k;
-        for (size_t i = 0; i < r->len[c]; i++, k++) {
-            const fol_step_record *s = &r->hist[c][i];
-            clone[k] = c;
-            step[k] = s->step;
-            cells[k] = (int64_t)s->cells;
-            div[k] = s->divisions;
-            dcn[k] = s->dcn;
-            iters[2 * k] = s->relax_growth.iterations;
-            iters[2 * k + 1] = s->relax_division.iterations;
-            res[2 * k] = s->relax_growth.residual;
-            res[2 * k + 1] = s->relax_division.residual;
-            capped[2 * k] = s->relax_growth.capped;
-            capped[2 * k + 1] = s->relax_division.capped;
-            rem[2 * k] = s->relax_growth.remasses;
-            rem[2 * k + 1] = s->relax_division.remasses;
-            unb[2 * k] = s->relax_growth.unbonded;
-            unb[2 * k + 1] = s->relax_division.unbonded;
-            move[2 * k] = s->relax_growth.max_move / x->p->mech.r0;
-            move[2 * k + 1] = s->relax_division.max_move / x->p->mech.r0;
-            memcpy(F + 9 * k, s->F, sizeof s->F);
-            det[k] = s->detF;
-            cond[k] = s->fit_cond;
-        }
-        rc = fol_dcn_moving_max(dcn + k0, r->len[c], window, mm + k0, err);
+        for (size_t i = 0; i < r->len[c]; i++, k++)
+            series_row(&sc, k, c, &r->hist[c][i], x->p->mech.r0);
+        rc = fol_dcn_moving_max(sc.dcn + k0, r->len[c], window, sc.mm + k0, err);
     }
-    offs[r->n_clones] = (int64_t)k;
-    char g[128], path[192];
+    sc.offs[r->n_clones] = (int64_t)k;
+    char g[128];
     snprintf(g, sizeof g, "/cells/kappa_%d/series", ki);
-    size_t d2[2] = {total, 2}, d9[2] = {total, 9}, no = (size_t)r->n_clones + 1;
-#define W(kind, name, data, rank, dims) \
-    if (!rc) { snprintf(path, sizeof path, "%s/%s", g, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
-    W(i32, "clone", clone, 1, &total)
-    W(i64, "offsets", offs, 1, &no)
-    W(i32, "step", step, 1, &total)
-    W(i64, "cells", cells, 1, &total)
-    W(i32, "divisions", div, 1, &total)
-    W(f64, "dcn", dcn, 1, &total)
-    W(f64, "dcn_moving_max", mm, 1, &total)
-    W(i32, "relax_iterations", iters, 2, d2)
-    W(f64, "relax_residual", res, 2, d2)
-    W(i32, "relax_capped", capped, 2, d2)
-    W(i32, "relax_unbonded", unb, 2, d2)
-    W(i32, "relax_mass_updates", rem, 2, d2)
-    W(f64, "relax_max_move", move, 2, d2)
-    if (fit) {
-        W(f64, "F", F, 2, d9)
-        W(f64, "detF", det, 1, &total)
-        W(f64, "fit_condition", cond, 1, &total)
-    }
-#undef W
+    if (!rc)
+        rc = series_write(h, &sc, g, r->n_clones, x->p->stages & FOL_STAGE_FIT, err);
     if (!rc)
         rc = fol_h5_attr_i64(h, g, "dcn_window", window, err);
-    free(clone); free(step); free(div); free(iters); free(capped); free(unb); free(rem); free(move);
-    free(cells); free(offs);
-    free(dcn); free(mm); free(res); free(F); free(det); free(cond);
+    series_free(&sc);
     return rc;
 }
 

@@ -29,106 +29,118 @@ static const char *usage =
     "clone in progress); --resume continues it (the scene is read from the checkpoint when\n"
     "SCENE is not given; only the stopping rules and checkpoint_minutes may differ).\n";
 
-int fol_cli_run(int argc, char **argv)
+typedef struct run_args {
+    const char *output, *resume, *scene_path;
+    int threads, quiet, n_sets;
+    char **sets;        /* --set values, then --seed's (it wins) */
+    char seed_set[64];
+} run_args;
+
+/* The options into *a: -1 to go on, else the exit status (help printed, or bad input). */
+static int parse_run_args(int argc, char **argv, run_args *a)
 {
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"threads", required_argument, 0, 't'},
         {"seed", required_argument, 0, 's'},   {"set", required_argument, 0, 'S'},
         {"quiet", no_argument, 0, 'q'},        {"resume", required_argument, 0, 'r'},
         {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+    optind = 1;
+    int c;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a->output = optarg; break;
+        case 't': {
+            char *end;
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 1 || v > 1024) {
+                fprintf(stderr, "folia run: --threads '%s': expected an integer in [1, 1024]\n", optarg);
+                return 2;
+            }
+            a->threads = (int)v;
+            break;
+        }
+        case 's': snprintf(a->seed_set, sizeof a->seed_set, "scene.seed=%s", optarg); break;
+        case 'S': a->sets[a->n_sets++] = optarg; break;
+        case 'q': a->quiet = 1; break;
+        case 'r': a->resume = optarg; break;
+        case 'h': fputs(usage, stdout); return 0;
+        default: fputs(usage, stderr); return 2;
+        }
+    }
+    if (a->seed_set[0])
+        a->sets[a->n_sets++] = a->seed_set; /* --seed wins over --set scene.seed */
+    a->scene_path = optind < argc ? argv[optind] : NULL;
+    if (optind + 1 < argc) {
+        fprintf(stderr, "folia run: unexpected argument '%s'\n%s", argv[optind + 1], usage);
+        return 2;
+    }
+    if (!a->scene_path && !a->resume) {
+        fprintf(stderr, "folia run: no scene file given\n%s", usage);
+        return 2;
+    }
+    return -1;
+}
+
+/* The scene (from its file, or from the checkpoint beside the result being resumed). */
+static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fol_error *err)
+{
+    if (a->scene_path)
+        return fol_scene_load(sc, a->scene_path, (const char *const *)a->sets, a->n_sets, err);
+    return fol_run_checkpoint_scene(sc, ckpt, (const char *const *)a->sets, a->n_sets, err);
+}
+
+int fol_cli_run(int argc, char **argv)
+{
     /* first thing: a signal during set-up must also end in a clean exit, not the default kill */
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
-    const char *output = NULL, *resume = NULL;
-    int threads = 0, quiet = 0;
-    char **sets = calloc((size_t)argc + 2, sizeof *sets);
-    char seed_set[64] = "";
-    int n_sets = 0;
-    if (!sets)
+    run_args a = {.sets = calloc((size_t)argc + 2, sizeof(char *))};
+    if (!a.sets)
         return 1;
-    optind = 1;
-    int c;
-    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
-        switch (c) {
-        case 'o': output = optarg; break;
-        case 't': {
-            char *end;
-            long v = strtol(optarg, &end, 10);
-            if (*end || v < 1 || v > 1024) {
-                fprintf(stderr, "folia run: --threads '%s': expected an integer in [1, 1024]\n", optarg);
-                free(sets);
-                return 2;
-            }
-            threads = (int)v;
-            break;
-        }
-        case 's': snprintf(seed_set, sizeof seed_set, "scene.seed=%s", optarg); break;
-        case 'S': sets[n_sets++] = optarg; break;
-        case 'q': quiet = 1; break;
-        case 'r': resume = optarg; break;
-        case 'h': fputs(usage, stdout); free(sets); return 0;
-        default: fputs(usage, stderr); free(sets); return 2;
-        }
+    int status = parse_run_args(argc, argv, &a);
+    if (status >= 0) {
+        free(a.sets);
+        return status;
     }
-    if (seed_set[0])
-        sets[n_sets++] = seed_set; /* --seed wins over --set scene.seed */
-    const char *scene_path = optind < argc ? argv[optind] : NULL;
-    if (optind + 1 < argc) {
-        fprintf(stderr, "folia run: unexpected argument '%s'\n%s", argv[optind + 1], usage);
-        free(sets);
-        return 2;
-    }
+    char ckpt[4200] = "", default_out[256], cmdline[4096] = "folia";
+    if (a.resume) /* the result name is given; its checkpoint sits beside it */
+        snprintf(ckpt, sizeof ckpt, "%s.ckpt", a.resume);
+    const char *output = a.output ? a.output : a.resume;
     fol_error err = {0};
     fol_scene sc;
-    int rc;
-    char ckpt[4200];
-    if (resume) {
-        /* the result name is given; its checkpoint sits beside it */
-        snprintf(ckpt, sizeof ckpt, "%s.ckpt", resume);
-        if (!output)
-            output = resume;
-    }
-    if (scene_path) {
-        rc = fol_scene_load(&sc, scene_path, (const char *const *)sets, n_sets, &err);
-    } else if (resume) {
-        rc = fol_run_checkpoint_scene(&sc, ckpt, (const char *const *)sets, n_sets, &err);
-    } else {
-        fprintf(stderr, "folia run: no scene file given\n%s", usage);
-        free(sets);
-        return 2;
-    }
+    int rc = load_run_scene(&a, ckpt, &sc, &err);
+    free(a.sets);
     if (rc) {
         fprintf(stderr, "folia run: %s\n", err.msg);
-        free(sets);
         return fol_cli_exit_status(rc);
     }
-    char default_out[256];
     if (!output) {
         snprintf(default_out, sizeof default_out, "%s.h5", sc.p.name);
         output = default_out;
     }
-    char cmdline[4096] = "folia";
     size_t used = 5;
     for (int i = 0; i < argc && used < sizeof cmdline; i++)
         used += (size_t)snprintf(cmdline + used, sizeof cmdline - used, " %s", argv[i]);
-
-    if (threads > 0)
-        omp_set_num_threads(threads); /* the process's choice: the library takes it as given */
+    if (a.threads > 0)
+        omp_set_num_threads(a.threads); /* the process's choice: the library takes it as given */
     const char *kernel = getenv("FOLIA_KERNEL"); /* checked by main() */
-    fol_run_options o = {.output = output, .kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO, .progress = quiet ? NULL : stderr,
-                         .resume = resume ? ckpt : NULL, .stop = &stop_requested, .command_line = cmdline};
+    fol_run_options o = {.output = output,
+                         .kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO,
+                         .progress = a.quiet ? NULL : stderr,
+                         .resume = a.resume ? ckpt : NULL,
+                         .stop = &stop_requested,
+                         .command_line = cmdline};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
     fol_scene_free(&sc);
-    free(sets);
     if (rc) {
         fprintf(stderr, "folia run: %s\n", err.msg);
         return rc == FOL_EINTERRUPT ? 130 : fol_cli_exit_status(rc);
     }
-    if (!quiet)
+    if (!a.quiet)
         fprintf(stderr, "finished in %.1f s%s\n", sum.seconds, sum.warnings ? " (with warnings, see above)" : "");
     printf("result: %s\n", output);
     if (sum.xdmf[0])

@@ -31,7 +31,14 @@ static const char *vmf_usage =
     "  --bins B       histogram bins over [0, 90] degrees (default 18, max 360)\n"
     "  --json         one JSON object: cuts.<cut>.fractions = [h, o, v], .stderr, .histogram\n";
 
-int fol_cli_vmf(int argc, char **argv)
+typedef struct vmf_opts {
+    double kappa;
+    unsigned long long samples, seed, bins;
+    int sampler, json;
+} vmf_opts;
+
+/* The options into *o: -1 to go on, else the exit status (help printed, or bad input). */
+static int parse_vmf(int argc, char **argv, vmf_opts *o)
 {
     static const struct option opts[] = {
         {"kappa", required_argument, NULL, 'k'},
@@ -42,41 +49,36 @@ int fol_cli_vmf(int argc, char **argv)
         {"json", no_argument, NULL, 'j'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    double kappa = NAN;
-    unsigned long long samples = 0, seed = 1, bins = 18;
-    int have_samples = 0, json = 0, sampler = FOL_VMF_WOOD;
+    *o = (vmf_opts){.kappa = NAN, .seed = 1, .bins = 18, .sampler = FOL_VMF_WOOD};
     optind = 1; /* getopt state is global: reset for this subcommand */
     opterr = 0;
     int ch;
     while ((ch = getopt_long(argc, argv, ":h", opts, NULL)) != -1) {
         switch (ch) {
         case 'k':
-            if (fol_cli_parse_double(optarg, &kappa) || !isfinite(kappa) || kappa < 0.0)
+            if (fol_cli_parse_double(optarg, &o->kappa) || !isfinite(o->kappa) || o->kappa < 0.0)
                 return fol_cli_bad("vmf", "--kappa must be a finite number >= 0, got '%s'", optarg);
             break;
         case 'n':
-            if (fol_cli_parse_u64(optarg, &samples) || samples < 1 || samples > (1ull << 40))
+            if (fol_cli_parse_u64(optarg, &o->samples) || o->samples < 1 || o->samples > (1ull << 40))
                 return fol_cli_bad("vmf", "--samples must be an integer in [1, 2^40], got '%s'", optarg);
-            have_samples = 1;
             break;
         case 's':
-            if (fol_cli_parse_u64(optarg, &seed))
+            if (fol_cli_parse_u64(optarg, &o->seed))
                 return fol_cli_bad("vmf", "--seed must be a non-negative integer, got '%s'", optarg);
             break;
         case 'm':
-            if (!strcmp(optarg, "wood"))
-                sampler = FOL_VMF_WOOD;
-            else if (!strcmp(optarg, "inverse"))
-                sampler = FOL_VMF_INVERSE;
+            if (!strcmp(optarg, "wood") || !strcmp(optarg, "inverse"))
+                o->sampler = !strcmp(optarg, "wood") ? FOL_VMF_WOOD : FOL_VMF_INVERSE;
             else
                 return fol_cli_bad("vmf", "--sampler must be 'wood' or 'inverse', got '%s'", optarg);
             break;
         case 'b':
-            if (fol_cli_parse_u64(optarg, &bins) || bins < 1 || bins > FOL_PLANE_MAX_BINS)
+            if (fol_cli_parse_u64(optarg, &o->bins) || o->bins < 1 || o->bins > FOL_PLANE_MAX_BINS)
                 return fol_cli_bad("vmf", "--bins must be an integer in [1, 360], got '%s'", optarg);
             break;
         case 'j':
-            json = 1;
+            o->json = 1;
             break;
         case 'h':
             fputs(vmf_usage, stdout);
@@ -89,11 +91,51 @@ int fol_cli_vmf(int argc, char **argv)
     }
     if (optind < argc)
         return fol_cli_bad("vmf", "unexpected argument '%s'", argv[optind]);
-    if (isnan(kappa))
+    if (isnan(o->kappa))
         return fol_cli_bad("vmf", "--kappa K is required");
-    if (!have_samples)
+    if (o->samples == 0)
         return fol_cli_bad("vmf", "--samples N is required");
+    return -1;
+}
 
+static void print_vmf(const vmf_opts *o, const fol_plane_stats *st)
+{
+    const char *sname = o->sampler == FOL_VMF_WOOD ? "wood" : "inverse";
+    if (!o->json) {
+        printf("vMF division planes: kappa %g, %llu samples, seed %llu, sampler %s, mu = e1\n",
+               o->kappa, o->samples, o->seed, sname);
+        printf("%-11s %22s %22s %22s\n", "cut", "horizontal 0-30", "oblique 30-60", "vertical 60-90");
+        for (int c = 0; c < FOL_NCUTS; c++) {
+            printf("%-11s", fol_cut_name(c));
+            for (int k = 0; k < 3; k++)
+                printf("   %8.5f +- %8.5f", st->fractions[c][k], st->stderr_[c][k]);
+            printf("\n");
+        }
+        return;
+    }
+    printf("{\"kappa\": %.17g, \"samples\": %llu, \"seed\": %llu, \"sampler\": \"%s\", "
+           "\"mu\": [1, 0, 0], \"bins\": %d, \"bin_width_deg\": %.17g, "
+           "\"classes_deg\": [[0, 30], [30, 60], [60, 90]], \"cuts\": {",
+           o->kappa, o->samples, o->seed, sname, st->bins, 90.0 / st->bins);
+    for (int c = 0; c < FOL_NCUTS; c++) {
+        printf("%s\"%s\": {\"fractions\": [%.17g, %.17g, %.17g], "
+               "\"stderr\": [%.17g, %.17g, %.17g], \"degenerate\": %zu, \"histogram\": [",
+               c ? ", " : "", fol_cut_name(c), st->fractions[c][0], st->fractions[c][1],
+               st->fractions[c][2], st->stderr_[c][0], st->stderr_[c][1], st->stderr_[c][2],
+               st->degenerate[c]);
+        for (int b = 0; b < st->bins; b++)
+            printf("%s%zu", b ? ", " : "", st->hist[c][b]);
+        printf("]}");
+    }
+    printf("}}\n");
+}
+
+int fol_cli_vmf(int argc, char **argv)
+{
+    vmf_opts o;
+    int status = parse_vmf(argc, argv, &o);
+    if (status >= 0)
+        return status;
     fol_error err = {0};
     fol_rng r;
     fol_plane_stats *st = malloc(sizeof *st);
@@ -102,42 +144,15 @@ int fol_cli_vmf(int argc, char **argv)
         return 1;
     }
     const double mu[3] = {1.0, 0.0, 0.0};
-    int rc = fol_rng_init(&r, (uint64_t)seed, 0, 0, FOL_STREAM_PLANES, &err);
+    int rc = fol_rng_init(&r, (uint64_t)o.seed, 0, 0, FOL_STREAM_PLANES, &err);
     if (!rc)
-        rc = fol_plane_stats_sample(&r, mu, kappa, sampler, (size_t)samples, (int)bins, st, &err);
+        rc = fol_plane_stats_sample(&r, mu, o.kappa, o.sampler, (size_t)o.samples, (int)o.bins, st, &err);
     if (rc) {
         fprintf(stderr, "folia vmf: %s\n", err.msg);
         free(st);
         return fol_cli_exit_status(rc);
     }
-    const char *sname = sampler == FOL_VMF_WOOD ? "wood" : "inverse";
-    if (json) {
-        printf("{\"kappa\": %.17g, \"samples\": %llu, \"seed\": %llu, \"sampler\": \"%s\", "
-               "\"mu\": [1, 0, 0], \"bins\": %d, \"bin_width_deg\": %.17g, "
-               "\"classes_deg\": [[0, 30], [30, 60], [60, 90]], \"cuts\": {",
-               kappa, samples, seed, sname, st->bins, 90.0 / st->bins);
-        for (int c = 0; c < FOL_NCUTS; c++) {
-            printf("%s\"%s\": {\"fractions\": [%.17g, %.17g, %.17g], "
-                   "\"stderr\": [%.17g, %.17g, %.17g], \"degenerate\": %zu, \"histogram\": [",
-                   c ? ", " : "", fol_cut_name(c), st->fractions[c][0], st->fractions[c][1],
-                   st->fractions[c][2], st->stderr_[c][0], st->stderr_[c][1], st->stderr_[c][2],
-                   st->degenerate[c]);
-            for (int b = 0; b < st->bins; b++)
-                printf("%s%zu", b ? ", " : "", st->hist[c][b]);
-            printf("]}");
-        }
-        printf("}}\n");
-    } else {
-        printf("vMF division planes: kappa %g, %llu samples, seed %llu, sampler %s, mu = e1\n",
-               kappa, samples, seed, sname);
-        printf("%-11s %22s %22s %22s\n", "cut", "horizontal 0-30", "oblique 30-60", "vertical 60-90");
-        for (int c = 0; c < FOL_NCUTS; c++) {
-            printf("%-11s", fol_cut_name(c));
-            for (int k = 0; k < 3; k++)
-                printf("   %8.5f +- %8.5f", st->fractions[c][k], st->stderr_[c][k]);
-            printf("\n");
-        }
-    }
+    print_vmf(&o, st);
     free(st);
     return 0;
 }
