@@ -244,42 +244,52 @@ static int check_result(const char *path)
     return rc;
 }
 
-int fol_cli_plot(int argc, char **argv)
+/* --formats: png, svg, pdf, comma-separated; 0 ok, else 2 with a message. */
+static int check_formats(const char *list)
+{
+    const char *s = list;
+    int n = 0;
+    while (*s) {
+        size_t l = strcspn(s, ",");
+        if (!((l == 3 && (!strncmp(s, "png", 3) || !strncmp(s, "svg", 3) || !strncmp(s, "pdf", 3))))) {
+            fprintf(stderr, "folia plot: --formats %s: unknown format '%.*s' (use png, svg, pdf)\n", list, (int)l, s);
+            return 2;
+        }
+        n++;
+        s += l;
+        if (*s == ',')
+            s++;
+    }
+    if (!n) {
+        fputs("folia plot: --formats: empty list (use png, svg, pdf)\n", stderr);
+        return 2;
+    }
+    return 0;
+}
+
+typedef struct plot_args {
+    const char *outdir, *formats, *dpi, *file;
+} plot_args;
+
+/* The options into *a: -1 to go on, else the exit status (help printed, or bad input). */
+static int parse_plot(int argc, char **argv, plot_args *a)
 {
     static const struct option opts[] = {{"output", required_argument, 0, 'o'},
                                          {"formats", required_argument, 0, 'f'},
                                          {"dpi", required_argument, 0, 'd'},
                                          {"help", no_argument, 0, 'h'},
                                          {0, 0, 0, 0}};
-    const char *outdir = NULL, *formats = "png,svg", *dpi = "200";
+    *a = (plot_args){.formats = "png,svg", .dpi = "200"};
     int c;
     optind = 1;
     while ((c = getopt_long(argc, argv, "o:h", opts, NULL)) != -1) {
         switch (c) {
-        case 'o': outdir = optarg; break;
-        case 'f': {
-            /* png, svg, pdf, comma-separated */
-            const char *s = optarg;
-            int n = 0;
-            while (*s) {
-                size_t l = strcspn(s, ",");
-                if (!((l == 3 && (!strncmp(s, "png", 3) || !strncmp(s, "svg", 3) || !strncmp(s, "pdf", 3))))) {
-                    fprintf(stderr, "folia plot: --formats %s: unknown format '%.*s' (use png, svg, pdf)\n", optarg,
-                            (int)l, s);
-                    return 2;
-                }
-                n++;
-                s += l;
-                if (*s == ',')
-                    s++;
-            }
-            if (!n) {
-                fputs("folia plot: --formats: empty list (use png, svg, pdf)\n", stderr);
+        case 'o': a->outdir = optarg; break;
+        case 'f':
+            if (check_formats(optarg))
                 return 2;
-            }
-            formats = optarg;
+            a->formats = optarg;
             break;
-        }
         case 'd': {
             char *end;
             double v = strtod(optarg, &end);
@@ -287,7 +297,7 @@ int fol_cli_plot(int argc, char **argv)
                 fprintf(stderr, "folia plot: --dpi %s: expected a number in [10, 2000]\n", optarg);
                 return 2;
             }
-            dpi = optarg;
+            a->dpi = optarg;
             break;
         }
         case 'h':
@@ -303,41 +313,40 @@ int fol_cli_plot(int argc, char **argv)
         fputs(plot_usage, stderr);
         return 2;
     }
-    const char *file = argv[optind];
-    int rc = check_result(file);
-    if (rc)
-        return rc;
+    a->file = argv[optind];
+    return -1;
+}
 
+int fol_cli_plot(int argc, char **argv)
+{
+    plot_args a;
+    int rc = parse_plot(argc, argv, &a);
+    if (rc >= 0)
+        return rc;
+    if ((rc = check_result(a.file)))
+        return rc;
     char defdir[4200];
-    if (!outdir) {
-        size_t l = strlen(file);
-        if (l > 3 && !strcmp(file + l - 3, ".h5"))
+    if (!a.outdir) {
+        size_t l = strlen(a.file);
+        if (l > 3 && !strcmp(a.file + l - 3, ".h5"))
             l -= 3;
-        snprintf(defdir, sizeof defdir, "%.*s-figures", (int)l, file);
-        outdir = defdir;
+        snprintf(defdir, sizeof defdir, "%.*s-figures", (int)l, a.file);
+        a.outdir = defdir;
     }
-    if (!*outdir) {
+    if (!*a.outdir) {
         fputs("folia plot: -o: empty directory name\n", stderr);
         return 2;
     }
-
     char python[4096], script[4200];
-    if (!find_python(python, sizeof python))
+    if (!find_python(python, sizeof python) || !check_modules(python) || !find_script(script, sizeof script))
         return 1;
-    if (!check_modules(python))
-        return 1;
-    if (!find_script(script, sizeof script))
-        return 1;
-
     char fmt_arg[512], dpi_arg[64];
-    snprintf(fmt_arg, sizeof fmt_arg, "--formats=%s", formats);
-    snprintf(dpi_arg, sizeof dpi_arg, "--dpi=%s", dpi);
+    snprintf(fmt_arg, sizeof fmt_arg, "--formats=%s", a.formats);
+    snprintf(dpi_arg, sizeof dpi_arg, "--dpi=%s", a.dpi);
     /* "--" so that a file or directory name starting with '-' is not taken for an option */
-    char *cargv[] = {python, script, fmt_arg, dpi_arg, "--", (char *)file, (char *)outdir, NULL};
+    char *cargv[] = {python, script, fmt_arg, dpi_arg, "--", (char *)a.file, (char *)a.outdir, NULL};
     rc = spawn(cargv, 0);
-    if (rc < 0)
-        return 1;
-    if (rc == 127)
+    if (rc < 0 || rc == 127)
         return 1;
     if (rc >= 128) {
         fprintf(stderr, "folia plot: the plotting script was killed by signal %d\n", rc - 128);

@@ -32,7 +32,8 @@ static const char *stab_usage =
     "uniaxial-x2 (k = 0), checkerboard (k = rho) or oblique; tie = true when the\n"
     "modes tie within the tolerance (equi-biaxial onset).\n";
 
-int fol_cli_stability(int argc, char **argv)
+/* The options into *p, *json: -1 to go on, else the exit status (help, bad input). */
+static int parse_stability(int argc, char **argv, fol_stab_params *pp, int *json_out)
 {
     static const struct option opts[] = {
         {"mu-ratio", required_argument, NULL, 'm'},
@@ -100,8 +101,19 @@ int fol_cli_stability(int argc, char **argv)
     if (have_eta == have_c)
         return fol_cli_bad("stability", "give exactly one of --eta and --eps-ratio");
     p.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
-    double value = have_eta ? p.eta : p.eps_ratio;
+    *pp = p;
+    *json_out = json;
+    return -1;
+}
 
+int fol_cli_stability(int argc, char **argv)
+{
+    fol_stab_params p;
+    int json;
+    int status = parse_stability(argc, argv, &p, &json);
+    if (status >= 0)
+        return status;
+    double value = p.path == FOL_PATH_ETA ? p.eta : p.eps_ratio;
     fol_error err;
     fol_error_clear(&err);
     fol_onset o;
@@ -115,9 +127,9 @@ int fol_cli_stability(int argc, char **argv)
                "\"kh\": %.17g, \"rho_h\": %.17g, \"mode\": \"%s\", \"tie\": %s, "
                "\"mu_ratio\": %.17g, \"path\": \"%s\", \"path_value\": %.17g, \"evals\": %ld}\n",
                o.eps_xx, o.eps_yy, o.lambda, o.eta, o.kh, o.rho_h, fol_mode_name(o.mode),
-               o.tie ? "true" : "false", p.mu_ratio, have_eta ? "eta" : "ratio", value, o.evals);
+               o.tie ? "true" : "false", p.mu_ratio, p.path == FOL_PATH_ETA ? "eta" : "ratio", value, o.evals);
     } else {
-        printf("onset for mu_f/mu_s = %g (%s = %g):\n", p.mu_ratio, have_eta ? "eta" : "eps_ratio", value);
+        printf("onset for mu_f/mu_s = %g (%s = %g):\n", p.mu_ratio, p.path == FOL_PATH_ETA ? "eta" : "eps_ratio", value);
         printf("  eps_xx = %.10g  eps_yy = %.10g\n", o.eps_xx, o.eps_yy);
         printf("  lambda = %.10g  eta = %.10g\n", o.lambda, o.eta);
         printf("  kh = %.8g  rho_h = %.8g\n", o.kh, o.rho_h);
