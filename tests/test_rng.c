@@ -452,7 +452,7 @@ Test(rng, cli_vmf_json_and_errors)
     }
     /* Same as the library with the documented stream. */
     fol_rng r;
-    fol_rng_init(&r, 3, 0, 0, FOL_STREAM_DIRECTIONS, NULL);
+    fol_rng_init(&r, 3, 0, 0, FOL_STREAM_PLANES, NULL);
     fol_plane_stats *st = malloc(sizeof *st);
     const double mu[3] = {1, 0, 0};
     fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, 18, st, NULL);
