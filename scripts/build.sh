@@ -9,4 +9,4 @@ if [ -f build/build.ninja ]; then
 else
     meson setup build --buildtype=release -Dwerror=$werror >/dev/null
 fi
-ninja -C build >/dev/null
+ninja -C build >build/ninja.log 2>&1 || { cat build/ninja.log >&2; exit 1; } # quiet unless it fails

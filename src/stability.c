@@ -434,6 +434,13 @@ static int path_from(int path, double value, load_path *lp, fol_error *err)
     return FOL_OK;
 }
 
+/* stab_enter for the entry points that follow one of the named paths. */
+static int stab_enter_path(const fol_stab_params *p, int path, double value, load_path *lp, fol_error *err)
+{
+    int rc = stab_enter(p, err);
+    return rc ? rc : path_from(path, value, lp, err);
+}
+
 static int classify(double kh, double rho_h)
 {
     if (rho_h == 0.0) return FOL_MODE_UNIAXIAL_X1;
@@ -468,11 +475,9 @@ static int root_error(int rc, const stab_ctx *c, fol_error *err)
 int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
                            double rho_h, fol_onset *out, fol_error *err)
 {
-    int rc = stab_enter(p, err);
-    if (rc)
-        return rc;
     load_path lp;
-    if ((rc = path_from(path, value, &lp, err)))
+    int rc = stab_enter_path(p, path, value, &lp, err);
+    if (rc)
         return rc;
     if (!(kh >= 0.0 && rho_h >= 0.0 && kh + rho_h > 0.0 && isfinite(kh + rho_h)))
         return fol_error_set(err, FOL_EINPUT,
@@ -811,11 +816,9 @@ int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int 
 int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
                         fol_onset *out, fol_error *err)
 {
-    int rc = stab_enter(p, err);
-    if (rc)
-        return rc;
     load_path lp;
-    if ((rc = path_from(path, value, &lp, err)))
+    int rc = stab_enter_path(p, path, value, &lp, err);
+    if (rc)
         return rc;
     if (lp.eta_path && value < 1.0) {
         /* the start (lambda = 1, eta) must itself be stable: compare with the onset of

@@ -10,17 +10,10 @@
 #include "folia/scene.h"
 #include "folia/linalg.h"
 
+#include "testutil.h"
+
 /* ------------------------------------------------------------------------------------
  * Synthetic histories */
-
-static double urand(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * 0x1.0p-53;
-}
 
 static void set_rec(fol_step_record *r, int step, const double F[9])
 {

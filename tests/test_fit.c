@@ -10,15 +10,7 @@
 #include "folia/fit.h"
 #include "folia/linalg.h"
 
-/* splitmix64: a tiny deterministic generator so the tests need no RNG module. */
-static double urand(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * 0x1.0p-53;
-}
+#include "testutil.h"
 
 static double nrand(uint64_t *s)
 {

@@ -11,6 +11,8 @@
 #include "folia/growth.h"
 #include "folia/params.h"
 
+#include "testutil.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -20,31 +22,6 @@ static void paper_defaults(fol_params *p)
 {
     fol_params_defaults(p);
     p->stages = FOL_STAGE_CELLS;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double ks_pvalue(double *v, size_t n, double (*cdf)(double, const void *), const void *ctx)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    double d = 0.0;
-    for (size_t i = 0; i < n; i++) {
-        double f = cdf(v[i], ctx);
-        double lo = f - (double)i / (double)n, hi = (double)(i + 1) / (double)n - f;
-        if (lo > d) d = lo;
-        if (hi > d) d = hi;
-    }
-    double sn = sqrt((double)n), lam = (sn + 0.12 + 0.11 / sn) * d;
-    if (lam < 0.2)
-        return 1.0;
-    double s = 0.0;
-    for (int k = 1; k <= 100; k++)
-        s += ((k & 1) ? 2.0 : -2.0) * exp(-2.0 * k * k * lam * lam);
-    return s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
 }
 
 static double cdf_g(double g, const void *ctx) { (void)ctx; return g / FOL_G_MAX; }
