@@ -1040,6 +1040,38 @@ void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force
         }
 }
 
+void fol_peri_bound_sweep(fol_peri *p, const fol_peri_sweep *sw, int id, int nt)
+{
+    int np = p->sell.nparts;
+    for (int t = id; t < np; t += nt) {
+        fol_peri_bound_ghost_positions(p, t);
+        sw->pass1(sw->ctx, t);
+    }
+    fol_par_sync(nt);
+    for (int t = id; t < np; t += nt) {
+        fol_peri_bound_ghost_coefficients(p, t);
+        sw->pass2(sw->ctx, t);
+    }
+}
+
+/* The whole parts in one pass each, for fol_peri_bound_forces. */
+typedef struct whole_parts {
+    fol_peri *p;
+    double *force;
+} whole_parts;
+
+static void whole_pass1(void *ctx, int t)
+{
+    whole_parts *w = ctx;
+    fol_peri_bound_pass1(w->p, w->p->sell.part[t].r0, w->p->sell.part[t].r1);
+}
+
+static void whole_pass2(void *ctx, int t)
+{
+    whole_parts *w = ctx;
+    fol_peri_bound_pass2(w->p, w->p->sell.part[t].r0, w->p->sell.part[t].r1, w->force);
+}
+
 /* fol_peri_bound_forces on a bind of several parts: thread id of nt runs parts id,
  * id + nt, ... */
 static void bound_forces_parts(fol_peri *p, const double *pos, double *force, int id, int nt)
@@ -1053,15 +1085,9 @@ static void bound_forces_parts(fol_peri *p, const double *pos, double *force, in
         fol_peri_bound_publish_positions(p, j0, j1);
     }
     fol_par_sync(nt);
-    for (int t = id; t < s->nparts; t += nt) {
-        fol_peri_bound_ghost_positions(p, t);
-        fol_peri_bound_pass1(p, s->part[t].r0, s->part[t].r1);
-    }
-    fol_par_sync(nt);
-    for (int t = id; t < s->nparts; t += nt) {
-        fol_peri_bound_ghost_coefficients(p, t);
-        fol_peri_bound_pass2(p, s->part[t].r0, s->part[t].r1, force);
-    }
+    whole_parts w = {p, force};
+    fol_peri_sweep sw = {&w, whole_pass1, whole_pass2};
+    fol_peri_bound_sweep(p, &sw, id, nt);
 }
 
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)

@@ -445,6 +445,18 @@ static void force_block(iter_ctx *it, long bk)
     block_rayleigh(r, fnew, r->f, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
 }
 
+static void part_pass1(void *ctx, int t)
+{
+    iter_ctx *it = ctx;
+    FOR_PART_BLOCKS(it->p, t, bk, pass1_block(it, bk));
+}
+
+static void part_pass2(void *ctx, int t)
+{
+    iter_ctx *it = ctx;
+    FOR_PART_BLOCKS(it->p, t, bk, force_block(it, bk));
+}
+
 static void swap_forces(fol_relaxer *r)
 {
     double *t = r->f;
@@ -493,15 +505,8 @@ static void iterate(iter_ctx *it, int id, int nt)
             }
             return;
         }
-        for (int t = id; t < np; t += nt) {
-            fol_peri_bound_ghost_positions(p, t);
-            FOR_PART_BLOCKS(p, t, bk, pass1_block(it, bk));
-        }
-        fol_par_sync(nt);
-        for (int t = id; t < np; t += nt) {
-            fol_peri_bound_ghost_coefficients(p, t);
-            FOR_PART_BLOCKS(p, t, bk, force_block(it, bk));
-        }
+        fol_peri_sweep sw = {it, part_pass1, part_pass2};
+        fol_peri_bound_sweep(p, &sw, id, nt);
         fol_par_sync(nt);
         if (id == 0) {
             finish_iteration(it);

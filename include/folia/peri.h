@@ -151,10 +151,9 @@ void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_
  * fol_peri_bound_forces loads pos and runs everything.  A relaxation loop that runs the
  * passes itself, per part t: sets the positions of the part's rows in its own nodes
  * (fol_peri_part_node) and publishes them (fol_peri_bound_publish_positions); once every
- * part has, fol_peri_bound_ghost_positions, then pass 1 on the part's rows (which
- * publishes their coefficients); once pass 1 has run on every part,
- * fol_peri_bound_ghost_coefficients, then pass 2.  The passes and the publishing take
- * rows j0 .. j1 of one part, j0 a multiple of FOL_SELL_LANES and j1 one too or n. */
+ * part has, fol_peri_bound_sweep runs the two passes (pass 1 publishes the coefficients
+ * that pass 2 reads across parts).  The passes and the publishing take rows j0 .. j1 of
+ * one part, j0 a multiple of FOL_SELL_LANES and j1 one too or n. */
 int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 /* The sticky flags of the bound list carried over to the entries of nl, a new list of
@@ -163,6 +162,17 @@ void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag
  * set, else 0. */
 int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag,
                                fol_error *err);
+/* The two passes of a bound force evaluation over the parts of thread id of nt, once the
+ * positions are published: per part ghost positions then pass 1, a barrier, per part
+ * ghost coefficients then pass 2.  pass1(ctx, t) and pass2(ctx, t) run the pass over
+ * part t's rows (blockwise, say, to reduce as they go); the one copy of the protocol,
+ * for fol_peri_bound_forces and the relaxation loop. */
+typedef struct fol_peri_sweep {
+    void *ctx;
+    void (*pass1)(void *ctx, int t);
+    void (*pass2)(void *ctx, int t);
+} fol_peri_sweep;
+void fol_peri_bound_sweep(fol_peri *p, const fol_peri_sweep *sw, int id, int nt);
 /* Rows [*j0, *j1) of part t of the bind. */
 void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1);
 /* Part t's node of its row j (where the passes read its position). */
