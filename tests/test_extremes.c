@@ -542,3 +542,24 @@ Test(extremes, stability_bracket_failures_are_clear_errors)
     cr_assert_eq(fol_stability_onset(&p, FOL_PATH_ETA, eta_in, 0, &o, &e), FOL_OK, "%s", e.msg);
     cr_assert(isfinite(o.eps_xx) && o.eps_xx >= 0.0 && o.eps_xx < 0.05, "eps_xx %g", o.eps_xx);
 }
+
+/* Equi-biaxial compression is degenerate in the wave-vector direction: at every mu_ratio
+ * the program accepts (up to the table's 1e6) the onset is the checkerboard tie, its
+ * wave vector on the diagonal; just past the range the input is refused. */
+Test(extremes, equibiaxial_ties_across_the_accepted_range)
+{
+    const double mrs[] = {1.0, 10.0, 1e3, 1e5, 1e6};
+    fol_error e = {0};
+    for (size_t i = 0; i < sizeof mrs / sizeof *mrs; i++) {
+        fol_stab_params p = stab(mrs[i]);
+        fol_onset o;
+        cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, 1.0, 0, &o, &e), FOL_OK, "%s", e.msg);
+        cr_assert(o.tie, "mu_ratio %g: no tie (mode %s)", mrs[i], fol_mode_name(o.mode));
+        cr_assert_eq(o.mode, FOL_MODE_CHECKERBOARD, "mu_ratio %g: mode %s", mrs[i], fol_mode_name(o.mode));
+        cr_assert_eq(o.kh, o.rho_h, "mu_ratio %g", mrs[i]);
+        cr_assert_eq(o.eps_xx, o.eps_yy, "mu_ratio %g", mrs[i]);
+    }
+    fol_stab_params over = stab(1.0000001e6);
+    fol_onset o;
+    cr_assert_eq(fol_stability_onset(&over, FOL_PATH_RATIO, 1.0, 0, &o, &e), FOL_EINPUT);
+}
