@@ -158,6 +158,7 @@ int fol_ckpt_write(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
         free(list);
     }
     if (!rc) rc = fol_frames_write(&h, &x->frames, err);
+    if (!rc && x->tissue.n) rc = fol_results_write_tissue(&h, x, "/checkpoint/tissue", err);
     free(blob);
     if (!rc)
         rc = fol_h5_commit(&h, err);

@@ -25,6 +25,7 @@ folia_sources = files(
   'results.c',
   'checkpoint.c',
   'stages.c',
+  'tissue_stage.c',
   'run.c',
 )
 

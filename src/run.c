@@ -1,5 +1,5 @@
-/* folia: running a scene.  Stages run in order (cells -> fit -> stability) and only
- * when named; results are collected in memory and written to the result file at the
+/* folia: running a scene.  Stages run in order (cells -> fit -> tissue, then stability
+ * and planes as the result is written) and only when named; results are collected in memory and written to the result file at the
  * end, under a temporary name renamed on success.  Single-clone runs checkpoint.
  * The pieces: src/stages.c (stage drivers), src/checkpoint.c (checkpoint format),
  * src/results.c (result schema), src/frames.c (frames and XDMF). */
@@ -53,6 +53,7 @@ static void free_results(run_ctx *x)
         free(x->kr);
     }
     fol_frames_free(&x->frames);
+    fol_tissue_results_free(&x->tissue);
 }
 
 /* One kappa_result per kappa with a slot per clone, all empty. */
@@ -73,19 +74,23 @@ static int alloc_results(run_ctx *x, fol_error *err)
     return FOL_OK;
 }
 
-/* The cells and fit stages, resumed from a checkpoint when asked: they keep their
- * results in x for the result file. */
-static int run_clones(run_ctx *x, fol_error *err)
+/* The cells, fit and tissue stages, resumed from a checkpoint when asked: they keep
+ * their results in x for the result file. */
+static int run_kept_stages(run_ctx *x, fol_error *err)
 {
     int rc = alloc_results(x, err);
     fol_sim *resumed = NULL;
     int rki = -1;
     if (!rc && x->o->resume)
         rc = fol_ckpt_load(x, &resumed, &rki, err);
-    if (!rc)
+    if (!rc && (x->p->stages & FOL_STAGE_CELLS))
         rc = fol_stage_cells(x, resumed, rki, err);
+    else
+        fol_sim_destroy(resumed);
     if (!rc && (x->p->stages & FOL_STAGE_FIT))
         rc = fol_stage_fit(x, err);
+    if (!rc && (x->p->stages & FOL_STAGE_TISSUE))
+        rc = fol_stage_tissue(x, err);
     return rc;
 }
 
@@ -102,6 +107,7 @@ static int write_result(run_ctx *x, double t0, fol_error *err)
     if (!rc && (p->stages & FOL_STAGE_FIT)) rc = fol_results_write_fit(&h, x, err);
     if (!rc && (p->stages & FOL_STAGE_STABILITY)) rc = fol_stage_stability(x, &h, err);
     if (!rc && (p->stages & FOL_STAGE_PLANES)) rc = fol_stage_planes(x, &h, err);
+    if (!rc && (p->stages & FOL_STAGE_TISSUE)) rc = fol_results_write_tissue(&h, x, "/tissue", err);
     sum->seconds = fol_wall_seconds() - t0;
     if (!rc) rc = fol_h5_attr_f64(&h, "/", "wall_seconds", sum->seconds, err);
     if (!rc) rc = fol_h5_attr_i64(&h, "/", "warnings", sum->warnings, err);
@@ -111,6 +117,8 @@ static int write_result(run_ctx *x, double t0, fol_error *err)
         fol_h5_abort(&h);
     if (!rc)
         rc = fol_frames_write_xdmf(&x->frames, x->o->output, sum->xdmf, sizeof sum->xdmf, err);
+    if (!rc)
+        rc = fol_tissue_write_xdmf(x, x->o->output, sum->tissue_xdmf, sizeof sum->tissue_xdmf, err);
     return rc;
 }
 
@@ -135,12 +143,14 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     if (have > 0 && need > 0.8 * have)
         return fol_error_set(err, FOL_ENOMEM, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor or clones.",
                              sc->path, need / 1e9, have / 1e9);
-    if (o->resume && !(p->stages & FOL_STAGE_CELLS))
-        return fol_error_set(err, FOL_EINPUT, "--resume: only runs with the cells stage checkpoint (this scene runs %s)",
-                             "no clone");
+    const int kept = FOL_STAGE_CELLS | FOL_STAGE_TISSUE; /* the stages that checkpoint */
+    if (o->resume && !(p->stages & kept))
+        return fol_error_set(err, FOL_EINPUT,
+                             "--resume: only runs with the cells or the tissue stage checkpoint (this scene runs %s)",
+                             "neither");
     x.last_ckpt = fol_wall_seconds();
 
-    int rc = (p->stages & FOL_STAGE_CELLS) ? run_clones(&x, err) : FOL_OK;
+    int rc = (p->stages & kept) ? run_kept_stages(&x, err) : FOL_OK;
     if (!rc)
         rc = write_result(&x, t0, err);
     else

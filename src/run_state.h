@@ -1,6 +1,6 @@
 /* Internal: the state of one run, shared by the modules that make it up: src/run.c (the
  * run), src/stages.c (the stage drivers), src/checkpoint.c (the checkpoint format),
- * src/results.c (the result schema) and src/frames.c. */
+ * src/results.c (the result schema), src/frames.c and src/tissue_stage.c. */
 #ifndef FOLIA_SRC_RUN_STATE_H
 #define FOLIA_SRC_RUN_STATE_H
 
@@ -12,6 +12,7 @@
 #include "folia/sim.h"
 
 #include "frames.h"
+#include "tissue_stage.h"
 
 /* Per-kappa results of the cells (and fit) stages. */
 typedef struct kappa_result {
@@ -33,6 +34,7 @@ typedef struct run_ctx {
     int threads;
     fol_frame_list frames;
     kappa_result *kr;
+    tissue_results tissue;    /* the tissue stage's points */
     char ckpt_path[4200];
     double last_ckpt;         /* wall time of the last checkpoint (or of the start) */
 } run_ctx;

@@ -2,6 +2,8 @@
  * parameter is named, typed, documented, defaulted and range-checked. */
 #include "folia/scene.h"
 
+#include "tissue_stage.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <ini.h>
@@ -26,24 +28,31 @@ typedef struct param {
     int max_len;        /* T_LIST: maximum length; T_STRING: buffer size */
     int required;       /* 1: the scene must set it */
     const char *doc;
+    int cell;           /* 1: a tissue.KEY setting of the cell (also the tissue command's --set) */
 } param;
 
 #define OFF(f) offsetof(fol_params, f)
 #define NUM(s, k, u, sc, d, lo, hi, ol, oh, f, doc) \
-    {s, k, T_NUM, u, sc, d, lo, hi, ol, oh, NULL, OFF(f), 0, 0, 0, doc}
-#define INT(s, k, d, lo, hi, f, doc) {s, k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
-#define CHOICE(s, k, d, ch, f, doc) {s, k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(f), 0, 0, 0, doc}
-#define BOOL(s, k, d, f, doc) {s, k, T_BOOL, "", 1, d, 0, 1, 0, 0, NULL, OFF(f), 0, 0, 0, doc}
+    {s, k, T_NUM, u, sc, d, lo, hi, ol, oh, NULL, OFF(f), 0, 0, 0, doc, 0}
+#define INT(s, k, d, lo, hi, f, doc) {s, k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(f), 0, 0, 0, doc, 0}
+#define CHOICE(s, k, d, ch, f, doc) {s, k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(f), 0, 0, 0, doc, 0}
+#define BOOL(s, k, d, f, doc) {s, k, T_BOOL, "", 1, d, 0, 1, 0, 0, NULL, OFF(f), 0, 0, 0, doc, 0}
+/* the tissue cell's mesh and solver settings (fol_tissue_params) */
+#define TNUM(k, d, lo, hi, f, doc) {"tissue", k, T_NUM, "", 1, d, lo, hi, 0, 0, NULL, OFF(tissue.cell.f), 0, 0, 0, doc, 1}
+#define TINT(k, d, lo, hi, f, doc) {"tissue", k, T_INT, "", 1, d, lo, hi, 0, 0, NULL, OFF(tissue.cell.f), 0, 0, 0, doc, 1}
+#define TCHOICE(k, d, ch, f, doc) {"tissue", k, T_CHOICE, "", 1, d, 0, 0, 0, 0, ch, OFF(tissue.cell.f), 0, 0, 0, doc, 1}
+#define TLIST(k, d, lo, hi, ol, f, doc) \
+    {"tissue", k, T_LIST, "", 1, d, lo, hi, ol, 0, NULL, OFF(tissue.f), OFF(tissue.n_##f), FOL_MAX_LIST, 0, doc, 0}
 
 static const param params[] = {
     {"scene", "name", T_STRING, "", 1, "", 0, 0, 0, 0, NULL, OFF(name), 0, 128, 0,
-     "name of the scene (default: the file's base name)"},
-    {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability|planes", OFF(stages), 0, 0, 1,
-     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset), planes (Fig 4 division-plane statistics)"},
+     "name of the scene (default: the file's base name)", 0},
+    {"scene", "stages", T_STAGES, "", 1, NULL, 0, 0, 0, 0, "cells|fit|stability|planes|tissue", OFF(stages), 0, 0, 1,
+     "stages to run, comma separated: cells (clone growth), fit (growth gradient F), stability (wrinkling onset), planes (Fig 4 division-plane statistics), tissue (numerical bilayer onset)", 0},
     CHOICE("scene", "accuracy", "paper", "draft|paper|reference", accuracy,
            "accuracy preset: sets every accuracy knob not set explicitly (see the preset table)"),
     {"scene", "seed", T_U64, "", 1, "1", 0, 18446744073709551615.0, 0, 0, NULL, OFF(seed), 0, 0, 0,
-     "seed from which every random stream of the run derives"},
+     "seed from which every random stream of the run derives", 0},
 
     NUM("mechanics", "E", "kPa", 1e3, "1", 0, 1e6, 1, 0, mech.E, "Young's modulus of a cell (Table 1)"),
     NUM("mechanics", "nu", "", 1, "0.45", 0, 0.499, 0, 0, mech.nu,
@@ -73,16 +82,16 @@ static const param params[] = {
     NUM("cells", "r_std", "", 1, "0.005", 0, 1, 0, 0, cells.r_std, "standard deviation of the growth rate (eqn 2)"),
     NUM("cells", "r_min", "", 1, "0.001", 1e-6, 0.26, 0, 0, cells.r_min, "smallest growth rate; lower draws are clamped (eqn 2)"),
     {"cells", "mu", T_VEC3, "", 1, "1, 0, 0", -1e6, 1e6, 0, 0, NULL, OFF(cells.mu), 0, 3, 0,
-     "mean division direction of the von Mises-Fisher distribution (eqn 5); any length, normalised when sampling"},
+     "mean division direction of the von Mises-Fisher distribution (eqn 5); any length, normalised when sampling", 0},
     CHOICE("cells", "sampler", "wood", "wood|inverse", cells.sampler,
            "vMF sampler: wood (Ulrich-Wood, as the paper) or inverse (exact inverse CDF)"),
     {"cells", "kappa", T_LIST, "", 1, "2", 0, 1e8, 0, 0, NULL, OFF(cells.kappa), OFF(cells.n_kappa),
-     FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value"},
+     FOL_MAX_LIST, 0, "vMF concentration(s) kappa (eqn 5); one set of clones per value", 0},
     BOOL("cells", "equal_initial", "false", cells.equal_initial,
          "start every initial cell at g = 0 instead of eqn 1's U(0, g_max) (with r_std = 0: synchronous growth)"),
     INT("cells", "clones", "1", 1, 1e6, cells.clones, "clones per kappa (an ensemble when > 1)"),
     {"cells", "stop_cells", T_LONG, "", 1, "0", 0, 1e9, 0, 0, NULL, OFF(cells.stop_cells), 0, 0, 0,
-     "stop a clone at this many cells (0: off)"},
+     "stop a clone at this many cells (0: off)", 0},
     NUM("cells", "stop_factor", "", 1, "2", 0, 1e9, 0, 0, cells.stop_factor,
         "stop a clone at this multiple of its initial cell count (0: off; 2 = doubling)"),
     INT("cells", "max_steps", "100000", 1, 1e8, cells.max_steps, "step cap of a clone"),
@@ -104,8 +113,40 @@ static const param params[] = {
     INT("stability", "grid", "8", 3, 200, stab.grid, "coarse grid points per wave-vector axis used to bracket the minimum"),
 
     {"planes", "samples", T_LONG, "", 1, "100000", 1, 1e10, 0, 0, NULL, OFF(planes.samples), 0, 0, 0,
-     "vMF directions drawn per kappa for the division-plane statistics (planes stage)"},
+     "vMF directions drawn per kappa for the division-plane statistics (planes stage)", 0},
     INT("planes", "bins", "90", 1, 360, planes.bins, "histogram bins of the division-plane angle over [0, 90] degrees"),
+
+    NUM("tissue", "mu_ratio", "", 1, "10", 1, 1e4, 0, 0, tissue.cell.mu_ratio, "mu_f / mu_s of the numerical bilayer (tissue stage)"),
+    CHOICE("tissue", "loading", "compression", "compression|film-growth|bilayer-growth", tissue.cell.loading,
+           "compression through the boundary, growth of the film, or of film and substrate (doc/tissue.md)"),
+    BOOL("tissue", "e3_growth", "false", tissue.cell.e3_growth, "the growing layers also grow along X3, g3 = sqrt(g1 g2)"),
+    TLIST("cases", NULL, 0, 4, 0, cases,
+          "Fig 8 cases instead of loading and e3_growth, one set of points each: 0 compression, 1 film growth with e3 growth, 2 without, 3 film and substrate with, 4 without"),
+    CHOICE("tissue", "path", "eta", "eta|ratio", tissue.cell.path,
+           "load path of the points: eps_yy = 1 - eta held (etas), or eps_yy = c eps_xx (eps_ratios)"),
+    TLIST("etas", "1", 0, 1, 1, etas, "path = eta: one point per value, in (0, 1]"),
+    TLIST("eps_ratios", NULL, 0, 1e3, 0, eps_ratios,
+          "path = ratio: one point per c = eps_yy/eps_xx ([0, 1] in plane strain; required there)"),
+    CHOICE("tissue", "growth", "path", "path|fit", tissue.growth,
+           "path: the loading along the path; fit: the film grows F^g = I + t (F - I), F the fit's mean final F, one point per kappa"),
+    TINT("dim", "2", 2, 3, dim, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"),
+    TINT("degree", "2", 2, 3, degree, "B-spline degree"),
+    TINT("nx", "24", 4, 1024, nx, "elements per wavelength along X1"),
+    TINT("nf", "3", 1, 64, nf, "elements through the film thickness h"),
+    TINT("ns", "24", 2, 1024, ns, "elements through the substrate, graded from the film's size"),
+    TNUM("depth", "2", 0.25, 100, depth, "substrate depth in wavelengths (at least 10 h)"),
+    TNUM("kh", "0", 0, 100, kh, "cell wavenumber k h; 0: the analytical critical kh (0.25 when that is < 0.01, the Biot limit)"),
+    TINT("waves", "1", 1, 64, waves, "wavelengths across the cell"),
+    TNUM("shrink", "0", 0, 0.9, shrink,
+         "the reference cell is (1 - shrink) times one wavelength per wave (growth on a pre-shrunk cell)"),
+    TNUM("nu", "0.4999", 0.3, 0.49999, nu, "Poisson ratio of film and substrate (the analytical model is incompressible)"),
+    TCHOICE("integration", "sri", "sri|full", integration,
+            "sri: bulk term on the reduced Gauss rule (p points); full: p + 1 points (locks)"),
+    TCHOICE("interface", "c0", "c1|c0", interface_c0, "continuity of the basis at the film/substrate interface"),
+    TCHOICE("newton_pc", "lagged", "lagged|fresh", newton_pc,
+            "Newton's linear solve: GMRES preconditioned by the last inertia factor (lagged) or a new LDL^T per iteration (fresh)"),
+    TINT("blas_threads", "1", 1, 256, blas_threads, "OpenMP threads of the BLAS inside MUMPS and SLEPc (per MPI rank)"),
+    TNUM("tol", "1e-4", 1e-9, 0.1, tol, "relative width of the final load bracket"),
 
     BOOL("output", "series", "true", out.series, "write per-step series (cell count, Delta CN, relaxation, F)"),
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
@@ -256,7 +297,7 @@ static void allowed_text(const param *q, char *buf, size_t len)
         snprintf(buf, len, "a comma-separated list of %s", ch);
         break;
     case T_LIST:
-        snprintf(buf, len, "1 to %d comma-separated numbers in [%g, %g]", q->max_len, q->lo, q->hi);
+        snprintf(buf, len, "1 to %d comma-separated numbers in %s%g, %g]", q->max_len, q->open_lo ? "(" : "[", q->lo, q->hi);
         break;
     case T_VEC3:
         snprintf(buf, len, "3 comma-separated finite numbers, not all zero");
@@ -399,7 +440,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
         int n = split_list(tmp, tok, 7);
         if (n <= 0) BAD("empty list");
         int set = 0;
-        if (n > 4) BAD("too many stages");
+        if (n > 5) BAD("too many stages");
         for (int i = 0; i < n; i++) {
             int c = choice_index(q->choices, tok[i]);
             if (c < 0) {
@@ -410,7 +451,7 @@ static int set_value(fol_params *p, const param *q, const char *text, const char
             if (set & (1 << c)) BAD("a stage is named twice");
             set |= 1 << c;
         }
-        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY, _PLANES */
+        *(int *)base = set; /* bit order = FOL_STAGE_CELLS, _FIT, _STABILITY, _PLANES, _TISSUE */
         break;
     }
     case T_LIST:
@@ -515,7 +556,7 @@ static int handler(void *user, const char *section, const char *name, const char
     char hint[160];
     if (!known_section(section)) {
         suggest_section(section, hint, sizeof hint);
-        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, output",
+        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, tissue, output",
                       where, section, hint);
         c->failed = 1;
         return 1;
@@ -570,6 +611,58 @@ static int handler(void *user, const char *section, const char *name, const char
     return 1;
 }
 
+/* "file:line" of where [tissue] KEY was set ("--set", or the file when not set) */
+static void tissue_where(const parse_ctx *c, const char *key, char *buf, size_t len)
+{
+    int line = c->set_line[find_param("tissue", key)];
+    if (line > 0)
+        snprintf(buf, len, "%s:%d", c->label, line);
+    else
+        snprintf(buf, len, "%s", line < 0 ? "--set" : c->label);
+}
+
+/* The [tissue] keys that go together, and each onset point the stage will compute. */
+static int validate_tissue(parse_ctx *c)
+{
+    const fol_tissue_stage_params *tp = &c->sc->p.tissue;
+    const int stages = c->sc->p.stages;
+    fol_error *err = c->err;
+    char w[1100];
+    int ratio = tp->cell.path == FOL_PATH_RATIO;
+    tissue_where(c, ratio ? "etas" : "eps_ratios", w, sizeof w);
+    if (c->set_line[find_param("tissue", ratio ? "etas" : "eps_ratios")])
+        return fol_error_set(err, FOL_EINPUT, "%s: [tissue] %s is set, but path = %s takes %s", w, ratio ? "etas" : "eps_ratios",
+                             ratio ? "ratio" : "eta", ratio ? "eps_ratios" : "etas");
+    if (ratio && tp->n_eps_ratios == 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eps_ratios' in [tissue] (required when path = ratio); expected a list of numbers in [0, 1e3]", c->label);
+    tissue_where(c, "cases", w, sizeof w);
+    for (int i = 0; i < tp->n_cases; i++)
+        if (tp->cases[i] != floor(tp->cases[i]))
+            return fol_error_set(err, FOL_EINPUT, "%s: [tissue] cases: element %d (%g) is not a case number 0, 1, 2, 3 or 4", w, i + 1, tp->cases[i]);
+    if (tp->n_cases && (c->set_line[find_param("tissue", "loading")] || c->set_line[find_param("tissue", "e3_growth")]))
+        return fol_error_set(err, FOL_EINPUT, "%s: [tissue] cases replaces loading and e3_growth: set one or the other", w);
+    if (tp->growth == FOL_TISSUE_GROWTH_FIT) {
+        tissue_where(c, "growth", w, sizeof w);
+        if (!(stages & FOL_STAGE_FIT))
+            return fol_error_set(err, FOL_EINPUT, "%s: [tissue] growth = fit needs the fit stage in [scene] stages", w);
+        if (tp->n_cases || tp->cell.loading == FOL_TISSUE_COMPRESSION)
+            return fol_error_set(err, FOL_EINPUT, "%s: [tissue] growth = fit grows the layers of a growth loading: set loading = film-growth or bilayer-growth (not cases)", w);
+        return FOL_OK; /* the points come from the fit */
+    }
+    fol_tissue_point *pts = malloc(FOL_TISSUE_MAX_POINTS * sizeof *pts);
+    if (!pts)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    int n = fol_tissue_points(tp, pts, FOL_TISSUE_MAX_POINTS), rc = FOL_OK;
+    tissue_where(c, ratio ? "eps_ratios" : "etas", w, sizeof w);
+    if (n < 0)
+        rc = fol_error_set(err, FOL_EINPUT, "%s: [tissue] more than %d onset points (cases x path values)", w, FOL_TISSUE_MAX_POINTS);
+    for (int i = 0; !rc && i < n; i++)
+        if ((rc = fol_tissue_check(&pts[i].par, err)))
+            fol_error_prefix(err, "%s: [tissue] point %d (%s %g): ", w, i + 1, ratio ? "eps_ratio" : "eta", pts[i].par.path_value);
+    free(pts);
+    return rc;
+}
+
 /* Checks that involve several parameters, run after the file and the overrides. */
 static int validate(parse_ctx *c)
 {
@@ -577,7 +670,7 @@ static int validate(parse_ctx *c)
     fol_error *err = c->err;
     long st = find_param("scene", "stages");
     if (!c->set_line[st])
-        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'stages' in [scene]; expected a comma-separated list of cells, fit, stability, planes",
+        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'stages' in [scene]; expected a comma-separated list of cells, fit, stability, planes, tissue",
                              c->label);
     if ((p->stages & FOL_STAGE_FIT) && !(p->stages & FOL_STAGE_CELLS))
         return fol_error_set(err, FOL_EINPUT, "%s: [scene] stages: the fit stage needs the cells stage (add 'cells')", c->label);
@@ -593,6 +686,11 @@ static int validate(parse_ctx *c)
             return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eta' in [stability] (required when path = eta); expected a number in (0, 1]", c->label);
         if (p->stab.path == FOL_PATH_RATIO && isnan(p->stab.eps_ratio))
             return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eps_ratio' in [stability] (required when path = ratio); expected a number in [0, 1e6]", c->label);
+    }
+    if (p->stages & FOL_STAGE_TISSUE) {
+        int rc = validate_tissue(c);
+        if (rc)
+            return rc;
     }
     if (p->cells.r_min > p->cells.r_mean + 5 * p->cells.r_std)
         return fol_error_set(err, FOL_EINPUT, "%s: [cells] r_min = %g is far above r_mean = %g: every rate would be clamped", c->label,
@@ -633,7 +731,7 @@ static int check_lines(parse_ctx *c, const char *text)
                 if (!known_section(name)) {
                     char hint[160];
                     suggest_section(name, hint, sizeof hint);
-                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, output",
+                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, tissue, output",
                                          c->label, line, name, hint);
                 }
             }
@@ -822,6 +920,8 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
     case T_LIST: {
         int n = *(const int *)((const char *)p + q->count_off);
         size_t used = 0;
+        if (n == 0) /* a list without a default, not set */
+            snprintf(buf, len, "(unset)");
         char num[40];
         for (int k = 0; k < n && used < len; k++) {
             format_number(((const double *)base)[k], q->scale, num, sizeof num);
@@ -844,10 +944,10 @@ void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len
 
 void fol_stages_format(int stages, char *buf, size_t len)
 {
-    static const char *names[] = {"cells", "fit", "stability", "planes"};
+    static const char *names[] = {"cells", "fit", "stability", "planes", "tissue"};
     size_t used = 0;
     buf[0] = '\0';
-    for (int b = 0; b < 4 && used < len; b++)
+    for (int b = 0; b < 5 && used < len; b++)
         if (stages & (1 << b))
             used += (size_t)snprintf(buf + used, len - used, "%s%s", used ? ", " : "", names[b]);
 }
@@ -960,4 +1060,48 @@ void fol_scene_write_reference(FILE *f)
     for (size_t k = 0; k < N_PRESETS; k++)
         fprintf(f, "| %s.%s | %s | %s | %s |\n", presets[k].section, presets[k].key, presets[k].value[0], presets[k].value[1],
                 presets[k].value[2]);
+}
+
+/* ---- the tissue command's view of the [tissue] cell settings ----------------------------- */
+
+void fol_tissue_defaults(fol_tissue_params *p)
+{
+    fol_params d;
+    fol_params_defaults(&d);
+    *p = d.tissue.cell;
+    p->path_value = 1.0; /* eta = 1: plane strain */
+}
+
+int fol_tissue_set(fol_tissue_params *p, const char *key, const char *value, fol_error *err)
+{
+    char list[512] = "";
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        if (!params[i].cell)
+            continue;
+        if (!strcmp(params[i].key, key)) {
+            fol_params q; /* the table's offsets are into fol_params */
+            q.tissue.cell = *p;
+            int rc = set_value(&q, &params[i], value, "tissue", err);
+            if (!rc)
+                *p = q.tissue.cell;
+            return rc;
+        }
+        snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", list[0] ? ", " : "", params[i].key);
+    }
+    return fol_error_set(err, FOL_EINPUT, "tissue: unknown key '%s'; keys are %s", key, list);
+}
+
+void fol_tissue_write_keys(FILE *f)
+{
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        const param *q = &params[i];
+        if (!q->cell)
+            continue;
+        char range[256];
+        if (q->type == T_CHOICE)
+            snprintf(range, sizeof range, "%s", q->choices);
+        else
+            snprintf(range, sizeof range, "[%g, %g]", q->lo, q->hi);
+        fprintf(f, "  tissue.%-13s %-7s %-16s %s\n", q->key, q->def, range, q->doc);
+    }
 }

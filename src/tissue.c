@@ -46,6 +46,7 @@ typedef struct cell {
     int domain_error;
     long newton_its;
     int steps;
+    fol_tissue_result *out;  /* its history gets each converged load step */
 } cell;
 
 /* ---- mesh and quadrature (pure C) ---------------------------------------------- */
@@ -181,7 +182,19 @@ static int build_quadrature(cell *c, fol_error *err)
     return FOL_OK;
 }
 
-/* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t) */
+static int fitted_growth(const fol_tissue_params *p)
+{
+    return p->growth_rate[0] != 0.0 || p->growth_rate[1] != 0.0 || p->growth_rate[2] != 0.0;
+}
+
+/* the load t at which eps_xx (or the equivalent strain 1 - 1/g1) is eps */
+static double load_at(const fol_tissue_params *p, double eps)
+{
+    return fitted_growth(p) ? (1.0 / (1.0 - eps) - 1.0) / p->growth_rate[0] : eps;
+}
+
+/* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t); a fitted growth
+ * F^g = I + t (F_fit - I) */
 static void set_load(cell *c, double t)
 {
     const fol_tissue_params *p = c->par;
@@ -197,6 +210,11 @@ static void set_load(cell *c, double t)
             c->Fbar[4] = 1.0 - c->eps_yy;
         else
             f_out = 1.0 - c->eps_yy;
+    } else if (fitted_growth(p)) { /* F^g(t) = I + t (F_fit - I) */
+        g1 = 1.0 + t * p->growth_rate[0];
+        g2 = 1.0 + t * p->growth_rate[1];
+        g3 = 1.0 + t * p->growth_rate[2];
+        c->eps_yy = 1.0 - 1.0 / g2;
     } else {
         g1 = 1.0 / (1.0 - t);
         g2 = 1.0 / (1.0 - c->eps_yy);
@@ -746,6 +764,25 @@ typedef struct search {
     const char *why;     /* its SNES reason */
 } search;
 
+/* a converged load step into the result's history (the eigenvalue is known later, at
+ * the bracket ends only) */
+static void record_step(cell *c, double t, PetscInt nneg, long its)
+{
+    fol_tissue_result *o = c->out;
+    if (o->n_history < FOL_TISSUE_MAX_HISTORY)
+        o->history[o->n_history++] = (fol_tissue_step){t, (int)nneg, (int)its, NAN};
+}
+
+/* the smallest eigenvalue lam at load t into the last history entry of that load */
+static void record_eig(cell *c, double t, double lam)
+{
+    for (int i = c->out->n_history - 1; i >= 0; i--)
+        if (c->out->history[i].t == t) {
+            c->out->history[i].eig = lam;
+            return;
+        }
+}
+
 /* the stable end moves to (t, s->u); the secant through the old end is the predictor */
 static PetscErrorCode move_lo(search *s, double t)
 {
@@ -763,9 +800,11 @@ static PetscErrorCode move_lo(search *s, double t)
 static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t_at, PetscInt *nneg, int *ok)
 {
     PetscFunctionBeginUser;
+    const long its0 = c->newton_its;
     PetscCall(newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
     if (*ok) {
         PetscCall(inertia(c, s->u, nneg));
+        record_step(c, t, *nneg, c->newton_its - its0);
         *t_at = t;
         PetscFunctionReturn(0);
     }
@@ -782,7 +821,7 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
     PetscFunctionReturn(0);
 }
 
-enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4 };
+enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4, SEARCH_NOMEM = 5 };
 
 /* One load step of the bracket to t: the stable end moves up, or t becomes the unstable
  * end.  *ok = 0: Newton failed (advance). */
@@ -814,7 +853,7 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
      * discrete cell is stiffer): 11 steps to a 1e-4 bracket at +0.2 %, 15 before */
     static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
                                1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
-    const double t_max = 0.9;
+    const double t_max = load_at(c->par, 0.9);
     PetscInt nneg = 0;
     int ok;
     PetscFunctionBeginUser;
@@ -833,6 +872,7 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     }
     c->steps = 0; /* load steps count from this start */
     PetscCall(inertia(c, s->u, &nneg));
+    record_step(c, 0.0, nneg, c->newton_its);
     PetscCall(VecCopy(s->u, s->u_lo));
     if (nneg > 0) {
         *status = SEARCH_UNSTABLE_START;
@@ -877,6 +917,8 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     *eig_ok = ok_lo && ok_hi;
     if (!*eig_ok)
         PetscFunctionReturn(0);
+    record_eig(c, s->t_lo, out->eig_lo);
+    record_eig(c, s->t_hi, out->eig_hi);
     int m[2] = {0, 0};
     PetscCall(top_fourier(c, s->u, m, &frac));
     double t = 0.5 * (s->t_lo + s->t_hi);
@@ -917,7 +959,115 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     PetscFunctionReturn(0);
 }
 
+/* ---- the control net: the mode and the unstable state for the result file ------------------ */
+
+/* v in natural order (X1 fastest) into a[] on rank 0 */
+static PetscErrorCode gather_natural(cell *c, Vec v, double *a)
+{
+    Vec nat, seq;
+    VecScatter sc;
+    PetscMPIInt rank;
+    PetscFunctionBeginUser;
+    PetscCall(DMDACreateNaturalVector(c->da, &nat));
+    PetscCall(DMDAGlobalToNaturalBegin(c->da, v, INSERT_VALUES, nat));
+    PetscCall(DMDAGlobalToNaturalEnd(c->da, v, INSERT_VALUES, nat));
+    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
+    PetscCall(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    if (rank == 0) {
+        const PetscScalar *x;
+        PetscInt n;
+        PetscCall(VecGetLocalSize(seq, &n));
+        PetscCall(VecGetArrayRead(seq, &x));
+        for (PetscInt i = 0; i < n; i++)
+            a[i] = PetscRealPart(x[i]);
+        PetscCall(VecRestoreArrayRead(seq, &x));
+    }
+    PetscCall(VecScatterDestroy(&sc));
+    PetscCall(VecDestroy(&seq));
+    PetscCall(VecDestroy(&nat));
+    PetscFunctionReturn(0);
+}
+
+/* Greville abscissa of basis function a (unwrapped index): the mean of its inner knots */
+static double greville(const fol_spline *sp, int a)
+{
+    double g = 0.0;
+    for (int k = 1; k <= sp->p; k++)
+        g += sp->U[a + k];
+    return g / sp->p;
+}
+
+/* the d-component coefficients a (natural order) as n x 3 rows (X, X2, X3) */
+static void to_rows(int d, const double *a, size_t n, double *rows)
+{
+    for (size_t i = 0; i < n; i++) {
+        rows[3 * i] = a[i * d];
+        rows[3 * i + 1] = d == 3 ? a[i * d + 1] : 0.0;
+        rows[3 * i + 2] = a[i * d + d - 1];
+    }
+}
+
+/* The control net at the unstable end (rank 0; s->u holds the mode, s->u_hi the state). */
+static PetscErrorCode control_net(cell *c, search *s, fol_tissue_field *f, int *nomem)
+{
+    const int d = c->d, M = c->sx.n_basis, My = d == 3 ? c->sy.n_basis : 1, N = c->sz.n_basis;
+    const size_t n = (size_t)M * My * N;
+    double *a = malloc(n * d * sizeof *a);
+    f->n1 = M, f->n2 = My, f->n3 = N;
+    f->X = malloc(3 * n * sizeof *f->X), f->u = malloc(3 * n * sizeof *f->u);
+    f->x = malloc(3 * n * sizeof *f->x), f->mode = malloc(3 * n * sizeof *f->mode);
+    PetscFunctionBeginUser;
+    *nomem = !a || !f->X || !f->u || !f->x || !f->mode;
+    if (*nomem) {
+        free(a);
+        PetscFunctionReturn(0);
+    }
+    PetscCall(gather_natural(c, s->u, a));
+    to_rows(d, a, n, f->mode);
+    double big = 0.0;
+    for (size_t i = 0; i < 3 * n; i++)
+        big = fabs(f->mode[i]) > fabs(big) ? f->mode[i] : big;
+    for (size_t i = 0; big != 0.0 && i < 3 * n; i++) /* max |component| 1, the largest positive */
+        f->mode[i] /= big;
+    PetscCall(gather_natural(c, s->u_hi, a));
+    to_rows(d, a, n, f->u);
+    set_load(c, s->t_hi);
+    for (int k = 0; k < N; k++)
+        for (int j = 0; j < My; j++)
+            for (int i = 0; i < M; i++) {
+                size_t at = ((size_t)k * My + j) * M + i;
+                double X[3] = {greville(&c->sx, i), d == 3 ? greville(&c->sy, j) : 0.0, greville(&c->sz, k)};
+                double Xd[3] = {X[0], X[1], X[2]}, x[3];
+                if (d == 2)
+                    Xd[1] = X[2];
+                for (int r = 0; r < d; r++) { /* Fbar X in the cell's d coordinates */
+                    x[r] = 0.0;
+                    for (int q = 0; q < d; q++)
+                        x[r] += c->Fbar[r * d + q] * Xd[q];
+                }
+                memcpy(&f->X[3 * at], X, sizeof X);
+                f->x[3 * at] = x[0] + f->u[3 * at];
+                f->x[3 * at + 1] = d == 3 ? x[1] + f->u[3 * at + 1] : 0.0;
+                f->x[3 * at + 2] = x[d - 1] + f->u[3 * at + 2];
+            }
+    free(a);
+    PetscFunctionReturn(0);
+}
+
+void fol_tissue_field_free(fol_tissue_field *f)
+{
+    free(f->X);
+    free(f->u);
+    free(f->x);
+    free(f->mode);
+    memset(f, 0, sizeof *f);
+}
+
 /* ---- the public functions ---------------------------------------------------------------- */
+
+int fol_tissue_initialized(void) { return PetscInitializeCalled && !PetscFinalizeCalled; }
 
 int fol_tissue_available(void) { return 1; }
 
@@ -1000,9 +1150,10 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
     return FOL_OK;
 }
 
-static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out, int *status, search *s)
+static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out, int *status, search *s,
+                                 fol_tissue_field *field)
 {
-    int eig_ok = 0;
+    int eig_ok = 0, nomem = 0;
     PetscFunctionBeginUser;
     PetscCall(petsc_setup(c));
     PetscCall(DMCreateGlobalVector(c->da, &s->u));
@@ -1015,11 +1166,23 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
         if (!eig_ok)
             *status = 3;
     }
+    if (*status == SEARCH_OK && field)
+        PetscCall(control_net(c, s, field, &nomem));
+    if (nomem)
+        *status = SEARCH_NOMEM;
     PetscFunctionReturn(0);
 }
 
 int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
 {
+    return fol_tissue_onset_field(p, out, NULL, err);
+}
+
+int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
+                           fol_error *err)
+{
+    if (field)
+        memset(field, 0, sizeof *field);
     int rc = fol_tissue_check(p, err);
     if (rc)
         return rc;
@@ -1031,6 +1194,7 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
         return rc;
     cell c = {0};
     c.par = p;
+    c.out = out;
     c.d = p->dim;
     c.p = p->degree;
     c.nb = c.d == 3 ? (c.p + 1) * (c.p + 1) * (c.p + 1) : (c.p + 1) * (c.p + 1);
@@ -1043,7 +1207,7 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     const int threads_saved = omp_get_max_threads();
     omp_set_num_threads(p->blas_threads);
     if (!(rc = build_splines(&c, kh, rho, err)) && !(rc = build_quadrature(&c, err))) {
-        PetscErrorCode ierr = solve_cell(&c, out->eps_analytic, out, &status, &s);
+        PetscErrorCode ierr = solve_cell(&c, load_at(p, out->eps_analytic), out, &status, &s, field);
         if (ierr)
             rc = petsc_fail(err, ierr, "while searching the onset");
         else if (status == SEARCH_NEWTON)
@@ -1058,6 +1222,8 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
                                "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
                                "(eta = %g): the onset of this path is at its start",
                                1.0 - p->path_value, p->path_value);
+        else if (status == SEARCH_NOMEM)
+            rc = fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for the control net's fields");
         else if (status == 3)
             rc = fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
                                                   "[%.8g, %.8g] returned no eigenpair", s.t_lo, s.t_hi);
@@ -1088,5 +1254,7 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     omp_set_num_threads(threads_saved);
     if (rc)
         memset(out, 0, sizeof *out);
+    if (rc && field)
+        fol_tissue_field_free(field);
     return rc;
 }

@@ -12,11 +12,20 @@ static int unavailable(fol_error *err)
 int fol_tissue_available(void) { return 0; }
 int fol_tissue_is_root(void) { return 1; }
 int fol_tissue_init(fol_error *err) { return unavailable(err); }
+int fol_tissue_initialized(void) { return 0; }
+void fol_tissue_field_free(fol_tissue_field *f) { (void)f; }
 void fol_tissue_finalize(void) {}
 
 int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
 {
+    return fol_tissue_onset_field(p, out, NULL, err);
+}
+
+int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
+                           fol_error *err)
+{
     (void)p;
     (void)out;
+    (void)field;
     return unavailable(err);
 }

@@ -1,6 +1,7 @@
-/* folia: the tissue model's parameters: one table of tissue.KEY settings (name, type,
- * default, range, meaning), the defaults and the checks.  Pure C (no PETSc), so a
- * build without the tissue stage still parses and rejects the same input. */
+/* folia: the checks of the tissue model's parameters.  Pure C (no PETSc), so a build
+ * without the tissue stage still rejects the same input.  The tissue.KEY settings
+ * (name, type, default, range, meaning) are rows of the scene table in src/scene.c,
+ * which also implements fol_tissue_defaults, fol_tissue_set and fol_tissue_write_keys. */
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -8,116 +9,6 @@
 
 #include "folia/params.h"
 #include "folia/tissue.h"
-
-enum key_type { K_INT, K_NUM, K_CHOICE };
-
-typedef struct key {
-    const char *name;
-    int type;
-    size_t off;
-    const char *def;
-    double min, max;      /* K_INT, K_NUM: inclusive range */
-    const char *choices;  /* K_CHOICE: "a|b", value = index */
-    const char *doc;
-} key;
-
-#define OFF(f) offsetof(fol_tissue_params, f)
-static const key keys[] = {
-    {"dim", K_INT, OFF(dim), "2", 2, 3, NULL, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"},
-    {"degree", K_INT, OFF(degree), "2", 2, 3, NULL, "B-spline degree"},
-    {"nx", K_INT, OFF(nx), "24", 4, 1024, NULL, "elements per wavelength along X1"},
-    {"nf", K_INT, OFF(nf), "3", 1, 64, NULL, "elements through the film thickness h"},
-    {"ns", K_INT, OFF(ns), "24", 2, 1024, NULL, "elements through the substrate, graded from the film's size"},
-    {"depth", K_NUM, OFF(depth), "2", 0.25, 100, NULL, "substrate depth in wavelengths (at least 10 h)"},
-    {"kh", K_NUM, OFF(kh), "0", 0, 100, NULL, "cell wavenumber k h; 0: the analytical critical kh (0.25 when that is < 0.01, the Biot limit)"},
-    {"waves", K_INT, OFF(waves), "1", 1, 64, NULL, "wavelengths across the cell"},
-    {"shrink", K_NUM, OFF(shrink), "0", 0, 0.9, NULL, "the reference cell is (1 - shrink) times one wavelength per wave (growth on a pre-shrunk cell)"},
-    {"nu", K_NUM, OFF(nu), "0.4999", 0.3, 0.49999, NULL, "Poisson ratio of film and substrate (the analytical model is incompressible)"},
-    {"integration", K_CHOICE, OFF(integration), "sri", 0, 0, "sri|full", "sri: bulk term on the reduced Gauss rule (p points); full: p + 1 points (locks)"},
-    {"interface", K_CHOICE, OFF(interface_c0), "c0", 0, 0, "c1|c0", "continuity of the basis at the film/substrate interface"},
-    {"newton_pc", K_CHOICE, OFF(newton_pc), "lagged", 0, 0, "lagged|fresh", "Newton's linear solve: GMRES preconditioned by the last inertia factor (lagged) or a new LDL^T per iteration (fresh)"},
-    {"blas_threads", K_INT, OFF(blas_threads), "1", 1, 256, NULL, "OpenMP threads of the BLAS inside MUMPS and SLEPc (per MPI rank)"},
-    {"tol", K_NUM, OFF(tol), "1e-4", 1e-9, 0.1, NULL, "relative width of the final load bracket"},
-};
-#define N_KEYS (sizeof keys / sizeof keys[0])
-
-static int choice_index(const char *choices, const char *v)
-{
-    size_t n = strlen(v);
-    int idx = 0;
-    for (const char *c = choices; *c; idx++) {
-        const char *bar = strchr(c, '|');
-        size_t len = bar ? (size_t)(bar - c) : strlen(c);
-        if (len == n && !strncmp(c, v, n))
-            return idx;
-        if (!bar)
-            break;
-        c = bar + 1;
-    }
-    return -1;
-}
-
-static int set_key(fol_tissue_params *p, const key *k, const char *v, fol_error *err)
-{
-    char *end;
-    if (k->type == K_CHOICE) {
-        int i = choice_index(k->choices, v);
-        if (i < 0)
-            return fol_error_set(err, FOL_EINPUT, "tissue.%s: '%s' is not one of %s", k->name, v, k->choices);
-        *(int *)((char *)p + k->off) = i;
-        return FOL_OK;
-    }
-    double x = strtod(v, &end);
-    if (end == v || *end || !isfinite(x))
-        return fol_error_set(err, FOL_EINPUT, "tissue.%s: '%s' is not a number", k->name, v);
-    if (k->type == K_INT && x != floor(x))
-        return fol_error_set(err, FOL_EINPUT, "tissue.%s: '%s' is not an integer", k->name, v);
-    if (x < k->min || x > k->max)
-        return fol_error_set(err, FOL_EINPUT, "tissue.%s = %s is outside [%g, %g]", k->name, v, k->min, k->max);
-    if (k->type == K_INT)
-        *(int *)((char *)p + k->off) = (int)x;
-    else
-        *(double *)((char *)p + k->off) = x;
-    return FOL_OK;
-}
-
-void fol_tissue_defaults(fol_tissue_params *p)
-{
-    memset(p, 0, sizeof *p);
-    p->mu_ratio = 10.0;
-    p->path = FOL_PATH_ETA;
-    p->path_value = 1.0;
-    p->loading = FOL_TISSUE_COMPRESSION;
-    for (size_t i = 0; i < N_KEYS; i++)
-        (void)set_key(p, &keys[i], keys[i].def, NULL);
-}
-
-int fol_tissue_set(fol_tissue_params *p, const char *name, const char *value, fol_error *err)
-{
-    for (size_t i = 0; i < N_KEYS; i++)
-        if (!strcmp(keys[i].name, name))
-            return set_key(p, &keys[i], value, err);
-    char list[512] = "";
-    for (size_t i = 0; i < N_KEYS; i++) {
-        strncat(list, keys[i].name, sizeof list - strlen(list) - 1);
-        if (i + 1 < N_KEYS)
-            strncat(list, ", ", sizeof list - strlen(list) - 1);
-    }
-    return fol_error_set(err, FOL_EINPUT, "tissue: unknown key '%s'; keys are %s", name, list);
-}
-
-void fol_tissue_write_keys(FILE *f)
-{
-    for (size_t i = 0; i < N_KEYS; i++) {
-        const key *k = &keys[i];
-        char range[64];
-        if (k->type == K_CHOICE)
-            snprintf(range, sizeof range, "%s", k->choices);
-        else
-            snprintf(range, sizeof range, "[%g, %g]", k->min, k->max);
-        fprintf(f, "  tissue.%-13s %-7s %-16s %s\n", k->name, k->def, range, k->doc);
-    }
-}
 
 int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
 {
@@ -142,6 +33,12 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
         return fol_error_set(err, FOL_EINPUT, "tissue: unknown loading %d", p->loading);
     if (p->e3_growth && p->loading == FOL_TISSUE_COMPRESSION)
         return fol_error_set(err, FOL_EINPUT, "tissue: --e3-growth needs a growth loading (film-growth or bilayer-growth)");
+    const double *r = p->growth_rate;
+    if ((r[0] != 0 || r[1] != 0 || r[2] != 0) && p->loading == FOL_TISSUE_COMPRESSION)
+        return fol_error_set(err, FOL_EINPUT, "tissue: a fitted growth needs a growth loading (film-growth or bilayer-growth)");
+    if ((r[0] != 0 || r[1] != 0 || r[2] != 0) && !(r[0] > 0 && r[1] > -1 && r[2] > -1))
+        return fol_error_set(err, FOL_EINPUT, "tissue: the fitted growth F - I = diag(%g, %g, %g) does not grow the film along X1",
+                             r[0], r[1], r[2]);
     if (p->shrink > 0 && p->loading == FOL_TISSUE_COMPRESSION)
         return fol_error_set(err, FOL_EINPUT, "tissue.shrink needs a growth loading (a compressed cell is not pre-shrunk)");
     if (p->dim == 3 && p->degree > 2)

@@ -9,6 +9,8 @@
 
 #include <stdint.h>
 
+#include "folia/tissue.h" /* fol_tissue_params: the tissue model's own parameters */
+
 #define FOL_MAX_LIST 64
 
 /* Peridynamic cell mechanics, appendix A.1, Table 1. */
@@ -85,7 +87,25 @@ typedef struct fol_planes_params {
     int bins;         /* histogram bins over [0, 90] degrees */
 } fol_planes_params;
 
-enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4, FOL_STAGE_PLANES = 8 };
+enum fol_tissue_growth { FOL_TISSUE_GROWTH_PATH = 0, FOL_TISSUE_GROWTH_FIT = 1 };
+
+/* The tissue stage (section 2.3, Fig 8): numerical onset points of the bilayer, one per
+ * loading (or Fig 8 case) and path value, or one per kappa of the fit (growth = fit). */
+typedef struct fol_tissue_stage_params {
+    fol_tissue_params cell;          /* mu_ratio, path, loading, e3_growth and the mesh and
+                                      * solver settings; path_value and growth_rate are set
+                                      * per point */
+    double etas[FOL_MAX_LIST];       /* path = eta: the values of eta */
+    int n_etas;
+    double eps_ratios[FOL_MAX_LIST]; /* path = ratio: the values of eps_yy / eps_xx */
+    int n_eps_ratios;
+    double cases[FOL_MAX_LIST];      /* Fig 8 cases 0-4 (0: compression); 0 entries: loading */
+    int n_cases;
+    int growth;                      /* enum fol_tissue_growth */
+} fol_tissue_stage_params;
+
+enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4, FOL_STAGE_PLANES = 8,
+                 FOL_STAGE_TISSUE = 16 };
 
 enum fol_accuracy { FOL_ACCURACY_DRAFT = 0, FOL_ACCURACY_PAPER = 1, FOL_ACCURACY_REFERENCE = 2 };
 
@@ -100,6 +120,7 @@ typedef struct fol_params {
     fol_fit_params fit;
     fol_stab_params stab;
     fol_planes_params planes;
+    fol_tissue_stage_params tissue;
     fol_output_params out;
 } fol_params;
 

@@ -24,6 +24,8 @@ typedef struct fol_run_summary {
     int warnings;          /* relaxations that hit their cap, and other warnings */
     int clones_run;        /* clones simulated (0 for a scene without the cells stage) */
     char xdmf[4200];       /* XDMF sidecar written ("" if none) */
+    char tissue_xdmf[4200];/* the tissue stage's XDMF sidecar ("" if none) */
+    int tissue_points_run; /* tissue onset points computed (not from a checkpoint) */
     char checkpoint[4200]; /* last checkpoint written ("" if none) */
 } fol_run_summary;
 
@@ -43,6 +45,9 @@ int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const 
  * prints nothing for a file without the cells stage.  json: a ", \"quality\": [...]" member. */
 void fol_run_describe_quality(const char *path, FILE *f, int json);
 
+/* The tissue stage's onset points of a result file, a short table (for `folia info`);
+ * nothing for a file without them.  json: a ", \"tissue\": [...]" member. */
+void fol_run_describe_tissue(const char *path, FILE *f, int json);
 /* Estimated peak memory of a scene's run, in bytes (for the up-front resource check). */
 double fol_run_memory_estimate(const fol_params *p, int threads);
 

@@ -56,7 +56,21 @@ typedef struct fol_tissue_params {
     double tol;        /* relative width of the final load bracket */
     int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
     int newton_pc;     /* enum fol_tissue_newton_pc */
+    /* Growth from a fitted gradient (the scene's tissue.growth = fit): when any entry is
+     * non-zero the growing layers grow F^g(t) = I + t diag(growth_rate) instead of along
+     * the path (path and path_value then only set the analytical guess of the onset). */
+    double growth_rate[3];
 } fol_tissue_params;
+
+/* One converged load step of the onset search (the start t = 0 included). */
+typedef struct fol_tissue_step {
+    double t;          /* load parameter */
+    int n_neg;         /* negative eigenvalues of the tangent (MUMPS inertia) */
+    int newton_its;    /* Newton iterations of this step (its halvings included) */
+    double eig;        /* smallest eigenvalue where computed (the bracket ends), else NaN */
+} fol_tissue_step;
+
+#define FOL_TISSUE_MAX_HISTORY 160
 
 typedef struct fol_tissue_result {
     double eps_xx, eps_yy;  /* (equivalent) compressive strains at onset */
@@ -81,10 +95,26 @@ typedef struct fol_tissue_result {
     int newton_its;         /* Newton iterations over all steps */
     int ranks;              /* MPI processes */
     double seconds;         /* wall time */
+    int n_history;          /* load steps in history (the first FOL_TISSUE_MAX_HISTORY) */
+    fol_tissue_step history[FOL_TISSUE_MAX_HISTORY];
 } fol_tissue_result;
+
+/* The mode and the unstable state on the control net (natural order: X1 fastest, then
+ * X2, then X3; n1 x n2 x n3 points, n2 = 1 in 2-D).  Every array is n x 3 (X, Y, Z with
+ * Y = X2; in plane strain the X2 component is 0): X the control points' reference
+ * positions (Greville abscissae: the net of the identity map), u the displacement
+ * coefficients at t_hi, x = Fbar X + u the deformed control net at t_hi, mode the
+ * eigenvector scaled to max |component| = 1. */
+typedef struct fol_tissue_field {
+    int n1, n2, n3;
+    double *X, *u, *x, *mode;
+} fol_tissue_field;
+void fol_tissue_field_free(fol_tissue_field *f);
 
 /* PETSc and SLEPc up (idempotent; MPI_COMM_WORLD).  Errors return, never abort. */
 int fol_tissue_init(fol_error *err);
+/* 1 when fol_tissue_init has brought PETSc up in this process (and it is not finalised). */
+int fol_tissue_initialized(void);
 /* Shut them down (after the last tissue call of the process). */
 void fol_tissue_finalize(void);
 /* 1 when folia was built with the tissue stage (PETSc and SLEPc found). */
@@ -96,7 +126,8 @@ int fol_tissue_is_root(void);
  * as listed by fol_tissue_write_keys (a 1 %-accurate onset). */
 void fol_tissue_defaults(fol_tissue_params *p);
 
-/* Set tissue.KEY from text ("nx", "16"); FOL_EINPUT with the key's range on bad input. */
+/* Set tissue.KEY from text ("nx", "16"), through the [tissue] keys of the scene table
+ * (src/scene.c: the one list of them); FOL_EINPUT with the key's range on bad input. */
 int fol_tissue_set(fol_tissue_params *p, const char *key, const char *value, fol_error *err);
 
 /* One line per key: name, default, range, meaning. */
@@ -108,6 +139,10 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err);
 /* Onset and mode of one point.  FOL_ENUMERIC (with the load step and what failed) when
  * a Newton solve or eigen-solve fails; *out is complete only on FOL_OK. */
 int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
+/* The same, and (field non-NULL) the mode and the unstable state on the control net;
+ * free it with fol_tissue_field_free (also zeroed on failure). */
+int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
+                           fol_error *err);
 
 const char *fol_tissue_loading_name(int loading);
 

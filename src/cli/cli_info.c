@@ -13,6 +13,7 @@
 static void describe(const char *path, void *file, int json)
 {
     fol_run_describe_quality(path, file, json);
+    fol_run_describe_tissue(path, file, json);
     fol_run_describe_checkpoint(path, file, json);
 }
 

@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "folia/run.h"
 #include "folia/scene.h"
+#include "folia/tissue.h"
 
 static volatile sig_atomic_t stop_requested;
 
@@ -117,6 +118,7 @@ int fol_cli_run(int argc, char **argv)
                          .resume = resume ? ckpt : NULL, .stop = &stop_requested, .command_line = cmdline};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
+    fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
     fol_scene_free(&sc);
     free(sets);
     if (rc) {
@@ -128,5 +130,7 @@ int fol_cli_run(int argc, char **argv)
     printf("result: %s\n", output);
     if (sum.xdmf[0])
         printf("xdmf: %s\n", sum.xdmf);
+    if (sum.tissue_xdmf[0])
+        printf("xdmf: %s\n", sum.tissue_xdmf);
     return 0;
 }

@@ -1,0 +1,511 @@
+/* tissue_stage: the tissue stage of a run: its onset points (from the [tissue] section,
+ * or one per kappa of the fit), computed in turn with a checkpoint after each, the
+ * /tissue group, the XDMF sidecar of the control nets and what `folia info` shows. */
+#include "tissue_stage.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "folia/hash.h"
+#include "folia/progress.h"
+#include "folia/run.h"
+#include "folia/stability.h"
+
+#include "checkpoint.h"
+#include "run_state.h"
+
+/* Fig 8's cases (doc/tissue.md): 0 compression, 1-2 film growth with and without e3
+ * growth, 3-4 film and substrate growth with and without */
+static const int CASE_LOADING[5] = {FOL_TISSUE_COMPRESSION, FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_FILM_GROWTH,
+                                    FOL_TISSUE_BILAYER_GROWTH, FOL_TISSUE_BILAYER_GROWTH};
+static const int CASE_E3[5] = {0, 1, 0, 1, 0};
+
+int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_point *pts, int max)
+{
+    const int ratio = tp->cell.path == FOL_PATH_RATIO;
+    const double *v = ratio ? tp->eps_ratios : tp->etas;
+    const int nv = ratio ? tp->n_eps_ratios : tp->n_etas, nl = tp->n_cases ? tp->n_cases : 1;
+    if (nl * nv > max)
+        return -1;
+    int n = 0;
+    for (int l = 0; l < nl; l++)
+        for (int k = 0; k < nv; k++, n++) {
+            fol_tissue_point *q = &pts[n];
+            q->par = tp->cell;
+            q->par.path_value = v[k];
+            memset(q->par.growth_rate, 0, sizeof q->par.growth_rate);
+            q->case_id = tp->n_cases ? (int)tp->cases[l] : -1;
+            q->kappa_index = -1;
+            if (tp->n_cases) {
+                q->par.loading = CASE_LOADING[q->case_id];
+                q->par.e3_growth = CASE_E3[q->case_id];
+            }
+        }
+    return n;
+}
+
+/* growth = fit: one point per kappa, F^g(t) = I + t (F - I) with F the diagonal of the
+ * fit's mean final F (X1, X2 in the film's plane, X3 its normal); the analytical guess
+ * follows the proportional path of F's equivalent strains 1 - 1/F_ii */
+static int fit_points(run_ctx *x, fol_error *err)
+{
+    const fol_params *p = x->p;
+    for (int ki = 0; ki < p->cells.n_kappa; ki++) {
+        const double *F = x->kr[ki].stats.final_F_mean;
+        fol_tissue_point *q = &x->tissue.pt[ki];
+        q->par = p->tissue.cell;
+        q->case_id = -1;
+        q->kappa_index = ki;
+        for (int i = 0; i < 3; i++)
+            q->par.growth_rate[i] = F[4 * i] - 1.0;
+        double ex = 1.0 - 1.0 / F[0], ey = 1.0 - 1.0 / F[4];
+        q->par.path = FOL_PATH_RATIO;
+        q->par.path_value = ex > 0 ? fmax(ey / ex, 0.0) : NAN;
+        int rc = fol_tissue_check(&q->par, err);
+        if (rc)
+            return fol_error_prefix(err, "tissue stage, kappa %g (growth = fit, F = diag(%.6g, %.6g, %.6g)): ",
+                                    p->cells.kappa[ki], F[0], F[4], F[8]);
+    }
+    return FOL_OK;
+}
+
+static int alloc_points(run_ctx *x, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    const fol_params *p = x->p;
+    int cap = p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? p->cells.n_kappa : FOL_TISSUE_MAX_POINTS;
+    t->pt = calloc((size_t)cap, sizeof *t->pt);
+    if (!t->pt)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    t->n = p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? cap : fol_tissue_points(&p->tissue, t->pt, cap);
+    t->res = calloc((size_t)t->n + 1, sizeof *t->res);
+    t->field = calloc((size_t)t->n + 1, sizeof *t->field);
+    t->done = calloc((size_t)t->n + 1, 1);
+    if (!t->res || !t->field || !t->done)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    return p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? fit_points(x, err) : FOL_OK;
+}
+
+void fol_tissue_results_free(tissue_results *t)
+{
+    for (int i = 0; t->field && i < t->n; i++)
+        fol_tissue_field_free(&t->field[i]);
+    free(t->pt);
+    free(t->res);
+    free(t->field);
+    free(t->done);
+    memset(t, 0, sizeof *t);
+}
+
+/* "case 1 (film-growth, e3 growth), eps_ratio 0.5" and the like */
+static void point_label(const fol_tissue_point *q, const fol_params *p, char *buf, size_t len)
+{
+    const char *what = q->par.path == FOL_PATH_ETA ? "eta" : "eps_ratio";
+    char head[96];
+    if (q->kappa_index >= 0)
+        snprintf(head, sizeof head, "kappa %g, growth = fit", p->cells.kappa[q->kappa_index]);
+    else if (q->case_id >= 0)
+        snprintf(head, sizeof head, "case %d (%s%s)", q->case_id, fol_tissue_loading_name(q->par.loading),
+                 q->par.e3_growth ? ", e3 growth" : "");
+    else
+        snprintf(head, sizeof head, "%s%s", fol_tissue_loading_name(q->par.loading), q->par.e3_growth ? ", e3 growth" : "");
+    snprintf(buf, len, "%s, %s %g", head, what, q->par.path_value);
+}
+
+/* ---- the checkpoint's finished points ------------------------------------------------------ */
+
+#define RECORDS_MAGIC "FOLTIS01"
+
+static int read_field(fol_h5 *h, const char *g, fol_tissue_field *f, fol_error *err)
+{
+    double n[3];
+    char path[192];
+    static const char *names[] = {"X", "u", "x", "mode"};
+    double **dst[] = {&f->X, &f->u, &f->x, &f->mode};
+    int rc = FOL_OK;
+    for (int i = 0; !rc && i < 3; i++)
+        rc = fol_h5_read_attr_f64(h, g, i == 0 ? "n1" : i == 1 ? "n2" : "n3", &n[i], err);
+    if (rc)
+        return rc;
+    f->n1 = (int)n[0], f->n2 = (int)n[1], f->n3 = (int)n[2];
+    for (int i = 0; !rc && i < 4; i++) {
+        size_t m = 0;
+        snprintf(path, sizeof path, "%s/%s", g, names[i]);
+        rc = fol_h5_read_array(h, path, 'd', (void **)dst[i], &m, err);
+        if (!rc && m != 3 * (size_t)(f->n1 * f->n2 * f->n3))
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu numbers, not 3 per control point", h->path, path, m);
+    }
+    return rc;
+}
+
+/* the points a checkpoint holds (its records: every field of each point's result) */
+static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    int32_t *idx = NULL;
+    uint8_t *blob = NULL;
+    size_t ni = 0, bytes = 0, rs = sizeof(fol_tissue_result), head = 8 + sizeof(uint64_t);
+    int rc = fol_h5_read_array(h, "/checkpoint/tissue/point", 'i', (void **)&idx, &ni, err);
+    if (!rc) rc = fol_h5_read_u8(h, "/checkpoint/tissue/records", &blob, &bytes, err);
+    uint64_t size = 0, sum = 0;
+    if (!rc && (bytes != head + ni * rs + sizeof sum || memcmp(blob, RECORDS_MAGIC, 8)))
+        rc = fol_error_set(err, FOL_EINPUT, "%s: the tissue points' records are truncated or from another build", h->path);
+    if (!rc) {
+        memcpy(&size, blob + 8, sizeof size);
+        memcpy(&sum, blob + bytes - sizeof sum, sizeof sum);
+        if (size != rs || fol_fnv1a(FOL_FNV_INIT, blob, bytes - sizeof sum) != sum)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: the tissue points' records fail their checksum", h->path);
+    }
+    for (size_t k = 0; !rc && k < ni; k++) {
+        int i = idx[k];
+        char g[96];
+        if (i < 0 || i >= t->n || t->done[i]) {
+            rc = fol_error_set(err, FOL_EINPUT, "%s: tissue point %d does not fit the scene", h->path, i);
+            break;
+        }
+        memcpy(&t->res[i], blob + head + k * rs, rs);
+        snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/mesh", i);
+        rc = read_field(h, g, &t->field[i], err);
+        t->done[i] = !rc;
+    }
+    free(idx);
+    free(blob);
+    return rc;
+}
+
+static int read_checkpoint(run_ctx *x, int *from_ckpt, fol_error *err)
+{
+    fol_h5 h;
+    *from_ckpt = 0;
+    int rc = fol_h5_open_read(&h, x->o->resume, err);
+    if (rc)
+        return fol_error_prefix(err, "cannot resume: ");
+    if (fol_h5_exists(&h, "/checkpoint/tissue/records"))
+        rc = read_records(x, &h, err);
+    fol_h5_close(&h);
+    for (int i = 0; i < x->tissue.n; i++)
+        *from_ckpt += x->tissue.done[i];
+    return rc ? fol_error_prefix(err, "cannot resume: ") : FOL_OK;
+}
+
+/* ---- the stage ------------------------------------------------------------------------------ */
+
+static int run_point(run_ctx *x, int i, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    char label[160];
+    point_label(&t->pt[i], x->p, label, sizeof label);
+    int rc = fol_tissue_onset_field(&t->pt[i].par, &t->res[i], &t->field[i], err);
+    if (rc)
+        return fol_error_prefix(err, "tissue point %d of %d (%s): ", i + 1, t->n, label);
+    t->done[i] = 1;
+    x->sum->tissue_points_run++;
+    const fol_tissue_result *r = &t->res[i];
+    if (x->o->progress)
+        fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s)\n",
+                i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "", r->kh, r->steps,
+                r->seconds);
+    return FOL_OK;
+}
+
+int fol_stage_tissue(run_ctx *x, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    int rc = alloc_points(x, err), from_ckpt = 0;
+    if (!rc && x->o->resume)
+        rc = read_checkpoint(x, &from_ckpt, err);
+    if (rc)
+        return rc;
+    if (from_ckpt && x->o->progress)
+        fprintf(x->o->progress, "tissue: %d of %d points from the checkpoint\n", from_ckpt, t->n);
+    if (from_ckpt == t->n)
+        return FOL_OK;
+    /* PETSc only for a scene with points to compute; the folia command finalises it */
+    if ((rc = fol_tissue_init(err)))
+        return rc;
+    for (int i = 0; i < t->n && !rc; i++) {
+        if (t->done[i])
+            continue;
+        if (x->o->stop && *x->o->stop) {
+            rc = fol_ckpt_write(x, NULL, -1, err);
+            if (!rc)
+                rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted before tissue point %d of %d; checkpoint written to %s "
+                                   "(continue with --resume)", i + 1, t->n, x->ckpt_path);
+            break;
+        }
+        rc = run_point(x, i, err);
+        /* a point costs seconds to minutes, a checkpoint milliseconds: one after each */
+        if (!rc)
+            rc = fol_ckpt_write(x, NULL, -1, err);
+    }
+    return rc;
+}
+
+/* ---- the /tissue group ----------------------------------------------------------------------- */
+
+/* the per-point columns: one dataset each, over the finished points */
+typedef struct column {
+    const char *name;
+    char type;  /* 'd' double, 'i' int, 'l' long */
+    int of_pt;  /* 1: a field of fol_tissue_point, 0: of fol_tissue_result */
+    size_t off;
+} column;
+
+#define R(name, type, f) {name, type, 0, offsetof(fol_tissue_result, f)}
+#define P(name, type, f) {name, type, 1, offsetof(fol_tissue_point, f)}
+static const column COLUMNS[] = {
+    P("loading", 'i', par.loading), P("e3_growth", 'i', par.e3_growth), P("case", 'i', case_id),
+    P("path", 'i', par.path), P("path_value", 'd', par.path_value), P("kappa_index", 'i', kappa_index),
+    P("mu_ratio", 'd', par.mu_ratio),
+    R("eps_xx", 'd', eps_xx), R("eps_yy", 'd', eps_yy), R("t_lo", 'd', t_lo), R("t_hi", 'd', t_hi),
+    R("eig_lo", 'd', eig_lo), R("eig_hi", 'd', eig_hi), R("kh", 'd', kh), R("rho_h", 'd', rho_h),
+    R("mode", 'i', mode), R("wave_m", 'i', wave_m), R("wave_m2", 'i', wave_m2), R("mode_fraction", 'd', mode_fraction),
+    R("n_neg", 'i', n_neg), R("tie", 'i', tie), R("kh_cell", 'd', kh_cell), R("eps_analytic", 'd', eps_analytic),
+    R("kh_analytic", 'd', kh_analytic), R("mode_analytic", 'i', mode_analytic), R("el_x", 'i', el_x),
+    R("el_y", 'i', el_y), R("el_z", 'i', el_z), R("dofs", 'l', dofs), R("steps", 'i', steps),
+    R("newton_its", 'i', newton_its), R("ranks", 'i', ranks), R("seconds", 'd', seconds),
+};
+#undef R
+#undef P
+#define N_COLUMNS (sizeof COLUMNS / sizeof COLUMNS[0])
+
+static int write_column(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
+                        const column *c, fol_error *err)
+{
+    double *v = malloc((n + 1) * sizeof *v);
+    int32_t *iv = malloc((n + 1) * sizeof *iv);
+    int64_t *lv = malloc((n + 1) * sizeof *lv);
+    int rc = !v || !iv || !lv ? fol_error_set(err, FOL_ENOMEM, "out of memory") : FOL_OK;
+    for (size_t k = 0; !rc && k < n; k++) {
+        const char *b = c->of_pt ? (const char *)&t->pt[rows[k]] : (const char *)&t->res[rows[k]];
+        if (c->type == 'd') v[k] = *(const double *)(b + c->off);
+        else if (c->type == 'i') iv[k] = *(const int *)(b + c->off);
+        else lv[k] = *(const long *)(b + c->off);
+    }
+    char path[192];
+    snprintf(path, sizeof path, "%s/%s", root, c->name);
+    if (!rc)
+        rc = c->type == 'd' ? fol_h5_write_f64(h, path, v, 1, &n, err)
+             : c->type == 'i' ? fol_h5_write_i32(h, path, iv, 1, &n, err) : fol_h5_write_i64(h, path, lv, 1, &n, err);
+    free(v);
+    free(iv);
+    free(lv);
+    return rc;
+}
+
+/* the n x 3 arrays g and growth_rate */
+static int write_vectors(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
+                         fol_error *err)
+{
+    double *g = malloc((3 * n + 1) * sizeof *g), *r = malloc((3 * n + 1) * sizeof *r);
+    int rc = !g || !r ? fol_error_set(err, FOL_ENOMEM, "out of memory") : FOL_OK;
+    for (size_t k = 0; !rc && k < n; k++)
+        for (int i = 0; i < 3; i++) {
+            g[3 * k + i] = t->res[rows[k]].g[i];
+            r[3 * k + i] = t->pt[rows[k]].par.growth_rate[i];
+        }
+    char path[192];
+    size_t d[2] = {n, 3};
+    if (!rc) { snprintf(path, sizeof path, "%s/g", root); rc = fol_h5_write_f64(h, path, g, 2, d, err); }
+    if (!rc) { snprintf(path, sizeof path, "%s/growth_rate", root); rc = fol_h5_write_f64(h, path, r, 2, d, err); }
+    free(g);
+    free(r);
+    return rc;
+}
+
+/* root/point_I: the load steps' history and the control net */
+static int write_point_group(fol_h5 *h, const char *root, const tissue_results *t, int i, fol_error *err)
+{
+    const fol_tissue_result *r = &t->res[i];
+    const fol_tissue_field *f = &t->field[i];
+    size_t n = (size_t)r->n_history, nc = (size_t)f->n1 * f->n2 * f->n3, d[2] = {nc, 3};
+    double *tv = malloc((2 * n + 1) * sizeof *tv);
+    int32_t *iv = malloc((2 * n + 1) * sizeof *iv);
+    int rc = !tv || !iv ? fol_error_set(err, FOL_ENOMEM, "out of memory") : FOL_OK;
+    for (size_t k = 0; !rc && k < n; k++) {
+        tv[k] = r->history[k].t;
+        tv[n + k] = r->history[k].eig;
+        iv[k] = r->history[k].n_neg;
+        iv[n + k] = r->history[k].newton_its;
+    }
+    char g[128], path[192];
+    snprintf(g, sizeof g, "%s/point_%d/history", root, i);
+#define W(kind, sub, name, data, rank, dims) \
+    if (!rc) { snprintf(path, sizeof path, "%s/%s/%s", root, sub, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
+    char sub[64];
+    snprintf(sub, sizeof sub, "point_%d/history", i);
+    W(f64, sub, "t", tv, 1, &n)
+    W(i32, sub, "n_neg", iv, 1, &n)
+    W(i32, sub, "newton_its", iv + n, 1, &n)
+    W(f64, sub, "eig", tv + n, 1, &n)
+    snprintf(sub, sizeof sub, "point_%d/mesh", i);
+    W(f64, sub, "X", f->X, 2, d)
+    W(f64, sub, "u", f->u, 2, d)
+    W(f64, sub, "x", f->x, 2, d)
+    W(f64, sub, "mode", f->mode, 2, d)
+#undef W
+    snprintf(g, sizeof g, "%s/point_%d/mesh", root, i);
+    if (!rc) rc = fol_h5_attr_i64(h, g, "n1", f->n1, err);
+    if (!rc) rc = fol_h5_attr_i64(h, g, "n2", f->n2, err);
+    if (!rc) rc = fol_h5_attr_i64(h, g, "n3", f->n3, err);
+    free(tv);
+    free(iv);
+    return rc;
+}
+
+/* root/records: the finished points' results as they are in memory (for a resumed run) */
+static int write_records(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
+                         fol_error *err)
+{
+    size_t rs = sizeof(fol_tissue_result), head = 8 + sizeof(uint64_t), bytes = head + n * rs + sizeof(uint64_t);
+    uint8_t *b = malloc(bytes);
+    if (!b)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    uint64_t u = rs;
+    memcpy(b, RECORDS_MAGIC, 8);
+    memcpy(b + 8, &u, sizeof u);
+    for (size_t k = 0; k < n; k++)
+        memcpy(b + head + k * rs, &t->res[rows[k]], rs);
+    u = fol_fnv1a(FOL_FNV_INIT, b, bytes - sizeof u);
+    memcpy(b + bytes - sizeof u, &u, sizeof u);
+    char path[192];
+    snprintf(path, sizeof path, "%s/records", root);
+    int rc = fol_h5_write_u8(h, path, b, bytes, err);
+    free(b);
+    return rc;
+}
+
+int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_error *err)
+{
+    const tissue_results *t = &x->tissue;
+    int *rows = malloc(((size_t)t->n + 1) * sizeof *rows);
+    if (!rows)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    size_t n = 0;
+    for (int i = 0; i < t->n; i++)
+        if (t->done[i])
+            rows[n++] = i;
+    int32_t *pi = malloc((n + 1) * sizeof *pi);
+    int rc = pi ? fol_h5_group(h, root, err) : fol_error_set(err, FOL_ENOMEM, "out of memory");
+    for (size_t k = 0; pi && k < n; k++)
+        pi[k] = rows[k];
+    char path[192];
+    snprintf(path, sizeof path, "%s/point", root);
+    if (!rc) rc = fol_h5_write_i32(h, path, pi, 1, &n, err);
+    for (size_t c = 0; !rc && c < N_COLUMNS; c++)
+        rc = write_column(h, root, t, rows, n, &COLUMNS[c], err);
+    if (!rc) rc = write_vectors(h, root, t, rows, n, err);
+    for (size_t k = 0; !rc && k < n; k++)
+        rc = write_point_group(h, root, t, rows[k], err);
+    if (!rc && strncmp(root, "/checkpoint", 11) == 0)
+        rc = write_records(h, root, t, rows, n, err);
+    if (!rc) rc = fol_h5_attr_i64(h, root, "points", t->n, err);
+    if (!rc) rc = fol_h5_attr_text(h, root, "mode_names", "-1 = unknown, 0 = uniaxial-x1, 1 = uniaxial-x2, 2 = checkerboard, 3 = oblique", err);
+    if (!rc)
+        rc = fol_h5_attr_text(h, root, "definitions",
+                              "one entry per onset point (point: its index in the scene's list): loading 0 compression, "
+                              "1 film-growth, 2 bilayer-growth; case the Fig 8 case (-1: none); path 0 eta, 1 ratio, "
+                              "path_value eta or eps_yy/eps_xx; kappa_index the fit's kappa (growth = fit, -1: none), "
+                              "growth_rate its diag(F - I) (F^g = I + t growth_rate); eps_xx, eps_yy the (equivalent) "
+                              "strains at onset, g the growth there; [t_lo, t_hi] the final load bracket; point_I/history "
+                              "per converged load step t, n_neg, newton_its, eig (NaN where not computed); point_I/mesh "
+                              "the control net (n1 x n2 x n3, X1 fastest): X reference, u displacement and x deformed at "
+                              "t_hi, mode the eigenvector (max |component| 1). See doc/tissue.md.", err);
+    free(rows);
+    free(pi);
+    return rc;
+}
+
+/* ---- the XDMF sidecar ------------------------------------------------------------------------ */
+
+int fol_tissue_write_xdmf(const run_ctx *x, const char *output, char *written, size_t len, fol_error *err)
+{
+    const tissue_results *t = &x->tissue;
+    written[0] = '\0';
+    if (!t->n)
+        return FOL_OK;
+    const char *base = strrchr(output, '/');
+    base = base ? base + 1 : output;
+    size_t cap = 1024 + (size_t)t->n * (2048 + 8 * strlen(base)), used = 0;
+    char *s = malloc(cap);
+    if (!s)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory writing the tissue XDMF sidecar");
+#define PUT(...) used += (size_t)snprintf(s + used, cap - used, __VA_ARGS__)
+    PUT("<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n");
+    PUT("  <Grid Name=\"tissue\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+    for (int i = 0; i < t->n; i++) {
+        const fol_tissue_field *f = &t->field[i];
+        size_t n = (size_t)f->n1 * f->n2 * f->n3;
+        PUT("   <Grid Name=\"point_%d\" GridType=\"Uniform\">\n    <Time Value=\"%d\"/>\n", i, i);
+        if (f->n2 > 1)
+            PUT("    <Topology TopologyType=\"3DSMesh\" Dimensions=\"%d %d %d\"/>\n", f->n3, f->n2, f->n1);
+        else
+            PUT("    <Topology TopologyType=\"2DSMesh\" Dimensions=\"%d %d\"/>\n", f->n3, f->n1);
+        PUT("    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" "
+            "Format=\"HDF\">%s:/tissue/point_%d/mesh/x</DataItem>\n    </Geometry>\n", n, base, i);
+        static const char *at[] = {"mode", "u", "X"};
+        for (int a = 0; a < 3; a++)
+            PUT("    <Attribute Name=\"%s\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%zu 3\" "
+                "NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/mesh/%s</DataItem>\n    </Attribute>\n",
+                at[a], n, base, i, at[a]);
+        PUT("   </Grid>\n");
+    }
+    PUT("  </Grid>\n </Domain>\n</Xdmf>\n");
+#undef PUT
+    char path[4200];
+    size_t l = strlen(output);
+    snprintf(path, sizeof path, "%.*s.tissue.xmf", (int)(l > 3 && !strcmp(output + l - 3, ".h5") ? l - 3 : l), output);
+    int rc = fol_write_file_atomic(path, s, used, err);
+    free(s);
+    if (!rc)
+        snprintf(written, len, "%s", path);
+    return rc;
+}
+
+/* ---- folia info ------------------------------------------------------------------------------- */
+
+void fol_run_describe_tissue(const char *path, FILE *f, int json)
+{
+    fol_h5 h;
+    if (fol_h5_open_read(&h, path, NULL))
+        return;
+    static const char *names[] = {"loading", "e3_growth", "case", "path", "mode", "steps",
+                                  "path_value", "eps_xx", "eps_yy", "kh", "seconds"};
+    void *v[11] = {0};
+    size_t n = 0, m;
+    int ok = fol_h5_exists(&h, "/tissue/eps_xx");
+    for (int i = 0; ok && i < 11; i++) {
+        char p[64];
+        snprintf(p, sizeof p, "/tissue/%s", names[i]);
+        ok = !fol_h5_read_array(&h, p, i < 6 ? 'i' : 'd', &v[i], &m, NULL) && (i == 0 || m == n);
+        n = i == 0 ? m : n;
+    }
+    const int32_t *ld = v[0], *e3 = v[1], *cs = v[2], *pa = v[3], *mo = v[4], *st = v[5];
+    const double *pv = v[6], *ex = v[7], *ey = v[8], *kh = v[9], *sec = v[10];
+    if (ok && !json)
+        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
+                "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps", "s");
+    if (ok && json)
+        fputs(", \"tissue\": [", f);
+    for (size_t k = 0; ok && k < n; k++) {
+        char pth[32];
+        snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
+        if (json)
+            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
+                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f}",
+                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
+                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k]);
+        else
+            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %.2f\n", k,
+                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
+                    kh[k], st[k], sec[k]);
+    }
+    if (ok && json)
+        fputs("]", f);
+    for (int i = 0; i < 11; i++)
+        free(v[i]);
+    fol_h5_close(&h);
+}
