@@ -316,6 +316,29 @@ static int write_vectors(fol_h5 *h, const char *root, const tissue_results *t, c
     return rc;
 }
 
+/* the control net's quadrilaterals (2-D) or hexahedra (3-D) over n1 x n2 x n3 points:
+ * explicit connectivity, which every XDMF reader takes (meshio has no structured
+ * topologies); *nv nodes each, *ncell of them */
+static int64_t *net_cells(const fol_tissue_field *f, size_t *ncell, int *nv)
+{
+    const int n1 = f->n1, n2 = f->n2, n3 = f->n3, three = n2 > 1;
+    *nv = three ? 8 : 4;
+    *ncell = (size_t)(n1 - 1) * (three ? n2 - 1 : 1) * (n3 - 1);
+    int64_t *c = malloc((*ncell * *nv + 1) * sizeof *c), *q = c;
+    for (int k = 0; c && k < n3 - 1; k++)
+        for (int j = 0; j < (three ? n2 - 1 : 1); j++)
+            for (int i = 0; i < n1 - 1; i++) {
+                static const int di[4] = {0, 1, 1, 0}, dk[4] = {0, 0, 1, 1};
+                for (int layer = 0; layer < (three ? 2 : 1); layer++) /* hexahedron: bottom face, then top */
+                    for (int v = 0; v < 4; v++) {
+                        /* 2-D: (i, k) faces; 3-D: the face at X3 index k + layer over (i, j) */
+                        int ii = i + di[v], jj = three ? j + dk[v] : 0, kk = three ? k + layer : k + dk[v];
+                        *q++ = ((int64_t)kk * n2 + jj) * n1 + ii;
+                    }
+            }
+    return c;
+}
+
 /* root/point_I: the load steps' history and the control net */
 static int write_point_group(fol_h5 *h, const char *root, const tissue_results *t, int i, fol_error *err)
 {
@@ -346,6 +369,14 @@ static int write_point_group(fol_h5 *h, const char *root, const tissue_results *
     W(f64, sub, "u", f->u, 2, d)
     W(f64, sub, "x", f->x, 2, d)
     W(f64, sub, "mode", f->mode, 2, d)
+    size_t ncell = 0;
+    int nv = 0;
+    int64_t *cells = rc ? NULL : net_cells(f, &ncell, &nv);
+    size_t dc[2] = {ncell, (size_t)nv};
+    if (!rc && !cells)
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    W(i64, sub, "cells", cells, 2, dc)
+    free(cells);
 #undef W
     snprintf(g, sizeof g, "%s/point_%d/mesh", root, i);
     if (!rc) rc = fol_h5_attr_i64(h, g, "n1", f->n1, err);
@@ -440,10 +471,11 @@ int fol_tissue_write_xdmf(const run_ctx *x, const char *output, char *written, s
         const fol_tissue_field *f = &t->field[i];
         size_t n = (size_t)f->n1 * f->n2 * f->n3;
         PUT("   <Grid Name=\"point_%d\" GridType=\"Uniform\">\n    <Time Value=\"%d\"/>\n", i, i);
-        if (f->n2 > 1)
-            PUT("    <Topology TopologyType=\"3DSMesh\" Dimensions=\"%d %d %d\"/>\n", f->n3, f->n2, f->n1);
-        else
-            PUT("    <Topology TopologyType=\"2DSMesh\" Dimensions=\"%d %d\"/>\n", f->n3, f->n1);
+        const int three = f->n2 > 1, nv = three ? 8 : 4;
+        size_t nc = (size_t)(f->n1 - 1) * (three ? f->n2 - 1 : 1) * (f->n3 - 1);
+        PUT("    <Topology TopologyType=\"%s\" NumberOfElements=\"%zu\" NodesPerElement=\"%d\">\n     <DataItem "
+            "Dimensions=\"%zu %d\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/mesh/cells</DataItem>\n"
+            "    </Topology>\n", three ? "Hexahedron" : "Quadrilateral", nc, nv, nc, nv, base, i);
         PUT("    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" "
             "Format=\"HDF\">%s:/tissue/point_%d/mesh/x</DataItem>\n    </Geometry>\n", n, base, i);
         static const char *at[] = {"mode", "u", "X"};
