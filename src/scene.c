@@ -121,10 +121,10 @@ static const param params[] = {
            "compression through the boundary, growth of the film, or of film and substrate (doc/tissue.md)"),
     BOOL("tissue", "e3_growth", "false", tissue.cell.e3_growth, "the growing layers also grow along X3, g3 = sqrt(g1 g2)"),
     TLIST("cases", NULL, 0, 4, 0, cases,
-          "Fig 8 cases instead of loading and e3_growth, one set of points each: 0 compression, 1 film growth with e3 growth, 2 without, 3 film and substrate with, 4 without"),
+          "Fig 8 cases (they override loading and e3_growth), one set of points each: 0 compression, 1 film growth with e3 growth, 2 without, 3 film and substrate with, 4 without"),
     CHOICE("tissue", "path", "eta", "eta|ratio", tissue.cell.path,
            "load path of the points: eps_yy = 1 - eta held (etas), or eps_yy = c eps_xx (eps_ratios)"),
-    TLIST("etas", "1", 0, 1, 1, etas, "path = eta: one point per value, in (0, 1]"),
+    TLIST("etas", NULL, 0, 1, 1, etas, "path = eta: one point per value, in (0, 1] (required there)"),
     TLIST("eps_ratios", NULL, 0, 1e3, 0, eps_ratios,
           "path = ratio: one point per c = eps_yy/eps_xx ([0, 1] in plane strain; required there)"),
     CHOICE("tissue", "growth", "path", "path|fit", tissue.growth,
@@ -633,14 +633,13 @@ static int validate_tissue(parse_ctx *c)
     if (c->set_line[find_param("tissue", ratio ? "etas" : "eps_ratios")])
         return fol_error_set(err, FOL_EINPUT, "%s: [tissue] %s is set, but path = %s takes %s", w, ratio ? "etas" : "eps_ratios",
                              ratio ? "ratio" : "eta", ratio ? "eps_ratios" : "etas");
-    if (ratio && tp->n_eps_ratios == 0)
-        return fol_error_set(err, FOL_EINPUT, "%s: missing required key 'eps_ratios' in [tissue] (required when path = ratio); expected a list of numbers in [0, 1e3]", c->label);
+    if (tp->growth == FOL_TISSUE_GROWTH_PATH && (ratio ? tp->n_eps_ratios : tp->n_etas) == 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: missing required key '%s' in [tissue] (required when path = %s); expected a list of numbers in %s",
+                             c->label, ratio ? "eps_ratios" : "etas", ratio ? "ratio" : "eta", ratio ? "[0, 1e3]" : "(0, 1]");
     tissue_where(c, "cases", w, sizeof w);
     for (int i = 0; i < tp->n_cases; i++)
         if (tp->cases[i] != floor(tp->cases[i]))
             return fol_error_set(err, FOL_EINPUT, "%s: [tissue] cases: element %d (%g) is not a case number 0, 1, 2, 3 or 4", w, i + 1, tp->cases[i]);
-    if (tp->n_cases && (c->set_line[find_param("tissue", "loading")] || c->set_line[find_param("tissue", "e3_growth")]))
-        return fol_error_set(err, FOL_EINPUT, "%s: [tissue] cases replaces loading and e3_growth: set one or the other", w);
     if (tp->growth == FOL_TISSUE_GROWTH_FIT) {
         tissue_where(c, "growth", w, sizeof w);
         if (!(stages & FOL_STAGE_FIT))

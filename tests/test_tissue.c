@@ -384,13 +384,13 @@ Test(tissue, bad_input_is_rejected_with_a_message)
     cr_assert(strstr(e.msg, "mu_ratio = 0.5 is outside [1, 1e4]"), "%s", e.msg);
     p = params(10.0, FOL_TISSUE_COMPRESSION);
     cr_assert_eq(fol_tissue_set(&p, "nx", "2", &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "tissue.nx = 2 is outside [4, 1024]"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "[tissue] nx = '2': out of range; expected an integer in [4, 1024]"), "%s", e.msg);
     cr_assert_eq(fol_tissue_set(&p, "nx", "16.5", &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "not an integer"), "%s", e.msg);
     cr_assert_eq(fol_tissue_set(&p, "mesh", "16", &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "unknown key 'mesh'") && strstr(e.msg, "nx"), "%s", e.msg);
     cr_assert_eq(fol_tissue_set(&p, "integration", "reduced", &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "sri|full"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "one of sri, full"), "%s", e.msg);
     p.e3_growth = 1;
     cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "--e3-growth needs a growth loading"), "%s", e.msg);
@@ -422,7 +422,7 @@ Test(tissue, command_rejects_bad_input)
     cr_assert_eq(folia("tissue --mu-ratio 10", out, sizeof out), 2, "%s", out);
     cr_assert(strstr(out, "give exactly one of --eta and --eps-ratio"), "%s", out);
     cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1 --set tissue.nf=0", out, sizeof out), 2, "%s", out);
-    cr_assert(strstr(out, "tissue.nf = 0 is outside [1, 64]"), "%s", out);
+    cr_assert(strstr(out, "[tissue] nf = '0': out of range; expected an integer in [1, 64]"), "%s", out);
     cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1 --loading swelling", out, sizeof out), 2, "%s", out);
     cr_assert(strstr(out, "'swelling' is not compression, film-growth or bilayer-growth"), "%s", out);
     cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1.5", out, sizeof out), 2, "%s", out);

@@ -1,0 +1,355 @@
+/* Tests of the tissue stage of a run (src/tissue_stage.c): the stage against the library's
+ * fol_tissue_onset for the same parameters, the /tissue datasets and the control net,
+ * the XDMF sidecar's references, PETSc only with the stage, a resume after SIGKILL that
+ * skips the finished points and gives the same data, a failing Newton solve.  Coarse
+ * meshes (nx 16, nf 2, ns 16: 0.1-0.3 s a point). */
+#include <criterion/criterion.h>
+#include <hdf5.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "folia/io.h"
+#include "folia/run.h"
+#include "folia/scene.h"
+#include "folia/stability.h"
+#include "folia/tissue.h"
+
+static char dir[256];
+
+static void setup(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/folia_test_tissue_stage_XXXXXX");
+    cr_assert_not_null(mkdtemp(dir));
+}
+
+static void teardown(void)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd) != 0) {
+        /* left for /tmp's cleaning */
+    }
+}
+
+TestSuite(tissue_stage, .init = setup, .fini = teardown, .timeout = 300);
+
+#define MESH "nx = 16\nnf = 2\nns = 16\n"
+/* compression and case 1 (film growth with e3 growth) at eps_yy/eps_xx = 0 and 0.5 */
+static const char *SCENE = "[scene]\nstages = tissue\n[tissue]\nmu_ratio = 10\ncases = 0, 1\npath = ratio\n"
+                           "eps_ratios = 0, 0.5\n" MESH;
+
+static int run_text(const char *text, const char *out, fol_run_summary *sum, fol_error *err)
+{
+    fol_scene sc;
+    int rc = fol_scene_parse(&sc, text, "test.ini", NULL, 0, err);
+    if (rc)
+        return rc;
+    fol_run_options o = {.output = out};
+    rc = fol_run(&sc, &o, sum, err);
+    fol_scene_free(&sc);
+    return rc;
+}
+
+static void *read_all(fol_h5 *h, const char *path, char type, size_t *n)
+{
+    void *v = NULL;
+    fol_error e;
+    cr_assert_eq(fol_h5_read_array(h, path, type, &v, n, &e), FOL_OK, "%s", e.msg);
+    return v;
+}
+
+/* The stage's points equal fol_tissue_onset on the same parameters to every bit. */
+Test(tissue_stage, reproduces_fol_tissue_onset_and_writes_every_field)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/t.h5", dir);
+    fol_run_summary sum;
+    fol_error e;
+    cr_assert_eq(fol_tissue_initialized(), 0);
+    cr_assert_eq(run_text(SCENE, out, &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(sum.tissue_points_run, 4);
+    cr_assert_eq(fol_tissue_initialized(), 1, "the stage brings PETSc up");
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    size_t n, m;
+    double *eps = read_all(&h, "/tissue/eps_xx", 'd', &n), *tlo = read_all(&h, "/tissue/t_lo", 'd', &m);
+    double *thi = read_all(&h, "/tissue/t_hi", 'd', &m), *eig = read_all(&h, "/tissue/eig_hi", 'd', &m);
+    int32_t *mode = read_all(&h, "/tissue/mode", 'i', &m), *steps = read_all(&h, "/tissue/steps", 'i', &m);
+    int32_t *ld = read_all(&h, "/tissue/loading", 'i', &m), *cs = read_all(&h, "/tissue/case", 'i', &m);
+    double *pv = read_all(&h, "/tissue/path_value", 'd', &m);
+    int64_t *dofs = read_all(&h, "/tissue/dofs", 'l', &m);
+    cr_assert_eq(n, 4);
+    static const int want_case[4] = {0, 0, 1, 1};
+    static const double want_c[4] = {0, 0.5, 0, 0.5};
+    for (size_t i = 0; i < n; i++) {
+        cr_assert_eq(cs[i], want_case[i]);
+        cr_assert_eq(pv[i], want_c[i]);
+        fol_tissue_params p;
+        fol_tissue_defaults(&p);
+        p.mu_ratio = 10;
+        p.nx = 16, p.nf = 2, p.ns = 16;
+        p.path = FOL_PATH_RATIO;
+        p.path_value = want_c[i];
+        p.loading = cs[i] ? FOL_TISSUE_FILM_GROWTH : FOL_TISSUE_COMPRESSION;
+        p.e3_growth = cs[i] == 1;
+        cr_assert_eq(ld[i], p.loading);
+        fol_tissue_result r;
+        cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_OK, "%s", e.msg);
+        cr_assert(r.eps_xx == eps[i] && r.t_lo == tlo[i] && r.t_hi == thi[i] && r.eig_hi == eig[i],
+                  "point %zu: stage %.17g [%.17g, %.17g], library %.17g [%.17g, %.17g]", i, eps[i], tlo[i], thi[i],
+                  r.eps_xx, r.t_lo, r.t_hi);
+        cr_assert_eq(mode[i], r.mode);
+        cr_assert_eq(steps[i], r.steps);
+        cr_assert_eq(dofs[i], r.dofs);
+        /* the history: every converged step, the start first, n_neg > 0 exactly at the unstable
+         * steps, the eigenvalues known at the bracket ends */
+        char path[128];
+        snprintf(path, sizeof path, "/tissue/point_%zu/history/t", i);
+        double *ht = read_all(&h, path, 'd', &m);
+        cr_assert_eq((int)m, r.n_history);
+        cr_assert_eq(ht[0], 0.0);
+        snprintf(path, sizeof path, "/tissue/point_%zu/history/n_neg", i);
+        int32_t *hn = read_all(&h, path, 'i', &m);
+        snprintf(path, sizeof path, "/tissue/point_%zu/history/eig", i);
+        double *he = read_all(&h, path, 'd', &m);
+        int known = 0;
+        for (size_t k = 0; k < m; k++) {
+            cr_assert_eq(ht[k], r.history[k].t);
+            cr_assert_eq(hn[k] > 0, ht[k] >= thi[i], "step %zu at t = %g: %d negative eigenvalues", k, ht[k], hn[k]);
+            if (!isnan(he[k])) {
+                known++;
+                cr_assert(ht[k] == tlo[i] ? he[k] > 0 : ht[k] == thi[i] && he[k] < 0, "eig %g at t = %g", he[k], ht[k]);
+            }
+        }
+        cr_assert_eq(known, 2, "eigenvalues known at the two bracket ends");
+        free(ht);
+        free(hn);
+        free(he);
+    }
+    free(eps); free(tlo); free(thi); free(eig); free(mode); free(steps); free(ld); free(cs); free(pv); free(dofs);
+    fol_h5_close(&h);
+}
+
+/* The control net: the reference net spans the cell (top at h = 1, bottom clamped: u = 0
+ * there), x = Fbar X + u for compression, the mode normalised to max |component| 1. */
+Test(tissue_stage, control_net_is_the_state_and_mode)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/c.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\n" MESH, out, &sum, &e), FOL_OK, "%s", e.msg);
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    size_t n, m;
+    double *X = read_all(&h, "/tissue/point_0/mesh/X", 'd', &n), *u = read_all(&h, "/tissue/point_0/mesh/u", 'd', &m);
+    double *x = read_all(&h, "/tissue/point_0/mesh/x", 'd', &m), *md = read_all(&h, "/tissue/point_0/mesh/mode", 'd', &m);
+    double *thi = read_all(&h, "/tissue/t_hi", 'd', &m), n1;
+    cr_assert_eq(fol_h5_read_attr_f64(&h, "/tissue/point_0/mesh", "n1", &n1, &e), FOL_OK, "%s", e.msg);
+    double top = -1e9, bottom = 1e9, big = 0;
+    for (size_t i = 0; i < n / 3; i++) {
+        top = fmax(top, X[3 * i + 2]);
+        bottom = fmin(bottom, X[3 * i + 2]);
+        cr_assert_float_eq(x[3 * i], (1 - thi[0]) * X[3 * i] + u[3 * i], 1e-12);
+        cr_assert_float_eq(x[3 * i + 2], X[3 * i + 2] + u[3 * i + 2], 1e-12);
+        for (int d = 0; d < 3; d++)
+            big = fmax(big, fabs(md[3 * i + d]));
+        if (i < (size_t)n1) /* the first row of control points is the clamped bottom */
+            cr_assert(u[3 * i] == 0 && u[3 * i + 2] == 0);
+    }
+    cr_assert_float_eq(top, 1.0, 1e-12);
+    cr_assert(bottom < -10.0, "substrate at least 10 h deep: %g", bottom);
+    cr_assert_float_eq(big, 1.0, 1e-12);
+    free(X); free(u); free(x); free(md); free(thi);
+    fol_h5_close(&h);
+}
+
+/* Every HDF5 reference of OUT.tissue.xmf names a dataset of OUT.h5 with the stated size. */
+Test(tissue_stage, xdmf_refers_to_datasets_that_exist)
+{
+    char out[512], xmf[512];
+    snprintf(out, sizeof out, "%s/x.h5", dir);
+    snprintf(xmf, sizeof xmf, "%s/x.tissue.xmf", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text(SCENE, out, &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_str_eq(sum.tissue_xdmf, xmf);
+    FILE *f = fopen(xmf, "r");
+    cr_assert_not_null(f);
+    static char text[1 << 16];
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    text[len] = '\0';
+    fclose(f);
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    int refs = 0;
+    for (const char *s = text; (s = strstr(s, "<DataItem Dimensions=\"")); s++) {
+        size_t a = 0, b = 1;
+        char path[256];
+        int k = sscanf(s, "<DataItem Dimensions=\"%zu %zu\"", &a, &b);
+        const char *at = strstr(s, "x.h5:");
+        cr_assert(k == 2 && at && sscanf(at + 5, "%255[^<]", path) == 1, "bad DataItem near %.80s", s);
+        cr_assert(fol_h5_exists(&h, path), "the sidecar names %s, which x.h5 lacks", path);
+        void *v;
+        size_t n;
+        cr_assert_eq(fol_h5_read_array(&h, path, 'd', &v, &n, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(n, a * b, "%s holds %zu numbers, the sidecar says %zu x %zu", path, n, a, b);
+        free(v);
+        refs++;
+    }
+    cr_assert_eq(refs, 4 * 5, "4 points x (cells, x, mode, u, X)");
+    fol_h5_close(&h);
+    /* and meshio, an independent reader, takes it */
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c \"import meshio; r = meshio.xdmf.TimeSeriesReader('%s'); p, c = r.read_points_cells(); "
+             "assert r.num_steps == 4 and c[0].type == 'quad', (r.num_steps, c[0].type)\"", xmf);
+    cr_assert_eq(system(cmd), 0, "meshio cannot read %s", xmf);
+}
+
+/* A scene without the tissue stage never brings PETSc up. */
+Test(tissue_stage, a_scene_without_the_stage_does_not_initialise_petsc)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/s.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = stability\n[stability]\npath = eta\neta = 1\n[tissue]\nnx = 8\n", out, &sum, &e), FOL_OK, "%s",
+                 e.msg);
+    cr_assert_eq(fol_tissue_initialized(), 0);
+    cr_assert_eq(sum.tissue_points_run, 0);
+    cr_assert_str_eq(sum.tissue_xdmf, "");
+}
+
+/* ---- the folia command: a failing point, a kill and a resume ---------------------------------- */
+
+static int sh(const char *fmt, const char *a)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "cd %s && ", dir);
+    snprintf(cmd + strlen(cmd), sizeof cmd - strlen(cmd), fmt, getenv("FOLIA_EXE"), a);
+    int st = system(cmd);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static char *slurp(const char *name)
+{
+    static char buf[1 << 16];
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "r");
+    size_t n = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
+    buf[n] = '\0';
+    if (f)
+        fclose(f);
+    return buf;
+}
+
+static void write_scene(const char *name, const char *text)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    cr_assert_not_null(f);
+    fputs(text, f);
+    fclose(f);
+}
+
+Test(tissue_stage, a_failing_newton_solve_names_the_point_and_step_and_writes_no_result)
+{
+    write_scene("s.ini", SCENE);
+    int st = sh("PETSC_OPTIONS='-tissue_snes_max_it 1 -tissue_snes_rtol 1e-30 -tissue_snes_atol 1e-300' "
+                "%s run s.ini -o out.h5 --quiet > log 2>&1%s", "");
+    const char *log = slurp("log");
+    cr_assert_eq(st, 1, "exit status %d: %s", st, log);
+    cr_assert(strstr(log, "tissue point 1 of 4 (case 0 (compression), eps_ratio 0)") &&
+              strstr(log, "Newton did not converge at load step"), "%s", log);
+    char path[512];
+    snprintf(path, sizeof path, "%s/out.h5", dir);
+    cr_assert_neq(access(path, F_OK), 0, "a failed run left a result file");
+}
+
+/* data of a and b equal, /tissue/seconds (wall time) aside */
+static herr_t same_dataset(hid_t fa, const char *name, const H5O_info_t *info, void *op)
+{
+    hid_t fb = *(hid_t *)op;
+    if (info->type != H5O_TYPE_DATASET || !strcmp(name, "tissue/seconds"))
+        return 0;
+    hid_t a = H5Dopen2(fa, name, H5P_DEFAULT), b = H5Dopen2(fb, name, H5P_DEFAULT);
+    cr_assert(b >= 0, "/%s is missing after the resume", name);
+    hid_t t = H5Dget_type(a), s = H5Dget_space(a), sb = H5Dget_space(b);
+    size_t n = (size_t)H5Sget_simple_extent_npoints(s) * H5Tget_size(t);
+    cr_assert_eq(H5Sextent_equal(s, sb), 1, "/%s: shapes differ", name);
+    char *x = calloc(n + 1, 1), *y = calloc(n + 1, 1);
+    cr_assert(H5Dread(a, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, x) >= 0 && H5Dread(b, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, y) >= 0);
+    cr_assert(!memcmp(x, y, n), "/%s differs after the resume", name);
+    free(x); free(y);
+    H5Tclose(t); H5Sclose(s); H5Sclose(sb); H5Dclose(a); H5Dclose(b);
+    return 0;
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
+{
+    write_scene("s.ini", SCENE);
+    cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", slurp("ref.log"));
+    /* a run killed once its first checkpoint (after point 1) is there */
+    char ck[512];
+    snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
+    pid_t pid = fork();
+    cr_assert(pid >= 0);
+    if (pid == 0) {
+        if (chdir(dir) != 0 || !freopen("kill.log", "w", stderr))
+            _exit(99);
+        execl(getenv("FOLIA_EXE"), "folia", "run", "s.ini", "-o", "out.h5", (char *)NULL);
+        _exit(98);
+    }
+    struct stat sb;
+    double t0 = now();
+    int st = 0, finished = 0;
+    while (stat(ck, &sb) != 0 && now() - t0 < 120)
+        if (waitpid(pid, &st, WNOHANG) == pid) {
+            finished = 1;
+            break;
+        }
+    cr_assert(!finished, "the run ended before its first checkpoint: %s", slurp("kill.log"));
+    kill(pid, SIGKILL);
+    waitpid(pid, &st, 0);
+    char path[512];
+    snprintf(path, sizeof path, "%s/out.h5", dir);
+    cr_assert_neq(access(path, F_OK), 0, "a killed run left a result file");
+    cr_assert_eq(sh("%s run s.ini --resume out.h5 > resume.log 2>&1%s", ""), 0, "%s", slurp("resume.log"));
+    const char *log = slurp("resume.log");
+    int kept = 0, total = 0, computed = 0;
+    const char *l = strstr(log, "tissue: ");
+    cr_assert(l && sscanf(l, "tissue: %d of %d points from the checkpoint", &kept, &total) == 2, "%s", log);
+    for (int i = 1; i <= 4; i++) {
+        char what[32];
+        snprintf(what, sizeof what, "tissue %d/4 ", i);
+        computed += strstr(log, what) != NULL;
+    }
+    cr_assert(kept >= 1 && total == 4 && computed == 4 - kept, "kept %d of %d, computed %d: %s", kept, total, computed,
+              log);
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    char ref[512];
+    snprintf(ref, sizeof ref, "%s/ref.h5", dir);
+    hid_t fa = H5Fopen(ref, H5F_ACC_RDONLY, H5P_DEFAULT), fb = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    cr_assert(fa >= 0 && fb >= 0);
+    H5Ovisit2(fa, H5_INDEX_NAME, H5_ITER_INC, same_dataset, &fb, H5O_INFO_BASIC);
+    H5Fclose(fa);
+    H5Fclose(fb);
+    cr_assert_neq(access(ck, F_OK), 0, "the finished run left its checkpoint behind");
+}
