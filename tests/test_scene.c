@@ -2,9 +2,11 @@
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "folia/scene.h"
+#include "folia/tissue.h"
 
 static int parse(const char *text, fol_scene *sc, fol_error *err)
 {
@@ -242,4 +244,50 @@ Test(scene, long_lists_continue_over_indented_lines_and_round_trip)
     free(resolved);
     fol_scene_free(&sc);
     fol_scene_free(&again);
+}
+
+/* The [tissue] section: its keys through the same table (file:line messages), the points it
+ * names, and the tissue command's --set through the same rows. */
+Test(scene, tissue_section_points_and_errors)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    const char *ok = "[scene]\nstages = tissue\n[tissue]\ncases = 1, 2, 3, 4\npath = ratio\neps_ratios = 0, 0.5, 1\nnx = 16\n";
+    cr_assert_eq(parse(ok, &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.stages, FOL_STAGE_TISSUE);
+    cr_assert_eq(sc.p.tissue.n_cases, 4);
+    cr_assert_eq(sc.p.tissue.cell.nx, 16);
+    cr_assert_eq(sc.p.tissue.cell.path, FOL_PATH_RATIO);
+    char *resolved = fol_scene_resolved_text(&sc);
+    fol_scene again;
+    cr_assert_eq(fol_scene_parse(&again, resolved, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, resolved);
+    cr_assert_eq(fol_scene_check_resume(&sc, &again, &err), FOL_OK, "%s", err.msg);
+    free(resolved);
+    fol_scene_free(&again);
+    fol_scene_free(&sc);
+    EXPECT("[scene]\nstages = tissue\n[tissue]\nnxx = 16\n", "t.ini:4: unknown key 'nxx' in [tissue]", "did you mean [tissue] nx?");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\nnx = 2\n", "t.ini:5: [tissue] nx = '2': out of range",
+           "an integer in [4, 1024]");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\nloading = swelling\n", "t.ini:5: [tissue] loading = 'swelling'",
+           "one of compression, film-growth, bilayer-growth");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\npath = ratio\n", "missing required key 'eps_ratios' in [tissue]");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\n", "missing required key 'etas' in [tissue]");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\npath = ratio\neps_ratios = 0.5, 2\n",
+           "t.ini:5: [tissue] point 2 (eps_ratio 2)", "outside [0, 1]");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ncases = 1.5\n", "t.ini:5: [tissue] cases: element 1 (1.5)");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ncases = 5\n", "t.ini:5: [tissue] cases = '5'", "element 1 (5) out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\npath = eta\netas = 1\neps_ratios = 0.5\n",
+           "t.ini:6: [tissue] eps_ratios is set, but path = eta takes etas");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\ngrowth = fit\nloading = film-growth\n",
+           "t.ini:4: [tissue] growth = fit needs the fit stage");
+    EXPECT("[scene]\nstages = cells, fit, tissue\n[cells]\ninitial = block\n[tissue]\ngrowth = fit\n",
+           "growth = fit grows the layers of a growth loading");
+    /* the tissue command's --set parses through the same rows */
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    cr_assert_eq(p.nx, 24);
+    cr_assert_eq(fol_tissue_set(&p, "nx", "32", &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(p.nx, 32);
+    cr_assert_eq(fol_tissue_set(&p, "mu_ratio", "3", &err), FOL_EINPUT, "a point key is not a cell setting");
+    cr_assert(strstr(err.msg, "unknown key 'mu_ratio'"), "%s", err.msg);
 }
