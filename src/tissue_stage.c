@@ -59,9 +59,12 @@ static int fit_points(run_ctx *x, fol_error *err)
         q->par = p->tissue.cell;
         q->case_id = -1;
         q->kappa_index = ki;
-        for (int i = 0; i < 3; i++)
-            q->par.growth_rate[i] = F[4 * i] - 1.0;
-        double ex = 1.0 - 1.0 / F[0], ey = 1.0 - 1.0 / F[4];
+        q->swapped = q->par.dim == 2 && F[4] > F[0];
+        double fx = q->swapped ? F[4] : F[0], fy = q->swapped ? F[0] : F[4];
+        q->par.growth_rate[0] = fx - 1.0;
+        q->par.growth_rate[1] = fy - 1.0;
+        q->par.growth_rate[2] = F[8] - 1.0;
+        double ex = 1.0 - 1.0 / fx, ey = 1.0 - 1.0 / fy;
         q->par.path = FOL_PATH_RATIO;
         q->par.path_value = ex > 0 ? fmax(ey / ex, 0.0) : NAN;
         int rc = fol_tissue_check(&q->par, err);
@@ -193,6 +196,29 @@ static int read_checkpoint(run_ctx *x, int *from_ckpt, fol_error *err)
 
 /* ---- the stage ------------------------------------------------------------------------------ */
 
+static void swap2(double *a, double *b)
+{
+    double t = *a;
+    *a = *b;
+    *b = t;
+}
+
+/* a plane-strain result of a cell whose X1 is the fit's X2, in the fit's frame */
+static void unswap(fol_tissue_result *r)
+{
+    swap2(&r->eps_xx, &r->eps_yy);
+    swap2(&r->g[0], &r->g[1]);
+    swap2(&r->kh, &r->rho_h);
+    swap2(&r->kh_analytic, &r->rho_analytic);
+    int m = r->wave_m;
+    r->wave_m = 0;
+    r->wave_m2 = m;
+    if (r->mode == FOL_MODE_UNIAXIAL_X1)
+        r->mode = FOL_MODE_UNIAXIAL_X2;
+    if (r->mode_analytic == FOL_MODE_UNIAXIAL_X1)
+        r->mode_analytic = FOL_MODE_UNIAXIAL_X2;
+}
+
 static int run_point(run_ctx *x, int i, fol_error *err)
 {
     tissue_results *t = &x->tissue;
@@ -201,9 +227,11 @@ static int run_point(run_ctx *x, int i, fol_error *err)
     int rc = fol_tissue_onset_field(&t->pt[i].par, &t->res[i], &t->field[i], err);
     if (rc)
         return fol_error_prefix(err, "tissue point %d of %d (%s): ", i + 1, t->n, label);
+    fol_tissue_result *r = &t->res[i];
+    if (t->pt[i].swapped) /* back to the fit's frame: X1 <-> X2 */
+        unswap(r);
     t->done[i] = 1;
     x->sum->tissue_points_run++;
-    const fol_tissue_result *r = &t->res[i];
     if (x->o->progress)
         fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s)\n",
                 i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "", r->kh, r->steps,
@@ -258,7 +286,7 @@ typedef struct column {
 #define P(name, type, f) {name, type, 1, offsetof(fol_tissue_point, f)}
 static const column COLUMNS[] = {
     P("loading", 'i', par.loading), P("e3_growth", 'i', par.e3_growth), P("case", 'i', case_id),
-    P("path", 'i', par.path), P("path_value", 'd', par.path_value), P("kappa_index", 'i', kappa_index),
+    P("path", 'i', par.path), P("path_value", 'd', par.path_value), P("kappa_index", 'i', kappa_index), P("swapped", 'i', swapped),
     P("mu_ratio", 'd', par.mu_ratio),
     R("eps_xx", 'd', eps_xx), R("eps_yy", 'd', eps_yy), R("t_lo", 'd', t_lo), R("t_hi", 'd', t_hi),
     R("eig_lo", 'd', eig_lo), R("eig_hi", 'd', eig_hi), R("kh", 'd', kh), R("rho_h", 'd', rho_h),
@@ -440,7 +468,9 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
                               "one entry per onset point (point: its index in the scene's list): loading 0 compression, "
                               "1 film-growth, 2 bilayer-growth; case the Fig 8 case (-1: none); path 0 eta, 1 ratio, "
                               "path_value eta or eps_yy/eps_xx; kappa_index the fit's kappa (growth = fit, -1: none), "
-                              "growth_rate its diag(F - I) (F^g = I + t growth_rate); eps_xx, eps_yy the (equivalent) "
+                              "growth_rate its diag(F - I) in the cell's frame (F^g = I + t growth_rate; swapped = 1: the "
+                              "plane-strain cell's X1 is the fit's X2, the larger in-plane growth; the strains, g, kh, rho_h "
+                              "and mode are in the fit's frame, the control net in the cell's); eps_xx, eps_yy the (equivalent) "
                               "strains at onset, g the growth there; [t_lo, t_hi] the final load bracket; point_I/history "
                               "per converged load step t, n_neg, newton_its, eig (NaN where not computed); point_I/mesh "
                               "the control net (n1 x n2 x n3, X1 fastest): X reference, u displacement and x deformed at "

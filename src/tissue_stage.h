@@ -16,6 +16,9 @@ typedef struct fol_tissue_point {
     fol_tissue_params par;
     int case_id;     /* Fig 8 case 0-4 ([tissue] cases), else -1 */
     int kappa_index; /* growth = fit: the fit's kappa index, else -1 */
+    int swapped;     /* 1: the cell's X1, X2 are the fit's X2, X1 (plane strain follows X1
+                      * waves, so X1 is the direction of the larger in-plane growth); the
+                      * result is reported in the fit's frame, the control net in the cell's */
 } fol_tissue_point;
 
 /* The stage's points and what is known of them (finished in this run or a checkpoint's). */

@@ -353,3 +353,53 @@ Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same
     H5Fclose(fb);
     cr_assert_neq(access(ck, F_OK), 0, "the finished run left its checkpoint behind");
 }
+
+/* growth = fit (cells -> fit -> tissue): the film grows F^g(t) = I + t (F - I), F the
+ * diagonal of each kappa's mean final F, the cell's X1 along the larger in-plane growth;
+ * the same point from fol_tissue_onset, the onset's g on that line. */
+Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/f.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    const char *text = "[scene]\nstages = cells, fit, tissue\n[cells]\ninitial = block\nblock_n = 2\nkappa = 0, 8\n"
+                       "stop_factor = 2\n[tissue]\ngrowth = fit\nloading = film-growth\n" MESH;
+    cr_assert_eq(run_text(text, out, &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(sum.tissue_points_run, 2);
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    size_t n, m;
+    double *rate = read_all(&h, "/tissue/growth_rate", 'd', &n), *g = read_all(&h, "/tissue/g", 'd', &m);
+    double *tlo = read_all(&h, "/tissue/t_lo", 'd', &m), *thi = read_all(&h, "/tissue/t_hi", 'd', &m);
+    double *eps = read_all(&h, "/tissue/eps_xx", 'd', &m), *pv = read_all(&h, "/tissue/path_value", 'd', &m);
+    int32_t *sw = read_all(&h, "/tissue/swapped", 'i', &m), *ki = read_all(&h, "/tissue/kappa_index", 'i', &m);
+    cr_assert_eq(n, 6);
+    for (int i = 0; i < 2; i++) {
+        char path[64];
+        snprintf(path, sizeof path, "/fit/kappa_%d/final_F_mean", i);
+        double *F = read_all(&h, path, 'd', &m);
+        cr_assert_eq(ki[i], i);
+        cr_assert_eq(sw[i], F[4] > F[0]);
+        cr_assert_eq(rate[3 * i + sw[i]], F[0] - 1.0);
+        cr_assert_eq(rate[3 * i + 1 - sw[i]], F[4] - 1.0);
+        cr_assert_eq(rate[3 * i + 2], F[8] - 1.0);
+        double t = 0.5 * (tlo[i] + thi[i]);
+        cr_assert_float_eq(g[3 * i + sw[i]], 1.0 + t * rate[3 * i], 1e-12, "g1 on the line F^g = I + t (F - I)");
+        cr_assert_float_eq(eps[i], 1.0 - 1.0 / g[3 * i], 1e-12);
+        fol_tissue_params p;
+        fol_tissue_defaults(&p);
+        p.nx = 16, p.nf = 2, p.ns = 16;
+        p.loading = FOL_TISSUE_FILM_GROWTH;
+        p.path = FOL_PATH_RATIO;
+        p.path_value = pv[i];
+        memcpy(p.growth_rate, rate + 3 * i, sizeof p.growth_rate);
+        fol_tissue_result r;
+        cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_OK, "%s", e.msg);
+        cr_assert(r.t_lo == tlo[i] && r.t_hi == thi[i], "kappa index %d: [%.17g, %.17g] against [%.17g, %.17g]", i, r.t_lo,
+                  r.t_hi, tlo[i], thi[i]);
+        free(F);
+    }
+    free(rate); free(g); free(tlo); free(thi); free(eps); free(pv); free(sw); free(ki);
+    fol_h5_close(&h);
+}
