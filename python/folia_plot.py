@@ -14,6 +14,8 @@ Reads only the HDF5 layout of doc/results.md and writes, for the stages the file
   fig7_anisotropy     final F_ii (mean +- std) and eps_xx/eps_yy against
                       1/sqrt(kappa); kappa = 0 sits at the right edge ("inf") (/fit)
   fig8_onset          onset of wrinkling in (eps_xx, eps_yy), mode marked   (/stability)
+                      with the tissue stage's numerical points, a marker
+                      per Fig 8 case (or loading)                            (/tissue)
   relaxation          relaxation iterations and residual per step           (/cells series)
 
 Figures are 3.5 in wide (one paper column); at the default 200 dpi a PNG is 700 px
@@ -416,21 +418,55 @@ def fig7(f, w):
 
 # ---- Fig 8 -------------------------------------------------------------------------------
 
+TISSUE_CASE_STYLE = {  # Fig 8 case -> (label, marker, colour); -1: by loading
+    0: ("compression (numerical)", "x", "k"),
+    1: ("case 1: film growth, with $e_3$", "^", "C2"),
+    2: ("case 2: film growth, without $e_3$", "v", "C4"),
+    3: ("case 3: film + substrate, with $e_3$", "<", "C5"),
+    4: ("case 4: film + substrate, without $e_3$", ">", "C6"),
+}
+TISSUE_LOADING = ["compression", "film growth", "film + substrate growth"]
+
+
+def tissue_overlay(ax, f):
+    """The tissue stage's onset points, one marker style per case; their largest strain."""
+    if "tissue" not in f or "eps_xx" not in f["tissue"]:
+        return 0.0
+    t = f["tissue"]
+    ex = np.asarray(t["eps_xx"][()], dtype=float)
+    ey = np.asarray(t["eps_yy"][()], dtype=float)
+    case = np.asarray(t["case"][()], dtype=int)
+    load = np.asarray(t["loading"][()], dtype=int)
+    e3 = np.asarray(t["e3_growth"][()], dtype=int)
+    keys = sorted(set(zip(case, load, e3)))
+    for n, (c, l, e) in enumerate(keys):
+        sel = (case == c) & (load == l) & (e3 == e)
+        if c >= 0:
+            lab, mk, colour = TISSUE_CASE_STYLE[c]
+        else:
+            lab = "%s%s (numerical)" % (TISSUE_LOADING[l], ", with $e_3$" if e else "")
+            mk, colour = "+", "C%d" % (5 + n % 5)
+        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab, zorder=5)
+    return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
+
+
 def fig8(f, w):
-    if "stability" not in f:
-        return
-    st = f["stability"]
+    st = f["stability"] if "stability" in f else {}
     kind = next((k for k in ("curve", "fit", "onset") if k in st and "eps_xx" in st[k]), None)
-    if kind is None:
+    if kind is None and "tissue" not in f:
         return
-    g = st[kind]
+    if kind is None:  # the tissue points alone
+        kind, g = "tissue", {"eps_xx": np.zeros(0), "eps_yy": np.zeros(0)}
+    else:
+        g = st[kind]
     ex = np.asarray(g["eps_xx"][()], dtype=float)
     ey = np.asarray(g["eps_yy"][()], dtype=float)
     mode = np.asarray(g["mode"][()]) if "mode" in g else np.zeros(len(ex), int)
     tie = np.asarray(g["tie"][()]) if "tie" in g else np.zeros(len(ex), int)
-    mu = float(text_attr(st, "mu_ratio", np.nan))
+    mu = float(text_attr(st, "mu_ratio", np.nan)) if kind != "tissue" else float(f["tissue"]["mu_ratio"][0])
     fig, ax = plt.subplots(figsize=(WIDTH, FIG8_H), layout="constrained")
-    lim = (1.12 if kind == "curve" else 1.6) * float(np.nanmax(np.concatenate([ex, ey, [1e-3]])))
+    top = tissue_overlay(ax, f)
+    lim = (1.12 if kind == "curve" else 1.6) * max(top, float(np.nanmax(np.concatenate([ex, ey, [1e-3]]))))
     ax.plot([0, lim], [0, lim], "k--", lw=0.7, label=r"$\epsilon_{xx} = \epsilon_{yy}$")
     if kind == "curve":
         ax.plot(ex, ey, color="C3", lw=1.3, label="onset (l.s.a.)", zorder=2)

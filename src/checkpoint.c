@@ -269,6 +269,11 @@ void fol_run_describe_checkpoint(const char *path, FILE *f, int json)
         fprintf(f, ", \"in_progress\": %s", in_progress ? "true" : "false");
     else
         fprintf(f, "  in progress      %s\n", in_progress ? "one clone (/checkpoint/sim)" : "none");
+    int32_t *pts = NULL;
+    size_t np = 0;
+    if (!fol_h5_read_array(&h, "/checkpoint/tissue/point", 'i', (void **)&pts, &np, NULL))
+        fprintf(f, json ? ", \"finished_tissue_points\": %zu" : "  tissue points    %zu finished\n", np);
+    free(pts);
     size_t l = strlen(path);
     if (l > 5 && !strcmp(path + l - 5, ".ckpt")) {
         if (json) {

@@ -403,3 +403,16 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
     free(rate); free(g); free(tlo); free(thi); free(eps); free(pv); free(sw); free(ki);
     fol_h5_close(&h);
 }
+
+/* folia info prints the points; folia plot overlays them on the Fig 8 curve. */
+Test(tissue_stage, info_table_and_fig8_overlay)
+{
+    write_scene("p.ini", "[scene]\nstages = stability, tissue\n[stability]\npath = curve\npoints = 9\n[tissue]\n"
+                         "cases = 1, 2\npath = ratio\neps_ratios = 0.5\n" MESH);
+    cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", slurp("run.log"));
+    cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", slurp("info.log"));
+    const char *info = slurp("info.log");
+    cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
+              strstr(info, "uniaxial-x1"), "%s", info);
+    cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", slurp("plot.log"));
+}
