@@ -1014,7 +1014,7 @@ static PetscErrorCode control_net(cell *c, search *s, fol_tissue_field *f, int *
 {
     const int d = c->d, M = c->sx.n_basis, My = d == 3 ? c->sy.n_basis : 1, N = c->sz.n_basis;
     const size_t n = (size_t)M * My * N;
-    double *a = malloc(n * d * sizeof *a);
+    double *a = calloc(n * d, sizeof *a); /* filled on rank 0 only */
     f->n1 = M, f->n2 = My, f->n3 = N;
     f->X = malloc(3 * n * sizeof *f->X), f->u = malloc(3 * n * sizeof *f->u);
     f->x = malloc(3 * n * sizeof *f->x), f->mode = malloc(3 * n * sizeof *f->mode);

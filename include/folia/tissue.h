@@ -104,7 +104,8 @@ typedef struct fol_tissue_result {
  * Y = X2; in plane strain the X2 component is 0): X the control points' reference
  * positions (Greville abscissae: the net of the identity map), u the displacement
  * coefficients at t_hi, x = Fbar X + u the deformed control net at t_hi, mode the
- * eigenvector scaled to max |component| = 1. */
+ * eigenvector scaled to max |component| = 1.  u and mode are gathered on MPI rank 0 (zero
+ * on the others). */
 typedef struct fol_tissue_field {
     int n1, n2, n3;
     double *X, *u, *x, *mode;
