@@ -30,7 +30,7 @@ typedef struct fol_run_summary {
 } fol_run_summary;
 
 /* Run every stage the scene names.  On failure no result file is left behind (the
- * checkpoint of a run with the cells stage is kept, so --resume can continue it). */
+ * checkpoint of a run with the cells or tissue stage is kept, so --resume can continue it). */
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
 
 /* If path is a checkpoint, print what it holds to f: finished clones per kappa, whether

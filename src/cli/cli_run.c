@@ -25,8 +25,9 @@ static const char *usage =
     "Runs the stages SCENE names and writes one HDF5 result (default: NAME.h5, NAME the\n"
     "scene's name).  --set overrides any scene parameter (repeatable, same checks as the\n"
     "file).  SIGINT/SIGTERM stop a run after writing OUT.h5.ckpt (finished clones and a\n"
-    "clone in progress); --resume continues it (the scene is read from the checkpoint when\n"
-    "SCENE is not given; only the stopping rules and checkpoint_minutes may differ).\n";
+    "clone in progress; the finished tissue points, also written after each point);\n"
+    "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
+    "given; only the stopping rules and checkpoint_minutes may differ).\n";
 
 int fol_cli_run(int argc, char **argv)
 {
