@@ -428,8 +428,9 @@ TISSUE_CASE_STYLE = {  # Fig 8 case -> (label, marker, colour); -1: by loading
 TISSUE_LOADING = ["compression", "film growth", "film + substrate growth"]
 
 
-def tissue_overlay(ax, f):
-    """The tissue stage's onset points, one marker style per case; their largest strain."""
+def tissue_overlay(ax, f, mu):
+    """The tissue stage's onset points, one marker style per case; their largest strain.
+    Points at another mu_f/mu_s than the curve's say so in their label."""
     if "tissue" not in f or "eps_xx" not in f["tissue"]:
         return 0.0
     t = f["tissue"]
@@ -438,6 +439,8 @@ def tissue_overlay(ax, f):
     case = np.asarray(t["case"][()], dtype=int)
     load = np.asarray(t["loading"][()], dtype=int)
     e3 = np.asarray(t["e3_growth"][()], dtype=int)
+    tmu = np.asarray(t["mu_ratio"][()], dtype=float)
+    other = ", $\\mu_f/\\mu_s$ = %g" % tmu[0] if len(tmu) and np.isfinite(mu) and tmu[0] != mu else ""
     keys = sorted(set(zip(case, load, e3)))
     for n, (c, l, e) in enumerate(keys):
         sel = (case == c) & (load == l) & (e3 == e)
@@ -446,7 +449,7 @@ def tissue_overlay(ax, f):
         else:
             lab = "%s%s (numerical)" % (TISSUE_LOADING[l], ", with $e_3$" if e else "")
             mk, colour = "+", "C%d" % (5 + n % 5)
-        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab, zorder=5)
+        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other, zorder=5)
     return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
 
 
@@ -465,7 +468,7 @@ def fig8(f, w):
     tie = np.asarray(g["tie"][()]) if "tie" in g else np.zeros(len(ex), int)
     mu = float(text_attr(st, "mu_ratio", np.nan)) if kind != "tissue" else float(f["tissue"]["mu_ratio"][0])
     fig, ax = plt.subplots(figsize=(WIDTH, FIG8_H), layout="constrained")
-    top = tissue_overlay(ax, f)
+    top = tissue_overlay(ax, f, mu)
     lim = (1.12 if kind == "curve" else 1.6) * max(top, float(np.nanmax(np.concatenate([ex, ey, [1e-3]]))))
     ax.plot([0, lim], [0, lim], "k--", lw=0.7, label=r"$\epsilon_{xx} = \epsilon_{yy}$")
     if kind == "curve":
