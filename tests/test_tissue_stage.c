@@ -320,11 +320,13 @@ Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same
     struct stat sb;
     double t0 = now();
     int st = 0, finished = 0;
-    while (stat(ck, &sb) != 0 && now() - t0 < 120)
+    while (stat(ck, &sb) != 0 && now() - t0 < 120) {
         if (waitpid(pid, &st, WNOHANG) == pid) {
             finished = 1;
             break;
         }
+        usleep(1000);
+    }
     cr_assert(!finished, "the run ended before its first checkpoint: %s", slurp("kill.log"));
     kill(pid, SIGKILL);
     waitpid(pid, &st, 0);
