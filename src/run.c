@@ -13,6 +13,7 @@
 
 #include "folia/io.h"
 #include "folia/progress.h"
+#include "folia/tissue.h"
 
 #include "checkpoint.h"
 #include "results.h"
@@ -143,6 +144,8 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     if (have > 0 && need > 0.8 * have)
         return fol_error_set(err, FOL_ENOMEM, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor or clones.",
                              sc->path, need / 1e9, have / 1e9);
+    if ((p->stages & FOL_STAGE_TISSUE) && !fol_tissue_available()) /* say so before any clone runs */
+        return fol_tissue_init(err);
     const int kept = FOL_STAGE_CELLS | FOL_STAGE_TISSUE; /* the stages that checkpoint */
     if (o->resume && !(p->stages & kept))
         return fol_error_set(err, FOL_EINPUT,
