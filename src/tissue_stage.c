@@ -383,7 +383,6 @@ static int write_point_group(fol_h5 *h, const char *root, const tissue_results *
         iv[n + k] = r->history[k].newton_its;
     }
     char g[128], path[192];
-    snprintf(g, sizeof g, "%s/point_%d/history", root, i);
 #define W(kind, sub, name, data, rank, dims) \
     if (!rc) { snprintf(path, sizeof path, "%s/%s/%s", root, sub, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
     char sub[64];
