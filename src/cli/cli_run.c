@@ -10,6 +10,7 @@
 #include "folia/peri.h"
 #include "folia/run.h"
 #include "folia/scene.h"
+#include "folia/tissue.h"
 
 static volatile sig_atomic_t stop_requested;
 
@@ -26,8 +27,9 @@ static const char *usage =
     "Runs the stages SCENE names and writes one HDF5 result (default: NAME.h5, NAME the\n"
     "scene's name).  --set overrides any scene parameter (repeatable, same checks as the\n"
     "file).  SIGINT/SIGTERM stop a run after writing OUT.h5.ckpt (finished clones and a\n"
-    "clone in progress); --resume continues it (the scene is read from the checkpoint when\n"
-    "SCENE is not given; only the stopping rules and checkpoint_minutes may differ).\n";
+    "clone in progress; the finished tissue points, also written after each point);\n"
+    "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
+    "given; only the stopping rules and checkpoint_minutes may differ).\n";
 
 typedef struct run_args {
     const char *output, *resume, *scene_path;
@@ -135,6 +137,7 @@ int fol_cli_run(int argc, char **argv)
                          .command_line = cmdline};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
+    fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
     fol_scene_free(&sc);
     if (rc) {
         fprintf(stderr, "folia run: %s\n", err.msg);
@@ -145,5 +148,7 @@ int fol_cli_run(int argc, char **argv)
     printf("result: %s\n", output);
     if (sum.xdmf[0])
         printf("xdmf: %s\n", sum.xdmf);
+    if (sum.tissue_xdmf[0])
+        printf("xdmf: %s\n", sum.tissue_xdmf);
     return 0;
 }

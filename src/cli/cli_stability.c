@@ -109,7 +109,7 @@ static int parse_stability(int argc, char **argv, fol_stab_params *pp, int *json
 int fol_cli_stability(int argc, char **argv)
 {
     fol_stab_params p;
-    int json;
+    int json = 0;
     int status = parse_stability(argc, argv, &p, &json);
     if (status >= 0)
         return status;
