@@ -90,7 +90,7 @@ int main(int argc, char **argv)
         double best = INFINITY, bcpu = 0.0;
         for (int r = 0; r < reps; r++) {
             double t0 = now(), c0 = cpu();
-            if (fol_stability_curve(&p, NC, th, th == 1 ? c1 : c2, &e))
+            if (fol_stability_curve(&p, NC, th, NULL, th == 1 ? c1 : c2, &e))
                 return die(&e);
             double dt = now() - t0;
             if (dt < best) { best = dt; bcpu = cpu() - c0; }
@@ -115,7 +115,7 @@ int main(int argc, char **argv)
         q.min_tol = set[s].min_tol;
         q.grid = set[s].grid;
         double t0 = now();
-        if (fol_stability_curve(&q, NT, 1, s == 0 ? ref : cur, &e))
+        if (fol_stability_curve(&q, NT, 1, NULL, s == 0 ? ref : cur, &e))
             return die(&e);
         double dt = now() - t0;
         double err = 0.0;

@@ -650,7 +650,7 @@ static void bench_planes(void)
                 fol_error e = {0};
                 fol_rng_init(&rng, 1, 0, 100 * k + r, FOL_STREAM_DIRECTIONS, &e);
                 double t0 = now(), c0 = cpu();
-                if (fol_plane_stats_sample(&rng, mu, kappa, smp, n, 90, &st, &e))
+                if (fol_plane_stats_sample(&rng, mu, kappa, smp, n, 90, NULL, &st, &e))
                     die("planes", &e);
                 sec += now() - t0;
                 csec += cpu() - c0;

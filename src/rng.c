@@ -267,7 +267,8 @@ double fol_plane_angle(const double x[3], int cut)
 }
 
 int fol_plane_stats_sample(fol_rng *r, const double mu_in[3], double kappa, int sampler,
-                           size_t samples, int bins, fol_plane_stats *st, fol_error *err)
+                           size_t samples, int bins, const volatile sig_atomic_t *stop, fol_plane_stats *st,
+                           fol_error *err)
 {
     if (!isfinite(kappa) || kappa < 0.0)
         return fol_error_set(err, FOL_EINPUT, "vMF kappa must be finite and >= 0, got %g", kappa);
@@ -287,6 +288,8 @@ int fol_plane_stats_sample(fol_rng *r, const double mu_in[3], double kappa, int 
     st->bins = bins;
     size_t cls[FOL_NCUTS][3] = {{0}};
     for (size_t s = 0; s < samples; s++) {
+        if ((s & 0xffff) == 0 && stop && *stop) /* every 65 536 draws: a few ms */
+            return fol_error_set(err, FOL_EINTERRUPT, "interrupted after %zu of %zu directions", s, samples);
         double x[3];
         fol_vmf_sample(r, mu, kappa, sampler, x);
         for (int c = 0; c < FOL_NCUTS; c++) {

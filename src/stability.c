@@ -841,6 +841,7 @@ int fol_stability_onset(const fol_stab_params *p, int path, double value, int th
 typedef struct {
     const fol_stab_params *p;
     int n;
+    const volatile sig_atomic_t *stop;
     fol_onset *out;
 } curve_ctx;
 
@@ -850,6 +851,8 @@ static int curve_point(size_t k, void *vp, fol_error *err)
 {
     const curve_ctx *cv = vp;
     int i = (int)k, n = cv->n;
+    if (cv->stop && *cv->stop) /* a point takes a millisecond or so */
+        return fol_error_set(err, FOL_EINTERRUPT, "interrupted at curve point %d of %d", i, n);
     double dx, dy;
     if (i == 0) { dx = 1.0; dy = 0.0; }
     else if (i == n - 1) { dx = 0.0; dy = 1.0; }
@@ -865,14 +868,14 @@ static int curve_point(size_t k, void *vp, fol_error *err)
     return rc;
 }
 
-int fol_stability_curve(const fol_stab_params *p, int n, int threads, fol_onset *out,
-                        fol_error *err)
+int fol_stability_curve(const fol_stab_params *p, int n, int threads, const volatile sig_atomic_t *stop,
+                        fol_onset *out, fol_error *err)
 {
     int rc = stab_enter(p, err);
     if (rc)
         return rc;
     if (n < 2)
         return fol_error_set(err, FOL_EINPUT, "stability: curve needs at least 2 points, got %d", n);
-    curve_ctx cv = {p, n, out};
+    curve_ctx cv = {p, n, stop, out};
     return fol_batch_run((size_t)n, threads, curve_point, &cv, err);
 }

@@ -294,7 +294,7 @@ static int stability_curve(run_ctx *x, fol_h5 *h, fol_error *err)
     if (!on)
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
     double t0 = fol_wall_seconds();
-    int rc = fol_stability_curve(sp, sp->points, x->threads, on, err);
+    int rc = fol_stability_curve(sp, sp->points, x->threads, x->o->stop, on, err);
     if (!rc) rc = fol_results_write_onsets(h, "/stability/curve", on, (size_t)sp->points, err);
     if (!rc && x->o->progress)
         fprintf(x->o->progress, "onset curve: %d points in %.3g s\n", sp->points, fol_wall_seconds() - t0);
@@ -382,7 +382,7 @@ int fol_stage_planes(run_ctx *x, fol_h5 *h, fol_error *err)
         rc = fol_rng_init(&r, p->seed, ki, 0, FOL_STREAM_PLANES, err);
         if (!rc)
             rc = fol_plane_stats_sample(&r, p->cells.mu, p->cells.kappa[ki], p->cells.sampler, (size_t)p->planes.samples,
-                                        p->planes.bins, st, err);
+                                        p->planes.bins, x->o->stop, st, err);
         if (!rc)
             rc = fol_results_write_planes_kappa(h, ki, p->cells.kappa[ki], st, err);
         if (!rc && x->o->progress)

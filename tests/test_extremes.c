@@ -413,21 +413,21 @@ Test(extremes, plane_statistics_at_kappa_zero_and_huge)
     fol_rng r;
     cr_assert_eq(fol_rng_init(&r, 9, 0, 0, FOL_STREAM_DIRECTIONS, NULL), FOL_OK);
     /* kappa = 0: the projected direction is isotropic in every cut: 1/3 per class */
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 50000, 90, st, NULL), FOL_OK);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 50000, 90, NULL, st, NULL), FOL_OK);
     for (int c = 0; c < FOL_NCUTS; c++)
         for (int k = 0; k < 3; k++)
             cr_assert_lt(fabs(st->fractions[c][k] - 1.0 / 3.0), 5.0 * sqrt(2.0 / 9.0 / 50000));
     /* kappa = 1e8: vertical in the two cuts containing X1, azimuth uniform in the coronal */
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1e8, FOL_VMF_WOOD, 50000, 90, st, NULL), FOL_OK);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1e8, FOL_VMF_WOOD, 50000, 90, NULL, st, NULL), FOL_OK);
     cr_assert_eq(st->fractions[FOL_CUT_SAGITTAL][2], 1.0);
     cr_assert_eq(st->fractions[FOL_CUT_TRANSVERSE][2], 1.0);
     cr_assert_eq(st->degenerate[FOL_CUT_CORONAL], 0);
     for (int k = 0; k < 3; k++)
         cr_assert_lt(fabs(st->fractions[FOL_CUT_CORONAL][k] - 1.0 / 3.0), 5.0 * sqrt(2.0 / 9.0 / 50000));
     fol_error e = {0};
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, -1.0, 0, 10, 9, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, -1.0, 0, 10, 9, NULL, st, &e), FOL_EINPUT);
     cr_assert(strstr(e.msg, "kappa") != NULL, "%s", e.msg);
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, NAN, 0, 10, 9, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, NAN, 0, 10, 9, NULL, st, &e), FOL_EINPUT);
     free(st);
 }
 

@@ -1192,3 +1192,28 @@ Test(FAULT_SUITE, a_billion_cells_is_refused_up_front_with_the_estimate)
 }
 
 #endif
+
+#ifndef FAULT_KILL_SUITE
+/* SIGINT to a run in the planes or the stability stage (no checkpoint there) ends it
+ * within a second or so: exit 130, the reason on stderr, no result file. */
+static void interrupt_stage(const char *sub, const char *scene)
+{
+    mkdir_in(sub);
+    write_scene_in(sub, scene);
+    pid_t pid = start(sub, NULL, ARGS("run", "s.ini", "-o", "out.h5", "--quiet"));
+    usleep(1500000); /* past the set-up: the stage is running */
+    double t0 = now();
+    kill(pid, SIGINT);
+    int st = finish(pid, sub, 30);
+    cr_assert_eq(st, 130, "%s: exit status %d, expected 130: %s", sub, st, log_text);
+    cr_assert_lt(now() - t0, 3.0, "%s: %.1f s from SIGINT to exit", sub, now() - t0);
+    cr_assert(strstr(log_text, "interrupted"), "%s: %s", sub, log_text);
+    cr_assert(!exists_in(sub, "out.h5"), "%s: an interrupted run left a result file", sub);
+}
+
+Test(FAULT_SUITE, sigint_stops_the_planes_and_stability_stages)
+{
+    interrupt_stage("planes", "[scene]\nstages = planes\n[planes]\nsamples = 10000000000\n");
+    interrupt_stage("stab", "[scene]\nstages = stability\n[stability]\npoints = 100000\n");
+}
+#endif

@@ -330,7 +330,7 @@ Test(rng, plane_stats_match_quadrature_kappa2)
         fol_rng r;
         fol_rng_init(&r, 2019, 0, 0, FOL_STREAM_DIRECTIONS, NULL);
         fol_plane_stats *st = malloc(sizeof *st);
-        cr_assert_eq(fol_plane_stats_sample(&r, mu, 2.0, s, 100000, 18, st, NULL), FOL_OK);
+        cr_assert_eq(fol_plane_stats_sample(&r, mu, 2.0, s, 100000, 18, NULL, st, NULL), FOL_OK);
         const double lim[4] = {0, 30, 60, 90};
         for (int k = 0; k < 3; k++) {
             double p = p_class_quadrature(2.0, lim[k], lim[k + 1]);
@@ -360,22 +360,22 @@ Test(rng, plane_stats_limits)
     fol_rng r;
     fol_rng_init(&r, 1, 0, 0, 0, NULL);
     /* Uniform sphere: the projection's angle is uniform, so each class holds 1/3. */
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_WOOD, 60000, 9, st, NULL), FOL_OK);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_WOOD, 60000, 9, NULL, st, NULL), FOL_OK);
     for (int c = 0; c < 3; c++)
         for (int k = 0; k < 3; k++)
             cr_assert(fabs(st->fractions[c][k] - 1.0 / 3.0) < 5.0 * st->stderr_[c][k]);
     /* Concentrated on X1: vertical in sagittal and transverse, uniform in coronal. */
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1e8, FOL_VMF_INVERSE, 30000, 9, st, NULL), FOL_OK);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1e8, FOL_VMF_INVERSE, 30000, 9, NULL, st, NULL), FOL_OK);
     cr_assert_gt(st->fractions[FOL_CUT_SAGITTAL][2], 0.9999);
     cr_assert_gt(st->fractions[FOL_CUT_TRANSVERSE][2], 0.9999);
     for (int k = 0; k < 3; k++)
         cr_assert(fabs(st->fractions[FOL_CUT_CORONAL][k] - 1.0 / 3.0) < 5.0 * st->stderr_[2][k]);
     fol_error e;
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, -1.0, 0, 10, 9, st, &e), FOL_EINPUT);
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, INFINITY, 0, 10, 9, st, &e), FOL_EINPUT);
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 0, 10, 0, st, &e), FOL_EINPUT);
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 0, 0, 9, st, &e), FOL_EINPUT);
-    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 7, 10, 9, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, -1.0, 0, 10, 9, NULL, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, INFINITY, 0, 10, 9, NULL, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 0, 10, 0, NULL, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 0, 0, 9, NULL, st, &e), FOL_EINPUT);
+    cr_assert_eq(fol_plane_stats_sample(&r, mu, 1.0, 7, 10, 9, NULL, st, &e), FOL_EINPUT);
     free(st);
 }
 
@@ -425,7 +425,7 @@ Test(rng, cli_vmf_json_and_errors)
     fol_rng_init(&r, 3, 0, 0, FOL_STREAM_PLANES, NULL);
     fol_plane_stats *st = malloc(sizeof *st);
     const double mu[3] = {1, 0, 0};
-    fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, 18, st, NULL);
+    fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, 18, NULL, st, NULL);
     double fr[3];
     json_triple(out, "sagittal", "fractions", fr);
     cr_assert(fabs(fr[2] - st->fractions[0][2]) < 1e-15);

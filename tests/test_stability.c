@@ -266,7 +266,7 @@ Test(stability, bad_input)
     cr_assert_eq(fol_stability_onset(&p, FOL_PATH_RATIO, -0.5, 0, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_onset(&p, FOL_PATH_CURVE, 0.5, 0, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_onset_dir(&p, 0.5, 0.5, 0, &o, &e), FOL_EINPUT);
-    cr_assert_eq(fol_stability_curve(&p, 1, 0, &o, &e), FOL_EINPUT);
+    cr_assert_eq(fol_stability_curve(&p, 1, 0, NULL, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_critical(&p, FOL_PATH_RATIO, 0.5, 0.0, 0.0, &o, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_det(0.0, 1.0, 1.0, 0.0, 10.0, &d, &e), FOL_EINPUT);
     cr_assert_eq(fol_stability_det(1.0, 1.0, -1.0, 0.0, 10.0, &d, &e), FOL_EINPUT);
@@ -291,9 +291,9 @@ Test(stability, curve_symmetric_and_thread_independent)
     enum { N = 41 };
     fol_onset a[N], b[N], c[N];
     fol_error e;
-    cr_assert_eq(fol_stability_curve(&p, N, 1, a, &e), FOL_OK, "%s", e.msg);
-    cr_assert_eq(fol_stability_curve(&p, N, 2, b, &e), FOL_OK, "%s", e.msg);
-    cr_assert_eq(fol_stability_curve(&p, N, 2, c, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 1, NULL, a, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 2, NULL, b, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_stability_curve(&p, N, 2, NULL, c, &e), FOL_OK, "%s", e.msg);
     for (int i = 0; i < N; i++) {
         cr_assert_eq(memcmp(&a[i], &b[i], sizeof a[i]), 0, "point %d depends on the thread count", i);
         cr_assert_eq(memcmp(&b[i], &c[i], sizeof a[i]), 0, "point %d differs between runs", i);

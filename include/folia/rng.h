@@ -18,6 +18,7 @@
 #ifndef FOLIA_RNG_H
 #define FOLIA_RNG_H
 
+#include <signal.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -123,8 +124,10 @@ const char *fol_cut_name(int cut);
 double fol_plane_angle(const double x[3], int cut);
 
 /* Draw `samples` directions from vMF(mu, kappa) and fill st.  FOL_EINPUT for bad
- * arguments (kappa < 0 or not finite, bins outside 1..FOL_PLANE_MAX_BINS, samples 0). */
+ * arguments (kappa < 0 or not finite, bins outside 1..FOL_PLANE_MAX_BINS, samples 0);
+ * FOL_EINTERRUPT once *stop is set (checked every 65 536 draws; stop may be NULL). */
 int fol_plane_stats_sample(fol_rng *r, const double mu[3], double kappa, int sampler,
-                           size_t samples, int bins, fol_plane_stats *st, fol_error *err);
+                           size_t samples, int bins, const volatile sig_atomic_t *stop, fol_plane_stats *st,
+                           fol_error *err);
 
 #endif

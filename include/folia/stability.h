@@ -11,6 +11,8 @@
 #ifndef FOLIA_STABILITY_H
 #define FOLIA_STABILITY_H
 
+#include <signal.h>
+
 #include "folia/error.h"
 #include "folia/params.h"
 
@@ -83,9 +85,10 @@ int fol_stability_onset(const fol_stab_params *p, int path, double value, int th
  * from uniaxial X1 (psi = 0, eps_yy = 0) through the diagonal (psi = pi/4, exactly a
  * point when n is odd) to uniaxial X2 (psi = pi/2, eps_xx = 0).  The points are a batch
  * on `threads` threads (each point's grid then runs on its thread alone).  On failure
- * out[] holds what was computed and err names the first failing point. */
-int fol_stability_curve(const fol_stab_params *p, int n, int threads, fol_onset *out,
-                        fol_error *err);
+ * out[] holds what was computed and err names the first failing point; once *stop is
+ * set (stop may be NULL) the points left fail with FOL_EINTERRUPT. */
+int fol_stability_curve(const fol_stab_params *p, int n, int threads, const volatile sig_atomic_t *stop,
+                        fol_onset *out, fol_error *err);
 
 /* Onset along the proportional path with unit-max direction (dx, dy) >= 0,
  * max(dx, dy) = 1: eps_xx = t dx, eps_yy = t dy (the curve's per-point routine). */

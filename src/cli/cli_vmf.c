@@ -146,7 +146,7 @@ int fol_cli_vmf(int argc, char **argv)
     const double mu[3] = {1.0, 0.0, 0.0};
     int rc = fol_rng_init(&r, (uint64_t)o.seed, 0, 0, FOL_STREAM_PLANES, &err);
     if (!rc)
-        rc = fol_plane_stats_sample(&r, mu, o.kappa, o.sampler, (size_t)o.samples, (int)o.bins, st, &err);
+        rc = fol_plane_stats_sample(&r, mu, o.kappa, o.sampler, (size_t)o.samples, (int)o.bins, NULL, st, &err);
     if (rc) {
         fprintf(stderr, "folia vmf: %s\n", err.msg);
         free(st);
