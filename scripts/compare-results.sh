@@ -47,7 +47,8 @@ for f in "$scenes"/*.ini; do
     done
     a=$work/old/$name.h5
     b=$work/new/$name.h5
-    if ! h5diff -q --exclude-attribute / "$a" "$b" >/dev/null 2>&1; then
+    # /tissue/seconds: the wall time of each tissue point, as the root's wall_seconds
+    if ! h5diff -q --exclude-attribute / --exclude-path /tissue/seconds "$a" "$b" >/dev/null 2>&1; then
         echo "$name: DIFFERENT datasets or group attributes (h5diff -r --exclude-attribute / $a $b)"
         status=1
     elif [ "$(root_attrs "$a")" != "$(root_attrs "$b")" ]; then
