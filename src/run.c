@@ -5,10 +5,12 @@
  * src/results.c (result schema), src/frames.c (frames and XDMF). */
 #include "folia/run.h"
 
+#include <errno.h>
 #include <math.h>
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "folia/io.h"
@@ -123,6 +125,31 @@ static int write_result(run_ctx *x, double t0, fol_error *err)
     return rc;
 }
 
+/* The result's path checked before anything is computed: not a directory, and in a
+ * directory that exists and takes new files. */
+static int check_output(const char *out, fol_error *err)
+{
+    struct stat st;
+    if (stat(out, &st) == 0 && S_ISDIR(st.st_mode))
+        return fol_error_set(err, FOL_EINPUT, "%s is a directory; -o takes the result file's name", out);
+    char dir[4200];
+    snprintf(dir, sizeof dir, "%s", out);
+    char *slash = strrchr(dir, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == dir)
+        dir[1] = '\0';
+    else
+        *slash = '\0';
+    if (stat(dir, &st) != 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: the directory %s: %s", out, dir, strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        return fol_error_set(err, FOL_EINPUT, "%s: %s is not a directory", out, dir);
+    if (access(dir, W_OK | X_OK) != 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: the directory %s is not writable", out, dir);
+    return FOL_OK;
+}
+
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err)
 {
     fol_run_summary local;
@@ -135,6 +162,9 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads()};
     snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
     const fol_params *p = x.p;
+    int rc = check_output(o->output, err);
+    if (rc)
+        return rc;
     /* temp files of earlier runs killed mid-write (never a live run's) */
     fol_remove_stale_temps(o->output);
     fol_remove_stale_temps(x.ckpt_path);
@@ -153,7 +183,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
                              "neither");
     x.last_ckpt = fol_wall_seconds();
 
-    int rc = (p->stages & kept) ? run_kept_stages(&x, err) : FOL_OK;
+    rc = (p->stages & kept) ? run_kept_stages(&x, err) : FOL_OK;
     if (!rc)
         rc = write_result(&x, t0, err);
     else

@@ -805,6 +805,54 @@ static int apply_override(parse_ctx *c, const char *assignment)
     return rc;
 }
 
+/* The stages that read parameter q (the planes stage draws from [cells] kappa, mu and
+ * sampler; [output] is the clone and tissue stages' output; [scene] is every stage's). */
+static int read_by(const param *q)
+{
+    const char *s = q->section;
+    if (!strcmp(s, "scene"))
+        return ~0;
+    if (!strcmp(s, "cells") && (!strcmp(q->key, "kappa") || !strcmp(q->key, "mu") || !strcmp(q->key, "sampler")))
+        return FOL_STAGE_CELLS | FOL_STAGE_PLANES;
+    if (!strcmp(s, "mechanics") || !strcmp(s, "relax") || !strcmp(s, "cells"))
+        return FOL_STAGE_CELLS;
+    if (!strcmp(s, "output"))
+        return FOL_STAGE_CELLS | FOL_STAGE_TISSUE;
+    static const struct { const char *section; int stage; } own[] = {
+        {"fit", FOL_STAGE_FIT}, {"stability", FOL_STAGE_STABILITY}, {"planes", FOL_STAGE_PLANES},
+        {"tissue", FOL_STAGE_TISSUE}};
+    for (size_t k = 0; k < sizeof own / sizeof *own; k++)
+        if (!strcmp(s, own[k].section))
+            return own[k].stage;
+    return ~0;
+}
+
+/* sc->unused: the parameters set explicitly that the scene's stages do not read. */
+static int note_unused(const parse_ctx *c, fol_error *err)
+{
+    fol_scene *sc = c->sc;
+    size_t cap = 0, used = 0;
+    for (size_t i = 0; i < N_PARAMS; i++) {
+        if (!c->set_line[i] || (read_by(&params[i]) & sc->p.stages))
+            continue;
+        char line[256], where[64];
+        if (c->set_line[i] > 0)
+            snprintf(where, sizeof where, "%s:%d", c->label, c->set_line[i]);
+        else
+            snprintf(where, sizeof where, "--set");
+        int n = snprintf(line, sizeof line, "[%s] %s (%s)\n", params[i].section, params[i].key, where);
+        if (used + (size_t)n + 1 > cap) {
+            char *t = realloc(sc->unused, cap = 2 * cap + sizeof line);
+            if (!t)
+                return fol_error_set(err, FOL_ENOMEM, "out of memory");
+            sc->unused = t;
+        }
+        memcpy(sc->unused + used, line, (size_t)n + 1);
+        used += (size_t)n;
+    }
+    return FOL_OK;
+}
+
 int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const char *const *overrides,
                     int n_overrides, fol_error *err)
 {
@@ -829,6 +877,8 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const ch
         rc = apply_override(&c, overrides[i]);
     if (!rc)
         rc = validate(&c);
+    if (!rc)
+        rc = note_unused(&c, err);
     if (rc)
         fol_scene_free(sc);
     return rc;
@@ -879,6 +929,8 @@ void fol_scene_free(fol_scene *sc)
 {
     free(sc->text);
     sc->text = NULL;
+    free(sc->unused);
+    sc->unused = NULL;
 }
 
 /* ---- documentation and formatting ---------------------------------------------------- */

@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -201,4 +202,34 @@ Test(cli, vmf_and_the_planes_stage_share_a_stream)
         }
     }
     free(hist);
+}
+
+/* A key that the scene's stages never read is accepted (scenes are shared between
+ * stage lists) but named on stderr, with where it was set; keys the stages read, and
+ * [cells] kappa for the planes stage, are not. */
+Test(cli, keys_no_stage_reads_are_named)
+{
+    write_file("stab.ini", "[scene]\nstages = stability\n[cells]\nclones = 10\n[stability]\npoints = 5\n");
+    cr_assert_eq(folia("run stab.ini -o stab.h5 --set relax.tol=1e-5 --set stability.grid=6"), 0, "%s", out);
+    cr_assert(strstr(out, "warning: set but not read by this scene's stages"), "%s", out);
+    cr_assert(strstr(out, "[cells] clones (stab.ini:4)"), "%s", out);
+    cr_assert(strstr(out, "[relax] tol (--set)"), "%s", out);
+    cr_assert(!strstr(out, "[stability]"), "%s", out);
+    write_file("pl.ini", "[scene]\nstages = planes\n[cells]\nkappa = 3\n[planes]\nsamples = 100\n");
+    cr_assert_eq(folia("run pl.ini -o pl.h5"), 0, "%s", out);
+    cr_assert(!strstr(out, "warning: set but not read"), "%s", out);
+}
+
+/* The result's path is checked before anything is computed (exit 2, nothing written). */
+Test(cli, output_path_checked_up_front)
+{
+    char d[512];
+    snprintf(d, sizeof d, "%s/adir.h5", dir);
+    cr_assert_eq(mkdir(d, 0755), 0);
+    write_file("s.ini", "[scene]\nstages = stability\n[stability]\npoints = 3\n");
+    cr_assert_eq(folia("run s.ini -o adir.h5"), 2, "%s", out);
+    cr_assert(strstr(out, "adir.h5 is a directory"), "%s", out);
+    cr_assert_eq(folia("run s.ini -o nodir/x.h5"), 2, "%s", out);
+    cr_assert(strstr(out, "nodir/x.h5: the directory nodir: No such file or directory"), "%s", out);
+    cr_assert(!strstr(out, "onset"), "computed before refusing: %s", out);
 }

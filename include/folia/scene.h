@@ -17,6 +17,9 @@ typedef struct fol_scene {
     char path[1024];      /* file the scene came from ("<string>" for in-memory text) */
     char *text;           /* the scene file as read (malloc'd) */
     fol_params p;         /* every parameter, SI units, defaults filled in */
+    char *unused;         /* parameters set (in the file or by --set) that none of the
+                           * scene's stages reads, one "[section] key (where)" a line, or
+                           * NULL: a command warns about them (malloc'd) */
 } fol_scene;
 
 /* Fill p with the documented defaults of every parameter. */

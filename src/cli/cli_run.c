@@ -123,6 +123,8 @@ int fol_cli_run(int argc, char **argv)
         snprintf(default_out, sizeof default_out, "%s.h5", sc.p.name);
         output = default_out;
     }
+    if (sc.unused && !a.quiet) /* a typo'd stage list, or a key meant for another scene */
+        fprintf(stderr, "warning: set but not read by this scene's stages:\n%s", sc.unused);
     size_t used = 5;
     for (int i = 0; i < argc && used < sizeof cmdline; i++)
         used += (size_t)snprintf(cmdline + used, sizeof cmdline - used, " %s", argv[i]);
