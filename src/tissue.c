@@ -19,34 +19,11 @@
 #include "folia/spline.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
+#include "src/tissue_cell.h"
+#include "src/tissue_curved.h"
 #include "src/tissue_elem.h"
 
-enum { FILM = 0, SUBSTRATE = 1 };
-
-typedef struct cell {
-    const fol_tissue_params *par;
-    int d, p, nb;            /* dimension, degree, basis functions per element */
-    fol_spline sx, sy, sz;   /* X1, X2 (periodic; X2 only in 3-D), X3 (open, bottom at -D, top at h = 1) */
-    double Lx, Ly, L, D;     /* cell widths, wavelength, substrate depth (reference) */
-    int *layer;              /* per X3 element: FILM or SUBSTRATE */
-    int nqs, nqb;            /* quadrature points per element: shear, bulk rule */
-    fol_tissue_qp *qs, *qb;  /* per X3 element (all X1 elements are alike) */
-    /* load state */
-    double Fbar[9];
-    fol_tissue_mat mat[2];
-    double g[3];             /* growth of the growing layers (X1, X2, X3) */
-    double eps_yy;
-    /* PETSc objects */
-    DM da;
-    Mat K;
-    Vec r;
-    SNES snes;
-    KSP kin;                 /* LDL^T factor of K for the inertia (and Newton's preconditioner) */
-    Mat J;                   /* Newton's tangent when the preconditioner is lagged (else K) */
-    int domain_error;
-    long newton_its;
-    int steps;
-} cell;
+enum { FILM = TISSUE_FILM, SUBSTRATE = TISSUE_SUBSTRATE };
 
 /* ---- mesh and quadrature (pure C) ---------------------------------------------- */
 
@@ -81,6 +58,15 @@ static int build_splines(cell *c, double kx, double ky, fol_error *err)
     c->D = fmax(p->depth * 2.0 * M_PI / (c->d == 3 ? fmin(kx, ky) : kx), 10.0); /* the longest wave's */
     /* nx elements per wavelength of the shorter wave (the shrink scales the elements) */
     int nex = (int)lround(p->nx * (2.0 * M_PI / kx) / c->L) * p->waves;
+    if (c->curved) {
+        /* the arc length along the film's mid-surface; the core stops at a tenth of the
+         * interface radius (1/r stays bounded), clamped there */
+        c->arc = (fol_tissue_arc){.R = p->radius, .Rm = p->radius - 0.5};
+        double arc = p->angle > 0 ? p->angle * c->arc.Rm : c->Lx / (1.0 - p->shrink);
+        nex = (int)fmax(lround(p->nx * arc / c->L), c->p + 1);
+        c->Lx = arc * (1.0 - p->shrink);
+        c->D = fmin(c->D, 0.9 * (p->radius - 1.0));
+    }
     int rc = fol_spline_periodic(&c->sx, c->p, c->Lx, nex, err);
     if (rc)
         return rc;
@@ -178,11 +164,21 @@ static int build_quadrature(cell *c, fol_error *err)
         rule(c, e, ns, c->qs + (size_t)e * c->nqs);
         rule(c, e, nb, c->qb + (size_t)e * c->nqb);
     }
+    if (!c->curved)
+        return FOL_OK;
+    c->cqs = malloc((size_t)(nz * c->nqs) * sizeof *c->cqs);
+    c->cqb = malloc((size_t)(nz * c->nqb) * sizeof *c->cqb);
+    if (!c->cqs || !c->cqb)
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
+    for (int e = 0; e < nz; e++) {
+        fol_tissue_curved_rule(&c->arc, &c->sx, &c->sz, e, ns, c->cqs + (size_t)e * c->nqs);
+        fol_tissue_curved_rule(&c->arc, &c->sx, &c->sz, e, nb, c->cqb + (size_t)e * c->nqb);
+    }
     return FOL_OK;
 }
 
 /* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t) */
-static void set_load(cell *c, double t)
+void tissue_set_load(cell *c, double t)
 {
     const fol_tissue_params *p = c->par;
     c->eps_yy = p->path == FOL_PATH_ETA ? 1.0 - p->path_value : p->path_value * t;
@@ -197,6 +193,12 @@ static void set_load(cell *c, double t)
             c->Fbar[4] = 1.0 - c->eps_yy;
         else
             f_out = 1.0 - c->eps_yy;
+    } else if (p->g1 > 0) { /* the given F^g on the log-linear path through it */
+        g1 = 1.0 / (1.0 - t);
+        const double s = log(g1) / log(p->g1);
+        g2 = pow(p->g2, s);
+        g3 = pow(p->g3, s);
+        c->eps_yy = 1.0 - 1.0 / g2;
     } else {
         g1 = 1.0 / (1.0 - t);
         g2 = 1.0 / (1.0 - c->eps_yy);
@@ -315,8 +317,16 @@ static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, con
         memset(R, 0, (size_t)n * sizeof *R);
     if (J)
         memset(Ke, 0, (size_t)(n * n) * sizeof *Ke);
-    if (fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb,
-                           NULL, f ? R : NULL, J ? Ke : NULL)) {
+    int rc;
+    if (c->curved) {
+        const fol_tissue_cqp *cs = c->cqs + (size_t)ez * c->nqs, *cb = same ? cs : c->cqb + (size_t)ez * c->nqb;
+        rc = fol_tissue_curved_element(nb, u, &c->mat[c->layer[ez]], cs, c->nqs, cb, same ? c->nqs : c->nqb, NULL,
+                                       f ? R : NULL, J ? Ke : NULL);
+    } else {
+        rc = fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb, NULL,
+                                f ? R : NULL, J ? Ke : NULL);
+    }
+    if (rc) {
         *bad = 1;
         PetscFunctionReturn(0);
     }
@@ -336,7 +346,7 @@ static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, con
 
 /* residual into F (if F) and tangent into J (if J) at X: the elements whose first
  * control point this rank owns, then the clamp */
-static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
+PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J)
 {
     DM da = c->da;
     Vec Xl, Fl = NULL;
@@ -385,7 +395,9 @@ static PetscErrorCode snes_residual(SNES snes, Vec X, Vec F, void *ctx)
 {
     cell *c = ctx;
     PetscFunctionBeginUser;
-    PetscCall(form(c, X, F, NULL));
+    PetscCall(tissue_form(c, X, F, NULL));
+    if (c->f_imp)
+        PetscCall(VecAXPY(F, -1.0, c->f_imp));
     if (c->domain_error)
         PetscCall(SNESSetFunctionDomainError(snes));
     PetscFunctionReturn(0);
@@ -396,7 +408,7 @@ static PetscErrorCode snes_tangent(SNES snes, Vec X, Mat A, Mat P, void *ctx)
     (void)snes;
     (void)A;
     PetscFunctionBeginUser;
-    PetscCall(form(ctx, X, NULL, P));
+    PetscCall(tissue_form(ctx, X, NULL, P));
     PetscFunctionReturn(0);
 }
 
@@ -521,18 +533,22 @@ static void cell_free(cell *c)
     free(c->layer);
     free(c->qs);
     free(c->qb);
+    free(c->cqs);
+    free(c->cqb);
+    if (c->f_imp)
+        VecDestroy(&c->f_imp);
 }
 
 /* ---- one load step: Newton, then the inertia ---------------------------------------- */
 
 /* Newton at load t into x from the predictor from + dt v (v: du/dt along the stable
  * branch, or NULL); *ok = 0 when SNES did not converge (*why set) */
-static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
+PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
 {
     SNESConvergedReason reason;
     PetscInt its;
     PetscFunctionBeginUser;
-    set_load(c, t);
+    tissue_set_load(c, t);
     const int lagged = c->par->newton_pc == FOL_TISSUE_PC_LAGGED;
     for (int attempt = 0; attempt < 1 + lagged; attempt++) {
         PetscCall(VecCopy(from, x));
@@ -557,13 +573,13 @@ static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec 
 }
 
 /* number of negative eigenvalues of the tangent at x */
-static PetscErrorCode inertia(cell *c, Vec x, PetscInt *nneg)
+PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg)
 {
     PC pc;
     Mat Fm;
     PetscInt nzero, npos;
     PetscFunctionBeginUser;
-    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(tissue_form(c, x, NULL, c->K));
     PetscCall(KSPSetOperators(c->kin, c->K, c->K));
     PetscCall(KSPSetUp(c->kin));
     PetscCall(KSPGetPC(c->kin, &pc));
@@ -581,7 +597,7 @@ static PetscErrorCode smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
     KSP ksp;
     PetscInt nconv;
     PetscFunctionBeginUser;
-    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(tissue_form(c, x, NULL, c->K));
     PetscCall(EPSCreate(PETSC_COMM_WORLD, &eps));
     PetscCall(EPSSetOptionsPrefix(eps, "tissue_"));
     PetscCall(EPSSetOperators(eps, c->K, NULL));
@@ -687,20 +703,42 @@ static void dominant_wave(const double *u, int n1, int n2, double *re, double *i
  * displacement of v (sampled on 8 points per element in 2-D, 4 x 4 in 3-D; a separable
  * DFT), and the fraction of the top's wave energy in that mode and its mirror (m1, -m2);
  * m1 = m2 = 0 (mode unknown) when the top hardly moves (a k = 0 shear mode). */
-static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
+PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq)
 {
-    Vec nat, seq;
+    Vec nat;
     VecScatter sc;
-    PetscMPIInt rank;
-    int m[2] = {0, 0};
-    double frac = 0.0;
     PetscFunctionBeginUser;
     PetscCall(DMDACreateNaturalVector(c->da, &nat));
     PetscCall(DMDAGlobalToNaturalBegin(c->da, v, INSERT_VALUES, nat));
     PetscCall(DMDAGlobalToNaturalEnd(c->da, v, INSERT_VALUES, nat));
-    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
-    PetscCall(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
-    PetscCall(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterCreateToZero(nat, &sc, seq));
+    PetscCall(VecScatterBegin(sc, nat, *seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(sc, nat, *seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterDestroy(&sc));
+    PetscCall(VecDestroy(&nat));
+    PetscFunctionReturn(0);
+}
+
+double tissue_top_amplitude(const cell *c, const PetscScalar *a)
+{
+    const int n1 = 8 * c->sx.n_basis;
+    double lo = INFINITY, hi = -INFINITY;
+    for (int i = 0; i < n1; i++) {
+        double v = top_value(c, a, i, 0, n1, 1);
+        lo = fmin(lo, v);
+        hi = fmax(hi, v);
+    }
+    return 0.5 * (hi - lo);
+}
+
+static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
+{
+    Vec seq;
+    PetscMPIInt rank;
+    int m[2] = {0, 0};
+    double frac = 0.0;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_gather(c, v, &seq));
     PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
     if (rank == 0) {
         const PetscScalar *a;
@@ -729,22 +767,12 @@ static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out
     m_out[0] = m[0];
     m_out[1] = m[1];
     *frac_out = frac;
-    PetscCall(VecScatterDestroy(&sc));
     PetscCall(VecDestroy(&seq));
-    PetscCall(VecDestroy(&nat));
     PetscFunctionReturn(0);
 }
 
 /* ---- the onset search ------------------------------------------------------------------ */
 
-typedef struct search {
-    double t_lo, t_hi;
-    PetscInt nneg_hi;    /* negative eigenvalues at t_hi */
-    Vec u_lo, u_hi, u;
-    Vec v;               /* secant du/dt of the last two stable states (the predictor) */
-    double fail_t;       /* load of a failed Newton solve */
-    const char *why;     /* its SNES reason */
-} search;
 
 /* the stable end moves to (t, s->u); the secant through the old end is the predictor */
 static PetscErrorCode move_lo(search *s, double t)
@@ -763,9 +791,9 @@ static PetscErrorCode move_lo(search *s, double t)
 static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t_at, PetscInt *nneg, int *ok)
 {
     PetscFunctionBeginUser;
-    PetscCall(newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
+    PetscCall(tissue_newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
     if (*ok) {
-        PetscCall(inertia(c, s->u, nneg));
+        PetscCall(tissue_inertia(c, s->u, nneg));
         *t_at = t;
         PetscFunctionReturn(0);
     }
@@ -823,16 +851,16 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     PetscCall(VecZeroEntries(s->u_lo));
     PetscCall(VecZeroEntries(s->v));
     /* the start t = 0: equilibrium under the held eps_yy of an eta path (u = 0 otherwise) */
-    set_load(c, 0.0);
-    PetscCall(inertia(c, s->u_lo, &nneg)); /* the first factor */
-    PetscCall(newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
+    tissue_set_load(c, 0.0);
+    PetscCall(tissue_inertia(c, s->u_lo, &nneg)); /* the first factor */
+    PetscCall(tissue_newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
     if (!ok) {
         s->fail_t = 0.0;
         *status = SEARCH_NEWTON;
         PetscFunctionReturn(0);
     }
     c->steps = 0; /* load steps count from this start */
-    PetscCall(inertia(c, s->u, &nneg));
+    PetscCall(tissue_inertia(c, s->u, &nneg));
     PetscCall(VecCopy(s->u, s->u_lo));
     if (nneg > 0) {
         *status = SEARCH_UNSTABLE_START;
@@ -870,9 +898,9 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     int ok_lo, ok_hi;
     double frac = 0.0;
     PetscFunctionBeginUser;
-    set_load(c, s->t_lo);
+    tissue_set_load(c, s->t_lo);
     PetscCall(smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
-    set_load(c, s->t_hi);
+    tissue_set_load(c, s->t_hi);
     PetscCall(smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
     *eig_ok = ok_lo && ok_hi;
     if (!*eig_ok)
@@ -880,7 +908,7 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     int m[2] = {0, 0};
     PetscCall(top_fourier(c, s->u, m, &frac));
     double t = 0.5 * (s->t_lo + s->t_hi);
-    set_load(c, t);
+    tissue_set_load(c, t);
     /* wave numbers in the film's stress-free configuration */
     const fol_tissue_mat *film = &c->mat[FILM];
     const int d = c->d;
@@ -964,7 +992,7 @@ void fol_tissue_finalize(void)
         (void)SlepcFinalize();
 }
 
-static int petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
+int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
 {
     const char *text = NULL;
     PetscErrorMessage(ierr, &text, NULL);
@@ -1018,8 +1046,32 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
     PetscFunctionReturn(0);
 }
 
-int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
+/* folia's error for a search that ended with status (SEARCH_*; 3: no eigenpair) */
+static int search_error(const fol_tissue_params *p, const cell *c, const search *s, int status, fol_error *err)
 {
+    if (status == SEARCH_NEWTON)
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "tissue: Newton did not converge at load step %d (t = %.6g, from the stable state at "
+                             "t = %.6g, after 4 step halvings): SNES %s",
+                             c->steps + 1, s->fail_t, s->t_lo, s->why);
+    if (status == SEARCH_NONE)
+        return fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s->t_lo,
+                             c->steps);
+    if (status == SEARCH_UNSTABLE_START)
+        return fol_error_set(err, FOL_EINPUT,
+                             "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
+                             "(eta = %g): the onset of this path is at its start",
+                             1.0 - p->path_value, p->path_value);
+    if (status == 3)
+        return fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
+                                                "[%.8g, %.8g] returned no eigenpair", s->t_lo, s->t_hi);
+    return FOL_OK;
+}
+
+int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, search *s, fol_error *err)
+{
+    memset(c, 0, sizeof *c);
+    memset(s, 0, sizeof *s);
     int rc = fol_tissue_check(p, err);
     if (rc)
         return rc;
@@ -1029,62 +1081,59 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     double t0 = MPI_Wtime(), kh = 1.0, rho = 0.0;
     if ((rc = analytic(p, out, &kh, &rho, err)))
         return rc;
-    cell c = {0};
-    c.par = p;
-    c.d = p->dim;
-    c.p = p->degree;
-    c.nb = c.d == 3 ? (c.p + 1) * (c.p + 1) * (c.p + 1) : (c.p + 1) * (c.p + 1);
-    search s = {0};
+    c->par = p;
+    c->d = p->dim;
+    c->p = p->degree;
+    c->nb = c->d == 3 ? (c->p + 1) * (c->p + 1) * (c->p + 1) : (c->p + 1) * (c->p + 1);
+    c->curved = p->geometry == FOL_TISSUE_CYLINDER;
     int status = SEARCH_OK;
+    if ((rc = build_splines(c, kh, rho, err)) || (rc = build_quadrature(c, err)))
+        return rc;
+    PetscErrorCode ierr = solve_cell(c, out->eps_analytic, out, &status, s);
+    if (ierr)
+        return tissue_petsc_fail(err, ierr, "while searching the onset");
+    if ((rc = search_error(p, c, s, status, err)))
+        return rc;
+    PetscInt n = 0;
+    VecGetSize(s->u, &n);
+    out->dofs = n;
+    out->el_x = c->sx.n_el;
+    out->el_y = c->d == 3 ? c->sy.n_el : 0;
+    out->el_z = c->sz.n_el;
+    out->steps = c->steps;
+    out->newton_its = (int)c->newton_its;
+    PetscMPIInt size;
+    MPI_Comm_size(PETSC_COMM_WORLD, &size);
+    out->ranks = size;
+    out->seconds = MPI_Wtime() - t0;
+    return FOL_OK;
+}
+
+void tissue_close(cell *c, search *s)
+{
+    if (s->u)
+        VecDestroy(&s->u);
+    if (s->u_lo)
+        VecDestroy(&s->u_lo);
+    if (s->u_hi)
+        VecDestroy(&s->u_hi);
+    if (s->v)
+        VecDestroy(&s->v);
+    cell_free(c);
+}
+
+int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
+{
+    cell c;
+    search s;
     /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
      * costs more than it gains (0.25 s instead of 8 ms per factorisation of 1440 dofs on
      * a loaded 2-core machine), so they get tissue.blas_threads (the calling thread's
      * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
     const int threads_saved = omp_get_max_threads();
-    omp_set_num_threads(p->blas_threads);
-    if (!(rc = build_splines(&c, kh, rho, err)) && !(rc = build_quadrature(&c, err))) {
-        PetscErrorCode ierr = solve_cell(&c, out->eps_analytic, out, &status, &s);
-        if (ierr)
-            rc = petsc_fail(err, ierr, "while searching the onset");
-        else if (status == SEARCH_NEWTON)
-            rc = fol_error_set(err, FOL_ENUMERIC,
-                               "tissue: Newton did not converge at load step %d (t = %.6g, from the stable state at "
-                               "t = %.6g, after 4 step halvings): SNES %s",
-                               c.steps + 1, s.fail_t, s.t_lo, s.why);
-        else if (status == SEARCH_NONE)
-            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s.t_lo, c.steps);
-        else if (status == SEARCH_UNSTABLE_START)
-            rc = fol_error_set(err, FOL_EINPUT,
-                               "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
-                               "(eta = %g): the onset of this path is at its start",
-                               1.0 - p->path_value, p->path_value);
-        else if (status == 3)
-            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
-                                                  "[%.8g, %.8g] returned no eigenpair", s.t_lo, s.t_hi);
-    }
-    if (!rc) {
-        PetscInt n = 0;
-        VecGetSize(s.u, &n);
-        out->dofs = n;
-        out->el_x = c.sx.n_el;
-        out->el_y = c.d == 3 ? c.sy.n_el : 0;
-        out->el_z = c.sz.n_el;
-        out->steps = c.steps;
-        out->newton_its = (int)c.newton_its;
-        PetscMPIInt size;
-        MPI_Comm_size(PETSC_COMM_WORLD, &size);
-        out->ranks = size;
-        out->seconds = MPI_Wtime() - t0;
-    }
-    if (s.u)
-        VecDestroy(&s.u);
-    if (s.u_lo)
-        VecDestroy(&s.u_lo);
-    if (s.u_hi)
-        VecDestroy(&s.u_hi);
-    if (s.v)
-        VecDestroy(&s.v);
-    cell_free(&c);
+    omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
+    int rc = tissue_open(p, out, &c, &s, err);
+    tissue_close(&c, &s);
     omp_set_num_threads(threads_saved);
     if (rc)
         memset(out, 0, sizeof *out);

@@ -20,3 +20,11 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     (void)out;
     return unavailable(err);
 }
+
+int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                          fol_tissue_result *onset, fol_tissue_step *steps, fol_tissue_frame_fn frame, void *ctx,
+                          fol_error *err)
+{
+    (void)p, (void)from, (void)to, (void)nsteps, (void)amplitude, (void)onset, (void)steps, (void)frame, (void)ctx;
+    return unavailable(err);
+}

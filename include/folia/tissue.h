@@ -33,6 +33,7 @@
 enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1, FOL_TISSUE_BILAYER_GROWTH = 2 };
 enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
 enum fol_tissue_newton_pc { FOL_TISSUE_PC_LAGGED = 0, FOL_TISSUE_PC_FRESH = 1 };
+enum fol_tissue_geometry { FOL_TISSUE_BOX = 0, FOL_TISSUE_CYLINDER = 1 };
 
 typedef struct fol_tissue_params {
     double mu_ratio;   /* mu_f / mu_s, >= 1 */
@@ -56,6 +57,19 @@ typedef struct fol_tissue_params {
     double tol;        /* relative width of the final load bracket */
     int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
     int newton_pc;     /* enum fol_tissue_newton_pc */
+    /* Fig 9d (tissue.geometry = cylinder, 2-D only): the cell wrapped onto a cylinder
+     * whose axis is X2, the film the outer layer, the core clamped at its inner radius
+     * (src/tissue_curved.h, doc/tissue.md) */
+    int geometry;      /* enum fol_tissue_geometry */
+    double radius;     /* outer radius in h */
+    double angle;      /* opening angle of the sector (radians, periodic: cyclic symmetry;
+                        * 2 pi the full ring); 0: `waves` wavelengths along the film's
+                        * mid-surface */
+    /* a given growth F^g = diag(g1, g2, g3) of the growing layers (the fit's mean F^g),
+     * in the layer's local frame (e_theta or X1, the cylinder axis or X2, e_r or X3);
+     * g1 = 0: the path's growth.  Given, the load follows g1(t) = 1/(1 - t) and
+     * g_i(t) = g_i^s with s = ln g1(t) / ln g1, so t = 1 - 1/g1 is the given F^g. */
+    double g1, g2, g3;
 } fol_tissue_params;
 
 typedef struct fol_tissue_result {
@@ -110,5 +124,44 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err);
 int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
 
 const char *fol_tissue_loading_name(int loading);
+
+/* ---- post-buckling (Fig 9d): continuation through the onset ------------------------- */
+
+/* One continuation step. */
+typedef struct fol_tissue_step {
+    double t;          /* load parameter (the onset's t: eps_xx or 1 - 1/g1) */
+    double factor;     /* t / t_c, t_c the middle of the onset bracket */
+    double g[3];       /* growth of the growing layers */
+    double amplitude;  /* wrinkle amplitude: (max - min) / 2 of the top surface's normal
+                        * displacement over the cell, in h (the fundamental state's top
+                        * is uniform along X1 / theta, so this is the buckled part) */
+    int newton_its;    /* Newton iterations of this step (sub-steps included) */
+    int n_neg;         /* negative eigenvalues of the tangent at the converged state */
+} fol_tissue_step;
+
+/* The state of one step for frames (rank 0 only; arrays valid during the call). */
+typedef struct fol_tissue_frame {
+    int n1, n3;          /* control points along X1 / the arc (periodic: not repeated) and X3 */
+    const double *coef;  /* displacement coefficients coef[(k n1 + i) 2 + c]: (u1, u3) for
+                          * the box, (u_theta, u_r) for the cylinder */
+    int s1, s3;          /* sample grid: 2 points per element each way, both ends included */
+    const double *X, *x; /* reference and deformed positions of the samples, (X1, X3) at
+                          * [(k s1 + i) 2 + c] (the box: x = Fbar X + u) */
+} fol_tissue_frame;
+
+/* Called after each step; a non-zero return stops the continuation with that code. */
+typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_step *step, const fol_tissue_frame *frame,
+                                   fol_error *err);
+
+/* Post-buckling of a plane-strain cell (box or cylinder): the onset (*onset, as
+ * fol_tissue_onset), then nsteps (>= 2) load steps t = t_c (from .. to) (e.g. 0.9 ..
+ * 1.2), starting from the fundamental state at from t_c with an imperfection: the
+ * constant force that deflects that state by `amplitude` (in h, e.g. 1e-2) in the shape
+ * of the critical mode.  Newton from the secant predictor; a failing step is halved up
+ * to 4 times.  steps[0..nsteps) filled; frame (may be NULL) called on rank 0 after each
+ * step.  FOL_ENUMERIC when a step fails. */
+int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                          fol_tissue_result *onset, fol_tissue_step *steps, fol_tissue_frame_fn frame, void *ctx,
+                          fol_error *err);
 
 #endif

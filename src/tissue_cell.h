@@ -1,0 +1,71 @@
+/* folia: the tissue model's cell and onset search, shared by src/tissue.c (the onset)
+ * and src/tissue_post.c (the continuation past it).  Internal: PETSc types. */
+#ifndef FOLIA_TISSUE_CELL_H
+#define FOLIA_TISSUE_CELL_H
+
+#include <petscdmda.h>
+#include <petscsnes.h>
+
+#include "folia/spline.h"
+#include "folia/tissue.h"
+#include "src/tissue_curved.h"
+#include "src/tissue_elem.h"
+
+enum { TISSUE_FILM = 0, TISSUE_SUBSTRATE = 1 };
+
+typedef struct cell {
+    const fol_tissue_params *par;
+    int d, p, nb;            /* dimension, degree, basis functions per element */
+    fol_spline sx, sy, sz;   /* X1, X2 (periodic; X2 only in 3-D), X3 (open, bottom at -D, top at h = 1) */
+    double Lx, Ly, L, D;     /* cell widths, wavelength, substrate depth (reference) */
+    int *layer;              /* per X3 element: TISSUE_FILM or TISSUE_SUBSTRATE */
+    int nqs, nqb;            /* quadrature points per element: shear, bulk rule */
+    fol_tissue_qp *qs, *qb;  /* per X3 element (all X1 elements are alike) */
+    int curved;              /* tissue.geometry = cylinder: cqs, cqb instead of qs, qb */
+    fol_tissue_arc arc;
+    fol_tissue_cqp *cqs, *cqb;
+    /* load state */
+    double Fbar[9];
+    fol_tissue_mat mat[2];
+    double g[3];             /* growth of the growing layers (X1, X2, X3) */
+    double eps_yy;
+    /* PETSc objects */
+    DM da;
+    Mat K;
+    Vec r;
+    Vec f_imp;               /* a constant force subtracted from the residual (NULL: none) */
+    SNES snes;
+    KSP kin;                 /* LDL^T factor of K for the inertia (and Newton's preconditioner) */
+    Mat J;                   /* Newton's tangent when the preconditioner is lagged (else K) */
+    int domain_error;
+    long newton_its;
+    int steps;
+} cell;
+
+typedef struct search {
+    double t_lo, t_hi;
+    PetscInt nneg_hi;    /* negative eigenvalues at t_hi */
+    Vec u_lo, u_hi, u;   /* after the search: u is the mode at t_hi */
+    Vec v;               /* secant du/dt of the last two stable states (the predictor) */
+    double fail_t;       /* load of a failed Newton solve */
+    const char *why;     /* its SNES reason */
+} search;
+
+/* The onset of p into *out with the cell and search left alive (tissue_close frees
+ * them, also after an error). */
+int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, search *s, fol_error *err);
+void tissue_close(cell *c, search *s);
+
+void tissue_set_load(cell *c, double t);
+PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J);
+PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why);
+PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg);
+/* v in natural ordering on rank 0 (*seq: the whole vector there, empty elsewhere);
+ * VecDestroy it */
+PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq);
+/* (max - min) / 2 of the top surface's normal displacement of the natural-ordered
+ * coefficients a (rank 0), on 8 points per element */
+double tissue_top_amplitude(const cell *c, const PetscScalar *a);
+int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
+
+#endif

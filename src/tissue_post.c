@@ -1,0 +1,254 @@
+/* folia: post-buckling of the plane-strain tissue cell, flat or curved (Fig 9d; see
+ * include/folia/tissue.h).  After the onset search (src/tissue.c), load control from
+ * below to above the onset with an imperfection force in the shape of the critical
+ * mode: without one, Newton from a perturbed fundamental state falls back onto the
+ * fundamental branch, which stays an equilibrium past the onset (the prototype of issue
+ * 19 measured that with a 1e-4 h perturbation); the force makes the path unique and
+ * smooth (an imperfect pitchfork) and fixes the wave's phase along the periodic cell. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <omp.h>
+
+#include "src/tissue_cell.h"
+
+/* the top amplitude of v (every rank) */
+static PetscErrorCode amplitude(cell *c, Vec v, double *amp)
+{
+    Vec seq;
+    PetscMPIInt rank;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_gather(c, v, &seq));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    *amp = 0.0;
+    if (rank == 0) {
+        const PetscScalar *a;
+        PetscCall(VecGetArrayRead(seq, &a));
+        *amp = tissue_top_amplitude(c, a);
+        PetscCall(VecRestoreArrayRead(seq, &a));
+    }
+    PetscCallMPI(MPI_Bcast(amp, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+    PetscCall(VecDestroy(&seq));
+    PetscFunctionReturn(0);
+}
+
+/* Newton from (t0, u0) to t1 along the predictor v (NULL: none) into u1, halving the
+ * step up to `depth` times; tmp: a work vector.  *ok = 0: failed. */
+static PetscErrorCode reach(cell *c, double t0, Vec u0, Vec v, double t1, Vec u1, Vec tmp, int depth, int *ok)
+{
+    const char *why;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_newton(c, t1, u0, v, t1 - t0, u1, ok, &why));
+    if (*ok || depth == 0)
+        PetscFunctionReturn(0);
+    const double tm = 0.5 * (t0 + t1);
+    PetscCall(reach(c, t0, u0, v, tm, tmp, u1, depth - 1, ok)); /* u1 is free scratch here */
+    if (!*ok)
+        PetscFunctionReturn(0);
+    Vec mid;
+    PetscCall(VecDuplicate(tmp, &mid));
+    PetscCall(VecCopy(tmp, mid));
+    PetscCall(reach(c, tm, mid, v, t1, u1, tmp, depth - 1, ok));
+    PetscCall(VecDestroy(&mid));
+    PetscFunctionReturn(0);
+}
+
+/* the displacement at parameter point (xi, z) of the natural-ordered coefficients a */
+static void displacement(const cell *c, const PetscScalar *a, double xi, double z, double u[2])
+{
+    double Nx[FOL_SPLINE_MAX_P + 1], Nz[FOL_SPLINE_MAX_P + 1];
+    const int ex = fol_spline_find_el(&c->sx, xi), ez = fol_spline_find_el(&c->sz, z), M = c->sx.n_basis;
+    fol_spline_eval(&c->sx, ex, xi, Nx, NULL);
+    fol_spline_eval(&c->sz, ez, z, Nz, NULL);
+    u[0] = u[1] = 0.0;
+    for (int k = 0; k <= c->p; k++)
+        for (int i = 0; i <= c->p; i++) {
+            const PetscInt n = (PetscInt)(c->sz.first[ez] + k) * M + (c->sx.first[ex] + i) % M;
+            u[0] += Nx[i] * Nz[k] * a[2 * n];
+            u[1] += Nx[i] * Nz[k] * a[2 * n + 1];
+        }
+}
+
+/* reference and deformed sample positions (2 per element each way, ends included) */
+static void samples(const cell *c, const PetscScalar *a, int s1, int s3, double *X, double *x)
+{
+    for (int k = 0; k < s3; k++) {
+        const int ez = k / 2 < c->sz.n_el ? k / 2 : c->sz.n_el - 1;
+        const double lo = fol_spline_el_lo(&c->sz, ez), hi = fol_spline_el_hi(&c->sz, ez);
+        const double z = k == s3 - 1 ? fol_spline_el_hi(&c->sz, c->sz.n_el - 1) : lo + 0.5 * (k % 2) * (hi - lo);
+        for (int i = 0; i < s1; i++) {
+            const double xi = c->Lx * i / (s1 - 1);
+            double u[2], Q[4], *Xp = &X[(k * s1 + i) * 2], *xp = &x[(k * s1 + i) * 2];
+            displacement(c, a, i == s1 - 1 ? 0.0 : xi, z, u);
+            if (c->curved) {
+                fol_tissue_curved_map(&c->arc, xi, z, Xp, Q);
+                xp[0] = Xp[0] + Q[0] * u[0] + Q[1] * u[1];
+                xp[1] = Xp[1] + Q[2] * u[0] + Q[3] * u[1];
+            } else {
+                Xp[0] = xi;
+                Xp[1] = z;
+                xp[0] = c->Fbar[0] * xi + c->Fbar[1] * z + u[0];
+                xp[1] = c->Fbar[2] * xi + c->Fbar[3] * z + u[1];
+            }
+        }
+    }
+}
+
+/* the frame of state u on rank 0, through fn; *rc its return (every rank) */
+static PetscErrorCode emit(cell *c, Vec u, const fol_tissue_step *st, fol_tissue_frame_fn fn, void *ctx, int *rc,
+                           fol_error *err)
+{
+    Vec seq;
+    PetscMPIInt rank;
+    PetscFunctionBeginUser;
+    *rc = 0;
+    if (!fn)
+        PetscFunctionReturn(0);
+    PetscCall(tissue_gather(c, u, &seq));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    if (rank == 0) {
+        const PetscScalar *a;
+        fol_tissue_frame fr = {.n1 = c->sx.n_basis, .n3 = c->sz.n_basis, .s1 = 2 * c->sx.n_el + 1,
+                               .s3 = 2 * c->sz.n_el + 1};
+        double *X = malloc((size_t)(fr.s1 * fr.s3) * 2 * sizeof *X), *x = malloc((size_t)(fr.s1 * fr.s3) * 2 * sizeof *x);
+        PetscCall(VecGetArrayRead(seq, &a));
+        if (X && x) {
+            samples(c, a, fr.s1, fr.s3, X, x);
+            fr.coef = a;
+            fr.X = X;
+            fr.x = x;
+            *rc = fn(ctx, st, &fr, err);
+        } else {
+            *rc = fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for a frame");
+        }
+        PetscCall(VecRestoreArrayRead(seq, &a));
+        free(X);
+        free(x);
+    }
+    PetscCallMPI(MPI_Bcast(rc, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+    PetscCall(VecDestroy(&seq));
+    PetscFunctionReturn(0);
+}
+
+typedef struct path {
+    double tc, from, to, amp;
+    int n;
+    fol_tissue_step *steps;
+    fol_tissue_frame_fn fn;
+    void *ctx;
+    int fail_step, cb_rc; /* the step that failed (-1: none); the callback's code */
+    double fail_t;
+} path;
+
+/* The fundamental state at the first load (Newton back from the stable end of the
+ * bracket, no force), the imperfection force f = amp K(u_f) mode there, the first
+ * imperfect state from u_f + amp mode into u. */
+static PetscErrorCode start(cell *c, search *s, path *pa, Vec u, Vec tmp, int *ok)
+{
+    double a;
+    PetscInt nneg;
+    const double t0 = pa->from * pa->tc;
+    PetscFunctionBeginUser;
+    PetscCall(amplitude(c, s->u, &a)); /* s->u: the mode at the unstable end */
+    *ok = a > 0;
+    if (!*ok)
+        PetscFunctionReturn(0);
+    PetscCall(VecScale(s->u, 1.0 / a));
+    PetscCall(reach(c, s->t_lo, s->u_lo, NULL, t0, s->u_hi, tmp, 4, ok));
+    if (!*ok)
+        PetscFunctionReturn(0);
+    PetscCall(tissue_inertia(c, s->u_hi, &nneg)); /* K(u_f), and Newton's preconditioner */
+    PetscCall(VecDuplicate(u, &c->f_imp));
+    PetscCall(MatMult(c->K, s->u, c->f_imp));
+    PetscCall(VecScale(c->f_imp, pa->amp));
+    PetscCall(VecWAXPY(tmp, pa->amp, s->u, s->u_hi));
+    PetscCall(reach(c, t0, tmp, NULL, t0, u, s->u_lo, 4, ok));
+    PetscFunctionReturn(0);
+}
+
+/* the continuation: start, then each load from the last two states' secant */
+static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
+{
+    Vec u, prev, v, tmp;
+    int ok = 1;
+    PetscFunctionBeginUser;
+    PetscCall(VecDuplicate(s->u, &u));
+    PetscCall(VecDuplicate(u, &prev));
+    PetscCall(VecDuplicate(u, &v));
+    PetscCall(VecDuplicate(u, &tmp));
+    pa->fail_step = -1;
+    long its0 = c->newton_its;
+    PetscCall(start(c, s, pa, u, tmp, &ok));
+    double t_prev = 0.0;
+    for (int k = 0; k < pa->n && ok && !pa->cb_rc; k++) {
+        const double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
+        if (k > 0) {
+            PetscCall(VecCopy(u, tmp));
+            PetscCall(reach(c, t_prev, tmp, k > 1 ? v : NULL, t, u, prev, 4, &ok));
+            if (!ok) {
+                pa->fail_step = k;
+                pa->fail_t = t;
+                break;
+            }
+            PetscCall(VecWAXPY(v, -1.0, tmp, u)); /* the secant to the next step */
+            PetscCall(VecScale(v, 1.0 / (t - t_prev)));
+        } else if (!ok) {
+            pa->fail_step = 0;
+            pa->fail_t = t;
+            break;
+        }
+        fol_tissue_step *st = &pa->steps[k];
+        PetscInt nneg;
+        PetscCall(tissue_inertia(c, u, &nneg));
+        tissue_set_load(c, t);
+        st->t = t;
+        st->factor = t / pa->tc;
+        memcpy(st->g, c->g, sizeof st->g);
+        st->n_neg = (int)nneg;
+        st->newton_its = (int)(c->newton_its - its0);
+        its0 = c->newton_its;
+        PetscCall(amplitude(c, u, &st->amplitude));
+        PetscCall(emit(c, u, st, pa->fn, pa->ctx, &pa->cb_rc, err));
+        t_prev = t;
+    }
+    PetscCall(VecDestroy(&u));
+    PetscCall(VecDestroy(&prev));
+    PetscCall(VecDestroy(&v));
+    PetscCall(VecDestroy(&tmp));
+    PetscFunctionReturn(0);
+}
+
+int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude_h,
+                          fol_tissue_result *onset, fol_tissue_step *steps, fol_tissue_frame_fn frame, void *ctx,
+                          fol_error *err)
+{
+    if (p->dim != 2)
+        return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling takes the plane-strain cell (dim 2)");
+    if (!(nsteps >= 2 && from > 0 && to > from && amplitude_h > 0 && steps))
+        return fol_error_set(err, FOL_EINPUT,
+                             "tissue: post-buckling needs nsteps >= 2 (%d), 0 < from < to (%g, %g), amplitude > 0 (%g)",
+                             nsteps, from, to, amplitude_h);
+    cell c;
+    search s;
+    const int threads_saved = omp_get_max_threads();
+    omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
+    int rc = tissue_open(p, onset, &c, &s, err);
+    if (!rc) {
+        path pa = {.tc = 0.5 * (onset->t_lo + onset->t_hi), .from = from, .to = to, .amp = amplitude_h,
+                   .n = nsteps, .steps = steps, .fn = frame, .ctx = ctx};
+        memset(steps, 0, (size_t)nsteps * sizeof *steps);
+        PetscErrorCode ierr = continuation(&c, &s, &pa, err);
+        if (ierr)
+            rc = tissue_petsc_fail(err, ierr, "in the post-buckling continuation");
+        else if (pa.cb_rc)
+            rc = pa.cb_rc;
+        else if (pa.fail_step >= 0)
+            rc = fol_error_set(err, FOL_ENUMERIC,
+                               "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge after 4 halvings",
+                               pa.fail_step, pa.fail_t, pa.fail_t / pa.tc);
+    }
+    tissue_close(&c, &s);
+    omp_set_num_threads(threads_saved);
+    return rc;
+}
