@@ -590,7 +590,7 @@ PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg)
 
 /* smallest eigenvalue of the tangent at x among the few nearest zero (shift-invert at
  * 0, Krylov-Schur); its vector into v (if v).  *ok = 0 when none converged. */
-static PetscErrorCode smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
+PetscErrorCode tissue_smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
 {
     EPS eps;
     ST st;
@@ -731,7 +731,7 @@ double tissue_top_amplitude(const cell *c, const PetscScalar *a)
     return 0.5 * (hi - lo);
 }
 
-static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
+PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
 {
     Vec seq;
     PetscMPIInt rank;
@@ -899,14 +899,14 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     double frac = 0.0;
     PetscFunctionBeginUser;
     tissue_set_load(c, s->t_lo);
-    PetscCall(smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
+    PetscCall(tissue_smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
     tissue_set_load(c, s->t_hi);
-    PetscCall(smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
+    PetscCall(tissue_smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
     *eig_ok = ok_lo && ok_hi;
     if (!*eig_ok)
         PetscFunctionReturn(0);
     int m[2] = {0, 0};
-    PetscCall(top_fourier(c, s->u, m, &frac));
+    PetscCall(tissue_top_fourier(c, s->u, m, &frac));
     double t = 0.5 * (s->t_lo + s->t_hi);
     tissue_set_load(c, t);
     /* wave numbers in the film's stress-free configuration */
@@ -1032,7 +1032,6 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
 {
     int eig_ok = 0;
     PetscFunctionBeginUser;
-    PetscCall(petsc_setup(c));
     PetscCall(DMCreateGlobalVector(c->da, &s->u));
     PetscCall(VecDuplicate(s->u, &s->u_lo));
     PetscCall(VecDuplicate(s->u, &s->u_hi));
@@ -1068,17 +1067,16 @@ static int search_error(const fol_tissue_params *p, const cell *c, const search 
     return FOL_OK;
 }
 
-int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, search *s, fol_error *err)
+int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
 {
     memset(c, 0, sizeof *c);
-    memset(s, 0, sizeof *s);
     int rc = fol_tissue_check(p, err);
     if (rc)
         return rc;
     if (!PetscInitializeCalled)
         return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
     memset(out, 0, sizeof *out);
-    double t0 = MPI_Wtime(), kh = 1.0, rho = 0.0;
+    double kh = 1.0, rho = 0.0;
     if ((rc = analytic(p, out, &kh, &rho, err)))
         return rc;
     c->par = p;
@@ -1086,8 +1084,21 @@ int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, sea
     c->p = p->degree;
     c->nb = c->d == 3 ? (c->p + 1) * (c->p + 1) * (c->p + 1) : (c->p + 1) * (c->p + 1);
     c->curved = p->geometry == FOL_TISSUE_CYLINDER;
-    int status = SEARCH_OK;
     if ((rc = build_splines(c, kh, rho, err)) || (rc = build_quadrature(c, err)))
+        return rc;
+    PetscErrorCode ierr = petsc_setup(c);
+    return ierr ? tissue_petsc_fail(err, ierr, "while setting up the cell") : FOL_OK;
+}
+
+int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, search *s, fol_error *err)
+{
+    memset(s, 0, sizeof *s);
+    memset(c, 0, sizeof *c);
+    if (!PetscInitializeCalled)
+        return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
+    const double t0 = MPI_Wtime();
+    int rc = tissue_build(p, out, c, err), status = SEARCH_OK;
+    if (rc)
         return rc;
     PetscErrorCode ierr = solve_cell(c, out->eps_analytic, out, &status, s);
     if (ierr)

@@ -55,11 +55,19 @@ typedef struct search {
  * them, also after an error). */
 int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, cell *c, search *s, fol_error *err);
 void tissue_close(cell *c, search *s);
+/* The cell of p set up (splines, quadrature, PETSc objects; out: the analytical
+ * onset), no search; tissue_close frees it. */
+int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err);
 
 void tissue_set_load(cell *c, double t);
 PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J);
 PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why);
 PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg);
+/* smallest of the few eigenvalues of the tangent at x nearest zero, its vector into v
+ * (if v); *ok = 0: none converged */
+PetscErrorCode tissue_smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok);
+/* dominant Fourier indices of the top's normal displacement of v, and its energy share */
+PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out);
 /* v in natural ordering on rank 0 (*seq: the whole vector there, empty elsewhere);
  * VecDestroy it */
 PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq);

@@ -155,7 +155,18 @@ static PetscErrorCode start(cell *c, search *s, path *pa, Vec u, Vec tmp, int *o
     if (!*ok)
         PetscFunctionReturn(0);
     PetscCall(VecScale(s->u, 1.0 / a));
-    PetscCall(reach(c, s->t_lo, s->u_lo, NULL, t0, s->u_hi, tmp, 4, ok));
+    /* the fundamental state from the path's start t = 0 (its state there: the held
+     * eps_yy of an eta path), not back from the bracket: the search's last secant spans
+     * 1e-4 of the load next to the onset, where the soft mode amplifies round-off, and
+     * Newton from it stalls */
+    PetscCall(VecZeroEntries(tmp));
+    PetscCall(reach(c, 0.0, tmp, NULL, 0.0, s->u_lo, s->u_hi, 0, ok));
+    if (*ok)
+        PetscCall(reach(c, 0.0, s->u_lo, NULL, t0, s->u_hi, tmp, 4, ok));
+    if (!*ok)
+        PetscFunctionReturn(0);
+    PetscCall(VecWAXPY(s->v, -1.0, s->u_lo, s->u_hi)); /* the first predictor: the secant from t = 0 */
+    PetscCall(VecScale(s->v, 1.0 / t0));
     if (!*ok)
         PetscFunctionReturn(0);
     PetscCall(tissue_inertia(c, s->u_hi, &nneg)); /* K(u_f), and Newton's preconditioner */
@@ -178,14 +189,21 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
     PetscCall(VecDuplicate(u, &v));
     PetscCall(VecDuplicate(u, &tmp));
     pa->fail_step = -1;
+    /* full Newton steps: near the onset the backtracking line search on |r| cut the
+     * steps to 1e-2 .. 1e-3 and stalled at |r| ~ 1e-2 (the nearly incompressible bulk
+     * term makes |r| a poor merit function); a failing step is halved instead */
+    SNESLineSearch ls;
+    PetscCall(SNESGetLineSearch(c->snes, &ls));
+    PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     long its0 = c->newton_its;
     PetscCall(start(c, s, pa, u, tmp, &ok));
+    PetscCall(VecCopy(s->v, v)); /* the first predictor: the fundamental branch's (start) */
     double t_prev = 0.0;
     for (int k = 0; k < pa->n && ok && !pa->cb_rc; k++) {
         const double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
         if (k > 0) {
             PetscCall(VecCopy(u, tmp));
-            PetscCall(reach(c, t_prev, tmp, k > 1 ? v : NULL, t, u, prev, 4, &ok));
+            PetscCall(reach(c, t_prev, tmp, v, t, u, prev, 4, &ok));
             if (!ok) {
                 pa->fail_step = k;
                 pa->fail_t = t;

@@ -22,7 +22,7 @@ test_suites = [
   'spline',
 ]
 if have_tissue
-  test_suites += ['tissue']
+  test_suites += ['tissue', 'tissue_curved']
 endif
 
 test_env = environment()

@@ -1,0 +1,262 @@
+/* Tests of the curved tissue domain (Fig 9d) and the post-buckling continuation.
+ * References independent of the code under test: finite differences of the curved
+ * element's energy and residual, the exact stress-free state of a uniformly grown ring
+ * (a scaling), the flat cell's onset as the radius grows, and the pitchfork's amplitude
+ * law past the onset.  Coarse meshes (16/2/16): these are limits and identities. */
+#include <criterion/criterion.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "folia/params.h"
+#include "folia/spline.h"
+#include "folia/stability.h"
+#include "folia/tissue.h"
+#include "src/tissue_cell.h"
+#include "src/tissue_curved.h"
+
+static void init(void)
+{
+    fol_error e;
+    cr_assert_eq(fol_tissue_init(&e), FOL_OK, "%s", e.msg);
+}
+
+static void fini(void) { fol_tissue_finalize(); }
+
+static fol_tissue_params coarse(int loading, int geometry, double radius)
+{
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.loading = loading;
+    p.nx = 16;
+    p.nf = 2;
+    p.ns = 16;
+    p.geometry = geometry;
+    p.radius = radius;
+    return p;
+}
+
+static fol_tissue_result onset(const fol_tissue_params *p)
+{
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_onset(p, &r, &e), FOL_OK, "%s", e.msg);
+    return r;
+}
+
+/* ---- the curved element: tangent and residual against finite differences ------------- */
+
+/* the 3 x 3 rule of element (0, ez) of a small curved patch (R = 6: strongly curved) */
+static void curved_points(int ez, int n, fol_tissue_cqp *q)
+{
+    fol_spline sx, sz;
+    fol_error e;
+    const double z[] = {-2.0, -1.0, 0.0, 0.5, 1.0};
+    const int mult[] = {1, 1, 2, 1, 1};
+    cr_assert_eq(fol_spline_periodic(&sx, 2, 3.0, 6, &e), FOL_OK);
+    cr_assert_eq(fol_spline_open(&sz, 2, z, mult, 5, &e), FOL_OK);
+    fol_tissue_arc g = {.R = 6.0, .Rm = 5.5};
+    fol_tissue_curved_rule(&g, &sx, &sz, ez, n, q);
+    fol_spline_free(&sx);
+    fol_spline_free(&sz);
+}
+
+Test(tissue_curved, element_residual_and_tangent_are_derivatives)
+{
+    const int nb = 9, n = 18;
+    fol_tissue_cqp qs[9], qb[4];
+    curved_points(2, 3, qs);
+    curved_points(2, 2, qb);
+    fol_tissue_mat m = {.mu = 3.0, .lam = 40.0, .g = {1.2, 1.1}, .g_out = 0.9, .f_out = 0.95};
+    double u[18], R[18] = {0}, K[18 * 18] = {0};
+    srand(7);
+    for (int i = 0; i < n; i++)
+        u[i] = 0.05 * ((double)rand() / RAND_MAX - 0.5);
+    cr_assert_eq(fol_tissue_curved_element(nb, u, &m, qs, 9, qb, 4, NULL, R, K), 0);
+    const double h = 1e-6;
+    for (int j = 0; j < n; j++) {
+        double up[18], um[18], Wp = 0, Wm = 0, Rp[18] = {0}, Rm[18] = {0};
+        memcpy(up, u, sizeof up);
+        memcpy(um, u, sizeof um);
+        up[j] += h;
+        um[j] -= h;
+        cr_assert_eq(fol_tissue_curved_element(nb, up, &m, qs, 9, qb, 4, &Wp, Rp, NULL), 0);
+        cr_assert_eq(fol_tissue_curved_element(nb, um, &m, qs, 9, qb, 4, &Wm, Rm, NULL), 0);
+        double fd = (Wp - Wm) / (2 * h);
+        cr_assert(fabs(fd - R[j]) < 1e-6 * (1.0 + fabs(R[j])), "R[%d] = %.10g, FD %.10g", j, R[j], fd);
+        for (int i = 0; i < n; i++) {
+            double kd = (Rp[i] - Rm[i]) / (2 * h);
+            cr_assert(fabs(kd - K[i * n + j]) < 1e-5 * (1.0 + fabs(K[i * n + j])), "K[%d][%d] = %.10g, FD %.10g", i,
+                      j, K[i * n + j], kd);
+            cr_assert(fabs(K[i * n + j] - K[j * n + i]) < 1e-9 * (1.0 + fabs(K[i * n + j])), "K not symmetric");
+        }
+    }
+}
+
+/* the rule integrates the annulus sector's area r dr dtheta exactly */
+Test(tissue_curved, rule_measures_the_sector)
+{
+    fol_tissue_cqp q[9];
+    double area = 0.0;
+    for (int ez = 0; ez < 4; ez++) { /* the four z elements of [-2, 1] */
+        curved_points(ez, 3, q);
+        for (int g = 0; g < 9; g++)
+            area += q[g].w;
+    }
+    /* one xi element of 6 spans 0.5 of arc length on R_m = 5.5; r from 3 to 6 */
+    const double dth = 0.5 / 5.5, exact = 0.5 * dth * (36.0 - 9.0);
+    cr_assert(fabs(area - exact) < 1e-12 * exact, "area %.15g, exact %.15g", area, exact);
+}
+
+/* ---- the uniformly grown ring is stress-free at its scaled state ----------------------- */
+
+/* the residual's 2-norm at u_r = ur_scale (R - 1 + z) (Greville abscissae z of the
+ * radial coefficients: the space holds r exactly), u_theta = 0, leaving out the clamped
+ * bottom's rows (the ring is not scaled there) */
+static double scaled_residual(cell *c, double t, double ur_scale)
+{
+    Vec X, F;
+    PetscScalar ***x, ***f;
+    PetscInt i0, j0, ni, nj;
+    cr_assert_eq(DMCreateGlobalVector(c->da, &X), 0);
+    cr_assert_eq(VecDuplicate(X, &F), 0);
+    cr_assert_eq(DMDAGetCorners(c->da, &i0, &j0, NULL, &ni, &nj, NULL), 0);
+    cr_assert_eq(DMDAVecGetArrayDOF(c->da, X, &x), 0);
+    for (PetscInt j = j0; j < j0 + nj; j++) {
+        double zg = 0.0;
+        for (int k = 1; k <= c->p; k++)
+            zg += c->sz.U[j + k] / c->p;
+        for (PetscInt i = i0; i < i0 + ni; i++) {
+            x[j][i][0] = 0.0;
+            x[j][i][1] = ur_scale * (c->arc.R - 1.0 + zg);
+        }
+    }
+    cr_assert_eq(DMDAVecRestoreArrayDOF(c->da, X, &x), 0);
+    tissue_set_load(c, t);
+    cr_assert_eq(tissue_form(c, X, F, NULL), 0);
+    cr_assert_eq(c->domain_error, 0);
+    cr_assert_eq(DMDAVecGetArrayDOF(c->da, F, &f), 0);
+    double r2 = 0.0;
+    for (PetscInt j = j0; j < j0 + nj; j++)
+        for (PetscInt i = i0; i < i0 + ni; i++)
+            if (j > 0)
+                r2 += f[j][i][0] * f[j][i][0] + f[j][i][1] * f[j][i][1];
+    cr_assert_eq(DMDAVecRestoreArrayDOF(c->da, F, &f), 0);
+    VecDestroy(&X);
+    VecDestroy(&F);
+    return sqrt(r2);
+}
+
+Test(tissue_curved, uniformly_grown_ring_is_stress_free_at_the_scaled_state, .init = init, .fini = fini)
+{
+    fol_tissue_params p = coarse(FOL_TISSUE_BILAYER_GROWTH, FOL_TISSUE_CYLINDER, 8.0);
+    p.g1 = 1.2; /* in-plane isotropic growth of film and core: F^g = diag(g, 1, g) */
+    p.g2 = 1.0;
+    p.g3 = 1.2;
+    p.angle = 1.0;
+    cell c;
+    search s = {0};
+    fol_tissue_result out;
+    fol_error e;
+    cr_assert_eq(tissue_build(&p, &out, &c, &e), FOL_OK, "%s", e.msg);
+    const double t = 0.1, g = 1.0 / (1.0 - t); /* g1(t) = g3(t) = 1/(1 - t) */
+    const double r_exact = scaled_residual(&c, t, g - 1.0), r_zero = scaled_residual(&c, t, 0.0);
+    const double r_near = scaled_residual(&c, t, 1.001 * (g - 1.0));
+    /* film growth alone is not stress-free at any scaling */
+    p.loading = FOL_TISSUE_FILM_GROWTH;
+    const double r_film = scaled_residual(&c, t, g - 1.0);
+    tissue_close(&c, &s);
+    cr_log_info("ring residual: scaled %.3g, unscaled %.3g, 0.1 %% off %.3g, film only %.3g\n", r_exact, r_zero, r_near,
+                r_film);
+    cr_assert(r_zero > 1.0, "the grown, unscaled ring carries stress: %g", r_zero);
+    cr_assert(r_exact < 1e-10 * r_zero, "the scaled ring is stress-free: |r| = %g (unscaled %g)", r_exact, r_zero);
+    cr_assert(r_near > 1e-4 * r_zero && r_film > 1e-2 * r_zero, "the check can fail: %g, %g", r_near, r_film);
+}
+
+/* ---- the curved onset tends to the flat cell's as R / h grows -------------------------- */
+
+Test(tissue_curved, onset_tends_to_the_flat_cell, .init = init, .fini = fini)
+{
+    fol_tissue_params flat = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_BOX, 50.0);
+    const double e_flat = onset(&flat).eps_xx;
+    const double R[] = {50.0, 200.0, 1000.0};
+    double d[3];
+    for (int i = 0; i < 3; i++) {
+        fol_tissue_params p = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, R[i]);
+        fol_tissue_result r = onset(&p);
+        d[i] = r.eps_xx / e_flat - 1.0;
+        cr_log_info("R = %g h: eps_xx %.7f (flat %.7f, %+.3f %%), m = %d\n", R[i], r.eps_xx, e_flat, 100 * d[i],
+                    r.wave_m);
+        cr_assert_eq(r.wave_m, 1);
+        cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+    }
+    /* the curvature's effect falls like h / R (the core's depth over its radius) */
+    cr_assert(fabs(d[1]) < 0.4 * fabs(d[0]) && fabs(d[2]) < 0.4 * fabs(d[1]), "%g %g %g", d[0], d[1], d[2]);
+    cr_assert(fabs(d[2]) < 2e-3, "R = 1000 h within 0.2 %% of the flat onset: %g", d[2]);
+}
+
+/* ---- post-buckling: a supercritical pitchfork in the flat cell -------------------------- */
+
+typedef struct frames {
+    int n;
+    double top_amp[32];
+} frames;
+
+/* the frame's deformed top row: (max - min) / 2 of x3 (the box's fundamental top is flat) */
+static int count_frame(void *ctx, const fol_tissue_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    (void)st;
+    (void)err;
+    frames *f = ctx;
+    const double *top = &fr->x[(fr->s3 - 1) * fr->s1 * 2];
+    double lo = INFINITY, hi = -INFINITY;
+    for (int i = 0; i < fr->s1; i++) {
+        lo = fmin(lo, top[2 * i + 1]);
+        hi = fmax(hi, top[2 * i + 1]);
+    }
+    if (f->n < 32)
+        f->top_amp[f->n] = 0.5 * (hi - lo);
+    f->n++;
+    return 0;
+}
+
+Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init, .fini = fini)
+{
+    fol_tissue_params p = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_BOX, 50.0);
+    enum { N = 13 };
+    fol_tissue_step st[N];
+    fol_tissue_result r;
+    fol_error e;
+    frames f = {0};
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 1e-2, &r, st, count_frame, &f, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(f.n, N, "a frame per step");
+    for (int k = 0; k < N; k++) {
+        cr_log_info("t/t_c %.4f  A %.5f  A^2 %.6f  newton %d  n_neg %d  frame A %.5f\n", st[k].factor,
+                    st[k].amplitude, st[k].amplitude * st[k].amplitude, st[k].newton_its, st[k].n_neg, f.top_amp[k]);
+        cr_assert(st[k].newton_its >= 1 && st[k].newton_its <= 30, "step %d: %d Newton iterations", k,
+                  st[k].newton_its);
+        /* the frame's deformed top, sampled elsewhere, has the same amplitude */
+        cr_assert(fabs(f.top_amp[k] / st[k].amplitude - 1.0) < 0.02, "step %d: frame %g, step %g", k, f.top_amp[k],
+                  st[k].amplitude);
+        if (k > 0)
+            cr_assert(st[k].amplitude > st[k - 1].amplitude, "the amplitude grows monotonically (step %d)", k);
+    }
+    /* the imperfection deflects the first state by about its amplitude */
+    cr_assert(fabs(st[0].amplitude / 1e-2 - 1.0) < 0.2, "A(0.9 t_c) = %g", st[0].amplitude);
+    /* past the onset A^2 is linear in the load (A ~ sqrt(t - t_c)): equal increments from
+     * 1.05 t_c on, and the line through them meets A = 0 near t_c */
+    int k0 = 0;
+    while (st[k0].factor < 1.05 - 1e-9)
+        k0++;
+    const double d0 = st[k0 + 1].amplitude * st[k0 + 1].amplitude - st[k0].amplitude * st[k0].amplitude;
+    for (int k = k0 + 1; k < N - 1; k++) {
+        double dk = st[k + 1].amplitude * st[k + 1].amplitude - st[k].amplitude * st[k].amplitude;
+        cr_assert(fabs(dk / d0 - 1.0) < 0.1, "A^2 increments %g against %g at step %d", dk, d0, k);
+    }
+    const double slope = (st[N - 1].amplitude * st[N - 1].amplitude - st[k0].amplitude * st[k0].amplitude) /
+                         (st[N - 1].factor - st[k0].factor);
+    const double t0 = st[N - 1].factor - st[N - 1].amplitude * st[N - 1].amplitude / slope;
+    cr_log_info("A^2 = %.4f (t/t_c - %.4f)\n", slope, t0);
+    cr_assert(fabs(t0 - 1.0) < 0.03, "A^2 extrapolates to zero at %g t_c", t0);
+}
