@@ -2,8 +2,13 @@
  * against its degrees of freedom.  One JSON object per line:
  *   {"bench":"tissue", "mu_ratio":..., "nx":..., "nf":..., "ns":..., "dofs":...,
  *    "eps":..., "eps_analytic":..., "rel_error":..., "seconds":..., "cpu":..., ...}
- * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth]
+ * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth|bilayer-growth]
  *                     [--meshes NX/NF/NS,...] [--tol T] [--dim 2|3] [--eps-ratio C]
+ *                     [--radius R1,R2,...] [--postbuckle FROM,TO,N,AMPLITUDE] [--set KEY=VALUE]...
+ * --radius: the cylinder (Fig 9d) at each outer radius R h, one row per radius with
+ *   rel_flat, the difference to the flat cell's onset on the same mesh and loading;
+ * --postbuckle: one row per continuation step (t / t_c, amplitude, Newton iterations)
+ *   and a summary row with the time of the whole run (onset included).
  * peak_mib is the process's peak RSS so far (rank 0; monotone over the rows).
  * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
  * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
@@ -36,13 +41,66 @@ static double cpu(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/* the onset of p at each radius of the list (the cylinder), against the flat cell's */
+static int curved_rows(fol_tissue_params p, const char *radii, fol_error *e)
+{
+    fol_tissue_result flat, r;
+    int rc = fol_tissue_onset(&p, &flat, e);
+    for (const char *s = radii; *s && !rc;) {
+        char *end;
+        p.geometry = FOL_TISSUE_CYLINDER;
+        p.radius = strtod(s, &end);
+        s = *end == ',' ? end + 1 : end;
+        double c0 = cpu();
+        if ((rc = fol_tissue_onset(&p, &r, e)))
+            break;
+        if (fol_tissue_is_root())
+            printf("{\"bench\":\"tissue_curved\",\"loading\":\"%s\",\"mu_ratio\":%g,\"radius\":%g,\"nx\":%d,"
+                   "\"nf\":%d,\"ns\":%d,\"el_x\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_flat\":%.9f,\"rel_flat\":%.3e,"
+                   "\"kh\":%.6f,\"wave_m\":%d,\"steps\":%d,\"seconds\":%.3f,\"cpu\":%.3f}\n",
+                   fol_tissue_loading_name(p.loading), p.mu_ratio, p.radius, p.nx, p.nf, p.ns, r.el_x, r.dofs, r.eps_xx,
+                   flat.eps_xx, r.eps_xx / flat.eps_xx - 1.0, r.kh, r.wave_m, r.steps, r.seconds, cpu() - c0);
+        fflush(stdout);
+    }
+    return rc;
+}
+
+/* the post-buckling path of p: a row per step and a summary */
+static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
+{
+    double from = 0.9, to = 1.2, amp = 1e-2;
+    int n = 13;
+    if (sscanf(spec, "%lf,%lf,%d,%lf", &from, &to, &n, &amp) < 3 || n < 2 || n > 1000)
+        return fol_error_set(e, FOL_EINPUT, "bench_tissue: --postbuckle FROM,TO,N[,AMPLITUDE], not '%s'", spec);
+    fol_tissue_step *st = calloc((size_t)n, sizeof *st);
+    fol_tissue_result r;
+    if (!st)
+        return fol_error_set(e, FOL_ENOMEM, "bench_tissue: out of memory");
+    double c0 = cpu();
+    int rc = fol_tissue_postbuckle(p, from, to, n, amp, &r, st, NULL, NULL, e);
+    double c1 = cpu();
+    for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++)
+        printf("{\"bench\":\"tissue_post\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,\"amplitude\":%.6f,"
+               "\"newton_its\":%d,\"n_neg\":%d}\n",
+               k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude, st[k].newton_its, st[k].n_neg);
+    if (!rc && fol_tissue_is_root())
+        printf("{\"bench\":\"tissue_post_run\",\"geometry\":%d,\"radius\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,"
+               "\"dofs\":%ld,\"t_c\":%.7f,\"steps\":%d,\"amplitude_imperfection\":%g,\"cpu\":%.3f,\"peak_mib\":%.0f}\n",
+               p->geometry, p->radius, fol_tissue_loading_name(p->loading), p->mu_ratio, r.dofs,
+               0.5 * (r.t_lo + r.t_hi), n, amp, c1 - c0, peak_mib());
+    free(st);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     double mus[16];
     int n_mu = 0, full = 0, loading = FOL_TISSUE_COMPRESSION;
     double nu = 0.4999, tol = 1e-7, ratio = -1.0;
     int dim = 2;
-    const char *meshes = "16/2/16,24/3/24,32/4/32,48/6/48,64/8/64";
+    const char *meshes = "16/2/16,24/3/24,32/4/32,48/6/48,64/8/64", *radii = NULL, *post = NULL;
+    const char *sets[16];
+    int n_set = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--mu") && i + 1 < argc && n_mu < 16)
             mus[n_mu++] = atof(argv[++i]);
@@ -58,8 +116,17 @@ int main(int argc, char **argv)
             ratio = atof(argv[++i]);
         else if (!strcmp(argv[i], "--meshes") && i + 1 < argc)
             meshes = argv[++i];
-        else if (!strcmp(argv[i], "--loading") && i + 1 < argc)
-            loading = !strcmp(argv[++i], "film-growth") ? FOL_TISSUE_FILM_GROWTH : FOL_TISSUE_COMPRESSION;
+        else if (!strcmp(argv[i], "--loading") && i + 1 < argc) {
+            i++;
+            loading = !strcmp(argv[i], "film-growth")      ? FOL_TISSUE_FILM_GROWTH
+                      : !strcmp(argv[i], "bilayer-growth") ? FOL_TISSUE_BILAYER_GROWTH
+                                                           : FOL_TISSUE_COMPRESSION;
+        } else if (!strcmp(argv[i], "--radius") && i + 1 < argc)
+            radii = argv[++i];
+        else if (!strcmp(argv[i], "--postbuckle") && i + 1 < argc)
+            post = argv[++i];
+        else if (!strcmp(argv[i], "--set") && i + 1 < argc && n_set < 16)
+            sets[n_set++] = argv[++i];
         else {
             fprintf(stderr, "bench_tissue: unknown argument '%s'\n", argv[i]);
             return 2;
@@ -100,9 +167,21 @@ int main(int argc, char **argv)
                 p.path = FOL_PATH_RATIO;
                 p.path_value = ratio;
             }
+            for (int k = 0; k < n_set && !rc; k++) {
+                char key[64];
+                const char *eq = strchr(sets[k], '=');
+                snprintf(key, sizeof key, "%.*s", eq ? (int)(eq - sets[k]) : 0, sets[k]);
+                rc = fol_tissue_set(&p, strncmp(key, "tissue.", 7) ? key : key + 7, eq ? eq + 1 : "", &e);
+            }
+            if (!rc && (radii || post)) {
+                rc = radii ? curved_rows(p, radii, &e) : post_rows(&p, post, &e);
+                if (rc)
+                    fprintf(stderr, "bench_tissue: %s\n", e.msg);
+                continue;
+            }
             fol_tissue_result r;
             double c0 = cpu();
-            if ((rc = fol_tissue_onset(&p, &r, &e))) {
+            if (rc || (rc = fol_tissue_onset(&p, &r, &e))) {
                 fprintf(stderr, "bench_tissue: %s\n", e.msg);
                 break;
             }
