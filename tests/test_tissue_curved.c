@@ -111,10 +111,10 @@ Test(tissue_curved, rule_measures_the_sector)
 
 /* ---- the uniformly grown ring is stress-free at its scaled state ----------------------- */
 
-/* the residual's 2-norm at u_r = ur_scale (R - 1 + z) (Greville abscissae z of the
- * radial coefficients: the space holds r exactly), u_theta = 0, leaving out the clamped
- * bottom's rows (the ring is not scaled there) */
-static double scaled_residual(cell *c, double t, double ur_scale)
+/* the residual's 2-norm at u_theta = ut_scale r, u_r = ur_scale r, r = R - 1 + z
+ * (Greville abscissae z of the radial coefficients: the space holds r exactly), leaving
+ * out the clamped bottom's rows (the ring is not scaled there) */
+static double ring_residual(cell *c, double t, double ut_scale, double ur_scale)
 {
     Vec X, F;
     PetscScalar ***x, ***f;
@@ -128,7 +128,7 @@ static double scaled_residual(cell *c, double t, double ur_scale)
         for (int k = 1; k <= c->p; k++)
             zg += c->sz.U[j + k] / c->p;
         for (PetscInt i = i0; i < i0 + ni; i++) {
-            x[j][i][0] = 0.0;
+            x[j][i][0] = ut_scale * (c->arc.R - 1.0 + zg);
             x[j][i][1] = ur_scale * (c->arc.R - 1.0 + zg);
         }
     }
@@ -148,7 +148,7 @@ static double scaled_residual(cell *c, double t, double ur_scale)
     return sqrt(r2);
 }
 
-Test(tissue_curved, uniformly_grown_ring_is_stress_free_at_the_scaled_state, .init = init, .fini = fini)
+Test(tissue_curved, uniformly_grown_ring_is_stress_free_when_scaled_and_rotated, .init = init, .fini = fini)
 {
     fol_tissue_params p = coarse(FOL_TISSUE_BILAYER_GROWTH, FOL_TISSUE_CYLINDER, 8.0);
     p.g1 = 1.2; /* in-plane isotropic growth of film and core: F^g = diag(g, 1, g) */
@@ -161,12 +161,19 @@ Test(tissue_curved, uniformly_grown_ring_is_stress_free_at_the_scaled_state, .in
     fol_error e;
     cr_assert_eq(tissue_build(&p, &out, &c, &e), FOL_OK, "%s", e.msg);
     const double t = 0.1, g = 1.0 / (1.0 - t); /* g1(t) = g3(t) = 1/(1 - t) */
-    const double r_exact = scaled_residual(&c, t, g - 1.0), r_zero = scaled_residual(&c, t, 0.0);
-    const double r_near = scaled_residual(&c, t, 1.001 * (g - 1.0));
+    const double r_exact = ring_residual(&c, t, 0.0, g - 1.0), r_zero = ring_residual(&c, t, 0.0, 0.0);
+    const double r_near = ring_residual(&c, t, 0.0, 1.001 * (g - 1.0));
     /* film growth alone is not stress-free at any scaling */
     p.loading = FOL_TISSUE_FILM_GROWTH;
-    const double r_film = scaled_residual(&c, t, g - 1.0);
+    const double r_film = ring_residual(&c, t, 0.0, g - 1.0);
+    /* a rigid rotation by alpha: u = r (e_r(theta + alpha) - e_r(theta)), so u_theta =
+     * r sin alpha, u_r = r (cos alpha - 1) (objectivity, and the frame of each point) */
+    p.loading = FOL_TISSUE_BILAYER_GROWTH;
+    const double al = 0.3, r_rot = ring_residual(&c, t, g * sin(al), g * cos(al) - 1.0);
+    const double r_shear = ring_residual(&c, t, g * sin(al), g - 1.0);
     tissue_close(&c, &s);
+    cr_log_info("ring residual: rotated by 0.3 and scaled %.3g, sheared %.3g\n", r_rot, r_shear);
+    cr_assert(r_rot < 1e-10 * r_zero && r_shear > 1e-2 * r_zero, "rotated %g, sheared %g", r_rot, r_shear);
     cr_log_info("ring residual: scaled %.3g, unscaled %.3g, 0.1 %% off %.3g, film only %.3g\n", r_exact, r_zero, r_near,
                 r_film);
     cr_assert(r_zero > 1.0, "the grown, unscaled ring carries stress: %g", r_zero);
@@ -259,4 +266,32 @@ Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init
     const double t0 = st[N - 1].factor - st[N - 1].amplitude * st[N - 1].amplitude / slope;
     cr_log_info("A^2 = %.4f (t/t_c - %.4f)\n", slope, t0);
     cr_assert(fabs(t0 - 1.0) < 0.03, "A^2 extrapolates to zero at %g t_c", t0);
+}
+
+/* ---- a given growth F^g (the fit's) follows the path through it ----------------------- */
+
+Test(tissue_curved, given_growth_is_the_log_linear_path, .init = init, .fini = fini)
+{
+    /* F^g = diag(G, 1, sqrt G) scaled along g_i(t) = g_i^s is film growth with e3 growth
+     * g3 = sqrt(g1 g2) at every load: the same onset bracket */
+    fol_tissue_params e3 = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 50.0);
+    e3.e3_growth = 1;
+    fol_tissue_params given = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 50.0);
+    given.g1 = 1.3;
+    given.g2 = 1.0;
+    given.g3 = sqrt(1.3);
+    fol_tissue_result a = onset(&e3), b = onset(&given);
+    cr_log_info("e3 growth %.9f, given %.9f (g %.6f %.6f %.6f)\n", a.eps_xx, b.eps_xx, b.g[0], b.g[1], b.g[2]);
+    cr_assert(fabs(a.t_lo - b.t_lo) < 1e-12 && fabs(a.t_hi - b.t_hi) < 1e-12, "%.12g %.12g", a.t_lo, b.t_lo);
+    cr_assert(fabs(b.g[2] - sqrt(b.g[0])) < 1e-12 && b.g[1] == 1.0, "g = (%g, %g, %g)", b.g[0], b.g[1], b.g[2]);
+    /* thickening the film (g3) shifts the onset: the given g3 is used */
+    given.g3 = 1.3;
+    fol_tissue_result c = onset(&given);
+    cr_assert(fabs(c.eps_xx - b.eps_xx) > 1e-3 * b.eps_xx, "%g %g", c.eps_xx, b.eps_xx);
+    fol_error e;
+    given.g1 = 0.9;
+    cr_assert_eq(fol_tissue_check(&given, &e), FOL_EINPUT, "g1 <= 1 rejected");
+    given = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_CYLINDER, 50.0);
+    cr_assert_eq(fol_tissue_check(&given, &e), FOL_EINPUT, "a compressed cylinder rejected");
+    cr_assert(strstr(e.msg, "cylinder"), "%s", e.msg);
 }
