@@ -178,14 +178,46 @@ static PetscErrorCode start(cell *c, search *s, path *pa, Vec u, Vec tmp, int *o
     PetscFunctionReturn(0);
 }
 
+/* One step of the imperfect branch from (t0, u) to t1, u and the secant v updated, *amp
+ * the amplitude: Newton from the secant predictor.  A state whose amplitude fell (Newton
+ * jumped back onto the fundamental branch, an equilibrium too: measured on the cylinder
+ * at R = 30 h from t_c to 1.05 t_c) or a failed solve is retried as two half steps, up
+ * to `depth` times; the supercritical imperfect branch's amplitude grows with the load. */
+static PetscErrorCode branch_step(cell *c, double t0, double t1, Vec u, Vec v, double *amp, int depth, int *ok)
+{
+    Vec x, tmp;
+    double a = 0.0;
+    PetscFunctionBeginUser;
+    PetscCall(VecDuplicate(u, &x));
+    PetscCall(VecDuplicate(u, &tmp));
+    PetscCall(reach(c, t0, u, v, t1, x, tmp, 0, ok));
+    if (*ok) {
+        PetscCall(amplitude(c, x, &a));
+        *ok = a >= *amp * (1.0 - 1e-3);
+    }
+    if (*ok) {
+        PetscCall(VecWAXPY(v, -1.0, u, x));
+        PetscCall(VecScale(v, 1.0 / (t1 - t0)));
+        PetscCall(VecCopy(x, u));
+        *amp = a;
+    } else if (depth > 0) {
+        const double tm = 0.5 * (t0 + t1);
+        PetscCall(branch_step(c, t0, tm, u, v, amp, depth - 1, ok));
+        if (*ok)
+            PetscCall(branch_step(c, tm, t1, u, v, amp, depth - 1, ok));
+    }
+    PetscCall(VecDestroy(&x));
+    PetscCall(VecDestroy(&tmp));
+    PetscFunctionReturn(0);
+}
+
 /* the continuation: start, then each load from the last two states' secant */
 static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
 {
-    Vec u, prev, v, tmp;
+    Vec u, v, tmp;
     int ok = 1;
     PetscFunctionBeginUser;
     PetscCall(VecDuplicate(s->u, &u));
-    PetscCall(VecDuplicate(u, &prev));
     PetscCall(VecDuplicate(u, &v));
     PetscCall(VecDuplicate(u, &tmp));
     pa->fail_step = -1;
@@ -198,25 +230,23 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
     long its0 = c->newton_its;
     PetscCall(start(c, s, pa, u, tmp, &ok));
     PetscCall(VecCopy(s->v, v)); /* the first predictor: the fundamental branch's (start) */
+    if (!ok) {
+        pa->fail_step = 0;
+        pa->fail_t = pa->from * pa->tc;
+    }
     double t_prev = 0.0;
     for (int k = 0; k < pa->n && ok && !pa->cb_rc; k++) {
         const double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
+        fol_tissue_step *st = &pa->steps[k];
         if (k > 0) {
-            PetscCall(VecCopy(u, tmp));
-            PetscCall(reach(c, t_prev, tmp, v, t, u, prev, 4, &ok));
+            double a = pa->steps[k - 1].amplitude;
+            PetscCall(branch_step(c, t_prev, t, u, v, &a, 4, &ok));
             if (!ok) {
                 pa->fail_step = k;
                 pa->fail_t = t;
                 break;
             }
-            PetscCall(VecWAXPY(v, -1.0, tmp, u)); /* the secant to the next step */
-            PetscCall(VecScale(v, 1.0 / (t - t_prev)));
-        } else if (!ok) {
-            pa->fail_step = 0;
-            pa->fail_t = t;
-            break;
         }
-        fol_tissue_step *st = &pa->steps[k];
         PetscInt nneg;
         PetscCall(tissue_inertia(c, u, &nneg));
         tissue_set_load(c, t);
@@ -231,7 +261,6 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
         t_prev = t;
     }
     PetscCall(VecDestroy(&u));
-    PetscCall(VecDestroy(&prev));
     PetscCall(VecDestroy(&v));
     PetscCall(VecDestroy(&tmp));
     PetscFunctionReturn(0);
@@ -261,10 +290,16 @@ int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, in
             rc = tissue_petsc_fail(err, ierr, "in the post-buckling continuation");
         else if (pa.cb_rc)
             rc = pa.cb_rc;
-        else if (pa.fail_step >= 0)
+        else if (pa.fail_step > 0)
             rc = fol_error_set(err, FOL_ENUMERIC,
-                               "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge after 4 halvings",
+                               "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge, or fell back "
+                               "onto the fundamental branch, after 4 halvings",
                                pa.fail_step, pa.fail_t, pa.fail_t / pa.tc);
+        else if (pa.fail_step == 0)
+            rc = fol_error_set(err, FOL_ENUMERIC,
+                               "tissue: post-buckling start at t = %.6g = %.4g t_c failed (the fundamental state, or "
+                               "Newton under the imperfection of amplitude %g h)",
+                               pa.fail_t, pa.from, pa.amp);
     }
     tissue_close(&c, &s);
     omp_set_num_threads(threads_saved);

@@ -236,7 +236,7 @@ Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init
     fol_tissue_result r;
     fol_error e;
     frames f = {0};
-    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 1e-2, &r, st, count_frame, &f, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, st, count_frame, &f, &e), FOL_OK, "%s", e.msg);
     cr_assert_eq(f.n, N, "a frame per step");
     for (int k = 0; k < N; k++) {
         cr_log_info("t/t_c %.4f  A %.5f  A^2 %.6f  newton %d  n_neg %d  frame A %.5f\n", st[k].factor,
@@ -248,9 +248,12 @@ Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init
                   st[k].amplitude);
         if (k > 0)
             cr_assert(st[k].amplitude > st[k - 1].amplitude, "the amplitude grows monotonically (step %d)", k);
+        /* supercritical: the path stays stable through the onset (the fundamental branch
+         * past t_c has a cos/sin pair of negative eigenvalues) */
+        cr_assert_eq(st[k].n_neg, 0, "step %d (t/t_c %g): %d negative eigenvalues", k, st[k].factor, st[k].n_neg);
     }
     /* the imperfection deflects the first state by about its amplitude */
-    cr_assert(fabs(st[0].amplitude / 1e-2 - 1.0) < 0.2, "A(0.9 t_c) = %g", st[0].amplitude);
+    cr_assert(fabs(st[0].amplitude / 5e-3 - 1.0) < 0.2, "A(0.9 t_c) = %g", st[0].amplitude);
     /* past the onset A^2 is linear in the load (A ~ sqrt(t - t_c)): equal increments from
      * 1.05 t_c on, and the line through them meets A = 0 near t_c */
     int k0 = 0;
@@ -294,4 +297,54 @@ Test(tissue_curved, given_growth_is_the_log_linear_path, .init = init, .fini = f
     given = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_CYLINDER, 50.0);
     cr_assert_eq(fol_tissue_check(&given, &e), FOL_EINPUT, "a compressed cylinder rejected");
     cr_assert(strstr(e.msg, "cylinder"), "%s", e.msg);
+}
+
+/* ---- Fig 9d: the given growth in the outer layer of the cylinder, through the onset --- */
+
+/* the frame's deformed top row: (max - min) / 2 of the radius |x| */
+static int radius_frame(void *ctx, const fol_tissue_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    (void)st;
+    (void)err;
+    frames *f = ctx;
+    const double *top = &fr->x[(fr->s3 - 1) * fr->s1 * 2];
+    double lo = INFINITY, hi = -INFINITY;
+    for (int i = 0; i < fr->s1; i++) {
+        lo = fmin(lo, hypot(top[2 * i], top[2 * i + 1]));
+        hi = fmax(hi, hypot(top[2 * i], top[2 * i + 1]));
+    }
+    if (f->n < 32)
+        f->top_amp[f->n] = 0.5 * (hi - lo);
+    f->n++;
+    return 0;
+}
+
+Test(tissue_curved, cylinder_with_a_given_growth_buckles_and_wrinkles_grow, .init = init, .fini = fini)
+{
+    fol_tissue_params p = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 30.0);
+    p.g1 = 1.25; /* an anisotropic F^g in the (e_theta, e_axis, e_r) frame of the outer layer */
+    p.g2 = 1.1;
+    p.g3 = 1.05;
+    enum { N = 7 };
+    fol_tissue_step st[N];
+    fol_tissue_result r;
+    fol_error e;
+    frames f = {0};
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, st, radius_frame, &f, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(f.n, N);
+    for (int k = 0; k < N; k++) {
+        cr_log_info("cylinder R 30: t/t_c %.3f  g %.5f %.5f %.5f  A %.5f  frame %.5f  newton %d  n_neg %d\n",
+                    st[k].factor, st[k].g[0], st[k].g[1], st[k].g[2], st[k].amplitude, f.top_amp[k], st[k].newton_its,
+                    st[k].n_neg);
+        /* g_i = g_i(given)^s on one s */
+        const double s = log(st[k].g[0]) / log(p.g1);
+        cr_assert(fabs(st[k].g[1] - pow(p.g2, s)) < 1e-12 && fabs(st[k].g[2] - pow(p.g3, s)) < 1e-12);
+        if (k > 0)
+            cr_assert(st[k].amplitude > st[k - 1].amplitude, "step %d", k);
+        /* the frame's top radius varies by the normal displacement (to second order) */
+        cr_assert(fabs(f.top_amp[k] / st[k].amplitude - 1.0) < 0.05, "step %d: %g %g", k, f.top_amp[k],
+                  st[k].amplitude);
+    }
+    cr_assert(st[0].amplitude < 0.02 && st[N - 1].amplitude > 0.3, "A from %g to %g", st[0].amplitude,
+              st[N - 1].amplitude);
 }
