@@ -23,8 +23,9 @@ export OMP_NUM_THREADS=2
 # OpenMPI (under PETSc) leaves allocations at exit that LeakSanitizer cannot attribute:
 # they come from its plugins, unloaded before the check ("<unknown module>"), so no
 # suppression can name them.  The tissue suite therefore runs with leak detection off
-# (address and undefined-behaviour errors still abort it); every other suite with it on.
-NOLEAK="tissue"
+# (address and undefined-behaviour errors still abort it), and so does tissue_curved;
+# every other suite with it on.
+NOLEAK="tissue tissue_curved"
 if [ $# -eq 0 ]; then
     for t in $(meson test -C "$B" --list 2>/dev/null | grep -E '^[A-Za-z0-9_:.-]+$'); do
         case " ${FOLIA_ASAN_SKIP:-} " in *" $t "*) ;; *) set -- "$@" "$t" ;; esac

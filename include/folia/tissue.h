@@ -22,6 +22,14 @@
  * with e3 growth g3 = sqrt(g1 g2), else g3 = 1.  eps_xx, eps_yy are then the
  * equivalent strains 1 - 1/g.
  *
+ * Fig 9d (tissue.geometry = cylinder, 2-D): the cell wrapped onto a cylinder with axis
+ * X2 in its cross-section (r, theta), the film the outer layer at radius tissue.radius,
+ * the core clamped inside; the exact polar map, the displacement's polar components in
+ * the B-spline space, a periodic sector (cyclic symmetry) or the full ring; growth in the
+ * layer's (e_theta, e_axis, e_r) frame, given as tissue.g1, g2, g3 (the fit's F^g) or by
+ * the path.  fol_tissue_postbuckle continues through the onset (box or cylinder) with
+ * the mode as an imperfection force and hands each step's state to a callback (frames).
+ *
  * PETSc is initialised by fol_tissue_init (only the tissue command and stage call it). */
 #ifndef FOLIA_TISSUE_H
 #define FOLIA_TISSUE_H
