@@ -171,8 +171,8 @@ static int build_quadrature(cell *c, fol_error *err)
     if (!c->cqs || !c->cqb)
         return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
     for (int e = 0; e < nz; e++) {
-        fol_tissue_curved_rule(&c->arc, &c->sx, &c->sz, e, ns, c->cqs + (size_t)e * c->nqs);
-        fol_tissue_curved_rule(&c->arc, &c->sx, &c->sz, e, nb, c->cqb + (size_t)e * c->nqb);
+        fol_tissue_curved_rule(&c->arc, &c->sx, c->d == 3 ? &c->sy : NULL, &c->sz, e, ns, c->cqs + (size_t)e * c->nqs);
+        fol_tissue_curved_rule(&c->arc, &c->sx, c->d == 3 ? &c->sy : NULL, &c->sz, e, nb, c->cqb + (size_t)e * c->nqb);
     }
     return FOL_OK;
 }
@@ -320,7 +320,7 @@ static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, con
     int rc;
     if (c->curved) {
         const fol_tissue_cqp *cs = c->cqs + (size_t)ez * c->nqs, *cb = same ? cs : c->cqb + (size_t)ez * c->nqb;
-        rc = fol_tissue_curved_element(nb, u, &c->mat[c->layer[ez]], cs, c->nqs, cb, same ? c->nqs : c->nqb, NULL,
+        rc = fol_tissue_curved_element(d, nb, u, &c->mat[c->layer[ez]], cs, c->nqs, cb, same ? c->nqs : c->nqb, NULL,
                                        f ? R : NULL, J ? Ke : NULL);
     } else {
         rc = fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb, NULL,

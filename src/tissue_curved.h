@@ -25,14 +25,16 @@
 #include "folia/spline.h"
 #include "src/tissue_elem.h"
 
-#define FOL_TISSUE_CURVED_MAX_NB 16 /* (p + 1)^2, p <= 3 */
+#define FOL_TISSUE_CURVED_MAX_NB 27 /* (p + 1)^2, p <= 3, in 2-D; (p + 1)^3, p = 2, in 3-D */
 
-/* One quadrature point of a curved element: the weight times r dr dtheta, 1/r, and per
- * basis function (a = az (p + 1) + ax) its value and physical derivatives along the arc,
- * (1/r) dN/dtheta, and along r. */
+/* One quadrature point of a curved element: the weight times r dr dtheta (dy), 1/r, and
+ * per basis function (a = (az py + ay) (p + 1) + ax, py = p + 1 in 3-D, 1 in 2-D) its
+ * value and physical derivatives along the arc, (1/r) dN/dtheta, along the axis (3-D)
+ * and along r. */
 typedef struct fol_tissue_cqp {
     double w, inv_r;
-    double N[FOL_TISSUE_CURVED_MAX_NB], ds[FOL_TISSUE_CURVED_MAX_NB], dr[FOL_TISSUE_CURVED_MAX_NB];
+    double N[FOL_TISSUE_CURVED_MAX_NB], ds[FOL_TISSUE_CURVED_MAX_NB], dy[FOL_TISSUE_CURVED_MAX_NB],
+        dr[FOL_TISSUE_CURVED_MAX_NB];
 } fol_tissue_cqp;
 
 typedef struct fol_tissue_arc {
@@ -40,21 +42,24 @@ typedef struct fol_tissue_arc {
     double Rm; /* film mid-surface radius R - 1/2: theta = xi / Rm */
 } fol_tissue_arc;
 
-/* The n x n Gauss rule on element (0, ez) of the patch sx (xi) x sz (z) mapped onto the
- * arc: q[k n + i] (every element along xi is alike). */
-void fol_tissue_curved_rule(const fol_tissue_arc *g, const fol_spline *sx, const fol_spline *sz, int ez, int n,
-                            fol_tissue_cqp *q);
+/* The n x n (x n) Gauss rule on element (0, (0,) ez) of the patch sx (xi) (x sy (the
+ * axis, 3-D; NULL in 2-D)) x sz (z) mapped onto the arc: q[(k ny + j) n + i], ny = n in
+ * 3-D, 1 in 2-D (every element along xi and the axis is alike). */
+void fol_tissue_curved_rule(const fol_tissue_arc *g, const fol_spline *sx, const fol_spline *sy, const fol_spline *sz,
+                            int ez, int n, fol_tissue_cqp *q);
 
 /* Reference position X (X1, X3) and the local frame Q = [e_theta e_r] (row-major, 2 x
  * 2) of the parameter point (xi, z). */
 void fol_tissue_curved_map(const fol_tissue_arc *g, double xi, double z, double X[2], double Q[4]);
 
-/* One curved element: polar coefficients u[a*2 + c] (c = 0: u_theta, 1: u_r) of its
- * nb basis functions, material m (g = (g_theta, g_r), g_out = g_axis), shear part on
- * qs[0..ns), bulk part on qb[0..nbq) (the same pointer and count: full integration).
- * Adds to *W, R[a*2+c] and K[(a*2+c)*(2 nb) + b*2+e] (any may be NULL).  Returns 0, or
- * -1 when det F^e <= 0 at a point. */
-int fol_tissue_curved_element(int nb, const double *u, const fol_tissue_mat *m, const fol_tissue_cqp *qs, int ns,
-                              const fol_tissue_cqp *qb, int nbq, double *W, double *R, double *K);
+/* One curved element in d = 2 (the cross-section, plane strain along the axis) or 3
+ * (the segment): polar coefficients u[a*d + c] (2-D c = 0: u_theta, 1: u_r; 3-D u_theta,
+ * u_axis, u_r) of its nb basis functions, material m (2-D g = (g_theta, g_r), g_out =
+ * g_axis; 3-D g = (g_theta, g_axis, g_r)), shear part on qs[0..ns), bulk part on
+ * qb[0..nbq) (the same pointer and count: full integration).  Adds to *W, R[a*d+c] and
+ * K[(a*d+c)*(d nb) + b*d+e] (any may be NULL).  Returns 0, or -1 when det F^e <= 0 at a
+ * point. */
+int fol_tissue_curved_element(int d, int nb, const double *u, const fol_tissue_mat *m, const fol_tissue_cqp *qs,
+                              int ns, const fol_tissue_cqp *qb, int nbq, double *W, double *R, double *K);
 
 #endif

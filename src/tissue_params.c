@@ -38,7 +38,7 @@ static const key keys[] = {
     {"newton_pc", K_CHOICE, OFF(newton_pc), "lagged", 0, 0, "lagged|fresh", "Newton's linear solve: GMRES preconditioned by the last inertia factor (lagged) or a new LDL^T per iteration (fresh)"},
     {"blas_threads", K_INT, OFF(blas_threads), "1", 1, 256, NULL, "OpenMP threads of the BLAS inside MUMPS and SLEPc (per MPI rank)"},
     {"tol", K_NUM, OFF(tol), "1e-4", 1e-9, 0.1, NULL, "relative width of the final load bracket"},
-    {"geometry", K_CHOICE, OFF(geometry), "box", 0, 0, "box|cylinder", "box: the flat cell; cylinder: the cell wrapped onto a cylinder (axis X2), the film outside, the core clamped inside (dim 2, growth)"},
+    {"geometry", K_CHOICE, OFF(geometry), "box", 0, 0, "box|cylinder", "box: the flat cell; cylinder: the cell wrapped onto a cylinder (axis X2), the film outside, the core clamped inside (growth loadings)"},
     {"radius", K_NUM, OFF(radius), "50", 3, 1e6, NULL, "cylinder: radius of the outer surface in h"},
     {"angle", K_NUM, OFF(angle), "0", 0, 6.283185307179586, NULL, "cylinder: opening angle of the periodic sector (radians, 2 pi: the ring); 0: `waves` wavelengths along the film's mid-surface"},
     {"g1", K_NUM, OFF(g1), "0", 0, 10, NULL, "given growth F^g = diag(g1, g2, g3) of the growing layers in their local frame (g1 > 1); 0: the path's growth"},
@@ -152,10 +152,9 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
         return fol_error_set(err, FOL_EINPUT, "tissue.shrink needs a growth loading (a compressed cell is not pre-shrunk)");
     if (p->dim == 3 && p->degree > 2)
         return fol_error_set(err, FOL_EINPUT, "tissue: the 3-D cell takes degree 2 (tissue.degree = %d)", p->degree);
-    if (p->geometry == FOL_TISSUE_CYLINDER && (p->dim != 2 || p->loading == FOL_TISSUE_COMPRESSION))
-        return fol_error_set(err, FOL_EINPUT, "tissue.geometry = cylinder takes dim 2 and a growth loading (film-growth "
-                                              "or bilayer-growth), not %s in %d-D",
-                             fol_tissue_loading_name(p->loading), p->dim);
+    if (p->geometry == FOL_TISSUE_CYLINDER && p->loading == FOL_TISSUE_COMPRESSION)
+        return fol_error_set(err, FOL_EINPUT, "tissue.geometry = cylinder takes a growth loading (film-growth or "
+                                              "bilayer-growth), not compression");
     if (p->g1 != 0 && !(p->g1 > 1.0 && p->loading != FOL_TISSUE_COMPRESSION && !p->e3_growth))
         return fol_error_set(err, FOL_EINPUT, "tissue.g1 = %g: a given growth takes g1 > 1 (the load follows g1) and a "
                                               "growth loading without --e3-growth (g3 is given)", p->g1);

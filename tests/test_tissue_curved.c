@@ -57,7 +57,7 @@ static void curved_points(int ez, int n, fol_tissue_cqp *q)
     cr_assert_eq(fol_spline_periodic(&sx, 2, 3.0, 6, &e), FOL_OK);
     cr_assert_eq(fol_spline_open(&sz, 2, z, mult, 5, &e), FOL_OK);
     fol_tissue_arc g = {.R = 6.0, .Rm = 5.5};
-    fol_tissue_curved_rule(&g, &sx, &sz, ez, n, q);
+    fol_tissue_curved_rule(&g, &sx, NULL, &sz, ez, n, q);
     fol_spline_free(&sx);
     fol_spline_free(&sz);
 }
@@ -73,7 +73,7 @@ Test(tissue_curved, element_residual_and_tangent_are_derivatives)
     srand(7);
     for (int i = 0; i < n; i++)
         u[i] = 0.05 * ((double)rand() / RAND_MAX - 0.5);
-    cr_assert_eq(fol_tissue_curved_element(nb, u, &m, qs, 9, qb, 4, NULL, R, K), 0);
+    cr_assert_eq(fol_tissue_curved_element(2, nb, u, &m, qs, 9, qb, 4, NULL, R, K), 0);
     const double h = 1e-6;
     for (int j = 0; j < n; j++) {
         double up[18], um[18], Wp = 0, Wm = 0, Rp[18] = {0}, Rm[18] = {0};
@@ -81,8 +81,8 @@ Test(tissue_curved, element_residual_and_tangent_are_derivatives)
         memcpy(um, u, sizeof um);
         up[j] += h;
         um[j] -= h;
-        cr_assert_eq(fol_tissue_curved_element(nb, up, &m, qs, 9, qb, 4, &Wp, Rp, NULL), 0);
-        cr_assert_eq(fol_tissue_curved_element(nb, um, &m, qs, 9, qb, 4, &Wm, Rm, NULL), 0);
+        cr_assert_eq(fol_tissue_curved_element(2, nb, up, &m, qs, 9, qb, 4, &Wp, Rp, NULL), 0);
+        cr_assert_eq(fol_tissue_curved_element(2, nb, um, &m, qs, 9, qb, 4, &Wm, Rm, NULL), 0);
         double fd = (Wp - Wm) / (2 * h);
         cr_assert(fabs(fd - R[j]) < 1e-6 * (1.0 + fabs(R[j])), "R[%d] = %.10g, FD %.10g", j, R[j], fd);
         for (int i = 0; i < n; i++) {
@@ -90,6 +90,53 @@ Test(tissue_curved, element_residual_and_tangent_are_derivatives)
             cr_assert(fabs(kd - K[i * n + j]) < 1e-5 * (1.0 + fabs(K[i * n + j])), "K[%d][%d] = %.10g, FD %.10g", i,
                       j, K[i * n + j], kd);
             cr_assert(fabs(K[i * n + j] - K[j * n + i]) < 1e-9 * (1.0 + fabs(K[i * n + j])), "K not symmetric");
+        }
+    }
+}
+
+/* the 3 x 3 x 3 rule of element (0, 0, 2) of a small 3-D segment, the axis periodic */
+Test(tissue_curved, segment_element_residual_and_tangent_are_derivatives)
+{
+    enum { NB = 27, NE = 81 };
+    fol_spline sx, sy, sz;
+    fol_error e;
+    const double z[] = {-2.0, -1.0, 0.0, 0.5, 1.0};
+    const int mult[] = {1, 1, 2, 1, 1};
+    cr_assert_eq(fol_spline_periodic(&sx, 2, 3.0, 6, &e), FOL_OK);
+    cr_assert_eq(fol_spline_periodic(&sy, 2, 2.0, 4, &e), FOL_OK);
+    cr_assert_eq(fol_spline_open(&sz, 2, z, mult, 5, &e), FOL_OK);
+    fol_tissue_arc g = {.R = 6.0, .Rm = 5.5};
+    static fol_tissue_cqp qs[27], qb[8];
+    fol_tissue_curved_rule(&g, &sx, &sy, &sz, 2, 3, qs);
+    fol_tissue_curved_rule(&g, &sx, &sy, &sz, 2, 2, qb);
+    fol_spline_free(&sx);
+    fol_spline_free(&sy);
+    fol_spline_free(&sz);
+    fol_tissue_mat m = {.mu = 3.0, .lam = 40.0, .g = {1.2, 1.05, 1.1}};
+    static double u[NE], R[NE], K[NE * NE], up[NE], um[NE], Rp[NE], Rm[NE];
+    memset(R, 0, sizeof R);
+    memset(K, 0, sizeof K);
+    srand(11);
+    for (int i = 0; i < NE; i++)
+        u[i] = 0.05 * ((double)rand() / RAND_MAX - 0.5);
+    cr_assert_eq(fol_tissue_curved_element(3, NB, u, &m, qs, 27, qb, 8, NULL, R, K), 0);
+    const double h = 1e-6;
+    for (int j = 0; j < NE; j++) {
+        double Wp = 0, Wm = 0;
+        memcpy(up, u, sizeof up);
+        memcpy(um, u, sizeof um);
+        memset(Rp, 0, sizeof Rp);
+        memset(Rm, 0, sizeof Rm);
+        up[j] += h;
+        um[j] -= h;
+        cr_assert_eq(fol_tissue_curved_element(3, NB, up, &m, qs, 27, qb, 8, &Wp, Rp, NULL), 0);
+        cr_assert_eq(fol_tissue_curved_element(3, NB, um, &m, qs, 27, qb, 8, &Wm, Rm, NULL), 0);
+        double fd = (Wp - Wm) / (2 * h);
+        cr_assert(fabs(fd - R[j]) < 1e-6 * (1.0 + fabs(R[j])), "R[%d] = %.10g, FD %.10g", j, R[j], fd);
+        for (int i = 0; i < NE; i++) {
+            double kd = (Rp[i] - Rm[i]) / (2 * h);
+            cr_assert(fabs(kd - K[i * NE + j]) < 1e-5 * (1.0 + fabs(K[i * NE + j])), "K[%d][%d] = %.10g, FD %.10g",
+                      i, j, K[i * NE + j], kd);
         }
     }
 }
@@ -269,6 +316,28 @@ Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init
     const double t0 = st[N - 1].factor - st[N - 1].amplitude * st[N - 1].amplitude / slope;
     cr_log_info("A^2 = %.4f (t/t_c - %.4f)\n", slope, t0);
     cr_assert(fabs(t0 - 1.0) < 0.03, "A^2 extrapolates to zero at %g t_c", t0);
+}
+
+/* ---- the 3-D segment at eta = 1 is the cross-section ------------------------------------ */
+
+Test(tissue_curved, segment_in_plane_strain_is_the_cross_section, .init = init, .fini = fini)
+{
+    /* no strain and no growth along the axis: the critical wave of the periodic 3-D
+     * segment runs along the arc and is the 2-D cross-section's, to the bracket */
+    fol_tissue_params p2 = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 20.0);
+    p2.nx = 6;
+    p2.ns = 6;
+    p2.tol = 1e-3;
+    fol_tissue_params p3 = p2;
+    p3.dim = 3;
+    fol_tissue_result a = onset(&p2), b = onset(&p3);
+    cr_log_info("segment %.9f (m %d, %d; %ld dofs, %.1f s), cross-section %.9f\n", b.eps_xx, b.wave_m, b.wave_m2,
+                b.dofs, b.seconds, a.eps_xx);
+    cr_assert(a.t_lo == b.t_lo && a.t_hi == b.t_hi, "[%.12g, %.12g] against [%.12g, %.12g]", b.t_lo, b.t_hi, a.t_lo,
+              a.t_hi);
+    cr_assert_eq(b.mode, FOL_MODE_UNIAXIAL_X1);
+    cr_assert(b.wave_m == 1 && b.wave_m2 == 0 && b.n_neg == 2, "m = (%d, %d), %d negative", b.wave_m, b.wave_m2,
+              b.n_neg);
 }
 
 /* ---- a given growth F^g (the fit's) follows the path through it ----------------------- */
