@@ -62,7 +62,7 @@ static int build_splines(cell *c, double kx, double ky, fol_error *err)
         /* the arc length along the film's mid-surface; the core stops at a tenth of the
          * interface radius (1/r stays bounded), clamped there */
         c->arc = (fol_tissue_arc){.R = p->radius, .Rm = p->radius - 0.5};
-        double arc = p->angle > 0 ? p->angle * c->arc.Rm : c->Lx / (1.0 - p->shrink);
+        double arc = p->angle > 0 ? fmin(p->angle, 2.0 * M_PI) * c->arc.Rm : c->Lx / (1.0 - p->shrink);
         nex = (int)fmax(lround(p->nx * arc / c->L), c->p + 1);
         c->Lx = arc * (1.0 - p->shrink);
         c->D = fmin(c->D, 0.9 * (p->radius - 1.0));

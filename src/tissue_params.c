@@ -40,7 +40,7 @@ static const key keys[] = {
     {"tol", K_NUM, OFF(tol), "1e-4", 1e-9, 0.1, NULL, "relative width of the final load bracket"},
     {"geometry", K_CHOICE, OFF(geometry), "box", 0, 0, "box|cylinder", "box: the flat cell; cylinder: the cell wrapped onto a cylinder (axis X2), the film outside, the core clamped inside (growth loadings)"},
     {"radius", K_NUM, OFF(radius), "50", 3, 1e6, NULL, "cylinder: radius of the outer surface in h"},
-    {"angle", K_NUM, OFF(angle), "0", 0, 6.283185307179586, NULL, "cylinder: opening angle of the periodic sector (radians, 2 pi: the ring); 0: `waves` wavelengths along the film's mid-surface"},
+    {"angle", K_NUM, OFF(angle), "0", 0, 6.2832, NULL, "cylinder: opening angle of the periodic sector (radians; 2 pi .. 6.2832: the full ring); 0: `waves` wavelengths along the film's mid-surface"},
     {"g1", K_NUM, OFF(g1), "0", 0, 10, NULL, "given growth F^g = diag(g1, g2, g3) of the growing layers in their local frame (g1 > 1); 0: the path's growth"},
     {"g2", K_NUM, OFF(g2), "1", 0.1, 10, NULL, "given growth along X2 (the cylinder's axis), with g1"},
     {"g3", K_NUM, OFF(g3), "1", 0.1, 10, NULL, "given growth along X3 (e_r), with g1"},

@@ -22,9 +22,10 @@
  * with e3 growth g3 = sqrt(g1 g2), else g3 = 1.  eps_xx, eps_yy are then the
  * equivalent strains 1 - 1/g.
  *
- * Fig 9d (tissue.geometry = cylinder, 2-D): the cell wrapped onto a cylinder with axis
- * X2 in its cross-section (r, theta), the film the outer layer at radius tissue.radius,
- * the core clamped inside; the exact polar map, the displacement's polar components in
+ * Fig 9d (tissue.geometry = cylinder): the cell wrapped onto a cylinder with axis X2,
+ * in its cross-section (r, theta) (dim 2) or as a segment periodic along the axis (dim
+ * 3), the film the outer layer at radius tissue.radius, the core clamped inside; the
+ * exact polar map, the displacement's polar components in
  * the B-spline space, a periodic sector (cyclic symmetry) or the full ring; growth in the
  * layer's (e_theta, e_axis, e_r) frame, given as tissue.g1, g2, g3 (the fit's F^g) or by
  * the path.  fol_tissue_postbuckle continues through the onset (box or cylinder) with
@@ -65,14 +66,15 @@ typedef struct fol_tissue_params {
     double tol;        /* relative width of the final load bracket */
     int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
     int newton_pc;     /* enum fol_tissue_newton_pc */
-    /* Fig 9d (tissue.geometry = cylinder, 2-D only): the cell wrapped onto a cylinder
-     * whose axis is X2, the film the outer layer, the core clamped at its inner radius
-     * (src/tissue_curved.h, doc/tissue.md) */
+    /* Fig 9d (tissue.geometry = cylinder; dim 2: the cross-section, 3: the segment,
+     * periodic along the axis): the cell wrapped onto a cylinder whose axis is X2, the
+     * film the outer layer, the core clamped at its inner radius (src/tissue_curved.h,
+     * doc/tissue.md) */
     int geometry;      /* enum fol_tissue_geometry */
     double radius;     /* outer radius in h */
     double angle;      /* opening angle of the sector (radians, periodic: cyclic symmetry;
-                        * 2 pi the full ring); 0: `waves` wavelengths along the film's
-                        * mid-surface */
+                        * 2 pi (up to 6.2832) the full ring); 0: `waves` wavelengths along
+                        * the film's mid-surface */
     /* a given growth F^g = diag(g1, g2, g3) of the growing layers (the fit's mean F^g),
      * in the layer's local frame (e_theta or X1, the cylinder axis or X2, e_r or X3);
      * g1 = 0: the path's growth.  Given, the load follows g1(t) = 1/(1 - t) and
