@@ -81,8 +81,8 @@ static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
     double c1 = cpu();
     for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++)
         printf("{\"bench\":\"tissue_post\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,\"amplitude\":%.6f,"
-               "\"newton_its\":%d,\"n_neg\":%d}\n",
-               k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude, st[k].newton_its, st[k].n_neg);
+               "\"newton_its\":%d,\"n_neg\":%d,\"alignment\":%.3e}\n",
+               k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude, st[k].newton_its, st[k].n_neg, st[k].alignment);
     if (!rc && fol_tissue_is_root())
         printf("{\"bench\":\"tissue_post_run\",\"geometry\":%d,\"radius\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,"
                "\"dofs\":%ld,\"t_c\":%.7f,\"steps\":%d,\"amplitude_imperfection\":%g,\"cpu\":%.3f,\"peak_mib\":%.0f}\n",

@@ -257,6 +257,11 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
         st->newton_its = (int)(c->newton_its - its0);
         its0 = c->newton_its;
         PetscCall(amplitude(c, u, &st->amplitude));
+        PetscReal fu, ff, uu;
+        PetscCall(VecDot(c->f_imp, u, &fu));
+        PetscCall(VecNorm(c->f_imp, NORM_2, &ff));
+        PetscCall(VecNorm(u, NORM_2, &uu));
+        st->alignment = ff > 0 && uu > 0 ? fu / (ff * uu) : 0.0;
         PetscCall(emit(c, u, st, pa->fn, pa->ctx, &pa->cb_rc, err));
         t_prev = t;
     }

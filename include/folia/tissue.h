@@ -147,6 +147,9 @@ typedef struct fol_tissue_step {
                         * is uniform along X1 / theta, so this is the buckled part) */
     int newton_its;    /* Newton iterations of this step (sub-steps included) */
     int n_neg;         /* negative eigenvalues of the tangent at the converged state */
+    double alignment;  /* f.u / (|f| |u|) with f the imperfection force: > 0 on the
+                        * branch the imperfection selects, < 0 on the complementary one
+                        * (the wave shifted by half a wavelength) */
 } fol_tissue_step;
 
 /* The state of one step for frames (rank 0 only; arrays valid during the call). */
