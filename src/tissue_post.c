@@ -167,14 +167,12 @@ static PetscErrorCode start(cell *c, search *s, path *pa, Vec u, Vec tmp, int *o
         PetscFunctionReturn(0);
     PetscCall(VecWAXPY(s->v, -1.0, s->u_lo, s->u_hi)); /* the first predictor: the secant from t = 0 */
     PetscCall(VecScale(s->v, 1.0 / t0));
-    if (!*ok)
-        PetscFunctionReturn(0);
     PetscCall(tissue_inertia(c, s->u_hi, &nneg)); /* K(u_f), and Newton's preconditioner */
     PetscCall(VecDuplicate(u, &c->f_imp));
     PetscCall(MatMult(c->K, s->u, c->f_imp));
     PetscCall(VecScale(c->f_imp, pa->amp));
     PetscCall(VecWAXPY(tmp, pa->amp, s->u, s->u_hi));
-    PetscCall(reach(c, t0, tmp, NULL, t0, u, s->u_lo, 4, ok));
+    PetscCall(reach(c, t0, tmp, NULL, t0, u, s->u_lo, 0, ok));
     PetscFunctionReturn(0);
 }
 
