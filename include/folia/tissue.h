@@ -146,7 +146,9 @@ typedef struct fol_tissue_step {
                         * displacement over the cell, in h (the fundamental state's top
                         * is uniform along X1 / theta, so this is the buckled part) */
     int newton_its;    /* Newton iterations of this step (sub-steps included) */
-    int n_neg;         /* negative eigenvalues of the tangent at the converged state */
+    int n_neg;         /* negative eigenvalues of the tangent at the converged state (on
+                        * the buckled branch 1 can be the wave's phase mode, a translation
+                        * along the periodic cell: doc/tissue.md) */
     double alignment;  /* f.u / (|f| |u|) with f the imperfection force: > 0 on the
                         * branch the imperfection selects, < 0 on the complementary one
                         * (the wave shifted by half a wavelength) */
