@@ -212,5 +212,6 @@ static int frame_order(const void *a, const void *b)
 
 void fol_frames_sort(fol_frame_list *L)
 {
-    qsort(L->v, L->n, sizeof(fol_frame), frame_order);
+    if (L->n > 1) /* an empty list may have no array: qsort(NULL, 0) is undefined (UBSan) */
+        qsort(L->v, L->n, sizeof(fol_frame), frame_order);
 }
