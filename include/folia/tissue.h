@@ -171,10 +171,12 @@ typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_step *step, const
 /* Post-buckling of a plane-strain cell (box or cylinder): the onset (*onset, as
  * fol_tissue_onset), then nsteps (>= 2) load steps t = t_c (from .. to) (e.g. 0.9 ..
  * 1.2), starting from the fundamental state at from t_c with an imperfection: the
- * constant force that deflects that state by `amplitude` (in h, e.g. 1e-2) in the shape
- * of the critical mode.  Newton from the secant predictor; a failing step is halved up
- * to 4 times.  steps[0..nsteps) filled; frame (may be NULL) called on rank 0 after each
- * step.  FOL_ENUMERIC when a step fails. */
+ * constant force that deflects that state by `amplitude` (in h; 5e-3 keeps the path
+ * stable, see doc/tissue.md) in the shape of the critical mode.  Newton (full steps)
+ * from the secant predictor; a step that fails, or whose amplitude falls (back on the
+ * fundamental branch), is halved up to 4 times.  steps[0..nsteps) filled; frame (may
+ * be NULL) called on rank 0 after each step, every rank calls this function.
+ * FOL_ENUMERIC when a step fails (steps before it are filled, the rest zero). */
 int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
                           fol_tissue_result *onset, fol_tissue_step *steps, fol_tissue_frame_fn frame, void *ctx,
                           fol_error *err);
