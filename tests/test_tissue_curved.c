@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 
 #include "folia/params.h"
 #include "folia/spline.h"
@@ -416,4 +417,41 @@ Test(tissue_curved, cylinder_with_a_given_growth_buckles_and_wrinkles_grow, .ini
     }
     cr_assert(st[0].amplitude < 0.02 && st[N - 1].amplitude > 0.3, "A from %g to %g", st[0].amplitude,
               st[N - 1].amplitude);
+}
+
+/* ---- the curved sector on 1 and 2 MPI ranks ---------------------------------------------- */
+
+static int run(const char *cmd, char *out, size_t n)
+{
+    FILE *p = popen(cmd, "r");
+    cr_assert_not_null(p);
+    size_t k = fread(out, 1, n - 1, p);
+    out[k] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+Test(tissue_curved, command_on_two_ranks_gives_the_same_curved_onset)
+{
+    /* the DMDA splits the arc between the ranks (ghosted across the periodic seam):
+     * integer decisions only, so the same bracket */
+    const char *exe = getenv("FOLIA_EXE");
+    cr_assert_not_null(exe, "FOLIA_EXE is not set (run through meson test)");
+    char one[8192], two[8192], cmd[2048];
+    const char *args = "tissue --mu-ratio 10 --eta 1 --loading film-growth --set tissue.geometry=cylinder "
+                       "--set tissue.radius=20 --set tissue.angle=1.5 --set tissue.nx=16 --set tissue.nf=2 "
+                       "--set tissue.ns=16 --json";
+    snprintf(cmd, sizeof cmd, "%s %s 2>&1", exe, args);
+    cr_assert_eq(run(cmd, one, sizeof one), 0, "%s", one);
+    snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s %s 2>&1", exe, args);
+    cr_assert_eq(run(cmd, two, sizeof two), 0, "%s", two);
+    const char *keys[] = {"\"t_lo\"", "\"t_hi\"", "\"wave_m\"", "\"dofs\""};
+    for (int i = 0; i < 4; i++) {
+        const char *a = strstr(one, keys[i]), *b = strstr(two, keys[i]);
+        cr_assert(a && b, "%s missing:\n%s\n%s", keys[i], one, two);
+        size_t la = strcspn(a, ",}"), lb = strcspn(b, ",}");
+        cr_assert(la == lb && !strncmp(a, b, la), "1 rank %.*s, 2 ranks %.*s", (int)la, a, (int)lb, b);
+    }
+    cr_assert(strstr(two, "\"ranks\": 2"), "%s", two);
+    cr_assert(strstr(one, "\"mode\": \"uniaxial-x1\""), "%s", one);
 }
