@@ -19,35 +19,11 @@
 #include "folia/spline.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
+#include "src/tissue_cell.h"
+#include "src/tissue_curved.h"
 #include "src/tissue_elem.h"
 
-enum { FILM = 0, SUBSTRATE = 1 };
-
-typedef struct cell {
-    const fol_tissue_params *par;
-    int d, p, nb;            /* dimension, degree, basis functions per element */
-    fol_spline sx, sy, sz;   /* X1, X2 (periodic; X2 only in 3-D), X3 (open, bottom at -D, top at h = 1) */
-    double Lx, Ly, L, D;     /* cell widths, wavelength, substrate depth (reference) */
-    int *layer;              /* per X3 element: FILM or SUBSTRATE */
-    int nqs, nqb;            /* quadrature points per element: shear, bulk rule */
-    fol_tissue_qp *qs, *qb;  /* per X3 element (all X1 elements are alike) */
-    /* load state */
-    double Fbar[9];
-    fol_tissue_mat mat[2];
-    double g[3];             /* growth of the growing layers (X1, X2, X3) */
-    double eps_yy;
-    /* PETSc objects */
-    DM da;
-    Mat K;
-    Vec r;
-    SNES snes;
-    KSP kin;                 /* LDL^T factor of K for the inertia (and Newton's preconditioner) */
-    Mat J;                   /* Newton's tangent when the preconditioner is lagged (else K) */
-    int domain_error;
-    long newton_its;
-    int steps;
-    fol_tissue_result *out;  /* its history gets each converged load step */
-} cell;
+enum { FILM = TISSUE_FILM, SUBSTRATE = TISSUE_SUBSTRATE };
 
 /* ---- mesh and quadrature (pure C) ---------------------------------------------- */
 
@@ -82,6 +58,15 @@ static int build_splines(cell *c, double kx, double ky, fol_error *err)
     c->D = fmax(p->depth * 2.0 * M_PI / (c->d == 3 ? fmin(kx, ky) : kx), 10.0); /* the longest wave's */
     /* nx elements per wavelength of the shorter wave (the shrink scales the elements) */
     int nex = (int)lround(p->nx * (2.0 * M_PI / kx) / c->L) * p->waves;
+    if (c->curved) {
+        /* the arc length along the film's mid-surface; the core stops at a tenth of the
+         * interface radius (1/r stays bounded), clamped there */
+        c->arc = (fol_tissue_arc){.R = p->radius, .Rm = p->radius - 0.5};
+        double arc = p->angle > 0 ? fmin(p->angle, 2.0 * M_PI) * c->arc.Rm : c->Lx / (1.0 - p->shrink);
+        nex = (int)fmax(lround(p->nx * arc / c->L), c->p + 1);
+        c->Lx = arc * (1.0 - p->shrink);
+        c->D = fmin(c->D, 0.9 * (p->radius - 1.0));
+    }
     int rc = fol_spline_periodic(&c->sx, c->p, c->Lx, nex, err);
     if (rc)
         return rc;
@@ -179,23 +164,21 @@ static int build_quadrature(cell *c, fol_error *err)
         rule(c, e, ns, c->qs + (size_t)e * c->nqs);
         rule(c, e, nb, c->qb + (size_t)e * c->nqb);
     }
+    if (!c->curved)
+        return FOL_OK;
+    c->cqs = malloc((size_t)(nz * c->nqs) * sizeof *c->cqs);
+    c->cqb = malloc((size_t)(nz * c->nqb) * sizeof *c->cqb);
+    if (!c->cqs || !c->cqb)
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
+    for (int e = 0; e < nz; e++) {
+        fol_tissue_curved_rule(&c->arc, &c->sx, c->d == 3 ? &c->sy : NULL, &c->sz, e, ns, c->cqs + (size_t)e * c->nqs);
+        fol_tissue_curved_rule(&c->arc, &c->sx, c->d == 3 ? &c->sy : NULL, &c->sz, e, nb, c->cqb + (size_t)e * c->nqb);
+    }
     return FOL_OK;
 }
 
-static int fitted_growth(const fol_tissue_params *p)
-{
-    return p->growth_rate[0] != 0.0 || p->growth_rate[1] != 0.0 || p->growth_rate[2] != 0.0;
-}
-
-/* the load t at which eps_xx (or the equivalent strain 1 - 1/g1) is eps */
-static double load_at(const fol_tissue_params *p, double eps)
-{
-    return fitted_growth(p) ? (1.0 / (1.0 - eps) - 1.0) / p->growth_rate[0] : eps;
-}
-
-/* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t); a fitted growth
- * F^g = I + t (F_fit - I) */
-static void set_load(cell *c, double t)
+/* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t) */
+void tissue_set_load(cell *c, double t)
 {
     const fol_tissue_params *p = c->par;
     c->eps_yy = p->path == FOL_PATH_ETA ? 1.0 - p->path_value : p->path_value * t;
@@ -210,10 +193,11 @@ static void set_load(cell *c, double t)
             c->Fbar[4] = 1.0 - c->eps_yy;
         else
             f_out = 1.0 - c->eps_yy;
-    } else if (fitted_growth(p)) { /* F^g(t) = I + t (F_fit - I) */
-        g1 = 1.0 + t * p->growth_rate[0];
-        g2 = 1.0 + t * p->growth_rate[1];
-        g3 = 1.0 + t * p->growth_rate[2];
+    } else if (p->g1 > 0) { /* the given F^g on the log-linear path through it */
+        g1 = 1.0 / (1.0 - t);
+        const double s = log(g1) / log(p->g1);
+        g2 = pow(p->g2, s);
+        g3 = pow(p->g3, s);
         c->eps_yy = 1.0 - 1.0 / g2;
     } else {
         g1 = 1.0 / (1.0 - t);
@@ -333,8 +317,16 @@ static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, con
         memset(R, 0, (size_t)n * sizeof *R);
     if (J)
         memset(Ke, 0, (size_t)(n * n) * sizeof *Ke);
-    if (fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb,
-                           NULL, f ? R : NULL, J ? Ke : NULL)) {
+    int rc;
+    if (c->curved) {
+        const fol_tissue_cqp *cs = c->cqs + (size_t)ez * c->nqs, *cb = same ? cs : c->cqb + (size_t)ez * c->nqb;
+        rc = fol_tissue_curved_element(d, nb, u, &c->mat[c->layer[ez]], cs, c->nqs, cb, same ? c->nqs : c->nqb, NULL,
+                                       f ? R : NULL, J ? Ke : NULL);
+    } else {
+        rc = fol_tissue_element(d, nb, u, c->Fbar, &c->mat[c->layer[ez]], qs, c->nqs, qb, same ? c->nqs : c->nqb, NULL,
+                                f ? R : NULL, J ? Ke : NULL);
+    }
+    if (rc) {
         *bad = 1;
         PetscFunctionReturn(0);
     }
@@ -354,7 +346,7 @@ static PetscErrorCode element(cell *c, const box *g, int ex, int ey, int ez, con
 
 /* residual into F (if F) and tangent into J (if J) at X: the elements whose first
  * control point this rank owns, then the clamp */
-static PetscErrorCode form(cell *c, Vec X, Vec F, Mat J)
+PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J)
 {
     DM da = c->da;
     Vec Xl, Fl = NULL;
@@ -403,7 +395,9 @@ static PetscErrorCode snes_residual(SNES snes, Vec X, Vec F, void *ctx)
 {
     cell *c = ctx;
     PetscFunctionBeginUser;
-    PetscCall(form(c, X, F, NULL));
+    PetscCall(tissue_form(c, X, F, NULL));
+    if (c->f_imp)
+        PetscCall(VecAXPY(F, -1.0, c->f_imp));
     if (c->domain_error)
         PetscCall(SNESSetFunctionDomainError(snes));
     PetscFunctionReturn(0);
@@ -414,7 +408,7 @@ static PetscErrorCode snes_tangent(SNES snes, Vec X, Mat A, Mat P, void *ctx)
     (void)snes;
     (void)A;
     PetscFunctionBeginUser;
-    PetscCall(form(ctx, X, NULL, P));
+    PetscCall(tissue_form(ctx, X, NULL, P));
     PetscFunctionReturn(0);
 }
 
@@ -539,18 +533,22 @@ static void cell_free(cell *c)
     free(c->layer);
     free(c->qs);
     free(c->qb);
+    free(c->cqs);
+    free(c->cqb);
+    if (c->f_imp)
+        VecDestroy(&c->f_imp);
 }
 
 /* ---- one load step: Newton, then the inertia ---------------------------------------- */
 
 /* Newton at load t into x from the predictor from + dt v (v: du/dt along the stable
  * branch, or NULL); *ok = 0 when SNES did not converge (*why set) */
-static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
+PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
 {
     SNESConvergedReason reason;
     PetscInt its;
     PetscFunctionBeginUser;
-    set_load(c, t);
+    tissue_set_load(c, t);
     const int lagged = c->par->newton_pc == FOL_TISSUE_PC_LAGGED;
     for (int attempt = 0; attempt < 1 + lagged; attempt++) {
         PetscCall(VecCopy(from, x));
@@ -575,13 +573,13 @@ static PetscErrorCode newton(cell *c, double t, Vec from, Vec v, double dt, Vec 
 }
 
 /* number of negative eigenvalues of the tangent at x */
-static PetscErrorCode inertia(cell *c, Vec x, PetscInt *nneg)
+PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg)
 {
     PC pc;
     Mat Fm;
     PetscInt nzero, npos;
     PetscFunctionBeginUser;
-    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(tissue_form(c, x, NULL, c->K));
     PetscCall(KSPSetOperators(c->kin, c->K, c->K));
     PetscCall(KSPSetUp(c->kin));
     PetscCall(KSPGetPC(c->kin, &pc));
@@ -592,14 +590,14 @@ static PetscErrorCode inertia(cell *c, Vec x, PetscInt *nneg)
 
 /* smallest eigenvalue of the tangent at x among the few nearest zero (shift-invert at
  * 0, Krylov-Schur); its vector into v (if v).  *ok = 0 when none converged. */
-static PetscErrorCode smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
+PetscErrorCode tissue_smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok)
 {
     EPS eps;
     ST st;
     KSP ksp;
     PetscInt nconv;
     PetscFunctionBeginUser;
-    PetscCall(form(c, x, NULL, c->K));
+    PetscCall(tissue_form(c, x, NULL, c->K));
     PetscCall(EPSCreate(PETSC_COMM_WORLD, &eps));
     PetscCall(EPSSetOptionsPrefix(eps, "tissue_"));
     PetscCall(EPSSetOperators(eps, c->K, NULL));
@@ -705,20 +703,42 @@ static void dominant_wave(const double *u, int n1, int n2, double *re, double *i
  * displacement of v (sampled on 8 points per element in 2-D, 4 x 4 in 3-D; a separable
  * DFT), and the fraction of the top's wave energy in that mode and its mirror (m1, -m2);
  * m1 = m2 = 0 (mode unknown) when the top hardly moves (a k = 0 shear mode). */
-static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
+PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq)
 {
-    Vec nat, seq;
+    Vec nat;
     VecScatter sc;
-    PetscMPIInt rank;
-    int m[2] = {0, 0};
-    double frac = 0.0;
     PetscFunctionBeginUser;
     PetscCall(DMDACreateNaturalVector(c->da, &nat));
     PetscCall(DMDAGlobalToNaturalBegin(c->da, v, INSERT_VALUES, nat));
     PetscCall(DMDAGlobalToNaturalEnd(c->da, v, INSERT_VALUES, nat));
-    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
-    PetscCall(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
-    PetscCall(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterCreateToZero(nat, &sc, seq));
+    PetscCall(VecScatterBegin(sc, nat, *seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(sc, nat, *seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterDestroy(&sc));
+    PetscCall(VecDestroy(&nat));
+    PetscFunctionReturn(0);
+}
+
+double tissue_top_amplitude(const cell *c, const PetscScalar *a)
+{
+    const int n1 = 8 * c->sx.n_basis;
+    double lo = INFINITY, hi = -INFINITY;
+    for (int i = 0; i < n1; i++) {
+        double v = top_value(c, a, i, 0, n1, 1);
+        lo = fmin(lo, v);
+        hi = fmax(hi, v);
+    }
+    return 0.5 * (hi - lo);
+}
+
+PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out)
+{
+    Vec seq;
+    PetscMPIInt rank;
+    int m[2] = {0, 0};
+    double frac = 0.0;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_gather(c, v, &seq));
     PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
     if (rank == 0) {
         const PetscScalar *a;
@@ -747,36 +767,25 @@ static PetscErrorCode top_fourier(cell *c, Vec v, int m_out[2], double *frac_out
     m_out[0] = m[0];
     m_out[1] = m[1];
     *frac_out = frac;
-    PetscCall(VecScatterDestroy(&sc));
     PetscCall(VecDestroy(&seq));
-    PetscCall(VecDestroy(&nat));
     PetscFunctionReturn(0);
 }
 
 /* ---- the onset search ------------------------------------------------------------------ */
 
-typedef struct search {
-    double t_lo, t_hi;
-    PetscInt nneg_hi;    /* negative eigenvalues at t_hi */
-    Vec u_lo, u_hi, u;
-    Vec v;               /* secant du/dt of the last two stable states (the predictor) */
-    double fail_t;       /* load of a failed Newton solve */
-    const char *why;     /* its SNES reason */
-} search;
-
 /* a converged load step into the result's history (the eigenvalue is known later, at
- * the bracket ends only) */
+ * the bracket ends only); no history when c->out is NULL (the continuation) */
 static void record_step(cell *c, double t, PetscInt nneg, long its)
 {
     fol_tissue_result *o = c->out;
-    if (o->n_history < FOL_TISSUE_MAX_HISTORY)
-        o->history[o->n_history++] = (fol_tissue_step){t, (int)nneg, (int)its, NAN};
+    if (o && o->n_history < FOL_TISSUE_MAX_HISTORY)
+        o->history[o->n_history++] = (fol_tissue_load_step){t, (int)nneg, (int)its, NAN};
 }
 
 /* the smallest eigenvalue lam at load t into the last history entry of that load */
 static void record_eig(cell *c, double t, double lam)
 {
-    for (int i = c->out->n_history - 1; i >= 0; i--)
+    for (int i = c->out ? c->out->n_history - 1 : -1; i >= 0; i--)
         if (c->out->history[i].t == t) {
             c->out->history[i].eig = lam;
             return;
@@ -801,9 +810,9 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
 {
     PetscFunctionBeginUser;
     const long its0 = c->newton_its;
-    PetscCall(newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
+    PetscCall(tissue_newton(c, t, s->u_lo, s->v, t - s->t_lo, s->u, ok, &s->why));
     if (*ok) {
-        PetscCall(inertia(c, s->u, nneg));
+        PetscCall(tissue_inertia(c, s->u, nneg));
         record_step(c, t, *nneg, c->newton_its - its0);
         *t_at = t;
         PetscFunctionReturn(0);
@@ -853,7 +862,7 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
      * discrete cell is stiffer): 11 steps to a 1e-4 bracket at +0.2 %, 15 before */
     static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
                                1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
-    const double t_max = load_at(c->par, 0.9);
+    const double t_max = 0.9;
     PetscInt nneg = 0;
     int ok;
     PetscFunctionBeginUser;
@@ -862,16 +871,16 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     PetscCall(VecZeroEntries(s->u_lo));
     PetscCall(VecZeroEntries(s->v));
     /* the start t = 0: equilibrium under the held eps_yy of an eta path (u = 0 otherwise) */
-    set_load(c, 0.0);
-    PetscCall(inertia(c, s->u_lo, &nneg)); /* the first factor */
-    PetscCall(newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
+    tissue_set_load(c, 0.0);
+    PetscCall(tissue_inertia(c, s->u_lo, &nneg)); /* the first factor */
+    PetscCall(tissue_newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
     if (!ok) {
         s->fail_t = 0.0;
         *status = SEARCH_NEWTON;
         PetscFunctionReturn(0);
     }
     c->steps = 0; /* load steps count from this start */
-    PetscCall(inertia(c, s->u, &nneg));
+    PetscCall(tissue_inertia(c, s->u, &nneg));
     record_step(c, 0.0, nneg, c->newton_its);
     PetscCall(VecCopy(s->u, s->u_lo));
     if (nneg > 0) {
@@ -910,19 +919,19 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
     int ok_lo, ok_hi;
     double frac = 0.0;
     PetscFunctionBeginUser;
-    set_load(c, s->t_lo);
-    PetscCall(smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
-    set_load(c, s->t_hi);
-    PetscCall(smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
+    tissue_set_load(c, s->t_lo);
+    PetscCall(tissue_smallest_eig(c, s->u_lo, &out->eig_lo, NULL, &ok_lo));
+    tissue_set_load(c, s->t_hi);
+    PetscCall(tissue_smallest_eig(c, s->u_hi, &out->eig_hi, s->u, &ok_hi));
     *eig_ok = ok_lo && ok_hi;
     if (!*eig_ok)
         PetscFunctionReturn(0);
     record_eig(c, s->t_lo, out->eig_lo);
     record_eig(c, s->t_hi, out->eig_hi);
     int m[2] = {0, 0};
-    PetscCall(top_fourier(c, s->u, m, &frac));
+    PetscCall(tissue_top_fourier(c, s->u, m, &frac));
     double t = 0.5 * (s->t_lo + s->t_hi);
-    set_load(c, t);
+    tissue_set_load(c, t);
     /* wave numbers in the film's stress-free configuration */
     const fol_tissue_mat *film = &c->mat[FILM];
     const int d = c->d;
@@ -964,16 +973,10 @@ static PetscErrorCode finish(cell *c, search *s, fol_tissue_result *out, int *ei
 /* v in natural order (X1 fastest) into a[] on rank 0 */
 static PetscErrorCode gather_natural(cell *c, Vec v, double *a)
 {
-    Vec nat, seq;
-    VecScatter sc;
+    Vec seq;
     PetscMPIInt rank;
     PetscFunctionBeginUser;
-    PetscCall(DMDACreateNaturalVector(c->da, &nat));
-    PetscCall(DMDAGlobalToNaturalBegin(c->da, v, INSERT_VALUES, nat));
-    PetscCall(DMDAGlobalToNaturalEnd(c->da, v, INSERT_VALUES, nat));
-    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
-    PetscCall(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
-    PetscCall(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(tissue_gather(c, v, &seq));
     PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
     if (rank == 0) {
         const PetscScalar *x;
@@ -984,9 +987,7 @@ static PetscErrorCode gather_natural(cell *c, Vec v, double *a)
             a[i] = PetscRealPart(x[i]);
         PetscCall(VecRestoreArrayRead(seq, &x));
     }
-    PetscCall(VecScatterDestroy(&sc));
     PetscCall(VecDestroy(&seq));
-    PetscCall(VecDestroy(&nat));
     PetscFunctionReturn(0);
 }
 
@@ -1007,6 +1008,35 @@ static void to_rows(int d, const double *a, size_t n, double *rows)
         rows[3 * i + 1] = d == 3 ? a[i * d + 1] : 0.0;
         rows[3 * i + 2] = a[i * d + d - 1];
     }
+}
+
+/* Control point `at` at parameters (xi, y, z): reference X and deformed x = Fbar X + u
+ * (the box), or on the cylinder the polar map with u's (u_theta, u_r) rotated into
+ * (X1, X3) at the point (u keeps its polar components in the field). */
+static void place(const cell *c, size_t at, const double P[3], fol_tissue_field *f)
+{
+    const int d = c->d;
+    double *X = &f->X[3 * at], *x = &f->x[3 * at];
+    const double *u = &f->u[3 * at];
+    if (c->curved) {
+        double Xc[2], Q[4];
+        fol_tissue_curved_map(&c->arc, P[0], P[2], Xc, Q);
+        X[0] = Xc[0], X[1] = P[1], X[2] = Xc[1];
+        x[0] = X[0] + Q[0] * u[0] + Q[1] * u[2];
+        x[1] = X[1] + u[1];
+        x[2] = X[2] + Q[2] * u[0] + Q[3] * u[2];
+        return;
+    }
+    double Xd[3] = {P[0], d == 3 ? P[1] : P[2], P[2]}, y[3] = {0, 0, 0};
+    for (int r = 0; r < d; r++) { /* Fbar X in the cell's d coordinates */
+        y[r] = 0.0;
+        for (int q = 0; q < d; q++)
+            y[r] += c->Fbar[r * d + q] * Xd[q];
+    }
+    memcpy(X, P, 3 * sizeof *X);
+    x[0] = y[0] + u[0];
+    x[1] = d == 3 ? y[1] + u[1] : 0.0;
+    x[2] = y[d - 1] + u[2];
 }
 
 /* The control net at the unstable end (rank 0; s->u holds the mode, s->u_hi the state). */
@@ -1033,24 +1063,12 @@ static PetscErrorCode control_net(cell *c, search *s, fol_tissue_field *f, int *
         f->mode[i] /= big;
     PetscCall(gather_natural(c, s->u_hi, a));
     to_rows(d, a, n, f->u);
-    set_load(c, s->t_hi);
+    tissue_set_load(c, s->t_hi);
     for (int k = 0; k < N; k++)
         for (int j = 0; j < My; j++)
             for (int i = 0; i < M; i++) {
-                size_t at = ((size_t)k * My + j) * M + i;
-                double X[3] = {greville(&c->sx, i), d == 3 ? greville(&c->sy, j) : 0.0, greville(&c->sz, k)};
-                double Xd[3] = {X[0], X[1], X[2]}, x[3];
-                if (d == 2)
-                    Xd[1] = X[2];
-                for (int r = 0; r < d; r++) { /* Fbar X in the cell's d coordinates */
-                    x[r] = 0.0;
-                    for (int q = 0; q < d; q++)
-                        x[r] += c->Fbar[r * d + q] * Xd[q];
-                }
-                memcpy(&f->X[3 * at], X, sizeof X);
-                f->x[3 * at] = x[0] + f->u[3 * at];
-                f->x[3 * at + 1] = d == 3 ? x[1] + f->u[3 * at + 1] : 0.0;
-                f->x[3 * at + 2] = x[d - 1] + f->u[3 * at + 2];
+                const double P[3] = {greville(&c->sx, i), d == 3 ? greville(&c->sy, j) : 0.0, greville(&c->sz, k)};
+                place(c, ((size_t)k * My + j) * M + i, P, f);
             }
     free(a);
     PetscFunctionReturn(0);
@@ -1114,7 +1132,7 @@ void fol_tissue_finalize(void)
         (void)SlepcFinalize();
 }
 
-static int petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
+int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
 {
     const char *text = NULL;
     PetscErrorMessage(ierr, &text, NULL);
@@ -1155,7 +1173,6 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
 {
     int eig_ok = 0, nomem = 0;
     PetscFunctionBeginUser;
-    PetscCall(petsc_setup(c));
     PetscCall(DMCreateGlobalVector(c->da, &s->u));
     PetscCall(VecDuplicate(s->u, &s->u_lo));
     PetscCall(VecDuplicate(s->u, &s->u_hi));
@@ -1173,6 +1190,98 @@ static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out
     PetscFunctionReturn(0);
 }
 
+/* folia's error for a search that ended with status (SEARCH_*; 3: no eigenpair) */
+static int search_error(const fol_tissue_params *p, const cell *c, const search *s, int status, fol_error *err)
+{
+    if (status == SEARCH_NEWTON)
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "tissue: Newton did not converge at load step %d (t = %.6g, from the stable state at "
+                             "t = %.6g, after 4 step halvings): SNES %s",
+                             c->steps + 1, s->fail_t, s->t_lo, s->why);
+    if (status == SEARCH_NONE)
+        return fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s->t_lo,
+                             c->steps);
+    if (status == SEARCH_UNSTABLE_START)
+        return fol_error_set(err, FOL_EINPUT,
+                             "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
+                             "(eta = %g): the onset of this path is at its start",
+                             1.0 - p->path_value, p->path_value);
+    if (status == SEARCH_NOMEM)
+        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for the control net's fields");
+    if (status == 3)
+        return fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
+                                                "[%.8g, %.8g] returned no eigenpair", s->t_lo, s->t_hi);
+    return FOL_OK;
+}
+
+int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
+{
+    memset(c, 0, sizeof *c);
+    int rc = fol_tissue_check(p, err);
+    if (rc)
+        return rc;
+    if (!PetscInitializeCalled)
+        return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
+    memset(out, 0, sizeof *out);
+    double kh = 1.0, rho = 0.0;
+    if ((rc = analytic(p, out, &kh, &rho, err)))
+        return rc;
+    c->par = p;
+    c->d = p->dim;
+    c->p = p->degree;
+    c->nb = c->d == 3 ? (c->p + 1) * (c->p + 1) * (c->p + 1) : (c->p + 1) * (c->p + 1);
+    c->curved = p->geometry == FOL_TISSUE_CYLINDER;
+    if ((rc = build_splines(c, kh, rho, err)) || (rc = build_quadrature(c, err)))
+        return rc;
+    PetscErrorCode ierr = petsc_setup(c);
+    return ierr ? tissue_petsc_fail(err, ierr, "while setting up the cell") : FOL_OK;
+}
+
+int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field, cell *c, search *s,
+                fol_error *err)
+{
+    memset(s, 0, sizeof *s);
+    memset(c, 0, sizeof *c);
+    if (!PetscInitializeCalled)
+        return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
+    const double t0 = MPI_Wtime();
+    int rc = tissue_build(p, out, c, err), status = SEARCH_OK;
+    if (rc)
+        return rc;
+    c->out = out;
+    PetscErrorCode ierr = solve_cell(c, out->eps_analytic, out, &status, s, field);
+    if (ierr)
+        return tissue_petsc_fail(err, ierr, "while searching the onset");
+    if ((rc = search_error(p, c, s, status, err)))
+        return rc;
+    PetscInt n = 0;
+    VecGetSize(s->u, &n);
+    out->dofs = n;
+    out->el_x = c->sx.n_el;
+    out->el_y = c->d == 3 ? c->sy.n_el : 0;
+    out->el_z = c->sz.n_el;
+    out->steps = c->steps;
+    out->newton_its = (int)c->newton_its;
+    PetscMPIInt size;
+    MPI_Comm_size(PETSC_COMM_WORLD, &size);
+    out->ranks = size;
+    out->seconds = MPI_Wtime() - t0;
+    return FOL_OK;
+}
+
+void tissue_close(cell *c, search *s)
+{
+    if (s->u)
+        VecDestroy(&s->u);
+    if (s->u_lo)
+        VecDestroy(&s->u_lo);
+    if (s->u_hi)
+        VecDestroy(&s->u_hi);
+    if (s->v)
+        VecDestroy(&s->v);
+    cell_free(c);
+}
+
 int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
 {
     return fol_tissue_onset_field(p, out, NULL, err);
@@ -1183,74 +1292,16 @@ int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, f
 {
     if (field)
         memset(field, 0, sizeof *field);
-    int rc = fol_tissue_check(p, err);
-    if (rc)
-        return rc;
-    if (!PetscInitializeCalled)
-        return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
-    memset(out, 0, sizeof *out);
-    double t0 = MPI_Wtime(), kh = 1.0, rho = 0.0;
-    if ((rc = analytic(p, out, &kh, &rho, err)))
-        return rc;
-    cell c = {0};
-    c.par = p;
-    c.out = out;
-    c.d = p->dim;
-    c.p = p->degree;
-    c.nb = c.d == 3 ? (c.p + 1) * (c.p + 1) * (c.p + 1) : (c.p + 1) * (c.p + 1);
-    search s = {0};
-    int status = SEARCH_OK;
+    cell c;
+    search s;
     /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
      * costs more than it gains (0.25 s instead of 8 ms per factorisation of 1440 dofs on
      * a loaded 2-core machine), so they get tissue.blas_threads (the calling thread's
      * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
     const int threads_saved = omp_get_max_threads();
-    omp_set_num_threads(p->blas_threads);
-    if (!(rc = build_splines(&c, kh, rho, err)) && !(rc = build_quadrature(&c, err))) {
-        PetscErrorCode ierr = solve_cell(&c, load_at(p, out->eps_analytic), out, &status, &s, field);
-        if (ierr)
-            rc = petsc_fail(err, ierr, "while searching the onset");
-        else if (status == SEARCH_NEWTON)
-            rc = fol_error_set(err, FOL_ENUMERIC,
-                               "tissue: Newton did not converge at load step %d (t = %.6g, from the stable state at "
-                               "t = %.6g, after 4 step halvings): SNES %s",
-                               c.steps + 1, s.fail_t, s.t_lo, s.why);
-        else if (status == SEARCH_NONE)
-            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: no instability up to t = %.3g (%d load steps)", s.t_lo, c.steps);
-        else if (status == SEARCH_UNSTABLE_START)
-            rc = fol_error_set(err, FOL_EINPUT,
-                               "tissue: the cell is already unstable at eps_xx = 0 under the held eps_yy = %.6g "
-                               "(eta = %g): the onset of this path is at its start",
-                               1.0 - p->path_value, p->path_value);
-        else if (status == SEARCH_NOMEM)
-            rc = fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for the control net's fields");
-        else if (status == 3)
-            rc = fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
-                                                  "[%.8g, %.8g] returned no eigenpair", s.t_lo, s.t_hi);
-    }
-    if (!rc) {
-        PetscInt n = 0;
-        VecGetSize(s.u, &n);
-        out->dofs = n;
-        out->el_x = c.sx.n_el;
-        out->el_y = c.d == 3 ? c.sy.n_el : 0;
-        out->el_z = c.sz.n_el;
-        out->steps = c.steps;
-        out->newton_its = (int)c.newton_its;
-        PetscMPIInt size;
-        MPI_Comm_size(PETSC_COMM_WORLD, &size);
-        out->ranks = size;
-        out->seconds = MPI_Wtime() - t0;
-    }
-    if (s.u)
-        VecDestroy(&s.u);
-    if (s.u_lo)
-        VecDestroy(&s.u_lo);
-    if (s.u_hi)
-        VecDestroy(&s.u_hi);
-    if (s.v)
-        VecDestroy(&s.v);
-    cell_free(&c);
+    omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
+    int rc = tissue_open(p, out, field, &c, &s, err);
+    tissue_close(&c, &s);
     omp_set_num_threads(threads_saved);
     if (rc)
         memset(out, 0, sizeof *out);

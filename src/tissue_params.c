@@ -33,16 +33,16 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
         return fol_error_set(err, FOL_EINPUT, "tissue: unknown loading %d", p->loading);
     if (p->e3_growth && p->loading == FOL_TISSUE_COMPRESSION)
         return fol_error_set(err, FOL_EINPUT, "tissue: --e3-growth needs a growth loading (film-growth or bilayer-growth)");
-    const double *r = p->growth_rate;
-    if ((r[0] != 0 || r[1] != 0 || r[2] != 0) && p->loading == FOL_TISSUE_COMPRESSION)
-        return fol_error_set(err, FOL_EINPUT, "tissue: a fitted growth needs a growth loading (film-growth or bilayer-growth)");
-    if ((r[0] != 0 || r[1] != 0 || r[2] != 0) && !(r[0] > 0 && r[1] > -1 && r[2] > -1))
-        return fol_error_set(err, FOL_EINPUT, "tissue: the fitted growth F - I = diag(%g, %g, %g) does not grow the film along X1",
-                             r[0], r[1], r[2]);
     if (p->shrink > 0 && p->loading == FOL_TISSUE_COMPRESSION)
         return fol_error_set(err, FOL_EINPUT, "tissue.shrink needs a growth loading (a compressed cell is not pre-shrunk)");
     if (p->dim == 3 && p->degree > 2)
         return fol_error_set(err, FOL_EINPUT, "tissue: the 3-D cell takes degree 2 (tissue.degree = %d)", p->degree);
+    if (p->geometry == FOL_TISSUE_CYLINDER && p->loading == FOL_TISSUE_COMPRESSION)
+        return fol_error_set(err, FOL_EINPUT, "tissue.geometry = cylinder takes a growth loading (film-growth or "
+                                              "bilayer-growth), not compression");
+    if (p->g1 != 0 && !(p->g1 > 1.0 && p->loading != FOL_TISSUE_COMPRESSION && !p->e3_growth))
+        return fol_error_set(err, FOL_EINPUT, "tissue.g1 = %g: a given growth takes g1 > 1 (the load follows g1) and a "
+                                              "growth loading without --e3-growth (g3 is given)", p->g1);
     if (p->nx * p->waves < p->degree + 1)
         return fol_error_set(err, FOL_EINPUT, "tissue: %d elements across the cell; degree %d needs at least %d",
                              p->nx * p->waves, p->degree, p->degree + 1);

@@ -36,7 +36,6 @@ int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_point *pts, 
             fol_tissue_point *q = &pts[n];
             q->par = tp->cell;
             q->par.path_value = v[k];
-            memset(q->par.growth_rate, 0, sizeof q->par.growth_rate);
             q->case_id = tp->n_cases ? (int)tp->cases[l] : -1;
             q->kappa_index = -1;
             if (tp->n_cases) {
@@ -47,9 +46,10 @@ int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_point *pts, 
     return n;
 }
 
-/* growth = fit: one point per kappa, F^g(t) = I + t (F - I) with F the diagonal of the
- * fit's mean final F (X1, X2 in the film's plane, X3 its normal); the analytical guess
- * follows the proportional path of F's equivalent strains 1 - 1/F_ii */
+/* growth = fit: one point per kappa, the given growth (tissue.g1, g2, g3 of
+ * include/folia/tissue.h) the diagonal of the fit's mean final F (X1, X2 in the film's
+ * plane, X3 its normal), reached at t = 1 - 1/g1; the analytical guess follows the
+ * proportional path of F's equivalent strains 1 - 1/F_ii */
 static int fit_points(run_ctx *x, fol_error *err)
 {
     const fol_params *p = x->p;
@@ -61,9 +61,10 @@ static int fit_points(run_ctx *x, fol_error *err)
         q->kappa_index = ki;
         q->swapped = q->par.dim == 2 && F[4] > F[0];
         double fx = q->swapped ? F[4] : F[0], fy = q->swapped ? F[0] : F[4];
-        q->par.growth_rate[0] = fx - 1.0;
-        q->par.growth_rate[1] = fy - 1.0;
-        q->par.growth_rate[2] = F[8] - 1.0;
+        q->par.g1 = fx;
+        q->par.g2 = fy;
+        q->par.g3 = F[8];
+        q->par.e3_growth = 0; /* g3 is given */
         double ex = 1.0 - 1.0 / fx, ey = 1.0 - 1.0 / fy;
         q->par.path = FOL_PATH_RATIO;
         q->par.path_value = ex > 0 ? fmax(ey / ex, 0.0) : NAN;
@@ -324,7 +325,7 @@ static int write_column(fol_h5 *h, const char *root, const tissue_results *t, co
     return rc;
 }
 
-/* the n x 3 arrays g and growth_rate */
+/* the n x 3 arrays g and growth_given */
 static int write_vectors(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
                          fol_error *err)
 {
@@ -333,12 +334,12 @@ static int write_vectors(fol_h5 *h, const char *root, const tissue_results *t, c
     for (size_t k = 0; !rc && k < n; k++)
         for (int i = 0; i < 3; i++) {
             g[3 * k + i] = t->res[rows[k]].g[i];
-            r[3 * k + i] = t->pt[rows[k]].par.growth_rate[i];
+            r[3 * k + i] = i == 0 ? t->pt[rows[k]].par.g1 : i == 1 ? t->pt[rows[k]].par.g2 : t->pt[rows[k]].par.g3;
         }
     char path[192];
     size_t d[2] = {n, 3};
     if (!rc) { snprintf(path, sizeof path, "%s/g", root); rc = fol_h5_write_f64(h, path, g, 2, d, err); }
-    if (!rc) { snprintf(path, sizeof path, "%s/growth_rate", root); rc = fol_h5_write_f64(h, path, r, 2, d, err); }
+    if (!rc) { snprintf(path, sizeof path, "%s/growth_given", root); rc = fol_h5_write_f64(h, path, r, 2, d, err); }
     free(g);
     free(r);
     return rc;
@@ -467,7 +468,9 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
                               "one entry per onset point (point: its index in the scene's list): loading 0 compression, "
                               "1 film-growth, 2 bilayer-growth; case the Fig 8 case (-1: none); path 0 eta, 1 ratio, "
                               "path_value eta or eps_yy/eps_xx; kappa_index the fit's kappa (growth = fit, -1: none), "
-                              "growth_rate its diag(F - I) in the cell's frame (F^g = I + t growth_rate; swapped = 1: the "
+                              "growth_given the given F^g = diag(g1, g2, g3) in the cell's frame (0 0 0: the path's growth; the "
+                              "load follows g1(t) = 1/(1 - t), g_i = g_i^s, s = ln g1(t) / ln g1, so the given growth is "
+                              "t = 1 - 1/g1; swapped = 1: the "
                               "plane-strain cell's X1 is the fit's X2, the larger in-plane growth; the strains, g, kh, rho_h "
                               "and mode are in the fit's frame, the control net in the cell's); eps_xx, eps_yy the (equivalent) "
                               "strains at onset, g the growth there; [t_lo, t_hi] the final load bracket; point_I/history "

@@ -93,8 +93,8 @@ Test(run, unwritable_output_is_an_error)
     fol_error err = {0};
     int rc = run_text("[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n", "/nonexistent/dir/x.h5",
                       NULL, 0, &sum, &err);
-    cr_assert_eq(rc, FOL_EIO);
-    cr_assert(strstr(err.msg, "/nonexistent/dir/x.h5"), "%s", err.msg);
+    cr_assert_eq(rc, FOL_EINPUT, "refused before computing, as bad input: %s", err.msg);
+    cr_assert(strstr(err.msg, "/nonexistent/dir/x.h5") && strstr(err.msg, "No such file or directory"), "%s", err.msg);
 }
 
 Test(run, huge_clone_is_refused_up_front)

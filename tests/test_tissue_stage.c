@@ -372,7 +372,7 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
     fol_h5 h;
     cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
     size_t n, m;
-    double *rate = read_all(&h, "/tissue/growth_rate", 'd', &n), *g = read_all(&h, "/tissue/g", 'd', &m);
+    double *given = read_all(&h, "/tissue/growth_given", 'd', &n), *g = read_all(&h, "/tissue/g", 'd', &m);
     double *tlo = read_all(&h, "/tissue/t_lo", 'd', &m), *thi = read_all(&h, "/tissue/t_hi", 'd', &m);
     double *eps = read_all(&h, "/tissue/eps_xx", 'd', &m), *pv = read_all(&h, "/tissue/path_value", 'd', &m);
     int32_t *sw = read_all(&h, "/tissue/swapped", 'i', &m), *ki = read_all(&h, "/tissue/kappa_index", 'i', &m);
@@ -383,11 +383,12 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
         double *F = read_all(&h, path, 'd', &m);
         cr_assert_eq(ki[i], i);
         cr_assert_eq(sw[i], F[4] > F[0]);
-        cr_assert_eq(rate[3 * i + sw[i]], F[0] - 1.0);
-        cr_assert_eq(rate[3 * i + 1 - sw[i]], F[4] - 1.0);
-        cr_assert_eq(rate[3 * i + 2], F[8] - 1.0);
-        double t = 0.5 * (tlo[i] + thi[i]);
-        cr_assert_float_eq(g[3 * i + sw[i]], 1.0 + t * rate[3 * i], 1e-12, "g1 on the line F^g = I + t (F - I)");
+        cr_assert_eq(given[3 * i + sw[i]], F[0]);
+        cr_assert_eq(given[3 * i + 1 - sw[i]], F[4]);
+        cr_assert_eq(given[3 * i + 2], F[8]);
+        double t = 0.5 * (tlo[i] + thi[i]), s = log(1.0 / (1.0 - t)) / log(given[3 * i]);
+        cr_assert_float_eq(g[3 * i + sw[i]], 1.0 / (1.0 - t), 1e-12, "g1 = 1/(1 - t)");
+        cr_assert_float_eq(g[3 * i + 1 - sw[i]], pow(given[3 * i + 1], s), 1e-12, "g2 = g2^s on the path to F");
         cr_assert_float_eq(eps[i], 1.0 - 1.0 / g[3 * i], 1e-12);
         fol_tissue_params p;
         fol_tissue_defaults(&p);
@@ -395,14 +396,14 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
         p.loading = FOL_TISSUE_FILM_GROWTH;
         p.path = FOL_PATH_RATIO;
         p.path_value = pv[i];
-        memcpy(p.growth_rate, rate + 3 * i, sizeof p.growth_rate);
+        p.g1 = given[3 * i], p.g2 = given[3 * i + 1], p.g3 = given[3 * i + 2];
         fol_tissue_result r;
         cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_OK, "%s", e.msg);
         cr_assert(r.t_lo == tlo[i] && r.t_hi == thi[i], "kappa index %d: [%.17g, %.17g] against [%.17g, %.17g]", i, r.t_lo,
                   r.t_hi, tlo[i], thi[i]);
         free(F);
     }
-    free(rate); free(g); free(tlo); free(thi); free(eps); free(pv); free(sw); free(ki);
+    free(given); free(g); free(tlo); free(thi); free(eps); free(pv); free(sw); free(ki);
     fol_h5_close(&h);
 }
 

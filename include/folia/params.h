@@ -96,7 +96,7 @@ enum fol_tissue_growth { FOL_TISSUE_GROWTH_PATH = 0, FOL_TISSUE_GROWTH_FIT = 1 }
  * loading (or Fig 8 case) and path value, or one per kappa of the fit (growth = fit). */
 typedef struct fol_tissue_stage_params {
     fol_tissue_params cell;          /* mu_ratio, path, loading, e3_growth and the mesh and
-                                      * solver settings; path_value and growth_rate are set
+                                      * solver settings; path_value and g1, g2, g3 are set
                                       * per point */
     double etas[FOL_MAX_LIST];       /* path = eta: the values of eta */
     int n_etas;
