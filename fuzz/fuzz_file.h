@@ -4,6 +4,7 @@
 #define FOLIA_FUZZ_FILE_H
 
 #include <dirent.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -83,7 +84,8 @@ static void fuzz_read_and_resume(const char *in_path, const char *out_path, cons
     if (rc)
         return;
     if (fuzz_cheap(&sc.p)) {
-        fol_run_options o = {.output = out_path, .threads = 1, .progress = NULL, .resume = in_path,
+        omp_set_num_threads(1); /* one thread: the library takes the caller's setting */
+        fol_run_options o = {.output = out_path, .progress = NULL, .resume = in_path,
                              .stop = NULL, .command_line = "fuzz_h5"};
         fol_run_summary sum;
         fol_error_clear(&err);

@@ -14,6 +14,7 @@
 #include <dirent.h>
 #include <hdf5.h>
 #include <signal.h>
+#include <omp.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -76,7 +77,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     static volatile sig_atomic_t stop = 1;
     char p[400];
     snprintf(p, sizeof p, "%s/base.h5", dir);
-    fol_run_options o = {.output = p, .threads = 1, .command_line = "fuzz_h5", .stop = &stop};
+    omp_set_num_threads(1); /* one thread: the library takes the caller's setting */
+    fol_run_options o = {.output = p, .command_line = "fuzz_h5", .stop = &stop};
     fol_run_summary sum;
     if (fol_run(&sc, &o, &sum, &err) != FOL_EINTERRUPT)
         goto fail;

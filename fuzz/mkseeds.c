@@ -6,6 +6,7 @@
  *                           see fuzz_sim.c) */
 #include <errno.h>
 #include <signal.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -59,7 +60,8 @@ int main(int argc, char **argv)
         return die("scene", &err);
     /* result */
     snprintf(p, sizeof p, "%s/h5raw/result.h5", argv[1]);
-    fol_run_options o = {.output = p, .threads = 1, .command_line = "mkseeds"};
+    omp_set_num_threads(1); /* one thread: the library takes the caller's setting */
+    fol_run_options o = {.output = p, .command_line = "mkseeds"};
     fol_run_summary sum;
     if (fol_run(&sc, &o, &sum, &err))
         return die("result run", &err);
