@@ -37,7 +37,11 @@ double fol_run_memory_estimate(const fol_params *p, int threads)
     double concurrent = fmin((double)(threads > 0 ? threads : 1), (double)p->cells.clones);
     /* ~1 KB per cell for mechanics and the clone, plus buffered frames */
     double frames = p->out.frame_every > 0 ? fmin(p->cells.max_steps / p->out.frame_every + 1.0, 1e4) : 1;
-    return 64e6 + concurrent * n * 1200.0 + frames * n * 60.0;
+    /* every clone's history is kept to the end: a step record per step, a doubling taking
+     * (2^(1/3) - 1) / r_mean steps (a cell's volume doubles), at most max_steps */
+    double steps = fmin(p->cells.max_steps, log2(fmax(n / n0, 2.0)) * (cbrt(2.0) - 1.0) / p->cells.r_mean + 1.0);
+    double histories = (double)p->cells.n_kappa * p->cells.clones * (steps + 1.0) * sizeof(fol_step_record);
+    return 64e6 + concurrent * n * 1200.0 + frames * n * 60.0 + histories;
 }
 
 static void free_results(run_ctx *x)
@@ -172,7 +176,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     double need = fol_run_memory_estimate(p, x.threads);
     double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGE_SIZE);
     if (have > 0 && need > 0.8 * have)
-        return fol_error_set(err, FOL_ENOMEM, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor or clones.",
+        return fol_error_set(err, FOL_EINPUT, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor, clones or the kappa values.",
                              sc->path, need / 1e9, have / 1e9);
     if ((p->stages & FOL_STAGE_TISSUE) && !fol_tissue_available()) /* say so before any clone runs */
         return fol_tissue_init(err);

@@ -1184,7 +1184,7 @@ Test(FAULT_SUITE, a_billion_cells_is_refused_up_front_with_the_estimate)
     double t0 = now();
     int st = folia_in("m", NULL, ARGS("run", "s.ini", "-o", "out.h5", "--set", "cells.stop_cells=1e9", "--quiet"));
     double dt = now() - t0;
-    cr_assert_eq(st, 1, "status %d: %s", st, log_text);
+    cr_assert_eq(st, 2, "status %d: %s", st, log_text);
     cr_assert(strstr(log_text, "would need about") && strstr(log_text, "GB") && strstr(log_text, "stop_cells"),
               "message: %s", log_text);
     cr_assert(dt < 20, "refusing took %.1f s: the check is not up front", dt);

@@ -103,7 +103,7 @@ Test(run, huge_clone_is_refused_up_front)
     fol_error err = {0};
     int rc = run_text("[scene]\nstages = cells\n[cells]\nstop_cells = 1e9\nstop_factor = 0\n", "/tmp/never.h5", NULL, 0, &sum,
                       &err);
-    cr_assert_eq(rc, FOL_ENOMEM);
+    cr_assert_eq(rc, FOL_EINPUT);
     cr_assert(strstr(err.msg, "GB"), "%s", err.msg);
     cr_assert_eq(sum.clones_run, 0);
 }
@@ -175,4 +175,20 @@ Test(run, single_clone_progress_counts_cells_added)
     cr_assert_eq(total, 27.0, "progress total %g, expected the 27 cells to add", total);
     cr_assert_geq(done, 27.0);
     cr_assert_eq(last, 100);
+}
+
+/* An ensemble too large to keep (64 kappa values x 10^6 clones to doubling: about 400 GB
+ * of step records) is refused before any clone runs. */
+Test(run, huge_ensemble_is_refused_up_front)
+{
+    char text[4096] = "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 1000000\nkappa = 0";
+    for (int k = 1; k < 64; k++) /* continuation lines (indented): scene lines are short */
+        snprintf(text + strlen(text), sizeof text - strlen(text), k % 16 ? ", %d" : ",\n    %d", k);
+    strcat(text, "\n");
+    fol_run_summary sum;
+    fol_error err = {0};
+    int rc = run_text(text, "/tmp/never.h5", NULL, 0, &sum, &err);
+    cr_assert_eq(rc, FOL_EINPUT, "%s", err.msg);
+    cr_assert(strstr(err.msg, "GB") && strstr(err.msg, "clones"), "%s", err.msg);
+    cr_assert_eq(sum.clones_run, 0);
 }
