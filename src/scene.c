@@ -143,7 +143,7 @@ static const param params[] = {
     TLIST("eps_ratios", NULL, 0, 1e3, 0, eps_ratios,
           "path = ratio: one point per c = eps_yy/eps_xx ([0, 1] in plane strain; required there)"),
     CHOICE("tissue", "growth", "path", "path|fit", tissue.growth,
-           "path: the loading along the path; fit: the film grows F^g = I + t (F - I), F the fit's mean final F, one point per kappa"),
+           "path: the loading along the path; fit: the fit's mean final F as the given growth g1, g2, g3 (reached at t = 1 - 1/g1), one point per kappa"),
     TINT("dim", "2", 2, 3, dim, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"),
     TINT("degree", "2", 2, 3, degree, "B-spline degree"),
     TINT("nx", "24", 4, 1024, nx, "elements per wavelength along X1"),
