@@ -862,6 +862,15 @@ static int note_unused(const parse_ctx *c, fol_error *err)
     return FOL_OK;
 }
 
+int fol_scene_option(fol_params *p, const char *option, const char *section, const char *key, const char *value,
+                     fol_error *err)
+{
+    long i = find_param(section, key);
+    if (i < 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: no scene parameter [%s] %s", option, section, key);
+    return set_value(p, &params[i], value, option, err);
+}
+
 int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const char *const *overrides,
                     int n_overrides, fol_error *err)
 {

@@ -11,6 +11,7 @@
 
 #include "folia/params.h"
 #include "folia/rng.h"
+#include "folia/scene.h"
 
 #include "testutil.h"
 
@@ -425,7 +426,9 @@ Test(rng, cli_vmf_json_and_errors)
     fol_rng_init(&r, 3, 0, 0, FOL_STREAM_PLANES, NULL);
     fol_plane_stats *st = malloc(sizeof *st);
     const double mu[3] = {1, 0, 0};
-    fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, 18, NULL, st, NULL);
+    fol_params d; /* folia vmf's defaults are the scene table's: bins from [planes] */
+    fol_params_defaults(&d);
+    fol_plane_stats_sample(&r, mu, 0.0, FOL_VMF_INVERSE, 30000, d.planes.bins, NULL, st, NULL);
     double fr[3];
     json_triple(out, "sagittal", "fractions", fr);
     cr_assert(fabs(fr[2] - st->fractions[0][2]) < 1e-15);
@@ -435,8 +438,13 @@ Test(rng, cli_vmf_json_and_errors)
     cr_assert_eq(run_cli("--kappa -1 --samples 10", out, sizeof out), 2);
     cr_assert_eq(run_cli("--kappa nan --samples 10", out, sizeof out), 2);
     cr_assert_eq(run_cli("--kappa 1 --samples 0", out, sizeof out), 2);
-    cr_assert_eq(run_cli("--samples 10", out, sizeof out), 2);
-    cr_assert_eq(run_cli("--kappa 1", out, sizeof out), 2);
+    /* the ranges and defaults of the scene parameters the options stand for */
+    cr_assert_eq(run_cli("--samples 1e5 --kappa 1e8", out, sizeof out), 0, "a scene takes 1e5 and 1e8");
+    cr_assert_eq(run_cli("--kappa 1.1e8 --samples 10", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1,2 --samples 10", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--kappa 1 --samples 10 --bins 361", out, sizeof out), 2);
+    cr_assert_eq(run_cli("--samples 10 --json", out, sizeof out), 0);
+    cr_assert(strstr(out, "\"kappa\": 2,") && strstr(out, "\"bins\": 90,"), "defaults: %s", out);
     cr_assert_eq(run_cli("--kappa 1 --samples 10 --sampler foo", out, sizeof out), 2);
     cr_assert_eq(run_cli("--kappa 1 --samples 10 --bogus", out, sizeof out), 2);
     cr_assert_eq(run_cli("--kappa 1 --samples 10 extra", out, sizeof out), 2);

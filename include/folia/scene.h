@@ -36,6 +36,12 @@ uint64_t fol_params_trajectory_hash(const fol_params *p);
 int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides,
                    int n_overrides, fol_error *err);
 
+/* A command-line option that stands for scene parameter [section] key: value parsed
+ * into *p with the table's type and range (the same values a scene accepts), the error
+ * naming `option` ("--bins: [planes] bins = '0': out of range; expected ..."). */
+int fol_scene_option(fol_params *p, const char *option, const char *section, const char *key, const char *value,
+                     fol_error *err);
+
 /* The same from a string (label names it in messages). */
 int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
                     const char *const *overrides, int n_overrides, fol_error *err);

@@ -11,9 +11,10 @@
 #include "cli.h"
 #include "folia/params.h"
 #include "folia/rng.h"
+#include "folia/scene.h"
 
 static const char *vmf_usage =
-    "usage: folia vmf --kappa K --samples N [--seed S] [--sampler wood|inverse]\n"
+    "usage: folia vmf [--kappa K] [--samples N] [--seed S] [--sampler wood|inverse]\n"
     "                 [--bins B] [--json]\n"
     "\n"
     "Sample N division directions x ~ vMF(mu = e1, K) (eqn 5) and report, for the\n"
@@ -21,20 +22,20 @@ static const char *vmf_usage =
     "angle between the division plane's trace and the cut's first axis (X1, X1, X2),\n"
     "folded into [0, 90] degrees, and the fractions of horizontal (0-30), oblique (30-60)\n"
     "and vertical (60-90) planes with binomial standard errors.  X1 is anterior-posterior,\n"
-    "X2 medial-lateral, X3 dorsal-ventral.\n"
+    "X2 medial-lateral, X3 dorsal-ventral.  Each option is the scene parameter named,\n"
+    "with its default and range (folia help scene): what the planes stage does for its\n"
+    "first kappa.\n"
     "\n"
-    "  --kappa K      concentration, finite and >= 0 (0: uniform)\n"
-    "  --samples N    number of directions, >= 1\n"
-    "  --seed S       random seed (default 1); the stream is (S, 0, 0, planes): the planes\n"
-    "                 stage's first kappa under [scene] seed = S\n"
-    "  --sampler      wood (Ulrich-Wood, default, as the paper) or inverse (exact inverse CDF)\n"
-    "  --bins B       histogram bins over [0, 90] degrees (default 18, max 360)\n"
+    "  --kappa K      [cells] kappa, one value (0: uniform)\n"
+    "  --samples N    [planes] samples: number of directions\n"
+    "  --seed S       [scene] seed; the stream is (S, 0, 0, planes)\n"
+    "  --sampler      [cells] sampler: wood (Ulrich-Wood, as the paper) or inverse\n"
+    "  --bins B       [planes] bins: histogram bins over [0, 90] degrees\n"
     "  --json         one JSON object: cuts.<cut>.fractions = [h, o, v], .stderr, .histogram\n";
 
 typedef struct vmf_opts {
-    double kappa;
-    unsigned long long samples, seed, bins;
-    int sampler, json;
+    fol_params p; /* the scene table's defaults, the options on top */
+    int json;
 } vmf_opts;
 
 /* The options into *o: -1 to go on, else the exit status (help printed, or bad input). */
@@ -49,61 +50,51 @@ static int parse_vmf(int argc, char **argv, vmf_opts *o)
         {"json", no_argument, NULL, 'j'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    *o = (vmf_opts){.kappa = NAN, .seed = 1, .bins = 18, .sampler = FOL_VMF_WOOD};
+    static const struct { int ch; const char *option, *section, *key; } keys[] = {
+        {'k', "--kappa", "cells", "kappa"},     {'n', "--samples", "planes", "samples"},
+        {'s', "--seed", "scene", "seed"},       {'m', "--sampler", "cells", "sampler"},
+        {'b', "--bins", "planes", "bins"}};
+    memset(o, 0, sizeof *o);
+    fol_params_defaults(&o->p);
     optind = 1; /* getopt state is global: reset for this subcommand */
     opterr = 0;
     int ch;
+    fol_error err;
     while ((ch = getopt_long(argc, argv, ":h", opts, NULL)) != -1) {
-        switch (ch) {
-        case 'k':
-            if (fol_cli_parse_double(optarg, &o->kappa) || !isfinite(o->kappa) || o->kappa < 0.0)
-                return fol_cli_bad("vmf", "--kappa must be a finite number >= 0, got '%s'", optarg);
-            break;
-        case 'n':
-            if (fol_cli_parse_u64(optarg, &o->samples) || o->samples < 1 || o->samples > (1ull << 40))
-                return fol_cli_bad("vmf", "--samples must be an integer in [1, 2^40], got '%s'", optarg);
-            break;
-        case 's':
-            if (fol_cli_parse_u64(optarg, &o->seed))
-                return fol_cli_bad("vmf", "--seed must be a non-negative integer, got '%s'", optarg);
-            break;
-        case 'm':
-            if (!strcmp(optarg, "wood") || !strcmp(optarg, "inverse"))
-                o->sampler = !strcmp(optarg, "wood") ? FOL_VMF_WOOD : FOL_VMF_INVERSE;
-            else
-                return fol_cli_bad("vmf", "--sampler must be 'wood' or 'inverse', got '%s'", optarg);
-            break;
-        case 'b':
-            if (fol_cli_parse_u64(optarg, &o->bins) || o->bins < 1 || o->bins > FOL_PLANE_MAX_BINS)
-                return fol_cli_bad("vmf", "--bins must be an integer in [1, 360], got '%s'", optarg);
-            break;
-        case 'j':
+        if (ch == 'j') {
             o->json = 1;
-            break;
-        case 'h':
+            continue;
+        }
+        if (ch == 'h') {
             fputs(vmf_usage, stdout);
             return 0;
-        case ':':
-            return fol_cli_bad("vmf", "option '%s' needs a value", argv[optind - 1]);
-        default:
-            return fol_cli_bad("vmf", "unknown option '%s'", argv[optind - 1]);
         }
+        if (ch == ':')
+            return fol_cli_bad("vmf", "option '%s' needs a value", argv[optind - 1]);
+        size_t k = 0;
+        while (k < sizeof keys / sizeof *keys && keys[k].ch != ch)
+            k++;
+        if (k == sizeof keys / sizeof *keys)
+            return fol_cli_bad("vmf", "unknown option '%s'", argv[optind - 1]);
+        if (fol_scene_option(&o->p, keys[k].option, keys[k].section, keys[k].key, optarg, &err))
+            return fol_cli_bad("vmf", "%s", err.msg);
     }
     if (optind < argc)
         return fol_cli_bad("vmf", "unexpected argument '%s'", argv[optind]);
-    if (isnan(o->kappa))
-        return fol_cli_bad("vmf", "--kappa K is required");
-    if (o->samples == 0)
-        return fol_cli_bad("vmf", "--samples N is required");
+    if (o->p.cells.n_kappa != 1)
+        return fol_cli_bad("vmf", "--kappa takes one value (got %d)", o->p.cells.n_kappa);
     return -1;
 }
 
 static void print_vmf(const vmf_opts *o, const fol_plane_stats *st)
 {
-    const char *sname = o->sampler == FOL_VMF_WOOD ? "wood" : "inverse";
+    const fol_params *p = &o->p;
+    const char *sname = p->cells.sampler == FOL_VMF_WOOD ? "wood" : "inverse";
+    double kappa = p->cells.kappa[0];
+    unsigned long long samples = (unsigned long long)p->planes.samples, seed = (unsigned long long)p->seed;
     if (!o->json) {
         printf("vMF division planes: kappa %g, %llu samples, seed %llu, sampler %s, mu = e1\n",
-               o->kappa, o->samples, o->seed, sname);
+               kappa, samples, seed, sname);
         printf("%-11s %22s %22s %22s\n", "cut", "horizontal 0-30", "oblique 30-60", "vertical 60-90");
         for (int c = 0; c < FOL_NCUTS; c++) {
             printf("%-11s", fol_cut_name(c));
@@ -116,7 +107,7 @@ static void print_vmf(const vmf_opts *o, const fol_plane_stats *st)
     printf("{\"kappa\": %.17g, \"samples\": %llu, \"seed\": %llu, \"sampler\": \"%s\", "
            "\"mu\": [1, 0, 0], \"bins\": %d, \"bin_width_deg\": %.17g, "
            "\"classes_deg\": [[0, 30], [30, 60], [60, 90]], \"cuts\": {",
-           o->kappa, o->samples, o->seed, sname, st->bins, 90.0 / st->bins);
+           kappa, samples, seed, sname, st->bins, 90.0 / st->bins);
     for (int c = 0; c < FOL_NCUTS; c++) {
         printf("%s\"%s\": {\"fractions\": [%.17g, %.17g, %.17g], "
                "\"stderr\": [%.17g, %.17g, %.17g], \"degenerate\": %zu, \"histogram\": [",
@@ -144,9 +135,11 @@ int fol_cli_vmf(int argc, char **argv)
         return 1;
     }
     const double mu[3] = {1.0, 0.0, 0.0};
-    int rc = fol_rng_init(&r, (uint64_t)o.seed, 0, 0, FOL_STREAM_PLANES, &err);
+    const fol_params *p = &o.p;
+    int rc = fol_rng_init(&r, p->seed, 0, 0, FOL_STREAM_PLANES, &err);
     if (!rc)
-        rc = fol_plane_stats_sample(&r, mu, o.kappa, o.sampler, (size_t)o.samples, (int)o.bins, NULL, st, &err);
+        rc = fol_plane_stats_sample(&r, mu, p->cells.kappa[0], p->cells.sampler, (size_t)p->planes.samples, p->planes.bins,
+                                    NULL, st, &err);
     if (rc) {
         fprintf(stderr, "folia vmf: %s\n", err.msg);
         free(st);
