@@ -9,6 +9,7 @@
 
 
 #include "cli.h"
+#include "folia/scene.h"
 #include "folia/stability.h"
 
 static const char *stab_usage =
@@ -45,54 +46,31 @@ static int parse_stability(int argc, char **argv, fol_stab_params *pp, int *json
         {"json", no_argument, NULL, 'j'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
-    fol_stab_params p;
-    fol_stab_defaults(&p);
+    /* each option is a [stability] parameter: its type, range and default are the table's */
+    static const struct { int ch; const char *option, *key; } keys[] = {
+        {'m', "--mu-ratio", "mu_ratio"}, {'e', "--eta", "eta"},         {'c', "--eps-ratio", "eps_ratio"},
+        {'r', "--root-tol", "root_tol"}, {'t', "--min-tol", "min_tol"}, {'g', "--grid", "grid"}};
+    fol_params all;
+    fol_params_defaults(&all);
     int have_mu = 0, have_eta = 0, have_c = 0, json = 0;
-    double v;
+    fol_error err;
     optind = 1;
     opterr = 0;
-    for (;;) {
-        int o = getopt_long(argc, argv, "", opts, NULL);
-        if (o == -1)
-            break;
-        switch (o) {
-        case 'm':
-            if (fol_cli_parse_double(optarg, &p.mu_ratio))
-                return fol_cli_bad("stability", "--mu-ratio: '%s' is not a number", optarg);
-            have_mu = 1;
-            break;
-        case 'e':
-            if (fol_cli_parse_double(optarg, &p.eta))
-                return fol_cli_bad("stability", "--eta: '%s' is not a number", optarg);
-            have_eta = 1;
-            break;
-        case 'c':
-            if (fol_cli_parse_double(optarg, &p.eps_ratio))
-                return fol_cli_bad("stability", "--eps-ratio: '%s' is not a number", optarg);
-            have_c = 1;
-            break;
-        case 'r':
-            if (fol_cli_parse_double(optarg, &p.root_tol))
-                return fol_cli_bad("stability", "--root-tol: '%s' is not a number", optarg);
-            break;
-        case 't':
-            if (fol_cli_parse_double(optarg, &p.min_tol))
-                return fol_cli_bad("stability", "--min-tol: '%s' is not a number", optarg);
-            break;
-        case 'g':
-            if (fol_cli_parse_double(optarg, &v) || v != floor(v) || fabs(v) > 1e9)
-                return fol_cli_bad("stability", "--grid: '%s' is not an integer", optarg);
-            p.grid = (int)v;
-            break;
-        case 'j':
+    for (int o; (o = getopt_long(argc, argv, "", opts, NULL)) != -1;) {
+        if (o == 'j' || o == 'h') {
+            if (o == 'h')
+                return fputs(stab_usage, stdout), 0;
             json = 1;
-            break;
-        case 'h':
-            fputs(stab_usage, stdout);
-            return 0;
-        default:
-            return fol_cli_bad("stability", "option '%s' is unknown or needs a value", argv[optind - 1]);
+            continue;
         }
+        size_t k = 0;
+        while (k < sizeof keys / sizeof *keys && keys[k].ch != o)
+            k++;
+        if (k == sizeof keys / sizeof *keys)
+            return fol_cli_bad("stability", "option '%s' is unknown or needs a value", argv[optind - 1]);
+        if (fol_scene_option(&all, keys[k].option, "stability", keys[k].key, optarg, &err))
+            return fol_cli_bad("stability", "%s", err.msg);
+        have_mu |= o == 'm', have_eta |= o == 'e', have_c |= o == 'c';
     }
     if (optind < argc)
         return fol_cli_bad("stability", "unexpected argument '%s'", argv[optind]);
@@ -100,8 +78,8 @@ static int parse_stability(int argc, char **argv, fol_stab_params *pp, int *json
         return fol_cli_bad("stability", "--mu-ratio is required");
     if (have_eta == have_c)
         return fol_cli_bad("stability", "give exactly one of --eta and --eps-ratio");
-    p.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
-    *pp = p;
+    all.stab.path = have_eta ? FOL_PATH_ETA : FOL_PATH_RATIO;
+    *pp = all.stab;
     *json_out = json;
     return -1;
 }
