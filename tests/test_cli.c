@@ -233,3 +233,14 @@ Test(cli, output_path_checked_up_front)
     cr_assert(strstr(out, "nodir/x.h5: the directory nodir: No such file or directory"), "%s", out);
     cr_assert(!strstr(out, "onset"), "computed before refusing: %s", out);
 }
+
+/* A bad --seed is reported as --seed, not as the --set it once became. */
+Test(cli, bad_seed_names_the_option)
+{
+    write_file("s.ini", "[scene]\nstages = stability\n[stability]\npoints = 3\n");
+    cr_assert_eq(folia("run s.ini -o s.h5 --seed -1"), 2, "%s", out);
+    cr_assert(strstr(out, "--seed: [scene] seed = '-1'"), "%s", out);
+    cr_assert_eq(folia("run s.ini -o s.h5 --set scene.seed=4 --seed 5"), 0, "%s", out);
+    cr_assert_eq(folia("info s.h5"), 0, "%s", out);
+    cr_assert(strstr(out, "seed           5"), "--seed wins over --set: %s", out);
+}

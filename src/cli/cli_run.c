@@ -34,8 +34,8 @@ static const char *usage =
 typedef struct run_args {
     const char *output, *resume, *scene_path;
     int threads, quiet, n_sets;
-    char **sets;        /* --set values, then --seed's (it wins) */
-    char seed_set[64];
+    char **sets;        /* --set values */
+    const char *seed;   /* --seed: set after the scene, so it wins over --set scene.seed */
 } run_args;
 
 /* The options into *a: -1 to go on, else the exit status (help printed, or bad input). */
@@ -61,7 +61,7 @@ static int parse_run_args(int argc, char **argv, run_args *a)
             a->threads = (int)v;
             break;
         }
-        case 's': snprintf(a->seed_set, sizeof a->seed_set, "scene.seed=%s", optarg); break;
+        case 's': a->seed = optarg; break;
         case 'S': a->sets[a->n_sets++] = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'r': a->resume = optarg; break;
@@ -69,8 +69,6 @@ static int parse_run_args(int argc, char **argv, run_args *a)
         default: fputs(usage, stderr); return 2;
         }
     }
-    if (a->seed_set[0])
-        a->sets[a->n_sets++] = a->seed_set; /* --seed wins over --set scene.seed */
     a->scene_path = optind < argc ? argv[optind] : NULL;
     if (optind + 1 < argc) {
         fprintf(stderr, "folia run: unexpected argument '%s'\n%s", argv[optind + 1], usage);
@@ -86,9 +84,11 @@ static int parse_run_args(int argc, char **argv, run_args *a)
 /* The scene (from its file, or from the checkpoint beside the result being resumed). */
 static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fol_error *err)
 {
-    if (a->scene_path)
-        return fol_scene_load(sc, a->scene_path, (const char *const *)a->sets, a->n_sets, err);
-    return fol_run_checkpoint_scene(sc, ckpt, (const char *const *)a->sets, a->n_sets, err);
+    int rc = a->scene_path ? fol_scene_load(sc, a->scene_path, (const char *const *)a->sets, a->n_sets, err)
+                           : fol_run_checkpoint_scene(sc, ckpt, (const char *const *)a->sets, a->n_sets, err);
+    if (!rc && a->seed && (rc = fol_scene_option(&sc->p, "--seed", "scene", "seed", a->seed, err)))
+        fol_scene_free(sc);
+    return rc;
 }
 
 int fol_cli_run(int argc, char **argv)
