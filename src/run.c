@@ -122,6 +122,8 @@ static int write_result(run_ctx *x, double t0, fol_error *err)
         rc = fol_frames_write_xdmf(&x->frames, x->o->output, sum->xdmf, sizeof sum->xdmf, err);
     if (!rc)
         rc = fol_tissue_write_xdmf(x, x->o->output, sum->tissue_xdmf, sizeof sum->tissue_xdmf, err);
+    if (!rc)
+        rc = fol_tissue_write_post_xdmf(x, x->o->output, sum->post_xdmf, sizeof sum->post_xdmf, err);
     return rc;
 }
 

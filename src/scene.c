@@ -144,6 +144,12 @@ static const param params[] = {
           "path = ratio: one point per c = eps_yy/eps_xx ([0, 1] in plane strain; required there)"),
     CHOICE("tissue", "growth", "path", "path|fit", tissue.growth,
            "path: the loading along the path; fit: the film grows F^g = I + t (F - I), F the fit's mean final F, one point per kappa"),
+    INT("tissue", "post_steps", "0", 0, 1000, tissue.post_steps,
+        "post-buckling: 0 none, >= 2 load steps from post_from to post_to times the onset load, per point (plane strain only; Fig 9d)"),
+    NUM("tissue", "post_from", "", 1, "0.9", 0, 10, 1, 0, tissue.post_from, "post-buckling: the first load, times the onset's"),
+    NUM("tissue", "post_to", "", 1, "1.2", 0, 10, 1, 0, tissue.post_to, "post-buckling: the last load, times the onset's (> post_from)"),
+    NUM("tissue", "post_amplitude", "", 1, "5e-3", 0, 1, 1, 0, tissue.post_amplitude,
+        "post-buckling: the imperfection in the critical mode's shape, in h (5e-3 keeps the path stable; doc/tissue.md)"),
     TINT("dim", "2", 2, 3, dim, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"),
     TINT("degree", "2", 2, 3, degree, "B-spline degree"),
     TINT("nx", "24", 4, 1024, nx, "elements per wavelength along X1"),
@@ -668,6 +674,30 @@ static void tissue_where(const parse_ctx *c, const char *key, char *buf, size_t 
         snprintf(buf, len, "%s", line < 0 ? "--set" : c->label);
 }
 
+/* The post-buckling keys: a step count the continuation takes, a load range, the
+ * plane-strain cell (fol_tissue_postbuckle is 2-D only), said before anything runs. */
+static int validate_post(parse_ctx *c)
+{
+    const fol_tissue_stage_params *tp = &c->sc->p.tissue;
+    char w[1100];
+    if (tp->post_steps == 0)
+        return FOL_OK;
+    tissue_where(c, "post_steps", w, sizeof w);
+    if (tp->post_steps < 2)
+        return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] post_steps = %d: expected 0 (no post-buckling) or at least 2 load steps",
+                             w, tp->post_steps);
+    if (tp->cell.dim != 2) {
+        tissue_where(c, "dim", w, sizeof w);
+        return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] dim = %d with post_steps = %d: post-buckling takes the plane-strain cell (dim = 2) only",
+                             w, tp->cell.dim, tp->post_steps);
+    }
+    tissue_where(c, c->set_line[find_param("tissue", "post_to")] ? "post_to" : "post_from", w, sizeof w);
+    if (!(tp->post_to > tp->post_from))
+        return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] post_to = %g is not above post_from = %g (the continuation goes up through the onset)",
+                             w, tp->post_to, tp->post_from);
+    return FOL_OK;
+}
+
 /* The [tissue] keys that go together, and each onset point the stage will compute. */
 static int validate_tissue(parse_ctx *c)
 {
@@ -676,6 +706,9 @@ static int validate_tissue(parse_ctx *c)
     fol_error *err = c->err;
     char w[1100];
     int ratio = tp->cell.path == FOL_PATH_RATIO;
+    int rc0 = validate_post(c);
+    if (rc0)
+        return rc0;
     tissue_where(c, ratio ? "etas" : "eps_ratios", w, sizeof w);
     if (c->set_line[find_param("tissue", ratio ? "etas" : "eps_ratios")])
         return fol_error_set(err, FOL_EINPUT, "%s: [tissue] %s is set, but path = %s takes %s", w, ratio ? "etas" : "eps_ratios",

@@ -37,3 +37,11 @@ int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, in
     (void)p, (void)from, (void)to, (void)nsteps, (void)amplitude, (void)onset, (void)steps, (void)frame, (void)ctx;
     return unavailable(err);
 }
+
+int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                                fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
+                                fol_tissue_frame_fn frame, void *ctx, fol_error *err)
+{
+    (void)field;
+    return fol_tissue_postbuckle(p, from, to, nsteps, amplitude, onset, steps, frame, ctx, err);
+}

@@ -273,6 +273,15 @@ int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, in
                           fol_tissue_result *onset, fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx,
                           fol_error *err)
 {
+    return fol_tissue_postbuckle_field(p, from, to, nsteps, amplitude_h, onset, NULL, steps, frame, ctx, err);
+}
+
+int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude_h,
+                                fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
+                                fol_tissue_frame_fn frame, void *ctx, fol_error *err)
+{
+    if (field)
+        memset(field, 0, sizeof *field);
     if (p->dim != 2)
         return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling takes the plane-strain cell (dim 2)");
     if (!(nsteps >= 2 && from > 0 && to > from && amplitude_h > 0 && steps))
@@ -283,7 +292,7 @@ int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, in
     search s;
     const int threads_saved = omp_get_max_threads();
     omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
-    int rc = tissue_open(p, onset, NULL, &c, &s, err);
+    int rc = tissue_open(p, onset, field, &c, &s, err);
     if (!rc) {
         path pa = {.tc = 0.5 * (onset->t_lo + onset->t_hi), .from = from, .to = to, .amp = amplitude_h,
                    .n = nsteps, .steps = steps, .fn = frame, .ctx = ctx};
@@ -306,5 +315,7 @@ int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, in
     }
     tissue_close(&c, &s);
     omp_set_num_threads(threads_saved);
+    if (rc && field)
+        fol_tissue_field_free(field);
     return rc;
 }

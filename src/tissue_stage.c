@@ -87,8 +87,9 @@ static int alloc_points(run_ctx *x, fol_error *err)
     t->n = p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? cap : fol_tissue_points(&p->tissue, t->pt, cap);
     t->res = calloc((size_t)t->n + 1, sizeof *t->res);
     t->field = calloc((size_t)t->n + 1, sizeof *t->field);
+    t->post = calloc((size_t)t->n + 1, sizeof *t->post);
     t->done = calloc((size_t)t->n + 1, 1);
-    if (!t->res || !t->field || !t->done)
+    if (!t->res || !t->field || !t->post || !t->done)
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
     return p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? fit_points(x, err) : FOL_OK;
 }
@@ -97,9 +98,15 @@ void fol_tissue_results_free(tissue_results *t)
 {
     for (int i = 0; t->field && i < t->n; i++)
         fol_tissue_field_free(&t->field[i]);
+    for (int i = 0; t->post && i < t->n; i++) {
+        free(t->post[i].steps);
+        free(t->post[i].X);
+        free(t->post[i].x);
+    }
     free(t->pt);
     free(t->res);
     free(t->field);
+    free(t->post);
     free(t->done);
     memset(t, 0, sizeof *t);
 }
@@ -145,6 +152,63 @@ static int read_field(fol_h5 *h, const char *g, fol_tissue_field *f, fol_error *
     return rc;
 }
 
+/* a checkpoint's point_I/post group back into pp (the steps table and the frames) */
+static int read_post(fol_h5 *h, const char *g, tissue_post *pp, fol_error *err)
+{
+    double s1 = 0, s3 = 0, *col[5] = {0};
+    int32_t *icol[2] = {0};
+    static const char *dn[] = {"t", "factor", "amplitude", "alignment", "g"}, *in[] = {"newton_its", "n_neg"};
+    size_t n = 0, m = 0;
+    char path[192];
+    int rc = fol_h5_read_attr_f64(h, g, "s1", &s1, err);
+    if (!rc) rc = fol_h5_read_attr_f64(h, g, "s3", &s3, err);
+    for (int c = 0; !rc && c < 5; c++) {
+        snprintf(path, sizeof path, "%s/%s", g, dn[c]);
+        rc = fol_h5_read_array(h, path, 'd', (void **)&col[c], c ? &m : &n, err);
+        if (!rc && c && m != (c == 4 ? 3 * n : n))
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu numbers for %zu steps", h->path, path, m, n);
+    }
+    for (int c = 0; !rc && c < 2; c++) {
+        snprintf(path, sizeof path, "%s/%s", g, in[c]);
+        rc = fol_h5_read_array(h, path, 'i', (void **)&icol[c], &m, err);
+        if (!rc && m != n)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu numbers for %zu steps", h->path, path, m, n);
+    }
+    const size_t ns = (size_t)s1 * (size_t)s3;
+    pp->s1 = (int)s1, pp->s3 = (int)s3;
+    pp->steps = rc ? NULL : calloc(n + 1, sizeof *pp->steps);
+    pp->x = rc ? NULL : malloc((3 * ns * n + 1) * sizeof *pp->x);
+    if (!rc && (!pp->steps || !pp->x))
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    for (size_t k = 0; !rc && k < n; k++) {
+        fol_tissue_post_step *st = &pp->steps[k];
+        st->t = col[0][k], st->factor = col[1][k], st->amplitude = col[2][k], st->alignment = col[3][k];
+        memcpy(st->g, &col[4][3 * k], sizeof st->g);
+        st->newton_its = icol[0][k], st->n_neg = icol[1][k];
+    }
+    for (size_t k = 0; !rc && k <= n; k++) { /* X, then x_0 .. x_{n-1} */
+        double *a = NULL;
+        if (k)
+            snprintf(path, sizeof path, "%s/x_%zu", g, k - 1);
+        else
+            snprintf(path, sizeof path, "%s/X", g);
+        rc = fol_h5_read_array(h, path, 'd', (void **)&a, &m, err);
+        if (!rc && m != 3 * ns)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu numbers, not 3 per sample", h->path, path, m);
+        if (!rc && k)
+            memcpy(pp->x + 3 * ns * (k - 1), a, 3 * ns * sizeof *a);
+        if (!rc && !k)
+            pp->X = a, a = NULL;
+        free(a);
+    }
+    for (int c = 0; c < 5; c++)
+        free(col[c]);
+    free(icol[0]);
+    free(icol[1]);
+    pp->n = rc ? 0 : (int)n;
+    return rc;
+}
+
 /* the points a checkpoint holds (its records: every field of each point's result) */
 static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
 {
@@ -173,6 +237,12 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
         memcpy(&t->res[i], blob + head + k * rs, rs);
         snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/mesh", i);
         rc = read_field(h, g, &t->field[i], err);
+        snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/post", i);
+        if (!rc && fol_h5_exists(h, g))
+            rc = read_post(h, g, &t->post[i], err);
+        if (!rc && t->post[i].n != x->p->tissue.post_steps)
+            rc = fol_error_set(err, FOL_EINPUT, "%s: tissue point %d has %d post-buckling steps, the scene %d", h->path, i,
+                               t->post[i].n, x->p->tissue.post_steps);
         t->done[i] = !rc;
     }
     free(idx);
@@ -220,12 +290,79 @@ static void unswap(fol_tissue_result *r)
         r->mode_analytic = FOL_MODE_UNIAXIAL_X2;
 }
 
+/* ---- post-buckling: the continuation's frames into the point's record --------------------- */
+
+typedef struct frame_sink {
+    tissue_post *pp;
+    int cap, k; /* steps expected, frames kept */
+} frame_sink;
+
+/* (X1, X3) pairs as (X1, 0, X3) rows, the control net's layout */
+static void to_xyz(const double *a, size_t n, double *b)
+{
+    for (size_t j = 0; j < n; j++) {
+        b[3 * j] = a[2 * j];
+        b[3 * j + 1] = 0.0;
+        b[3 * j + 2] = a[2 * j + 1];
+    }
+}
+
+/* fol_tissue_frame_fn: runs on MPI rank 0 only; the first frame sizes the record */
+static int keep_frame(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    frame_sink *s = ctx;
+    tissue_post *pp = s->pp;
+    const size_t ns = (size_t)fr->s1 * fr->s3;
+    (void)st;
+    if (s->k == 0) {
+        pp->s1 = fr->s1, pp->s3 = fr->s3;
+        pp->X = malloc(3 * ns * sizeof *pp->X);
+        pp->x = malloc(3 * ns * (size_t)s->cap * sizeof *pp->x);
+        if (!pp->X || !pp->x)
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for the post-buckling frames");
+        to_xyz(fr->X, ns, pp->X);
+    }
+    if (s->k >= s->cap || fr->s1 != pp->s1 || fr->s3 != pp->s3)
+        return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling frame %d does not fit the record (%d steps, %d x %d samples)",
+                             s->k, s->cap, pp->s1, pp->s3);
+    to_xyz(fr->x, ns, pp->x + 3 * ns * (size_t)s->k);
+    s->k++;
+    return FOL_OK;
+}
+
+/* The onset (the same result and control net as fol_tissue_onset_field) and its
+ * continuation from post_from to post_to t_c in one call, on every rank. */
+static int run_post(run_ctx *x, int i, double *seconds, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    const fol_tissue_stage_params *tp = &x->p->tissue;
+    tissue_post *pp = &t->post[i];
+    pp->steps = calloc((size_t)tp->post_steps, sizeof *pp->steps);
+    if (!pp->steps)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    frame_sink sink = {.pp = pp, .cap = tp->post_steps};
+    const double t0 = fol_wall_seconds();
+    int rc = fol_tissue_postbuckle_field(&t->pt[i].par, tp->post_from, tp->post_to, tp->post_steps, tp->post_amplitude,
+                                         &t->res[i], &t->field[i], pp->steps, keep_frame, &sink, err);
+    *seconds = fol_wall_seconds() - t0;
+    if (!rc && fol_tissue_is_root() && sink.k != tp->post_steps)
+        rc = fol_error_set(err, FOL_EINPUT, "tissue: post-buckling gave %d frames for %d steps", sink.k, tp->post_steps);
+    if (rc)
+        return rc;
+    pp->n = tp->post_steps;
+    for (int k = 0; t->pt[i].swapped && k < pp->n; k++) /* the growth in the fit's frame, as the onset's */
+        swap2(&pp->steps[k].g[0], &pp->steps[k].g[1]);
+    return FOL_OK;
+}
+
 static int run_point(run_ctx *x, int i, fol_error *err)
 {
     tissue_results *t = &x->tissue;
     char label[160];
     point_label(&t->pt[i], x->p, label, sizeof label);
-    int rc = fol_tissue_onset_field(&t->pt[i].par, &t->res[i], &t->field[i], err);
+    double post_s = 0.0;
+    int rc = x->p->tissue.post_steps ? run_post(x, i, &post_s, err)
+                                     : fol_tissue_onset_field(&t->pt[i].par, &t->res[i], &t->field[i], err);
     if (rc)
         return fol_error_prefix(err, "tissue point %d of %d (%s): ", i + 1, t->n, label);
     fol_tissue_result *r = &t->res[i];
@@ -237,6 +374,11 @@ static int run_point(run_ctx *x, int i, fol_error *err)
         fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s)\n",
                 i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "", r->kh, r->steps,
                 r->seconds);
+    const tissue_post *pp = &t->post[i];
+    if (pp->n && x->o->progress)
+        fprintf(x->o->progress, "  post-buckling %g .. %g t_c in %d steps: amplitude %.4g .. %.4g h, n_neg %d at the end (%.2f s with the onset)\n",
+                pp->steps[0].factor, pp->steps[pp->n - 1].factor, pp->n, pp->steps[0].amplitude,
+                pp->steps[pp->n - 1].amplitude, pp->steps[pp->n - 1].n_neg, post_s);
     return FOL_OK;
 }
 
@@ -415,6 +557,59 @@ static int write_point_group(fol_h5 *h, const char *root, const tissue_results *
     return rc;
 }
 
+/* root/point_I/post: the continuation's steps table, the sample grid (X, its
+ * quadrilaterals) and the deformed positions x_K of each step */
+static int write_post_group(fol_h5 *h, const char *root, const tissue_post *pp, int i, fol_error *err)
+{
+    const size_t n = (size_t)pp->n, ns = (size_t)pp->s1 * pp->s3, dg[2] = {n, 3}, dx[2] = {ns, 3};
+    double *v = malloc((5 * n + 1) * sizeof *v);
+    int32_t *iv = malloc((2 * n + 1) * sizeof *iv);
+    int rc = !v || !iv ? fol_error_set(err, FOL_ENOMEM, "out of memory") : FOL_OK;
+    for (size_t k = 0; !rc && k < n; k++) {
+        const fol_tissue_post_step *st = &pp->steps[k];
+        v[k] = st->t, v[n + k] = st->factor, v[2 * n + k] = st->amplitude, v[3 * n + k] = st->alignment;
+        iv[k] = st->newton_its, iv[n + k] = st->n_neg;
+    }
+    double *g = rc ? NULL : malloc((3 * n + 1) * sizeof *g);
+    for (size_t k = 0; g && k < n; k++)
+        memcpy(&g[3 * k], pp->steps[k].g, sizeof pp->steps[k].g);
+    if (!rc && !g)
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    char path[192];
+#define W(kind, name, data, rank, dims) \
+    if (!rc) { snprintf(path, sizeof path, "%s/point_%d/post/%s", root, i, name); rc = fol_h5_write_##kind(h, path, data, rank, dims, err); }
+    W(f64, "t", v, 1, &n)
+    W(f64, "factor", v + n, 1, &n)
+    W(f64, "g", g, 2, dg)
+    W(f64, "amplitude", v + 2 * n, 1, &n)
+    W(i32, "newton_its", iv, 1, &n)
+    W(i32, "n_neg", iv + n, 1, &n)
+    W(f64, "alignment", v + 3 * n, 1, &n)
+    W(f64, "X", pp->X, 2, dx)
+    const fol_tissue_field grid = {.n1 = pp->s1, .n2 = 1, .n3 = pp->s3};
+    size_t ncell = 0;
+    int nv = 0;
+    int64_t *cells = rc ? NULL : net_cells(&grid, &ncell, &nv);
+    const size_t dc[2] = {ncell, (size_t)nv};
+    if (!rc && !cells)
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    W(i64, "cells", cells, 2, dc)
+    for (size_t k = 0; k < n; k++) {
+        char name[32];
+        snprintf(name, sizeof name, "x_%zu", k);
+        W(f64, name, pp->x + 3 * ns * k, 2, dx)
+    }
+#undef W
+    snprintf(path, sizeof path, "%s/point_%d/post", root, i);
+    if (!rc) rc = fol_h5_attr_i64(h, path, "s1", pp->s1, err);
+    if (!rc) rc = fol_h5_attr_i64(h, path, "s3", pp->s3, err);
+    free(cells);
+    free(g);
+    free(v);
+    free(iv);
+    return rc;
+}
+
 /* root/records: the finished points' results as they are in memory (for a resumed run) */
 static int write_records(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
                          fol_error *err)
@@ -457,8 +652,11 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
     for (size_t c = 0; !rc && c < N_COLUMNS; c++)
         rc = write_column(h, root, t, rows, n, &COLUMNS[c], err);
     if (!rc) rc = write_vectors(h, root, t, rows, n, err);
-    for (size_t k = 0; !rc && k < n; k++)
+    for (size_t k = 0; !rc && k < n; k++) {
         rc = write_point_group(h, root, t, rows[k], err);
+        if (!rc && t->post[rows[k]].n)
+            rc = write_post_group(h, root, &t->post[rows[k]], rows[k], err);
+    }
     if (!rc && strncmp(root, "/checkpoint", 11) == 0)
         rc = write_records(h, root, t, rows, n, err);
     if (!rc) rc = fol_h5_attr_i64(h, root, "points", t->n, err);
@@ -476,7 +674,10 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
                               "strains at onset, g the growth there; [t_lo, t_hi] the final load bracket; point_I/history "
                               "per converged load step t, n_neg, newton_its, eig (NaN where not computed); point_I/mesh "
                               "the control net (n1 x n2 x n3, X1 fastest): X reference, u displacement and x deformed at "
-                              "t_hi, mode the eigenvector (max |component| 1). See doc/tissue.md.", err);
+                              "t_hi, mode the eigenvector (max |component| 1); point_I/post (post_steps > 0) the "
+                              "post-buckling: per load step t, factor t/t_c, g (n x 3), amplitude (in h), newton_its, n_neg, "
+                              "alignment, and the sample grid (s1 x s3, X1 fastest): X reference, cells its quadrilaterals, "
+                              "x_K deformed at step K. See doc/tissue.md.", err);
     free(rows);
     free(pi);
     return rc;
@@ -529,7 +730,90 @@ int fol_tissue_write_xdmf(const run_ctx *x, const char *output, char *written, s
     return rc;
 }
 
+/* OUT.h5 -> OUT.SUFFIX.xmf */
+static void sidecar_path(const char *output, const char *suffix, char *path, size_t len)
+{
+    size_t l = strlen(output);
+    snprintf(path, len, "%.*s.%s.xmf", (int)(l > 3 && !strcmp(output + l - 3, ".h5") ? l - 3 : l), output, suffix);
+}
+
+/* one point's continuation: a temporal collection, a step's time its load factor t/t_c */
+static size_t post_collection(char *s, size_t cap, const tissue_post *pp, int i, const char *base)
+{
+    const size_t ns = (size_t)pp->s1 * pp->s3, nc = (size_t)(pp->s1 - 1) * (pp->s3 - 1);
+    size_t used = 0;
+#define PUT(...) used += (size_t)snprintf(s + used, cap > used ? cap - used : 0, __VA_ARGS__)
+    PUT("  <Grid Name=\"point_%d\" GridType=\"Collection\" CollectionType=\"Temporal\">\n", i);
+    for (int k = 0; k < pp->n; k++) {
+        PUT("   <Grid Name=\"point_%d_step_%d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", i, k,
+            pp->steps[k].factor);
+        PUT("    <Topology TopologyType=\"Quadrilateral\" NumberOfElements=\"%zu\" NodesPerElement=\"4\">\n     <DataItem "
+            "Dimensions=\"%zu 4\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/post/cells</DataItem>\n"
+            "    </Topology>\n", nc, nc, base, i);
+        PUT("    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" "
+            "Format=\"HDF\">%s:/tissue/point_%d/post/x_%d</DataItem>\n    </Geometry>\n", ns, base, i, k);
+        PUT("    <Attribute Name=\"X\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%zu 3\" "
+            "NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/post/X</DataItem>\n    </Attribute>\n"
+            "   </Grid>\n", ns, base, i);
+    }
+    PUT("  </Grid>\n");
+#undef PUT
+    return used;
+}
+
+int fol_tissue_write_post_xdmf(const run_ctx *x, const char *output, char *written, size_t len, fol_error *err)
+{
+    const tissue_results *t = &x->tissue;
+    written[0] = '\0';
+    const char *base = strrchr(output, '/');
+    base = base ? base + 1 : output;
+    size_t cap = 256, used = 0;
+    for (int i = 0; i < t->n; i++)
+        cap += 256 + (size_t)t->post[i].n * (1200 + 4 * strlen(base));
+    if (cap == 256)
+        return FOL_OK; /* no point has post-buckling */
+    char *s = malloc(cap);
+    if (!s)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory writing the post-buckling XDMF sidecar");
+    used += (size_t)snprintf(s, cap, "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n");
+    for (int i = 0; i < t->n; i++)
+        if (t->done[i] && t->post[i].n)
+            used += post_collection(s + used, cap - used, &t->post[i], i, base);
+    used += (size_t)snprintf(s + used, cap > used ? cap - used : 0, " </Domain>\n</Xdmf>\n");
+    char path[4200];
+    sidecar_path(output, "post", path, sizeof path);
+    int rc = used < cap ? fol_write_file_atomic(path, s, used, err)
+                        : fol_error_set(err, FOL_ENOMEM, "the post-buckling XDMF sidecar outgrew its buffer");
+    free(s);
+    if (!rc)
+        snprintf(written, len, "%s", path);
+    return rc;
+}
+
 /* ---- folia info ------------------------------------------------------------------------------- */
+
+/* the last post-buckling amplitude of each listed point (NaN: none); 1 when any has one */
+static int post_amplitudes(fol_h5 *h, size_t n, double *a)
+{
+    int32_t *pi = NULL;
+    size_t m = 0, any = 0;
+    for (size_t k = 0; k < n; k++)
+        a[k] = NAN;
+    if (fol_h5_read_array(h, "/tissue/point", 'i', (void **)&pi, &m, NULL) || m != n) {
+        free(pi);
+        return 0;
+    }
+    for (size_t k = 0; k < n; k++) {
+        char p[96];
+        double *v = NULL;
+        snprintf(p, sizeof p, "/tissue/point_%d/post/amplitude", (int)pi[k]);
+        if (fol_h5_exists(h, p) && !fol_h5_read_array(h, p, 'd', (void **)&v, &m, NULL) && m > 0)
+            a[k] = v[m - 1], any = 1;
+        free(v);
+    }
+    free(pi);
+    return (int)any;
+}
 
 void fol_run_describe_tissue(const char *path, FILE *f, int json)
 {
@@ -549,27 +833,34 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     }
     const int32_t *ld = v[0], *e3 = v[1], *cs = v[2], *pa = v[3], *mo = v[4], *st = v[5];
     const double *pv = v[6], *ex = v[7], *ey = v[8], *kh = v[9], *sec = v[10];
+    double *amp = ok ? malloc((n + 1) * sizeof *amp) : NULL;
+    const int post = amp && post_amplitudes(&h, n, amp);
     if (ok && !json)
         fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
-                "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps", "s");
+                "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps",
+                post ? "s      A_post (h, the last post-buckling step)" : "s");
     if (ok && json)
         fputs(", \"tissue\": [", f);
     for (size_t k = 0; ok && k < n; k++) {
         char pth[32];
         snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
+        char ap[48] = "";
+        if (post && !isnan(amp[k]))
+            snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
         if (json)
             fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
-                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f}",
+                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f%s}",
                     k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
-                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k]);
+                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %.2f\n", k,
+            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
                     fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
-                    kh[k], st[k], sec[k]);
+                    kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }
     if (ok && json)
         fputs("]", f);
     for (int i = 0; i < 11; i++)
         free(v[i]);
+    free(amp);
     fol_h5_close(&h);
 }

@@ -21,12 +21,23 @@ typedef struct fol_tissue_point {
                       * result is reported in the fit's frame, the control net in the cell's */
 } fol_tissue_point;
 
+/* A point's post-buckling (post_steps > 0): the steps and their frames on the sample
+ * grid (s1 x s3 points, X1 fastest, 3 components (X1, 0, X3) like the control net). */
+typedef struct tissue_post {
+    int n;                        /* steps (0: none) */
+    fol_tissue_post_step *steps;  /* n */
+    int s1, s3;
+    double *X;                    /* s1 s3 x 3: the reference positions */
+    double *x;                    /* n x s1 s3 x 3: the deformed positions per step */
+} tissue_post;
+
 /* The stage's points and what is known of them (finished in this run or a checkpoint's). */
 typedef struct tissue_results {
     int n;
     fol_tissue_point *pt;
     fol_tissue_result *res;
     fol_tissue_field *field;
+    tissue_post *post;            /* n; post[i].n = 0 without post-buckling */
     unsigned char *done;
 } tissue_results;
 
@@ -44,6 +55,9 @@ int fol_results_write_tissue(fol_h5 *h, const struct run_ctx *x, const char *roo
 /* OUT.tissue.xmf: each point's control net at the unstable end with its mode; written
  * (len bytes) receives the path, or "" without tissue points. */
 int fol_tissue_write_xdmf(const struct run_ctx *x, const char *output, char *written, size_t len, fol_error *err);
+/* OUT.post.xmf: per point with post-buckling a temporal collection of its frames (the
+ * sample grid's quadrilaterals, one time step per load step); "" without any. */
+int fol_tissue_write_post_xdmf(const struct run_ctx *x, const char *output, char *written, size_t len, fol_error *err);
 void fol_tissue_results_free(tissue_results *t);
 
 #endif

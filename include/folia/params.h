@@ -105,6 +105,10 @@ typedef struct fol_tissue_stage_params {
     double cases[FOL_MAX_LIST];      /* Fig 8 cases 0-4 (0: compression); 0 entries: loading */
     int n_cases;
     int growth;                      /* enum fol_tissue_growth */
+    /* post-buckling of each point (fol_tissue_postbuckle; plane strain only): */
+    int post_steps;                  /* 0: none; >= 2: load steps from post_from to post_to t_c */
+    double post_from, post_to;       /* the continuation's first and last load, times the onset's */
+    double post_amplitude;           /* the imperfection, in h */
 } fol_tissue_stage_params;
 
 enum fol_stage { FOL_STAGE_CELLS = 1, FOL_STAGE_FIT = 2, FOL_STAGE_STABILITY = 4, FOL_STAGE_PLANES = 8,

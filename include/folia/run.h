@@ -25,6 +25,7 @@ typedef struct fol_run_summary {
     int clones_run;        /* clones simulated (0 for a scene without the cells stage) */
     char xdmf[4200];       /* XDMF sidecar written ("" if none) */
     char tissue_xdmf[4200];/* the tissue stage's XDMF sidecar ("" if none) */
+    char post_xdmf[4200];  /* its post-buckling frames' sidecar OUT.post.xmf ("" if none) */
     int tissue_points_run; /* tissue onset points computed (not from a checkpoint) */
     char checkpoint[4200]; /* last checkpoint written ("" if none) */
 } fol_run_summary;

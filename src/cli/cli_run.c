@@ -152,5 +152,7 @@ int fol_cli_run(int argc, char **argv)
         printf("xdmf: %s\n", sum.xdmf);
     if (sum.tissue_xdmf[0])
         printf("xdmf: %s\n", sum.tissue_xdmf);
+    if (sum.post_xdmf[0])
+        printf("xdmf: %s\n", sum.post_xdmf);
     return 0;
 }
