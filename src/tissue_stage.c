@@ -745,7 +745,7 @@ static size_t post_collection(char *s, size_t cap, const tissue_post *pp, int i,
 #define PUT(...) used += (size_t)snprintf(s + used, cap > used ? cap - used : 0, __VA_ARGS__)
     PUT("  <Grid Name=\"point_%d\" GridType=\"Collection\" CollectionType=\"Temporal\">\n", i);
     for (int k = 0; k < pp->n; k++) {
-        PUT("   <Grid Name=\"point_%d_step_%d\" GridType=\"Uniform\">\n    <Time Value=\"%.17g\"/>\n", i, k,
+        PUT("   <Grid Name=\"point_%d_step_%d\" GridType=\"Uniform\">\n    <Time Value=\"%.12g\"/>\n", i, k,
             pp->steps[k].factor);
         PUT("    <Topology TopologyType=\"Quadrilateral\" NumberOfElements=\"%zu\" NodesPerElement=\"4\">\n     <DataItem "
             "Dimensions=\"%zu 4\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/post/cells</DataItem>\n"
