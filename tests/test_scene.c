@@ -384,3 +384,41 @@ Test(scene, tissue_section_points_and_errors)
     cr_assert_eq(fol_tissue_set(&p, "mu_ratio", "3", &err), FOL_EINPUT, "a point key is not a cell setting");
     cr_assert(strstr(err.msg, "unknown key 'mu_ratio'"), "%s", err.msg);
 }
+
+/* The tissue stage's post-buckling keys: defaults off, their ranges with file:line, a step
+ * count of 1 and a load range that does not go up refused, and the 3-D cell refused at
+ * parse time (post-buckling is plane strain only). */
+Test(scene, tissue_post_buckling_keys_and_errors)
+{
+    fol_scene sc;
+    fol_error err = {0};
+    cr_assert_eq(parse("[scene]\nstages = tissue\n[tissue]\netas = 1\n", &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert_eq(sc.p.tissue.post_steps, 0, "off by default");
+    cr_assert_eq(sc.p.tissue.post_from, 0.9);
+    cr_assert_eq(sc.p.tissue.post_to, 1.2);
+    cr_assert_eq(sc.p.tissue.post_amplitude, 5e-3);
+    fol_scene_free(&sc);
+    const char *ok = "[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 5\npost_from = 0.8\npost_to = 1.1\n"
+                     "post_amplitude = 1e-3\n";
+    cr_assert_eq(parse(ok, &sc, &err), FOL_OK, "%s", err.msg);
+    cr_assert(sc.p.tissue.post_steps == 5 && sc.p.tissue.post_from == 0.8 && sc.p.tissue.post_to == 1.1 &&
+              sc.p.tissue.post_amplitude == 1e-3);
+    char *resolved = fol_scene_resolved_text(&sc);
+    fol_scene again;
+    cr_assert_eq(fol_scene_parse(&again, resolved, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, resolved);
+    cr_assert_eq(again.p.tissue.post_steps, 5);
+    cr_assert_eq(fol_scene_check_resume(&sc, &again, &err), FOL_OK, "%s", err.msg);
+    free(resolved);
+    fol_scene_free(&again);
+    fol_scene_free(&sc);
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ndim = 3\npost_steps = 7\n", "t.ini:5: [tissue] dim = 3 with post_steps = 7",
+           "plane-strain cell (dim = 2) only");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 1\n", "t.ini:5: [tissue] post_steps = 1",
+           "at least 2 load steps");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = -2\n", "t.ini:5: [tissue] post_steps = '-2': out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 4\npost_to = 0.8\n",
+           "t.ini:6: [tissue] post_to = 0.8 is not above post_from = 0.9");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_from = 0\n", "t.ini:5: [tissue] post_from = '0': out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_amplitude = 0\n", "t.ini:5: [tissue] post_amplitude = '0': out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_amplitude = 2\n", "t.ini:5: [tissue] post_amplitude = '2': out of range");
+}
