@@ -769,7 +769,7 @@ int fol_tissue_write_post_xdmf(const run_ctx *x, const char *output, char *writt
     base = base ? base + 1 : output;
     size_t cap = 256, used = 0;
     for (int i = 0; i < t->n; i++)
-        cap += 256 + (size_t)t->post[i].n * (1200 + 4 * strlen(base));
+        cap += t->post[i].n ? 256 + (size_t)t->post[i].n * (1200 + 4 * strlen(base)) : 0;
     if (cap == 256)
         return FOL_OK; /* no point has post-buckling */
     char *s = malloc(cap);

@@ -171,6 +171,45 @@ Test(tissue_stage, control_net_is_the_state_and_mode)
     fol_h5_close(&h);
 }
 
+/* Every HDF5 reference "BASE.h5:/path" of the XDMF file xmf names a dataset of out with the
+ * stated size; the count of references. */
+static int sidecar_refs(const char *xmf, const char *out)
+{
+    FILE *f = fopen(xmf, "r");
+    cr_assert_not_null(f);
+    size_t cap = 1 << 16, len = 0, got;
+    char *text = malloc(cap);
+    while ((got = fread(text + len, 1, cap - 1 - len, f)) > 0)
+        if ((len += got) == cap - 1)
+            cr_assert_not_null(text = realloc(text, cap *= 2));
+    text[len] = '\0';
+    fclose(f);
+    const char *slash = strrchr(out, '/');
+    char base[256];
+    snprintf(base, sizeof base, "%s:", slash ? slash + 1 : out);
+    fol_error e;
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    int refs = 0;
+    for (const char *s = text; (s = strstr(s, "<DataItem Dimensions=\"")); s++) {
+        size_t a = 0, b = 1;
+        char path[256];
+        int k = sscanf(s, "<DataItem Dimensions=\"%zu %zu\"", &a, &b);
+        const char *at = strstr(s, base);
+        cr_assert(k == 2 && at && sscanf(at + strlen(base), "%255[^<]", path) == 1, "bad DataItem near %.80s", s);
+        cr_assert(fol_h5_exists(&h, path), "the sidecar names %s, which %s lacks", path, out);
+        void *v;
+        size_t n;
+        cr_assert_eq(fol_h5_read_array(&h, path, 'd', &v, &n, &e), FOL_OK, "%s", e.msg);
+        cr_assert_eq(n, a * b, "%s holds %zu numbers, the sidecar says %zu x %zu", path, n, a, b);
+        free(v);
+        refs++;
+    }
+    fol_h5_close(&h);
+    free(text);
+    return refs;
+}
+
 /* Every HDF5 reference of OUT.tissue.xmf names a dataset of OUT.h5 with the stated size. */
 Test(tissue_stage, xdmf_refers_to_datasets_that_exist)
 {
@@ -181,31 +220,8 @@ Test(tissue_stage, xdmf_refers_to_datasets_that_exist)
     fol_run_summary sum;
     cr_assert_eq(run_text(SCENE, out, &sum, &e), FOL_OK, "%s", e.msg);
     cr_assert_str_eq(sum.tissue_xdmf, xmf);
-    FILE *f = fopen(xmf, "r");
-    cr_assert_not_null(f);
-    static char text[1 << 16];
-    size_t len = fread(text, 1, sizeof text - 1, f);
-    text[len] = '\0';
-    fclose(f);
-    fol_h5 h;
-    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
-    int refs = 0;
-    for (const char *s = text; (s = strstr(s, "<DataItem Dimensions=\"")); s++) {
-        size_t a = 0, b = 1;
-        char path[256];
-        int k = sscanf(s, "<DataItem Dimensions=\"%zu %zu\"", &a, &b);
-        const char *at = strstr(s, "x.h5:");
-        cr_assert(k == 2 && at && sscanf(at + 5, "%255[^<]", path) == 1, "bad DataItem near %.80s", s);
-        cr_assert(fol_h5_exists(&h, path), "the sidecar names %s, which x.h5 lacks", path);
-        void *v;
-        size_t n;
-        cr_assert_eq(fol_h5_read_array(&h, path, 'd', &v, &n, &e), FOL_OK, "%s", e.msg);
-        cr_assert_eq(n, a * b, "%s holds %zu numbers, the sidecar says %zu x %zu", path, n, a, b);
-        free(v);
-        refs++;
-    }
-    cr_assert_eq(refs, 4 * 5, "4 points x (cells, x, mode, u, X)");
-    fol_h5_close(&h);
+    cr_assert_eq(sidecar_refs(xmf, out), 4 * 5, "4 points x (cells, x, mode, u, X)");
+    cr_assert_str_eq(sum.post_xdmf, "", "no post-buckling, no OUT.post.xmf");
     /* and meshio, an independent reader, takes it */
     char cmd[1200];
     snprintf(cmd, sizeof cmd,
@@ -302,9 +318,12 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
+/* Runs scene (n points) to ref.h5, then again killed once its first checkpoint is there
+ * and resumed: the resumed run computes only the points the checkpoint lacks and writes
+ * the same data as ref.h5 (wall time aside). */
+static void kill_resume_compare(const char *scene, int n)
 {
-    write_scene("s.ini", SCENE);
+    write_scene("s.ini", scene);
     cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", slurp("ref.log"));
     /* a run killed once its first checkpoint (after point 1) is there */
     char ck[512];
@@ -338,12 +357,12 @@ Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same
     int kept = 0, total = 0, computed = 0;
     const char *l = strstr(log, "tissue: ");
     cr_assert(l && sscanf(l, "tissue: %d of %d points from the checkpoint", &kept, &total) == 2, "%s", log);
-    for (int i = 1; i <= 4; i++) {
+    for (int i = 1; i <= n; i++) {
         char what[32];
-        snprintf(what, sizeof what, "tissue %d/4 ", i);
+        snprintf(what, sizeof what, "tissue %d/%d ", i, n);
         computed += strstr(log, what) != NULL;
     }
-    cr_assert(kept >= 1 && total == 4 && computed == 4 - kept, "kept %d of %d, computed %d: %s", kept, total, computed,
+    cr_assert(kept >= 1 && total == n && computed == n - kept, "kept %d of %d, computed %d: %s", kept, total, computed,
               log);
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
     char ref[512];
@@ -354,6 +373,11 @@ Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same
     H5Fclose(fa);
     H5Fclose(fb);
     cr_assert_neq(access(ck, F_OK), 0, "the finished run left its checkpoint behind");
+}
+
+Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
+{
+    kill_resume_compare(SCENE, 4);
 }
 
 /* growth = fit (cells -> fit -> tissue): the film grows F^g(t) = I + t (F - I), F the
@@ -418,4 +442,164 @@ Test(tissue_stage, info_table_and_fig8_overlay)
     cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
               strstr(info, "uniaxial-x1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", slurp("plot.log"));
+}
+
+/* ---- post-buckling through the stage (post_steps > 0) ------------------------------------- */
+
+#define POST "post_steps = 7\npost_from = 0.9\npost_to = 1.2\npost_amplitude = 5e-3\n"
+
+/* a direct call's frames, kept by the callback (rank 0) */
+typedef struct frames {
+    int n, s1, s3;
+    double *x; /* n x s1 s3 x 2: (X1, X3) */
+} frames;
+
+static int keep(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    frames *f = ctx;
+    (void)st, (void)err;
+    const size_t ns = (size_t)fr->s1 * fr->s3;
+    f->s1 = fr->s1, f->s3 = fr->s3;
+    f->x = realloc(f->x, (size_t)(f->n + 1) * 2 * ns * sizeof *f->x);
+    memcpy(f->x + (size_t)f->n * 2 * ns, fr->x, 2 * ns * sizeof *fr->x);
+    f->n++;
+    return 0;
+}
+
+/* /tissue/point_I/post of the result h against fol_tissue_postbuckle on p, to every bit:
+ * the steps table, the onset bracket and each step's deformed sample grid. */
+static void post_equals_the_library(fol_h5 *h, int i, const fol_tissue_params *p, int nsteps, double from, double to,
+                                    double amp)
+{
+    fol_tissue_result r;
+    fol_tissue_post_step st[16];
+    frames fr = {0};
+    fol_error e;
+    cr_assert_eq(fol_tissue_postbuckle(p, from, to, nsteps, amp, &r, st, keep, &fr, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fr.n, nsteps);
+    size_t n, m;
+    double *tlo = read_all(h, "/tissue/t_lo", 'd', &m), *thi = read_all(h, "/tissue/t_hi", 'd', &m);
+    cr_assert(tlo[i] == r.t_lo && thi[i] == r.t_hi, "the onset bracket is the library's");
+    char g[96], path[160];
+    snprintf(g, sizeof g, "/tissue/point_%d/post", i);
+#define COL(var, name, type) snprintf(path, sizeof path, "%s/%s", g, name); var = read_all(h, path, type, &m)
+    double *t, *fac, *a, *al, *gg;
+    int32_t *its, *neg;
+    COL(t, "t", 'd');
+    n = m;
+    cr_assert_eq((int)n, nsteps);
+    COL(fac, "factor", 'd');
+    COL(a, "amplitude", 'd');
+    COL(al, "alignment", 'd');
+    COL(gg, "g", 'd');
+    cr_assert_eq(m, 3 * n);
+    COL(its, "newton_its", 'i');
+    COL(neg, "n_neg", 'i');
+    for (size_t k = 0; k < n; k++) {
+        cr_assert(t[k] == st[k].t && fac[k] == st[k].factor && a[k] == st[k].amplitude && al[k] == st[k].alignment &&
+                      its[k] == st[k].newton_its && neg[k] == st[k].n_neg,
+                  "step %zu: stage t %.17g A %.17g, library t %.17g A %.17g", k, t[k], a[k], st[k].t, st[k].amplitude);
+        for (int c = 0; c < 3; c++)
+            cr_assert_eq(gg[3 * k + c], st[k].g[c]);
+        char name[32];
+        snprintf(name, sizeof name, "x_%zu", k);
+        double *x;
+        COL(x, name, 'd');
+        cr_assert_eq(m, 3 * (size_t)fr.s1 * fr.s3);
+        for (size_t j = 0; j < m / 3; j++)
+            cr_assert(x[3 * j] == fr.x[(k * m / 3 + j) * 2] && x[3 * j + 1] == 0 && x[3 * j + 2] == fr.x[(k * m / 3 + j) * 2 + 1],
+                      "step %zu, sample %zu", k, j);
+        free(x);
+    }
+#undef COL
+    /* the continuation goes up through the onset and the wave grows past it */
+    for (size_t k = 0; k + 1 < n; k++) {
+        cr_assert_float_eq(fac[k], from + (to - from) * k / (nsteps - 1.0), 1e-12);
+        cr_assert(a[k + 1] > a[k], "amplitude %g then %g", a[k], a[k + 1]);
+    }
+    cr_assert(a[0] < 3 * amp && a[n - 1] > 50 * amp, "A from %g to %g h (imperfection %g h)", a[0], a[n - 1], amp);
+    free(tlo); free(thi); free(t); free(fac); free(a); free(al); free(gg); free(its); free(neg); free(fr.x);
+}
+
+/* The flat box with post_steps: the onset as without it (the control net of
+ * fol_tissue_onset_field), /post as the library's continuation, a path that stays stable
+ * (A_imp = 5e-3: doc/tissue.md), OUT.post.xmf's references, meshio reads it. */
+Test(tissue_stage, post_buckling_equals_the_library_and_its_sidecar_names_its_datasets)
+{
+    char out[512], xmf[512];
+    snprintf(out, sizeof out, "%s/b.h5", dir);
+    snprintf(xmf, sizeof xmf, "%s/b.post.xmf", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\n" MESH POST, out, &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_str_eq(sum.post_xdmf, xmf);
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.nx = 16, p.nf = 2, p.ns = 16;
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    post_equals_the_library(&h, 0, &p, 7, 0.9, 1.2, 5e-3);
+    fol_tissue_result r;
+    fol_tissue_field f;
+    cr_assert_eq(fol_tissue_onset_field(&p, &r, &f, &e), FOL_OK, "%s", e.msg);
+    size_t m;
+    double *x = read_all(&h, "/tissue/point_0/mesh/x", 'd', &m), *eps = read_all(&h, "/tissue/eps_xx", 'd', &m);
+    int32_t *neg = read_all(&h, "/tissue/point_0/post/n_neg", 'i', &m);
+    cr_assert_eq(eps[0], r.eps_xx);
+    for (size_t j = 0; j < 3 * (size_t)f.n1 * f.n2 * f.n3; j++)
+        cr_assert_eq(x[j], f.x[j], "the onset's control net, as without post-buckling");
+    for (size_t k = 0; k < m; k++)
+        cr_assert_eq(neg[k], 0, "step %zu: stable along the imperfect path", k);
+    fol_tissue_field_free(&f);
+    free(x); free(eps); free(neg);
+    fol_h5_close(&h);
+    cr_assert_eq(sidecar_refs(xmf, out), 7 * 3, "7 steps x (cells, x_K, X)");
+    char cmd[1400];
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c \"import meshio; r = meshio.xdmf.TimeSeriesReader('%s'); p, c = r.read_points_cells(); "
+             "ts = [r.read_data(k)[0] for k in range(r.num_steps)]; "
+             "assert r.num_steps == 7 and c[0].type == 'quad' and p.shape[1] == 3, (r.num_steps, c[0].type); "
+             "assert all(abs(t - (0.9 + 0.05 * k)) < 1e-9 for k, t in enumerate(ts)), ts\"", xmf);
+    cr_assert_eq(system(cmd), 0, "meshio cannot read %s", xmf);
+    /* folia info: the points as without, and the last step's amplitude */
+    char info[512];
+    snprintf(info, sizeof info, "%s/info.txt", dir);
+    FILE *fi = fopen(info, "w");
+    cr_assert_not_null(fi);
+    fol_run_describe_tissue(out, fi, 0);
+    fclose(fi);
+    const char *txt = slurp("info.txt");
+    cr_assert(strstr(txt, "tissue (1 onset points):") && strstr(txt, "A_post") && strstr(txt, "compression"), "%s", txt);
+}
+
+/* A point and its continuation are one unit of the checkpoint: killed after the first,
+ * the resumed run computes the second only and writes the same /post data. */
+Test(tissue_stage, resume_keeps_the_finished_points_post_buckling)
+{
+    kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2);
+}
+
+/* The curved domain (a one-wavelength sector at R = 30 h, the film growing by a given
+ * anisotropic F^g as growth = fit gives it) through the stage: /post equals the
+ * library's continuation. */
+Test(tissue_stage, curved_post_buckling_through_the_stage)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/cy.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\nloading = film-growth\ngeometry = cylinder\n"
+                          "radius = 30\ng1 = 1.25\ng2 = 1.1\ng3 = 1.05\n" MESH POST,
+                          out, &sum, &e), FOL_OK, "%s", e.msg);
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.nx = 16, p.nf = 2, p.ns = 16;
+    p.loading = FOL_TISSUE_FILM_GROWTH;
+    p.geometry = FOL_TISSUE_CYLINDER;
+    p.radius = 30;
+    p.g1 = 1.25, p.g2 = 1.1, p.g3 = 1.05;
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    post_equals_the_library(&h, 0, &p, 7, 0.9, 1.2, 5e-3);
+    fol_h5_close(&h);
 }
