@@ -16,6 +16,9 @@ Reads only the HDF5 layout of doc/results.md and writes, for the stages the file
   fig8_onset          onset of wrinkling in (eps_xx, eps_yy), mode marked   (/stability)
                       with the tissue stage's numerical points, a marker
                       per Fig 8 case (or loading)                            (/tissue)
+  fig9d_postbuckling  wrinkle amplitude against t/t_c per point (its kappa with
+                      growth = fit) and the deformed top of each point's last
+                      step                                       (/tissue/point_<i>/post)
   relaxation          relaxation iterations and residual per step           (/cells series)
 
 Figures are 3.5 in wide (one paper column); at the default 200 dpi a PNG is 700 px
@@ -47,6 +50,7 @@ FIG5_MAX_SPHERES = 3000     # above this, cells are drawn as markers instead of 
 FIG6_PANEL_H, FIG6_EXTRA_H = 1.45, 0.45
 FIG7_H = 2.8
 FIG8_H = 3.3
+FIG9D_H = 4.0
 RELAX_H = 3.2
 
 COMP = [(0, "$F_{xx}$", "C0"), (4, "$F_{yy}$", "C1"), (8, "$F_{zz}$", "C2")]
@@ -505,6 +509,51 @@ def fig8(f, w):
     w.save(fig, "fig8_onset")
 
 
+# ---- Fig 9d: post-buckling ------------------------------------------------------------------
+
+def top_profile(p):
+    """The last step's deformed top of a /post group: (position along the top, normal
+    displacement from its mean), in h; on the cylinder arc length R theta and r - mean r."""
+    s1, s3, n = int(text_attr(p, "s1")), int(text_attr(p, "s3")), len(p["t"])
+    x = np.asarray(p["x_%d" % (n - 1)][()], dtype=float).reshape(s3, s1, 3)[-1]
+    X = np.asarray(p["X"][()], dtype=float).reshape(s3, s1, 3)[-1]
+    if np.ptp(X[:, 2]) < 1e-9:  # the flat box: its top is X3 = h
+        return x[:, 0], x[:, 2] - x[:, 2].mean()
+    r, radius = np.hypot(x[:, 0], x[:, 2]), float(np.hypot(X[0, 0], X[0, 2]))
+    theta = np.unwrap(np.arctan2(x[:, 0], x[:, 2]))
+    return radius * (theta - theta[0]), r - r.mean()
+
+
+def fig9d(f, w):
+    t = f["tissue"] if "tissue" in f else {}
+    pts = [int(i) for i in t["point"][()]] if "point" in t else []
+    rows = [(k, i) for k, i in enumerate(pts) if "point_%d" % i in t and "post" in t["point_%d" % i]]
+    if not rows:
+        return
+    kap = {i: float(text_attr(g, "kappa", np.nan)) for i, g in kappa_groups(f, "cells")}
+    kidx = np.asarray(t["kappa_index"][()], dtype=int)
+    pv = np.asarray(t["path_value"][()], dtype=float)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH, FIG9D_H), layout="constrained")
+    for n, (k, i) in enumerate(rows):
+        p = t["point_%d" % i]["post"]
+        lab = kappa_label(kap.get(int(kidx[k]), np.nan)) if kidx[k] >= 0 else "point %d (path %g)" % (i, pv[k])
+        colour = "C%d" % (n % 10)
+        a1.plot(p["factor"][()], p["amplitude"][()], "o-", color=colour, ms=3, lw=0.8, label=lab)
+        s, un = top_profile(p)
+        a2.plot(s, un, color=colour, lw=0.8, label=lab)
+    a1.axvline(1.0, color="0.5", ls=":", lw=0.7)
+    a1.set_xlabel(r"load $t / t_c$ (-)")
+    a1.set_ylabel("wrinkle amplitude / $h$ (-)")
+    a1.set_title("post-buckling (Fig 9d)")
+    a1.legend(loc="upper left", fontsize=5.5)
+    a2.set_xlabel("position along the top / $h$ (-)")
+    a2.set_ylabel("normal displacement / $h$ (-)")
+    a2.set_title("deformed top at the last step", fontsize=7)
+    for ax in (a1, a2):
+        ax.grid(lw=0.3, alpha=0.5)
+    w.save(fig, "fig9d_postbuckling")
+
+
 # ---- relaxation ---------------------------------------------------------------------------
 
 def relaxation(f, w):
@@ -606,7 +655,7 @@ def main(argv):
     w = Writer(a.outdir, formats, a.dpi)
     stages = text_attr(f, "stages", "?")
     with f:
-        for fn in (fig3, fig4, fig5, fig6, fig7, fig8, relaxation):
+        for fn in (fig3, fig4, fig5, fig6, fig7, fig8, fig9d, relaxation):
             try:
                 fn(f, w)
             except (KeyError, ValueError, IndexError, TypeError) as e:

@@ -570,6 +570,9 @@ Test(tissue_stage, post_buckling_equals_the_library_and_its_sidecar_names_its_da
     fclose(fi);
     const char *txt = slurp("info.txt");
     cr_assert(strstr(txt, "tissue (1 onset points):") && strstr(txt, "A_post") && strstr(txt, "compression"), "%s", txt);
+    /* folia plot: the Fig 9d figure of the continuation */
+    cr_assert_eq(sh("%s plot b.h5 -o bf --formats png > plot.log 2>&1 && test -s bf/fig9d_postbuckling.png%s", ""), 0,
+                 "%s", slurp("plot.log"));
 }
 
 /* A point and its continuation are one unit of the checkpoint: killed after the first,
