@@ -1,8 +1,10 @@
 /* Tests of the tissue stage of a run (src/tissue_stage.c): the stage against the library's
  * fol_tissue_onset for the same parameters, the /tissue datasets and the control net,
  * the XDMF sidecar's references, PETSc only with the stage, a resume after SIGKILL that
- * skips the finished points and gives the same data, a failing Newton solve.  Coarse
- * meshes (nx 16, nf 2, ns 16: 0.1-0.3 s a point). */
+ * skips the finished points and gives the same data, a failing Newton solve; with
+ * post_steps, the continuation against fol_tissue_postbuckle (flat and curved), its
+ * sidecar OUT.post.xmf and its resume.  Coarse meshes (nx 16, nf 2, ns 16: 0.1-0.3 s a
+ * point, about 1 s with 7 post-buckling steps). */
 #include <criterion/criterion.h>
 #include <hdf5.h>
 #include <math.h>
