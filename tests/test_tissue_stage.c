@@ -382,9 +382,9 @@ Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same
     kill_resume_compare(SCENE, 4);
 }
 
-/* growth = fit (cells -> fit -> tissue): the film grows F^g(t) = I + t (F - I), F the
- * diagonal of each kappa's mean final F, the cell's X1 along the larger in-plane growth;
- * the same point from fol_tissue_onset, the onset's g on that line. */
+/* growth = fit (cells -> fit -> tissue): the given growth g1, g2, g3 is the diagonal of
+ * each kappa's mean final F, the cell's X1 along the larger in-plane growth; the same
+ * point from fol_tissue_onset, the onset's g on the path g1 = 1/(1 - t), g_i = g_i^s. */
 Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
 {
     char out[512];
