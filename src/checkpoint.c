@@ -140,6 +140,8 @@ static int read_done(run_ctx *x, fol_h5 *h, fol_error *err)
 /* Write the checkpoint: finished clones, frames and (s non-NULL) the clone in progress. */
 int fol_ckpt_write(run_ctx *x, const fol_sim *s, int ki, fol_error *err)
 {
+    if (!x->writer) /* another MPI rank writes it */
+        return FOL_OK;
     void *blob = NULL;
     size_t len = 0;
     int rc = s ? fol_sim_serialize(s, &blob, &len, err) : FOL_OK;

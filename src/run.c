@@ -156,6 +156,20 @@ static int check_output(const char *out, fol_error *err)
     return FOL_OK;
 }
 
+/* Under `mpirun -np N` the tissue stage runs on every rank (its solvers are PETSc's,
+ * one problem over the ranks) and so, identically, does everything before it; rank 0
+ * alone writes (result, checkpoints, sidecars) and reports.  PETSc comes up here, before
+ * any clone, so that every rank knows which it is from the start. */
+static int mpi_roles(const fol_scene *sc, fol_run_options *ro, fol_error *err)
+{
+    if (!(sc->p.stages & FOL_STAGE_TISSUE))
+        return FOL_OK;
+    int rc = fol_tissue_init(err); /* also the error of a build without the stage */
+    if (!rc && !fol_tissue_is_root())
+        ro->progress = NULL;
+    return rc;
+}
+
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err)
 {
     fol_run_summary local;
@@ -163,25 +177,31 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         sum = &local;
     memset(sum, 0, sizeof *sum);
     double t0 = fol_wall_seconds();
-    fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
-    run_params.relax.kernel = o->kernel;
-    run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads()};
-    snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
-    const fol_params *p = x.p;
-    int rc = check_output(o->output, err);
+    fol_run_options ro = *o; /* the options as this rank follows them */
+    int rc = mpi_roles(sc, &ro, err);
     if (rc)
         return rc;
-    /* temp files of earlier runs killed mid-write (never a live run's) */
-    fol_remove_stale_temps(o->output);
-    fol_remove_stale_temps(x.ckpt_path);
+    o = &ro;
+    if (sc->unused && o->progress) /* a typo'd stage list, or a key meant for another scene */
+        fprintf(o->progress, "warning: set but not read by this scene's stages:\n%s", sc->unused);
+    fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
+    run_params.relax.kernel = o->kernel;
+    run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads(),
+                 .writer = fol_tissue_is_root()};
+    snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
+    const fol_params *p = x.p;
+    if ((rc = check_output(o->output, err)))
+        return rc;
+    if (x.writer) { /* temp files of earlier runs killed mid-write (never a live run's) */
+        fol_remove_stale_temps(o->output);
+        fol_remove_stale_temps(x.ckpt_path);
+    }
 
     double need = fol_run_memory_estimate(p, x.threads);
     double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGE_SIZE);
     if (have > 0 && need > 0.8 * have)
         return fol_error_set(err, FOL_EINPUT, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor, clones or the kappa values.",
                              sc->path, need / 1e9, have / 1e9);
-    if ((p->stages & FOL_STAGE_TISSUE) && !fol_tissue_available()) /* say so before any clone runs */
-        return fol_tissue_init(err);
     const int kept = FOL_STAGE_CELLS | FOL_STAGE_TISSUE; /* the stages that checkpoint */
     if (o->resume && !(p->stages & kept))
         return fol_error_set(err, FOL_EINPUT,
@@ -190,11 +210,11 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     x.last_ckpt = fol_wall_seconds();
 
     rc = (p->stages & kept) ? run_kept_stages(&x, err) : FOL_OK;
-    if (!rc)
+    if (!rc && x.writer)
         rc = write_result(&x, t0, err);
     else
         sum->seconds = fol_wall_seconds() - t0;
-    if (!rc) { /* finished: a checkpoint of this output is obsolete */
+    if (!rc && x.writer) { /* finished: a checkpoint of this output is obsolete */
         unlink(x.ckpt_path);
         sum->checkpoint[0] = '\0';
     }

@@ -32,6 +32,7 @@ typedef struct run_ctx {
     const fol_run_options *o;
     fol_run_summary *sum;
     int threads;
+    int writer;               /* 1: this process writes the files (MPI rank 0, or alone) */
     fol_frame_list frames;
     kappa_result *kr;
     tissue_results tissue;    /* the tissue stage's points */

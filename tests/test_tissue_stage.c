@@ -6,6 +6,7 @@
  * sidecar OUT.post.xmf and its resume.  Coarse meshes (nx 16, nf 2, ns 16: 0.1-0.3 s a
  * point, about 1 s with 7 post-buckling steps). */
 #include <criterion/criterion.h>
+#include <dirent.h>
 #include <hdf5.h>
 #include <math.h>
 #include <signal.h>
@@ -607,4 +608,57 @@ Test(tissue_stage, curved_post_buckling_through_the_stage)
     cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
     post_equals_the_library(&h, 0, &p, 7, 0.9, 1.2, 5e-3);
     fol_h5_close(&h);
+}
+
+/* `mpirun -np 2 folia run`: the tissue stage on two ranks, one writer.  The onset's
+ * integer decisions (the inertia's bisection) make the brackets, strains, modes and wave
+ * numbers the same to every bit as one process; the eigenvalues and fields agree to the
+ * solver tolerance (parallel sums round differently); one result file, no other. */
+Test(tissue_stage, two_mpi_ranks_give_one_file_with_the_same_onsets)
+{
+    write_scene("s.ini", SCENE);
+    cr_assert_eq(sh("%s run %s -o one.h5 --quiet", "s.ini"), 0);
+    char cmd[1024], said[4096];
+    snprintf(cmd, sizeof cmd, "cd %s && mpirun --oversubscribe -np 2 %s run s.ini -o two.h5 2>&1", dir, getenv("FOLIA_EXE"));
+    FILE *pp = popen(cmd, "r");
+    size_t k = fread(said, 1, sizeof said - 1, pp);
+    said[k] = '\0';
+    cr_assert_eq(pclose(pp), 0, "%s", said);
+    const char *first = strstr(said, "result: two.h5"), *tp = strstr(said, "tissue 1/4");
+    cr_assert(first && !strstr(first + 1, "result: two.h5"), "rank 0 alone reports the result: %s", said);
+    cr_assert(tp && !strstr(tp + 1, "tissue 1/4"), "rank 0 alone reports progress: %s", said);
+    DIR *d = opendir(dir); /* the two-rank run left its result and sidecar, nothing else */
+    cr_assert_not_null(d);
+    for (struct dirent *de; (de = readdir(d));)
+        if (!strncmp(de->d_name, "two", 3))
+            cr_assert(!strcmp(de->d_name, "two.h5") || !strcmp(de->d_name, "two.tissue.xmf"), "stray file %s",
+                      de->d_name);
+    closedir(d);
+    char p1[512], p2[512];
+    snprintf(p1, sizeof p1, "%s/one.h5", dir);
+    snprintf(p2, sizeof p2, "%s/two.h5", dir);
+    fol_h5 a, b;
+    fol_error e;
+    cr_assert_eq(fol_h5_open_read(&a, p1, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_h5_open_read(&b, p2, &e), FOL_OK, "%s", e.msg);
+    static const char *const same[] = {"/tissue/t_lo", "/tissue/t_hi", "/tissue/eps_xx", "/tissue/eps_yy", "/tissue/kh"};
+    for (int i = 0; i < 5; i++) {
+        size_t n, m;
+        double *x = read_all(&a, same[i], 'd', &n), *y = read_all(&b, same[i], 'd', &m);
+        cr_assert(n == 4 && m == 4 && !memcmp(x, y, n * sizeof *x), "%s differs between 1 and 2 ranks", same[i]);
+        free(x);
+        free(y);
+    }
+    size_t n, m;
+    int32_t *ma = read_all(&a, "/tissue/mode", 'i', &n), *mb = read_all(&b, "/tissue/mode", 'i', &m);
+    int32_t *ra = read_all(&a, "/tissue/ranks", 'i', &n), *rb = read_all(&b, "/tissue/ranks", 'i', &m);
+    double *ea = read_all(&a, "/tissue/eig_hi", 'd', &n), *eb = read_all(&b, "/tissue/eig_hi", 'd', &m);
+    for (size_t i = 0; i < n; i++) {
+        cr_assert_eq(ma[i], mb[i]);
+        cr_assert(ra[i] == 1 && rb[i] == 2, "ranks %d, %d", ra[i], rb[i]);
+        cr_assert_lt(fabs(ea[i] - eb[i]), 1e-4 * fabs(ea[i]), "eig_hi %.10g against %.10g", ea[i], eb[i]);
+    }
+    free(ma); free(mb); free(ra); free(rb); free(ea); free(eb);
+    fol_h5_close(&a);
+    fol_h5_close(&b);
 }

@@ -123,8 +123,6 @@ int fol_cli_run(int argc, char **argv)
         snprintf(default_out, sizeof default_out, "%s.h5", sc.p.name);
         output = default_out;
     }
-    if (sc.unused && !a.quiet) /* a typo'd stage list, or a key meant for another scene */
-        fprintf(stderr, "warning: set but not read by this scene's stages:\n%s", sc.unused);
     size_t used = 5;
     for (int i = 0; i < argc && used < sizeof cmdline; i++)
         used += (size_t)snprintf(cmdline + used, sizeof cmdline - used, " %s", argv[i]);
@@ -139,12 +137,16 @@ int fol_cli_run(int argc, char **argv)
                          .command_line = cmdline};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
+    const int root = fol_tissue_is_root(); /* under mpirun, rank 0 reports */
     fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
     fol_scene_free(&sc);
     if (rc) {
-        fprintf(stderr, "folia run: %s\n", err.msg);
+        if (root)
+            fprintf(stderr, "folia run: %s\n", err.msg);
         return rc == FOL_EINTERRUPT ? 130 : fol_cli_exit_status(rc);
     }
+    if (!root)
+        return 0;
     if (!a.quiet)
         fprintf(stderr, "finished in %.1f s%s\n", sum.seconds, sum.warnings ? " (with warnings, see above)" : "");
     printf("result: %s\n", output);
