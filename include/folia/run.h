@@ -32,7 +32,10 @@ typedef struct fol_run_summary {
 
 /* Run every stage the scene names, on the calling thread's OpenMP team size
  * (omp_get_max_threads(); the caller sets it, e.g. `folia run --threads`: the library
- * changes no OpenMP setting).  Results do not depend on it.  On failure no result file
+ * changes no OpenMP setting).  Results do not depend on it.  A scene with the tissue
+ * stage brings PETSc up first (fol_tissue_init): under `mpirun -np N` every rank runs the
+ * scene, the tissue solves are spread over the ranks, and rank 0 alone writes and reports
+ * (o->progress is ignored on the others).  On failure no result file
  * is left behind (the checkpoint of a run with the cells or tissue stage is kept, so
  * --resume can continue it). */
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
