@@ -394,9 +394,7 @@ int fol_stage_tissue(run_ctx *x, fol_error *err)
         fprintf(x->o->progress, "tissue: %d of %d points from the checkpoint\n", from_ckpt, t->n);
     if (from_ckpt == t->n)
         return FOL_OK;
-    /* PETSc only for a scene with points to compute; the folia command finalises it */
-    if ((rc = fol_tissue_init(err)))
-        return rc;
+    /* PETSc is up: fol_run brings it up for a scene with this stage (mpi_roles) */
     for (int i = 0; i < t->n && !rc; i++) {
         if (t->done[i])
             continue;

@@ -1,8 +1,5 @@
 /* folia stability: wrinkling onset of a film on a substrate (appendix A.2, Fig 8). */
-#include <errno.h>
 #include <getopt.h>
-#include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,9 +54,11 @@ static int parse_stability(int argc, char **argv, fol_stab_params *pp, int *json
     optind = 1;
     opterr = 0;
     for (int o; (o = getopt_long(argc, argv, "", opts, NULL)) != -1;) {
-        if (o == 'j' || o == 'h') {
-            if (o == 'h')
-                return fputs(stab_usage, stdout), 0;
+        if (o == 'h') {
+            fputs(stab_usage, stdout);
+            return 0;
+        }
+        if (o == 'j') {
             json = 1;
             continue;
         }

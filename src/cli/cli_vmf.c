@@ -1,9 +1,6 @@
 /* folia vmf: division-plane statistics of a von Mises-Fisher distribution (Fig. 4).
  * Conventions (axes, cuts, angles, classes) are documented in include/folia/rng.h. */
-#include <errno.h>
 #include <getopt.h>
-#include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
