@@ -17,6 +17,7 @@
 #include "bench/blob.h"
 #include "folia/grid.h"
 #include "folia/peri.h"
+#include "src/peri_bound.h"
 
 int main(int argc, char **argv)
 {
@@ -63,7 +64,7 @@ int main(int argc, char **argv)
         double tc = 0.0, t1 = 0.0, t2 = 0.0, busy[2] = {0.0, 0.0};
 #pragma omp parallel
         {
-            int t = omp_get_thread_num(), mine = t < p.sell.nparts; /* one part per thread */
+            int t = omp_get_thread_num(), mine = t < fol_peri_bound_parts(&p); /* one part per thread */
             size_t j0 = 0, j1 = 0;
             if (mine)
                 fol_peri_part_rows(&p, t, &j0, &j1);
@@ -102,9 +103,9 @@ int main(int argc, char **argv)
         printf("{\"bench\":\"kernel_phases\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,\"evaluations\":%d,"
                "\"copy_us\":%.1f,\"pass1_us\":%.1f,\"pass2_us\":%.1f,\"pass1_busy0_us\":%.1f,"
                "\"pass2_busy0_us\":%.1f,\"ghosts_part0\":%zu}\n",
-               fol_peri_kernel_name(p.sell.kernel), c.n, omp_get_max_threads(), reps, 1e6 * tc / reps,
+               fol_peri_kernel_name(fol_peri_kernel(&p)), c.n, omp_get_max_threads(), reps, 1e6 * tc / reps,
                1e6 * t1 / reps, 1e6 * t2 / reps, 1e6 * busy[0] / reps, 1e6 * busy[1] / reps,
-               p.sell.part[0].nbefore + p.sell.part[0].nafter);
+               p.sell->part[0].nbefore + p.sell->part[0].nafter);
         return 0;
     }
     double t0 = omp_get_wtime();
@@ -113,7 +114,7 @@ int main(int argc, char **argv)
     double dt = omp_get_wtime() - t0;
     printf("{\"bench\":\"kernel_loop\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,\"evaluations\":%d,"
            "\"ms_per_evaluation\":%.4f}\n",
-           fol_peri_kernel_name(p.sell.kernel), c.n, omp_get_max_threads(), reps, 1e3 * dt / reps);
+           fol_peri_kernel_name(fol_peri_kernel(&p)), c.n, omp_get_max_threads(), reps, 1e3 * dt / reps);
     free(rc);
     free(f);
     free(flag);

@@ -24,6 +24,7 @@
 #include "bench/blob.h"
 #include "folia/grid.h"
 #include "folia/peri.h"
+#include "src/peri_bound.h"
 #include "folia/relax.h"
 
 #define R0 1e-5
@@ -148,7 +149,7 @@ static void throughput(fol_clone *c, int reps_env)
             printf("{\"bench\":\"force_throughput\",\"kernel\":\"%s\",\"cells\":%zu,\"threads\":%d,"
                    "\"directed_bonds\":%zu,\"list_entries\":%zu,\"sliced_slots\":%lld,\"evaluations\":%d,"
                    "\"rounds\":%d,\"best_seconds\":%.4f,\"bond_iter_per_s\":%.4g,\"bond_iter_per_s_per_core\":%.4g}\n",
-                   name, n, th, bonds, cand, kernel ? (long long)p.sell.off[p.sell.nslice] : 0LL, reps,
+                   name, n, th, bonds, cand, kernel ? (long long)p.sell->off[p.sell->nslice] : 0LL, reps,
                    ROUNDS, dt, rate[kk][th], rate[kk][th] / th);
             fflush(stdout);
         }

@@ -1,6 +1,7 @@
 /* peri: linear peridynamic solid forces between cells (eqns 20-34). */
 #include "folia/peri.h"
 #include "par.h"
+#include "peri_bound.h"
 #include "peri_rows.h"
 
 #include <math.h>
@@ -19,13 +20,15 @@ void fol_peri_free(fol_peri *p)
     free(p->theta);
     free(p->S);
     free(p->mark);
-    fol_sell_free(&p->sell);
+    fol_sell_free(p->sell);
+    free(p->sell);
     memset(p, 0, sizeof *p);
 }
 
 size_t fol_peri_bytes(const fol_peri *p)
 {
-    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double) + 1) + fol_sell_bytes(&p->sell);
+    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double) + 1) +
+           (p->sell ? sizeof *p->sell + fol_sell_bytes(p->sell) : 0);
 }
 
 int fol_peri_check_params(const fol_mech_params *mp, fol_error *err)
@@ -93,26 +96,43 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
     return FOL_OK;
 }
 
-/* Membership without updating: the flags' state if initialised, else the horizons. */
-static inline unsigned horizon_flags(const uint8_t *flag, int64_t q, double d2, double hzj2,
-                                     double hzk)
+/* Where row j's flags are: its entries of a caller's array (stride 1), a lane of the
+ * bound list (stride FOL_SELL_LANES), or none (f NULL: eqn 21 as written). */
+typedef struct row_flags {
+    const uint8_t *f;
+    size_t stride;
+} row_flags;
+
+static inline row_flags csr_flags(const uint8_t *flag, const fol_nlist *nl, size_t j)
 {
-    if (flag && (flag[q] & 0x80u))
-        return flag[q] & 3u;
+    return (row_flags){flag ? flag + nl->start[j] : NULL, 1};
+}
+
+static inline row_flags bound_flags(const fol_peri *p, size_t j)
+{
+    return (row_flags){fol_sell_row_flags(p->sell, j), FOL_SELL_LANES};
+}
+
+/* Membership without updating: the flags' state if initialised, else the horizons. */
+static inline unsigned horizon_flags(row_flags rf, int64_t t, double d2, double hzj2, double hzk)
+{
+    unsigned f = rf.f ? rf.f[(size_t)t * rf.stride] : 0u;
+    if (f & 0x80u)
+        return f & 3u;
     return fol_peri_horizon_bits(d2, hzj2, hzk);
 }
 
-/* Entry q (neighbour k) of row j outside the hot passes: its horizon bits (the flags'
+/* Entry t (neighbour k) of row j outside the hot passes: its horizon bits (the flags'
  * state, or eqn 21 without flags), kept only for an unbroken bond (eqns 26-28, 30), with
  * its stretch-free length xi, distance d and elongation e.  0: no bond. */
-static inline unsigned bond_at(const fol_peri *p, const uint8_t *flag, int64_t q,
+static inline unsigned bond_at(const fol_peri *p, row_flags rf, int64_t t,
                                const fol_peri_node *nj, const double *yj,
                                const fol_peri_node *nk, const double *yk, double *xi, double *d,
                                double *e)
 {
     double dx = yk[0] - yj[0], dy = yk[1] - yj[1], dz = yk[2] - yj[2];
     double d2 = dx * dx + dy * dy + dz * dz;
-    unsigned fl = horizon_flags(flag, q, d2, nj->hz * nj->hz, nk->hz);
+    unsigned fl = horizon_flags(rf, t, d2, nj->hz * nj->hz, nk->hz);
     *xi = nj->a + nk->a;                 /* eqn 25 */
     *d = sqrt(d2);
     *e = *d - *xi;                       /* eqn 30 */
@@ -164,10 +184,11 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
             /* sticky flags may hold bonds outside the current horizons: redo m, theta */
             const fol_peri_node *nj = &p->node[j];
             double m = 0.0, w = 0.0;
+            row_flags rf = csr_flags(flag, nl, j);
             for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
                 const fol_peri_node *nk = &p->node[nl->idx[q]];
                 double xi, d, e;
-                if (!(bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
+                if (!(bond_at(p, rf, q - nl->start[j], nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
                     continue;
                 m += xi * xi * nk->dv;
                 w += xi * e * nk->dv;
@@ -182,10 +203,11 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
         if (!(m > 0.0))
             continue;
         double dev = 0.0;
+        row_flags rf = csr_flags(flag, nl, j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             const fol_peri_node *nk = &p->node[nl->idx[q]];
             double xi, d, e;
-            if (!(bond_at(p, flag, q, nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
+            if (!(bond_at(p, rf, q - nl->start[j], nj, nj->y, nk, nk->y, &xi, &d, &e) & 1))
                 continue;
             double ed = e - th * xi / 3.0;            /* eqn 32 */
             dev += ed * ed * nk->dv;
@@ -210,7 +232,7 @@ static inline void coefficients(const fol_peri *p, size_t j, double *alpha, doub
 }
 
 /* S_j = sum of xi dV over j's own bonds (the v of the comment above), positions at y[ys j]. */
-static double row_S(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
+static double row_S(const fol_peri *p, const fol_nlist *nl, row_flags rf, size_t j,
                     const double *y, size_t ys)
 {
     const fol_peri_node *nj = &p->node[j];
@@ -219,14 +241,14 @@ static double row_S(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
         size_t k = (size_t)nl->idx[q];
         const fol_peri_node *nk = &p->node[k];
         double xi, d, e;
-        if (bond_at(p, flag, q, nj, y + ys * j, nk, y + ys * k, &xi, &d, &e) & 1)
+        if (bond_at(p, rf, q - nl->start[j], nj, y + ys * j, nk, y + ys * k, &xi, &d, &e) & 1)
             s += xi * nk->dv;
     }
     return s;
 }
 
 /* The bound of row j from S (of j and its neighbours) and pass 1's m and theta. */
-static double row_bound(const fol_peri *p, const fol_nlist *nl, const uint8_t *flag, size_t j,
+static double row_bound(const fol_peri *p, const fol_nlist *nl, row_flags rf, size_t j,
                         const double *S, const double *y, size_t ys)
 {
     double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
@@ -240,7 +262,8 @@ static double row_bound(const fol_peri *p, const fol_nlist *nl, const uint8_t *f
         int32_t k = nl->idx[q];
         const fol_peri_node *nk = &p->node[k];
         double xi, d, e;
-        unsigned fl = bond_at(p, flag, q, nj, y + ys * j, nk, y + ys * (size_t)k, &xi, &d, &e);
+        unsigned fl = bond_at(p, rf, q - nl->start[j], nj, y + ys * j, nk, y + ys * (size_t)k, &xi,
+                              &d, &e);
         if (!fl)
             continue;
         double stiff = 0.0, t = 0.0;
@@ -263,32 +286,39 @@ static double row_bound(const fol_peri *p, const fol_nlist *nl, const uint8_t *f
 
 /* The stiffness bound from pass 1's m and theta (eqn 33's coefficients recomputed from
  * them with the operations of fol_peri_finish_row, so bitwise those of pass 1), at the
- * positions in p->node. */
-void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
-                                    double *bound)
+ * positions in p->node, with the flags of a caller's array (flag) or of the bound list
+ * (flag NULL and bound_list). */
+static void stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
+                                  int bound_list, double *bound)
 {
     long n = (long)p->n;
     const double *y = p->node[0].y;
     size_t ys = sizeof(fol_peri_node) / sizeof(double);
     double *S = p->S;
-    FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, flag, (size_t)j, y, ys););
-    FOL_FOR(j, n, n >= PAR_MIN, bound[j] = row_bound(p, nl, flag, (size_t)j, S, y, ys););
+#define RF(j) (bound_list ? bound_flags(p, (size_t)(j)) : csr_flags(flag, nl, (size_t)(j)))
+    FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, RF(j), (size_t)j, y, ys););
+    FOL_FOR(j, n, n >= PAR_MIN, bound[j] = row_bound(p, nl, RF(j), (size_t)j, S, y, ys););
+#undef RF
 }
 
-size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
-                              int32_t *rows, double *bound)
+void fol_peri_bound_stiffness(fol_peri *p, const fol_nlist *nl, double *bound)
+{
+    stiffness_after_pass1(p, nl, NULL, 1, bound);
+}
+
+size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, const double *pos, int32_t *rows,
+                              double *bound)
 {
     size_t n = p->n, na = 0;
-    uint8_t *mk = p->mark, *joined = p->sell.joined;
-    /* the marked rows' own bonds changed: their flags and S; they and their neighbours
-     * (whose bounds read the marked rows' m, theta and S) are listed once (mark) */
+    uint8_t *mk = p->mark, *joined = p->sell->joined;
+    /* the marked rows' own bonds changed: their S; they and their neighbours (whose
+     * bounds read the marked rows' m, theta and S) are listed once (mark) */
 #define ADD_ROW(k) do { if (!mk[k]) { mk[k] = 1; rows[na++] = (int32_t)(k); } } while (0)
     for (size_t j = 0; j < n; j++) {
         if (!joined[j])
             continue;
         joined[j] = 0;
-        fol_peri_unbind_row_flags(p, nl, flag, j);
-        p->S[j] = row_S(p, nl, flag, j, pos, 3);
+        p->S[j] = row_S(p, nl, bound_flags(p, j), j, pos, 3);
         ADD_ROW(j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
             ADD_ROW((size_t)nl->idx[q]);
@@ -296,7 +326,7 @@ size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, c
 #undef ADD_ROW
     for (size_t i = 0; i < na; i++) {
         size_t j = (size_t)rows[i];
-        bound[j] = row_bound(p, nl, flag, j, p->S, pos, 3);
+        bound[j] = row_bound(p, nl, bound_flags(p, j), j, p->S, pos, 3);
         mk[j] = 0;
     }
     return na;
@@ -306,20 +336,21 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
                         double *bound)
 {
     all_pass1(p, pos, nl, flag);
-    fol_peri_stiffness_after_pass1(p, nl, flag, bound);
+    stiffness_after_pass1(p, nl, flag, 0, bound);
 }
 
-size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
-                         const uint8_t *flag, uint8_t *lone)
+size_t fol_peri_bound_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                               uint8_t *lone)
 {
     size_t count = 0;
     for (size_t j = 0; j < p->n; j++) {
         unsigned any = 0;
+        row_flags rf = bound_flags(p, j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1] && !any; q++) {
             size_t k = (size_t)nl->idx[q];
             double xi, d, e;
-            any = bond_at(p, flag, q, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi,
-                          &d, &e);
+            any = bond_at(p, rf, q - nl->start[j], &p->node[j], pos + 3 * j, &p->node[k],
+                          pos + 3 * k, &xi, &d, &e);
         }
         count += !any;
         if (lone)
@@ -332,13 +363,15 @@ size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
                       const uint8_t *flag)
 {
     size_t count = 0;
-    for (size_t j = 0; j < p->n; j++)
+    for (size_t j = 0; j < p->n; j++) {
+        row_flags rf = csr_flags(flag, nl, j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
             size_t k = (size_t)nl->idx[q];
             double xi, d, e;
-            count += bond_at(p, flag, q, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi,
-                             &d, &e) & 1u;
+            count += bond_at(p, rf, q - nl->start[j], &p->node[j], pos + 3 * j, &p->node[k],
+                             pos + 3 * k, &xi, &d, &e) & 1u;
         }
+    }
     return count;
 }
 

@@ -14,6 +14,7 @@
  * command fills it from FOLIA_KERNEL=portable|avx2|avx512). */
 #include "folia/peri.h"
 #include "par.h"
+#include "peri_bound.h"
 #include "peri_rows.h"
 
 #include <math.h>
@@ -46,6 +47,8 @@ static void free_part_copies(fol_sell_part *q)
 
 void fol_sell_free(fol_sell *s)
 {
+    if (!s)
+        return;
     for (int t = 0; t < s->cap_parts; t++)
         free_part_copies(&s->part[t]);
     free(s->part);
@@ -55,13 +58,15 @@ void fol_sell_free(fol_sell *s)
     free(s->k);
     free(s->flag);
     free(s->joined);
+    free(s->carry);
     memset(s, 0, sizeof *s);
 }
 
 size_t fol_sell_bytes(const fol_sell *s)
 {
     size_t b = s->cap_rows * (sizeof(int32_t) + 1) + s->cap_slices * (sizeof(int64_t) + sizeof(int32_t)) +
-               s->cap_slots * (sizeof(int32_t) + 1) + (size_t)s->cap_parts * sizeof(fol_sell_part);
+               s->cap_slots * (sizeof(int32_t) + 1) + (size_t)s->cap_parts * sizeof(fol_sell_part) +
+               s->cap_carry;
     for (int t = 0; t < s->cap_parts; t++)
         b += s->part[t].cap_node * sizeof(fol_peri_node) +
              s->part[t].cap_ghost * (sizeof(int32_t) + sizeof(fol_peri_node *)) +
@@ -231,7 +236,7 @@ static int cmp_i32(const void *a, const void *b)
  * (*out, *count).  -1: out of memory. */
 static int find_ghosts(const fol_peri *p, const fol_sell_part *q, int32_t **out, size_t *count)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     int64_t e0 = s->off[q->r0 / L], e1 = s->off[(q->r1 + L - 1) / L];
     size_t nforeign = 0;
     for (int64_t e = e0; e < e1; e++)
@@ -280,7 +285,7 @@ static int reserve_part(fol_sell_part *q, size_t ng)
  * to local indices. */
 static void fill_part(fol_peri *p, fol_sell_part *q, const int32_t *g, size_t ng)
 {
-    fol_sell *s = &p->sell;
+    fol_sell *s = p->sell;
     size_t nown = q->r1 - q->r0;
     int64_t e0 = s->off[q->r0 / L], e1 = s->off[(q->r1 + L - 1) / L];
     memcpy(q->ghost, g, ng * sizeof *g);
@@ -364,7 +369,7 @@ static int link_exports(fol_sell *s, int nparts)
 
 static int bind_parts(fol_peri *p, int nparts)
 {
-    fol_sell *s = &p->sell;
+    fol_sell *s = p->sell;
     size_t n = s->n, nb = (n + FOL_SELL_PART_ROWS - 1) / FOL_SELL_PART_ROWS;
     if (nparts < 1)
         nparts = 1;
@@ -410,13 +415,13 @@ static int bind_parts(fol_peri *p, int nparts)
 
 void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1)
 {
-    *j0 = p->sell.part[t].r0;
-    *j1 = p->sell.part[t].r1;
+    *j0 = p->sell->part[t].r0;
+    *j1 = p->sell->part[t].r1;
 }
 
 fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j)
 {
-    fol_sell_part *q = &p->sell.part[t];
+    fol_sell_part *q = &p->sell->part[t];
     return part_nodes(p, q) + (j - part_koff(q));
 }
 
@@ -439,7 +444,7 @@ static void exports_in(const fol_sell_part *q, size_t j0, size_t j1, size_t *e0,
 
 void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1)
 {
-    const fol_sell_part *q = part_of(&p->sell, j0);
+    const fol_sell_part *q = part_of(p->sell, j0);
     if (!q->node)
         return;
     size_t e0, e1, koff = part_koff(q);
@@ -462,7 +467,7 @@ static void publish_coefficients(const fol_sell_part *q, size_t j0, size_t j1)
 
 void fol_peri_bound_ghost_positions(fol_peri *p, int t)
 {
-    fol_sell_part *q = &p->sell.part[t];
+    fol_sell_part *q = &p->sell->part[t];
     size_t nb = q->nbefore, ng = nb + q->nafter, nown = q->r1 - q->r0;
     if (!q->node)
         return;
@@ -472,7 +477,7 @@ void fol_peri_bound_ghost_positions(fol_peri *p, int t)
 
 void fol_peri_bound_ghost_coefficients(fol_peri *p, int t)
 {
-    fol_sell_part *q = &p->sell.part[t];
+    fol_sell_part *q = &p->sell->part[t];
     size_t nb = q->nbefore, ng = nb + q->nafter, nown = q->r1 - q->r0;
     if (!q->node)
         return;
@@ -485,7 +490,9 @@ void fol_peri_bound_ghost_coefficients(fol_peri *p, int t)
 
 int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err)
 {
-    fol_sell *s = &p->sell;
+    if (!p->sell && !(p->sell = calloc(1, sizeof *p->sell)))
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for the sliced list of %zu cells", p->n);
+    fol_sell *s = p->sell;
     size_t n = p->n, nslice = (n + L - 1) / L;
     FOL_FOR(j, n, n >= PAR_MIN, bonded_first_row(p, nl, flag, (size_t)j););
     if (reserve(s, nslice * L, nslice, 0))
@@ -529,9 +536,9 @@ nomem:
     return fol_error_set(err, FOL_ENOMEM, "out of memory for the sliced list of %zu cells", n);
 }
 
-void fol_peri_unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
+static void unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     size_t sl = j / L, l = j % L;
     for (int32_t t = 0; t < s->len[j]; t++)
         flag[nl->start[j] + t] = s->flag[s->off[sl] + (int64_t)t * L + (int64_t)l];
@@ -539,15 +546,17 @@ void fol_peri_unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *
 
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag)
 {
-    long n = (long)p->sell.n;
-    FOL_FOR(j, n, n >= PAR_MIN, fol_peri_unbind_row_flags(p, nl, flag, (size_t)j););
+    long n = (long)p->sell->n;
+    FOL_FOR(j, n, n >= PAR_MIN, unbind_row_flags(p, nl, flag, (size_t)j););
 }
 
 void fol_peri_clear_joined(fol_peri *p)
 {
-    if (p->sell.joined)
-        memset(p->sell.joined, 0, p->sell.n);
+    if (p->sell && p->sell->joined)
+        memset(p->sell->joined, 0, p->sell->n);
 }
+
+int fol_peri_bound_parts(const fol_peri *p) { return p->sell ? p->sell->nparts : 1; }
 
 /* The row of local index k of part q. */
 static inline size_t row_of_local(const fol_sell_part *q, int32_t k)
@@ -562,12 +571,12 @@ static inline size_t row_of_local(const fol_sell_part *q, int32_t k)
     return (size_t)q->ghost[kk - nown];
 }
 
-/* Each row's set flags are marked in a per-thread array indexed by neighbour, read back
- * for the new entries, then cleared: O(row length). */
-int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag,
-                               fol_error *err)
+/* The bound flags carried over to the entries of nl (fol_peri_rebind): each row's set
+ * flags are marked in a per-thread array indexed by neighbour, read back for the new
+ * entries, then cleared: O(row length). */
+static int carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, fol_error *err)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     long n = (long)nl->n;
     int nt = fol_par_worth(n, PAR_MIN) ? omp_get_max_threads() : 1;
     uint8_t *mark = calloc((size_t)nt * (size_t)n + 1, 1);
@@ -592,12 +601,28 @@ int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *
     return FOL_OK;
 }
 
+int fol_peri_rebind(fol_peri *p, fol_nlist *nl, int nparts, fol_error *err)
+{
+    fol_sell *s = p->sell;
+    if (!s) /* nothing bound yet: nothing to carry */
+        return fol_peri_bind(p, nl, NULL, nparts, err);
+    size_t entries = (size_t)nl->start[nl->n];
+    if (entries > s->cap_carry) {
+        size_t cap = entries + entries / 4 + 64;
+        if (grow((void **)&s->carry, cap))
+            return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu bond flags", cap);
+        s->cap_carry = cap;
+    }
+    int rc = carry_bound_flags(p, nl, s->carry, err);
+    return rc ? rc : fol_peri_bind(p, nl, s->carry, nparts, err);
+}
+
 /* ---- portable kernel: each row in turn along its lane (peri_rows.h) --------------------
  * The slice's few hundred bytes of k and flags stay cached while its L rows are done. */
 
 static size_t pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
-    fol_sell *s = &p->sell;
+    fol_sell *s = p->sell;
     size_t joined = 0;
     for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
         size_t j = sl * L + l;
@@ -613,7 +638,7 @@ static size_t pass1_slice_portable(fol_peri *p, fol_peri_node *node, size_t koff
 static void pass2_slice_portable(const fol_peri *p, const fol_peri_node *node, size_t koff,
                                  size_t sl, double *force)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     for (size_t l = 0; l < L && sl * L + l < s->n; l++) {
         size_t j = sl * L + l;
         fol_peri_pass2_row(p, node, j - koff, s->k + s->off[sl] + l, s->flag + s->off[sl] + l, L,
@@ -638,7 +663,7 @@ static void store_finished(fol_peri *p, fol_peri_node *node, size_t koff, size_t
                            size_t lanes, const double *m, const double *theta,
                            const double *alpha, const double *beta)
 {
-    for (size_t l = 0; l < lanes && j0 + l < p->sell.n; l++) {
+    for (size_t l = 0; l < lanes && j0 + l < p->sell->n; l++) {
         p->m[j0 + l] = m[l];
         p->theta[j0 + l] = theta[l];
         node[j0 + l - koff].alpha = alpha[l];
@@ -717,7 +742,7 @@ AVX512 static void finish_slice_avx512(fol_peri *p, fol_peri_node *node, size_t 
 
 AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
-    fol_sell *s = &p->sell;
+    fol_sell *s = p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
     rows_of(n, j0, koff, jl);
@@ -770,7 +795,7 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
 AVX512 static void pass2_slice_avx512(const fol_peri *p, const fol_peri_node *node, size_t koff,
                                       size_t sl, double *force)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
     rows_of(n, j0, koff, jl);
@@ -893,7 +918,7 @@ AVX2 static void finish_lanes_avx2(fol_peri *p, fol_peri_node *node, size_t koff
 
 AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t koff, size_t sl)
 {
-    fol_sell *s = &p->sell;
+    fol_sell *s = p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
     rows_of(n, j0, koff, jl);
@@ -951,7 +976,7 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
 AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, size_t koff,
                                   size_t sl, double *force)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     size_t n = s->n, j0 = sl * L;
     int32_t jl[8];
     rows_of(n, j0, koff, jl);
@@ -1009,11 +1034,11 @@ AVX2 static void pass2_slice_avx2(const fol_peri *p, const fol_peri_node *node, 
 
 size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 {
-    const fol_sell_part *q = part_of(&p->sell, j0);
+    const fol_sell_part *q = part_of(p->sell, j0);
     fol_peri_node *node = part_nodes(p, q);
     size_t koff = part_koff(q), joined = 0;
     for (size_t sl = j0 / L; sl * L < j1; sl++)
-        switch (p->sell.kernel) {
+        switch (p->sell->kernel) {
 #ifdef HAVE_VECTOR_KERNELS
         case FOL_KERNEL_AVX512: joined += pass1_slice_avx512(p, node, koff, sl); break;
         case FOL_KERNEL_AVX2: joined += pass1_slice_avx2(p, node, koff, sl); break;
@@ -1027,11 +1052,11 @@ size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1)
 
 void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force)
 {
-    const fol_sell_part *q = part_of(&p->sell, j0);
+    const fol_sell_part *q = part_of(p->sell, j0);
     const fol_peri_node *node = part_nodes(p, q);
     size_t koff = part_koff(q);
     for (size_t sl = j0 / L; sl * L < j1; sl++)
-        switch (p->sell.kernel) {
+        switch (p->sell->kernel) {
 #ifdef HAVE_VECTOR_KERNELS
         case FOL_KERNEL_AVX512: pass2_slice_avx512(p, node, koff, sl, force); break;
         case FOL_KERNEL_AVX2: pass2_slice_avx2(p, node, koff, sl, force); break;
@@ -1042,7 +1067,7 @@ void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force
 
 void fol_peri_bound_sweep(fol_peri *p, const fol_peri_sweep *sw, int id, int nt)
 {
-    int np = p->sell.nparts;
+    int np = p->sell->nparts;
     for (int t = id; t < np; t += nt) {
         fol_peri_bound_ghost_positions(p, t);
         sw->pass1(sw->ctx, t);
@@ -1063,20 +1088,20 @@ typedef struct whole_parts {
 static void whole_pass1(void *ctx, int t)
 {
     whole_parts *w = ctx;
-    fol_peri_bound_pass1(w->p, w->p->sell.part[t].r0, w->p->sell.part[t].r1);
+    fol_peri_bound_pass1(w->p, w->p->sell->part[t].r0, w->p->sell->part[t].r1);
 }
 
 static void whole_pass2(void *ctx, int t)
 {
     whole_parts *w = ctx;
-    fol_peri_bound_pass2(w->p, w->p->sell.part[t].r0, w->p->sell.part[t].r1, w->force);
+    fol_peri_bound_pass2(w->p, w->p->sell->part[t].r0, w->p->sell->part[t].r1, w->force);
 }
 
 /* fol_peri_bound_forces on a bind of several parts: thread id of nt runs parts id,
  * id + nt, ... */
 static void bound_forces_parts(fol_peri *p, const double *pos, double *force, int id, int nt)
 {
-    const fol_sell *s = &p->sell;
+    const fol_sell *s = p->sell;
     for (int t = id; t < s->nparts; t += nt) {
         size_t j0 = s->part[t].r0, j1 = s->part[t].r1;
         fol_peri_node *own = fol_peri_part_node(p, t, j0);
@@ -1093,7 +1118,7 @@ static void bound_forces_parts(fol_peri *p, const double *pos, double *force, in
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force)
 {
     long n = (long)p->n, nchunk = (n + CHUNK - 1) / CHUNK;
-    if (p->sell.nparts > 1) {
+    if (p->sell->nparts > 1) {
         if (fol_par_worth(n, PAR_MIN)) {
 #pragma omp parallel
             bound_forces_parts(p, pos, force, omp_get_thread_num(), omp_get_num_threads());

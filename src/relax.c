@@ -29,6 +29,7 @@
 #include "folia/grid.h"
 #include "folia/peri.h"
 #include "par.h"
+#include "peri_bound.h"
 
 #define PAR_MIN 2048     /* below this many cells, loops run serially */
 #define BLOCK 512        /* cells per deterministic partial sum (a multiple of FOL_SELL_LANES) */
@@ -46,8 +47,6 @@
 struct fol_relaxer {
     fol_grid *grid;
     fol_nlist nl;        /* candidate list of the last build (bound into peri) */
-    uint8_t *flag;       /* sticky bond flags per list entry (fol_peri) */
-    size_t flag_cap;
     fol_peri peri;
     size_t cap;          /* cells allocated in the arrays below */
     double *v;           /* 3n velocities */
@@ -102,7 +101,6 @@ void fol_relaxer_destroy(fol_relaxer *r)
         return;
     fol_grid_destroy(r->grid);
     fol_nlist_free(&r->nl);
-    free(r->flag);
     fol_peri_free(&r->peri);
     free_arrays(r);
     free(r);
@@ -112,7 +110,7 @@ size_t fol_relaxer_bytes(const fol_relaxer *r)
 {
     if (!r)
         return 0;
-    return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl) + r->flag_cap +
+    return sizeof *r + fol_grid_bytes(r->grid) + fol_nlist_bytes(&r->nl) +
            fol_peri_bytes(&r->peri) + r->cap * (18 * sizeof(double) + sizeof(int32_t)) +
            r->nblk_cap * (5 * sizeof(double) + sizeof(long) + sizeof(size_t));
 }
@@ -149,8 +147,8 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     return FOL_OK;
 }
 
-/* Fictitious masses from the stiffness bound of the bonds in the horizons now (flags in
- * r->flag on r->nl, m and theta of the last pass 1 at the positions in the nodes).  On
+/* Fictitious masses from the stiffness bound of the bonds in the horizons now (the flags
+ * of the bound list r->nl, m and theta of the last pass 1 at the positions in the nodes).  On
  * entry they are set.  Later, bonds that joined a horizon have raised their cells'
  * stiffness (a surface cell that gained a neighbour): masses then only grow, lam =
  * max(lam, new bound), which keeps the update stable without disturbing the cells whose
@@ -160,7 +158,7 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
 static void update_masses(fol_relaxer *r, size_t n, int entry)
 {
     double *bound = r->bound;
-    fol_peri_stiffness_after_pass1(&r->peri, &r->nl, r->flag, bound);
+    fol_peri_bound_stiffness(&r->peri, &r->nl, bound);
     double bmax = 0.0;
     for (size_t j = 0; j < n; j++)
         if (bound[j] > bmax)
@@ -177,7 +175,7 @@ static void update_masses(fol_relaxer *r, size_t n, int entry)
  * raise them, at the cost of those few rows.  pos: the positions of the last pass 1. */
 static void update_joined_masses(fol_relaxer *r, const double *pos)
 {
-    size_t na = fol_peri_joined_bounds(&r->peri, &r->nl, r->flag, pos, r->rows, r->bound);
+    size_t na = fol_peri_joined_bounds(&r->peri, &r->nl, pos, r->rows, r->bound);
     for (size_t i = 0; i < na; i++) {
         size_t j = (size_t)r->rows[i];
         double lam = 0.25 * SAFETY * r->bound[j];
@@ -212,34 +210,20 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
         for (size_t j = 0; j < n; j++)
             r->rc[j] = p->node[j].hz + skin;
     }
-    /* The new list replaces the old one: the bound copy in p holds the old entries and
-     * their flags until the bind below. */
+    /* The new list replaces the old one; the bound list still holds the old entries and
+     * their sticky flags until the (re)bind below carries them over. */
     fol_nlist *nl = &r->nl;
     rc = fol_grid_neighbours(r->grid, c->pos, r->rc, nl, err);
     if (rc)
-        return rc;
-    size_t entries = (size_t)nl->start[n] + 1;
-    if (entries > r->flag_cap) {
-        size_t cap = entries + entries / 4 + 64;
-        uint8_t *f = realloc(r->flag, cap);
-        if (!f)
-            return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu bond flags", cap);
-        r->flag = f;
-        r->flag_cap = cap;
-    }
-    if (entry)
-        memset(r->flag, 0, entries);
-    else if ((rc = fol_peri_carry_bound_flags(p, nl, r->flag, err))) /* held by the bound list */
         return rc;
     /* Bind (its row order needs the positions in p->node), then the forces: their pass 1
      * leaves m, theta and the updated flags that the stiffness bound needs. */
     fol_peri_load_positions(p, c->pos);
     int nparts = fol_par_worth((long)n, PAR_MIN) ? omp_get_max_threads() : 1; /* per thread */
-    rc = fol_peri_bind(p, nl, r->flag, nparts, err);
+    rc = entry ? fol_peri_bind(p, nl, NULL, nparts, err) : fol_peri_rebind(p, nl, nparts, err);
     if (rc)
         return rc;
     fol_peri_bound_forces(p, c->pos, r->f);
-    fol_peri_unbind_flags(p, nl, r->flag);
     update_masses(r, n, entry);
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
     return FOL_OK;
@@ -493,7 +477,7 @@ static void finish_iteration(iter_ctx *it)
 static void iterate(iter_ctx *it, int id, int nt)
 {
     fol_peri *p = it->p;
-    int np = p->sell.nparts;
+    int np = fol_peri_bound_parts(p);
     while (1) {
         for (int t = id; t < np; t += nt)
             FOR_PART_BLOCKS(p, t, bk, update_block(it, t, bk));
@@ -537,12 +521,11 @@ static int final_checks(fol_relaxer *r, const fol_clone *c, fol_relax_stats *st,
     }
     st->max_move = sqrt(m2);
     fol_peri *p = &r->peri;
-    fol_peri_unbind_flags(p, &r->nl, r->flag);
     fol_peri_load_positions(p, c->pos);
     uint8_t *lone = malloc(n);
     if (!lone)
         return fol_error_set(err, FOL_ENOMEM, "out of memory checking %zu cells' bonds", n);
-    st->unbonded = (int)fol_peri_unbonded(p, c->pos, &r->nl, r->flag, lone);
+    st->unbonded = (int)fol_peri_bound_unbonded(p, c->pos, &r->nl, lone);
     st->unbonded_markers = 0;
     for (size_t j = 0; j < n && st->unbonded; j++)
         st->unbonded_markers += lone[j] && c->marker[j] >= 0;

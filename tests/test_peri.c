@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "bench/blob.h"
+#include "src/peri_bound.h"
 #include "folia/grid.h"
 #include "folia/peri.h"
 
@@ -469,7 +470,7 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
     cr_assert_eq(fol_peri_kernel(&s.p), kernel);
     const int parts[4] = {2, 1, 3, 5};
     cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, parts[0], NULL), FOL_OK);
-    cr_assert_eq(s.p.sell.nparts, 2);
+    cr_assert_eq(fol_peri_bound_parts(&s.p), 2);
     size_t joined = 0;
     for (int step = 0; step < 8; step++) {
         omp_set_num_threads(1 + step % 2);
@@ -486,7 +487,7 @@ static void bound_kernel_matches_reference(int kernel, double s_max, uint64_t se
             fol_peri_load_positions(&s.p, c.pos);
             int np = parts[(step + 1) / 2 % 4];
             cr_assert_eq(fol_peri_bind(&s.p, &s.nl, flag, np, NULL), FOL_OK);
-            cr_assert_eq(s.p.sell.nparts, np);
+            cr_assert_eq(fol_peri_bound_parts(&s.p), np);
         }
     }
     cr_assert_gt(joined, n); /* the comparison saw bonds */
@@ -554,8 +555,8 @@ Test(peri, bind_puts_horizon_entries_first)
     check_bonded_first(800, 6 * R0, 22);   /* a dense cluster: rows of hundreds */
 }
 
-/* Flags carried from a bound list to a new list (fol_peri_carry_bound_flags) equal the
- * flags unbound to the old list and carried entry by entry (fol_peri_carry_flags), for
+/* Flags carried from a bound list to a new list (fol_peri_rebind) equal the flags
+ * unbound to the old list and carried entry by entry (fol_peri_carry_flags), for
  * binds of 1-4 parts: random-order clouds, flags set by a few evaluations, then the
  * cells moved and a new list built with a smaller skin (entries dropped and reordered). */
 Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
@@ -601,13 +602,26 @@ Test(peri, carry_from_the_bound_list_equals_carry_from_the_old_list)
         cr_assert_eq(fol_grid_neighbours(s.g, c.pos, rc, &nl2, NULL), FOL_OK);
         size_t e2 = (size_t)nl2.start[n], set = 0;
         uint8_t *want = malloc(e2 + 1), *got = malloc(e2 + 1);
+        int32_t *built = malloc((e2 + 1) * sizeof *built); /* nl2's rows before the rebind */
+        memcpy(built, nl2.idx, e2 * sizeof *built);
         fol_peri_carry_flags(&s.nl, old, &nl2, want);
-        cr_assert_eq(fol_peri_carry_bound_flags(&s.p, &nl2, got, NULL), FOL_OK);
+        fol_peri_load_positions(&s.p, c.pos);
+        cr_assert_eq(fol_peri_rebind(&s.p, &nl2, np, NULL), FOL_OK); /* reorders nl2's rows */
+        fol_peri_unbind_flags(&s.p, &nl2, got);
         for (size_t q = 0; q < e2; q++)
             set += want[q] != 0;
         cr_assert_gt(set, e2 / 4, "%zu parts: the comparison saw set flags", (size_t)np);
         cr_assert_lt(set, e2);
-        cr_assert_eq(memcmp(want, got, e2), 0, "%d parts: carried flags differ", np);
+        for (size_t j = 0; j < n; j++)
+            for (int64_t q = nl2.start[j]; q < nl2.start[j + 1]; q++) {
+                int64_t b = nl2.start[j];
+                while (built[b] != nl2.idx[q]) /* the entry's place before the rebind */
+                    b++;
+                cr_assert_lt(b, nl2.start[j + 1]);
+                cr_assert_eq(got[q], want[b], "%d parts: row %zu, neighbour %d: flag %u, carried %u",
+                             np, j, nl2.idx[q], got[q], want[b]);
+            }
+        free(built);
         free(want);
         free(got);
         free(rc);
@@ -630,7 +644,7 @@ static void random_cloud(fol_clone *c, size_t n, uint64_t *seed)
              27 * R0 * blob_uniform(seed), 0.26 * blob_uniform(seed), R0);
 }
 
-/* The stiffness bound after a bound force evaluation (fol_peri_stiffness_after_pass1,
+/* The stiffness bound after a bound force evaluation (fol_peri_bound_stiffness,
  * what the relaxer runs at a list build) equals fol_peri_stiffness with its own pass 1,
  * bitwise, and the flags too; 1 and 2 parts, flags from earlier evaluations. */
 Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
@@ -658,7 +672,8 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
         fol_peri_stiffness(&s.p, c.pos, &s.nl, fa, ba);
         fol_peri_bound_forces(&s.p, c.pos, f);
         fol_peri_unbind_flags(&s.p, &s.nl, fb);
-        fol_peri_stiffness_after_pass1(&s.p, &s.nl, fb, bb);
+        fol_peri_load_positions(&s.p, c.pos);
+        fol_peri_bound_stiffness(&s.p, &s.nl, bb);
         cr_assert_eq(memcmp(fa, fb, entries), 0, "%d parts: flags differ", np);
         cr_assert_eq(memcmp(ba, bb, n * sizeof *ba), 0, "%d parts: bounds differ", np);
         size_t pos = 0;
@@ -676,7 +691,7 @@ Test(peri, stiffness_after_the_bound_pass1_equals_the_reference)
 }
 
 /* The mass update after joins (fol_peri_joined_bounds): for every kernel and part count,
- * the rows it lists hold the bounds of a full fol_peri_stiffness_after_pass1 (no bond
+ * the rows it lists hold the bounds of a full fol_peri_bound_stiffness (no bond
  * breaks here, so the S it keeps for unmarked rows is theirs), and it lists every row
  * whose flags changed and all of their neighbours. */
 Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
@@ -692,7 +707,7 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
             make(&s, &c, &MECH);
             s.p.kernel = fol_peri_kernel_from_name(kernels[kn]); /* the CPU's best if it cannot run it */
             size_t entries = (size_t)s.nl.start[n];
-            uint8_t *f0 = calloc(entries + 1, 1), *fj = malloc(entries + 1), *ff = malloc(entries + 1);
+            uint8_t *f0 = calloc(entries + 1, 1), *ff = malloc(entries + 1);
             double *f = malloc(3 * n * sizeof *f), *bj = malloc(n * sizeof *bj), *bf = malloc(n * sizeof *bf);
             int32_t *rows = malloc(n * sizeof *rows);
             cr_assert_eq(fol_peri_bind(&s.p, &s.nl, f0, np, NULL), FOL_OK);
@@ -700,17 +715,16 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
             fol_peri_clear_joined(&s.p);
             fol_peri_unbind_flags(&s.p, &s.nl, f0);
             fol_peri_load_positions(&s.p, c.pos);
-            fol_peri_stiffness_after_pass1(&s.p, &s.nl, f0, bf); /* S, as at the relaxer's list build */
+            fol_peri_bound_stiffness(&s.p, &s.nl, bf); /* S, as at the relaxer's list build */
             for (size_t j = 0; j < n; j++) /* a few cells move: their bonds join */
                 if (blob_uniform(&seed) < 0.03)
                     for (int a = 0; a < 3; a++)
                         c.pos[3 * j + a] += 0.6 * R0 * (blob_uniform(&seed) - 0.5);
             fol_peri_bound_forces(&s.p, c.pos, f); /* pass 1 marks the rows of joined bonds */
-            memcpy(fj, f0, entries);
-            size_t na = fol_peri_joined_bounds(&s.p, &s.nl, fj, c.pos, rows, bj);
+            size_t na = fol_peri_joined_bounds(&s.p, &s.nl, c.pos, rows, bj);
             fol_peri_unbind_flags(&s.p, &s.nl, ff);
             fol_peri_load_positions(&s.p, c.pos);
-            fol_peri_stiffness_after_pass1(&s.p, &s.nl, ff, bf);
+            fol_peri_bound_stiffness(&s.p, &s.nl, bf);
             uint8_t *listed = calloc(n, 1);
             for (size_t i = 0; i < na; i++) {
                 size_t j = (size_t)rows[i];
@@ -718,7 +732,6 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
                 listed[j] = 1;
                 cr_assert_eq(memcmp(&bj[j], &bf[j], sizeof(double)), 0, "%s, %d parts: row %zu: %.17g vs %.17g",
                              kernels[kn], np, j, bj[j], bf[j]);
-                cr_assert_eq(memcmp(fj + s.nl.start[j], ff + s.nl.start[j], (size_t)(s.nl.start[j + 1] - s.nl.start[j])), 0);
             }
             size_t changed = 0;
             for (size_t j = 0; j < n; j++) {
@@ -732,8 +745,8 @@ Test(peri, joined_bounds_equal_the_full_bound_on_the_rows_they_list)
             }
             cr_assert_gt(changed, 10, "the test must make bonds join");
             cr_assert_lt(na, n / 2, "only the rows near joined bonds");
-            cr_assert_eq(fol_peri_joined_bounds(&s.p, &s.nl, fj, c.pos, rows, bj), 0, "marks are cleared");
-            free(listed); free(f0); free(fj); free(ff); free(f); free(bj); free(bf); free(rows);
+            cr_assert_eq(fol_peri_joined_bounds(&s.p, &s.nl, c.pos, rows, bj), 0, "marks are cleared");
+            free(listed); free(f0); free(ff); free(f); free(bj); free(bf); free(rows);
             unmake(&s);
             fol_clone_free(&c);
         }

@@ -39,53 +39,6 @@ typedef struct fol_peri_node {
     double beta;   /* 15 mu / m */
 } fol_peri_node;
 
-/* The candidate list in slices of FOL_SELL_LANES rows for the relaxation loop (see
- * fol_peri_bind): slot t of lane l of slice s is entry t of row L s + l, at
- * off[s] + t L + l; rows shorter than the slice's longest are padded. */
-#define FOL_SELL_LANES 8
-
-/* Part boundaries of a bound list fall on multiples of this many rows. */
-#define FOL_SELL_PART_ROWS 512
-
-/* One thread's share of a bound list (fol_peri_bind with nparts > 1): rows [r0, r1), with
- * its own copy of their nodes and of the neighbour nodes of other parts that they read
- * (ghosts), in a local order that keeps the order of the rows: nbefore ghosts of rows
- * below r0, the part's rows, nafter ghosts of rows from r1 on.  A thread then never
- * writes a cache line that another thread reads in the same pass; on the project's
- * machine a shared node array made two threads no faster than one (doc/performance.md).
- * Ghosts are copied from what the owning part publishes (exp), never from its nodes: a
- * line another core has read comes back slowly, and the owner reads its nodes in every
- * pass.
- * The slots of the part's slices hold local indices: local = global - (r0 - nbefore)
- * for the part's rows. */
-typedef struct fol_sell_part {
-    size_t r0, r1;             /* rows of the part */
-    size_t nbefore, nafter;    /* ghosts below r0, from r1 on */
-    fol_peri_node *node;       /* nbefore + (r1 - r0) + nafter nodes (NULL: p->node) */
-    int32_t *ghost;            /* row of each ghost, ascending (nbefore + nafter) */
-    const fol_peri_node **src; /* where the owning part publishes each ghost */
-    int32_t *exp_row;          /* rows of this part that are ghosts elsewhere, ascending */
-    fol_peri_node *exp;        /* their published positions and coefficients */
-    size_t nexp;
-    size_t cap_node, cap_ghost, cap_exp;
-} fol_sell_part;
-
-typedef struct fol_sell {
-    size_t n, nslice;
-    int kernel;           /* fol_peri_kernel at the bind */
-    int32_t *len;         /* entries of each row (L nslice rows, 0 past n) */
-    int64_t *off;         /* nslice + 1 slot offsets */
-    int32_t *slen;        /* slots per lane of each slice */
-    int32_t *k;           /* neighbour of each slot (padding: a valid node) */
-    uint8_t *flag;        /* sticky horizon flags of each slot (as peri.h's flags) */
-    uint8_t *joined;      /* per row: 1 once a bond of the row joined a horizon in a pass 1
-                           * (see fol_peri_joined_bounds) */
-    size_t cap_rows, cap_slices, cap_slots;
-    int nparts;           /* parts of the bind (1: no copies, slots hold rows) */
-    fol_sell_part *part;  /* cap_parts parts */
-    int cap_parts;
-} fol_sell;
-
 /* Kernels of the bound passes, in order: a CPU that runs one runs those before it. */
 enum { FOL_KERNEL_AUTO = 0, FOL_KERNEL_PORTABLE = 1, FOL_KERNEL_AVX2 = 2, FOL_KERNEL_AVX512 = 3 };
 
@@ -97,7 +50,7 @@ typedef struct fol_peri {
     double *S;            /* n: sum of xi dV over each node's own bonds at the last stiffness
                            * bound (fol_peri_joined_bounds keeps it current) */
     uint8_t *mark;        /* n bytes of scratch, all 0 between calls */
-    fol_sell sell;        /* the bound list (fol_peri_bind) */
+    struct fol_sell *sell; /* the bound list (fol_peri_bind; NULL before the first) */
     int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
     double K, mu;         /* bulk and shear modulus [Pa] */
     double s_max;         /* eqn 27 */
@@ -126,7 +79,8 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
  *             the number of jumps finite, so the relaxation converges.  The relaxer clears
  *             the flags at every fol_relax entry, so each relaxation starts from the
  *             horizons of eqn 21 (bonds that drifted out during the previous one drop).
- * Flags are updated by fol_peri_forces and fol_peri_stiffness. */
+ * Flags are updated by fol_peri_forces and fol_peri_stiffness.  A relaxation's flags live
+ * in its bound list (fol_peri_bind below); these unbound forms are the reference. */
 
 /* Positions pos (3n) into the nodes (where fol_peri_bind's row order reads them). */
 void fol_peri_load_positions(fol_peri *p, const double *pos);
@@ -135,57 +89,28 @@ void fol_peri_load_positions(fol_peri *p, const double *pos);
 void fol_peri_forces(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                      double *force);
 
-/* The relaxation loop's force evaluation, on a bound list: fol_peri_bind reorders each
- * row of nl (and flag) so that the entries in a horizon come first, both parts in their
- * previous order (in a horizon as the next pass 1 at the nodes' positions will flag it:
- * an initialised flag with a horizon bit, else eqn 21 there), so the
- * tail of a slice has no lane in a horizon and the vector passes skip its bond terms
- * (9-21 % faster, doc/performance.md); then it copies the list and its flags (NULL:
- * cleared) into the sliced layout, which then holds the sticky flags (the passes update
- * them there); fol_peri_unbind_flags copies them back to nl's entries.  The reference
- * passes on the reordered list sum in the same order.
- * Bind again after every change of the list or of the nodes (fol_peri_setup).  The
- * results are bitwise those of fol_peri_forces with the same flags, for either kernel.
- * nparts (>= 1) splits the rows into parts for as many threads (fol_sell_part), at
- * multiples of FOL_SELL_PART_ROWS; results do not depend on it.
- * fol_peri_bound_forces loads pos and runs everything.  A relaxation loop that runs the
- * passes itself, per part t: sets the positions of the part's rows in its own nodes
- * (fol_peri_part_node) and publishes them (fol_peri_bound_publish_positions); once every
- * part has, fol_peri_bound_sweep runs the two passes (pass 1 publishes the coefficients
- * that pass 2 reads across parts).  The passes and the publishing take rows j0 .. j1 of
- * one part, j0 a multiple of FOL_SELL_LANES and j1 one too or n. */
+/* The relaxation loop's force evaluation, on a bound list.  fol_peri_bind reorders each
+ * row of nl so that the entries in a horizon come first, both parts in their previous
+ * order (in a horizon as the next pass 1 at the nodes' positions will flag it: an
+ * initialised flag with a horizon bit, else eqn 21 there), so the tail of a slice has no
+ * lane in a horizon and the vector passes skip its bond terms (9-21 % faster,
+ * doc/performance.md); then it copies the list into a sliced layout (src/peri_bound.h).
+ * The reference passes on the reordered list sum in the same order, so the results are
+ * bitwise those of fol_peri_forces with the same flags, for every kernel.
+ * The bound list owns the sticky flags from then on: `flag` (NULL: cleared) is their
+ * state at the bind, in nl's entry order (reordered with nl's rows); the passes update
+ * them there, and what reads them during a relaxation reads them there
+ * (fol_peri_bound_stiffness, fol_peri_joined_bounds, fol_peri_bound_unbonded).
+ * fol_peri_rebind binds nl, a new list of the same nodes, with the flags of the current
+ * bind carried over: an entry (j, k) gets the flag (j, k) had if it was bound, else 0.
+ * fol_peri_unbind_flags copies the flags out in nl's entry order.
+ * Bind again after every change of the list or of the nodes (fol_peri_setup).  nparts
+ * (>= 1) splits the rows into parts for as many threads; results do not depend on it.
+ * fol_peri_bound_forces loads pos and runs both passes. */
 int fol_peri_bind(fol_peri *p, fol_nlist *nl, uint8_t *flag, int nparts, fol_error *err);
-void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
-/* The sticky flags of the bound list carried over to the entries of nl, a new list of
- * the same nodes (as fol_peri_unbind_flags then fol_peri_carry_flags would, without
- * keeping the old list): an entry (j, k) gets the flag of (j, k) if it was bound and
- * set, else 0. */
-int fol_peri_carry_bound_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag,
-                               fol_error *err);
-/* The two passes of a bound force evaluation over the parts of thread id of nt, once the
- * positions are published: per part ghost positions then pass 1, a barrier, per part
- * ghost coefficients then pass 2.  pass1(ctx, t) and pass2(ctx, t) run the pass over
- * part t's rows (blockwise, say, to reduce as they go); the one copy of the protocol,
- * for fol_peri_bound_forces and the relaxation loop. */
-typedef struct fol_peri_sweep {
-    void *ctx;
-    void (*pass1)(void *ctx, int t);
-    void (*pass2)(void *ctx, int t);
-} fol_peri_sweep;
-void fol_peri_bound_sweep(fol_peri *p, const fol_peri_sweep *sw, int id, int nt);
-/* Rows [*j0, *j1) of part t of the bind. */
-void fol_peri_part_rows(const fol_peri *p, int t, size_t *j0, size_t *j1);
-/* Part t's node of its row j (where the passes read its position). */
-fol_peri_node *fol_peri_part_node(fol_peri *p, int t, size_t j);
-void fol_peri_bound_publish_positions(fol_peri *p, size_t j0, size_t j1);
-void fol_peri_bound_ghost_positions(fol_peri *p, int t);
-void fol_peri_bound_ghost_coefficients(fol_peri *p, int t);
-/* Pass 1 returns how many bonds joined a horizon in it (initialised flags that gained a
- * bit) and marks their rows (sell.joined): the stiffness of their cells rose, which a
- * relaxation must follow (relax.c, fol_peri_joined_bounds). */
-size_t fol_peri_bound_pass1(fol_peri *p, size_t j0, size_t j1);
-void fol_peri_bound_pass2(const fol_peri *p, size_t j0, size_t j1, double *force);
+int fol_peri_rebind(fol_peri *p, fol_nlist *nl, int nparts, fol_error *err);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
+void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 
 /* The kernel the bound passes use (fixed at the bind) and its name ("portable", "avx2",
  * "avx512"): p->kernel, or with AUTO the FOLIA_KERNEL environment variable (one of the
@@ -194,9 +119,6 @@ int fol_peri_kernel(const fol_peri *p);
 const char *fol_peri_kernel_name(int kernel);
 /* The kernel of that name, or FOL_KERNEL_AUTO for any other string. */
 int fol_peri_kernel_from_name(const char *name);
-
-void fol_sell_free(fol_sell *s);
-size_t fol_sell_bytes(const fol_sell *s);
 
 /* LPS energy E = sum_j dV_j W_j [J] at positions pos (serial; for tests).  Flags are
  * read, not updated. */
@@ -207,34 +129,30 @@ double fol_peri_energy(fol_peri *p, const double *pos, const fol_nlist *nl, cons
  * adaptive dynamic relaxation). */
 void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag,
                         double *bound);
-/* The same bound without pass 1, after a force evaluation at the positions in p->node
- * on this list with these (updated) flags: fol_peri_bound_forces then
- * fol_peri_unbind_flags, which the relaxer runs at every list build anyway. */
-void fol_peri_stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_t *flag,
-                                    double *bound);
+/* The same bound on the bound list nl without a pass 1 of its own: after
+ * fol_peri_bound_forces at the positions in p->node (its pass 1 leaves m, theta and the
+ * updated flags), as the relaxer has at every list build. */
+void fol_peri_bound_stiffness(fol_peri *p, const fol_nlist *nl, double *bound);
 
 /* Cells with no unbroken bond in either direction (k in H_j or j in H_k, eqns 21-22, 27)
- * at positions pos: lone[j] = 1 for them (lone may be NULL), their count returned.  A
- * cell without a bond feels no force (eqn 23): it is detached from its clone. */
-size_t fol_peri_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
-                         const uint8_t *flag, uint8_t *lone);
+ * at positions pos on the bound list nl: lone[j] = 1 for them (lone may be NULL), their
+ * count returned.  A cell without a bond feels no force (eqn 23): it is detached from its
+ * clone. */
+size_t fol_peri_bound_unbonded(const fol_peri *p, const double *pos, const fol_nlist *nl,
+                               uint8_t *lone);
 
 /* The stiffness bounds that bonds joining a horizon changed, after the passes of an
  * evaluation at positions pos (p->m, p->theta current) on the bound list nl: the rows
  * marked by pass 1 and their neighbours, listed in rows[0 .. return value) with
- * bound[row] = what fol_peri_stiffness_after_pass1 gives there; the marked rows' flags
- * are copied back to flag (as fol_peri_unbind_flags does; the other rows' flags did not
- * change since their last copy); the marks are cleared.  A node's S changes only when
- * its own bonds do (xi and dV are fixed; a bond that breaks by eqn 27 leaves S larger,
- * so the bound only overestimates), so only the marked rows' S is recomputed: the cost is
- * that of the few rows involved, not of the list.  Needs a
- * fol_peri_stiffness_after_pass1 on this bind first (it sets S). */
-size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, uint8_t *flag, const double *pos,
+ * bound[row] = what fol_peri_bound_stiffness gives there; the marks are cleared.  A
+ * node's S changes only when its own bonds do (xi and dV are fixed; a bond that breaks by
+ * eqn 27 leaves S larger, so the bound only overestimates), so only the marked rows' S is
+ * recomputed: the cost is that of the few rows involved, not of the list.  Needs a
+ * fol_peri_bound_stiffness on this bind first (it sets S). */
+size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, const double *pos,
                               int32_t *rows, double *bound);
 /* Forget the rows marked by pass 1 (after a bound of every row). */
 void fol_peri_clear_joined(fol_peri *p);
-/* fol_peri_unbind_flags for row j only. */
-void fol_peri_unbind_row_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j);
 
 /* Directed bonds (sum_j |H_j|, unbroken) at positions pos. */
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
