@@ -11,6 +11,7 @@ folia_sources = files(
   'growth.c',
   'bytes.c',
   'step_record.c',
+  'tissue_record.c',
   'sim.c',
   'fit.c',
   'quality.c',

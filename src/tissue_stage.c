@@ -9,13 +9,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "folia/hash.h"
 #include "folia/progress.h"
 #include "folia/run.h"
 #include "folia/stability.h"
 
 #include "checkpoint.h"
 #include "run_state.h"
+#include "tissue_record.h"
 
 /* Fig 8's cases (doc/tissue.md): 0 compression, 1-2 film growth with and without e3
  * growth, 3-4 film and substrate growth with and without */
@@ -128,8 +128,6 @@ static void point_label(const fol_tissue_point *q, const fol_params *p, char *bu
 
 /* ---- the checkpoint's finished points ------------------------------------------------------ */
 
-#define RECORDS_MAGIC "FOLTIS01"
-
 static int read_field(fol_h5 *h, const char *g, fol_tissue_field *f, fol_error *err)
 {
     double n[3];
@@ -215,18 +213,13 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
     tissue_results *t = &x->tissue;
     int32_t *idx = NULL;
     uint8_t *blob = NULL;
-    size_t ni = 0, bytes = 0, rs = sizeof(fol_tissue_result), head = 8 + sizeof(uint64_t);
+    fol_tissue_result *res = NULL;
+    size_t ni = 0, bytes = 0;
     int rc = fol_h5_read_array(h, "/checkpoint/tissue/point", 'i', (void **)&idx, &ni, err);
     if (!rc) rc = fol_h5_read_u8(h, "/checkpoint/tissue/records", &blob, &bytes, err);
-    uint64_t size = 0, sum = 0;
-    if (!rc && (bytes != head + ni * rs + sizeof sum || memcmp(blob, RECORDS_MAGIC, 8)))
-        rc = fol_error_set(err, FOL_EINPUT, "%s: the tissue points' records are truncated or from another build", h->path);
-    if (!rc) {
-        memcpy(&size, blob + 8, sizeof size);
-        memcpy(&sum, blob + bytes - sizeof sum, sizeof sum);
-        if (size != rs || fol_fnv1a(FOL_FNV_INIT, blob, bytes - sizeof sum) != sum)
-            rc = fol_error_set(err, FOL_EINPUT, "%s: the tissue points' records fail their checksum", h->path);
-    }
+    if (!rc && !(res = malloc((ni + 1) * sizeof *res)))
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    if (!rc) rc = fol_tissue_records_get(blob, bytes, ni, res, h->path, err);
     for (size_t k = 0; !rc && k < ni; k++) {
         int i = idx[k];
         char g[96];
@@ -234,7 +227,7 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
             rc = fol_error_set(err, FOL_EINPUT, "%s: tissue point %d does not fit the scene", h->path, i);
             break;
         }
-        memcpy(&t->res[i], blob + head + k * rs, rs);
+        t->res[i] = res[k];
         snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/mesh", i);
         rc = read_field(h, g, &t->field[i], err);
         snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/post", i);
@@ -247,6 +240,7 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
     }
     free(idx);
     free(blob);
+    free(res);
     return rc;
 }
 
@@ -608,25 +602,16 @@ static int write_post_group(fol_h5 *h, const char *root, const tissue_post *pp, 
     return rc;
 }
 
-/* root/records: the finished points' results as they are in memory (for a resumed run) */
+/* root/records: the finished points' results, every field (for a resumed run) */
 static int write_records(fol_h5 *h, const char *root, const tissue_results *t, const int *rows, size_t n,
                          fol_error *err)
 {
-    size_t rs = sizeof(fol_tissue_result), head = 8 + sizeof(uint64_t), bytes = head + n * rs + sizeof(uint64_t);
-    uint8_t *b = malloc(bytes);
-    if (!b)
-        return fol_error_set(err, FOL_ENOMEM, "out of memory");
-    uint64_t u = rs;
-    memcpy(b, RECORDS_MAGIC, 8);
-    memcpy(b + 8, &u, sizeof u);
-    for (size_t k = 0; k < n; k++)
-        memcpy(b + head + k * rs, &t->res[rows[k]], rs);
-    u = fol_fnv1a(FOL_FNV_INIT, b, bytes - sizeof u);
-    memcpy(b + bytes - sizeof u, &u, sizeof u);
+    fol_wbuf b = {0};
+    fol_tissue_records_put(&b, t->res, rows, n);
     char path[192];
     snprintf(path, sizeof path, "%s/records", root);
-    int rc = fol_h5_write_u8(h, path, b, bytes, err);
-    free(b);
+    int rc = b.oom ? fol_error_set(err, FOL_ENOMEM, "out of memory") : fol_h5_write_u8(h, path, b.p, b.len, err);
+    free(b.p);
     return rc;
 }
 

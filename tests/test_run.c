@@ -192,3 +192,56 @@ Test(run, huge_ensemble_is_refused_up_front)
     cr_assert(strstr(err.msg, "GB") && strstr(err.msg, "clones"), "%s", err.msg);
     cr_assert_eq(sum.clones_run, 0);
 }
+
+/* ---- the tissue checkpoint's record codec (src/tissue_record.c) ------------------------------- */
+
+#include <math.h>
+
+#include "src/tissue_record.h"
+
+/* A result with every field distinct, its history n_history long (the rest stays 0). */
+static void tissue_result_fill(fol_tissue_result *r, int seed, int n_history)
+{
+    memset(r, 0, sizeof *r);
+    double *d[] = {&r->eps_xx, &r->eps_yy, &r->g[0], &r->g[1], &r->g[2], &r->t_lo, &r->t_hi,
+                   &r->eig_lo, &r->eig_hi, &r->kh, &r->rho_h, &r->mode_fraction, &r->kh_cell,
+                   &r->kh_analytic, &r->rho_analytic, &r->eps_analytic, &r->seconds};
+    int *i[] = {&r->mode, &r->wave_m, &r->wave_m2, &r->n_neg, &r->tie, &r->mode_analytic,
+                &r->el_x, &r->el_y, &r->el_z, &r->steps, &r->newton_its, &r->ranks};
+    for (size_t k = 0; k < sizeof d / sizeof *d; k++)
+        *d[k] = seed + 0.1 * (double)k + 1e-9;
+    for (size_t k = 0; k < sizeof i / sizeof *i; k++)
+        *i[k] = 100 * seed + (int)k - 3;
+    r->dofs = 123456789012L + seed;
+    r->n_history = n_history;
+    for (int k = 0; k < n_history; k++)
+        r->history[k] = (fol_tissue_load_step){k / 7.0, k % 3, k + seed, k % 2 ? NAN : -k * 1e-3};
+}
+
+/* Every field survives the round trip (NaN eigenvalues of the steps between the bracket
+ * ends included, histories of 0, 1 and the maximum length), for chosen rows; a flipped
+ * byte, a cut, or a count that does not match the index are refused. */
+Test(run, tissue_records_round_trip_every_field_and_refuse_damage)
+{
+    enum { N = 4 };
+    static fol_tissue_result res[N], back[3];
+    const int hist[N] = {0, 1, FOL_TISSUE_MAX_HISTORY, 17};
+    for (int k = 0; k < N; k++)
+        tissue_result_fill(&res[k], k + 1, hist[k]);
+    const int rows[3] = {3, 0, 2};
+    fol_wbuf b = {0};
+    fol_tissue_records_put(&b, res, rows, 3);
+    cr_assert(!b.oom);
+    cr_assert_eq(fol_tissue_records_get(b.p, b.len, 3, back, "t", NULL), FOL_OK);
+    for (int k = 0; k < 3; k++)
+        cr_assert_eq(memcmp(&back[k], &res[rows[k]], sizeof back[k]), 0, "record %d differs", k);
+    fol_error err = {0};
+    cr_assert_eq(fol_tissue_records_get(b.p, b.len, 2, back, "t", &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "index"), "%s", err.msg);
+    b.p[b.len / 2] ^= 0x10;
+    cr_assert_eq(fol_tissue_records_get(b.p, b.len, 3, back, "t", &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "checksum"), "%s", err.msg);
+    b.p[b.len / 2] ^= 0x10;
+    cr_assert_eq(fol_tissue_records_get(b.p, b.len - 9, 3, back, "t", &err), FOL_EINPUT);
+    free(b.p);
+}
