@@ -12,15 +12,15 @@
 #include <lapacke.h>
 #include <omp.h>
 
+#include "par.h"
+
 /* LAPACK runs single-threaded inside every wrapper.  folia's dense problems are small
  * (m x 3 fits, stability matrices of order ~10), where OpenBLAS threads cost far more
  * than they give: a 3x3 dgesvd took 30 us on one thread and 12 ms on two on a loaded
  * 2-core machine, the m = 1e5 fit 7 ms against 140 ms.  One thread also makes every
- * result independent of the thread count.  The nthreads ICV belongs to the calling task,
- * so setting and restoring it touches no other thread's state (OpenBLAS reads it through
- * omp_get_max_threads; inside a parallel region it runs serially anyway). */
-#define SERIAL_BEGIN int fol_nt_saved_ = omp_get_max_threads(); omp_set_num_threads(1)
-#define SERIAL_END omp_set_num_threads(fol_nt_saved_)
+ * result independent of the thread count (fol_lib_threads_begin, src/par.h). */
+#define SERIAL_BEGIN int fol_nt_saved_ = fol_lib_threads_begin(1)
+#define SERIAL_END fol_lib_threads_end(fol_nt_saved_)
 
 /* Translate a LAPACKE info code into a folia status with a message naming the routine. */
 static int lapack_status(lapack_int info, const char *routine, fol_error *err)

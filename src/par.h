@@ -35,4 +35,19 @@ static inline void fol_par_sync(int nt)
     }
 }
 
+/* The threads that an OpenMP-threaded library called next may use (OpenBLAS, MUMPS's dense
+ * kernels): they read the calling task's nthreads ICV, which no argument of theirs sets
+ * and openblas_set_num_threads would set for the whole process instead.  So this is the
+ * one place where folia sets the ICV: for the calling task only (a parallel region's
+ * other threads keep theirs), always restored with fol_lib_threads_end(saved) before the
+ * folia call that set it returns. */
+static inline int fol_lib_threads_begin(int threads)
+{
+    int saved = omp_get_max_threads();
+    omp_set_num_threads(threads >= 1 ? threads : 1);
+    return saved;
+}
+
+static inline void fol_lib_threads_end(int saved) { omp_set_num_threads(saved); }
+
 #endif

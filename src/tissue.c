@@ -19,6 +19,7 @@
 #include "folia/spline.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
+#include "src/par.h"
 #include "src/tissue_cell.h"
 #include "src/tissue_curved.h"
 #include "src/tissue_elem.h"
@@ -1298,11 +1299,10 @@ int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, f
      * costs more than it gains (0.25 s instead of 8 ms per factorisation of 1440 dofs on
      * a loaded 2-core machine), so they get tissue.blas_threads (the calling thread's
      * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
-    const int threads_saved = omp_get_max_threads();
-    omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
+    const int threads_saved = fol_lib_threads_begin(p->blas_threads);
     int rc = tissue_open(p, out, field, &c, &s, err);
     tissue_close(&c, &s);
-    omp_set_num_threads(threads_saved);
+    fol_lib_threads_end(threads_saved);
     if (rc)
         memset(out, 0, sizeof *out);
     if (rc && field)

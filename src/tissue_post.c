@@ -11,6 +11,7 @@
 
 #include <omp.h>
 
+#include "src/par.h"
 #include "src/tissue_cell.h"
 
 /* the top amplitude of v (every rank) */
@@ -290,8 +291,7 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
                              nsteps, from, to, amplitude_h);
     cell c;
     search s;
-    const int threads_saved = omp_get_max_threads();
-    omp_set_num_threads(p->blas_threads >= 1 ? p->blas_threads : 1);
+    const int threads_saved = fol_lib_threads_begin(p->blas_threads);
     int rc = tissue_open(p, onset, field, &c, &s, err);
     if (!rc) {
         path pa = {.tc = 0.5 * (onset->t_lo + onset->t_hi), .from = from, .to = to, .amp = amplitude_h,
@@ -314,7 +314,7 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
                                pa.fail_t, pa.from, pa.amp);
     }
     tissue_close(&c, &s);
-    omp_set_num_threads(threads_saved);
+    fol_lib_threads_end(threads_saved);
     if (rc && field)
         fol_tissue_field_free(field);
     return rc;

@@ -113,8 +113,8 @@ void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 
 /* The kernel the bound passes use (fixed at the bind) and its name ("portable", "avx2",
- * "avx512"): p->kernel, or with AUTO the FOLIA_KERNEL environment variable (one of the
- * names), else the best the CPU runs; never one the CPU cannot run. */
+ * "avx512"): p->kernel (the relaxation's fol_relax_params.kernel, which the command fills
+ * from FOLIA_KERNEL), with AUTO the best the CPU runs; never one the CPU cannot run. */
 int fol_peri_kernel(const fol_peri *p);
 const char *fol_peri_kernel_name(int kernel);
 /* The kernel of that name, or FOL_KERNEL_AUTO for any other string. */
