@@ -9,15 +9,10 @@
 #include <stdint.h>
 #include <stdlib.h>
 
-/* splitmix64: uniform in [0, 1). */
-static inline double urand(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * 0x1.0p-53;
-}
+#include "bench/blob.h"
+
+/* splitmix64 (bench/blob.h's): uniform in [0, 1). */
+static inline double urand(uint64_t *s) { return blob_uniform(s); }
 
 static inline int cmp_double(const void *a, const void *b)
 {
