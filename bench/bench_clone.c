@@ -3,13 +3,21 @@
  * each milestone: every doubling from 1024 cells and each power of ten from 10^3, up to
  * --cells (so a short or killed run still reports).  One JSON object per line.
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
- *                    [--damping s]
+ *                    [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c]
+ *                    [--masses bonds|tangent]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
  *   --damping s   relax.damping (default 0.5, the scene default)
+ *   --growth-tol T, --stop-share s, --stop-ceiling c: relax.growth_tol, relax.stop_share,
+ *                 relax.stop_ceiling (default: the scene defaults)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
- *   --log         one line per step: cells, divisions, iterations of both relaxations */
+ *   --log         one line per step: cells, divisions, iterations of both relaxations
+ *   --levers      then one growth substep of the final state relaxed with each setting of the
+ *                 relaxation levers (masses, damping, stop_share), against the same state
+ *                 relaxed to 1e-9: iterations, the largest position error / r0 and the error
+ *                 of the fitted F (doc/tradeoff.md's one-relaxation bounds: 2e-3 r0, 2e-4) */
+#include <lapacke.h>
 #include <omp.h>
 #include <math.h>
 #include <stdio.h>
@@ -18,6 +26,12 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include "folia/fit.h"
+#include "folia/grid.h"
+#include "folia/peri.h"
+#include "folia/growth.h"
+#include "folia/relax.h"
+#include "folia/scene.h"
 #include "folia/sim.h"
 
 static double now(void)
@@ -34,12 +48,184 @@ static long peak_kib(void)
     return ru.ru_maxrss; /* KiB on Linux */
 }
 
+/* c relaxed with rp into *out (a copy); its iterations. */
+static int relax_copy(const fol_clone *c, const fol_params *p, const fol_relax_params *rp, fol_clone *out)
+{
+    fol_error e = {0};
+    fol_relaxer *rx = NULL;
+    fol_relax_stats st;
+    memset(out, 0, sizeof *out);
+    if (fol_clone_copy(out, c, &e) || fol_relaxer_create(&rx, &e) || fol_relax(rx, out, &p->mech, rp, &st, &e)) {
+        fprintf(stderr, "bench_clone: %s\n", e.msg);
+        exit(1);
+    }
+    fol_relaxer_destroy(rx);
+    return st.iterations;
+}
+
+/* Largest distance / r0 between the cells of a and b matched by id once a is moved onto b
+ * by the rigid motion that fits best (Kabsch): a free clone may drift or turn as a whole
+ * while it relaxes, at no cost in energy; and how many cells exceed lim. */
+static double pos_err(const fol_clone *a, const fol_clone *b, double r0, double lim, long *over)
+{
+    long *ix = malloc((size_t)(a->next_id + 1) * sizeof *ix);
+    for (size_t j = 0; j < b->n; j++)
+        ix[b->id[j]] = (long)j;
+    double ca[3] = {0}, cb[3] = {0}, H[9] = {0};
+    for (size_t j = 0; j < a->n; j++)
+        for (int q = 0; q < 3; q++) {
+            ca[q] += a->pos[3 * j + q] / (double)a->n;
+            cb[q] += b->pos[3 * ix[a->id[j]] + q] / (double)a->n;
+        }
+    for (size_t j = 0; j < a->n; j++)
+        for (int p = 0; p < 3; p++)
+            for (int q = 0; q < 3; q++)
+                H[3 * p + q] += (a->pos[3 * j + p] - ca[p]) * (b->pos[3 * ix[a->id[j]] + q] - cb[q]);
+    double S[3], U[9], Vt[9], sup[2], R[9];
+    LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'A', 3, 3, H, 3, S, U, 3, Vt, 3, sup);
+    double d = 1.0; /* R = V diag(1, 1, det) U^T: a rotation, no reflection */
+    for (int pass = 0; pass < 2; pass++) {
+        for (int p = 0; p < 3; p++)
+            for (int q = 0; q < 3; q++) {
+                R[3 * p + q] = 0.0;
+                for (int k = 0; k < 3; k++)
+                    R[3 * p + q] += Vt[3 * k + p] * (k == 2 ? d : 1.0) * U[3 * q + k];
+            }
+        double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
+                     R[2] * (R[3] * R[7] - R[4] * R[6]);
+        if (det > 0.0)
+            break;
+        d = -1.0;
+    }
+    double worst = 0.0;
+    *over = 0;
+    for (size_t j = 0; j < a->n; j++) {
+        const double *x = a->pos + 3 * j, *y = b->pos + 3 * ix[a->id[j]];
+        double s2 = 0.0;
+        for (int p = 0; p < 3; p++) {
+            double rx = cb[p] - y[p];
+            for (int q = 0; q < 3; q++)
+                rx += R[3 * p + q] * (x[q] - ca[q]);
+            s2 += rx * rx;
+        }
+        double dist = sqrt(s2) / r0;
+        worst = dist > worst ? dist : worst;
+        *over += dist > lim;
+    }
+    free(ix);
+    return worst;
+}
+
+/* The residual of c with the horizons of eqn 21 at its positions (not the sticky ones of
+ * its relaxation), and the cells at or above tol by it. */
+static double fresh_residual(const fol_clone *c, const fol_params *p, double tol, long *above)
+{
+    fol_peri pe;
+    fol_grid *g;
+    fol_nlist nl;
+    fol_peri_init(&pe);
+    fol_nlist_init(&nl);
+    double *rc = malloc(c->n * sizeof *rc), *f = malloc(3 * c->n * sizeof *f), worst = 0.0;
+    if (fol_peri_setup(&pe, c, &p->mech, NULL) || fol_grid_create(&g, NULL) ||
+        fol_grid_build(g, c->pos, c->n, pe.hz_max, NULL))
+        exit(1);
+    for (size_t j = 0; j < c->n; j++)
+        rc[j] = pe.hz_max;
+    if (fol_grid_neighbours(g, c->pos, rc, &nl, NULL))
+        exit(1);
+    fol_peri_forces(&pe, c->pos, &nl, NULL, f);
+    double scale = p->mech.E * p->mech.r0 * p->mech.r0;
+    *above = 0;
+    for (size_t j = 0; j < c->n; j++) {
+        double r = sqrt(f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2]) / scale;
+        worst = r > worst ? r : worst;
+        *above += !(r < tol);
+    }
+    free(rc);
+    free(f);
+    fol_nlist_free(&nl);
+    fol_grid_destroy(g);
+    fol_peri_free(&pe);
+    return worst;
+}
+
+/* One setting of the levers: the relaxation of start, compared with ref (-> JSON line). */
+static void lever_line(const fol_clone *start, const fol_params *p, const fol_relax_params *rp,
+                       const char *against, const fol_clone *ref, const double *Fref)
+{
+    fol_clone c;
+    fol_error e = {0};
+    int it = relax_copy(start, p, rp, &c);
+    double F[9], dF = NAN;
+    if (Fref && fol_fit_clone(&c, F, NULL, &e) == FOL_OK)
+        for (int q = 0; q < 9; q++)
+            dF = q ? fmax(dF, fabs(F[q] - Fref[q])) : fabs(F[q] - Fref[q]);
+    long over, above;
+    double ep = pos_err(&c, ref, p->mech.r0, 2e-3, &over);
+    double fresh = fresh_residual(&c, p, rp->tol, &above);
+    printf("{\"bench\": \"levers\", \"cells\": %zu, \"masses\": \"%s\", \"damping\": %g, \"stop_share\": %g, "
+           "\"tol\": %g, \"against\": \"%s\", \"iterations\": %d, \"max_pos_error_r0\": %.3e, "
+           "\"cells_over_2e-3_r0\": %ld, \"F_error\": %.3e, \"eqn21_residual\": %.3e, \"eqn21_cells_above_tol\": %ld}\n",
+           c.n, rp->masses ? "tangent" : "bonds", rp->damping, rp->stop_share, rp->tol, against, it, ep, over, dF,
+           fresh, above);
+    fflush(stdout);
+    fol_clone_free(&c);
+}
+
+/* For each way of relaxing (masses, damping): its own reference at 1e-9, then relax.tol
+ * strictly and with stop_share, against it (the static error of the setting); and the
+ * reference against the bonds reference (where another fictitious path settles). */
+static void levers(const fol_clone *state, const fol_params *p)
+{
+    fol_clone start, ref0;
+    fol_error e = {0};
+    if (fol_clone_copy(&start, state, &e))
+        exit(1);
+    fol_growth_grow(&start);
+    const struct { int masses; double damping; } way[] = {
+        {FOL_MASSES_BONDS, 0.5}, {FOL_MASSES_TANGENT, 0.5}, {FOL_MASSES_TANGENT, 0.3}};
+    const double share[] = {0.0, 1e-3, 3e-3};
+    double F0[9];
+    int fit = 0;
+    for (size_t w = 0; w < sizeof way / sizeof *way; w++) {
+        fol_relax_params rp = p->relax;
+        rp.masses = way[w].masses;
+        rp.damping = way[w].damping;
+        rp.stop_share = 0.0;
+        rp.tol = 1e-9;
+        rp.max_iter = 2000000;
+        fol_clone ref;
+        double Fref[9];
+        if (w == 0) {
+            relax_copy(&start, p, &rp, &ref0);
+            fit = fol_fit_clone(&ref0, F0, NULL, &e) == FOL_OK; /* a clone from one cell has one marker */
+        }
+        lever_line(&start, p, &rp, "bonds 0.5 at 1e-9", &ref0, fit ? F0 : NULL);
+        relax_copy(&start, p, &rp, &ref);
+        int fr = fol_fit_clone(&ref, Fref, NULL, &e) == FOL_OK;
+        rp.max_iter = 200000;
+        for (size_t k = 0; k < sizeof share / sizeof *share; k++) {
+            rp.tol = p->relax.tol;
+            rp.stop_share = share[k];
+            lever_line(&start, p, &rp, "itself at 1e-9", &ref, fr ? Fref : NULL);
+        }
+        fol_clone_free(&ref);
+    }
+    fol_clone_free(&ref0);
+    fol_clone_free(&start);
+}
+
 int main(int argc, char **argv)
 {
     long target = 10000;
+    fol_params defaults;
+    fol_params_defaults(&defaults);
     double kappa = 2.0, tol = 1e-4, skin = 0.3, damping = 0.5;
+    double growth_tol = defaults.relax.growth_tol, stop_share = defaults.relax.stop_share,
+           stop_ceiling = defaults.relax.stop_ceiling;
+    int masses = defaults.relax.masses;
     unsigned long long seed = 1;
-    int block = 0, log = 0;
+    int block = 0, log = 0, lever = 0;
     const char *load = NULL, *save = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--cells") && i + 1 < argc) target = atol(argv[++i]);
@@ -47,13 +233,18 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc) tol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--skin") && i + 1 < argc) skin = atof(argv[++i]);
         else if (!strcmp(argv[i], "--damping") && i + 1 < argc) damping = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--growth-tol") && i + 1 < argc) growth_tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--stop-share") && i + 1 < argc) stop_share = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--stop-ceiling") && i + 1 < argc) stop_ceiling = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--masses") && i + 1 < argc) masses = !strcmp(argv[++i], "tangent");
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
         else if (!strcmp(argv[i], "--save") && i + 1 < argc) save = argv[++i];
         else if (!strcmp(argv[i], "--log")) log = 1;
+        else if (!strcmp(argv[i], "--levers")) lever = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--load F] [--save F] [--log]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--load F] [--save F] [--log] [--levers]\n");
             return 2;
         }
     }
@@ -62,7 +253,9 @@ int main(int argc, char **argv)
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
-    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping};
+    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
+                                 .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
+                                 .masses = masses};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
     p.cells.block_n = block > 0 ? block : 1;
     p.cells.r_mean = 0.01;
@@ -126,10 +319,12 @@ int main(int argc, char **argv)
                    r.relax_growth.rebuilds + r.relax_division.rebuilds);
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
+                   "\"growth_tol\": %g, \"stop_share\": %g, \"stop_ceiling\": %g, \"masses\": \"%s\", "
                    "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
                    "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
-                   omp_get_max_threads(), kappa, tol, damping, n, r.step, now() - t0, peak_kib(), iters,
+                   omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
+                   masses ? "tangent" : "bonds", n, r.step, now() - t0, peak_kib(), iters,
                    relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);
             while (next2 <= (long)n)
@@ -149,6 +344,8 @@ int main(int argc, char **argv)
         }
         free(buf);
     }
+    if (lever)
+        levers(fol_sim_clone(s), &p);
     fol_sim_destroy(s);
     return 0;
 }

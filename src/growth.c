@@ -137,6 +137,14 @@ void fol_growth_grow(fol_clone *c)
         c->g[i] += c->rate[i]; /* eqn 3 */
 }
 
+size_t fol_growth_due(const fol_clone *c)
+{
+    size_t m = 0;
+    for (size_t i = 0; i < c->n; i++)
+        m += c->g[i] >= FOL_G_MAX;
+    return m;
+}
+
 int fol_growth_divide(fol_clone *c, const fol_cells_params *cp, double kappa, int step,
                       fol_growth_streams *st, int *divisions, fol_error *err)
 {
@@ -148,10 +156,7 @@ int fol_growth_divide(fol_clone *c, const fol_cells_params *cp, double kappa, in
         return rc;
     if (!isfinite(kappa) || kappa < 0.0)
         return fol_error_set(err, FOL_EINPUT, "kappa = %g must be finite and >= 0", kappa);
-    size_t m = 0;
-    for (size_t i = 0; i < c->n; i++)
-        if (c->g[i] >= FOL_G_MAX)
-            m++;
+    size_t m = fol_growth_due(c);
     if (m == 0)
         return FOL_OK;
     if (c->n + m > (size_t)INT32_MAX)

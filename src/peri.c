@@ -19,6 +19,7 @@ void fol_peri_free(fol_peri *p)
     free(p->m);
     free(p->theta);
     free(p->S);
+    free(p->PQ);
     free(p->mark);
     fol_sell_free(p->sell);
     free(p->sell);
@@ -27,7 +28,7 @@ void fol_peri_free(fol_peri *p)
 
 size_t fol_peri_bytes(const fol_peri *p)
 {
-    return p->cap * (sizeof(fol_peri_node) + 3 * sizeof(double) + 1) +
+    return p->cap * (sizeof(fol_peri_node) + 7 * sizeof(double) + 1) +
            (p->sell ? sizeof *p->sell + fol_sell_bytes(p->sell) : 0);
 }
 
@@ -60,13 +61,15 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
         free(p->m);
         free(p->theta);
         free(p->S);
+        free(p->PQ);
         free(p->mark);
         p->node = aligned_alloc(64, cap * sizeof(fol_peri_node));
         p->S = malloc(cap * sizeof(double));
+        p->PQ = malloc(4 * cap * sizeof(double));
         p->mark = calloc(cap, 1);
         p->m = malloc(cap * sizeof(double));
         p->theta = malloc(cap * sizeof(double));
-        if (!p->node || !p->m || !p->theta || !p->S || !p->mark) {
+        if (!p->node || !p->m || !p->theta || !p->S || !p->PQ || !p->mark) {
             fol_peri_free(p);
             return fol_error_set(err, FOL_ENOMEM, "out of memory for %zu peridynamic nodes", n);
         }
@@ -231,26 +234,130 @@ static inline void coefficients(const fol_peri *p, size_t j, double *alpha, doub
     *beta = 15.0 * p->mu * inv;
 }
 
-/* S_j = sum of xi dV over j's own bonds (the v of the comment above), positions at y[ys j]. */
+/* S_j = sum of xi dV over j's own bonds (the v of the comment above), positions at y[ys j];
+ * with tangent masses also P_j and Q_j (fol_peri.PQ) into pq. */
 static double row_S(const fol_peri *p, const fol_nlist *nl, row_flags rf, size_t j,
-                    const double *y, size_t ys)
+                    const double *y, size_t ys, double *pq)
 {
     const fol_peri_node *nj = &p->node[j];
-    double s = 0.0;
+    const double *yj = y + ys * j;
+    double s = 0.0, P[3] = {0.0, 0.0, 0.0}, Q = 0.0;
     for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
         size_t k = (size_t)nl->idx[q];
         const fol_peri_node *nk = &p->node[k];
+        const double *yk = y + ys * k;
         double xi, d, e;
-        if (bond_at(p, rf, q - nl->start[j], nj, y + ys * j, nk, y + ys * k, &xi, &d, &e) & 1)
-            s += xi * nk->dv;
+        if (!(bond_at(p, rf, q - nl->start[j], nj, yj, nk, yk, &xi, &d, &e) & 1))
+            continue;
+        double v = xi * nk->dv;
+        s += v;
+        if (p->masses == FOL_MASSES_TANGENT && d > 0.0) {
+            double w = v / d, u0 = yk[0] - yj[0], u1 = yk[1] - yj[1], u2 = yk[2] - yj[2];
+            P[0] += w * u0;
+            P[1] += w * u1;
+            P[2] += w * u2;
+            Q += w * (fabs(u0) + fabs(u1) + fabs(u2));
+        }
     }
+    if (p->masses == FOL_MASSES_TANGENT)
+        memcpy(pq, (double[4]){P[0], P[1], P[2], Q}, sizeof(double[4]));
     return s;
+}
+
+/* Row j's tangent terms for the bond to k (unit vector u from j to k, distance floored
+ * dfl, axial force T along u): into the signed diagonal block D and the absolute
+ * off-diagonal row sums off (fol_peri_stiffness with FOL_MASSES_TANGENT).  fl: the bond's
+ * horizon bits; the states: j's own (bit 0, centre j) and k's (bit 1, centre k).  The
+ * block of column k sums its three parts with their signs; k's state also couples j to
+ * k's other bonds, added in absolute value. */
+typedef struct tangent_row {
+    double D[3][3], off[3];
+} tangent_row;
+
+static void tangent_bond(const fol_peri *p, tangent_row *tr, size_t j, size_t k, unsigned fl,
+                         const double u[3], double xi, double T, double dfl)
+{
+    const double dvj = p->node[j].dv, dvk = p->node[k].dv, c9 = 9.0 * p->K - 15.0 * p->mu;
+    const double u1 = fabs(u[0]) + fabs(u[1]) + fabs(u[2]);
+    double blk[3][3]; /* the block of column k: the bond's geometric stiffness ... */
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) {
+            double g = ((a == b) - u[a] * u[b]) * T / dfl;
+            tr->D[a][b] += g;
+            blk[a][b] = -g;
+        }
+    if (fl & 1) { /* ... centre j's state: the bond's elongation against all of j's ... */
+        double mj = p->m[j], bej = mj > 0.0 ? 15.0 * p->mu / mj : 0.0, Cj = mj > 0.0 ? c9 / (mj * mj) : 0.0;
+        const double *Pj = p->PQ + 4 * j;
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                blk[a][b] -= u[b] * dvj * (bej * dvk * u[a] + Cj * xi * dvk * Pj[a]);
+                tr->D[a][b] += dvj * bej * dvk * u[a] * u[b];
+            }
+    }
+    if (fl & 2) { /* ... and centre k's, where j is one of k's bonds (unit vector -u) */
+        double mk = p->m[k], bek = mk > 0.0 ? 15.0 * p->mu / mk : 0.0, Ck = mk > 0.0 ? c9 / (mk * mk) : 0.0;
+        const double *Pk = p->PQ + 4 * k;
+        double vj = xi * dvj, rest = Pk[3] - vj * u1; /* Q of k's other bonds: their columns */
+        rest = rest > 0.0 ? rest : 0.0;
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) {
+                blk[a][b] += u[a] * dvk * (-bek * dvj * u[b] + Ck * vj * Pk[b]);
+                tr->D[a][b] += dvk * (bek * dvj + Ck * vj * vj) * u[a] * u[b];
+            }
+            tr->off[a] += dvk * fabs(u[a]) * fabs(Ck) * vj * rest;
+        }
+    }
+    for (int a = 0; a < 3; a++)
+        tr->off[a] += fabs(blk[a][0]) + fabs(blk[a][1]) + fabs(blk[a][2]);
+}
+
+/* The tangent row-sum bound of row j (FOL_MASSES_TANGENT): max over its three rows of the
+ * absolute row sums, the diagonal block summed with signs. */
+static double row_bound_tangent(const fol_peri *p, const fol_nlist *nl, row_flags rf, size_t j,
+                                const double *y, size_t ys)
+{
+    const fol_peri_node *nj = &p->node[j];
+    const double *yj = y + ys * j, *Pj = p->PQ + 4 * j;
+    double mj = p->m[j], Cj = mj > 0.0 ? (9.0 * p->K - 15.0 * p->mu) / (mj * mj) : 0.0;
+    tangent_row tr = {{{0.0}}, {0.0}};
+    for (int a = 0; a < 3; a++) /* centre j: the rank-one part of its diagonal block */
+        for (int b = 0; b < 3; b++)
+            tr.D[a][b] = nj->dv * Cj * Pj[a] * Pj[b];
+    double alj, bej, alk, bek;
+    coefficients(p, j, &alj, &bej);
+    for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+        size_t k = (size_t)nl->idx[q];
+        const fol_peri_node *nk = &p->node[k];
+        const double *yk = y + ys * k;
+        double xi, d, e;
+        unsigned fl = bond_at(p, rf, q - nl->start[j], nj, yj, nk, yk, &xi, &d, &e);
+        if (!fl || !(d > 0.0))
+            continue;
+        double t = 0.0;
+        if (fl & 1)
+            t += alj * xi + bej * e;
+        if (fl & 2) {
+            coefficients(p, k, &alk, &bek);
+            t += alk * xi + bek * e;
+        }
+        double u[3] = {(yk[0] - yj[0]) / d, (yk[1] - yj[1]) / d, (yk[2] - yj[2]) / d};
+        tangent_bond(p, &tr, j, k, fl, u, xi, nj->dv * nk->dv * t, d > 0.25 * xi ? d : 0.25 * xi);
+    }
+    double best = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double sum = tr.off[a] + fabs(tr.D[a][0]) + fabs(tr.D[a][1]) + fabs(tr.D[a][2]);
+        best = sum > best ? sum : best;
+    }
+    return best;
 }
 
 /* The bound of row j from S (of j and its neighbours) and pass 1's m and theta. */
 static double row_bound(const fol_peri *p, const fol_nlist *nl, row_flags rf, size_t j,
                         const double *S, const double *y, size_t ys)
 {
+    if (p->masses == FOL_MASSES_TANGENT)
+        return row_bound_tangent(p, nl, rf, j, y, ys);
     double c9 = fabs(9.0 * p->K - 15.0 * p->mu);
     const fol_peri_node *nj = &p->node[j];
     double mj = p->m[j];
@@ -296,7 +403,7 @@ static void stiffness_after_pass1(fol_peri *p, const fol_nlist *nl, const uint8_
     size_t ys = sizeof(fol_peri_node) / sizeof(double);
     double *S = p->S;
 #define RF(j) (bound_list ? bound_flags(p, (size_t)(j)) : csr_flags(flag, nl, (size_t)(j)))
-    FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, RF(j), (size_t)j, y, ys););
+    FOL_FOR(j, n, n >= PAR_MIN, S[j] = row_S(p, nl, RF(j), (size_t)j, y, ys, p->PQ + 4 * j););
     FOL_FOR(j, n, n >= PAR_MIN, bound[j] = row_bound(p, nl, RF(j), (size_t)j, S, y, ys););
 #undef RF
 }
@@ -318,7 +425,7 @@ size_t fol_peri_joined_bounds(fol_peri *p, const fol_nlist *nl, const double *po
         if (!joined[j])
             continue;
         joined[j] = 0;
-        p->S[j] = row_S(p, nl, bound_flags(p, j), j, pos, 3);
+        p->S[j] = row_S(p, nl, bound_flags(p, j), j, pos, 3, p->PQ + 4 * j);
         ADD_ROW(j);
         for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++)
             ADD_ROW((size_t)nl->idx[q]);

@@ -63,6 +63,8 @@ struct fol_relaxer {
     double *bmax;        /* per block: max |F|^2 */
     double *bdisp;       /* 2 per block: the two largest displacements^2 since the list build */
     long *barg;          /* per block: argmax, or first non-finite cell */
+    size_t *babove;      /* per block: cells with |F| at or above tol (stop_share) */
+    double above2;       /* (tol E r0^2)^2: the |F|^2 that counts as above tol */
     size_t *bjoin;       /* per block: bonds that joined a horizon in the last pass 1 */
 };
 
@@ -86,11 +88,12 @@ static void free_arrays(fol_relaxer *r)
 {
     free(r->v); free(r->f); free(r->fold); free(r->y0); free(r->ybuild);
     free(r->lam); free(r->bound); free(r->rc); free(r->bsum); free(r->bmax); free(r->bdisp);
-    free(r->barg); free(r->bjoin); free(r->rows);
+    free(r->barg); free(r->bjoin); free(r->rows); free(r->babove);
     r->v = r->f = r->fold = r->y0 = r->ybuild = r->lam = r->bound = r->rc = NULL;
     r->bsum = r->bmax = r->bdisp = NULL;
     r->barg = NULL;
     r->bjoin = NULL;
+    r->babove = NULL;
     r->rows = NULL;
     r->cap = r->nblk_cap = 0;
 }
@@ -136,9 +139,11 @@ static int reserve(fol_relaxer *r, size_t n, fol_error *err)
     r->bmax = malloc(nblk * sizeof(double));
     r->bdisp = malloc(2 * nblk * sizeof(double));
     r->barg = malloc(nblk * sizeof(long));
+    r->babove = malloc(nblk * sizeof(size_t));
     r->bjoin = malloc(nblk * sizeof(size_t));
     if (!r->v || !r->f || !r->fold || !r->y0 || !r->ybuild || !r->lam || !r->bound || !r->rows ||
-        !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg || !r->bjoin) {
+        !r->rc || !r->bsum || !r->bmax || !r->bdisp || !r->barg || !r->bjoin ||
+        !r->babove) {
         free_arrays(r);
         return fol_error_set(err, FOL_ENOMEM, "out of memory relaxing %zu cells", n);
     }
@@ -229,23 +234,28 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     return FOL_OK;
 }
 
-/* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins). */
-static void block_max(const double *f, size_t j0, size_t j1, double *best, long *arg)
+/* Largest |F_j|^2 of cells [j0, j1) and its cell (the first non-finite one wins), and the
+ * cells with |F_j|^2 >= above2. */
+static void block_max(const double *f, size_t j0, size_t j1, double above2, double *best, long *arg,
+                      size_t *above)
 {
     *best = -1.0;
     *arg = (long)j0;
+    size_t na = 0;
     for (size_t j = j0; j < j1; j++) {
         double s = f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2];
+        na += !(s < above2);
         if (!isfinite(s)) {
             *best = INFINITY;
             *arg = (long)j;
-            return;
+            break;
         }
         if (s > *best) {
             *best = s;
             *arg = (long)j;
         }
     }
+    *above = na;
 }
 
 /* Rayleigh-quotient sums of the damping over cells [j0, j1): u^T K u and u^T u with
@@ -305,16 +315,38 @@ static void reduce_blocks(const fol_relaxer *r, long nblk, double *best, long *a
     }
 }
 
-/* Max |F_j|^2 (or the first non-finite) over all cells, by blocks. */
-static long max_force(fol_relaxer *r, size_t n, double *fmax2)
+/* Cells at or above tol, from the blocks of the last block_max. */
+static size_t cells_above(const fol_relaxer *r, long nblk)
+{
+    size_t a = 0;
+    for (long bk = 0; bk < nblk; bk++)
+        a += r->babove[bk];
+    return a;
+}
+
+/* Max |F_j|^2 (or the first non-finite) over all cells, by blocks; *above: the cells at
+ * or above tol. */
+static long max_force(fol_relaxer *r, size_t n, double *fmax2, size_t *above)
 {
     long nblk = (long)((n + BLOCK - 1) / BLOCK), arg;
     FOL_FOR(b, nblk, n >= PAR_MIN,
         size_t j0 = (size_t)b * BLOCK, j1 = j0 + BLOCK < n ? j0 + BLOCK : n;
-        block_max(r->f, j0, j1, &r->bmax[b], &r->barg[b]);
+        block_max(r->f, j0, j1, r->above2, &r->bmax[b], &r->barg[b], &r->babove[b]);
     );
     reduce_blocks(r, nblk, fmax2, &arg, NULL, NULL);
+    *above = cells_above(r, nblk);
     return arg;
+}
+
+/* Converged: every cell below tol, or (relax.stop_share) at most that share of the n cells
+ * at or above it and none at stop_ceiling tol: a relaxation then does not wait on the
+ * one creeping cell near a mechanism (doc/performance.md). */
+static int converged(const fol_relax_params *rp, double residual, size_t above, size_t n)
+{
+    if (residual < rp->tol)
+        return 1;
+    return rp->stop_share > 0.0 && residual < rp->stop_ceiling * rp->tol &&
+           (double)above <= rp->stop_share * (double)n;
 }
 
 /* Damping of the current state (fixed blocks: deterministic sums). */
@@ -425,7 +457,7 @@ static void force_block(iter_ctx *it, long bk)
     size_t j0 = (size_t)bk * BLOCK, j1 = j0 + BLOCK < it->n ? j0 + BLOCK : it->n;
     double *fnew = r->fold;
     fol_peri_bound_pass2(it->p, j0, j1, fnew);
-    block_max(fnew, j0, j1, &r->bmax[bk], &r->barg[bk]);
+    block_max(fnew, j0, j1, r->above2, &r->bmax[bk], &r->barg[bk], &r->babove[bk]);
     block_rayleigh(r, fnew, r->f, it->y, j0, j1, &r->bsum[2 * bk], &r->bsum[2 * bk + 1]);
 }
 
@@ -464,7 +496,8 @@ static void finish_iteration(iter_ctx *it)
     it->cdamp = damping_of(it->rp->damping, num, den); /* from the local Rayleigh quotient */
     if (!isfinite(best) || st->residual > it->runaway)
         it->stop = 2;
-    else if (st->residual < it->rp->tol || st->iterations >= it->rp->max_iter)
+    else if (converged(it->rp, st->residual, cells_above(r, it->nblk), it->n) ||
+             st->iterations >= it->rp->max_iter)
         it->stop = 1;
     else if (joined)
         it->remass = 1;
@@ -547,6 +580,10 @@ static int check_inputs(const fol_clone *c, const fol_mech_params *mech, const f
         return fol_error_set(err, FOL_EINPUT, "relax.skin must be positive (got %g r0)", rp->skin);
     if (!(rp->damping > 0.0 && rp->damping <= 1.0))
         return fol_error_set(err, FOL_EINPUT, "relax.damping must be in (0, 1] (got %g)", rp->damping);
+    if (!(rp->stop_share >= 0.0 && rp->stop_share <= 0.01))
+        return fol_error_set(err, FOL_EINPUT, "relax.stop_share must be in [0, 0.01] (got %g)", rp->stop_share);
+    if (rp->stop_share > 0.0 && !(rp->stop_ceiling >= 1.0 && isfinite(rp->stop_ceiling)))
+        return fol_error_set(err, FOL_EINPUT, "relax.stop_ceiling must be >= 1 (got %g)", rp->stop_ceiling);
     for (size_t j = 0; j < 3 * c->n; j++)
         if (!isfinite(c->pos[j]))
             return fol_error_set(err, FOL_ENUMERIC, "cell %lld has a non-finite position",
@@ -558,7 +595,7 @@ static int check_inputs(const fol_clone *c, const fol_mech_params *mech, const f
  * and *stop = 2 when it ran away, else the damping at the new list. */
 static int rebuild_during(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, const fol_relax_params *rp,
                           double skin, double fscale, double runaway, fol_relax_stats *st, long *arg,
-                          double *cdamp, int *stop, fol_error *err)
+                          size_t *above, double *cdamp, int *stop, fol_error *err)
 {
     size_t n = c->n;
     for (size_t j = 0; j < 3 * n; j++)
@@ -573,7 +610,7 @@ static int rebuild_during(fol_relaxer *r, fol_clone *c, const fol_mech_params *m
         return rc;
     st->rebuilds++;
     double f2;
-    *arg = max_force(r, n, &f2);
+    *arg = max_force(r, n, &f2, above);
     st->residual = sqrt(f2) / fscale;
     if (!isfinite(f2) || st->residual > runaway)
         *stop = 2;
@@ -605,6 +642,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return rc;
     /* the force kernel's choice rules the neighbour scan's too (AVX-512 or not) */
     r->peri.kernel = rp->kernel;
+    r->peri.masses = rp->masses;
     fol_grid_set_vector_scan(r->grid, rp->kernel == FOL_KERNEL_AUTO || rp->kernel == FOL_KERNEL_AVX512);
     double skin = rp->skin * mech->r0;
     double fscale = mech->E * mech->r0 * mech->r0;
@@ -615,7 +653,9 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return rc;
     st.rebuilds = 1;
     double f2;
-    long arg = max_force(r, n, &f2);
+    r->above2 = rp->tol * fscale * (rp->tol * fscale);
+    size_t above;
+    long arg = max_force(r, n, &f2, &above);
     st.residual = sqrt(f2) / fscale;
     if (!isfinite(f2))
         return fol_error_set(err, FOL_ENUMERIC, "non-finite force on cell %lld before relaxation",
@@ -626,7 +666,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
     double cdamp = 0.0;
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
     int status = FOL_OK;
-    while (!status && st.residual >= rp->tol) {
+    while (!status && !converged(rp, st.residual, above, n)) {
         if (st.iterations >= rp->max_iter) {
             st.capped = 1;
             if (rp->on_cap == FOL_CAP_ERROR)
@@ -646,8 +686,9 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         cdamp = it.cdamp;
         arg = it.arg;
         int stop = it.stop;
+        above = cells_above(r, nblk);
         if (it.rebuild)
-            status = rebuild_during(r, c, mech, rp, skin, fscale, runaway, &st, &arg, &cdamp, &stop, err);
+            status = rebuild_during(r, c, mech, rp, skin, fscale, runaway, &st, &arg, &above, &cdamp, &stop, err);
         if (!status && stop == 2)
             status = diverged(&st, res_entry, c, arg, err);
         /* stop = 1 (tol or the cap reached): the loop's tests say which */

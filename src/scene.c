@@ -86,6 +86,19 @@ static const param params[] = {
     NUM("relax", "max_move", "r0", 1, "4", 0, 1e6, 1, 0, relax.max_move,
         "a relaxation that moves a cell farther than this flags its clone (doc/validity.md: "
         "at most 2.2 r0 in the figure scenes, ejected cells moved 14 to 160 r0)"),
+    NUM("relax", "growth_tol", "", 1, "0", 0, 1, 0, 0, relax.growth_tol,
+        "residual tolerance of the growth substep's relaxation when a division follows in the same "
+        "step (below relax.tol: relax.tol); the division substep still relaxes to relax.tol "
+        "(doc/performance.md)", TRAJ),
+    NUM("relax", "stop_share", "", 1, "0", 0, 0.01, 0, 0, relax.stop_share,
+        "a relaxation may also stop while at most this share of the cells is at or above relax.tol, "
+        "if none is at stop_ceiling x relax.tol (0: every cell below relax.tol)", TRAJ),
+    NUM("relax", "stop_ceiling", "", 1, "10", 1, 1e3, 0, 0, relax.stop_ceiling,
+        "with stop_share: the residual no cell may reach at the stop, in units of relax.tol", TRAJ),
+    CHOICE("relax", "masses", "bonds", "bonds|tangent", relax.masses,
+           "fictitious masses of the relaxation: bonds (every bond's stiffness in absolute value) or "
+           "tangent (the tangent's row sums state by state, 2-4x smaller inside a clone: larger "
+           "pseudo-time steps; doc/performance.md)", TRAJ),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
         "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
         "which overdamps the slowest modes (doc/performance.md)", TRAJ),

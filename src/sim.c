@@ -176,9 +176,13 @@ int fol_sim_step(fol_sim *s, fol_step_record *rec, fol_error *err)
     size_t before = s->c.n;
     fol_step_record r;
     init_record(&r, step, before);
-    /* Growth substep (eqn 3), then relaxation. */
+    /* Growth substep (eqn 3), then relaxation: to relax.growth_tol when a division follows,
+     * whose relaxation to relax.tol settles the step anyway (doc/performance.md). */
     fol_growth_grow(&s->c);
-    int rc = fol_relax(s->rx, &s->c, &s->p.mech, &s->p.relax, &r.relax_growth, err);
+    fol_relax_params growth_relax = s->p.relax;
+    if (growth_relax.growth_tol > growth_relax.tol && fol_growth_due(&s->c) > 0)
+        growth_relax.tol = growth_relax.growth_tol;
+    int rc = fol_relax(s->rx, &s->c, &s->p.mech, &growth_relax, &r.relax_growth, err);
     if (rc)
         return fol_error_prefix(err, "step %d, relaxation after growth: ", step);
     /* Division substep (eqn 5), then relaxation unless nothing divided. */

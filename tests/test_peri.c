@@ -766,3 +766,104 @@ Test(peri, bound_kernels_equal_the_reference_bitwise)
         bound_kernel_matches_reference(kernel, 0.02, 6); /* many broken bonds */
     }
 }
+
+/* ---- the fictitious-mass bounds against the tangent itself --------------------------------- */
+
+#include <lapacke.h>
+
+/* K = -dF/dy by central differences of fol_peri_forces, the horizons held at those of y
+ * (each evaluation starts from the same initialised flags), symmetrised: 3n x 3n. */
+static double *fd_tangent(setup *s, const fol_clone *c, const uint8_t *flag0, size_t entries)
+{
+    size_t n = c->n, m = 3 * n;
+    double *K = calloc(m * m, sizeof *K), *y = malloc(m * sizeof *y);
+    double *fp = malloc(m * sizeof *fp), *fm = malloc(m * sizeof *fm);
+    uint8_t *fl = malloc(entries + 1);
+    const double h = 1e-7 * R0;
+    memcpy(y, c->pos, m * sizeof *y);
+    for (size_t col = 0; col < m; col++) {
+        y[col] += h;
+        memcpy(fl, flag0, entries);
+        fol_peri_forces(&s->p, y, &s->nl, fl, fp);
+        y[col] -= 2 * h;
+        memcpy(fl, flag0, entries);
+        fol_peri_forces(&s->p, y, &s->nl, fl, fm);
+        y[col] += h;
+        for (size_t row = 0; row < m; row++)
+            K[row * m + col] = -(fp[row] - fm[row]) / (2 * h);
+    }
+    for (size_t a = 0; a < m; a++)
+        for (size_t b = a + 1; b < m; b++)
+            K[a * m + b] = K[b * m + a] = 0.5 * (K[a * m + b] + K[b * m + a]);
+    free(y); free(fp); free(fm); free(fl);
+    return K;
+}
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Both mass bounds are upper bounds of the tangent's Gershgorin row sums (so the explicit
+ * update with masses SAFETY/4 times them is stable: the largest eigenvalue of M^-1 K, from
+ * LAPACK, stays below 4), on a compressed and sheared 3x3 lattice patch with a free
+ * surface and random growth; the tangent bound is the tighter, by 2x or more at the median. */
+Test(peri, mass_bounds_bound_the_tangent_row_sums_and_keep_the_update_stable)
+{
+    fol_clone c;
+    fol_clone_init(&c, 16, NULL);
+    cr_assert_eq(blob_fcc(&c, 90, R0), 0);
+    uint64_t seed = 99;
+    for (size_t j = 0; j < c.n; j++) {
+        c.g[j] = 0.2 * blob_uniform(&seed);
+        double *y = c.pos + 3 * j;
+        y[0] = 0.93 * y[0] + 0.05 * y[1]; /* compressed along x, sheared */
+        for (int a = 0; a < 3; a++)
+            y[a] += 0.08 * R0 * (blob_uniform(&seed) - 0.5);
+    }
+    setup s;
+    make(&s, &c, &MECH);
+    size_t n = c.n, m = 3 * n, entries = (size_t)s.nl.start[n];
+    uint8_t *flag = calloc(entries + 1, 1), *fl = malloc(entries + 1);
+    double *f = malloc(m * sizeof *f);
+    fol_peri_forces(&s.p, c.pos, &s.nl, flag, f); /* initialise the horizons */
+    double *K = fd_tangent(&s, &c, flag, entries);
+    double *rows = calloc(n, sizeof *rows), *bound[2], ratio[2][200];
+    for (size_t i = 0; i < m; i++) {
+        double r = 0.0;
+        for (size_t col = 0; col < m; col++)
+            r += fabs(K[i * m + col]);
+        rows[i / 3] = fmax(rows[i / 3], r);
+    }
+    const double safety = 1.25;
+    for (int mode = 0; mode < 2; mode++) {
+        s.p.masses = mode ? FOL_MASSES_TANGENT : FOL_MASSES_BONDS;
+        bound[mode] = malloc(n * sizeof *bound[mode]);
+        memcpy(fl, flag, entries);
+        fol_peri_stiffness(&s.p, c.pos, &s.nl, fl, bound[mode]);
+        for (size_t j = 0; j < n; j++) {
+            cr_assert_geq(bound[mode][j], rows[j] * (1 - 1e-6), "%s: node %zu: bound %.6g below the row sum %.6g",
+                          mode ? "tangent" : "bonds", j, bound[mode][j], rows[j]);
+            ratio[mode][j] = bound[mode][j] / rows[j];
+        }
+        /* lambda_max of M^-1/2 K M^-1/2 with M = safety / 4 bound */
+        double *A = malloc(m * m * sizeof *A), *w = malloc(m * sizeof *w);
+        for (size_t a = 0; a < m; a++)
+            for (size_t b = 0; b < m; b++)
+                A[a * m + b] = K[a * m + b] / sqrt(0.25 * safety * bound[mode][a / 3] * 0.25 * safety * bound[mode][b / 3]);
+        cr_assert_eq(LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', (lapack_int)m, A, (lapack_int)m, w), 0);
+        cr_assert_lt(w[m - 1], 4.0 / safety * (1 + 1e-6), "%s: lambda_max %.4g", mode ? "tangent" : "bonds", w[m - 1]);
+        cr_assert_gt(w[m - 1], 0.3, "%s: lambda_max %.4g: the bound is far too loose", mode ? "tangent" : "bonds", w[m - 1]);
+        qsort(ratio[mode], n, sizeof(double), cmp_dbl);
+        cr_log_info("%s masses: bound / row sum median %.3f, max %.3f; lambda_max(M^-1 K) %.3f\n",
+                    mode ? "tangent" : "bonds", ratio[mode][n / 2], ratio[mode][n - 1], w[m - 1]);
+        free(A);
+        free(w);
+    }
+    cr_assert_lt(ratio[1][n / 2], 0.5 * ratio[0][n / 2], "tangent %.3f, bonds %.3f", ratio[1][n / 2], ratio[0][n / 2]);
+    cr_assert_lt(ratio[1][n / 2], 2.0);
+    free(bound[0]); free(bound[1]); free(rows); free(K); free(f); free(flag); free(fl);
+    unmake(&s);
+    fol_clone_free(&c);
+}

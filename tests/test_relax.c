@@ -21,8 +21,8 @@ static void push(fol_clone *c, double x, double y, double z, double g)
     cr_assert_eq(fol_clone_push(c, p, g, 0.0, R0, 0, -1, -1, 0, NULL, NULL), FOL_OK);
 }
 
-/* Independent residual: fresh state and an all-pairs candidate list. */
-static double residual(const fol_clone *c)
+/* Independent forces: fresh state and an all-pairs candidate list (3n into f). */
+static void forces_all_pairs(const fol_clone *c, double *f)
 {
     size_t n = c->n;
     fol_peri p;
@@ -40,15 +40,33 @@ static double residual(const fol_clone *c)
                 nl.idx[q++] = (int32_t)k;
     }
     nl.start[n] = (int64_t)q;
-    double *f = malloc(3 * n * sizeof *f), m = 0.0;
     fol_peri_forces(&p, c->pos, &nl, NULL, f);
-    for (size_t j = 0; j < n; j++)
-        m = fmax(m, sqrt(f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2]));
-    free(f);
     free(nl.start);
     free(nl.idx);
     fol_peri_free(&p);
-    return m / (MECH.E * R0 * R0);
+}
+
+/* Independent residual (max |F_j| / (E r0^2)), and the cells at or above tol. */
+static double residual_above(const fol_clone *c, double tol, size_t *above)
+{
+    size_t n = c->n;
+    double *f = malloc(3 * n * sizeof *f), m = 0.0;
+    forces_all_pairs(c, f);
+    *above = 0;
+    for (size_t j = 0; j < n; j++) {
+        double r = sqrt(f[3 * j] * f[3 * j] + f[3 * j + 1] * f[3 * j + 1] + f[3 * j + 2] * f[3 * j + 2]) /
+                   (MECH.E * R0 * R0);
+        m = fmax(m, r);
+        *above += !(r < tol);
+    }
+    free(f);
+    return m;
+}
+
+static double residual(const fol_clone *c)
+{
+    size_t above;
+    return residual_above(c, INFINITY, &above);
 }
 
 static double dist(const fol_clone *c, size_t i, size_t j)
@@ -457,4 +475,71 @@ Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
     fol_relaxer_destroy(r);
     fol_clone_free(&a);
     fol_clone_free(&start);
+}
+
+/* ---- the relaxation's levers: tangent masses and the share stopping rule ----------------- */
+
+/* Tangent masses reach the same tolerance in fewer iterations than bond masses, bitwise
+ * alike on 1 and 2 threads.  (An independent evaluation cannot check the residual here: it
+ * would take the horizons of eqn 21 at the final positions, not the sticky ones.) */
+Test(relax, tangent_masses_converge_faster_and_bitwise_for_any_thread_count)
+{
+    fol_clone start, c[3];
+    random_blob(&start, 4000, 7);
+    fol_relax_stats st[3];
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    for (int k = 0; k < 3; k++) {
+        fol_relax_params rp = RELAX;
+        rp.masses = k ? FOL_MASSES_TANGENT : FOL_MASSES_BONDS;
+        omp_set_num_threads(k == 2 ? 1 : 2);
+        cr_assert_eq(fol_clone_copy(&c[k], &start, NULL), FOL_OK);
+        fol_error err;
+        cr_assert_eq(fol_relax(r, &c[k], &MECH, &rp, &st[k], &err), FOL_OK, "%s", err.msg);
+        cr_assert_lt(st[k].residual, RELAX.tol);
+        cr_assert_eq(st[k].capped, 0);
+    }
+    omp_set_num_threads(2);
+    cr_assert_lt(st[1].iterations, 0.9 * st[0].iterations, "tangent %d, bonds %d", st[1].iterations, st[0].iterations);
+    cr_assert_eq(st[1].iterations, st[2].iterations);
+    cr_assert_eq(memcmp(c[1].pos, c[2].pos, 3 * start.n * sizeof *start.pos), 0, "1 and 2 threads differ");
+    for (int k = 0; k < 3; k++)
+        fol_clone_free(&c[k]);
+    fol_clone_free(&start);
+    fol_relaxer_destroy(r);
+}
+
+/* With stop_share the relaxation ends sooner, with its residual between tol and stop_ceiling
+ * tol; a share below one cell is the strict rule, bit for bit; a share past the range is
+ * refused. */
+Test(relax, stop_share_ends_sooner_below_the_ceiling)
+{
+    fol_clone start, c[3];
+    random_blob(&start, 4000, 11);
+    fol_relaxer *r;
+    cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+    fol_relax_stats st[3];
+    const double share[3] = {0.0, 0.9 / 4000, 0.01};
+    for (int k = 0; k < 3; k++) {
+        fol_relax_params rp = RELAX;
+        rp.stop_share = share[k];
+        rp.stop_ceiling = 10;
+        cr_assert_eq(fol_clone_copy(&c[k], &start, NULL), FOL_OK);
+        cr_assert_eq(fol_relax(r, &c[k], &MECH, &rp, &st[k], NULL), FOL_OK);
+    }
+    cr_assert_lt(st[0].residual, RELAX.tol);
+    cr_assert_eq(st[1].iterations, st[0].iterations);
+    cr_assert_eq(memcmp(c[0].pos, c[1].pos, 3 * start.n * sizeof *start.pos), 0);
+    cr_assert_lt(st[2].iterations, st[0].iterations);
+    cr_assert_geq(st[2].residual, RELAX.tol, "the rule must have stopped it early");
+    cr_assert_lt(st[2].residual, 10 * RELAX.tol);
+    fol_relax_params rp = RELAX;
+    rp.stop_share = 0.02;
+    fol_error err;
+    cr_assert_eq(fol_relax(r, &c[2], &MECH, &rp, &st[2], &err), FOL_EINPUT);
+    cr_assert(strstr(err.msg, "stop_share"), "%s", err.msg);
+    for (int k = 0; k < 3; k++)
+        fol_clone_free(&c[k]);
+    fol_clone_free(&start);
+    fol_relaxer_destroy(r);
 }

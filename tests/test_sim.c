@@ -315,3 +315,32 @@ Test(sim, deserialize_refuses_bad_blobs)
     free(c);
     free(b);
 }
+
+/* relax.growth_tol loosens the growth relaxation of the steps where a division follows,
+ * and only those: every step still ends relaxed to relax.tol. */
+Test(sim, growth_tol_loosens_only_the_growth_relaxation_before_a_division)
+{
+    fol_params p;
+    paper_defaults(&p);
+    p.cells.stop_cells = 300;
+    p.cells.stop_factor = 0;
+    long iters[2] = {0, 0};
+    int loosened = 0;
+    for (int k = 0; k < 2; k++) {
+        p.relax.growth_tol = k ? 1e-2 : 0.0;
+        fol_sim *s = make(&p, 0, 0);
+        fol_error e = {0};
+        while (!fol_sim_finished(s)) {
+            fol_step_record r;
+            cr_assert_eq(fol_sim_step(s, &r, &e), FOL_OK, "%s", e.msg);
+            iters[k] += r.relax_growth.iterations + r.relax_division.iterations;
+            double growth_limit = k && r.divisions > 0 ? 1e-2 : p.relax.tol;
+            cr_assert_lt(r.relax_growth.residual, growth_limit, "step %d", r.step);
+            cr_assert_lt(r.relax_division.residual, p.relax.tol, "step %d", r.step);
+            loosened += k && r.relax_growth.residual >= p.relax.tol;
+        }
+        fol_sim_destroy(s);
+    }
+    cr_assert_gt(loosened, 0);
+    cr_assert_lt(iters[1], iters[0]);
+}

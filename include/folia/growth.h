@@ -56,6 +56,8 @@ int fol_growth_initial_clone(fol_clone *c, const fol_cells_params *cp, double r0
 
 /* Eqn 3 for every cell: g += r. */
 void fol_growth_grow(fol_clone *c);
+/* Cells the next division substep divides (g >= FOL_G_MAX). */
+size_t fol_growth_due(const fol_clone *c);
 
 /* Divide every cell with g >= g_max (eqn 5) at step `step`; *divisions (may be NULL)
  * receives the number of divisions. */

@@ -24,6 +24,15 @@ typedef struct fol_mech_params {
 
 enum fol_on_cap { FOL_CAP_WARN = 0, FOL_CAP_ERROR = 1 };
 
+/* The stiffness bounds of fol_peri_stiffness (the relaxation's fictitious masses).
+ * BONDS: bond by bond, every term in absolute value.  TANGENT: the Gershgorin row sums of
+ * the tangent d F / d y assembled state by state, with the terms of one state (one centre
+ * node and its bonds) summed with their signs before the absolute value is taken; an upper
+ * bound of the true row sums still (states are added in absolute value), 2 to 4 times
+ * below BONDS inside a clone, where a state's bonds point every way and cancel
+ * (doc/performance.md). */
+enum fol_masses { FOL_MASSES_BONDS = 0, FOL_MASSES_TANGENT = 1 };
+
 /* Adaptive dynamic relaxation. */
 typedef struct fol_relax_params {
     double tol;        /* stop when max_j |F_j| / (E r0^2) < tol (dimensionless residual) */
@@ -32,6 +41,12 @@ typedef struct fol_relax_params {
     double skin;       /* neighbour-list skin, in units of r0 */
     double damping;    /* scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
     double max_move;   /* a larger move of one cell in one relaxation flags the clone [r0] */
+    double growth_tol; /* tol of the growth substep's relaxation when a division follows in
+                        * the same step (<= tol: tol) */
+    double stop_share; /* a relaxation also stops with at most this share of the cells at or
+                        * above tol when none is at stop_ceiling tol (0: every cell below tol) */
+    double stop_ceiling;
+    int masses;        /* enum fol_masses: the relaxation's fictitious masses */
     /* How to compute, not what (not a scene parameter, in no hash or result): */
     int kernel;        /* force kernel, FOL_KERNEL_* of folia/peri.h; 0 (auto): the best this
                         * CPU runs.  Every kernel gives bitwise the same results. */

@@ -49,6 +49,9 @@ typedef struct fol_peri {
     double *theta;        /* dilation theta_j (eqn 31) of the last evaluation */
     double *S;            /* n: sum of xi dV over each node's own bonds at the last stiffness
                            * bound (fol_peri_joined_bounds keeps it current) */
+    double *PQ;           /* 4n: with FOL_MASSES_TANGENT, P = sum xi dV u and Q = sum xi dV |u|_1
+                           * over each node's own bonds (u the unit bond vector) at that bound */
+    int masses;           /* enum fol_masses (folia/params.h): the bound fol_peri_stiffness gives */
     uint8_t *mark;        /* n bytes of scratch, all 0 between calls */
     struct fol_sell *sell; /* the bound list (fol_peri_bind; NULL before the first) */
     int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
