@@ -86,7 +86,7 @@ static const param params[] = {
     NUM("relax", "max_move", "r0", 1, "4", 0, 1e6, 1, 0, relax.max_move,
         "a relaxation that moves a cell farther than this flags its clone (doc/validity.md: "
         "at most 2.2 r0 in the figure scenes, ejected cells moved 14 to 160 r0)"),
-    NUM("relax", "growth_tol", "", 1, "0", 0, 1, 0, 0, relax.growth_tol,
+    NUM("relax", "growth_tol", "", 1, "1e-2", 0, 1, 0, 0, relax.growth_tol,
         "residual tolerance of the growth substep's relaxation when a division follows in the same "
         "step (below relax.tol: relax.tol); the division substep still relaxes to relax.tol "
         "(doc/performance.md)", TRAJ),
@@ -212,6 +212,7 @@ static const struct preset {
     const char *value[3]; /* draft, paper, reference */
 } presets[] = {
     {"relax", "tol", {"1e-3", "1e-4", "1e-7"}},
+    {"relax", "growth_tol", {"1e-2", "1e-2", "0"}},
     {"stability", "root_tol", {"1e-8", "1e-10", "1e-13"}},
     {"stability", "min_tol", {"1e-3", "1e-5", "1e-8"}},
     {"stability", "grid", {"5", "8", "16"}},

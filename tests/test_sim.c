@@ -67,9 +67,10 @@ Test(sim, history_and_invariants_single_cell)
             cr_assert_eq(h[k].relax_division.iterations, 0);
         else if (h[k].cells > 2)
             cr_assert_gt(h[k].relax_division.iterations, 0, "division moves cells off equilibrium");
-        for (int q = 0; q < 2; q++) {
+        for (int q = 0; q < 2; q++) { /* the growth relaxation before a division: growth_tol */
             const fol_relax_stats *r = q ? &h[k].relax_division : &h[k].relax_growth;
-            cr_assert(r->capped || r->residual < p.relax.tol, "step %zu residual %g", k, r->residual);
+            double tol = !q && h[k].divisions > 0 ? p.relax.growth_tol : p.relax.tol;
+            cr_assert(r->capped || r->residual < tol, "step %zu residual %g", k, r->residual);
         }
         cr_assert(isnan(h[k].F[0]) && isnan(h[k].detF) && isnan(h[k].fit_cond));
     }
