@@ -143,22 +143,24 @@ int fol_h5_write_u8(fol_h5 *h, const char *path, const uint8_t *data, size_t n, 
     return write_ds(h, path, H5T_NATIVE_UINT8, data, 1, &n, err);
 }
 
-static hid_t str_type(size_t len)
+/* Text is written as variable-length UTF-8 strings: h5py reads such attributes back as
+ * str (fixed-length ones come back as bytes), and readers of either kind keep working
+ * (read_string below takes both). */
+static hid_t str_type(void)
 {
     hid_t t = H5Tcopy(H5T_C_S1);
-    H5Tset_size(t, len ? len : 1);
-    H5Tset_strpad(t, H5T_STR_NULLTERM);
+    H5Tset_size(t, H5T_VARIABLE);
     H5Tset_cset(t, H5T_CSET_UTF8);
     return t;
 }
 
 int fol_h5_write_text(fol_h5 *h, const char *path, const char *text, fol_error *err)
 {
-    hid_t t = str_type(strlen(text) + 1);
+    hid_t t = str_type();
     hid_t space = H5Screate(H5S_SCALAR);
     hid_t p = lcpl();
     hid_t ds = H5Dcreate2((hid_t)h->file, path, t, space, p, H5P_DEFAULT, H5P_DEFAULT);
-    herr_t w = ds >= 0 ? H5Dwrite(ds, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, text) : -1;
+    herr_t w = ds >= 0 ? H5Dwrite(ds, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, &text) : -1;
     if (ds >= 0)
         H5Dclose(ds);
     H5Pclose(p);
@@ -185,8 +187,8 @@ static int write_attr(fol_h5 *h, const char *obj, const char *name, hid_t type, 
 
 int fol_h5_attr_text(fol_h5 *h, const char *obj, const char *name, const char *value, fol_error *err)
 {
-    hid_t t = str_type(strlen(value) + 1), s = H5Screate(H5S_SCALAR);
-    int rc = write_attr(h, obj, name, t, s, value, err);
+    hid_t t = str_type(), s = H5Screate(H5S_SCALAR);
+    int rc = write_attr(h, obj, name, t, s, &value, err);
     H5Sclose(s);
     H5Tclose(t);
     return rc;
@@ -287,8 +289,7 @@ static int read_string(hid_t obj, int is_attr, char **text)
     int rc = -1;
     if (H5Tis_variable_str(t) > 0) {
         char *v = NULL;
-        hid_t mt = H5Tcopy(H5T_C_S1);
-        H5Tset_size(mt, H5T_VARIABLE);
+        hid_t mt = H5Tcopy(t); /* the file's character set: HDF5 converts none to another */
         if ((is_attr ? H5Aread(obj, mt, &v) : H5Dread(obj, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v)) >= 0 && v) {
             *text = strdup(v);
             H5free_memory(v);
@@ -510,8 +511,6 @@ int fol_h5_summary(const char *path, int json, void *file, fol_summary_extra ext
         return fol_error_set(err, FOL_EINPUT, "%s: an HDF5 file, but not a folia result (no folia_version attribute)", path);
     }
     summary_ctx c = {f, json, 1};
-    char *scene = NULL;
-    fol_h5_read_text(&h, "/scene/text", &scene, NULL);
     if (json) {
         fputs("{\"file\": ", f);
         fol_json_string(f, path);
@@ -520,29 +519,16 @@ int fol_h5_summary(const char *path, int json, void *file, fol_summary_extra ext
         fprintf(f, "%s\nprovenance:\n", path);
     }
     H5Aiterate2((hid_t)h.file, H5_INDEX_NAME, H5_ITER_INC, NULL, attr_visit, &c);
-    if (json) {
-        fputs("}, \"scene\": ", f);
-        fol_json_string(f, scene ? scene : "");
-        fputs(", \"objects\": [", f);
-    } else {
-        fprintf(f, "scene:\n");
-        for (const char *s = scene ? scene : ""; *s;) {
-            size_t l = strcspn(s, "\n");
-            fprintf(f, "  | %.*s\n", (int)l, s);
-            s += l + (s[l] == '\n');
-        }
-        fprintf(f, "contents:\n");
-    }
-    c.first = 1;
-    H5Ovisit2((hid_t)h.file, H5_INDEX_NAME, H5_ITER_INC, visit, &c, H5O_INFO_BASIC);
-    free(scene);
-    fol_h5_close(&h);
-    if (json)
-        fputs("]", f);
+    fputs(json ? "}" : "", f);
+    /* what the file means before how it is laid out: the layout is the longest part */
     if (extra)
         extra(path, f, json);
+    fputs(json ? ", \"objects\": [" : "contents:\n", f);
+    c.first = 1;
+    H5Ovisit2((hid_t)h.file, H5_INDEX_NAME, H5_ITER_INC, visit, &c, H5O_INFO_BASIC);
+    fol_h5_close(&h);
     if (json)
-        fputs("}\n", f);
+        fputs("]}\n", f);
     return FOL_OK;
 }
 

@@ -225,12 +225,31 @@ typedef struct cmp_ctx {
     const char *skip; /* a dataset not to compare, or NULL */
 } cmp_ctx;
 
+/* Variable-length strings (folia's text) by their contents, not their pointers. */
+static int same_strings(hid_t a, hid_t b, hid_t t, size_t n, int attr)
+{
+    char **va = calloc(n + 1, sizeof *va), **vb = calloc(n + 1, sizeof *vb);
+    herr_t ra = attr ? H5Aread(a, t, va) : H5Dread(a, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, va);
+    herr_t rb = attr ? H5Aread(b, t, vb) : H5Dread(b, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, vb);
+    int ok = ra >= 0 && rb >= 0;
+    for (size_t i = 0; i < n; i++) {
+        ok = ok && va[i] && vb[i] && !strcmp(va[i], vb[i]);
+        H5free_memory(va[i]);
+        H5free_memory(vb[i]);
+    }
+    free(va);
+    free(vb);
+    return ok;
+}
+
 static int same_bytes(hid_t a, hid_t b, int attr)
 {
     hid_t ta = attr ? H5Aget_type(a) : H5Dget_type(a), tb = attr ? H5Aget_type(b) : H5Dget_type(b);
     hid_t sa = attr ? H5Aget_space(a) : H5Dget_space(a), sb = attr ? H5Aget_space(b) : H5Dget_space(b);
     int ok = H5Tequal(ta, tb) > 0 && H5Sextent_equal(sa, sb) > 0;
-    if (ok) {
+    if (ok && H5Tis_variable_str(ta) > 0) {
+        ok = same_strings(a, b, ta, (size_t)H5Sget_simple_extent_npoints(sa), attr);
+    } else if (ok) {
         hid_t nt = H5Tget_native_type(ta, H5T_DIR_ASCEND);
         size_t n = (size_t)H5Sget_simple_extent_npoints(sa) * H5Tget_size(nt);
         char *ba = calloc(n + 1, 1), *bb = calloc(n + 1, 1);

@@ -306,6 +306,14 @@ static herr_t same_dataset(hid_t fa, const char *name, const H5O_info_t *info, v
     hid_t t = H5Dget_type(a), s = H5Dget_space(a), sb = H5Dget_space(b);
     size_t n = (size_t)H5Sget_simple_extent_npoints(s) * H5Tget_size(t);
     cr_assert_eq(H5Sextent_equal(s, sb), 1, "/%s: shapes differ", name);
+    if (H5Tis_variable_str(t) > 0) { /* text (the scene): by contents, not by pointers */
+        char *sx = NULL, *sy = NULL;
+        cr_assert(H5Dread(a, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, &sx) >= 0 && H5Dread(b, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, &sy) >= 0);
+        cr_assert(sx && sy && !strcmp(sx, sy), "/%s differs after the resume", name);
+        H5free_memory(sx); H5free_memory(sy);
+        H5Tclose(t); H5Sclose(s); H5Sclose(sb); H5Dclose(a); H5Dclose(b);
+        return 0;
+    }
     char *x = calloc(n + 1, 1), *y = calloc(n + 1, 1);
     cr_assert(H5Dread(a, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, x) >= 0 && H5Dread(b, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, y) >= 0);
     cr_assert(!memcmp(x, y, n), "/%s differs after the resume", name);
