@@ -26,6 +26,7 @@ folia_sources = files(
   'progress.c',
   'frames.c',
   'results.c',
+  'results_info.c',
   'checkpoint.c',
   'stages.c',
   'tissue_stage.c',
@@ -42,5 +43,6 @@ folia_dep = declare_dependency(link_with : libfolia_static, include_directories 
 
 folia_exe = executable('folia',
   files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c',
-        'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c'),
+        'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c',
+        'cli/cli_export.c'),
   dependencies : folia_dep, install : true)

@@ -81,6 +81,8 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
     fol_progress_start(&pr, x->o->progress, label, target > 0 ? target - origin : p->cells.max_steps,
                        target > 0 ? "cells added" : "steps");
     pr.base = target > 0 ? (double)c->n - origin : (double)(fol_sim_history_len(s) - 1);
+    if (!resumed) /* the initial relaxation (step 0) may have reached the cap too */
+        x->sum->warnings += count_capped(x, ki, 0, &fol_sim_history(s)[0]);
     if (!resumed && p->out.frame_every > 0)
         rc = fol_frames_add(&x->frames, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
@@ -129,7 +131,7 @@ static void on_clone_done(void *ctx, int ci, const fol_sim *s)
     run_ctx *x = hc->x;
     const fol_step_record *h = fol_sim_history(s);
     size_t n = fol_sim_history_len(s);
-    for (size_t i = 1; i < n; i++)
+    for (size_t i = 0; i < n; i++) /* the initial relaxation (step 0) too */
         x->sum->warnings += count_capped(x, hc->ki, ci, &h[i]);
     if (!hc->rc && x->p->out.final_frame)
         hc->rc = fol_frames_add(&x->frames, hc->ki, ci, (int)n - 1, fol_sim_clone(s), &hc->err);

@@ -20,6 +20,7 @@ test_suites = [
   'faults', 'kill',
   'extremes', 'presets', 'validity',
   'spline',
+  'export',
 ]
 if have_tissue
   test_suites += ['tissue', 'tissue_stage', 'tissue_curved']

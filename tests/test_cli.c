@@ -105,7 +105,9 @@ Test(cli, run_then_info_shows_scene_and_provenance)
     cr_assert_eq(folia("info tiny.h5 --json"), 0);
     cr_assert(strstr(out, "\"seed\": \"7\""), "%s", out);
     cr_assert(strstr(out, "\"path\": \"stability/onset/eps_xx\""), "%s", out);
-    cr_assert(strstr(out, "\"stability.mu_ratio\"") == NULL); /* parameters are on /scene, not the root */
+    /* parameters are on /scene, not the root: info shows them as the scene as run (--set) */
+    const char *sc = strstr(out, "\"scene_changed\": {"), *mu = strstr(out, "\"stability.mu_ratio\": \"20\"");
+    cr_assert(sc && mu && mu > sc && strstr(out, "\"provenance\"") < sc, "%s", out);
     cr_assert_eq(folia("info s.ini"), 2);
     cr_assert(strstr(out, "not an HDF5 file"), "%s", out);
 }
@@ -138,7 +140,7 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0, "%s", out);
     cr_assert(strstr(out, "\"checkpoint\": {\"finished_clones\": ") &&
-              strstr(out, "\"resume\": \"folia run --resume e.h5\"}}"), "%s", out);
+              strstr(out, "\"resume\": \"folia run --resume e.h5\"}"), "%s", out);
     /* one JSON object: Python's parser agrees on the finished clones */
     char cmd2[1024];
     snprintf(cmd2, sizeof cmd2,

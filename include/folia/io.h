@@ -49,12 +49,13 @@ int fol_h5_read_u8(fol_h5 *h, const char *path, uint8_t **data, size_t *n, fol_e
  * 'l' int64, 'u' uint8); *data is malloc'd, *n the element count. */
 int fol_h5_read_array(fol_h5 *h, const char *path, char type, void **data, size_t *n, fol_error *err);
 
-/* Print a summary (root attributes, groups, datasets with shapes) to f; json selects
- * a JSON object instead of text.  extra (may be NULL) is called at the end, before the
- * JSON object closes, to add what other modules know of the file. */
 /* s as a JSON string literal (quotes, escapes) on f. */
 void fol_json_string(void *file /* FILE* */, const char *s);
 
+/* Print a summary to f: the root attributes (provenance), then what extra (may be NULL)
+ * prints (the modules that know the schema: scene, results, quality, ...), then the
+ * layout (groups, datasets with shapes); json selects one JSON object instead of text,
+ * extra adding its members as ", \"name\": value". */
 typedef void (*fol_summary_extra)(const char *path, void *file /* FILE* */, int json);
 int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_summary_extra extra,
                    fol_error *err);

@@ -55,6 +55,16 @@ void fol_run_describe_quality(const char *path, FILE *f, int json);
 /* The tissue stage's onset points of a result file, a short table (for `folia info`);
  * nothing for a file without them.  json: a ", \"tissue\": [...]" member. */
 void fol_run_describe_tissue(const char *path, FILE *f, int json);
+/* For `folia info` (json: members ", \"name\": ..." of its object; nothing for what the
+ * file lacks): the scene as run (the parameters not at their default, from the /scene
+ * attributes, the same for a fresh and a resumed run; json: "scene", the resolved text, and
+ * "scene_changed"); per kappa value the clones, the mean final F with its standard error,
+ * det F, the strain ratios, the onset and the plane fractions (json: "results"); the
+ * warnings with the kappa, clone and step each came from (json: "warnings"). */
+void fol_run_describe_scene(const char *path, FILE *f, int json);
+void fol_run_describe_results(const char *path, FILE *f, int json);
+void fol_run_describe_warnings(const char *path, FILE *f, int json);
+
 /* Estimated peak memory of a scene's run, in bytes (for the up-front resource check). */
 double fol_run_memory_estimate(const fol_params *p, int threads);
 

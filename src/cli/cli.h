@@ -9,6 +9,7 @@ int fol_cli_vmf(int argc, char **argv);
 int fol_cli_stability(int argc, char **argv);
 int fol_cli_tissue(int argc, char **argv);
 int fol_cli_plot(int argc, char **argv);
+int fol_cli_export(int argc, char **argv);
 
 /* A whole token as a number: 0, or -1 when malformed or out of range. */
 int fol_cli_parse_double(const char *s, double *out);

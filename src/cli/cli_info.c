@@ -8,10 +8,14 @@
 #include "folia/io.h"
 #include "folia/run.h"
 
-/* What a checkpoint and the clones' quality hold, for the summary (the library knows both
- * layouts). */
+/* What the file means, for the summary (the library knows the layouts): the scene as run,
+ * the results per kappa, the warnings, the clones' quality, the tissue onsets and what a
+ * checkpoint holds. */
 static void describe(const char *path, void *file, int json)
 {
+    fol_run_describe_scene(path, file, json);
+    fol_run_describe_results(path, file, json);
+    fol_run_describe_warnings(path, file, json);
     fol_run_describe_quality(path, file, json);
     fol_run_describe_tissue(path, file, json);
     fol_run_describe_checkpoint(path, file, json);
@@ -26,7 +30,11 @@ int fol_cli_info(int argc, char **argv)
         if (c == 'j')
             json = 1;
         else if (c == 'h') {
-            puts("usage: folia info OUT.h5 [--json]\n\nPrints the provenance, the scene and the contents of a result file.");
+            puts("usage: folia info OUT.h5 [--json]\n\nPrints what a result (or checkpoint) file holds: the provenance, the scene as run (the\n"
+                 "parameters not at their default, after --set), per kappa value the clones, the mean\n"
+                 "final F +- its standard error, det F, the strain ratio, the onset and its mode and the\n"
+                 "plane fractions, the warnings with the clone and step they came from, the quality\n"
+                 "flags, the tissue onsets, and the layout.  --json: the same as one JSON object.");
             return 0;
         } else {
             fputs("usage: folia info OUT.h5 [--json]\n", stderr);

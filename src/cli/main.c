@@ -16,7 +16,9 @@ static const char *usage =
     "  run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
     "  run --resume OUT.h5 [SCENE]      continue a run from its checkpoint OUT.h5.ckpt\n"
     "      run the stages a scene names (cells, fit, stability, planes, tissue) into one HDF5 result\n"
-    "  info OUT.h5 [--json]             summarise a result file: scene, provenance, contents\n"
+    "  info OUT.h5 [--json]             a result file: provenance, scene as run, results per kappa,\n"
+    "                                   warnings, quality, contents\n"
+    "  export OUT.h5 [--csv DIR]        its tables as CSV files (header line, units) for plotting elsewhere\n"
     "  vmf --kappa K --samples N [--seed S] [--sampler wood|inverse] [--json]\n"
     "      division-plane statistics of a von Mises-Fisher distribution (Fig 4)\n"
     "  stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
@@ -68,6 +70,7 @@ int main(int argc, char **argv)
             if (!strcmp(argv[2], "stability")) return fol_cli_stability(2, hargv);
             if (!strcmp(argv[2], "tissue")) return fol_cli_tissue(2, hargv);
             if (!strcmp(argv[2], "plot")) return fol_cli_plot(2, hargv);
+            if (!strcmp(argv[2], "export")) return fol_cli_export(2, hargv);
             fprintf(stderr, "folia help: unknown command '%s'\n", argv[2]);
             return 2;
         }
@@ -80,6 +83,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "stability")) return fol_cli_stability(argc - 1, argv + 1);
     if (!strcmp(cmd, "tissue")) return fol_cli_tissue(argc - 1, argv + 1);
     if (!strcmp(cmd, "plot")) return fol_cli_plot(argc - 1, argv + 1);
+    if (!strcmp(cmd, "export")) return fol_cli_export(argc - 1, argv + 1);
     fprintf(stderr, "folia: unknown command '%s'\n\n%s", cmd, usage);
     return 2;
 }
