@@ -316,5 +316,7 @@ int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const 
         return fol_error_prefix(err, "cannot resume: ");
     rc = fol_scene_parse(sc, text, ckpt, sets, n_sets, err);
     free(text);
+    if (!rc)
+        fol_scene_unused_options_only(sc); /* the resolved text sets every parameter */
     return rc;
 }

@@ -869,27 +869,30 @@ static int read_by(const param *q)
     return ~0;
 }
 
-/* sc->unused: the parameters set explicitly that the scene's stages do not read. */
-static int note_unused(const parse_ctx *c, fol_error *err)
+/* sc->unused: the parameters set explicitly (by --set alone: options_only) that the
+ * scene's stages do not read. */
+static int note_unused(fol_scene *sc, int options_only, fol_error *err)
 {
-    fol_scene *sc = c->sc;
     size_t cap = 0, used = 0;
+    free(sc->unused);
+    sc->unused = NULL;
     for (size_t i = 0; i < N_PARAMS; i++) {
-        if (!c->set_line[i] || (read_by(&params[i]) & sc->p.stages))
+        const int line = sc->set_line[i];
+        if (!line || (options_only && line > 0) || (read_by(&params[i]) & sc->p.stages))
             continue;
-        char line[256], where[64];
-        if (c->set_line[i] > 0)
-            snprintf(where, sizeof where, "%s:%d", c->label, c->set_line[i]);
+        char line_text[256], where[1100];
+        if (line > 0)
+            snprintf(where, sizeof where, "%s:%d", sc->path, line);
         else
             snprintf(where, sizeof where, "--set");
-        int n = snprintf(line, sizeof line, "[%s] %s (%s)\n", params[i].section, params[i].key, where);
+        int n = snprintf(line_text, sizeof line_text, "[%s] %s (%s)\n", params[i].section, params[i].key, where);
         if (used + (size_t)n + 1 > cap) {
-            char *t = realloc(sc->unused, cap = 2 * cap + sizeof line);
+            char *t = realloc(sc->unused, cap = 2 * cap + sizeof line_text);
             if (!t)
                 return fol_error_set(err, FOL_ENOMEM, "out of memory");
             sc->unused = t;
         }
-        memcpy(sc->unused + used, line, (size_t)n + 1);
+        memcpy(sc->unused + used, line_text, (size_t)n + 1);
         used += (size_t)n;
     }
     return FOL_OK;
@@ -928,11 +931,23 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const ch
         rc = apply_override(&c, overrides[i]);
     if (!rc)
         rc = validate(&c);
-    if (!rc)
-        rc = note_unused(&c, err);
+    if (!rc && !(sc->set_line = malloc(sizeof c.set_line)))
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    if (!rc) {
+        memcpy(sc->set_line, c.set_line, sizeof c.set_line);
+        rc = note_unused(sc, 0, err);
+    }
     if (rc)
         fol_scene_free(sc);
     return rc;
+}
+
+void fol_scene_unused_options_only(fol_scene *sc)
+{
+    if (sc->set_line && note_unused(sc, 1, NULL)) { /* out of memory: no warning rather than a wrong one */
+        free(sc->unused);
+        sc->unused = NULL;
+    }
 }
 
 int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides, int n_overrides,
@@ -982,6 +997,8 @@ void fol_scene_free(fol_scene *sc)
     sc->text = NULL;
     free(sc->unused);
     sc->unused = NULL;
+    free(sc->set_line);
+    sc->set_line = NULL;
 }
 
 /* ---- documentation and formatting ---------------------------------------------------- */
@@ -1174,6 +1191,15 @@ int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_err
         fol_scene_format_value(&saved->p, i, a, sizeof a);
         fol_scene_format_value(&now->p, i, b, sizeof b);
         if (strcmp(a, b)) {
+            /* the new value's origin: the option, the file's line, or the file (a default) */
+            const int line = now->set_line ? now->set_line[i] : 0;
+            char where[1100];
+            if (line < 0)
+                snprintf(where, sizeof where, "given by --set %s.%s", params[i].section, params[i].key);
+            else if (line > 0)
+                snprintf(where, sizeof where, "in %s:%d", now->path, line);
+            else
+                snprintf(where, sizeof where, "in %s (its default)", now->path);
             char may[256] = "";
             for (size_t k = 0; k < N_PARAMS; k++)
                 if (params[k].role == RESUMABLE)
@@ -1181,8 +1207,8 @@ int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_err
                              params[k].section, params[k].key);
             return fol_error_set(err, FOL_EINPUT,
                                  "checkpoint is from a different scene: %s.%s is %s in the "
-                                 "checkpoint but %s in %s (a resumed run may change only %s)",
-                                 params[i].section, params[i].key, a, b, now->path, may);
+                                 "checkpoint but %s %s (a resumed run may change only %s)",
+                                 params[i].section, params[i].key, a, b, where, may);
         }
     }
     return FOL_OK;

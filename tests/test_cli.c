@@ -246,3 +246,27 @@ Test(cli, bad_seed_names_the_option)
     cr_assert_eq(folia("info s.h5"), 0, "%s", out);
     cr_assert(strstr(out, "seed           5"), "--seed wins over --set: %s", out);
 }
+
+/* On resume, a --set that the checkpoint refuses is reported as the --set (not as the
+ * file the scene came from), a scene file's own line is named, the resolved scene from the
+ * checkpoint raises no "set but not read" warnings, and the checkpoint's own name
+ * (OUT.h5.ckpt) is taken for OUT.h5. */
+Test(cli, resume_names_the_option_and_takes_the_checkpoint_name)
+{
+    write_file("r.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nblock_n = 2\nclones = 3000\nkappa = 1\n");
+    const char *exe = getenv("FOLIA_EXE");
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "cd %s && (%s run r.ini -o r.h5 --quiet 2> r.err & pid=$!; sleep 0.5; kill -INT $pid; wait $pid)",
+             dir, exe);
+    cr_assert_eq(system(cmd), 130 << 8, "the run was not interrupted");
+    cr_assert(exists("r.h5.ckpt"));
+    cr_assert_eq(folia("run --resume r.h5 --set cells.clones=3"), 2, "%s", out);
+    cr_assert(strstr(out, "cells.clones is 3000 in the checkpoint but 3 given by --set cells.clones"), "%s", out);
+    cr_assert(!strstr(out, "set but not read"), "the checkpoint's resolved scene is not the user's: %s", out);
+    write_file("r2.ini", "[scene]\nname = r\nstages = cells, fit\n[cells]\ninitial = block\nblock_n = 2\nclones = 3000\nkappa = 2\n");
+    cr_assert_eq(folia("run --resume r.h5 r2.ini"), 2, "%s", out);
+    cr_assert(strstr(out, "cells.kappa is 1 in the checkpoint but 2 in r2.ini:8"), "%s", out);
+    cr_assert_eq(folia("run --resume r.h5.ckpt --quiet --set cells.stop_factor=1.5"), 0, "%s", out);
+    cr_assert(strstr(out, "result: r.h5\n") && !strstr(out, "ckpt.ckpt"), "%s", out);
+    cr_assert(exists("r.h5") && !exists("r.h5.ckpt"));
+}

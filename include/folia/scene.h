@@ -20,6 +20,8 @@ typedef struct fol_scene {
     char *unused;         /* parameters set (in the file or by --set) that none of the
                            * scene's stages reads, one "[section] key (where)" a line, or
                            * NULL: a command warns about them (malloc'd) */
+    int *set_line;        /* per parameter (fol_scene_param_count): 0 default, > 0 the line
+                           * of the file that set it, -1 --set (malloc'd; messages name it) */
 } fol_scene;
 
 /* Fill p with the documented defaults of every parameter. */
@@ -47,6 +49,10 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
                     const char *const *overrides, int n_overrides, fol_error *err);
 
 void fol_scene_free(fol_scene *sc);
+
+/* Keep in sc->unused only the parameters --set gave: a scene read back from a checkpoint's
+ * resolved text sets every parameter, and only the overrides are the user's to hear about. */
+void fol_scene_unused_options_only(fol_scene *sc);
 
 /* Parameter table, for docs and for writing every parameter into results. */
 typedef struct fol_param_doc {

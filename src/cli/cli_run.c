@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "folia/peri.h"
@@ -22,7 +23,7 @@ static void on_signal(int sig)
 
 static const char *usage =
     "usage: folia run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
-    "       folia run --resume OUT.h5 [SCENE] [options]\n"
+    "       folia run --resume OUT.h5 [SCENE] [options]   (OUT.h5.ckpt is taken for OUT.h5 too)\n"
     "\n"
     "Runs the stages SCENE names and writes one HDF5 result (default: NAME.h5, NAME the\n"
     "scene's name).  --set overrides any scene parameter (repeatable, same checks as the\n"
@@ -108,8 +109,18 @@ int fol_cli_run(int argc, char **argv)
         return status;
     }
     char ckpt[4200] = "", default_out[256], cmdline[4096] = "folia";
-    if (a.resume) /* the result name is given; its checkpoint sits beside it */
+    char result[4200];
+    if (a.resume) { /* the result name is given; its checkpoint sits beside it */
+        /* the checkpoint's own name is taken too: OUT.h5.ckpt resumes OUT.h5 (unless a
+         * result really is called OUT.h5.ckpt, with its checkpoint beside it) */
+        size_t l = strlen(a.resume);
         snprintf(ckpt, sizeof ckpt, "%s.ckpt", a.resume);
+        if (l > 5 && !strcmp(a.resume + l - 5, ".ckpt") && access(ckpt, F_OK) != 0) {
+            snprintf(result, sizeof result, "%.*s", (int)(l - 5), a.resume);
+            snprintf(ckpt, sizeof ckpt, "%s", a.resume);
+            a.resume = result;
+        }
+    }
     const char *output = a.output ? a.output : a.resume;
     fol_error err = {0};
     fol_scene sc;
