@@ -1,5 +1,8 @@
+/* progress: one bar (or plain lines) with an ETA from the work done so far. */
 #include "folia/progress.h"
 
+#include <math.h>
+#include <stdarg.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
@@ -9,6 +12,11 @@ double fol_wall_seconds(void)
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+double fol_progress_clone_work(double n0, double n)
+{
+    return n > n0 ? pow(n, FOL_PROGRESS_CELL_EXPONENT) - pow(n0, FOL_PROGRESS_CELL_EXPONENT) : 0.0;
 }
 
 void fol_progress_start(fol_progress *p, FILE *f, const char *label, double total, const char *unit)
@@ -23,7 +31,15 @@ void fol_progress_start(fol_progress *p, FILE *f, const char *label, double tota
     p->unit = unit;
 }
 
-static void eta_text(double s, char *buf, size_t n)
+void fol_progress_detail(fol_progress *p, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(p->detail, sizeof p->detail, fmt, ap);
+    va_end(ap);
+}
+
+static void time_text(double s, char *buf, size_t n)
 {
     if (!(s >= 0) || s > 1e7)
         snprintf(buf, n, "--:--");
@@ -40,19 +56,21 @@ static void draw(fol_progress *p, double done, int final)
     if (frac > 1)
         frac = 1;
     double rate = el > 0 ? (done - p->base) / el : 0; /* of this process, not a resumed run's */
-    char eta[32];
-    eta_text(done >= p->total ? 0 : rate > 0 ? (p->total - done) / rate : -1, eta, sizeof eta);
+    char eta[32], elapsed[32];
+    time_text(done >= p->total ? 0 : rate > 0 ? (p->total - done) / rate : -1, eta, sizeof eta);
+    time_text(el, elapsed, sizeof elapsed);
     if (p->tty) {
         char bar[31];
         int fill = (int)(frac * 30);
         for (int i = 0; i < 30; i++)
             bar[i] = i < fill ? '#' : '.';
         bar[30] = '\0';
-        fprintf(p->f, "\r%-18s [%s] %5.1f%%  %.3g %s/s  ETA %s%s", p->label, bar, 100 * frac, rate, p->unit, eta,
-                final ? "\n" : "   ");
+        /* \033[K clears what a longer detail left on the line */
+        fprintf(p->f, "\r%s [%s] %5.1f%%  %s  %s ETA %s\033[K%s", p->label, bar, 100 * frac, p->detail, elapsed, eta,
+                final ? "\n" : "");
+        p->open = !final;
     } else {
-        fprintf(p->f, "%s: %.0f%% (%.0f of %.0f %s, %.3g/s, ETA %s)\n", p->label, 100 * frac, done, p->total, p->unit,
-                rate, eta);
+        fprintf(p->f, "%s: %.1f%% (%s), %s elapsed, ETA %s\n", p->label, 100 * frac, p->detail, elapsed, eta);
     }
     fflush(p->f);
     p->last = now;
@@ -62,15 +80,16 @@ void fol_progress_update(fol_progress *p, double done)
 {
     if (!p->f)
         return;
+    double now = fol_wall_seconds();
     if (p->tty) {
-        if (fol_wall_seconds() - p->last >= 0.2)
+        if (now - p->last >= 0.2)
             draw(p, done, 0);
-    } else {
-        int pct = (int)(100 * done / p->total);
-        if (pct / 5 > p->last_pct / 5 || p->last_pct < 0) {
-            p->last_pct = pct;
-            draw(p, done, 0);
-        }
+        return;
+    }
+    int pct = (int)(100 * done / p->total);
+    if (pct / 5 > p->last_pct / 5 || p->last_pct < 0 || now - p->last >= 30) { /* every 5 %, at least every 30 s */
+        p->last_pct = pct;
+        draw(p, done, 0);
     }
 }
 
@@ -80,4 +99,14 @@ void fol_progress_finish(fol_progress *p, double done)
         return;
     if (p->tty || p->last_pct < 100)
         draw(p, done, 1);
+    p->last_pct = 100;
+}
+
+void fol_progress_break(fol_progress *p)
+{
+    if (p->f && p->open) {
+        fputc('\n', p->f);
+        fflush(p->f);
+    }
+    p->open = 0;
 }

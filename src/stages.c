@@ -34,16 +34,16 @@ static int keep_history(kappa_result *r, int ci, const fol_sim *s, fol_error *er
     return fol_step_records_dup(fol_sim_history(s), r->len[ci], &r->hist[ci], err);
 }
 
-static int count_capped(run_ctx *x, int ki, int ci, const fol_step_record *rec)
-{
-    int c = rec->relax_growth.capped + rec->relax_division.capped;
-    if (c && x->o->progress)
-        fprintf(x->o->progress, "warning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
-                x->p->cells.kappa[ki], ci, rec->step,
-                rec->relax_growth.capped ? rec->relax_growth.residual : rec->relax_division.residual);
-    return c;
-}
-
+/* The cells stage's progress: one bar over every clone of every kappa value, counted in
+ * the work the cost model expects (folia/progress.h), so a clone of 300 cells weighs what
+ * its growth costs, not its cell count. */
+typedef struct cells_progress {
+    fol_progress bar;
+    double n0, n_end;   /* a clone's cell counts at the start and at its stop rule */
+    int by_steps;       /* no cell target (max_steps only): work is counted in steps */
+    double clone_work;  /* one clone's work */
+    double done;        /* finished clones' work (this run's and a checkpoint's) */
+} cells_progress;
 
 /* Progress measure of a single clone: cells towards the stop target, else steps. */
 static double clone_target(const fol_params *p, size_t n0)
@@ -56,8 +56,48 @@ static double clone_target(const fol_params *p, size_t n0)
     return t;
 }
 
+static void cells_progress_start(cells_progress *cp, const run_ctx *x)
+{
+    const fol_params *p = x->p;
+    memset(cp, 0, sizeof *cp);
+    size_t b = (size_t)p->cells.block_n;
+    cp->n0 = p->cells.initial == FOL_INIT_SINGLE ? 1.0 : (double)(b * b * b);
+    cp->n_end = clone_target(p, (size_t)cp->n0);
+    cp->by_steps = !(cp->n_end > cp->n0);
+    cp->clone_work = cp->by_steps ? p->cells.max_steps : fol_progress_clone_work(cp->n0, cp->n_end);
+    double total = 0;
+    for (int ki = 0; ki < p->cells.n_kappa; ki++) {
+        total += x->kr[ki].n_clones * cp->clone_work;
+        for (int ci = 0; ci < x->kr[ki].n_clones; ci++)
+            cp->done += x->kr[ki].hist[ci] ? cp->clone_work : 0; /* finished before a checkpoint */
+    }
+    fol_progress_start(&cp->bar, x->o->progress, "cells", total, "work");
+    cp->bar.base = cp->done;
+}
+
+/* A clone in progress with `cells` cells after `step` steps: the bar there. */
+static void cells_progress_clone(cells_progress *cp, const run_ctx *x, int ki, size_t cells, int step)
+{
+    double w = cp->by_steps ? step : fol_progress_clone_work(cp->n0, (double)cells);
+    fol_progress_detail(&cp->bar, "kappa %g (%d of %d), %zu of %.0f cells", x->p->cells.kappa[ki], ki + 1,
+                        x->p->cells.n_kappa, cells, cp->n_end);
+    fol_progress_update(&cp->bar, cp->done + fmin(w, cp->clone_work));
+}
+
+static int count_capped(run_ctx *x, cells_progress *cp, int ki, int ci, const fol_step_record *rec)
+{
+    int c = rec->relax_growth.capped + rec->relax_division.capped;
+    if (c && x->o->progress) {
+        fol_progress_break(&cp->bar); /* the warning on its own line */
+        fprintf(x->o->progress, "warning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
+                x->p->cells.kappa[ki], ci, rec->step,
+                rec->relax_growth.capped ? rec->relax_growth.residual : rec->relax_division.residual);
+    }
+    return c;
+}
+
 /* One clone, stepped here so it can write frames, checkpoint and stop on a signal. */
-static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
+static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = FOL_OK;
@@ -69,20 +109,10 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
     }
     x->sum->clones_run++;
     const fol_clone *c = fol_sim_clone(s);
-    size_t n0 = fol_sim_history(s)[0].cells;
-    double target = clone_target(p, n0);
-    fol_progress pr;
-    char label[64];
-    snprintf(label, sizeof label, "kappa %g", p->cells.kappa[ki]);
-    /* Counted in cells: a growing clone's cumulative work (cell-steps) is nearly
-     * proportional to its cell count, so cells per second keeps the ETA honest; in
-     * doublings it fell short by about the factor still to grow. */
-    double origin = (double)n0; /* progress counts the cells added since the start */
-    fol_progress_start(&pr, x->o->progress, label, target > 0 ? target - origin : p->cells.max_steps,
-                       target > 0 ? "cells added" : "steps");
-    pr.base = target > 0 ? (double)c->n - origin : (double)(fol_sim_history_len(s) - 1);
+    if (resumed) /* the work it did before the checkpoint is not this run's rate */
+        cp->bar.base += cp->by_steps ? (double)(fol_sim_history_len(s) - 1) : fol_progress_clone_work(cp->n0, (double)c->n);
     if (!resumed) /* the initial relaxation (step 0) may have reached the cap too */
-        x->sum->warnings += count_capped(x, ki, 0, &fol_sim_history(s)[0]);
+        x->sum->warnings += count_capped(x, cp, ki, 0, &fol_sim_history(s)[0]);
     if (!resumed && p->out.frame_every > 0)
         rc = fol_frames_add(&x->frames, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
@@ -97,15 +127,15 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
         rc = fol_sim_step(s, &rec, err);
         if (rc)
             break;
-        x->sum->warnings += count_capped(x, ki, 0, &rec);
+        x->sum->warnings += count_capped(x, cp, ki, 0, &rec);
         if (p->out.frame_every > 0 && rec.step % p->out.frame_every == 0)
             rc = fol_frames_add(&x->frames, ki, 0, rec.step, fol_sim_clone(s), err);
-        fol_progress_update(&pr, target > 0 ? (double)rec.cells - origin : rec.step);
+        cells_progress_clone(cp, x, ki, rec.cells, rec.step);
         if (!rc && fol_ckpt_due(x))
             rc = fol_ckpt_write(x, s, ki, err);
     }
     if (!rc) {
-        fol_progress_finish(&pr, target > 0 ? (double)fol_sim_clone(s)->n - origin : fol_sim_history_len(s) - 1);
+        cp->done += cp->clone_work;
         int last = (int)fol_sim_history_len(s) - 1;
         if (p->out.final_frame && !(p->out.frame_every > 0 && last % p->out.frame_every == 0))
             rc = fol_frames_add(&x->frames, ki, 0, last, fol_sim_clone(s), err);
@@ -119,7 +149,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, fol_error *err)
 typedef struct hook_ctx {
     run_ctx *x;
     int ki;
-    fol_progress *pr;
+    cells_progress *cp;
     int done;
     int rc;
     fol_error err;
@@ -132,7 +162,7 @@ static void on_clone_done(void *ctx, int ci, const fol_sim *s)
     const fol_step_record *h = fol_sim_history(s);
     size_t n = fol_sim_history_len(s);
     for (size_t i = 0; i < n; i++) /* the initial relaxation (step 0) too */
-        x->sum->warnings += count_capped(x, hc->ki, ci, &h[i]);
+        x->sum->warnings += count_capped(x, hc->cp, hc->ki, ci, &h[i]);
     if (!hc->rc && x->p->out.final_frame)
         hc->rc = fol_frames_add(&x->frames, hc->ki, ci, (int)n - 1, fol_sim_clone(s), &hc->err);
     /* kept now, so a checkpoint (periodic, or on a signal) holds every finished clone */
@@ -140,18 +170,16 @@ static void on_clone_done(void *ctx, int ci, const fol_sim *s)
         hc->rc = keep_history(&x->kr[hc->ki], ci, s, &hc->err);
     if (!hc->rc && fol_ckpt_due(x))
         hc->rc = fol_ckpt_write(x, NULL, hc->ki, &hc->err);
-    fol_progress_update(hc->pr, ++hc->done);
+    hc->cp->done += hc->cp->clone_work;
+    fol_progress_detail(&hc->cp->bar, "kappa %g (%d of %d), clone %d of %d", x->p->cells.kappa[hc->ki], hc->ki + 1,
+                        x->p->cells.n_kappa, ++hc->done, x->kr[hc->ki].n_clones);
+    fol_progress_update(&hc->cp->bar, hc->cp->done);
 }
-static int run_ensemble(run_ctx *x, int ki, fol_error *err)
+static int run_ensemble(run_ctx *x, int ki, cells_progress *cp, fol_error *err)
 {
     kappa_result *r = &x->kr[ki];
-    fol_progress pr;
-    char label[64];
-    snprintf(label, sizeof label, "kappa %g", x->p->cells.kappa[ki]);
-    fol_progress_start(&pr, x->o->progress, label, r->n_clones, "clones");
     int before = clones_done(r); /* finished before a checkpoint */
-    pr.base = before;
-    hook_ctx hc = {x, ki, &pr, before, FOL_OK, {0}};
+    hook_ctx hc = {x, ki, cp, before, FOL_OK, {0}};
     fol_ensemble_hooks hooks = {.ctx = &hc, .stop = x->o->stop, .on_clone_done = on_clone_done, .on_progress = NULL,
                                 .have = (const fol_step_record *const *)r->hist, .have_len = r->len};
     fol_ensemble ens;
@@ -176,8 +204,6 @@ static int run_ensemble(run_ctx *x, int ki, fol_error *err)
         r->hist[ci] = ens.hist[ci];
         ens.hist[ci] = NULL;
     }
-    if (!rc)
-        fol_progress_finish(&pr, r->n_clones);
     fol_ensemble_free(&ens);
     fol_frames_sort(&x->frames);
     return rc;
@@ -219,17 +245,22 @@ int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = FOL_OK;
+    cells_progress cp;
+    cells_progress_start(&cp, x);
     for (int ki = 0; ki < p->cells.n_kappa && !rc; ki++) {
         if (clones_done(&x->kr[ki]) == x->kr[ki].n_clones)
             continue; /* all finished before a checkpoint */
         if (p->cells.clones == 1) {
-            rc = run_single(x, ki, ki == rki ? resumed : NULL, err);
+            rc = run_single(x, ki, ki == rki ? resumed : NULL, &cp, err);
             if (ki == rki)
                 resumed = NULL; /* run_single took it */
         } else {
-            rc = run_ensemble(x, ki, err);
+            rc = run_ensemble(x, ki, &cp, err);
         }
     }
+    if (!rc)
+        fol_progress_finish(&cp.bar, cp.done);
+    fol_progress_break(&cp.bar); /* an interruption's message on its own line */
     fol_sim_destroy(resumed);
     if (!rc)
         rc = compute_quality(x, err);

@@ -270,3 +270,25 @@ Test(cli, resume_names_the_option_and_takes_the_checkpoint_name)
     cr_assert(strstr(out, "result: r.h5\n") && !strstr(out, "ckpt.ckpt"), "%s", out);
     cr_assert(exists("r.h5") && !exists("r.h5.ckpt"));
 }
+
+/* On a terminal the bar is redrawn in place (no newline while it runs): the message of
+ * an interruption starts a line of its own, after the bar's (under script(1)'s pty). */
+Test(cli, interruption_message_on_its_own_line_on_a_terminal)
+{
+    if (system("command -v script > /dev/null && command -v timeout > /dev/null") != 0)
+        cr_skip_test("no script(1) or timeout(1) for a terminal");
+    write_file("i.ini", "[scene]\nstages = cells\n[cells]\ninitial = single\nkappa = 2\nstop_cells = 3000\nstop_factor = 0\n");
+    char cmd[4096], path[512];
+    snprintf(cmd, sizeof cmd, "cd %s && script -qec 'timeout -s INT 1 %s run i.ini -o i.h5' i.log > /dev/null < /dev/null",
+             dir, getenv("FOLIA_EXE"));
+    cr_assert_neq(system(cmd), -1);
+    snprintf(path, sizeof path, "%s/i.log", dir);
+    FILE *f = fopen(path, "r");
+    cr_assert_not_null(f);
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    fclose(f);
+    const char *bar = strstr(out, "\rcells ["), *msg = strstr(out, "folia run: interrupted");
+    cr_assert(bar && msg && bar < msg, "no bar before the interruption: %s", out);
+    cr_assert_eq(msg[-1], '\n', "the message continues the bar's line: %s", out);
+}

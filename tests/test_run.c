@@ -2,12 +2,14 @@
  * written, and failures leave no result file behind. */
 #include <criterion/criterion.h>
 #include <hdf5.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #include "folia/io.h"
+#include "folia/progress.h"
 #include "folia/run.h"
 #include "folia/scene.h"
 
@@ -137,15 +139,16 @@ Test(run, small_clone_writes_series_and_frames)
     fol_h5_close(&h);
 }
 
-/* A single clone reports progress in cells added since its start (its work grows with
- * the cell count): a 27-cell block grown to doubling counts to "27 of 27", in
- * non-decreasing percentages that end at 100. */
-Test(run, single_clone_progress_counts_cells_added)
+/* One bar over the whole cells stage: two kappa values of a 27-cell block grown to
+ * doubling, in percentages that never go back (the second kappa continues the first's)
+ * and that follow the cost model: at c cells of kappa index k the bar stands at
+ * (k W + w(27, c)) / 2W, w(n0, n) = n^a - n0^a, W = w(27, 54). */
+Test(run, one_bar_over_the_run_in_modelled_work)
 {
     make_dir();
     char out[512];
     snprintf(out, sizeof out, "%s/prog.h5", dir);
-    const char *text = "[scene]\nstages = cells\n[cells]\ninitial = block\nblock_n = 3\nkappa = 2\n"
+    const char *text = "[scene]\nstages = cells\n[cells]\ninitial = block\nblock_n = 3\nkappa = 2, 4\n"
                        "stop_factor = 2\n[output]\ncheckpoint_minutes = 0\n";
     fol_scene sc;
     fol_error err;
@@ -157,24 +160,57 @@ Test(run, single_clone_progress_counts_cells_added)
     fol_scene_free(&sc);
     rewind(log);
     char line[512];
-    int lines = 0, last = -1;
-    double done = -1, total = -1;
+    int lines = 0, seen[2] = {0, 0};
+    double last = -1, W = fol_progress_clone_work(27, 54);
     while (fgets(line, sizeof line, log)) {
-        int pct;
-        double d, t;
-        if (sscanf(line, "kappa 2: %d%% (%lf of %lf cells added", &pct, &d, &t) != 3)
+        double pct, kappa, target;
+        int k, nk, cells;
+        cr_assert(strncmp(line, "kappa ", 6), "a per-kappa bar: %s", line);
+        if (!strncmp(line, "cells: 100.0%", 13)) {
+            last = 100;
+            continue;
+        }
+        if (sscanf(line, "cells: %lf%% (kappa %lf (%d of %d), %d of %lf cells)", &pct, &kappa, &k, &nk, &cells, &target) != 6)
             continue;
         cr_assert_geq(pct, last, "percentages went down: %s", line);
+        cr_assert(nk == 2 && target == 54 && kappa == (k == 1 ? 2 : 4), "%s", line);
+        double model = 100 * ((k - 1) * W + fmin(fol_progress_clone_work(27, cells), W)) / (2 * W);
+        cr_assert(fabs(pct - model) <= 0.051, "%s: the cost model puts it at %.2f %%", line, model);
+        seen[k - 1]++;
         last = pct;
-        done = d;
-        total = t;
         lines++;
     }
     fclose(log);
-    cr_assert_gt(lines, 1, "no progress lines in cells added");
-    cr_assert_eq(total, 27.0, "progress total %g, expected the 27 cells to add", total);
-    cr_assert_geq(done, 27.0);
-    cr_assert_eq(last, 100);
+    cr_assert(seen[0] > 1 && seen[1] > 1, "progress lines of each kappa: %d, %d", seen[0], seen[1]);
+    cr_assert_eq(last, 100, "the bar does not end at 100 %%");
+}
+
+/* Without a terminal a line comes every 5 % and at least every 30 s; a break ends a
+ * terminal's bar line only (a plain stream has none open). */
+Test(run, plain_progress_every_5_percent_or_30_s)
+{
+    FILE *log = tmpfile();
+    fol_progress p;
+    fol_progress_start(&p, log, "cells", 100, "work");
+    fol_progress_detail(&p, "step %d", 1);
+    fol_progress_update(&p, 1);   /* the first: printed */
+    fol_progress_update(&p, 2);   /* same 5 % bucket: not */
+    fol_progress_update(&p, 5.5); /* the next bucket */
+    fol_progress_update(&p, 6);
+    p.last -= 31;                 /* 31 s without a line */
+    fol_progress_update(&p, 6.5);
+    fol_progress_break(&p);
+    fol_progress_finish(&p, 100);
+    rewind(log);
+    char text[2048] = "";
+    size_t n = fread(text, 1, sizeof text - 1, log);
+    text[n] = '\0';
+    fclose(log);
+    cr_assert(strstr(text, "cells: 1.0% (step 1)") && strstr(text, "cells: 5.5% (step 1)") && strstr(text, "cells: 6.5% (step 1)"),
+              "%s", text);
+    cr_assert(!strstr(text, "cells: 2.0%") && !strstr(text, "cells: 6.0%"), "%s", text);
+    cr_assert(strstr(text, "cells: 100.0%"), "%s", text);
+    cr_assert(!strstr(text, "\n\n"), "a break on a plain stream printed an empty line: %s", text);
 }
 
 /* An ensemble too large to keep (64 kappa values x 10^6 clones to doubling: about 400 GB
