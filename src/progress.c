@@ -14,9 +14,19 @@ double fol_wall_seconds(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
+/* The integral of I(m) = (m/knee)^p1 (m <= knee), (m/knee)^p2 (above) from 0 to n. */
+static double work_to(double n)
+{
+    const double k = FOL_PROGRESS_KNEE_CELLS, p1 = FOL_PROGRESS_ITER_EXP_SMALL, p2 = FOL_PROGRESS_ITER_EXP_LARGE;
+    double x = n / k;
+    if (x <= 1)
+        return k * pow(x, p1 + 1) / (p1 + 1);
+    return k / (p1 + 1) + k * (pow(x, p2 + 1) - 1) / (p2 + 1);
+}
+
 double fol_progress_clone_work(double n0, double n)
 {
-    return n > n0 ? pow(n, FOL_PROGRESS_CELL_EXPONENT) - pow(n0, FOL_PROGRESS_CELL_EXPONENT) : 0.0;
+    return n > n0 ? work_to(n) - work_to(n0) : 0.0;
 }
 
 void fol_progress_start(fol_progress *p, FILE *f, const char *label, double total, const char *unit)

@@ -142,7 +142,7 @@ Test(run, small_clone_writes_series_and_frames)
 /* One bar over the whole cells stage: two kappa values of a 27-cell block grown to
  * doubling, in percentages that never go back (the second kappa continues the first's)
  * and that follow the cost model: at c cells of kappa index k the bar stands at
- * (k W + w(27, c)) / 2W, w(n0, n) = n^a - n0^a, W = w(27, 54). */
+ * (k W + w(27, c)) / 2W, w = fol_progress_clone_work, W = w(27, 54). */
 Test(run, one_bar_over_the_run_in_modelled_work)
 {
     make_dir();
@@ -211,6 +211,20 @@ Test(run, plain_progress_every_5_percent_or_30_s)
     cr_assert(!strstr(text, "cells: 2.0%") && !strstr(text, "cells: 6.0%"), "%s", text);
     cr_assert(strstr(text, "cells: 100.0%"), "%s", text);
     cr_assert(!strstr(text, "\n\n"), "a break on a plain stream printed an empty line: %s", text);
+}
+
+/* The cost model: growing costs more per cell the larger the clone (a step's relaxation
+ * takes more iterations), steeply below the knee, mildly above it; work adds up. */
+Test(run, clone_work_model)
+{
+    double k = FOL_PROGRESS_KNEE_CELLS;
+    cr_assert_float_eq(fol_progress_clone_work(1, 300), fol_progress_clone_work(1, 40) + fol_progress_clone_work(40, 300), 1e-9);
+    cr_assert_eq(fol_progress_clone_work(50, 20), 0.0);
+    /* doubling costs 2^(p + 1) times more each time: 2^2.7 below the knee, 2^1.15 above */
+    double lo = fol_progress_clone_work(k / 8, k / 4) / fol_progress_clone_work(k / 16, k / 8);
+    double hi = fol_progress_clone_work(8 * k, 16 * k) / fol_progress_clone_work(4 * k, 8 * k);
+    cr_assert_float_eq(lo, pow(2, FOL_PROGRESS_ITER_EXP_SMALL + 1), 1e-9);
+    cr_assert_float_eq(hi, pow(2, FOL_PROGRESS_ITER_EXP_LARGE + 1), 1e-9);
 }
 
 /* An ensemble too large to keep (64 kappa values x 10^6 clones to doubling: about 400 GB

@@ -31,13 +31,19 @@ void fol_progress_finish(fol_progress *p, double done);
  * (a warning, the interruption) stands on its own line; the bar goes on below it. */
 void fol_progress_break(fol_progress *p);
 
-/* The cost model of a growing clone: the work of growing it from n0 to n cells is
- * n^a - n0^a with a = FOL_PROGRESS_CELL_EXPONENT.  A step's cost grows faster than its
- * cell count (the relaxation's iterations grow with the clone too) and the count grows
- * exponentially with the steps, so the summed work goes as n^a; a = 1.15 is measured
- * (one cell to 100 .. 1600 cells: 0.24 .. 5.66 s, exponent 1.14; 10^4 to 10^5 cells in
- * bench_clone: 196 s and 2917 s, exponent 1.17; doc/performance.md). */
-#define FOL_PROGRESS_CELL_EXPONENT 1.15
+/* The cost model of a growing clone.  A step of a clone of m cells costs m x I(m), I the
+ * relaxation iterations per step (an iteration costs ~ m), and the count grows
+ * exponentially with the steps (dm/ds ~ m), so growing it from n0 to n cells costs
+ * W = integral of I(m) dm from n0 to n.  Measured (kappa 2, one cell to 4000 cells and
+ * the Fig 3 and Fig 5 scenes): I(m) ~ m^1.7 up to a knee at about 80 cells, then ~ m^0.15
+ * (1100 iterations at 128 cells, 1470 at 512, 2050 at 4000); above the knee W ~ n^1.15,
+ * as bench_clone's 10^4 and 10^5 cells in 196 s and 2917 s (exponent 1.17).  With the sum
+ * of cells x iterations as the clock (it follows the wall time within 5 % from 100 to 1600
+ * cells), the ETA is within 0.70 .. 1.50 of the truth from 10 % on in those scenes
+ * (doc/performance.md). */
+#define FOL_PROGRESS_KNEE_CELLS 80.0
+#define FOL_PROGRESS_ITER_EXP_SMALL 1.7
+#define FOL_PROGRESS_ITER_EXP_LARGE 0.15
 double fol_progress_clone_work(double n0, double n);
 
 /* Wall-clock seconds (monotonic). */
