@@ -290,6 +290,13 @@ def fig5(f, w):
     top = 1 - 0.02
     bottom = FIG5_LEGEND_H / height
     cell_h = (top - bottom) / nrows
+    # one common scale: every panel spans the largest clone's extent (about its own centre),
+    # so the clones of different kappa compare by size as well as by shape
+    half = 0.0
+    for _, _, (_, fr) in panels:
+        pos = np.asarray(fr["position"][()], dtype=float)
+        rad = np.asarray(fr["radius"][()], dtype=float)
+        half = max(half, 0.5 * float(((pos + rad[:, None]).max(axis=0) - (pos - rad[:, None]).min(axis=0)).max()) * 1.02)
     for k, (i, g, (step, fr)) in enumerate(panels):
         row, col = divmod(k, ncols)
         rect = [col / ncols, top - (row + 1) * cell_h, 1.0 / ncols, cell_h]
@@ -301,7 +308,6 @@ def fig5(f, w):
         lo = (pos - rad[:, None]).min(axis=0)
         hi = (pos + rad[:, None]).max(axis=0)
         c = 0.5 * (lo + hi)
-        half = 0.5 * float((hi - lo).max()) * 1.02
         if len(pos) <= FIG5_MAX_SPHERES:
             polys, fc = sphere_polys(pos, rad, col_rgba)
             pc = Poly3DCollection(polys, facecolors=fc, edgecolors="none", linewidths=0)
@@ -336,6 +342,7 @@ def fig6(f, w):
     groups = [(i, g) for i, g in kappa_groups(f, "fit") if "F_mean" in g]
     if not groups:
         return
+    groups.sort(key=lambda t: float(text_attr(t[1], "kappa", 0)))  # panels in kappa order
     n = len(groups)
     ncols = 1 if n == 1 else (2 if n <= 6 else 3)
     nrows = (n + ncols - 1) // ncols
@@ -354,8 +361,11 @@ def fig6(f, w):
             m, s = Fm[ok, idx], Fs[ok, idx]
             ax.fill_between(d[ok], m - s, m + s, color=colour, alpha=0.2, lw=0)
             ax.plot(d[ok], m, color=colour, label=name)
-        ax.set_title("%s (%d clones)" % (kappa_label(float(text_attr(g, "kappa", 0))),
-                                         int(text_attr(g, "clones", 0))), fontsize=6, pad=2)
+        # the label inside the panel (lower right, below the curves' ends): titles over
+        # many short rows run into the panel above
+        ax.text(0.97, 0.05, "%s\n%d clones" % (kappa_label(float(text_attr(g, "kappa", 0))),
+                                               int(text_attr(g, "clones", 0))),
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=5.5, linespacing=1.1)
         ax.grid(lw=0.3, alpha=0.5)
     for k in range(n, nrows * ncols):
         axes[k // ncols, k % ncols].set_visible(False)
@@ -363,7 +373,10 @@ def fig6(f, w):
         axes[r, 0].set_ylabel("mean $F_{ii}$ (-)")
     for c in range(ncols):
         axes[min(nrows - 1, (n - 1 - c) // ncols if c < n else 0), c].set_xlabel(r"mean det $\mathbf{F}$ (-)")
-    axes[0, 0].legend(loc="upper left", handlelength=1.2)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles.append(Patch(color="0.6", alpha=0.4, lw=0))
+    labels.append(r"band: mean $\pm$ std")  # short: a long label pushed the columns apart
+    axes[0, 0].legend(handles, labels, loc="upper left", handlelength=1.0, fontsize=5, borderaxespad=0.3)
     w.save(fig, "fig6_growth_tensor")
 
 
@@ -475,12 +488,14 @@ def fig8(f, w):
     top = tissue_overlay(ax, f, mu)
     lim = (1.12 if kind == "curve" else 1.6) * max(top, float(np.nanmax(np.concatenate([ex, ey, [1e-3]]))))
     ax.plot([0, lim], [0, lim], "k--", lw=0.7, label=r"$\epsilon_{xx} = \epsilon_{yy}$")
-    if kind == "curve":
-        ax.plot(ex, ey, color="C3", lw=1.3, label="onset (l.s.a.)", zorder=2)
+    if kind == "curve":  # above the markers (zorder 3-5): the analytical line stays visible
+        ax.plot(ex, ey, color="C3", lw=1.1, label="onset (l.s.a.)", zorder=6)
     shown = set()
     for code in sorted(set(int(m) for m in mode)):
         lab, mk, colour = MODE_STYLE.get(code, ("mode %d" % code, "x", "k"))
         sel = (mode == code) & (tie == 0)
+        if kind == "curve":  # every few points: a marker per point hid the line it sits on
+            sel &= np.arange(len(sel)) % max(1, len(sel) // 24) == 0
         if sel.any():
             ax.plot(ex[sel], ey[sel], mk, color=colour, ms=3 if kind == "curve" else 5, mfc=colour, mec="k",
                     mew=0.3, label=lab, zorder=3)
@@ -505,7 +520,8 @@ def fig8(f, w):
         title += " (%s path)" % kind
     ax.set_title(title)
     ax.grid(lw=0.3, alpha=0.5)
-    ax.legend(loc="lower left" if kind == "curve" else "upper left", fontsize=5.5, handlelength=1.5)
+    # the legend below the axes: inside, it covered the diagonal or the curve
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=5.5, handlelength=1.5)
     w.save(fig, "fig8_onset")
 
 
@@ -594,10 +610,15 @@ def relaxation(f, w):
     a1.legend(loc="upper left", ncol=3 if len(groups) > 3 else 1, handlelength=1.2)
     a2.set_ylabel("max residual\n" + r"$\max_j |f_j| / (E r_0^2)$ (-)")
     r = np.concatenate(res_all) if res_all else np.array([])
-    if r.size and r.max() / r.min() > 20:
-        a2.set_yscale("log")
-    else:
-        a2.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    # always a log axis spanning at least two decades around the tolerance: autoscaled on a
+    # linear axis, residuals that all sit just below tol looked like a dip
+    a2.set_yscale("log")
+    if r.size:
+        lo = min(float(r.min()), tol or float(r.min()))
+        hi = max(float(r.max()), tol or float(r.max()))
+        mid = np.sqrt(lo * hi)
+        span = max(hi / lo, 100.0)
+        a2.set_ylim(min(lo, mid / np.sqrt(span)) / 1.5, max(hi, mid * np.sqrt(span)) * 1.5)
     if tol:
         a2.axhline(tol, color="C3", ls="--", lw=0.7, label="tolerance %g" % tol)
         a2.legend(loc="lower right")
