@@ -355,7 +355,18 @@ static int run_post(run_ctx *x, int i, double *seconds, fol_error *err)
     return FOL_OK;
 }
 
-static int run_point(run_ctx *x, int i, fol_error *err)
+/* The stage's ETA after this point: the points left at the mean time of those this run
+ * computed (points of one scene cost alike within a factor of a few). */
+static double points_eta(const run_ctx *x, double started)
+{
+    const tissue_results *t = &x->tissue;
+    int left = 0;
+    for (int k = 0; k < t->n; k++)
+        left += !t->done[k];
+    return (fol_wall_seconds() - started) / x->sum->tissue_points_run * left;
+}
+
+static int run_point(run_ctx *x, int i, double started, fol_error *err)
 {
     tissue_results *t = &x->tissue;
     char label[160];
@@ -371,9 +382,9 @@ static int run_point(run_ctx *x, int i, fol_error *err)
     t->done[i] = 1;
     x->sum->tissue_points_run++;
     if (x->o->progress)
-        fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s)\n",
-                i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "", r->kh, r->steps,
-                r->seconds);
+        fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s; "
+                "stage ETA %.0f s)\n", i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "",
+                r->kh, r->steps, r->seconds, points_eta(x, started));
     const tissue_post *pp = &t->post[i];
     if (pp->n && x->o->progress)
         fprintf(x->o->progress, "  post-buckling %g .. %g t_c in %d steps: amplitude %.4g .. %.4g h, n_neg %d at the end (%.2f s with the onset)\n",
@@ -395,6 +406,7 @@ int fol_stage_tissue(run_ctx *x, fol_error *err)
     if (from_ckpt == t->n)
         return FOL_OK;
     /* PETSc is up: fol_run brings it up for a scene with this stage (mpi_roles) */
+    const double started = fol_wall_seconds();
     for (int i = 0; i < t->n && !rc; i++) {
         if (t->done[i])
             continue;
@@ -405,7 +417,7 @@ int fol_stage_tissue(run_ctx *x, fol_error *err)
                                    "(continue with --resume)", i + 1, t->n, x->ckpt_path);
             break;
         }
-        rc = run_point(x, i, err);
+        rc = run_point(x, i, started, err);
         /* a point costs seconds to minutes, a checkpoint milliseconds: one after each */
         if (!rc)
             rc = fol_ckpt_write(x, NULL, -1, err);

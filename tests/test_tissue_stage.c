@@ -375,6 +375,11 @@ static void kill_resume_compare(const char *scene, int n)
     }
     cr_assert(kept >= 1 && total == n && computed == n - kept, "kept %d of %d, computed %d: %s", kept, total, computed,
               log);
+    /* each point's line carries the stage's ETA; after the last one nothing is left */
+    char last[32];
+    snprintf(last, sizeof last, "tissue %d/%d ", n, n);
+    const char *lp = strstr(log, last), *eta = lp ? strstr(lp, "stage ETA ") : NULL;
+    cr_assert(eta && !strncmp(eta, "stage ETA 0 s)", 14), "%s", log);
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
     char ref[512];
     snprintf(ref, sizeof ref, "%s/ref.h5", dir);
