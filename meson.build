@@ -33,16 +33,24 @@ m = cc.find_library('m')
 # The tissue stage: PETSc and SLEPc from Debian (petsc-dev, slepc-dev) and their OpenMPI.
 # libpetsc_real itself needs libhdf5_openmpi; folia's own HDF5 calls bind to the serial
 # library above, which is linked first (tests/test_tissue.c checks which one answers).
+# MPI (Debian's OpenMPI, libopenmpi-dev): the clones of an ensemble over the ranks of
+# `mpirun -np N folia run` (src/distribute.c), and the tissue stage's solvers.  auto builds
+# with it when found; -Dmpi=disabled builds a folia that runs in one process only.
+mpi = dependency('mpi', language : 'c', required : get_option('mpi'))
+have_mpi = mpi.found()
 petsc = dependency('PETSc', required : get_option('tissue'))
 slepc = dependency('SLEPc', required : get_option('tissue'))
-mpi = dependency('mpi', language : 'c', required : get_option('tissue'))
-have_tissue = petsc.found() and slepc.found() and mpi.found()
+have_tissue = petsc.found() and slepc.found() and have_mpi
+if get_option('tissue').enabled() and not have_mpi
+  error('the tissue stage (-Dtissue=enabled) needs MPI: drop -Dmpi=disabled')
+endif
 
 git_rev = run_command('git', '-C', meson.project_source_root(), 'rev-parse', '--short', 'HEAD',
                       check : false)
 conf = configuration_data()
 conf.set_quoted('FOL_VERSION', meson.project_version())
 conf.set('FOL_HAVE_TISSUE', have_tissue ? 1 : 0)
+conf.set('FOL_HAVE_MPI', have_mpi ? 1 : 0)
 conf.set_quoted('FOL_GIT_REV', git_rev.returncode() == 0 ? git_rev.stdout().strip() : 'unknown')
 conf.set_quoted('FOL_SOURCE_DIR', meson.project_source_root())
 conf.set_quoted('FOL_DATA_DIR', get_option('prefix') / get_option('datadir') / 'folia')
@@ -52,7 +60,10 @@ configure_file(output : 'folia_config.h', configuration : conf)
 inc = include_directories('include', '.')
 deps = [omp, gsl, lapacke, openblas, hdf5, inih, m]
 if have_tissue
-  deps += [petsc, slepc, mpi]
+  deps += [petsc, slepc]
+endif
+if have_mpi
+  deps += [mpi]
 endif
 
 subdir('src')
@@ -64,4 +75,5 @@ install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
 install_data('python/folia_plot.py', install_dir : get_option('datadir') / 'folia')
 pkg = import('pkgconfig')
 pkg.generate(libfolia_shared, name : 'folia', description : 'folia: oriented cell division and cerebellar folding',
-             requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5-serial', 'inih'] + (have_tissue ? ['PETSc', 'SLEPc'] : []))
+             requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5-serial', 'inih'] + (have_tissue ? ['PETSc', 'SLEPc'] : [])
+                                + (have_mpi ? ['ompi-c'] : []))

@@ -7,6 +7,9 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+
+#include <omp.h>
 
 #include "folia/linalg.h"
 
@@ -237,6 +240,10 @@ static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ens
             fol_sim_destroy(sim);
             return FOL_OK;
         }
+        if (hooks && hooks->poll && omp_get_thread_num() == 0) {
+#pragma omp critical(fol_ensemble_hook)
+            hooks->poll(hooks->ctx);
+        }
         if (hooks && hooks->stop && *hooks->stop) {
             st = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu",
                                fol_sim_history_len(sim) - 1);
@@ -259,6 +266,25 @@ static int run_clone(const fol_params *p, int kappa_index, int ci, const fol_ens
     }
     fol_sim_destroy(sim);
     return FOL_OK;
+}
+
+/* Thread 0, done with the loop, keeps calling hooks->poll until every thread is (without
+ * a poll hook the implicit barrier waits).  5 ms between polls: a message from another
+ * rank waits no longer, and an idle thread costs nothing measurable. */
+static void wait_polling(const fol_ensemble_hooks *hooks, int *finished)
+{
+    if (!hooks || !hooks->poll || omp_get_thread_num() != 0)
+        return;
+    for (;;) {
+        int f;
+#pragma omp atomic read
+        f = *finished;
+        if (f >= omp_get_num_threads())
+            return;
+#pragma omp critical(fol_ensemble_hook)
+        hooks->poll(hooks->ctx);
+        nanosleep(&(struct timespec){0, 5000000}, NULL);
+    }
 }
 
 int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_hooks *hooks,
@@ -298,28 +324,35 @@ int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_ho
 
     /* Clones are independent values; their results land in per-clone slots and are
      * reduced in clone order afterwards, so completion order never matters. */
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int ci = 0; ci < n; ci++) {
-        int fb;
+    const uint8_t *mine = hooks ? hooks->mine : NULL;
+    int finished = 0; /* threads through the loop */
+#pragma omp parallel
+    {
+#pragma omp for schedule(dynamic, 1) nowait
+        for (int ci = 0; ci < n; ci++) {
+            int fb;
 #pragma omp atomic read
-        fb = first_bad;
-        if (ci > fb || hist[ci])
-            continue;
-        fol_error_clear(&errs[ci]);
-        int skipped = 0;
-        int rc = run_clone(p, kappa_index, ci, hooks, &first_bad, &hist[ci], &len[ci], &skipped,
-                           &errs[ci]);
-        status[ci] = rc;
-        if (rc) {
+            fb = first_bad;
+            if (ci > fb || hist[ci] || (mine && !mine[ci]))
+                continue;
+            fol_error_clear(&errs[ci]);
+            int skipped = 0;
+            int rc = run_clone(p, kappa_index, ci, hooks, &first_bad, &hist[ci], &len[ci], &skipped, &errs[ci]);
+            status[ci] = rc;
+            if (rc) {
 #pragma omp critical(fol_ensemble_error)
-            if (ci < first_bad) {
+                if (ci < first_bad) {
 #pragma omp atomic write
-                first_bad = ci;
-            }
-        } else if (!skipped && hooks && hooks->on_progress) {
+                    first_bad = ci;
+                }
+            } else if (!skipped && hooks && hooks->on_progress) {
 #pragma omp critical(fol_ensemble_hook)
-            hooks->on_progress(hooks->ctx, ++done, n);
+                hooks->on_progress(hooks->ctx, ++done, n);
+            }
         }
+#pragma omp atomic update
+        finished++;
+        wait_polling(hooks, &finished);
     }
 
     if (first_bad != INT_MAX) {

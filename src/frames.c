@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bytes.h"
+
 int fol_frames_add(fol_frame_list *L, int ki, int ci, int step, const fol_clone *c, fol_error *err)
 {
     if (L->n == L->cap) {
@@ -214,4 +216,54 @@ void fol_frames_sort(fol_frame_list *L)
 {
     if (L->n > 1) /* qsort's base must not be NULL, even for no elements */
         qsort(L->v, L->n, sizeof(fol_frame), frame_order);
+}
+
+/* ---- the frame codec (another MPI rank's frames, src/distribute.c) ---------------------------- */
+
+void fol_frame_put(fol_wbuf *b, const fol_frame *f)
+{
+    FOL_PUT(b, (int32_t)f->kappa_index);
+    FOL_PUT(b, (int32_t)f->clone_index);
+    FOL_PUT(b, (int32_t)f->step);
+    FOL_PUT(b, (uint64_t)f->n);
+    fol_wbuf_put(b, f->pos, 3 * f->n * sizeof *f->pos);
+    fol_wbuf_put(b, f->radius, f->n * sizeof *f->radius);
+    fol_wbuf_put(b, f->g, f->n * sizeof *f->g);
+    fol_wbuf_put(b, f->label, f->n * sizeof *f->label);
+    fol_wbuf_put(b, f->id, f->n * sizeof *f->id);
+    fol_wbuf_put(b, f->fiducial, f->n);
+}
+
+int fol_frame_get(fol_frame_list *L, fol_rbuf *b, fol_error *err)
+{
+    fol_frame f = {0};
+    f.kappa_index = fol_rbuf_i32(b);
+    f.clone_index = fol_rbuf_i32(b);
+    f.step = fol_rbuf_i32(b);
+    uint64_t n = fol_rbuf_u64(b);
+    /* each cell takes 53 bytes: a count beyond what is left is a damaged message */
+    if (b->bad || n > (b->len - b->pos) / 53)
+        return fol_error_set(err, FOL_EIO, "a frame message is truncated");
+    f.n = (size_t)n;
+    f.pos = malloc(3 * f.n * sizeof(double) + 1), f.radius = malloc(f.n * sizeof(double) + 1);
+    f.g = malloc(f.n * sizeof(double) + 1), f.label = malloc(f.n * sizeof(int32_t) + 1);
+    f.id = malloc(f.n * sizeof(int64_t) + 1), f.fiducial = malloc(f.n + 1);
+    if (L->n == L->cap) {
+        size_t cap = L->cap ? 2 * L->cap : 16;
+        fol_frame *v = realloc(L->v, cap * sizeof *v);
+        if (v)
+            L->v = v, L->cap = cap;
+    }
+    if (!f.pos || !f.radius || !f.g || !f.label || !f.id || !f.fiducial || L->n == L->cap) {
+        free(f.pos); free(f.radius); free(f.g); free(f.label); free(f.id); free(f.fiducial);
+        return fol_error_set(err, FOL_ENOMEM, "out of memory for a frame of %zu cells", f.n);
+    }
+    fol_rbuf_get(b, f.pos, 3 * f.n * sizeof *f.pos);
+    fol_rbuf_get(b, f.radius, f.n * sizeof *f.radius);
+    fol_rbuf_get(b, f.g, f.n * sizeof *f.g);
+    fol_rbuf_get(b, f.label, f.n * sizeof *f.label);
+    fol_rbuf_get(b, f.id, f.n * sizeof *f.id);
+    fol_rbuf_get(b, f.fiducial, f.n);
+    L->v[L->n++] = f;
+    return b->bad ? fol_error_set(err, FOL_EIO, "a frame message is truncated") : FOL_OK;
 }

@@ -10,6 +10,8 @@
 #include "folia/error.h"
 #include "folia/io.h"
 
+#include "bytes.h"
+
 typedef struct fol_frame {
     int kappa_index, clone_index, step;
     size_t n;
@@ -35,6 +37,11 @@ int fol_frames_write(fol_h5 *h, const fol_frame_list *L, fol_error *err);
  * frame list), each checked against the scene's n_kappa and clones. */
 int fol_frames_read(fol_frame_list *L, fol_h5 *h, const char *list_path, int n_kappa, int clones,
                     fol_error *err);
+
+/* A frame as bytes (src/bytes.h, native order: for another MPI rank of the same build), and
+ * back, appended to L (a truncated message is an error; a frame read is kept). */
+void fol_frame_put(fol_wbuf *b, const fol_frame *f);
+int fol_frame_get(fol_frame_list *L, fol_rbuf *b, fol_error *err);
 
 /* The XDMF sidecar of result file `output` (OUT.h5 -> OUT.xmf); nothing without frames.
  * written (len bytes) receives its path, or "" when none was written. */

@@ -28,6 +28,8 @@ folia_sources = files(
   'results.c',
   'checkpoint.c',
   'stages.c',
+  'mpi.c',
+  'distribute.c',
   'tissue_stage.c',
   'run.c',
 )

@@ -52,6 +52,8 @@ int fol_results_write_provenance(const run_ctx *x, fol_h5 *h, const char *kind, 
         rc = fol_h5_attr_text(h, "/", "seed", seed, err);
     }
     if (!rc) rc = fol_h5_attr_i64(h, "/", "threads", x->threads, err);
+    if (!rc && x->ranks > 1) /* how it ran, like threads; absent from one process's files */
+        rc = fol_h5_attr_i64(h, "/", "mpi_ranks", x->ranks, err);
     if (!rc) rc = fol_h5_attr_text(h, "/", "date", date, err);
     if (!rc) rc = fol_h5_attr_text(h, "/", "command_line", x->o->command_line ? x->o->command_line : "", err);
     if (!rc) rc = write_scene(h, x->sc, err);

@@ -1,6 +1,6 @@
 /* folia: running a scene.  Stages run in order (cells -> fit -> tissue, then stability
  * and planes as the result is written) and only when named; results are collected in memory and written to the result file at the
- * end, under a temporary name renamed on success.  Single-clone runs checkpoint.
+ * end, under a temporary name renamed on success.  Runs with the cells stage checkpoint.
  * The pieces: src/stages.c (stage drivers), src/checkpoint.c (checkpoint format),
  * src/results.c (result schema), src/frames.c (frames and XDMF). */
 #include "folia/run.h"
@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "folia/io.h"
+#include "folia/mpi.h"
 #include "folia/progress.h"
 #include "folia/tissue.h"
 
@@ -94,6 +95,8 @@ static int run_kept_stages(run_ctx *x, fol_error *err)
         rc = fol_stage_cells(x, resumed, rki, err);
     else
         fol_sim_destroy(resumed);
+    if (!x->writer && !(x->p->stages & FOL_STAGE_TISSUE))
+        return rc; /* another MPI rank: its part ended with its clones (rank 0 fits and writes) */
     if (!rc && (x->p->stages & FOL_STAGE_FIT))
         rc = fol_stage_fit(x, err);
     if (!rc && (x->p->stages & FOL_STAGE_TISSUE))
@@ -156,16 +159,22 @@ static int check_output(const char *out, fol_error *err)
     return FOL_OK;
 }
 
-/* Under `mpirun -np N` the tissue stage runs on every rank (its solvers are PETSc's,
- * one problem over the ranks) and so, identically, does everything before it; rank 0
- * alone writes (result, checkpoints, sidecars) and reports.  PETSc comes up here, before
- * any clone, so that every rank knows which it is from the start. */
-static int mpi_roles(const fol_scene *sc, fol_run_options *ro, fol_error *err)
+/* Under `mpirun -np N` (o->mpi, or a scene with the tissue stage) every rank runs fol_run:
+ * the clones of the cells stage are spread over the ranks (src/distribute.c), the tissue
+ * stage's solves too (its solvers are PETSc's, one problem over the ranks); rank 0 alone
+ * writes (result, checkpoints, sidecars) and reports.  MPI comes up here, before any clone,
+ * so that every rank knows which it is from the start: through PETSc for the tissue stage,
+ * else directly (a cells-only scene never initialises PETSc). */
+static int mpi_roles(const fol_scene *sc, fol_run_options *ro, int *rank, int *ranks, fol_error *err)
 {
-    if (!(sc->p.stages & FOL_STAGE_TISSUE))
-        return FOL_OK;
-    int rc = fol_tissue_init(err); /* also the error of a build without the stage */
-    if (!rc && !fol_tissue_is_root())
+    int rc = FOL_OK;
+    if (sc->p.stages & FOL_STAGE_TISSUE)
+        rc = fol_tissue_init(err); /* also the error of a build without the stage */
+    else if (ro->mpi)
+        rc = fol_mpi_start(err);
+    *rank = fol_mpi_rank();
+    *ranks = fol_mpi_size();
+    if (!rc && *rank)
         ro->progress = NULL;
     return rc;
 }
@@ -178,7 +187,8 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     memset(sum, 0, sizeof *sum);
     double t0 = fol_wall_seconds();
     fol_run_options ro = *o; /* the options as this rank follows them */
-    int rc = mpi_roles(sc, &ro, err);
+    int rank, ranks;
+    int rc = mpi_roles(sc, &ro, &rank, &ranks, err);
     if (rc)
         return rc;
     o = &ro;
@@ -187,7 +197,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
     fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
     run_params.relax.kernel = o->kernel;
     run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads(),
-                 .writer = fol_tissue_is_root()};
+                 .writer = rank == 0, .rank = rank, .ranks = ranks};
     snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
     const fol_params *p = x.p;
     if ((rc = check_output(o->output, err)))

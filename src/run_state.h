@@ -33,6 +33,7 @@ typedef struct run_ctx {
     fol_run_summary *sum;
     int threads;
     int writer;               /* 1: this process writes the files (MPI rank 0, or alone) */
+    int rank, ranks;          /* this process's MPI rank and the ranks (0 and 1 without MPI) */
     fol_frame_list frames;
     kappa_result *kr;
     tissue_results tissue;    /* the tissue stage's points */

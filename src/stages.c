@@ -14,6 +14,7 @@
 #include "folia/stability.h"
 
 #include "checkpoint.h"
+#include "distribute.h"
 #include "results.h"
 #include "step_record.h"
 
@@ -123,14 +124,20 @@ typedef struct hook_ctx {
     fol_error err;
 } hook_ctx;
 
+int fol_stage_count_capped(run_ctx *x, int ki, int ci, const fol_step_record *h, size_t n)
+{
+    int capped = 0;
+    for (size_t i = 1; i < n; i++)
+        capped += count_capped(x, ki, ci, &h[i]);
+    return capped;
+}
+
 static void on_clone_done(void *ctx, int ci, const fol_sim *s)
 {
     hook_ctx *hc = ctx;
     run_ctx *x = hc->x;
-    const fol_step_record *h = fol_sim_history(s);
     size_t n = fol_sim_history_len(s);
-    for (size_t i = 1; i < n; i++)
-        x->sum->warnings += count_capped(x, hc->ki, ci, &h[i]);
+    x->sum->warnings += fol_stage_count_capped(x, hc->ki, ci, fol_sim_history(s), n);
     if (!hc->rc && x->p->out.final_frame)
         hc->rc = fol_frames_add(&x->frames, hc->ki, ci, (int)n - 1, fol_sim_clone(s), &hc->err);
     /* kept now, so a checkpoint (periodic, or on a signal) holds every finished clone */
@@ -213,7 +220,8 @@ static void flag_counts(const kappa_result *r, char *buf, size_t len)
                                   r->flagged[i]);
 }
 
-int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
+/* Every kappa's clones in this process (under MPI: on rank 0 alone). */
+static int cells_here(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = FOL_OK;
@@ -229,7 +237,27 @@ int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
         }
     }
     fol_sim_destroy(resumed);
-    if (!rc)
+    return rc;
+}
+
+int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
+{
+    int rc;
+    if (x->ranks > 1 && x->p->cells.clones > 1) { /* the ensembles' clones over the ranks */
+        fol_sim_destroy(resumed);
+        rc = fol_dist_cells(x, err);
+    } else if (x->ranks > 1) { /* a single clone per kappa steps on rank 0; the others wait */
+        rc = x->rank ? FOL_OK : cells_here(x, resumed, rki, err);
+        if (x->rank)
+            fol_sim_destroy(resumed);
+        rc = fol_dist_agree(x, rc, err);
+    } else {
+        rc = cells_here(x, resumed, rki, err);
+    }
+    int everywhere = x->ranks > 1 && (x->p->stages & FOL_STAGE_TISSUE);
+    if (!rc && everywhere) /* the tissue stage runs on every rank and takes the fit's F */
+        rc = fol_dist_share(x, err);
+    if (!rc && (!x->rank || everywhere))
         rc = compute_quality(x, err);
     return rc;
 }

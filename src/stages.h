@@ -13,6 +13,9 @@
  * quality.  resumed (may be NULL) is the clone in progress of kappa index rki; the
  * stage takes it over. */
 int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err);
+/* The relaxations of history h (n records; record 0 is the start) that reached their cap,
+ * each reported as a warning on the progress stream (clone ci of kappa index ki). */
+int fol_stage_count_capped(run_ctx *x, int ki, int ci, const fol_step_record *h, size_t n);
 /* The F statistics of each kappa over its admissible clones. */
 int fol_stage_fit(run_ctx *x, fol_error *err);
 /* The onset (one path), the Fig 8 curve, or one onset per kappa from the fit. */

@@ -94,6 +94,15 @@ typedef struct fol_ensemble_hooks {
     const size_t *have_len;
     void (*on_clone_done)(void *ctx, int clone_index, const fol_sim *sim);
     void (*on_progress)(void *ctx, int done, int total);
+    /* The clones this call runs: mine[ci] != 0 (NULL: all).  The others are neither run
+     * nor reported, and their slots of the result stay empty (another process runs them:
+     * src/distribute.c spreads an ensemble over MPI ranks this way). */
+    const uint8_t *mine;
+    /* Called on the thread that called fol_ensemble_run only (thread 0 of the team), inside
+     * the same critical section as the other hooks: between the steps of its clones, and
+     * every few milliseconds while it waits for the other threads at the end.  The place
+     * where a caller with MPI_THREAD_FUNNELED talks to MPI during the run. */
+    void (*poll)(void *ctx);
 } fol_ensemble_hooks;
 
 /* The result of one ensemble: every clone's full history (a copy of fol_sim_history,

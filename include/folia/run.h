@@ -17,6 +17,11 @@ typedef struct fol_run_options {
     const char *resume;                 /* checkpoint to resume a run from, or NULL */
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
     const char *command_line;           /* recorded as provenance */
+    /* 1: this process is one of several ranks started by an MPI launcher (mpirun, srun;
+     * the command sees it in the launcher's environment, the library reads none): MPI comes
+     * up (folia/mpi.h) and the clones of the cells stage are spread over the ranks.  0: one
+     * process, MPI untouched (unless the tissue stage brings PETSc up). */
+    int mpi;
 } fol_run_options;
 
 typedef struct fol_run_summary {
@@ -32,10 +37,13 @@ typedef struct fol_run_summary {
 
 /* Run every stage the scene names, on the calling thread's OpenMP team size
  * (omp_get_max_threads(); the caller sets it, e.g. `folia run --threads`: the library
- * changes no OpenMP setting).  Results do not depend on it.  A scene with the tissue
- * stage brings PETSc up first (fol_tissue_init): under `mpirun -np N` every rank runs the
- * scene, the tissue solves are spread over the ranks, and rank 0 alone writes and reports
- * (o->progress is ignored on the others).  On failure no result file
+ * changes no OpenMP setting).  Results do not depend on it.  Under `mpirun -np N` (with
+ * o->mpi, or a scene with the tissue stage, which brings PETSc up first: fol_tissue_init)
+ * every rank calls fol_run with the same scene: the clones of every kappa and the tissue
+ * solves are spread over the ranks, and rank 0 alone writes and reports (o->progress is
+ * ignored on the others); the result is the one process's, bit for bit (the tissue
+ * stage's eigenvalues and fields to the solver tolerance).  The caller ends MPI with
+ * fol_tissue_finalize and fol_mpi_finalize.  On failure no result file
  * is left behind (the checkpoint of a run with the cells or tissue stage is kept, so
  * --resume can continue it). */
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);

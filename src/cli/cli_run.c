@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "folia/mpi.h"
 #include "folia/peri.h"
 #include "folia/run.h"
 #include "folia/scene.h"
@@ -91,6 +92,28 @@ static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fo
     return rc;
 }
 
+/* The rank count an MPI launcher gave this process (mpirun, mpiexec, srun), 0 when none
+ * did: OpenMPI's mpirun sets OMPI_COMM_WORLD_SIZE, MPICH's and Intel's PMI_SIZE, srun with
+ * --mpi=pmix PMIX_RANK (SLURM_NTASKS the size).  The library reads no environment: the
+ * command passes what it found as fol_run_options.mpi. */
+static int launcher_ranks(int *rank)
+{
+    static const char *const size_vars[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", NULL};
+    static const char *const rank_vars[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    *rank = 0;
+    for (int i = 0; rank_vars[i]; i++)
+        if (getenv(rank_vars[i])) {
+            *rank = atoi(getenv(rank_vars[i]));
+            break;
+        }
+    for (int i = 0; size_vars[i]; i++)
+        if (getenv(size_vars[i]))
+            return atoi(getenv(size_vars[i]));
+    if (getenv("PMIX_RANK")) /* a PMIx launch: the size from SLURM, else "several" */
+        return getenv("SLURM_NTASKS") ? atoi(getenv("SLURM_NTASKS")) : 2;
+    return 0;
+}
+
 int fol_cli_run(int argc, char **argv)
 {
     /* first thing: a signal during set-up must also end in a clean exit, not the default kill */
@@ -113,10 +136,12 @@ int fol_cli_run(int argc, char **argv)
     const char *output = a.output ? a.output : a.resume;
     fol_error err = {0};
     fol_scene sc;
+    int launch_rank, ranks = launcher_ranks(&launch_rank);
     int rc = load_run_scene(&a, ckpt, &sc, &err);
     free(a.sets);
     if (rc) {
-        fprintf(stderr, "folia run: %s\n", err.msg);
+        if (launch_rank == 0) /* every rank reads the scene: one says what is wrong */
+            fprintf(stderr, "folia run: %s\n", err.msg);
         return fol_cli_exit_status(rc);
     }
     if (!output) {
@@ -134,11 +159,14 @@ int fol_cli_run(int argc, char **argv)
                          .progress = a.quiet ? NULL : stderr,
                          .resume = a.resume ? ckpt : NULL,
                          .stop = &stop_requested,
-                         .command_line = cmdline};
+                         .command_line = cmdline,
+                         .mpi = ranks > 1};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
-    const int root = fol_tissue_is_root(); /* under mpirun, rank 0 reports */
+    /* under mpirun, rank 0 reports (before MPI is up, e.g. refused input, the launcher's rank) */
+    const int root = fol_mpi_size() > 1 ? fol_mpi_rank() == 0 : launch_rank == 0;
     fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
+    fol_mpi_finalize();    /* MPI, if fol_run started it for the clones */
     fol_scene_free(&sc);
     if (rc) {
         if (root)
