@@ -4,17 +4,17 @@
 # wall_seconds, git_revision on the root group).  For refactors that must change no result.
 #
 #   scripts/compare-results.sh OLD_FOLIA NEW_FOLIA [WORKDIR]
+#   scripts/compare-results.sh --files A.h5 B.h5     two result files (say one process's and
+#                                                    an mpirun's): the same test, exit 0 if equal
+#
+# The invocation attributes are date, command_line, wall_seconds, git_revision, threads and
+# mpi_ranks; every other attribute and every dataset must agree bit for bit.
 #
 # Big scenes are shortened with --set (the same overrides for both binaries); both runs use
 # --threads 2 and the scene's seed.  With REUSE_OLD=1 the old results already in WORKDIR/old
 # are kept (run the old binary once, compare several new ones).  Exit status 0 when every
 # scene agrees, 1 otherwise.
 set -eu
-old=$1
-new=$2
-work=${3:-/tmp/folia-compare}
-scenes=$(cd "$(dirname "$0")/../data/scenes" && pwd)
-mkdir -p "$work/old" "$work/new"
 
 overrides() {
     case $1 in
@@ -28,12 +28,39 @@ overrides() {
 root_attrs() {
     for a in $(h5dump -A -H "$1" | sed -n 's/^   ATTRIBUTE "\(.*\)" {$/\1/p'); do
         case $a in
-        date | command_line | wall_seconds | git_revision) ;;
+        date | command_line | wall_seconds | git_revision | threads | mpi_ranks) ;;
         *) h5dump -a "/$a" "$1" | tail -n +2 ;;
         esac
     done
 }
 
+# Two result files: "" when they agree, else what differs.
+compare_files() {
+    a=$1
+    b=$2
+    # /tissue/seconds: the wall time of each tissue point, as the root's wall_seconds
+    if ! h5diff -q --exclude-attribute / --exclude-path /tissue/seconds "$a" "$b" >/dev/null 2>&1; then
+        echo "DIFFERENT datasets or group attributes (h5diff -r --exclude-attribute / $a $b)"
+    elif [ "$(root_attrs "$a")" != "$(root_attrs "$b")" ]; then
+        echo "DIFFERENT root attributes"
+    elif [ -f "${a%.h5}.xmf" ] &&
+        ! sed "s|$(basename "$b")|$(basename "$a")|g" "${b%.h5}.xmf" | cmp -s "${a%.h5}.xmf" -; then
+        echo "DIFFERENT XDMF sidecar"
+    fi
+}
+
+if [ "$1" = --files ]; then
+    d=$(compare_files "$2" "$3")
+    [ -z "$d" ] && echo "identical: $2 $3" && exit 0
+    echo "$2 $3: $d"
+    exit 1
+fi
+
+old=$1
+new=$2
+work=${3:-/tmp/folia-compare}
+scenes=$(cd "$(dirname "$0")/../data/scenes" && pwd)
+mkdir -p "$work/old" "$work/new"
 status=0
 for f in "$scenes"/*.ini; do
     name=$(basename "$f" .ini)
@@ -47,15 +74,9 @@ for f in "$scenes"/*.ini; do
     done
     a=$work/old/$name.h5
     b=$work/new/$name.h5
-    # /tissue/seconds: the wall time of each tissue point, as the root's wall_seconds
-    if ! h5diff -q --exclude-attribute / --exclude-path /tissue/seconds "$a" "$b" >/dev/null 2>&1; then
-        echo "$name: DIFFERENT datasets or group attributes (h5diff -r --exclude-attribute / $a $b)"
-        status=1
-    elif [ "$(root_attrs "$a")" != "$(root_attrs "$b")" ]; then
-        echo "$name: DIFFERENT root attributes"
-        status=1
-    elif [ -f "${a%.h5}.xmf" ] && ! cmp -s "${a%.h5}.xmf" "${b%.h5}.xmf"; then
-        echo "$name: DIFFERENT XDMF sidecar"
+    d=$(compare_files "$a" "$b")
+    if [ -n "$d" ]; then
+        echo "$name: $d"
         status=1
     else
         echo "$name: identical (datasets, attributes$( [ -f "${a%.h5}.xmf" ] && echo ", XDMF"))"

@@ -412,7 +412,7 @@ static int root_end(dist *d, int rc, fol_error *err)
                                      d->size, ce.msg)
                      : fol_error_set(err, rc, "interrupted (%d of %d clones finished on %d ranks); checkpoint written to "
                                      "%s (continue with --resume)", done, total, d->size, x->ckpt_path);
-        else if (!crc)
+        else if (!crc && done)
             fol_error_prefix(err, "the %d clones finished are kept in %s (--resume runs the rest); ", done,
                              x->ckpt_path);
     } else if (done != total) {

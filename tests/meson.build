@@ -24,6 +24,9 @@ test_suites = [
 if have_tissue
   test_suites += ['tissue', 'tissue_stage', 'tissue_curved']
 endif
+if have_mpi
+  test_suites += ['distribute']
+endif
 
 test_env = environment()
 test_env.set('OMP_NUM_THREADS', '2')

@@ -92,6 +92,19 @@ static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fo
     return rc;
 }
 
+static void report(const fol_run_summary *sum, const char *output, int quiet)
+{
+    if (!quiet)
+        fprintf(stderr, "finished in %.1f s%s\n", sum->seconds, sum->warnings ? " (with warnings, see above)" : "");
+    printf("result: %s\n", output);
+    if (sum->xdmf[0])
+        printf("xdmf: %s\n", sum->xdmf);
+    if (sum->tissue_xdmf[0])
+        printf("xdmf: %s\n", sum->tissue_xdmf);
+    if (sum->post_xdmf[0])
+        printf("xdmf: %s\n", sum->post_xdmf);
+}
+
 /* The rank count an MPI launcher gave this process (mpirun, mpiexec, srun), 0 when none
  * did: OpenMPI's mpirun sets OMPI_COMM_WORLD_SIZE, MPICH's and Intel's PMI_SIZE, srun with
  * --mpi=pmix PMIX_RANK (SLURM_NTASKS the size).  The library reads no environment: the
@@ -165,24 +178,18 @@ int fol_cli_run(int argc, char **argv)
     rc = fol_run(&sc, &o, &sum, &err);
     /* under mpirun, rank 0 reports (before MPI is up, e.g. refused input, the launcher's rank) */
     const int root = fol_mpi_size() > 1 ? fol_mpi_rank() == 0 : launch_rank == 0;
+    fol_scene_free(&sc);
+    if (rc && root)
+        fprintf(stderr, "folia run: %s\n", err.msg);
+    if (!rc && root)
+        report(&sum, output, a.quiet);
+    /* Said before MPI ends: MPI_Finalize waits for every rank, so no rank exits (and has
+     * mpirun end the job) before rank 0 has reported. */
+    fflush(stdout);
+    fflush(stderr);
     fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
     fol_mpi_finalize();    /* MPI, if fol_run started it for the clones */
-    fol_scene_free(&sc);
-    if (rc) {
-        if (root)
-            fprintf(stderr, "folia run: %s\n", err.msg);
+    if (rc)
         return rc == FOL_EINTERRUPT ? 130 : fol_cli_exit_status(rc);
-    }
-    if (!root)
-        return 0;
-    if (!a.quiet)
-        fprintf(stderr, "finished in %.1f s%s\n", sum.seconds, sum.warnings ? " (with warnings, see above)" : "");
-    printf("result: %s\n", output);
-    if (sum.xdmf[0])
-        printf("xdmf: %s\n", sum.xdmf);
-    if (sum.tissue_xdmf[0])
-        printf("xdmf: %s\n", sum.tissue_xdmf);
-    if (sum.post_xdmf[0])
-        printf("xdmf: %s\n", sum.post_xdmf);
     return 0;
 }
