@@ -11,7 +11,8 @@
 # report; the reproducer is left in build-fuzz/artifacts/.  One line per target reports
 # the executions.  FOLIA_FUZZ_FLAGS adds libFuzzer flags (e.g. -detect_leaks=0 to look past
 # a known leak).  Needs clang and libclang-rt-14-dev (scripts/install-deps.sh).  Built without
-# the tissue stage (PETSc under libFuzzer is out of scope: its inputs are scenes and files).
+# the tissue stage and MPI (PETSc and OpenMPI under libFuzzer are out of scope: the inputs are
+# scenes and files; the fuzzers link libfolia.a without MPI's libraries).
 set -eu
 cd "$(dirname "$0")/.."
 SECS=${1:-60}
@@ -27,7 +28,7 @@ if ! command -v "$CC" >/dev/null 2>&1; then
 fi
 if [ ! -f "$B/build.ninja" ]; then
     CC="$CC" meson setup "$B" --buildtype=debugoptimized -Ddefault_library=static \
-        -Db_sanitize=address,undefined -Db_lundef=false -Dtissue=disabled \
+        -Db_sanitize=address,undefined -Db_lundef=false -Dtissue=disabled -Dmpi=disabled \
         -Dc_args="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all" >"$B.setup.log" 2>&1 ||
         { cat "$B.setup.log" >&2; exit 1; }
 fi

@@ -23,9 +23,10 @@ export OMP_NUM_THREADS=2
 # OpenMPI (under PETSc) leaves allocations at exit that LeakSanitizer cannot attribute:
 # they come from its plugins, unloaded before the check ("<unknown module>"), so no
 # suppression can name them.  The tissue suite therefore runs with leak detection off
-# (address and undefined-behaviour errors still abort it), and so do the tissue stage's
-# and the curved domain's; every other suite with it on.
-NOLEAK="tissue tissue_stage tissue_curved"
+# (address and undefined-behaviour errors still abort it), and so do the tissue stage's,
+# the curved domain's and the MPI ranks' (distribute: folia under mpirun, MPI_Init
+# directly); every other suite with it on.
+NOLEAK="tissue tissue_stage tissue_curved distribute"
 if [ $# -eq 0 ]; then
     for t in $(meson test -C "$B" --list 2>/dev/null | grep -E '^[A-Za-z0-9_:.-]+$'); do
         case " ${FOLIA_ASAN_SKIP:-} " in *" $t "*) ;; *) set -- "$@" "$t" ;; esac

@@ -106,6 +106,9 @@ typedef struct dist {
     fol_error peer_err;
     fol_progress pr;
     int done;
+    /* wall seconds in MPI calls during the run, and (rank 0) waiting for the others' last
+     * clones at the end; the workers' largest share comes with their END */
+    double comm, wait, peer_comm;
 } dist;
 
 static void fail(dist *d, int rc, const char *msg)
@@ -181,6 +184,7 @@ static void worker_clone_done(void *ctx, int ci, const fol_sim *s)
 static void worker_poll(void *ctx)
 {
     dist *d = ctx;
+    double t0 = fol_wall_seconds();
     if (d->x->o->stop && *d->x->o->stop)
         d->stop = 1;
     for (size_t k = 0; k < d->nqueue; k++) {
@@ -216,6 +220,7 @@ static void worker_poll(void *ctx)
         free(recv_bytes(&st, TAG_DOWN, &count));
         d->stop = 1;
     }
+    d->comm += fol_wall_seconds() - t0;
 }
 
 /* The end of a worker's part: every clone sent, its status to rank 0, the run's status
@@ -232,6 +237,7 @@ static int worker_end(dist *d, int rc, fol_error *err)
     fol_wbuf b = {0};
     FOL_PUT(&b, (int32_t)MSG_END);
     FOL_PUT(&b, (int32_t)d->clones_run);
+    FOL_PUT(&b, d->comm);
     put_text(&b, rc, rc ? err->msg : "");
     MPI_Send(b.p, b.oom ? 0 : (int)b.len, MPI_BYTE, 0, TAG_UP, MPI_COMM_WORLD);
     free(b.p);
@@ -326,6 +332,8 @@ static void root_take_clone(dist *d, int src, fol_rbuf *r)
 static void root_take_end(dist *d, int src, fol_rbuf *r)
 {
     d->clones_run += fol_rbuf_i32(r);
+    double comm = fol_rbuf_f64(r);
+    d->peer_comm = fmax(d->peer_comm, comm);
     int rc = fol_rbuf_i32(r);
     if (r->bad)
         rc = FOL_EIO;
@@ -350,10 +358,12 @@ static void root_poll(void *ctx)
     for (;;) {
         int flag = 0, count;
         MPI_Status st;
+        double t0 = fol_wall_seconds();
         MPI_Iprobe(MPI_ANY_SOURCE, TAG_UP, MPI_COMM_WORLD, &flag, &st);
+        unsigned char *m = flag ? recv_bytes(&st, TAG_UP, &count) : NULL;
+        d->comm += fol_wall_seconds() - t0;
         if (!flag)
             break;
-        unsigned char *m = recv_bytes(&st, TAG_UP, &count);
         if (!m) {
             fail(d, FOL_ENOMEM, "out of memory receiving from another rank");
             continue;
@@ -394,11 +404,13 @@ static int root_end(dist *d, int rc, fol_error *err)
     run_ctx *x = d->x;
     if (rc)
         d->stop = 1;
+    double t0 = fol_wall_seconds();
     while (d->n_ended < d->size - 1) {
         root_poll(d);
         if (d->n_ended < d->size - 1)
             nap();
     }
+    d->wait = fol_wall_seconds() - t0;
     rc = root_status(d, rc, err);
     int total = 0, done = 0;
     for (int ki = 0; ki < x->p->cells.n_kappa; ki++)
@@ -428,6 +440,11 @@ static int root_end(dist *d, int rc, fol_error *err)
     fol_frames_sort(&x->frames);
     if (!rc)
         fol_progress_finish(&d->pr, d->done);
+    double el = fol_wall_seconds() - d->pr.start;
+    if (!rc && x->o->progress) /* what the ranks cost (bench/bench_mpi.sh reads this line) */
+        fprintf(x->o->progress, "ranks: %d; rank 0: %.3g s in MPI calls (%.2f %% of %.3g s), %.3g s waiting for the "
+                "others' last clones; the others: at most %.3g s in MPI calls\n", d->size, d->comm,
+                100 * d->comm / fmax(el, 1e-9), el, d->wait, d->peer_comm);
     return rc;
 }
 

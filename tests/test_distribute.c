@@ -14,6 +14,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "folia_config.h"
 #include "src/distribute.h"
 
 static char dir[256];
@@ -280,3 +281,33 @@ Test(distribute, bad_input_is_refused_once)
     cr_assert_eq(st, 2, "exit status %d: %s", st, said);
     cr_assert_eq(count(said, "folia run: "), 1, "one message: %s", said);
 }
+
+/* One clone per kappa: rank 0 steps them (frames every few steps), the others wait; the
+ * same file as one process. */
+Test(distribute, single_clones_run_on_rank_0_with_the_same_file)
+{
+    write_scene("s.ini", "[scene]\nstages = cells\nseed = 5\n[cells]\ninitial = single\nkappa = 0, 16\n"
+                         "stop_cells = 40\nstop_factor = 0\n[output]\nframe_every = 10\nfinal_frame = true\n");
+    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", slurp("one.log"));
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", slurp("two.log"));
+    assert_same("one.h5", "two.h5");
+}
+
+#if FOL_HAVE_TISSUE
+/* cells -> fit -> tissue on 2 ranks: the clones spread, then every rank gets every history
+ * (the tissue stage runs on all and takes the fit's F): the cells and fit data bitwise
+ * those of one process, and the onset's bracket and strains too (test_tissue_stage.c). */
+Test(distribute, cells_fit_tissue_on_two_ranks)
+{
+    write_scene("s.ini", "[scene]\nstages = cells, fit, tissue\n[cells]\ninitial = block\nblock_n = 3\n"
+                         "kappa = 0, 16\nclones = 3\nstop_factor = 2\n[tissue]\ngrowth = fit\nloading = film-growth\n"
+                         "nx = 16\nnf = 2\nns = 16\n");
+    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", slurp("one.log"));
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", slurp("two.log"));
+    static const char *const same[] = {"/cells", "/fit", "/tissue/t_lo", "/tissue/t_hi", "/tissue/eps_xx",
+                                       "/tissue/eps_yy", "/tissue/mode"};
+    for (int i = 0; i < 7; i++)
+        cr_assert_eq(sh("h5diff -q one.h5 two.h5 %s %s > d.log 2>&1", same[i], same[i]), 0, "%s differs: %s",
+                     same[i], slurp("d.log"));
+}
+#endif

@@ -30,7 +30,9 @@ static const char *usage =
     "file).  SIGINT/SIGTERM stop a run after writing OUT.h5.ckpt (finished clones and a\n"
     "clone in progress; the finished tissue points, also written after each point);\n"
     "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
-    "given; only the stopping rules and checkpoint_minutes may differ).\n";
+    "given; only the stopping rules and checkpoint_minutes may differ).  Under\n"
+    "`mpirun -np N` (or srun) the clones of every kappa are spread over the ranks and rank 0\n"
+    "writes the one result, the same as one process's (doc/cluster.md).\n";
 
 typedef struct run_args {
     const char *output, *resume, *scene_path;
