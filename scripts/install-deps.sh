@@ -3,7 +3,8 @@
 # nothing when everything is already there.  Needs root (or sudo) only to install.
 # petsc-dev / slepc-dev (with OpenMPI; openmpi-bin for mpirun, binutils for readelf in the
 # tests) are for the tissue stage; a build without them
-# is `meson setup -Dtissue=disabled`.
+# is `meson setup -Dtissue=disabled`.  libopenmpi-dev and openmpi-bin also run the clones
+# over MPI ranks (`mpirun -np N folia run`, doc/cluster.md); `-Dmpi=disabled` does without.
 set -eu
 PACKAGES="meson ninja-build gcc pkg-config libgsl-dev liblapacke-dev libopenblas-openmp-dev \
 libhdf5-dev libinih-dev libcriterion-dev python3-h5py python3-matplotlib python3-numpy \
