@@ -455,10 +455,10 @@ static int plan(dist *d, fol_error *err)
 {
     const fol_params *p = d->x->p;
     size_t n = (size_t)p->cells.n_kappa * p->cells.clones, m = 0;
-    d->owner = malloc(n * sizeof *d->owner);
-    int *sub = malloc(n * sizeof *sub);
-    double *cost = malloc(n * sizeof *cost);
-    size_t *at = malloc(n * sizeof *at);
+    d->owner = malloc((n + 1) * sizeof *d->owner);
+    int *sub = malloc((n + 1) * sizeof *sub);
+    double *cost = calloc(n + 1, sizeof *cost);
+    size_t *at = malloc((n + 1) * sizeof *at);
     d->mine = malloc((size_t)p->cells.clones);
     d->ended = calloc((size_t)d->size, 1);
     if (!d->owner || !sub || !cost || !at || !d->mine || !d->ended) {

@@ -1,6 +1,7 @@
 /* Internal: the state of one run, shared by the modules that make it up: src/run.c (the
  * run), src/stages.c (the stage drivers), src/checkpoint.c (the checkpoint format),
- * src/results.c (the result schema), src/frames.c and src/tissue_stage.c. */
+ * src/results.c (the result schema), src/frames.c, src/tissue_stage.c and src/distribute.c
+ * (the cells stage over MPI ranks). */
 #ifndef FOLIA_SRC_RUN_STATE_H
 #define FOLIA_SRC_RUN_STATE_H
 
