@@ -8,8 +8,8 @@
 #
 #   bench/bench_mpi.sh [fig6|big|all] [WORKDIR]      (default all, /tmp/folia-bench-mpi)
 #
-# fig6: data/scenes/fig6-growth-tensor.ini with cells.clones = FIG6_CLONES (default 100 per
-# kappa, 600 clones of 27 -> 54 cells; 300 is the paper's).  big: 20 clones of a 3x3x3
+# fig6: data/scenes/fig6-growth-tensor.ini with cells.clones = FIG6_CLONES (default 300 per
+# kappa as in the scene: 1 800 clones of 27 -> 54 cells).  big: 20 clones of a 3x3x3
 # block grown to 2 000 cells at kappa = 4.  As root, OpenMPI needs OMPI_ALLOW_RUN_AS_ROOT=1
 # and OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1.
 set -eu
@@ -75,5 +75,5 @@ bench() {
         "$name" "$(echo "$w11 / $w21" | bc -l)" "$(echo "$w11 / $w12" | bc -l)" "$same"
 }
 
-case $which in fig6 | all) bench fig6 "$root/data/scenes/fig6-growth-tensor.ini" --set cells.clones="${FIG6_CLONES:-100}" ;; esac
+case $which in fig6 | all) bench fig6 "$root/data/scenes/fig6-growth-tensor.ini" --set cells.clones="${FIG6_CLONES:-300}" ;; esac
 case $which in big | all) bench big big.ini ;; esac
