@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "folia_config.h"
+#include "folia/progress.h"
 
 /* ---- the plan (pure) ------------------------------------------------------------------------ */
 
@@ -56,12 +57,8 @@ double fol_dist_clone_cost(const fol_params *p, int ki)
     double n = p->cells.stop_cells > 0 ? (double)p->cells.stop_cells : 0;
     if (p->cells.stop_factor > 0 && (n == 0 || p->cells.stop_factor * n0 < n))
         n = p->cells.stop_factor * n0;
-    double steps = p->cells.max_steps;
-    if (n > 0) /* a doubling of every cell takes (2^(1/3) - 1) / r_mean steps */
-        steps = fmin(steps, log2(fmax(n / n0, 2.0)) * (cbrt(2.0) - 1.0) / p->cells.r_mean + 1.0);
-    else
-        n = n0 * pow(2.0, fmin(60.0, steps * p->cells.r_mean / (cbrt(2.0) - 1)));
-    return n * steps; /* relaxations dominate: cost per step about linear in the cells */
+    /* the progress bar's measured cost model (folia/progress.h); steps without a target */
+    return n > n0 ? fol_progress_clone_work(n0, n) : p->cells.max_steps;
 }
 
 #if FOL_HAVE_MPI
@@ -105,7 +102,7 @@ typedef struct dist {
     int n_ended, stop_sent, peer_rc, peer_rank;
     fol_error peer_err;
     fol_progress pr;
-    int done;
+    int done, total;
     /* wall seconds in MPI calls during the run, and (rank 0) waiting for the others' last
      * clones at the end; the workers' largest share comes with their END */
     double comm, wait, peer_comm;
@@ -273,8 +270,9 @@ static void root_keep(dist *d, int ki, int ci, fol_step_record *h, size_t n)
     run_ctx *x = d->x;
     x->kr[ki].hist[ci] = h;
     x->kr[ki].len[ci] = n;
-    x->sum->warnings += fol_stage_count_capped(x, ki, ci, h, n);
-    fol_progress_update(&d->pr, ++d->done);
+    x->sum->warnings += fol_stage_count_capped(x, &d->pr, ki, ci, h, n);
+    fol_progress_detail(&d->pr, "%d of %d clones on %d ranks", ++d->done, d->total, d->size);
+    fol_progress_update(&d->pr, d->done);
     fol_error e;
     if (fol_ckpt_due(x) && fol_ckpt_write(x, NULL, ki, &e))
         fail(d, e.code, e.msg);
@@ -440,6 +438,7 @@ static int root_end(dist *d, int rc, fol_error *err)
     fol_frames_sort(&x->frames);
     if (!rc)
         fol_progress_finish(&d->pr, d->done);
+    fol_progress_break(&d->pr); /* the message after it on a line of its own */
     double el = fol_wall_seconds() - d->pr.start;
     if (!rc && x->o->progress) /* what the ranks cost (bench/bench_mpi.sh reads this line) */
         fprintf(x->o->progress, "ranks: %d; rank 0: %.3g s in MPI calls (%.2f %% of %.3g s), %.3g s waiting for the "
@@ -507,11 +506,10 @@ int fol_dist_cells(run_ctx *x, fol_error *err)
 {
     dist d = {.x = x, .rank = x->rank, .size = x->ranks};
     int rc = plan(&d, err);
-    if (!rc && !d.rank) {
-        char label[64];
-        snprintf(label, sizeof label, "clones (%d ranks)", d.size);
-        int total = x->p->cells.n_kappa * x->p->cells.clones;
-        fol_progress_start(&d.pr, x->o->progress, label, total, "clones");
+    if (!rc && !d.rank) { /* counted in clones: they cost the same (fol_dist_clone_cost) */
+        d.total = x->p->cells.n_kappa * x->p->cells.clones;
+        fol_progress_start(&d.pr, x->o->progress, "cells", d.total, "clones");
+        fol_progress_detail(&d.pr, "%d of %d clones on %d ranks", d.done, d.total, d.size);
         d.pr.base = d.done;
     }
     if (!rc)

@@ -11,6 +11,7 @@ folia_sources = files(
   'growth.c',
   'bytes.c',
   'step_record.c',
+  'tissue_record.c',
   'sim.c',
   'fit.c',
   'quality.c',
@@ -26,6 +27,7 @@ folia_sources = files(
   'progress.c',
   'frames.c',
   'results.c',
+  'results_info.c',
   'checkpoint.c',
   'stages.c',
   'mpi.c',
@@ -44,5 +46,6 @@ folia_dep = declare_dependency(link_with : libfolia_static, include_directories 
 
 folia_exe = executable('folia',
   files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c',
-        'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c'),
+        'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c',
+        'cli/cli_export.c'),
   dependencies : folia_dep, install : true)

@@ -105,7 +105,9 @@ Test(cli, run_then_info_shows_scene_and_provenance)
     cr_assert_eq(folia("info tiny.h5 --json"), 0);
     cr_assert(strstr(out, "\"seed\": \"7\""), "%s", out);
     cr_assert(strstr(out, "\"path\": \"stability/onset/eps_xx\""), "%s", out);
-    cr_assert(strstr(out, "\"stability.mu_ratio\"") == NULL); /* parameters are on /scene, not the root */
+    /* parameters are on /scene, not the root: info shows them as the scene as run (--set) */
+    const char *sc = strstr(out, "\"scene_changed\": {"), *mu = strstr(out, "\"stability.mu_ratio\": \"20\"");
+    cr_assert(sc && mu && mu > sc && strstr(out, "\"provenance\"") < sc, "%s", out);
     cr_assert_eq(folia("info s.ini"), 2);
     cr_assert(strstr(out, "not an HDF5 file"), "%s", out);
 }
@@ -138,7 +140,7 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0, "%s", out);
     cr_assert(strstr(out, "\"checkpoint\": {\"finished_clones\": ") &&
-              strstr(out, "\"resume\": \"folia run --resume e.h5\"}}"), "%s", out);
+              strstr(out, "\"resume\": \"folia run --resume e.h5\"}"), "%s", out);
     /* one JSON object: Python's parser agrees on the finished clones */
     char cmd2[1024];
     snprintf(cmd2, sizeof cmd2,
@@ -243,4 +245,50 @@ Test(cli, bad_seed_names_the_option)
     cr_assert_eq(folia("run s.ini -o s.h5 --set scene.seed=4 --seed 5"), 0, "%s", out);
     cr_assert_eq(folia("info s.h5"), 0, "%s", out);
     cr_assert(strstr(out, "seed           5"), "--seed wins over --set: %s", out);
+}
+
+/* On resume, a --set that the checkpoint refuses is reported as the --set (not as the
+ * file the scene came from), a scene file's own line is named, the resolved scene from the
+ * checkpoint raises no "set but not read" warnings, and the checkpoint's own name
+ * (OUT.h5.ckpt) is taken for OUT.h5. */
+Test(cli, resume_names_the_option_and_takes_the_checkpoint_name)
+{
+    write_file("r.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nblock_n = 2\nclones = 3000\nkappa = 1\n");
+    const char *exe = getenv("FOLIA_EXE");
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "cd %s && (%s run r.ini -o r.h5 --quiet 2> r.err & pid=$!; sleep 0.5; kill -INT $pid; wait $pid)",
+             dir, exe);
+    cr_assert_eq(system(cmd), 130 << 8, "the run was not interrupted");
+    cr_assert(exists("r.h5.ckpt"));
+    cr_assert_eq(folia("run --resume r.h5 --set cells.clones=3"), 2, "%s", out);
+    cr_assert(strstr(out, "cells.clones is 3000 in the checkpoint but 3 given by --set cells.clones"), "%s", out);
+    cr_assert(!strstr(out, "set but not read"), "the checkpoint's resolved scene is not the user's: %s", out);
+    write_file("r2.ini", "[scene]\nname = r\nstages = cells, fit\n[cells]\ninitial = block\nblock_n = 2\nclones = 3000\nkappa = 2\n");
+    cr_assert_eq(folia("run --resume r.h5 r2.ini"), 2, "%s", out);
+    cr_assert(strstr(out, "cells.kappa is 1 in the checkpoint but 2 in r2.ini:8"), "%s", out);
+    cr_assert_eq(folia("run --resume r.h5.ckpt --quiet --set cells.stop_factor=1.5"), 0, "%s", out);
+    cr_assert(strstr(out, "result: r.h5\n") && !strstr(out, "ckpt.ckpt"), "%s", out);
+    cr_assert(exists("r.h5") && !exists("r.h5.ckpt"));
+}
+
+/* On a terminal the bar is redrawn in place (no newline while it runs): the message of
+ * an interruption starts a line of its own, after the bar's (under script(1)'s pty). */
+Test(cli, interruption_message_on_its_own_line_on_a_terminal)
+{
+    if (system("command -v script > /dev/null && command -v timeout > /dev/null") != 0)
+        cr_skip_test("no script(1) or timeout(1) for a terminal");
+    write_file("i.ini", "[scene]\nstages = cells\n[cells]\ninitial = single\nkappa = 2\nstop_cells = 3000\nstop_factor = 0\n");
+    char cmd[4096], path[512];
+    snprintf(cmd, sizeof cmd, "cd %s && script -qec 'timeout -s INT 1 %s run i.ini -o i.h5' i.log > /dev/null < /dev/null",
+             dir, getenv("FOLIA_EXE"));
+    cr_assert_neq(system(cmd), -1);
+    snprintf(path, sizeof path, "%s/i.log", dir);
+    FILE *f = fopen(path, "r");
+    cr_assert_not_null(f);
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    fclose(f);
+    const char *bar = strstr(out, "\rcells ["), *msg = strstr(out, "folia run: interrupted");
+    cr_assert(bar && msg && bar < msg, "no bar before the interruption: %s", out);
+    cr_assert_eq(msg[-1], '\n', "the message continues the bar's line: %s", out);
 }

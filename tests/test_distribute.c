@@ -144,7 +144,7 @@ Test(distribute, one_two_and_three_ranks_write_the_same_file)
         snprintf(result, sizeof result, "result: np%d.h5", np);
         cr_assert_eq(count(said, result), 1, "rank 0 alone reports the result: %s", said);
         if (np > 1)
-            cr_assert_eq(count(said, "100% (16 of 16 clones"), 1, "progress once, for the whole run: %s", said);
+            cr_assert_eq(count(said, "100.0% (16 of 16 clones on"), 1, "progress once, for the whole run: %s", said);
         char file[32];
         snprintf(file, sizeof file, "np%d.h5", np);
         assert_same("one.h5", file);
@@ -210,7 +210,7 @@ Test(distribute, a_killed_rank_ends_the_run_and_another_rank_count_resumes_it_bi
     cr_assert_eq(sh("cp k.h5.ckpt one.h5.ckpt"), 0);
     cr_assert_eq(sh(MPIRUN "3 $FOLIA run --resume k.h5 s.ini > r3.log 2>&1"), 0, "%s", slurp("r3.log"));
     char first[64];
-    snprintf(first, sizeof first, "(%d of 24 clones", done + 1);
+    snprintf(first, sizeof first, "(%d of 24 clones on 3 ranks)", done + 1);
     cr_assert(strstr(slurp("r3.log"), first), "the resume starts after the %d finished clones: %s", done,
               slurp("r3.log"));
     assert_same("ref.h5", "k.h5");

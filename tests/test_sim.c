@@ -67,9 +67,10 @@ Test(sim, history_and_invariants_single_cell)
             cr_assert_eq(h[k].relax_division.iterations, 0);
         else if (h[k].cells > 2)
             cr_assert_gt(h[k].relax_division.iterations, 0, "division moves cells off equilibrium");
-        for (int q = 0; q < 2; q++) {
+        for (int q = 0; q < 2; q++) { /* the growth relaxation before a division: growth_tol */
             const fol_relax_stats *r = q ? &h[k].relax_division : &h[k].relax_growth;
-            cr_assert(r->capped || r->residual < p.relax.tol, "step %zu residual %g", k, r->residual);
+            double tol = !q && h[k].divisions > 0 ? p.relax.growth_tol : p.relax.tol;
+            cr_assert(r->capped || r->residual < tol, "step %zu residual %g", k, r->residual);
         }
         cr_assert(isnan(h[k].F[0]) && isnan(h[k].detF) && isnan(h[k].fit_cond));
     }
@@ -314,4 +315,33 @@ Test(sim, deserialize_refuses_bad_blobs)
     cr_assert(strstr(e.msg, "magic") != NULL, "%s", e.msg);
     free(c);
     free(b);
+}
+
+/* relax.growth_tol loosens the growth relaxation of the steps where a division follows,
+ * and only those: every step still ends relaxed to relax.tol. */
+Test(sim, growth_tol_loosens_only_the_growth_relaxation_before_a_division)
+{
+    fol_params p;
+    paper_defaults(&p);
+    p.cells.stop_cells = 300;
+    p.cells.stop_factor = 0;
+    long iters[2] = {0, 0};
+    int loosened = 0;
+    for (int k = 0; k < 2; k++) {
+        p.relax.growth_tol = k ? 1e-2 : 0.0;
+        fol_sim *s = make(&p, 0, 0);
+        fol_error e = {0};
+        while (!fol_sim_finished(s)) {
+            fol_step_record r;
+            cr_assert_eq(fol_sim_step(s, &r, &e), FOL_OK, "%s", e.msg);
+            iters[k] += r.relax_growth.iterations + r.relax_division.iterations;
+            double growth_limit = k && r.divisions > 0 ? 1e-2 : p.relax.tol;
+            cr_assert_lt(r.relax_growth.residual, growth_limit, "step %d", r.step);
+            cr_assert_lt(r.relax_division.residual, p.relax.tol, "step %d", r.step);
+            loosened += k && r.relax_growth.residual >= p.relax.tol;
+        }
+        fol_sim_destroy(s);
+    }
+    cr_assert_gt(loosened, 0);
+    cr_assert_lt(iters[1], iters[0]);
 }
