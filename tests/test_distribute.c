@@ -33,7 +33,7 @@ static void teardown(void)
         fprintf(stderr, "could not remove %s\n", dir);
 }
 
-TestSuite(distribute, .init = setup, .fini = teardown, .timeout = 400);
+TestSuite(distribute, .init = setup, .fini = teardown, .timeout = 900); /* four runs each, under ASan on a loaded machine too */
 
 /* A shell command in dir; its exit status. */
 static int sh(const char *fmt, ...)
