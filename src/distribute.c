@@ -540,6 +540,22 @@ static void bcast(void *p, int count, MPI_Datatype type)
     }
 }
 
+int fol_dist_all(run_ctx *x, int rc, fol_error *err)
+{
+    int mine = rc ? x->rank : x->ranks, first = x->ranks;
+    MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    if (first == x->ranks)
+        return FOL_OK;
+    int32_t code = rc;
+    char msg[FOL_ERROR_MSG_MAX];
+    snprintf(msg, sizeof msg, "%s", x->rank == first ? err->msg : "");
+    MPI_Bcast(&code, 1, MPI_INT32_T, first, MPI_COMM_WORLD);
+    MPI_Bcast(msg, sizeof msg, MPI_CHAR, first, MPI_COMM_WORLD);
+    if (x->rank == first)
+        return code;
+    return fol_error_set(err, code, "rank %d of %d: %s", first, x->ranks, msg);
+}
+
 int fol_dist_agree(run_ctx *x, int rc, fol_error *err)
 {
     int32_t v = rc;
@@ -598,6 +614,12 @@ int fol_dist_share(run_ctx *x, fol_error *err)
 }
 
 #else /* a build without MPI runs on one rank: none of these is called */
+
+int fol_dist_all(run_ctx *x, int rc, fol_error *err)
+{
+    (void)x, (void)err;
+    return rc;
+}
 
 int fol_dist_cells(run_ctx *x, fol_error *err)
 {

@@ -32,6 +32,9 @@ double fol_dist_clone_cost(const fol_params *p, int ki);
  * Every rank returns the same status; on rank 0, x->kr then holds every clone, as after
  * one process's run, or (interrupted, or failed) the checkpoint holds the finished ones. */
 int fol_dist_cells(run_ctx *x, fol_error *err);
+/* Every rank's status before the run starts: the first failing rank's (with its message,
+ * prefixed with the rank on the others), or FOL_OK if none failed. */
+int fol_dist_all(run_ctx *x, int rc, fol_error *err);
 /* Rank 0's status (and message) on every rank: after a part that rank 0 alone ran. */
 int fol_dist_agree(run_ctx *x, int rc, fol_error *err);
 /* Every history of rank 0 onto the other ranks (a stage after cells runs on all ranks:

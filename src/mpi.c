@@ -5,6 +5,7 @@
 
 #if FOL_HAVE_MPI
 #include <mpi.h>
+#include <time.h>
 
 static int started; /* by fol_mpi_start, so fol_mpi_finalize ends it */
 
@@ -50,8 +51,18 @@ int fol_mpi_size(void)
 
 void fol_mpi_finalize(void)
 {
-    if (started && up())
+    if (started && up()) {
+        /* The ranks done first wait here for rank 0 (which fits and writes the result
+         * meanwhile) asleep: in MPI_Finalize OpenMPI would spin and take its core. */
+        MPI_Request req;
+        MPI_Ibarrier(MPI_COMM_WORLD, &req);
+        for (int done = 0; !done;) {
+            MPI_Test(&req, &done, MPI_STATUS_IGNORE);
+            if (!done)
+                nanosleep(&(struct timespec){0, 1000000}, NULL);
+        }
         MPI_Finalize();
+    }
     started = 0;
 }
 

@@ -19,6 +19,7 @@
 #include "folia/tissue.h"
 
 #include "checkpoint.h"
+#include "distribute.h"
 #include "results.h"
 #include "run_state.h"
 #include "stages.h"
@@ -179,6 +180,25 @@ static int mpi_roles(const fol_scene *sc, fol_run_options *ro, int *rank, int *r
     return rc;
 }
 
+/* The checks before anything is computed: the output's place, the memory, --resume. */
+static int preflight(const run_ctx *x, fol_error *err)
+{
+    const fol_params *p = x->p;
+    int rc = check_output(x->o->output, err);
+    if (rc)
+        return rc;
+    double need = fol_run_memory_estimate(p, x->threads);
+    double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGE_SIZE);
+    if (have > 0 && need > 0.8 * have)
+        return fol_error_set(err, FOL_EINPUT, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor, clones or the kappa values.",
+                             x->sc->path, need / 1e9, have / 1e9);
+    if (x->o->resume && !(p->stages & (FOL_STAGE_CELLS | FOL_STAGE_TISSUE)))
+        return fol_error_set(err, FOL_EINPUT,
+                             "--resume: only runs with the cells or the tissue stage checkpoint (this scene runs %s)",
+                             "neither");
+    return FOL_OK;
+}
+
 int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err)
 {
     fol_run_summary local;
@@ -200,23 +220,16 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
                  .writer = rank == 0, .rank = rank, .ranks = ranks};
     snprintf(x.ckpt_path, sizeof x.ckpt_path, "%s.ckpt", o->output);
     const fol_params *p = x.p;
-    if ((rc = check_output(o->output, err)))
+    rc = preflight(&x, err);
+    if (ranks > 1) /* a rank refused (its node's memory, directory): none starts */
+        rc = fol_dist_all(&x, rc, err);
+    if (rc)
         return rc;
     if (x.writer) { /* temp files of earlier runs killed mid-write (never a live run's) */
         fol_remove_stale_temps(o->output);
         fol_remove_stale_temps(x.ckpt_path);
     }
-
-    double need = fol_run_memory_estimate(p, x.threads);
-    double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGE_SIZE);
-    if (have > 0 && need > 0.8 * have)
-        return fol_error_set(err, FOL_EINPUT, "%s: this run would need about %.3g GB of memory; the machine has %.3g GB. Lower [cells] stop_cells / stop_factor, clones or the kappa values.",
-                             sc->path, need / 1e9, have / 1e9);
     const int kept = FOL_STAGE_CELLS | FOL_STAGE_TISSUE; /* the stages that checkpoint */
-    if (o->resume && !(p->stages & kept))
-        return fol_error_set(err, FOL_EINPUT,
-                             "--resume: only runs with the cells or the tissue stage checkpoint (this scene runs %s)",
-                             "neither");
     x.last_ckpt = fol_wall_seconds();
 
     rc = (p->stages & kept) ? run_kept_stages(&x, err) : FOL_OK;
