@@ -30,6 +30,8 @@ folia_sources = files(
   'results_info.c',
   'checkpoint.c',
   'stages.c',
+  'mpi.c',
+  'distribute.c',
   'tissue_stage.c',
   'run.c',
 )

@@ -1,6 +1,7 @@
 /* Internal: the state of one run, shared by the modules that make it up: src/run.c (the
  * run), src/stages.c (the stage drivers), src/checkpoint.c (the checkpoint format),
- * src/results.c (the result schema), src/frames.c and src/tissue_stage.c. */
+ * src/results.c (the result schema), src/frames.c, src/tissue_stage.c and src/distribute.c
+ * (the cells stage over MPI ranks). */
 #ifndef FOLIA_SRC_RUN_STATE_H
 #define FOLIA_SRC_RUN_STATE_H
 
@@ -33,6 +34,7 @@ typedef struct run_ctx {
     fol_run_summary *sum;
     int threads;
     int writer;               /* 1: this process writes the files (MPI rank 0, or alone) */
+    int rank, ranks;          /* this process's MPI rank and the ranks (0 and 1 without MPI) */
     fol_frame_list frames;
     kappa_result *kr;
     tissue_results tissue;    /* the tissue stage's points */

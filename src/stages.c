@@ -14,6 +14,7 @@
 #include "folia/stability.h"
 
 #include "checkpoint.h"
+#include "distribute.h"
 #include "results.h"
 #include "step_record.h"
 
@@ -84,11 +85,11 @@ static void cells_progress_clone(cells_progress *cp, const run_ctx *x, int ki, s
     fol_progress_update(&cp->bar, cp->done + fmin(w, cp->clone_work));
 }
 
-static int count_capped(run_ctx *x, cells_progress *cp, int ki, int ci, const fol_step_record *rec)
+static int count_capped(run_ctx *x, fol_progress *bar, int ki, int ci, const fol_step_record *rec)
 {
     int c = rec->relax_growth.capped + rec->relax_division.capped;
     if (c && x->o->progress) {
-        fol_progress_break(&cp->bar); /* the warning on its own line */
+        fol_progress_break(bar); /* the warning on its own line */
         fprintf(x->o->progress, "warning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
                 x->p->cells.kappa[ki], ci, rec->step,
                 rec->relax_growth.capped ? rec->relax_growth.residual : rec->relax_division.residual);
@@ -112,7 +113,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
     if (resumed) /* the work it did before the checkpoint is not this run's rate */
         cp->bar.base += cp->by_steps ? (double)(fol_sim_history_len(s) - 1) : fol_progress_clone_work(cp->n0, (double)c->n);
     if (!resumed) /* the initial relaxation (step 0) may have reached the cap too */
-        x->sum->warnings += count_capped(x, cp, ki, 0, &fol_sim_history(s)[0]);
+        x->sum->warnings += count_capped(x, &cp->bar, ki, 0, &fol_sim_history(s)[0]);
     if (!resumed && p->out.frame_every > 0)
         rc = fol_frames_add(&x->frames, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
@@ -127,7 +128,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
         rc = fol_sim_step(s, &rec, err);
         if (rc)
             break;
-        x->sum->warnings += count_capped(x, cp, ki, 0, &rec);
+        x->sum->warnings += count_capped(x, &cp->bar, ki, 0, &rec);
         if (p->out.frame_every > 0 && rec.step % p->out.frame_every == 0)
             rc = fol_frames_add(&x->frames, ki, 0, rec.step, fol_sim_clone(s), err);
         cells_progress_clone(cp, x, ki, rec.cells, rec.step);
@@ -155,14 +156,20 @@ typedef struct hook_ctx {
     fol_error err;
 } hook_ctx;
 
+int fol_stage_count_capped(run_ctx *x, fol_progress *bar, int ki, int ci, const fol_step_record *h, size_t n)
+{
+    int capped = 0;
+    for (size_t i = 0; i < n; i++) /* the initial relaxation (step 0) too */
+        capped += count_capped(x, bar, ki, ci, &h[i]);
+    return capped;
+}
+
 static void on_clone_done(void *ctx, int ci, const fol_sim *s)
 {
     hook_ctx *hc = ctx;
     run_ctx *x = hc->x;
-    const fol_step_record *h = fol_sim_history(s);
     size_t n = fol_sim_history_len(s);
-    for (size_t i = 0; i < n; i++) /* the initial relaxation (step 0) too */
-        x->sum->warnings += count_capped(x, hc->cp, hc->ki, ci, &h[i]);
+    x->sum->warnings += fol_stage_count_capped(x, &hc->cp->bar, hc->ki, ci, fol_sim_history(s), n);
     if (!hc->rc && x->p->out.final_frame)
         hc->rc = fol_frames_add(&x->frames, hc->ki, ci, (int)n - 1, fol_sim_clone(s), &hc->err);
     /* kept now, so a checkpoint (periodic, or on a signal) holds every finished clone */
@@ -241,7 +248,8 @@ static void flag_counts(const kappa_result *r, char *buf, size_t len)
                                   r->flagged[i]);
 }
 
-int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
+/* Every kappa's clones in this process (under MPI: on rank 0 alone). */
+static int cells_here(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = FOL_OK;
@@ -262,7 +270,27 @@ int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
         fol_progress_finish(&cp.bar, cp.done);
     fol_progress_break(&cp.bar); /* an interruption's message on its own line */
     fol_sim_destroy(resumed);
-    if (!rc)
+    return rc;
+}
+
+int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err)
+{
+    int rc;
+    if (x->ranks > 1 && x->p->cells.clones > 1) { /* the ensembles' clones over the ranks */
+        fol_sim_destroy(resumed);
+        rc = fol_dist_cells(x, err);
+    } else if (x->ranks > 1) { /* a single clone per kappa steps on rank 0; the others wait */
+        rc = x->rank ? FOL_OK : cells_here(x, resumed, rki, err);
+        if (x->rank)
+            fol_sim_destroy(resumed);
+        rc = fol_dist_agree(x, rc, err);
+    } else {
+        rc = cells_here(x, resumed, rki, err);
+    }
+    int everywhere = x->ranks > 1 && (x->p->stages & FOL_STAGE_TISSUE);
+    if (!rc && everywhere) /* the tissue stage runs on every rank and takes the fit's F */
+        rc = fol_dist_share(x, err);
+    if (!rc && (!x->rank || everywhere))
         rc = compute_quality(x, err);
     return rc;
 }

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "folia/mpi.h"
 #include "folia/peri.h"
 #include "folia/run.h"
 #include "folia/scene.h"
@@ -30,7 +31,9 @@ static const char *usage =
     "file).  SIGINT/SIGTERM stop a run after writing OUT.h5.ckpt (finished clones and a\n"
     "clone in progress; the finished tissue points, also written after each point);\n"
     "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
-    "given; only the stopping rules and checkpoint_minutes may differ).\n";
+    "given; only the stopping rules and checkpoint_minutes may differ).  Under\n"
+    "`mpirun -np N` (or srun) the clones of every kappa are spread over the ranks and rank 0\n"
+    "writes the one result, the same as one process's (doc/cluster.md).\n";
 
 typedef struct run_args {
     const char *output, *resume, *scene_path;
@@ -92,6 +95,41 @@ static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fo
     return rc;
 }
 
+static void report(const fol_run_summary *sum, const char *output, int quiet)
+{
+    if (!quiet)
+        fprintf(stderr, "finished in %.1f s%s\n", sum->seconds, sum->warnings ? " (with warnings, see above)" : "");
+    printf("result: %s\n", output);
+    if (sum->xdmf[0])
+        printf("xdmf: %s\n", sum->xdmf);
+    if (sum->tissue_xdmf[0])
+        printf("xdmf: %s\n", sum->tissue_xdmf);
+    if (sum->post_xdmf[0])
+        printf("xdmf: %s\n", sum->post_xdmf);
+}
+
+/* The rank count an MPI launcher gave this process (mpirun, mpiexec, srun), 0 when none
+ * did: OpenMPI's mpirun sets OMPI_COMM_WORLD_SIZE, MPICH's and Intel's PMI_SIZE, srun with
+ * --mpi=pmix PMIX_RANK (SLURM_NTASKS the size).  The library reads no environment: the
+ * command passes what it found as fol_run_options.mpi. */
+static int launcher_ranks(int *rank)
+{
+    static const char *const size_vars[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", NULL};
+    static const char *const rank_vars[] = {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", NULL};
+    *rank = 0;
+    for (int i = 0; rank_vars[i]; i++)
+        if (getenv(rank_vars[i])) {
+            *rank = atoi(getenv(rank_vars[i]));
+            break;
+        }
+    for (int i = 0; size_vars[i]; i++)
+        if (getenv(size_vars[i]))
+            return atoi(getenv(size_vars[i]));
+    if (getenv("PMIX_RANK")) /* a PMIx launch: the size from SLURM, else "several" */
+        return getenv("SLURM_NTASKS") ? atoi(getenv("SLURM_NTASKS")) : 2;
+    return 0;
+}
+
 int fol_cli_run(int argc, char **argv)
 {
     /* first thing: a signal during set-up must also end in a clean exit, not the default kill */
@@ -124,10 +162,12 @@ int fol_cli_run(int argc, char **argv)
     const char *output = a.output ? a.output : a.resume;
     fol_error err = {0};
     fol_scene sc;
+    int launch_rank, ranks = launcher_ranks(&launch_rank);
     int rc = load_run_scene(&a, ckpt, &sc, &err);
     free(a.sets);
     if (rc) {
-        fprintf(stderr, "folia run: %s\n", err.msg);
+        if (launch_rank == 0) /* every rank reads the scene: one says what is wrong */
+            fprintf(stderr, "folia run: %s\n", err.msg);
         return fol_cli_exit_status(rc);
     }
     if (!output) {
@@ -145,27 +185,24 @@ int fol_cli_run(int argc, char **argv)
                          .progress = a.quiet ? NULL : stderr,
                          .resume = a.resume ? ckpt : NULL,
                          .stop = &stop_requested,
-                         .command_line = cmdline};
+                         .command_line = cmdline,
+                         .mpi = ranks > 1};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);
-    const int root = fol_tissue_is_root(); /* under mpirun, rank 0 reports */
-    fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
+    /* under mpirun, rank 0 reports (before MPI is up, e.g. refused input, the launcher's rank) */
+    const int root = fol_mpi_size() > 1 ? fol_mpi_rank() == 0 : launch_rank == 0;
     fol_scene_free(&sc);
-    if (rc) {
-        if (root)
-            fprintf(stderr, "folia run: %s\n", err.msg);
+    if (rc && root)
+        fprintf(stderr, "folia run: %s\n", err.msg);
+    if (!rc && root)
+        report(&sum, output, a.quiet);
+    /* Said before MPI ends: MPI_Finalize waits for every rank, so no rank exits (and has
+     * mpirun end the job) before rank 0 has reported. */
+    fflush(stdout);
+    fflush(stderr);
+    fol_tissue_finalize(); /* PETSc, if the tissue stage brought it up */
+    fol_mpi_finalize();    /* MPI, if fol_run started it for the clones */
+    if (rc)
         return rc == FOL_EINTERRUPT ? 130 : fol_cli_exit_status(rc);
-    }
-    if (!root)
-        return 0;
-    if (!a.quiet)
-        fprintf(stderr, "finished in %.1f s%s\n", sum.seconds, sum.warnings ? " (with warnings, see above)" : "");
-    printf("result: %s\n", output);
-    if (sum.xdmf[0])
-        printf("xdmf: %s\n", sum.xdmf);
-    if (sum.tissue_xdmf[0])
-        printf("xdmf: %s\n", sum.tissue_xdmf);
-    if (sum.post_xdmf[0])
-        printf("xdmf: %s\n", sum.post_xdmf);
     return 0;
 }
