@@ -4,12 +4,13 @@
  * --cells (so a short or killed run still reports).  One JSON object per line.
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
  *                    [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c]
- *                    [--masses bonds|tangent]
+ *                    [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
  *   --damping s   relax.damping (default 0.5, the scene default)
  *   --growth-tol T, --stop-share s, --stop-ceiling c: relax.growth_tol, relax.stop_share,
  *                 relax.stop_ceiling (default: the scene defaults)
+ *   --joins r, --refresh n: relax.joins, relax.refresh (default: the scene defaults)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations
@@ -149,6 +150,16 @@ static double fresh_residual(const fol_clone *c, const fol_params *p, double tol
     return worst;
 }
 
+static const char *joins_name(int j)
+{
+    return j == FOL_JOINS_CONTACT ? "contact" : j == FOL_JOINS_NONE ? "none" : "horizon";
+}
+
+static int joins_of(const char *s)
+{
+    return !strcmp(s, "contact") ? FOL_JOINS_CONTACT : !strcmp(s, "none") ? FOL_JOINS_NONE : FOL_JOINS_HORIZON;
+}
+
 /* One setting of the levers: the relaxation of start, compared with ref (-> JSON line). */
 static void lever_line(const fol_clone *start, const fol_params *p, const fol_relax_params *rp,
                        const char *against, const fol_clone *ref, const double *Fref)
@@ -164,9 +175,11 @@ static void lever_line(const fol_clone *start, const fol_params *p, const fol_re
     double ep = pos_err(&c, ref, p->mech.r0, 2e-3, &over);
     double fresh = fresh_residual(&c, p, rp->tol, &above);
     printf("{\"bench\": \"levers\", \"cells\": %zu, \"masses\": \"%s\", \"damping\": %g, \"stop_share\": %g, "
+           "\"joins\": \"%s\", \"refresh\": %d, "
            "\"tol\": %g, \"against\": \"%s\", \"iterations\": %d, \"max_pos_error_r0\": %.3e, "
            "\"cells_over_2e-3_r0\": %ld, \"F_error\": %.3e, \"eqn21_residual\": %.3e, \"eqn21_cells_above_tol\": %ld}\n",
-           c.n, rp->masses ? "tangent" : "bonds", rp->damping, rp->stop_share, rp->tol, against, it, ep, over, dF,
+           c.n, rp->masses ? "tangent" : "bonds", rp->damping, rp->stop_share, joins_name(rp->joins), rp->refresh,
+           rp->tol, against, it, ep, over, dF,
            fresh, above);
     fflush(stdout);
     fol_clone_free(&c);
@@ -223,7 +236,7 @@ int main(int argc, char **argv)
     double kappa = 2.0, tol = 1e-4, skin = 0.3, damping = 0.5;
     double growth_tol = defaults.relax.growth_tol, stop_share = defaults.relax.stop_share,
            stop_ceiling = defaults.relax.stop_ceiling;
-    int masses = defaults.relax.masses;
+    int masses = defaults.relax.masses, joins = defaults.relax.joins, refresh = defaults.relax.refresh;
     unsigned long long seed = 1;
     int block = 0, log = 0, lever = 0;
     const char *load = NULL, *save = NULL;
@@ -237,6 +250,8 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--stop-share") && i + 1 < argc) stop_share = atof(argv[++i]);
         else if (!strcmp(argv[i], "--stop-ceiling") && i + 1 < argc) stop_ceiling = atof(argv[++i]);
         else if (!strcmp(argv[i], "--masses") && i + 1 < argc) masses = !strcmp(argv[++i], "tangent");
+        else if (!strcmp(argv[i], "--joins") && i + 1 < argc) joins = joins_of(argv[++i]);
+        else if (!strcmp(argv[i], "--refresh") && i + 1 < argc) refresh = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--block") && i + 1 < argc) block = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
@@ -244,7 +259,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--log")) log = 1;
         else if (!strcmp(argv[i], "--levers")) lever = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--load F] [--save F] [--log] [--levers]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--load F] [--save F] [--log] [--levers]\n");
             return 2;
         }
     }
@@ -255,7 +270,7 @@ int main(int argc, char **argv)
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
     p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
                                  .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
-                                 .masses = masses};
+                                 .masses = masses, .joins = joins, .refresh = refresh};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
     p.cells.block_n = block > 0 ? block : 1;
     p.cells.r_mean = 0.01;
@@ -294,7 +309,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_clone: %s\n", err.msg);
         return 1;
     }
-    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0;
+    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0, refreshes = 0;
     double max_move = 0.0;
     long next2 = 1024, next10 = 1000, relaxations = 0;
     while (!fol_sim_finished(s)) {
@@ -309,6 +324,7 @@ int main(int argc, char **argv)
         capped += r.relax_growth.capped + r.relax_division.capped;
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
         remasses += r.relax_growth.remasses + r.relax_division.remasses;
+        refreshes += r.relax_growth.refreshes + r.relax_division.refreshes;
         unbonded = r.relax_division.unbonded;
         max_move = fmax(max_move, fmax(r.relax_growth.max_move, r.relax_division.max_move));
         size_t n = fol_sim_clone(s)->n;
@@ -320,11 +336,12 @@ int main(int argc, char **argv)
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
                    "\"growth_tol\": %g, \"stop_share\": %g, \"stop_ceiling\": %g, \"masses\": \"%s\", "
+                   "\"joins\": \"%s\", \"refresh\": %d, \"refreshes\": %ld, "
                    "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
                    "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
                    omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
-                   masses ? "tangent" : "bonds", n, r.step, now() - t0, peak_kib(), iters,
+                   masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, n, r.step, now() - t0, peak_kib(), iters,
                    relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);
             while (next2 <= (long)n)

@@ -466,6 +466,24 @@ size_t fol_peri_bound_unbonded(const fol_peri *p, const double *pos, const fol_n
     return count;
 }
 
+size_t fol_peri_bound_changed(const fol_peri *p, const double *pos, const fol_nlist *nl)
+{
+    size_t count = 0;
+    row_flags none = {NULL, 1};
+    for (size_t j = 0; j < p->n; j++) {
+        row_flags rf = bound_flags(p, j);
+        for (int64_t q = nl->start[j]; q < nl->start[j + 1]; q++) {
+            size_t k = (size_t)nl->idx[q];
+            int64_t t = q - nl->start[j];
+            double xi, d, e;
+            unsigned held = bond_at(p, rf, t, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi, &d, &e);
+            unsigned now = bond_at(p, none, t, &p->node[j], pos + 3 * j, &p->node[k], pos + 3 * k, &xi, &d, &e);
+            count += held != now;
+        }
+    }
+    return count;
+}
+
 size_t fol_peri_bonds(const fol_peri *p, const double *pos, const fol_nlist *nl,
                       const uint8_t *flag)
 {

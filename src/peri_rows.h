@@ -20,10 +20,19 @@ static inline unsigned fol_peri_horizon_bits(double d2, double hzj2, double hzk)
 }
 
 /* Sticky flags (see peri.h): bit 7 marks them initialised from the horizons; after that a
- * bond can enter a horizon but not leave it. */
-static inline unsigned fol_peri_update_flags(unsigned f, unsigned now)
+ * bond can enter a horizon (the bits of `now` that `join` lets through) but not leave it. */
+static inline unsigned fol_peri_update_flags(unsigned f, unsigned now, unsigned join)
 {
-    return f & 0x80u ? f | now : 0x80u | now;
+    return f & 0x80u ? f | (now & join) : 0x80u | now;
+}
+
+/* The horizon bits an initialised flag may gain at squared distance d2 (relax.joins, enum
+ * fol_joins): all (horizon), both only while the pair is within its stretch-free distance
+ * xi (contact: a pair that merely passes near another's horizon stays out), none (none:
+ * the bond set of the relaxation's entry, a function of the state alone). */
+static inline unsigned fol_peri_join_mask(int joins, double d2, double xi)
+{
+    return joins == FOL_JOINS_HORIZON ? 3u : joins == FOL_JOINS_CONTACT && d2 < xi * xi ? 3u : 0u;
 }
 
 /* End of pass 1 for row j (node nj) from its sums m (eqn 29) and w (eqn 31 numerator): m,
@@ -61,7 +70,7 @@ static inline unsigned fol_peri_pass1_row(fol_peri *p, fol_peri_node *node, size
         unsigned f = fol_peri_horizon_bits(d2, hz2, nk->hz);
         if (flag) {
             uint8_t *q = &flag[(size_t)t * s];
-            unsigned g = fol_peri_update_flags(*q, f);
+            unsigned g = fol_peri_update_flags(*q, f, fol_peri_join_mask(p->joins, d2, aj + nk->a));
             if (g != *q) {
                 joined += *q >> 7; /* an initialised flag that changed gained a bit */
                 *q = (uint8_t)g;

@@ -155,7 +155,9 @@ static inline int bonded(const fol_peri *p, size_t j, int32_t k, uint8_t f)
         return 1;
     const fol_peri_node *a = &p->node[j], *b = &p->node[k];
     double dx = b->y[0] - a->y[0], dy = b->y[1] - a->y[1], dz = b->y[2] - a->y[2];
-    return fol_peri_horizon_bits(dx * dx + dy * dy + dz * dz, a->hz * a->hz, b->hz) != 0;
+    double d2 = dx * dx + dy * dy + dz * dz;
+    unsigned now = fol_peri_horizon_bits(d2, a->hz * a->hz, b->hz);
+    return (f & 0x80u ? now & fol_peri_join_mask(p->joins, d2, a->a + b->a) : now) != 0;
 }
 
 #define ROW_BUF 256 /* entries of a row partitioned through a stack buffer */
@@ -765,10 +767,15 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
                                    _mm512_mul_pd(dz, dz));
         __mmask8 b0 = _mm512_cmp_pd_mask(d2, hz2, _CMP_LT_OQ);
         __mmask8 b1 = _mm512_cmp_pd_mask(d2, _mm512_mul_pd(ck[FHZ], ck[FHZ]), _CMP_LT_OQ);
+        __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
         __m128i fv = _mm_loadl_epi64((const __m128i *)(s->flag + e0));
         __mmask8 ini = (__mmask8)_mm_test_epi8_mask(fv, top);
-        __mmask8 g0 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, one)) | b0) & valid);
-        __mmask8 g1 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, two)) | b1) & valid);
+        __mmask8 jm = p->joins == FOL_JOINS_HORIZON ? (__mmask8)0xff
+                      : p->joins == FOL_JOINS_CONTACT ? _mm512_cmp_pd_mask(d2, _mm512_mul_pd(xi, xi), _CMP_LT_OQ)
+                                                      : (__mmask8)0; /* fol_peri_join_mask */
+        __mmask8 let = (__mmask8)(~ini | jm);
+        __mmask8 g0 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, one)) | (b0 & let)) & valid);
+        __mmask8 g1 = (__mmask8)(((ini & _mm_test_epi8_mask(fv, two)) | (b1 & let)) & valid);
         __m128i nf = _mm_or_si128(_mm_maskz_mov_epi8(valid, top),
                                   _mm_or_si128(_mm_maskz_mov_epi8(g0, one), _mm_maskz_mov_epi8(g1, two)));
         _mm_storel_epi64((__m128i *)(s->flag + e0), nf);
@@ -777,7 +784,6 @@ AVX512 static size_t pass1_slice_avx512(fol_peri *p, fol_peri_node *node, size_t
         rows |= chg;
         if (!(g0 | g1))
             continue; /* no lane in a horizon: a row's tail after bonded_first_row */
-        __m512d xi = _mm512_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
         __m512d d = _mm512_sqrt_pd(d2);
         __m512d e = _mm512_sub_pd(d, xi);                            /* eqn 30 */
         __mmask8 keep = (__mmask8)((g0 | g1) & _mm512_cmp_pd_mask(e, _mm512_mul_pd(smax, xi), _CMP_LT_OQ));
@@ -947,6 +953,13 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
             __m256i fv = bytes_to_lanes(s->flag + e0);
             __m256i now = _mm256_or_si256(_mm256_and_si256(b0, one), _mm256_and_si256(b1, two));
             __m256i ini = _mm256_cmpeq_epi64(_mm256_and_si256(fv, top), top);
+            __m256d xi = _mm256_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
+            if (p->joins != FOL_JOINS_HORIZON) { /* fol_peri_join_mask */
+                __m256i jm = p->joins == FOL_JOINS_CONTACT
+                                 ? _mm256_castpd_si256(_mm256_cmp_pd(d2, _mm256_mul_pd(xi, xi), _CMP_LT_OQ))
+                                 : _mm256_setzero_si256();
+                now = _mm256_and_si256(now, _mm256_or_si256(_mm256_andnot_si256(ini, _mm256_set1_epi64x(-1)), jm));
+            }
             __m256i nf = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(ini, fv), top), now);
             nf = _mm256_and_si256(nf, valid);      /* sticky horizons, see peri.h */
             lanes_to_bytes(nf, s->flag + e0);
@@ -957,7 +970,6 @@ AVX2 static size_t pass1_slice_avx2(fol_peri *p, fol_peri_node *node, size_t kof
             if (_mm256_testz_si256(nf, three))
                 continue; /* no lane in a horizon: a row's tail after bonded_first_row */
             __m256d g0 = bits_set(nf, one), g1 = bits_set(nf, two);
-            __m256d xi = _mm256_add_pd(cj[FA], ck[FA]);                  /* eqn 25 */
             __m256d e = _mm256_sub_pd(_mm256_sqrt_pd(d2), xi);           /* eqn 30 */
             __m256d keep = _mm256_and_pd(_mm256_or_pd(g0, g1),
                                          _mm256_cmp_pd(e, _mm256_mul_pd(smax, xi), _CMP_LT_OQ));

@@ -190,10 +190,11 @@ static void update_joined_masses(fol_relaxer *r, const double *pos)
 }
 
 /* Rebuild the Verlet lists (and on entry the fictitious masses), bind them, and compute
- * the forces at the current positions into r->f.  On entry (`entry`), reorder the cells
+ * the forces at the current positions into r->f.  On entry (`entry` 1), reorder the cells
  * along the Morton curve and start with empty sticky flags (horizons of eqn 21 at the
- * current positions); during a relaxation keep the order (v, y0 stay valid) and carry
- * the flags of bonds formed so far over to the new list. */
+ * current positions); at a refresh (`entry` 2, relax.refresh) the same without the
+ * reordering (y0 stays valid); during a relaxation keep the order (v, y0 stay valid) and
+ * carry the flags of bonds formed so far over to the new list. */
 static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, double skin,
                    int entry, fol_error *err)
 {
@@ -203,7 +204,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     int rc = fol_grid_build(r->grid, c->pos, n, h, err);
     if (rc)
         return rc;
-    if (entry) {
+    if (entry == 1) {
         /* fold, v, y0 are set after the entry rebuild: fold is free as scratch */
         rc = fol_clone_permute(c, fol_grid_order(r->grid), r->fold, err);
         if (rc)
@@ -229,7 +230,7 @@ static int rebuild(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, do
     if (rc)
         return rc;
     fol_peri_bound_forces(p, c->pos, r->f);
-    update_masses(r, n, entry);
+    update_masses(r, n, entry != 0);
     memcpy(r->ybuild, c->pos, 3 * n * sizeof(double));
     return FOL_OK;
 }
@@ -628,28 +629,18 @@ static int diverged(const fol_relax_stats *st, double res_entry, const fol_clone
                          st->iterations, st->residual, res_entry, (long long)c->id[arg]);
 }
 
-int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
-              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
+/* One relaxation from rest with flags cleared (horizons of eqn 21 at the current
+ * positions); entry 1: the first of fol_relax (reorders the cells, sets y0), 2: a refresh. */
+static int relax_once(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
+                      const fol_relax_params *rp, int entry, fol_relax_stats *stats, fol_error *err)
 {
     fol_relax_stats st = {0};
-    if (stats)
-        *stats = st;
-    int rc = check_inputs(c, mech, rp, err);
     size_t n = c->n;
-    if (rc || n < 2)
-        return rc;
-    if ((rc = reserve(r, n, err)))
-        return rc;
-    /* the force kernel's choice rules the neighbour scan's too (AVX-512 or not) */
-    r->peri.kernel = rp->kernel;
-    r->peri.masses = rp->masses;
-    fol_grid_set_vector_scan(r->grid, rp->kernel == FOL_KERNEL_AUTO || rp->kernel == FOL_KERNEL_AVX512);
     double skin = rp->skin * mech->r0;
     double fscale = mech->E * mech->r0 * mech->r0;
-    if ((rc = fol_peri_setup(&r->peri, c, mech, err)))
-        return rc;
+    int rc;
     /* Radii and g may have changed since the last call: always rebuild on entry. */
-    if ((rc = rebuild(r, c, mech, skin, 1, err)))
+    if ((rc = rebuild(r, c, mech, skin, entry, err)))
         return rc;
     st.rebuilds = 1;
     double f2;
@@ -661,7 +652,8 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         return fol_error_set(err, FOL_ENUMERIC, "non-finite force on cell %lld before relaxation",
                              (long long)c->id[arg]);
     double res_entry = st.residual, runaway = RUNAWAY * (res_entry > rp->tol ? res_entry : rp->tol);
-    memcpy(r->y0, c->pos, 3 * n * sizeof(double));
+    if (entry == 1)
+        memcpy(r->y0, c->pos, 3 * n * sizeof(double));
     memset(r->v, 0, 3 * n * sizeof(double));
     double cdamp = 0.0;
     long nblk = (long)((n + BLOCK - 1) / BLOCK);
@@ -693,9 +685,54 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
             status = diverged(&st, res_entry, c, arg, err);
         /* stop = 1 (tol or the cap reached): the loop's tests say which */
     }
-    if (status == FOL_OK)
-        status = final_checks(r, c, &st, err);
+    *stats = st;
+    return status;
+}
+
+/* relax.refresh: the sticky flags make a relaxed state an equilibrium of the bonds it
+ * gathered on its way, which depend on the fictitious dynamics (doc/validity.md).  While
+ * they differ from eqn 21's at the relaxed positions, relax again from those: a state
+ * that passes is an equilibrium of eqn 21 at its own positions. */
+int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
+              const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
+{
+    fol_relax_stats st = {0}, one;
     if (stats)
         *stats = st;
-    return status;
+    int rc = check_inputs(c, mech, rp, err);
+    size_t n = c->n;
+    if (rc || n < 2)
+        return rc;
+    if ((rc = reserve(r, n, err)))
+        return rc;
+    /* the force kernel's choice rules the neighbour scan's too (AVX-512 or not) */
+    r->peri.kernel = rp->kernel;
+    r->peri.masses = rp->masses;
+    r->peri.joins = rp->joins;
+    fol_grid_set_vector_scan(r->grid, rp->kernel == FOL_KERNEL_AUTO || rp->kernel == FOL_KERNEL_AVX512);
+    if ((rc = fol_peri_setup(&r->peri, c, mech, err)))
+        return rc;
+    for (int pass = 0;; pass++) {
+        int status = relax_once(r, c, mech, rp, pass ? 2 : 1, &one, err);
+        st.iterations += one.iterations;
+        st.rebuilds += one.rebuilds;
+        st.remasses += one.remasses;
+        st.residual = one.residual;
+        st.capped = one.capped;
+        if (status) {
+            if (stats)
+                *stats = st;
+            return status;
+        }
+        if (one.capped)
+            break; /* warned (relax.on_cap): no refresh of a state not relaxed */
+        st.changed = (int)fol_peri_bound_changed(&r->peri, c->pos, &r->nl);
+        if (!st.changed || pass >= rp->refresh)
+            break;
+        st.refreshes++;
+    }
+    rc = final_checks(r, c, &st, err);
+    if (stats)
+        *stats = st;
+    return rc;
 }

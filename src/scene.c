@@ -99,6 +99,14 @@ static const param params[] = {
            "fictitious masses of the relaxation: bonds (every bond's stiffness in absolute value) or "
            "tangent (the tangent's row sums state by state, 2-4x smaller inside a clone: larger "
            "pseudo-time steps; doc/performance.md)", TRAJ),
+    CHOICE("relax", "joins", "horizon", "horizon|contact|none", relax.joins,
+           "bonds that may join a horizon during a relaxation (each starts from eqn 21's horizons): "
+           "horizon (any pair entering it), contact (only a pair closer than its stretch-free "
+           "distance xi) or none; with horizon the equilibrium depends on the masses and the "
+           "damping (doc/validity.md)", TRAJ),
+    INT("relax", "refresh", "0", 0, 100, relax.refresh,
+        "relax again from eqn 21's horizons at the relaxed positions while the bonds differ from "
+        "them, at most this often (0: never; doc/validity.md)", TRAJ),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
         "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
         "which overdamps the slowest modes (doc/performance.md)", TRAJ),

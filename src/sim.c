@@ -25,7 +25,7 @@
 #include "step_record.h"
 
 #define SIM_MAGIC "FOLIASIM"
-#define SIM_VERSION 3u /* 3: the parameter hash from the scene table */
+#define SIM_VERSION 4u /* 3: the parameter hash from the scene table; 4: refreshes, changed */
 #define SIM_ENDIAN 0x01020304u
 #define HEADER_BYTES (8 + 4 + 4 + 8 + 8)
 

@@ -14,6 +14,8 @@ static void put_stats(fol_wbuf *b, const fol_relax_stats *st)
     FOL_PUT(b, st->max_move);
     FOL_PUT(b, (int32_t)st->unbonded);
     FOL_PUT(b, (int32_t)st->unbonded_markers);
+    FOL_PUT(b, (int32_t)st->refreshes);
+    FOL_PUT(b, (int32_t)st->changed);
 }
 
 static void get_stats(fol_rbuf *b, fol_relax_stats *st)
@@ -26,6 +28,8 @@ static void get_stats(fol_rbuf *b, fol_relax_stats *st)
     st->max_move = fol_rbuf_f64(b);
     st->unbonded = fol_rbuf_i32(b);
     st->unbonded_markers = fol_rbuf_i32(b);
+    st->refreshes = fol_rbuf_i32(b);
+    st->changed = fol_rbuf_i32(b);
 }
 
 void fol_step_record_put(fol_wbuf *b, const fol_step_record *r)

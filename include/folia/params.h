@@ -33,6 +33,10 @@ enum fol_on_cap { FOL_CAP_WARN = 0, FOL_CAP_ERROR = 1 };
  * (doc/performance.md). */
 enum fol_masses { FOL_MASSES_BONDS = 0, FOL_MASSES_TANGENT = 1 };
 
+/* Which bonds may join a horizon during a relaxation (the sticky flags of folia/peri.h):
+ * any that enters it, only pairs in contact (distance below xi), or none. */
+enum fol_joins { FOL_JOINS_HORIZON = 0, FOL_JOINS_CONTACT = 1, FOL_JOINS_NONE = 2 };
+
 /* Adaptive dynamic relaxation. */
 typedef struct fol_relax_params {
     double tol;        /* stop when max_j |F_j| / (E r0^2) < tol (dimensionless residual) */
@@ -47,6 +51,9 @@ typedef struct fol_relax_params {
                         * above tol when none is at stop_ceiling tol (0: every cell below tol) */
     double stop_ceiling;
     int masses;        /* enum fol_masses: the relaxation's fictitious masses */
+    int joins;         /* enum fol_joins: bonds that may join a horizon during a relaxation */
+    int refresh;       /* after a converged relaxation whose bonds differ from eqn 21's at its
+                        * final positions, relax again from those, at most this often (0: off) */
     /* How to compute, not what (not a scene parameter, in no hash or result): */
     int kernel;        /* force kernel, FOL_KERNEL_* of folia/peri.h; 0 (auto): the best this
                         * CPU runs.  Every kernel gives bitwise the same results. */

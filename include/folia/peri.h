@@ -52,6 +52,7 @@ typedef struct fol_peri {
     double *PQ;           /* 4n: with FOL_MASSES_TANGENT, P = sum xi dV u and Q = sum xi dV |u|_1
                            * over each node's own bonds (u the unit bond vector) at that bound */
     int masses;           /* enum fol_masses (folia/params.h): the bound fol_peri_stiffness gives */
+    int joins;            /* enum fol_joins (folia/params.h): bonds that may join a horizon */
     uint8_t *mark;        /* n bytes of scratch, all 0 between calls */
     struct fol_sell *sell; /* the bound list (fol_peri_bind; NULL before the first) */
     int kernel;           /* FOL_KERNEL_*: AUTO picks the best the CPU runs */
@@ -136,6 +137,10 @@ void fol_peri_stiffness(fol_peri *p, const double *pos, const fol_nlist *nl, uin
  * fol_peri_bound_forces at the positions in p->node (its pass 1 leaves m, theta and the
  * updated flags), as the relaxer has at every list build. */
 void fol_peri_bound_stiffness(fol_peri *p, const fol_nlist *nl, double *bound);
+
+/* Entries of the bound list whose bond (horizon bits of an unbroken bond) under the bound
+ * flags differs from eqn 21's at pos: 0 when the flags are the horizons at pos. */
+size_t fol_peri_bound_changed(const fol_peri *p, const double *pos, const fol_nlist *nl);
 
 /* Cells with no unbroken bond in either direction (k in H_j or j in H_k, eqns 21-22, 27)
  * at positions pos on the bound list nl: lone[j] = 1 for them (lone may be NULL), their

@@ -23,6 +23,9 @@ typedef struct fol_relax_stats {
     int unbonded;       /* cells left without any bond (eqns 21-22, 27) at the end; a
                          * one-cell clone has none */
     int unbonded_markers; /* fiducial markers among them */
+    int refreshes;      /* relaxations again from eqn 21's horizons (relax.refresh) */
+    int changed;        /* bonds (list entries) at the end that differ from eqn 21's at the
+                         * final positions: 0 for an equilibrium of eqn 21 itself */
 } fol_relax_stats;
 
 /* Workspace reused across relaxations of one clone: neighbour grid and lists,
