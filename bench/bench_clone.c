@@ -10,7 +10,8 @@
  *   --damping s   relax.damping (default 0.5, the scene default)
  *   --growth-tol T, --stop-share s, --stop-ceiling c: relax.growth_tol, relax.stop_share,
  *                 relax.stop_ceiling (default: the scene defaults)
- *   --joins r, --refresh n: relax.joins, relax.refresh (default: the scene defaults)
+ *   --joins r, --refresh n: relax.joins, relax.refresh (default: the scene defaults; with
+ *                 --load they apply to --levers only: the state loads with the defaults)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations
@@ -50,6 +51,8 @@ static long peak_kib(void)
 }
 
 /* c relaxed with rp into *out (a copy); its iterations. */
+static fol_relax_stats last; /* of the last relax_copy */
+
 static int relax_copy(const fol_clone *c, const fol_params *p, const fol_relax_params *rp, fol_clone *out)
 {
     fol_error e = {0};
@@ -61,6 +64,7 @@ static int relax_copy(const fol_clone *c, const fol_params *p, const fol_relax_p
         exit(1);
     }
     fol_relaxer_destroy(rx);
+    last = st;
     return st.iterations;
 }
 
@@ -177,10 +181,11 @@ static void lever_line(const fol_clone *start, const fol_params *p, const fol_re
     printf("{\"bench\": \"levers\", \"cells\": %zu, \"masses\": \"%s\", \"damping\": %g, \"stop_share\": %g, "
            "\"joins\": \"%s\", \"refresh\": %d, "
            "\"tol\": %g, \"against\": \"%s\", \"iterations\": %d, \"max_pos_error_r0\": %.3e, "
-           "\"cells_over_2e-3_r0\": %ld, \"F_error\": %.3e, \"eqn21_residual\": %.3e, \"eqn21_cells_above_tol\": %ld}\n",
+           "\"cells_over_2e-3_r0\": %ld, \"F_error\": %.3e, \"eqn21_residual\": %.3e, \"eqn21_cells_above_tol\": %ld, "
+           "\"refreshes\": %d, \"bonds_changed\": %d}\n",
            c.n, rp->masses ? "tangent" : "bonds", rp->damping, rp->stop_share, joins_name(rp->joins), rp->refresh,
            rp->tol, against, it, ep, over, dF,
-           fresh, above);
+           fresh, above, last.refreshes, last.changed);
     fflush(stdout);
     fol_clone_free(&c);
 }
@@ -270,7 +275,7 @@ int main(int argc, char **argv)
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
     p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
                                  .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
-                                 .masses = masses, .joins = joins, .refresh = refresh};
+                                 .masses = masses, .joins = load ? 0 : joins, .refresh = load ? 0 : refresh};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
     p.cells.block_n = block > 0 ? block : 1;
     p.cells.r_mean = 0.01;
@@ -309,7 +314,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_clone: %s\n", err.msg);
         return 1;
     }
-    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0, refreshes = 0;
+    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0, refreshes = 0, left = 0;
     double max_move = 0.0;
     long next2 = 1024, next10 = 1000, relaxations = 0;
     while (!fol_sim_finished(s)) {
@@ -325,6 +330,7 @@ int main(int argc, char **argv)
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
         remasses += r.relax_growth.remasses + r.relax_division.remasses;
         refreshes += r.relax_growth.refreshes + r.relax_division.refreshes;
+        left += (refresh && r.relax_growth.changed) + (refresh && r.divisions > 0 && r.relax_division.changed);
         unbonded = r.relax_division.unbonded;
         max_move = fmax(max_move, fmax(r.relax_growth.max_move, r.relax_division.max_move));
         size_t n = fol_sim_clone(s)->n;
@@ -336,12 +342,12 @@ int main(int argc, char **argv)
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
             printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
                    "\"growth_tol\": %g, \"stop_share\": %g, \"stop_ceiling\": %g, \"masses\": \"%s\", "
-                   "\"joins\": \"%s\", \"refresh\": %d, \"refreshes\": %ld, "
+                   "\"joins\": \"%s\", \"refresh\": %d, \"refreshes\": %ld, \"refresh_capped\": %ld, "
                    "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
                    "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
                    omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
-                   masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, n, r.step, now() - t0, peak_kib(), iters,
+                   masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, left, n, r.step, now() - t0, peak_kib(), iters,
                    relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);
             while (next2 <= (long)n)
@@ -361,6 +367,8 @@ int main(int argc, char **argv)
         }
         free(buf);
     }
+    p.relax.joins = joins; /* a state saved with the defaults loads with them, the rule then applies */
+    p.relax.refresh = refresh;
     if (lever)
         levers(fol_sim_clone(s), &p);
     fol_sim_destroy(s);
