@@ -696,7 +696,7 @@ static int relax_once(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
 int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
               const fol_relax_params *rp, fol_relax_stats *stats, fol_error *err)
 {
-    fol_relax_stats st = {0}, one;
+    fol_relax_stats st = {0}, one = {0}; /* relax_once leaves it on an early failure */
     if (stats)
         *stats = st;
     int rc = check_inputs(c, mech, rp, err);
