@@ -5,6 +5,7 @@
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
  *                    [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c]
  *                    [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n]
+ *                    [--delta0 d]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
  *   --damping s   relax.damping (default 0.5, the scene default)
@@ -12,6 +13,7 @@
  *                 relax.stop_ceiling (default: the scene defaults)
  *   --joins r, --refresh n: relax.joins, relax.refresh (default: the scene defaults; with
  *                 --load they apply to --levers only: the state loads with the defaults)
+ *   --delta0 d    mechanics.delta0, the horizon factor (default 1.05, Table 1)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
  *   --log         one line per step: cells, divisions, iterations of both relaxations
@@ -238,7 +240,7 @@ int main(int argc, char **argv)
     long target = 10000;
     fol_params defaults;
     fol_params_defaults(&defaults);
-    double kappa = 2.0, tol = 1e-4, skin = 0.3, damping = 0.5;
+    double kappa = 2.0, tol = 1e-4, skin = 0.3, damping = 0.5, delta0 = 1.05;
     double growth_tol = defaults.relax.growth_tol, stop_share = defaults.relax.stop_share,
            stop_ceiling = defaults.relax.stop_ceiling;
     int masses = defaults.relax.masses, joins = defaults.relax.joins, refresh = defaults.relax.refresh;
@@ -255,6 +257,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--stop-share") && i + 1 < argc) stop_share = atof(argv[++i]);
         else if (!strcmp(argv[i], "--stop-ceiling") && i + 1 < argc) stop_ceiling = atof(argv[++i]);
         else if (!strcmp(argv[i], "--masses") && i + 1 < argc) masses = !strcmp(argv[++i], "tangent");
+        else if (!strcmp(argv[i], "--delta0") && i + 1 < argc) delta0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--joins") && i + 1 < argc) joins = joins_of(argv[++i]);
         else if (!strcmp(argv[i], "--refresh") && i + 1 < argc) refresh = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
@@ -264,7 +267,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--log")) log = 1;
         else if (!strcmp(argv[i], "--levers")) lever = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--load F] [--save F] [--log] [--levers]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--delta0 d] [--load F] [--save F] [--log] [--levers]\n");
             return 2;
         }
     }
@@ -272,7 +275,7 @@ int main(int argc, char **argv)
     memset(&p, 0, sizeof p);
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
-    p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
+    p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = delta0, .s_max = 1.15};
     p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
                                  .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
                                  .masses = masses, .joins = load ? 0 : joins, .refresh = load ? 0 : refresh};
