@@ -102,11 +102,12 @@ static const param params[] = {
     CHOICE("relax", "joins", "horizon", "horizon|contact|none", relax.joins,
            "bonds that may join a horizon during a relaxation (each starts from eqn 21's horizons): "
            "horizon (any pair entering it), contact (only a pair closer than its stretch-free "
-           "distance xi) or none; with horizon the equilibrium depends on the masses and the "
-           "damping (doc/validity.md)", TRAJ),
+           "distance xi) or none; under each the statistics depend on the masses and the damping "
+           "(doc/validity.md)", TRAJ),
     INT("relax", "refresh", "0", 0, 100, relax.refresh,
         "relax again from eqn 21's horizons at the relaxed positions while the bonds differ from "
-        "them, at most this often (0: never; doc/validity.md)", TRAJ),
+        "them, at most this often (0: never; on grown clones it does not reach a fixed point: "
+        "doc/validity.md)", TRAJ),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
         "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
         "which overdamps the slowest modes (doc/performance.md)", TRAJ),

@@ -83,6 +83,9 @@ int fol_peri_setup(fol_peri *p, const fol_clone *c, const fol_mech_params *mp, f
  *             the number of jumps finite, so the relaxation converges.  The relaxer clears
  *             the flags at every fol_relax entry, so each relaxation starts from the
  *             horizons of eqn 21 (bonds that drifted out during the previous one drop).
+ *             p->joins (relax.joins) limits which bonds may join after the first
+ *             evaluation: any (horizon), pairs closer than xi (contact), none; every kernel
+ *             applies it alike (fol_peri_join_mask, peri_rows.h).
  * Flags are updated by fol_peri_forces and fol_peri_stiffness.  A relaxation's flags live
  * in its bound list (fol_peri_bind below); these unbound forms are the reference. */
 
