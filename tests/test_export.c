@@ -328,7 +328,9 @@ Test(export, planes_and_onset_curve)
 Test(export, tissue_onsets)
 {
     write_file("t.ini", "[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\nnx = 16\nnf = 2\nns = 16\n");
-    int rc = sh("%s run t.ini -o t.h5 --quiet", exe());
+    /* under AddressSanitizer: OpenMPI (PETSc's) leaves allocations at exit that leak
+     * detection cannot attribute (scripts/sanitize.sh); the rest of the checks stay on */
+    int rc = sh("ASAN_OPTIONS=\"${ASAN_OPTIONS:-}:detect_leaks=0\" %s run t.ini -o t.h5 --quiet", exe());
     if (rc != 0 && strstr(out, "without"))
         cr_skip_test("built without the tissue model: %s", out);
     cr_assert_eq(rc, 0, "%s", out);
