@@ -172,13 +172,27 @@ typedef struct csv {
     char ***cell; /* [row][col] */
 } csv;
 
+static void csv_free(csv *c)
+{
+    for (size_t r = 0; r < c->rows; r++) {
+        for (int k = 0; k < c->cols; k++)
+            free(c->cell[r][k]);
+        free(c->cell[r]);
+    }
+    for (int k = 0; k < c->cols; k++)
+        free(c->header[k]);
+    free(c->cell);
+    memset(c, 0, sizeof *c);
+}
+
+/* name's table into c (what c held before is freed: start from csv c = {0}). */
 static void csv_read(const char *name, csv *c)
 {
     char path[512], line[1 << 16];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     FILE *f = fopen(path, "r");
     cr_assert_not_null(f, "%s not written", name);
-    memset(c, 0, sizeof *c);
+    csv_free(c);
     size_t cap = 0;
     for (int first = 1; fgets(line, sizeof line, f); first = 0) {
         line[strcspn(line, "\n")] = '\0';
@@ -268,7 +282,7 @@ Test(export, csv_tables_hold_the_datasets)
     run_small();
     cr_assert_eq(sh("%s export s.h5 --csv tables", exe()), 0, "%s", out);
     cr_assert(strstr(out, "tables/F_steps.csv: ") && strstr(out, "tables/series.csv: "), "%s", out);
-    csv c;
+    csv c = {0};
     csv_read("tables/F_steps.csv", &c);
     cr_assert_str_eq(c.header[0], "kappa_index");
     cr_assert_str_eq(c.header[1], "kappa [1]");
@@ -305,6 +319,7 @@ Test(export, csv_tables_hold_the_datasets)
     csv_read("tables/fit.csv", &c);
     cr_assert_eq(c.rows, 2);
     same_column(&c, 1, "F_xx_sem [1]", "s.h5", "/fit/kappa_1/final_F_sem", 9, 0);
+    csv_free(&c);
 }
 
 Test(export, planes_and_onset_curve)
@@ -312,7 +327,7 @@ Test(export, planes_and_onset_curve)
     write_file("p.ini", "[scene]\nstages = planes, stability\n[cells]\nkappa = 0, 3\n[planes]\nsamples = 3000\nbins = 6\n"
                         "[stability]\npath = curve\npoints = 5\n");
     cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet && %s export p.h5", exe(), exe()), 0, "%s", out);
-    csv c;
+    csv c = {0};
     csv_read("p-csv/planes.csv", &c); /* the default DIR: OUT-csv */
     cr_assert_eq(c.rows, 6);
     cr_assert_str_eq(c.cell[4][csv_col(&c, "cut")], "transverse");
@@ -323,6 +338,7 @@ Test(export, planes_and_onset_curve)
     same_column(&c, -1, "kh [1]", "p.h5", "/stability/curve/kh", 1, 0);
     cr_assert_str_eq(c.cell[2][csv_col(&c, "mode_name")], "checkerboard");
     cr_assert(access("p-csv/series.csv", F_OK) != 0, "a table the file does not have");
+    csv_free(&c);
 }
 
 Test(export, tissue_onsets)
@@ -335,12 +351,13 @@ Test(export, tissue_onsets)
         cr_skip_test("built without the tissue model: %s", out);
     cr_assert_eq(rc, 0, "%s", out);
     cr_assert_eq(sh("%s export t.h5 --csv t", exe()), 0, "%s", out);
-    csv c;
+    csv c = {0};
     csv_read("t/tissue.csv", &c);
     cr_assert_eq(c.rows, 2);
     same_column(&c, -1, "eps_xx [1]", "t.h5", "/tissue/eps_xx", 1, 0);
     same_column(&c, -1, "g2 [1]", "t.h5", "/tissue/g", 3, 1);
     cr_assert_str_eq(c.cell[0][csv_col(&c, "loading")], "compression");
+    csv_free(&c);
 }
 
 /* Bad input: exit 2 and a message naming the problem, nothing written. */
