@@ -175,6 +175,10 @@ static void edit(hid_t f, int base, in_t *in)
             break;
         hid_t t = H5Dget_type(ds), s = H5Dget_space(ds);
         size_t n = (size_t)H5Sget_simple_extent_npoints(s) * H5Tget_size(t);
+        /* variable-length text holds pointers in memory: flipping them would crash HDF5
+         * in this harness, not test folia (the file's bytes are edited elsewhere) */
+        if (H5Tis_variable_str(t) > 0 || H5Tdetect_class(t, H5T_VLEN) > 0)
+            n = 0;
         uint8_t *b = calloc(n + 1, 1);
         if (n && H5Dread(ds, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0) {
             size_t at = ((size_t)byte(in) << 8 | byte(in)) % n;
