@@ -9,16 +9,15 @@
 
 #include "folia/io.h"
 
-static char dir[256];
+#include "scratch.h"
+
 static char out[1 << 22]; /* info on a checkpoint lists every finished clone's frames */
 
 /* Run `folia ARGS` in dir; stdout+stderr into out; returns the exit status. */
 static int folia(const char *args)
 {
-    const char *exe = getenv("FOLIA_EXE");
-    cr_assert_not_null(exe, "FOLIA_EXE is not set (run through meson test)");
     char cmd[8192];
-    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>&1", dir, exe, args);
+    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>&1", dir, exe(), args);
     FILE *p = popen(cmd, "r");
     size_t n = fread(out, 1, sizeof out - 1, p);
     out[n] = '\0';
@@ -26,26 +25,9 @@ static int folia(const char *args)
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-static void write_file(const char *name, const char *text)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    fputs(text, f);
-    fclose(f);
-}
-
-static int exists(const char *name)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    return access(path, F_OK) == 0;
-}
-
 static void setup(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/folia_test_cli_XXXXXX");
-    cr_assert_not_null(mkdtemp(dir));
+    scratch_make("test_cli");
 }
 
 TestSuite(cli, .init = setup);
@@ -116,10 +98,9 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
 {
     /* an ensemble long enough that SIGINT lands mid-run */
     write_file("e.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 2000\nkappa = 0, 2\n");
-    const char *exe = getenv("FOLIA_EXE");
     char cmd[4096];
     snprintf(cmd, sizeof cmd, "cd %s && (%s run e.ini -o e.h5 --quiet 2> e.err & pid=$!; sleep 1; kill -INT $pid; wait $pid; echo $? > e.rc)",
-             dir, exe);
+             dir, exe());
     cr_assert_eq(system(cmd), 0);
     char path[512];
     snprintf(path, sizeof path, "%s/e.rc", dir);
@@ -146,7 +127,7 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     snprintf(cmd2, sizeof cmd2,
              "cd %s && %s info e.h5.ckpt --json | /usr/bin/python3 -c 'import json,sys; c=json.load(sys.stdin)[\"checkpoint\"]; "
              "assert c[\"finished_clones\"] == sum(c[\"finished_by_kappa_index\"].values()); assert c[\"in_progress\"] in (True, False)'",
-             dir, exe);
+             dir, exe());
     cr_assert_eq(system(cmd2), 0, "the JSON of info does not parse: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0);
 }
@@ -166,7 +147,7 @@ Test(cli, quality_flags_reach_info_and_the_fit_leaves_flagged_clones_out)
     snprintf(cmd, sizeof cmd,
              "cd %s && %s info q.h5 --json | /usr/bin/python3 -c 'import json,sys; q=json.load(sys.stdin)[\"quality\"][0]; "
              "assert q[\"moved\"] == 3 and q[\"excluded_from_fit\"] == 0 and len(q[\"flagged_clones\"]) == 3, q'",
-             dir, getenv("FOLIA_EXE"));
+             dir, exe());
     cr_assert_eq(system(cmd), 0, "info --json quality: %s", out);
 }
 
@@ -254,10 +235,9 @@ Test(cli, bad_seed_names_the_option)
 Test(cli, resume_names_the_option_and_takes_the_checkpoint_name)
 {
     write_file("r.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nblock_n = 2\nclones = 3000\nkappa = 1\n");
-    const char *exe = getenv("FOLIA_EXE");
     char cmd[4096];
     snprintf(cmd, sizeof cmd, "cd %s && (%s run r.ini -o r.h5 --quiet 2> r.err & pid=$!; sleep 0.5; kill -INT $pid; wait $pid)",
-             dir, exe);
+             dir, exe());
     cr_assert_eq(system(cmd), 130 << 8, "the run was not interrupted");
     cr_assert(exists("r.h5.ckpt"));
     cr_assert_eq(folia("run --resume r.h5 --set cells.clones=3"), 2, "%s", out);
@@ -280,7 +260,7 @@ Test(cli, interruption_message_on_its_own_line_on_a_terminal)
     write_file("i.ini", "[scene]\nstages = cells\n[cells]\ninitial = single\nkappa = 2\nstop_cells = 3000\nstop_factor = 0\n");
     char cmd[4096], path[512];
     snprintf(cmd, sizeof cmd, "cd %s && script -qec 'timeout -s INT 1 %s run i.ini -o i.h5' i.log > /dev/null < /dev/null",
-             dir, getenv("FOLIA_EXE"));
+             dir, exe());
     cr_assert_neq(system(cmd), -1);
     snprintf(path, sizeof path, "%s/i.log", dir);
     FILE *f = fopen(path, "r");

@@ -17,20 +17,16 @@
 #include "folia_config.h"
 #include "src/distribute.h"
 
-static char dir[256];
+#include "scratch.h"
 
 static void setup(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/folia_dist_XXXXXX");
-    cr_assert_not_null(mkdtemp(dir));
+    scratch_make("dist");
 }
 
 static void teardown(void)
 {
-    char cmd[512];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", dir);
+    scratch_remove();
 }
 
 TestSuite(distribute, .init = setup, .fini = teardown, .timeout = 900); /* four runs each, under ASan on a loaded machine too */
@@ -43,39 +39,9 @@ static int sh(const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(body, sizeof body, fmt, ap);
     va_end(ap);
-    snprintf(cmd, sizeof cmd, "cd %s && FOLIA=%s && %s", dir, getenv("FOLIA_EXE"), body);
+    snprintf(cmd, sizeof cmd, "cd %s && FOLIA=%s && %s", dir, exe(), body);
     int st = system(cmd);
     return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-}
-
-static const char *slurp(const char *name)
-{
-    static char buf[1 << 16];
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "r");
-    size_t n = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
-    buf[n] = '\0';
-    if (f)
-        fclose(f);
-    return buf;
-}
-
-static int exists(const char *name)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    return access(path, F_OK) == 0;
-}
-
-static void write_scene(const char *name, const char *text)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    cr_assert_not_null(f);
-    fputs(text, f);
-    fclose(f);
 }
 
 /* `mpirun -np N`, one thread a rank, as the CI's root (tests/meson.build sets the OMPI_ALLOW
@@ -85,8 +51,8 @@ static void write_scene(const char *name, const char *text)
 /* same file (scripts/compare-results.sh --files), else the test fails with the difference */
 static void assert_same(const char *a, const char *b)
 {
-    int st = sh("%s/scripts/compare-results.sh --files %s %s > cmp.log 2>&1", getenv("FOLIA_SOURCE_ROOT"), a, b);
-    cr_assert_eq(st, 0, "%s", slurp("cmp.log"));
+    int st = sh("%s/scripts/compare-results.sh --files %s %s > cmp.log 2>&1", src(), a, b);
+    cr_assert_eq(st, 0, "%s", read_file("cmp.log"));
 }
 
 static int count(const char *hay, const char *needle)
@@ -130,15 +96,15 @@ Test(distribute, the_plan_is_largest_cost_first_to_the_least_loaded_rank)
  * one file each, the same bit for bit; progress and the result reported once. */
 Test(distribute, one_two_and_three_ranks_write_the_same_file)
 {
-    write_scene("s.ini", ENSEMBLE);
-    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --threads 2 --quiet > one.log 2>&1"), 0, "%s", slurp("one.log"));
+    write_file("s.ini", ENSEMBLE);
+    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --threads 2 --quiet > one.log 2>&1"), 0, "%s", read_file("one.log"));
     cr_assert_eq(sh("$FOLIA run s.ini -o one_t1.h5 --threads 1 --quiet > /dev/null 2>&1"), 0);
     assert_same("one.h5", "one_t1.h5");
     for (int np = 1; np <= 3; np++) {
         char log[32];
         snprintf(log, sizeof log, "np%d.log", np);
         int st = sh(MPIRUN "%d $FOLIA run s.ini -o np%d.h5 > %s 2>&1", np, np, log);
-        const char *said = slurp(log);
+        const char *said = read_file(log);
         cr_assert_eq(st, 0, "%d ranks: %s", np, said);
         char result[32];
         snprintf(result, sizeof result, "result: np%d.h5", np);
@@ -164,7 +130,7 @@ static pid_t start_longer(int np, const char *out)
     if (pid == 0) {
         char cmd[1024];
         snprintf(cmd, sizeof cmd, "cd %s && exec " MPIRUN "%d %s run s.ini -o %s > %s.log 2>&1", dir, np,
-                 getenv("FOLIA_EXE"), out, out);
+                 exe(), out, out);
         execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
         _exit(127);
     }
@@ -186,9 +152,9 @@ static int wait_status(pid_t pid)
 /* finished clones in a checkpoint (folia info --json) */
 static int finished_in(const char *ckpt)
 {
-    cr_assert_eq(sh("$FOLIA info %s --json > info.json 2>&1", ckpt), 0, "%s", slurp("info.json"));
-    const char *j = strstr(slurp("info.json"), "\"finished_clones\": ");
-    cr_assert_not_null(j, "%s", slurp("info.json"));
+    cr_assert_eq(sh("$FOLIA info %s --json > info.json 2>&1", ckpt), 0, "%s", read_file("info.json"));
+    const char *j = strstr(read_file("info.json"), "\"finished_clones\": ");
+    cr_assert_not_null(j, "%s", read_file("info.json"));
     return atoi(j + strlen("\"finished_clones\": "));
 }
 
@@ -197,24 +163,24 @@ static int finished_in(const char *ckpt)
  * of an uninterrupted run, without running its finished clones again. */
 Test(distribute, a_killed_rank_ends_the_run_and_another_rank_count_resumes_it_bitwise)
 {
-    write_scene("s.ini", LONGER);
-    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --threads 2 --quiet > ref.log 2>&1"), 0, "%s", slurp("ref.log"));
+    write_file("s.ini", LONGER);
+    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --threads 2 --quiet > ref.log 2>&1"), 0, "%s", read_file("ref.log"));
     pid_t pid = start_longer(2, "k.h5");
     nanosleep(&(struct timespec){0, 300000000}, NULL);
     cr_assert_eq(sh("pkill -KILL -P %ld -f 'folia run s.ini -o k.h5' -n", (long)pid), 0, "no rank to kill");
     int st = wait_status(pid);
-    cr_assert_neq(st, 0, "mpirun succeeded with a rank killed: %s", slurp("k.h5.log"));
+    cr_assert_neq(st, 0, "mpirun succeeded with a rank killed: %s", read_file("k.h5.log"));
     cr_assert(!exists("k.h5"), "a run with a killed rank left a result file");
     int done = finished_in("k.h5.ckpt");
     cr_assert(done > 0 && done < 24, "%d clones in the checkpoint", done);
     cr_assert_eq(sh("cp k.h5.ckpt one.h5.ckpt"), 0);
-    cr_assert_eq(sh(MPIRUN "3 $FOLIA run --resume k.h5 s.ini > r3.log 2>&1"), 0, "%s", slurp("r3.log"));
+    cr_assert_eq(sh(MPIRUN "3 $FOLIA run --resume k.h5 s.ini > r3.log 2>&1"), 0, "%s", read_file("r3.log"));
     char first[64];
     snprintf(first, sizeof first, "(%d of 24 clones on 3 ranks)", done + 1);
-    cr_assert(strstr(slurp("r3.log"), first), "the resume starts after the %d finished clones: %s", done,
-              slurp("r3.log"));
+    cr_assert(strstr(read_file("r3.log"), first), "the resume starts after the %d finished clones: %s", done,
+              read_file("r3.log"));
     assert_same("ref.h5", "k.h5");
-    cr_assert_eq(sh("$FOLIA run --resume one.h5 s.ini --threads 2 --quiet > r1.log 2>&1"), 0, "%s", slurp("r1.log"));
+    cr_assert_eq(sh("$FOLIA run --resume one.h5 s.ini --threads 2 --quiet > r1.log 2>&1"), 0, "%s", read_file("r1.log"));
     assert_same("ref.h5", "one.h5");
 }
 
@@ -223,17 +189,17 @@ Test(distribute, a_killed_rank_ends_the_run_and_another_rank_count_resumes_it_bi
  * exits 130, so does mpirun; --resume on 2 ranks ends where one process does. */
 Test(distribute, sigterm_checkpoints_every_rank_exits_130_and_resumes_bitwise)
 {
-    write_scene("s.ini", LONGER);
-    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --threads 2 --quiet > ref.log 2>&1"), 0, "%s", slurp("ref.log"));
+    write_file("s.ini", LONGER);
+    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --threads 2 --quiet > ref.log 2>&1"), 0, "%s", read_file("ref.log"));
     pid_t pid = start_longer(3, "t.h5");
     cr_assert_eq(sh("pkill -TERM -P %ld -f 'folia run s.ini -o t.h5'", (long)pid), 0, "no rank to signal");
     int st = wait_status(pid);
-    const char *said = slurp("t.h5.log");
+    const char *said = read_file("t.h5.log");
     cr_assert_eq(st, 130, "exit status %d: %s", st, said);
     cr_assert_eq(count(said, "folia run: interrupted ("), 1, "%s", said);
     cr_assert(strstr(said, "on 3 ranks); checkpoint written to t.h5.ckpt"), "%s", said);
     cr_assert(!exists("t.h5"), "an interrupted run left a result file");
-    cr_assert_eq(sh(MPIRUN "2 $FOLIA run --resume t.h5 s.ini --quiet > r.log 2>&1"), 0, "%s", slurp("r.log"));
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run --resume t.h5 s.ini --quiet > r.log 2>&1"), 0, "%s", read_file("r.log"));
     assert_same("ref.h5", "t.h5");
     cr_assert(!exists("t.h5.ckpt"), "the finished run left its checkpoint");
 }
@@ -243,15 +209,15 @@ Test(distribute, sigterm_checkpoints_every_rank_exits_130_and_resumes_bitwise)
  * ranks return; the checkpoint is written all the same and resumes bitwise. */
 Test(distribute, sigterm_to_mpirun_leaves_a_checkpoint_that_resumes)
 {
-    write_scene("s.ini", LONGER);
+    write_file("s.ini", LONGER);
     pid_t pid = start_longer(2, "m.h5");
     cr_assert_eq(sh("pkill -TERM -x mpirun -P %ld || kill -TERM %ld", (long)getpid(), (long)pid), 0);
     int st = wait_status(pid);
-    cr_assert_neq(st, 0, "%s", slurp("m.h5.log"));
+    cr_assert_neq(st, 0, "%s", read_file("m.h5.log"));
     cr_assert(!exists("m.h5"), "an interrupted run left a result file");
     cr_assert(finished_in("m.h5.ckpt") > 0);
-    cr_assert_eq(sh("$FOLIA run --resume m.h5 s.ini --quiet > r.log 2>&1"), 0, "%s", slurp("r.log"));
-    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --quiet > ref.log 2>&1"), 0, "%s", slurp("ref.log"));
+    cr_assert_eq(sh("$FOLIA run --resume m.h5 s.ini --quiet > r.log 2>&1"), 0, "%s", read_file("r.log"));
+    cr_assert_eq(sh("$FOLIA run s.ini -o ref.h5 --quiet > ref.log 2>&1"), 0, "%s", read_file("ref.log"));
     assert_same("ref.h5", "m.h5");
 }
 
@@ -262,9 +228,9 @@ Test(distribute, a_failing_rank_ends_the_run_with_one_message_and_no_result)
 {
     char text[1024];
     snprintf(text, sizeof text, "%s[relax]\nmax_iter = 3\non_cap = error\n", ENSEMBLE);
-    write_scene("s.ini", text);
+    write_file("s.ini", text);
     int st = sh(MPIRUN "2 $FOLIA run s.ini -o f.h5 > f.log 2>&1");
-    const char *said = slurp("f.log");
+    const char *said = read_file("f.log");
     cr_assert_eq(st, 1, "exit status %d: %s", st, said);
     cr_assert_eq(count(said, "folia run: "), 1, "one message: %s", said);
     cr_assert(strstr(said, "clone") && strstr(said, "hit the cap of 3 iterations"), "%s", said);
@@ -275,9 +241,9 @@ Test(distribute, a_failing_rank_ends_the_run_with_one_message_and_no_result)
 /* Bad input is refused before any rank starts work: once, exit 2. */
 Test(distribute, bad_input_is_refused_once)
 {
-    write_scene("s.ini", "[scene]\nstages = cells\n[cells]\nclones = 0x\n");
+    write_file("s.ini", "[scene]\nstages = cells\n[cells]\nclones = 0x\n");
     int st = sh(MPIRUN "2 $FOLIA run s.ini -o b.h5 > b.log 2>&1");
-    const char *said = slurp("b.log");
+    const char *said = read_file("b.log");
     cr_assert_eq(st, 2, "exit status %d: %s", st, said);
     cr_assert_eq(count(said, "folia run: "), 1, "one message: %s", said);
 }
@@ -286,10 +252,10 @@ Test(distribute, bad_input_is_refused_once)
  * same file as one process. */
 Test(distribute, single_clones_run_on_rank_0_with_the_same_file)
 {
-    write_scene("s.ini", "[scene]\nstages = cells\nseed = 5\n[cells]\ninitial = single\nkappa = 0, 16\n"
+    write_file("s.ini", "[scene]\nstages = cells\nseed = 5\n[cells]\ninitial = single\nkappa = 0, 16\n"
                          "stop_cells = 40\nstop_factor = 0\n[output]\nframe_every = 10\nfinal_frame = true\n");
-    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", slurp("one.log"));
-    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", slurp("two.log"));
+    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", read_file("one.log"));
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", read_file("two.log"));
     assert_same("one.h5", "two.h5");
 }
 
@@ -299,15 +265,15 @@ Test(distribute, single_clones_run_on_rank_0_with_the_same_file)
  * those of one process, and the onset's bracket and strains too (test_tissue_stage.c). */
 Test(distribute, cells_fit_tissue_on_two_ranks)
 {
-    write_scene("s.ini", "[scene]\nstages = cells, fit, tissue\n[cells]\ninitial = block\nblock_n = 3\n"
+    write_file("s.ini", "[scene]\nstages = cells, fit, tissue\n[cells]\ninitial = block\nblock_n = 3\n"
                          "kappa = 0, 16\nclones = 3\nstop_factor = 2\n[tissue]\ngrowth = fit\nloading = film-growth\n"
                          "nx = 16\nnf = 2\nns = 16\n");
-    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", slurp("one.log"));
-    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", slurp("two.log"));
+    cr_assert_eq(sh("$FOLIA run s.ini -o one.h5 --quiet > one.log 2>&1"), 0, "%s", read_file("one.log"));
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o two.h5 --quiet > two.log 2>&1"), 0, "%s", read_file("two.log"));
     static const char *const same[] = {"/cells", "/fit", "/tissue/t_lo", "/tissue/t_hi", "/tissue/eps_xx",
                                        "/tissue/eps_yy", "/tissue/mode"};
     for (int i = 0; i < 7; i++)
         cr_assert_eq(sh("h5diff -q one.h5 two.h5 %s %s > d.log 2>&1", same[i], same[i]), 0, "%s differs: %s",
-                     same[i], slurp("d.log"));
+                     same[i], read_file("d.log"));
 }
 #endif

@@ -12,7 +12,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-static char dir[256];
+#include "scratch.h"
+
 static char out[1 << 20];
 
 static int sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -33,27 +34,9 @@ static int sh(const char *fmt, ...)
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-static const char *exe(void)
-{
-    const char *e = getenv("FOLIA_EXE");
-    cr_assert_not_null(e, "FOLIA_EXE is not set (run through meson test)");
-    return e;
-}
-
-static void write_file(const char *name, const char *text)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    cr_assert_not_null(f);
-    fputs(text, f);
-    fclose(f);
-}
-
 static void setup(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/folia_test_export_XXXXXX");
-    cr_assert_not_null(mkdtemp(dir));
+    scratch_make("test_export");
 }
 
 TestSuite(export, .init = setup);

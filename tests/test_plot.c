@@ -11,7 +11,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-static char dir[256];
+#include "scratch.h"
+
 static char out[1 << 17];
 static char listing[1 << 16]; /* what `folia plot` printed */
 
@@ -30,30 +31,6 @@ static int sh(const char *fmt, ...)
     out[n] = '\0';
     int st = pclose(p);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-static const char *exe(void)
-{
-    const char *e = getenv("FOLIA_EXE");
-    cr_assert_not_null(e, "FOLIA_EXE is not set (run through meson test)");
-    return e;
-}
-
-static const char *src(void)
-{
-    const char *s = getenv("FOLIA_SOURCE_ROOT");
-    cr_assert_not_null(s, "FOLIA_SOURCE_ROOT is not set (run through meson test)");
-    return s;
-}
-
-static void write_file(const char *name, const char *text)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    cr_assert_not_null(f);
-    fputs(text, f);
-    fclose(f);
 }
 
 /* Width and height from a PNG's signature and IHDR chunk; 0 if it is not a PNG. */
@@ -139,16 +116,12 @@ static void check_figures(const char *sub, const expect *e, int n)
 
 static void setup(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/folia_test_plot_XXXXXX");
-    cr_assert_not_null(mkdtemp(dir));
+    scratch_make("test_plot");
 }
 
 static void teardown(void)
 {
-    char cmd[512];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0)
-        fprintf(stderr, "could not remove %s\n", dir);
+    scratch_remove();
 }
 
 TestSuite(plot, .init = setup, .fini = teardown, .timeout = 300);

@@ -24,21 +24,17 @@
 #include "folia/stability.h"
 #include "folia/tissue.h"
 
-static char dir[256];
+#include "scratch.h"
+
 
 static void setup(void)
 {
-    snprintf(dir, sizeof dir, "/tmp/folia_test_tissue_stage_XXXXXX");
-    cr_assert_not_null(mkdtemp(dir));
+    scratch_make("test_tissue_stage");
 }
 
 static void teardown(void)
 {
-    char cmd[512];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    if (system(cmd) != 0) {
-        /* left for /tmp's cleaning */
-    }
+    scratch_remove();
 }
 
 TestSuite(tissue_stage, .init = setup, .fini = teardown, .timeout = 300);
@@ -258,35 +254,12 @@ static int sh(const char *fmt, const char *a)
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-static char *slurp(const char *name)
-{
-    static char buf[1 << 16];
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "r");
-    size_t n = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
-    buf[n] = '\0';
-    if (f)
-        fclose(f);
-    return buf;
-}
-
-static void write_scene(const char *name, const char *text)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    cr_assert_not_null(f);
-    fputs(text, f);
-    fclose(f);
-}
-
 Test(tissue_stage, a_failing_newton_solve_names_the_point_and_step_and_writes_no_result)
 {
-    write_scene("s.ini", SCENE);
+    write_file("s.ini", SCENE);
     int st = sh("PETSC_OPTIONS='-tissue_snes_max_it 1 -tissue_snes_rtol 1e-30 -tissue_snes_atol 1e-300' "
                 "%s run s.ini -o out.h5 --quiet > log 2>&1%s", "");
-    const char *log = slurp("log");
+    const char *log = read_file("log");
     cr_assert_eq(st, 1, "exit status %d: %s", st, log);
     cr_assert(strstr(log, "tissue point 1 of 4 (case 0 (compression), eps_ratio 0)") &&
               strstr(log, "Newton did not converge at load step"), "%s", log);
@@ -334,8 +307,8 @@ static double now(void)
  * the same data as ref.h5 (wall time aside). */
 static void kill_resume_compare(const char *scene, int n)
 {
-    write_scene("s.ini", scene);
-    cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", slurp("ref.log"));
+    write_file("s.ini", scene);
+    cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", read_file("ref.log"));
     /* a run killed once its first checkpoint (after point 1) is there */
     char ck[512];
     snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
@@ -357,14 +330,14 @@ static void kill_resume_compare(const char *scene, int n)
         }
         usleep(1000);
     }
-    cr_assert(!finished, "the run ended before its first checkpoint: %s", slurp("kill.log"));
+    cr_assert(!finished, "the run ended before its first checkpoint: %s", read_file("kill.log"));
     kill(pid, SIGKILL);
     waitpid(pid, &st, 0);
     char path[512];
     snprintf(path, sizeof path, "%s/out.h5", dir);
     cr_assert_neq(access(path, F_OK), 0, "a killed run left a result file");
-    cr_assert_eq(sh("%s run s.ini --resume out.h5 > resume.log 2>&1%s", ""), 0, "%s", slurp("resume.log"));
-    const char *log = slurp("resume.log");
+    cr_assert_eq(sh("%s run s.ini --resume out.h5 > resume.log 2>&1%s", ""), 0, "%s", read_file("resume.log"));
+    const char *log = read_file("resume.log");
     int kept = 0, total = 0, computed = 0;
     const char *l = strstr(log, "tissue: ");
     cr_assert(l && sscanf(l, "tissue: %d of %d points from the checkpoint", &kept, &total) == 2, "%s", log);
@@ -450,14 +423,14 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
 /* folia info prints the points; folia plot overlays them on the Fig 8 curve. */
 Test(tissue_stage, info_table_and_fig8_overlay)
 {
-    write_scene("p.ini", "[scene]\nstages = stability, tissue\n[stability]\npath = curve\npoints = 9\n[tissue]\n"
+    write_file("p.ini", "[scene]\nstages = stability, tissue\n[stability]\npath = curve\npoints = 9\n[tissue]\n"
                          "cases = 1, 2\npath = ratio\neps_ratios = 0.5\n" MESH);
-    cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", slurp("run.log"));
-    cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", slurp("info.log"));
-    const char *info = slurp("info.log");
+    cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", read_file("run.log"));
+    cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
+    const char *info = read_file("info.log");
     cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
               strstr(info, "uniaxial-x1"), "%s", info);
-    cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", slurp("plot.log"));
+    cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
 }
 
 /* ---- post-buckling through the stage (post_steps > 0) ------------------------------------- */
@@ -584,11 +557,11 @@ Test(tissue_stage, post_buckling_equals_the_library_and_its_sidecar_names_its_da
     cr_assert_not_null(fi);
     fol_run_describe_tissue(out, fi, 0);
     fclose(fi);
-    const char *txt = slurp("info.txt");
+    const char *txt = read_file("info.txt");
     cr_assert(strstr(txt, "tissue (1 onset points):") && strstr(txt, "A_post") && strstr(txt, "compression"), "%s", txt);
     /* folia plot: the Fig 9d figure of the continuation */
     cr_assert_eq(sh("%s plot b.h5 -o bf --formats png > plot.log 2>&1 && test -s bf/fig9d_postbuckling.png%s", ""), 0,
-                 "%s", slurp("plot.log"));
+                 "%s", read_file("plot.log"));
 }
 
 /* A point and its continuation are one unit of the checkpoint: killed after the first,
@@ -629,7 +602,7 @@ Test(tissue_stage, curved_post_buckling_through_the_stage)
  * solver tolerance (parallel sums round differently); one result file, no other. */
 Test(tissue_stage, two_mpi_ranks_give_one_file_with_the_same_onsets)
 {
-    write_scene("s.ini", SCENE);
+    write_file("s.ini", SCENE);
     cr_assert_eq(sh("%s run %s -o one.h5 --quiet", "s.ini"), 0);
     char cmd[1024], said[4096];
     snprintf(cmd, sizeof cmd, "cd %s && mpirun --oversubscribe -np 2 %s run s.ini -o two.h5 2>&1", dir, getenv("FOLIA_EXE"));
