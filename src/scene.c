@@ -199,6 +199,8 @@ static const param params[] = {
          "given growth F^g = diag(g1, g2, g3) of the growing layers in their local frame (g1 > 1; growth = fit sets it); 0: the path's growth"),
     TNUM("g2", "1", 0.1, 10, g2, "given growth along X2 (the cylinder's axis), with g1"),
     TNUM("g3", "1", 0.1, 10, g3, "given growth along X3 (e_r), with g1"),
+    TCHOICE("post_control", "load", "load|amplitude", post_control,
+            "post-buckling: each step prescribes the load, or the amplitude along the critical mode with the load solved for (passes limit points; doc/tissue.md)"),
 
     BOOL("output", "series", "true", out.series, "write per-step series (cell count, Delta CN, relaxation, F)"),
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),

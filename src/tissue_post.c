@@ -134,7 +134,7 @@ static PetscErrorCode emit(cell *c, Vec u, const fol_tissue_post_step *st, fol_t
 
 typedef struct path {
     double tc, from, to, amp;
-    int n;
+    int n, control; /* control: enum fol_tissue_post_control */
     fol_tissue_post_step *steps;
     fol_tissue_frame_fn fn;
     void *ctx;
@@ -210,10 +210,194 @@ static PetscErrorCode branch_step(cell *c, double t0, double t1, Vec u, Vec v, d
     PetscFunctionReturn(0);
 }
 
+/* ---- amplitude control (tissue.post_control = amplitude) ------------------------------
+ * Each step prescribes xi = w.(u - u_f), w = v / (v.v) with v the mode at unit top
+ * amplitude and u_f the fundamental state at the first load (so xi is the wave's
+ * amplitude in h to first order), and solves for (u, t) together.  Why amplitude and not
+ * pseudo-arc-length: along a pitchfork's buckled branch the mode's amplitude is the
+ * branch's own parameter (monotone on super- and subcritical branches), the bordered
+ * system stays regular at load limit points, xi = 0 is the fundamental branch, so a
+ * step cannot fall back onto it; arc length needs a scaling of t against u and a
+ * direction rule, and would gain only at amplitude turning points, which wrinkles do
+ * not have. */
+typedef struct amp_ctl {
+    Vec w, r, rt, dur, dut, sv; /* w; residual; dr/dt; the two solves; du/dxi (the secant) */
+    double wf, st;              /* w.u_f; dt/dxi (the secant) */
+    double xi[2], t[2];         /* the last two steps' (xi, t), [1] the latest */
+    int n;                      /* steps taken (the start included) */
+} amp_ctl;
+
+/* the residual r(u; t) - f_imp into R; *bad: an element turned inside out */
+static PetscErrorCode residual(cell *c, Vec u, double t, Vec R, int *bad)
+{
+    PetscFunctionBeginUser;
+    tissue_set_load(c, t);
+    PetscCall(tissue_form(c, u, R, NULL));
+    PetscCall(VecAXPY(R, -1.0, c->f_imp));
+    *bad = c->domain_error;
+    PetscFunctionReturn(0);
+}
+
+/* dr/dt at (u, t) by central differences into A->rt (the load is left at t).  Only
+ * Newton's rate depends on its error: the converged state solves r = f_imp and xi. */
+static PetscErrorCode load_derivative(cell *c, amp_ctl *A, Vec u, double t)
+{
+    const double h = 1e-6 * fmax(fabs(t), 1e-2);
+    int bad;
+    PetscFunctionBeginUser;
+    PetscCall(residual(c, u, t + h, A->rt, &bad));
+    PetscCall(residual(c, u, t - h, A->dut, &bad));
+    PetscCall(VecAXPY(A->rt, -1.0, A->dut));
+    PetscCall(VecScale(A->rt, 0.5 / h));
+    tissue_set_load(c, t);
+    PetscFunctionReturn(0);
+}
+
+/* Newton on the bordered system [K r_t; w^T 0] (du, dt) = -(R, w.(u - u_f) - xi) at
+ * (u, *t): per iteration one LDL^T of K (the inertia's KSP, MUMPS), K du_r = -R and
+ * K du_t = r_t, dt from the constraint.  Tolerances as the load-controlled SNES's. */
+static PetscErrorCode bordered_newton(cell *c, amp_ctl *A, double xi, Vec u, double *t, int *ok)
+{
+    const double lam_f = 2.0 * c->par->mu_ratio * c->par->nu / (1.0 - 2.0 * c->par->nu);
+    PetscReal r0 = 0.0;
+    PetscFunctionBeginUser;
+    *ok = 0;
+    for (int it = 0; it <= 30; it++) {
+        PetscReal rn, wu, wr, wt;
+        int bad;
+        PetscCall(residual(c, u, *t, A->r, &bad));
+        if (bad)
+            break;
+        PetscCall(VecNorm(A->r, NORM_2, &rn));
+        PetscCall(VecDot(A->w, u, &wu));
+        const double g = wu - A->wf - xi;
+        r0 = it ? r0 : rn;
+        if (!isfinite(rn))
+            break;
+        if ((rn <= 1e-10 * lam_f || rn <= 1e-10 * r0) && fabs(g) <= 1e-12 * fmax(1.0, fabs(xi))) {
+            *ok = 1;
+            break;
+        }
+        if (it == 30)
+            break;
+        PetscInt nneg;
+        PetscCall(load_derivative(c, A, u, *t));
+        PetscCall(tissue_inertia(c, u, &nneg)); /* K(u, t) and its factor */
+        PetscCall(KSPSolve(c->kin, A->r, A->dur));
+        PetscCall(KSPSolve(c->kin, A->rt, A->dut));
+        PetscCall(VecDot(A->w, A->dur, &wr));
+        PetscCall(VecDot(A->w, A->dut, &wt));
+        if (!(fabs(wt) > 0))
+            break;
+        const double dt = (g - wr) / wt; /* w.(-du_r - dt du_t) = -g */
+        PetscCall(VecAXPBYPCZ(u, -1.0, -dt, 1.0, A->dur, A->dut));
+        *t += dt;
+        c->newton_its++;
+    }
+    PetscFunctionReturn(0);
+}
+
+/* From (xi[1], u, t[1]) to xi1 by Newton from the secant predictor, A's secant and
+ * history updated; a failed solve is retried as two half steps, up to `depth` times. */
+static PetscErrorCode amp_step(cell *c, amp_ctl *A, double xi1, Vec u, int depth, int *ok)
+{
+    Vec x;
+    const double xi0 = A->xi[1], t0 = A->t[1], d = xi1 - xi0;
+    double t = t0 + d * A->st;
+    PetscFunctionBeginUser;
+    PetscCall(VecDuplicate(u, &x));
+    PetscCall(VecWAXPY(x, d, A->sv, u));
+    PetscCall(bordered_newton(c, A, xi1, x, &t, ok));
+    if (*ok) {
+        PetscCall(VecWAXPY(A->sv, -1.0, u, x));
+        PetscCall(VecScale(A->sv, 1.0 / d));
+        A->st = (t - t0) / d;
+        PetscCall(VecCopy(x, u));
+        A->xi[0] = xi0, A->t[0] = t0;
+        A->xi[1] = xi1, A->t[1] = t;
+    } else if (depth > 0) {
+        PetscCall(amp_step(c, A, xi0 + 0.5 * d, u, depth - 1, ok));
+        if (*ok)
+            PetscCall(amp_step(c, A, xi1, u, depth - 1, ok));
+    }
+    PetscCall(VecDestroy(&x));
+    PetscFunctionReturn(0);
+}
+
+/* The amplitude at the last load t_end: while the last two steps are past the onset and
+ * the load rises, from A^2 linear in the load through them (the pitchfork's law); before
+ * that a pitchfork A^2 = 1.5 h^2 (t / t_c - 1) (measured: 1.3 on the flat cell, 1.9 on
+ * the cylinders).  -1: none (the load falls, past a limit point; or already above it). */
+static double end_amplitude(const amp_ctl *A, const path *pa)
+{
+    const double t_end = pa->to * pa->tc;
+    if (A->n < 3 || A->t[0] < pa->tc) {
+        const double guess = sqrt(1.5 * fmax(pa->to - 1.0, 0.0));
+        return guess > A->xi[1] ? guess : -1.0;
+    }
+    if (!(A->t[1] > A->t[0]))
+        return -1.0;
+    const double a0 = A->xi[0] * A->xi[0], a1 = A->xi[1] * A->xi[1];
+    return sqrt(fmax(a1 + (a1 - a0) * (t_end - A->t[1]) / (A->t[1] - A->t[0]), 0.0));
+}
+
+/* Step k of n by amplitude: targets spaced evenly from the latest xi to the end
+ * estimate (re-estimated every step; the previous increment while the load falls), and
+ * the last step a secant on xi onto t = to t_c when the load rises there. *t: its load. */
+static PetscErrorCode amplitude_step(cell *c, amp_ctl *A, const path *pa, int k, Vec u, double *t, int *ok)
+{
+    const double t_end = pa->to * pa->tc, inc = A->n > 1 ? A->xi[1] - A->xi[0] : 0.0;
+    PetscFunctionBeginUser;
+    const double xe = end_amplitude(A, pa);
+    double xi = xe > A->xi[1] ? A->xi[1] + (xe - A->xi[1]) / (pa->n - k) : A->xi[1] + inc;
+    if (!(xi > A->xi[1]))
+        xi = A->xi[1] + fmax(inc, pa->amp);
+    PetscCall(amp_step(c, A, xi, u, 4, ok));
+    for (int j = 0; *ok && k == pa->n - 1 && j < 8 && A->t[1] != A->t[0]; j++) {
+        const double slope = (A->xi[1] - A->xi[0]) / (A->t[1] - A->t[0]);
+        if (fabs(A->t[1] - t_end) <= 1e-9 * pa->tc || !(slope > 0))
+            break; /* there, or the load falls: the amplitude's step stands */
+        PetscCall(amp_step(c, A, A->xi[1] + slope * (t_end - A->t[1]), u, 4, ok));
+    }
+    *t = A->t[1];
+    A->n++;
+    PetscFunctionReturn(0);
+}
+
+/* A's vectors and its first point: the start state u at t0 (s: the mode s->u at unit
+ * top amplitude, the fundamental state s->u_hi at t0) */
+static PetscErrorCode amp_open(amp_ctl *A, search *s, Vec u, double t0)
+{
+    PetscReal vv, wu;
+    PetscFunctionBeginUser;
+    memset(A, 0, sizeof *A);
+    Vec *v[] = {&A->w, &A->r, &A->rt, &A->dur, &A->dut, &A->sv};
+    for (int i = 0; i < 6; i++)
+        PetscCall(VecDuplicate(u, v[i]));
+    PetscCall(VecDot(s->u, s->u, &vv));
+    PetscCall(VecAXPBY(A->w, 1.0 / vv, 0.0, s->u));
+    PetscCall(VecDot(A->w, s->u_hi, &A->wf));
+    PetscCall(VecDot(A->w, u, &wu));
+    PetscCall(VecCopy(s->u, A->sv)); /* the first predictor: the mode, the load held */
+    A->xi[0] = A->xi[1] = wu - A->wf;
+    A->t[0] = A->t[1] = t0;
+    A->n = 1;
+    PetscFunctionReturn(0);
+}
+
+static void amp_close(amp_ctl *A)
+{
+    Vec *v[] = {&A->w, &A->r, &A->rt, &A->dur, &A->dut, &A->sv};
+    for (int i = 0; i < 6; i++)
+        if (*v[i])
+            VecDestroy(v[i]);
+}
+
 /* the continuation: start, then each load from the last two states' secant */
 static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
 {
     Vec u, v, tmp;
+    amp_ctl A = {0};
     int ok = 1;
     PetscFunctionBeginUser;
     PetscCall(VecDuplicate(s->u, &u));
@@ -232,12 +416,21 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
     if (!ok) {
         pa->fail_step = 0;
         pa->fail_t = pa->from * pa->tc;
+    } else if (pa->control == FOL_TISSUE_POST_AMPLITUDE) {
+        PetscCall(amp_open(&A, s, u, pa->from * pa->tc));
     }
     double t_prev = 0.0;
     for (int k = 0; k < pa->n && ok && !pa->cb_rc; k++) {
-        const double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
+        double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
         fol_tissue_post_step *st = &pa->steps[k];
-        if (k > 0) {
+        if (k > 0 && pa->control == FOL_TISSUE_POST_AMPLITUDE) {
+            PetscCall(amplitude_step(c, &A, pa, k, u, &t, &ok));
+            if (!ok) {
+                pa->fail_step = k;
+                pa->fail_t = A.t[1];
+                break;
+            }
+        } else if (k > 0) {
             double a = pa->steps[k - 1].amplitude;
             PetscCall(branch_step(c, t_prev, t, u, v, &a, 4, &ok));
             if (!ok) {
@@ -264,6 +457,7 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
         PetscCall(emit(c, u, st, pa->fn, pa->ctx, &pa->cb_rc, err));
         t_prev = t;
     }
+    amp_close(&A);
     PetscCall(VecDestroy(&u));
     PetscCall(VecDestroy(&v));
     PetscCall(VecDestroy(&tmp));
@@ -295,7 +489,7 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
     int rc = tissue_open(p, onset, field, &c, &s, err);
     if (!rc) {
         path pa = {.tc = 0.5 * (onset->t_lo + onset->t_hi), .from = from, .to = to, .amp = amplitude_h,
-                   .n = nsteps, .steps = steps, .fn = frame, .ctx = ctx};
+                   .n = nsteps, .control = p->post_control, .steps = steps, .fn = frame, .ctx = ctx};
         memset(steps, 0, (size_t)nsteps * sizeof *steps);
         PetscErrorCode ierr = continuation(&c, &s, &pa, err);
         if (ierr)

@@ -43,6 +43,10 @@ enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1
 enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
 enum fol_tissue_newton_pc { FOL_TISSUE_PC_LAGGED = 0, FOL_TISSUE_PC_FRESH = 1 };
 enum fol_tissue_geometry { FOL_TISSUE_BOX = 0, FOL_TISSUE_CYLINDER = 1 };
+/* the post-buckling continuation's control: the load prescribed per step, or the mode's
+ * amplitude (the load an unknown: passes load limit points, cannot fall back onto the
+ * fundamental branch) */
+enum fol_tissue_post_control { FOL_TISSUE_POST_LOAD = 0, FOL_TISSUE_POST_AMPLITUDE = 1 };
 
 typedef struct fol_tissue_params {
     double mu_ratio;   /* mu_f / mu_s, >= 1 */
@@ -80,6 +84,7 @@ typedef struct fol_tissue_params {
      * g1 = 0: the path's growth.  Given, the load follows g1(t) = 1/(1 - t) and
      * g_i(t) = g_i^s with s = ln g1(t) / ln g1, so t = 1 - 1/g1 is the given F^g. */
     double g1, g2, g3;
+    int post_control;  /* enum fol_tissue_post_control (fol_tissue_postbuckle only) */
 } fol_tissue_params;
 
 /* One converged load step of the onset search (the start t = 0 included). */
