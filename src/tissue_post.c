@@ -496,6 +496,11 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
             rc = tissue_petsc_fail(err, ierr, "in the post-buckling continuation");
         else if (pa.cb_rc)
             rc = pa.cb_rc;
+        else if (pa.fail_step > 0 && pa.control == FOL_TISSUE_POST_AMPLITUDE)
+            rc = fol_error_set(err, FOL_ENUMERIC,
+                               "tissue: post-buckling step %d (amplitude control, from t = %.6g = %.4g t_c) did not "
+                               "converge after 4 halvings of the amplitude step",
+                               pa.fail_step, pa.fail_t, pa.fail_t / pa.tc);
         else if (pa.fail_step > 0)
             rc = fol_error_set(err, FOL_ENUMERIC,
                                "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge, or fell back "

@@ -397,9 +397,10 @@ Test(scene, tissue_post_buckling_keys_and_errors)
     cr_assert_eq(sc.p.tissue.post_from, 0.9);
     cr_assert_eq(sc.p.tissue.post_to, 1.2);
     cr_assert_eq(sc.p.tissue.post_amplitude, 5e-3);
+    cr_assert_eq(sc.p.tissue.cell.post_control, FOL_TISSUE_POST_LOAD, "load control by default");
     fol_scene_free(&sc);
     const char *ok = "[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 5\npost_from = 0.8\npost_to = 1.1\n"
-                     "post_amplitude = 1e-3\n";
+                     "post_amplitude = 1e-3\npost_control = amplitude\n";
     cr_assert_eq(parse(ok, &sc, &err), FOL_OK, "%s", err.msg);
     cr_assert(sc.p.tissue.post_steps == 5 && sc.p.tissue.post_from == 0.8 && sc.p.tissue.post_to == 1.1 &&
               sc.p.tissue.post_amplitude == 1e-3);
@@ -407,6 +408,7 @@ Test(scene, tissue_post_buckling_keys_and_errors)
     fol_scene again;
     cr_assert_eq(fol_scene_parse(&again, resolved, "resolved", NULL, 0, &err), FOL_OK, "%s\n%s", err.msg, resolved);
     cr_assert_eq(again.p.tissue.post_steps, 5);
+    cr_assert_eq(again.p.tissue.cell.post_control, FOL_TISSUE_POST_AMPLITUDE, "%s", resolved);
     cr_assert_eq(fol_scene_check_resume(&sc, &again, &err), FOL_OK, "%s", err.msg);
     free(resolved);
     fol_scene_free(&again);
@@ -421,4 +423,6 @@ Test(scene, tissue_post_buckling_keys_and_errors)
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_from = 0\n", "t.ini:5: [tissue] post_from = '0': out of range");
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_amplitude = 0\n", "t.ini:5: [tissue] post_amplitude = '0': out of range");
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_amplitude = 2\n", "t.ini:5: [tissue] post_amplitude = '2': out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 4\npost_control = arclength\n",
+           "t.ini:6: [tissue] post_control = 'arclength'", "load, amplitude");
 }

@@ -319,6 +319,107 @@ Test(tissue_curved, flat_postbuckling_is_a_supercritical_pitchfork, .init = init
     cr_assert(fabs(t0 - 1.0) < 0.03, "A^2 extrapolates to zero at %g t_c", t0);
 }
 
+/* ---- amplitude control (tissue.post_control = amplitude) -------------------------------- */
+
+/* the last step's amplitude of a load-controlled run from 0.9 t_c to `to` t_c in n steps */
+static double load_path_end(fol_tissue_params p, double to, int n)
+{
+    fol_tissue_post_step st[16];
+    fol_tissue_result r;
+    fol_error e;
+    p.post_control = FOL_TISSUE_POST_LOAD;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, to, n, 5e-3, &r, st, NULL, NULL, &e), FOL_OK, "to %g: %s", to, e.msg);
+    return st[n - 1].amplitude;
+}
+
+/* cubic Lagrange interpolation of y(x) through the four of n points nearest x */
+static double cubic(const double *x, const double *y, int n, double at)
+{
+    int i = 0;
+    while (i < n - 1 && x[i + 1] < at)
+        i++;
+    i = i < 1 ? 0 : i > n - 3 ? n - 4 : i - 1;
+    double s = 0.0;
+    for (int j = i; j < i + 4; j++) {
+        double l = 1.0;
+        for (int m = i; m < i + 4; m++)
+            l *= m == j ? 1.0 : (at - x[m]) / (x[j] - x[m]);
+        s += l * y[j];
+    }
+    return s;
+}
+
+Test(tissue_curved, amplitude_control_passes_through_the_load_controlled_path, .init = init, .fini = fini)
+{
+    /* the same equilibria (same imperfection force), parametrised differently: where the
+     * amplitude-controlled path lands on a load, a load-controlled run to that load has
+     * the same state, to Newton's tolerance */
+    fol_tissue_params p = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_BOX, 50.0);
+    enum { N = 13 };
+    fol_tissue_post_step la[N], am[N];
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, la, NULL, NULL, &e), FOL_OK, "%s", e.msg);
+    p.post_control = FOL_TISSUE_POST_AMPLITUDE;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, am, NULL, NULL, &e), FOL_OK, "%s", e.msg);
+    double lt[N], lA[N];
+    for (int k = 0; k < N; k++) {
+        lt[k] = la[k].factor, lA[k] = la[k].amplitude;
+        cr_log_info("load t/t_c %.5f A %.6f (%d its) | amplitude t/t_c %.5f A %.6f (%d its) n_neg %d\n", la[k].factor,
+                    la[k].amplitude, la[k].newton_its, am[k].factor, am[k].amplitude, am[k].newton_its, am[k].n_neg);
+        cr_assert(isfinite(am[k].t) && am[k].n_neg == 0, "step %d", k);
+        if (k > 0)
+            cr_assert(am[k].amplitude > am[k - 1].amplitude, "amplitude grows (step %d)", k);
+    }
+    /* the first state is the same start, the last lands on post_to t_c */
+    cr_assert_eq(am[0].amplitude, la[0].amplitude);
+    cr_assert(fabs(am[N - 1].factor - 1.2) < 1e-8, "last load %.10g t_c", am[N - 1].factor);
+    cr_assert(fabs(am[N - 1].amplitude / la[N - 1].amplitude - 1.0) < 1e-6, "A(1.2 t_c) %.8g against %.8g",
+              am[N - 1].amplitude, la[N - 1].amplitude);
+    /* two steps next to the onset, each against a load-controlled run to its load */
+    for (int k = 3; k <= 4; k++) {
+        const double a = load_path_end(p, am[k].factor, 5);
+        cr_assert(fabs(a / am[k].amplitude - 1.0) < 1e-6, "t/t_c %.6f: A %.8g (amplitude) against %.8g (load)",
+                  am[k].factor, am[k].amplitude, a);
+    }
+    /* past 1.03 t_c the load path's cubic interpolation is good to 1e-4 (measured 2e-5 .. 1e-4) */
+    for (int k = 1; k < N - 1; k++)
+        if (am[k].factor > 1.03) {
+            const double a = cubic(lt, lA, N, am[k].factor);
+            cr_assert(fabs(a / am[k].amplitude - 1.0) < 3e-4, "t/t_c %.5f: %.6f against %.6f", am[k].factor,
+                      am[k].amplitude, a);
+        }
+}
+
+Test(tissue_curved, amplitude_control_stays_on_the_buckled_branch, .init = init, .fini = fini)
+{
+    /* plain film growth on the sector at R = 30 h: load steps of 0.15 t_c land on the
+     * near-fundamental state at 1.05 t_c (A = 0.015 h where the branch has 0.29 h) and
+     * fail at 1.2 t_c after 4 halvings; prescribing the amplitude, they cannot */
+    fol_tissue_params p = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 30.0);
+    enum { N = 3 };
+    fol_tissue_post_step st[N];
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, st, NULL, NULL, &e), FOL_ENUMERIC,
+                 "load control in 0.15 t_c steps: %s", e.msg);
+    cr_assert(strstr(e.msg, "fell back"), "%s", e.msg);
+    p.post_control = FOL_TISSUE_POST_AMPLITUDE;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, st, NULL, NULL, &e), FOL_OK, "%s", e.msg);
+    for (int k = 0; k < N; k++) {
+        cr_log_info("cylinder R 30, amplitude control: t/t_c %.5f A %.6f newton %d n_neg %d\n", st[k].factor,
+                    st[k].amplitude, st[k].newton_its, st[k].n_neg);
+        cr_assert(isfinite(st[k].t) && st[k].t > 0, "step %d: t = %g", k, st[k].t);
+        if (k > 0)
+            cr_assert(st[k].amplitude > st[k - 1].amplitude, "step %d", k);
+    }
+    cr_assert(st[1].amplitude > 0.1, "on the buckled branch: A = %g at %g t_c", st[1].amplitude, st[1].factor);
+    /* the end is the buckled state load control reaches in 0.05 t_c steps (with halvings) */
+    cr_assert(fabs(st[N - 1].factor - 1.2) < 1e-8, "%.10g", st[N - 1].factor);
+    const double a = load_path_end(coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 30.0), 1.2, 7);
+    cr_assert(fabs(st[N - 1].amplitude / a - 1.0) < 1e-6, "A(1.2 t_c) %.8g against %.8g", st[N - 1].amplitude, a);
+}
+
 /* ---- the 3-D segment at eta = 1 is the cross-section ------------------------------------ */
 
 Test(tissue_curved, segment_in_plane_strain_is_the_cross_section, .init = init, .fini = fini)
