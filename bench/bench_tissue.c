@@ -7,8 +7,10 @@
  *                     [--radius R1,R2,...] [--postbuckle FROM,TO,N,AMPLITUDE] [--set KEY=VALUE]...
  * --radius: the cylinder (Fig 9d) at each outer radius R h, one row per radius with
  *   rel_flat, the difference to the flat cell's onset on the same mesh and loading;
- * --postbuckle: one row per continuation step (t / t_c, amplitude, Newton iterations)
- *   and a summary row with the time of the whole run (onset included).
+ * --postbuckle: one row per continuation step (t / t_c, amplitude, Newton iterations, CPU
+ *   s of the step: the first includes the onset search and the start) and a summary row
+ *   with the time of the whole run (onset included) and of the steps after the first;
+ *   --set post_control=amplitude for amplitude control (doc/tissue.md).
  * peak_mib is the process's peak RSS so far (rank 0; monotone over the rows).
  * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
  * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
@@ -65,6 +67,22 @@ static int curved_rows(fol_tissue_params p, const char *radii, fol_error *e)
     return rc;
 }
 
+/* CPU time at each step's frame (rank 0): the step's time is the difference to the
+ * previous one (the first: the onset search and the start) */
+typedef struct ticks {
+    int n, cap;
+    double *cpu;
+} ticks;
+
+static int tick(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *e)
+{
+    (void)st, (void)fr, (void)e;
+    ticks *t = ctx;
+    if (t->n < t->cap)
+        t->cpu[t->n++] = cpu();
+    return 0;
+}
+
 /* the post-buckling path of p: a row per step and a summary */
 static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
 {
@@ -76,18 +94,28 @@ static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
     fol_tissue_result r;
     if (!st)
         return fol_error_set(e, FOL_ENOMEM, "bench_tissue: out of memory");
+    ticks tk = {.cap = n, .cpu = calloc((size_t)n, sizeof(double))};
     double c0 = cpu();
-    int rc = fol_tissue_postbuckle(p, from, to, n, amp, &r, st, NULL, NULL, e);
+    int rc = tk.cpu ? fol_tissue_postbuckle(p, from, to, n, amp, &r, st, tick, &tk, e)
+                    : fol_error_set(e, FOL_ENOMEM, "bench_tissue: out of memory");
     double c1 = cpu();
-    for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++)
-        printf("{\"bench\":\"tissue_post\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,\"amplitude\":%.6f,"
-               "\"newton_its\":%d,\"n_neg\":%d,\"alignment\":%.3e}\n",
-               k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude, st[k].newton_its, st[k].n_neg, st[k].alignment);
+    int its = 0;
+    for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++) {
+        its += k ? st[k].newton_its : 0;
+        printf("{\"bench\":\"tissue_post\",\"control\":\"%s\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,"
+               "\"amplitude\":%.6f,\"newton_its\":%d,\"n_neg\":%d,\"alignment\":%.3e,\"cpu\":%.3f}\n",
+               p->post_control ? "amplitude" : "load", k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude,
+               st[k].newton_its, st[k].n_neg, st[k].alignment, k < tk.n ? tk.cpu[k] - (k ? tk.cpu[k - 1] : c0) : 0.0);
+    }
+    /* the steps after the first (the start is the same for both controls) */
     if (!rc && fol_tissue_is_root())
-        printf("{\"bench\":\"tissue_post_run\",\"geometry\":%d,\"radius\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,"
-               "\"dofs\":%ld,\"t_c\":%.7f,\"steps\":%d,\"amplitude_imperfection\":%g,\"cpu\":%.3f,\"peak_mib\":%.0f}\n",
-               p->geometry, p->radius, fol_tissue_loading_name(p->loading), p->mu_ratio, r.dofs,
-               0.5 * (r.t_lo + r.t_hi), n, amp, c1 - c0, peak_mib());
+        printf("{\"bench\":\"tissue_post_run\",\"control\":\"%s\",\"geometry\":%d,\"radius\":%g,\"loading\":\"%s\","
+               "\"mu_ratio\":%g,\"dofs\":%ld,\"t_c\":%.7f,\"steps\":%d,\"amplitude_imperfection\":%g,\"cpu\":%.3f,"
+               "\"cpu_continuation\":%.3f,\"newton_its_continuation\":%d,\"peak_mib\":%.0f}\n",
+               p->post_control ? "amplitude" : "load", p->geometry, p->radius, fol_tissue_loading_name(p->loading),
+               p->mu_ratio, r.dofs, 0.5 * (r.t_lo + r.t_hi), n, amp, c1 - c0, tk.n == n ? tk.cpu[n - 1] - tk.cpu[0] : 0.0,
+               its, peak_mib());
+    free(tk.cpu);
     free(st);
     return rc;
 }

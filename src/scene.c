@@ -200,7 +200,7 @@ static const param params[] = {
     TNUM("g2", "1", 0.1, 10, g2, "given growth along X2 (the cylinder's axis), with g1"),
     TNUM("g3", "1", 0.1, 10, g3, "given growth along X3 (e_r), with g1"),
     TCHOICE("post_control", "load", "load|amplitude", post_control,
-            "post-buckling: each step prescribes the load, or the amplitude along the critical mode with the load solved for (passes limit points; doc/tissue.md)"),
+            "post-buckling: each step prescribes the load, or the amplitude along the critical mode with the load solved for (cannot fall back onto the fundamental branch; doc/tissue.md)"),
 
     BOOL("output", "series", "true", out.series, "write per-step series (cell count, Delta CN, relaxation, F)"),
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
