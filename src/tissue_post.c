@@ -324,21 +324,21 @@ static PetscErrorCode amp_step(cell *c, amp_ctl *A, double xi1, Vec u, int depth
     PetscFunctionReturn(0);
 }
 
-/* The amplitude at the last load t_end: while the last two steps are past the onset and
- * the load rises, from A^2 linear in the load through them (the pitchfork's law); before
- * that a pitchfork A^2 = 1.5 h^2 (t / t_c - 1) (measured: 1.3 on the flat cell, 1.9 on
- * the cylinders).  -1: none (the load falls, past a limit point; or already above it). */
+/* The amplitude at the last load t_end: a pitchfork A^2 = 1.5 h^2 (t / t_c - 1) (measured:
+ * 1.3 on the flat cell, 1.9 on the cylinders) until there are two steps beyond the start,
+ * then A^2 extrapolated linearly in the load through the last two (the pitchfork's law
+ * past the onset; below it that underestimates, so not below the first guess there).
+ * -1: none (the load falls, past a limit point; or the amplitude is beyond the guess). */
 static double end_amplitude(const amp_ctl *A, const path *pa)
 {
-    const double t_end = pa->to * pa->tc;
-    if (A->n < 3 || A->t[0] < pa->tc) {
-        const double guess = sqrt(1.5 * fmax(pa->to - 1.0, 0.0));
+    const double t_end = pa->to * pa->tc, guess = sqrt(1.5 * fmax(pa->to - 1.0, 0.0));
+    if (A->n < 3)
         return guess > A->xi[1] ? guess : -1.0;
-    }
     if (!(A->t[1] > A->t[0]))
         return -1.0;
     const double a0 = A->xi[0] * A->xi[0], a1 = A->xi[1] * A->xi[1];
-    return sqrt(fmax(a1 + (a1 - a0) * (t_end - A->t[1]) / (A->t[1] - A->t[0]), 0.0));
+    const double e = sqrt(fmax(a1 + (a1 - a0) * (t_end - A->t[1]) / (A->t[1] - A->t[0]), 0.0));
+    return A->t[1] < pa->tc ? fmax(e, guess) : e;
 }
 
 /* Step k of n by amplitude: targets spaced evenly from the latest xi to the end

@@ -420,6 +420,36 @@ Test(tissue_curved, amplitude_control_stays_on_the_buckled_branch, .init = init,
     cr_assert(fabs(st[N - 1].amplitude / a - 1.0) < 1e-6, "A(1.2 t_c) %.8g against %.8g", st[N - 1].amplitude, a);
 }
 
+Test(tissue_curved, amplitude_control_passes_a_load_minimum, .init = init, .fini = fini)
+{
+    /* near the Biot limit (mu_f/mu_s = 1.2) with A_imp = 5e-3 h from 0.9 t_c the start is
+     * an unstable state (n_neg 2) and along the path from it the load first falls (to
+     * 0.892 t_c), then rises: load control fails at its first step; with the amplitude
+     * prescribed the minimum is passed (doc/tissue.md: not the stable branch, which
+     * A_imp = 1e-3 from 0.8 t_c follows with a rising load) */
+    fol_tissue_params p = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_BOX, 50.0);
+    p.mu_ratio = 1.2;
+    enum { N = 9 };
+    fol_tissue_post_step st[N];
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.1, N, 5e-3, &r, st, NULL, NULL, &e), FOL_ENUMERIC, "load control");
+    cr_assert(strstr(e.msg, "step 1 "), "%s", e.msg);
+    p.post_control = FOL_TISSUE_POST_AMPLITUDE;
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.1, N, 5e-3, &r, st, NULL, NULL, &e), FOL_OK, "%s", e.msg);
+    for (int k = 0; k < N; k++) {
+        cr_log_info("mu 1.2, amplitude control: t/t_c %.5f A %.6f newton %d n_neg %d\n", st[k].factor, st[k].amplitude,
+                    st[k].newton_its, st[k].n_neg);
+        cr_assert(isfinite(st[k].t), "step %d", k);
+        if (k > 0)
+            cr_assert(st[k].amplitude > st[k - 1].amplitude, "step %d", k);
+        if (k > 1)
+            cr_assert(st[k].t > st[k - 1].t, "the load rises again (step %d)", k);
+    }
+    cr_assert(st[1].t < st[0].t, "the load falls past the start: %.6f t_c", st[1].factor);
+    cr_assert(fabs(st[N - 1].factor - 1.1) < 1e-8, "%.10g", st[N - 1].factor);
+}
+
 /* ---- the 3-D segment at eta = 1 is the cross-section ------------------------------------ */
 
 Test(tissue_curved, segment_in_plane_strain_is_the_cross_section, .init = init, .fini = fini)
