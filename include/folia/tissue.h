@@ -209,9 +209,14 @@ typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_post_step *step, 
  * fol_tissue_onset), then nsteps (>= 2) load steps t = t_c (from .. to) (e.g. 0.9 ..
  * 1.2), starting from the fundamental state at from t_c with an imperfection: the
  * constant force that deflects that state by `amplitude` (in h; 5e-3 keeps the path
- * stable, see doc/tissue.md) in the shape of the critical mode.  Newton (full steps)
- * from the secant predictor; a step that fails, or whose amplitude falls (back on the
- * fundamental branch), is halved up to 4 times.  steps[0..nsteps) filled; frame (may
+ * stable, see doc/tissue.md) in the shape of the critical mode.  p->post_control =
+ * FOL_TISSUE_POST_LOAD: Newton (full steps) at each load from the secant predictor; a
+ * step that fails, or whose amplitude falls (back on the fundamental branch), is halved
+ * up to 4 times.  FOL_TISSUE_POST_AMPLITUDE: each step prescribes the mode's projection
+ * (its amplitude in h), Newton on the bordered system solves for the state and the load
+ * (steps[k].t), the targets spaced evenly up to an estimate of the amplitude at to t_c
+ * and the last step on to t_c; a failed step is halved up to 4 times.  steps[0..nsteps)
+ * filled; frame (may
  * be NULL) called on rank 0 after each step, every rank calls this function.
  * FOL_ENUMERIC when a step fails (steps before it are filled, the rest zero). */
 int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
