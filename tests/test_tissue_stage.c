@@ -501,9 +501,11 @@ static void post_equals_the_library(fol_h5 *h, int i, const fol_tissue_params *p
         free(x);
     }
 #undef COL
-    /* the continuation goes up through the onset and the wave grows past it */
+    /* the continuation goes up through the onset (on the load grid under load control)
+     * and the wave grows past it */
     for (size_t k = 0; k + 1 < n; k++) {
-        cr_assert_float_eq(fac[k], from + (to - from) * k / (nsteps - 1.0), 1e-12);
+        if (p->post_control == FOL_TISSUE_POST_LOAD)
+            cr_assert_float_eq(fac[k], from + (to - from) * k / (nsteps - 1.0), 1e-12);
         cr_assert(a[k + 1] > a[k], "amplitude %g then %g", a[k], a[k + 1]);
     }
     cr_assert(a[0] < 3 * amp && a[n - 1] > 50 * amp, "A from %g to %g h (imperfection %g h)", a[0], a[n - 1], amp);
@@ -593,6 +595,35 @@ Test(tissue_stage, curved_post_buckling_through_the_stage)
     fol_h5 h;
     cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
     post_equals_the_library(&h, 0, &p, 7, 0.9, 1.2, 5e-3);
+    fol_h5_close(&h);
+}
+
+/* post_control = amplitude through the stage: the key reaches the continuation, /post
+ * equals the library's amplitude-controlled path (its loads are its own, the last at
+ * post_to t_c) */
+Test(tissue_stage, amplitude_controlled_post_buckling_through_the_stage)
+{
+    char out[512];
+    snprintf(out, sizeof out, "%s/am.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\nloading = film-growth\ngeometry = cylinder\n"
+                          "radius = 30\npost_control = amplitude\n" MESH POST,
+                          out, &sum, &e), FOL_OK, "%s", e.msg);
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.nx = 16, p.nf = 2, p.ns = 16;
+    p.loading = FOL_TISSUE_FILM_GROWTH;
+    p.geometry = FOL_TISSUE_CYLINDER;
+    p.radius = 30;
+    p.post_control = FOL_TISSUE_POST_AMPLITUDE;
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    post_equals_the_library(&h, 0, &p, 7, 0.9, 1.2, 5e-3);
+    size_t m;
+    double *f = read_all(&h, "/tissue/point_0/post/factor", 'd', &m);
+    cr_assert(m == 7 && fabs(f[6] - 1.2) < 1e-8 && fabs(f[1] - 0.95) > 1e-3, "the amplitude's loads, the last 1.2 t_c");
+    free(f);
     fol_h5_close(&h);
 }
 
