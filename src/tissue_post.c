@@ -254,8 +254,9 @@ static PetscErrorCode load_derivative(cell *c, amp_ctl *A, Vec u, double t)
 }
 
 /* Newton on the bordered system [K r_t; w^T 0] (du, dt) = -(R, w.(u - u_f) - xi) at
- * (u, *t): per iteration one LDL^T of K (the inertia's KSP, MUMPS), K du_r = -R and
- * K du_t = r_t, dt from the constraint.  Tolerances as the load-controlled SNES's. */
+ * (u, *t): per iteration one LDL^T of K (the inertia's KSP, MUMPS), K du_r = R and
+ * K du_t = r_t, du = -du_r - dt du_t with dt from the constraint.  Tolerances as the
+ * load-controlled SNES's. */
 static PetscErrorCode bordered_newton(cell *c, amp_ctl *A, double xi, Vec u, double *t, int *ok)
 {
     const double lam_f = 2.0 * c->par->mu_ratio * c->par->nu / (1.0 - 2.0 * c->par->nu);
