@@ -43,6 +43,10 @@ enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1
 enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
 enum fol_tissue_newton_pc { FOL_TISSUE_PC_LAGGED = 0, FOL_TISSUE_PC_FRESH = 1 };
 enum fol_tissue_geometry { FOL_TISSUE_BOX = 0, FOL_TISSUE_CYLINDER = 1 };
+/* the post-buckling continuation's control: the load prescribed per step, or the mode's
+ * amplitude (the load an unknown: passes load limit points, cannot fall back onto the
+ * fundamental branch) */
+enum fol_tissue_post_control { FOL_TISSUE_POST_LOAD = 0, FOL_TISSUE_POST_AMPLITUDE = 1 };
 
 typedef struct fol_tissue_params {
     double mu_ratio;   /* mu_f / mu_s, >= 1 */
@@ -80,6 +84,7 @@ typedef struct fol_tissue_params {
      * g1 = 0: the path's growth.  Given, the load follows g1(t) = 1/(1 - t) and
      * g_i(t) = g_i^s with s = ln g1(t) / ln g1, so t = 1 - 1/g1 is the given F^g. */
     double g1, g2, g3;
+    int post_control;  /* enum fol_tissue_post_control (fol_tissue_postbuckle only) */
 } fol_tissue_params;
 
 /* One converged load step of the onset search (the start t = 0 included). */
@@ -204,9 +209,14 @@ typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_post_step *step, 
  * fol_tissue_onset), then nsteps (>= 2) load steps t = t_c (from .. to) (e.g. 0.9 ..
  * 1.2), starting from the fundamental state at from t_c with an imperfection: the
  * constant force that deflects that state by `amplitude` (in h; 5e-3 keeps the path
- * stable, see doc/tissue.md) in the shape of the critical mode.  Newton (full steps)
- * from the secant predictor; a step that fails, or whose amplitude falls (back on the
- * fundamental branch), is halved up to 4 times.  steps[0..nsteps) filled; frame (may
+ * stable, see doc/tissue.md) in the shape of the critical mode.  p->post_control =
+ * FOL_TISSUE_POST_LOAD: Newton (full steps) at each load from the secant predictor; a
+ * step that fails, or whose amplitude falls (back on the fundamental branch), is halved
+ * up to 4 times.  FOL_TISSUE_POST_AMPLITUDE: each step prescribes the mode's projection
+ * (its amplitude in h), Newton on the bordered system solves for the state and the load
+ * (steps[k].t), the targets spaced evenly up to an estimate of the amplitude at to t_c
+ * and the last step on to t_c; a failed step is halved up to 4 times.  steps[0..nsteps)
+ * filled; frame (may
  * be NULL) called on rank 0 after each step, every rank calls this function.
  * FOL_ENUMERIC when a step fails (steps before it are filled, the rest zero). */
 int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
