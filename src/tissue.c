@@ -720,6 +720,109 @@ PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq)
     PetscFunctionReturn(0);
 }
 
+PetscErrorCode tissue_scatter(cell *c, const double *a, Vec v)
+{
+    Vec nat, seq;
+    VecScatter sc;
+    PetscMPIInt rank;
+    PetscFunctionBeginUser;
+    PetscCall(DMDACreateNaturalVector(c->da, &nat));
+    PetscCall(VecScatterCreateToZero(nat, &sc, &seq));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    if (rank == 0) {
+        PetscScalar *x;
+        PetscInt n;
+        PetscCall(VecGetLocalSize(seq, &n));
+        PetscCall(VecGetArray(seq, &x));
+        for (PetscInt i = 0; i < n; i++)
+            x[i] = a[i];
+        PetscCall(VecRestoreArray(seq, &x));
+    }
+    PetscCall(VecScatterBegin(sc, seq, nat, INSERT_VALUES, SCATTER_REVERSE));
+    PetscCall(VecScatterEnd(sc, seq, nat, INSERT_VALUES, SCATTER_REVERSE));
+    PetscCall(DMDANaturalToGlobalBegin(c->da, nat, INSERT_VALUES, v));
+    PetscCall(DMDANaturalToGlobalEnd(c->da, nat, INSERT_VALUES, v));
+    PetscCall(VecScatterDestroy(&sc));
+    PetscCall(VecDestroy(&seq));
+    PetscCall(VecDestroy(&nat));
+    PetscFunctionReturn(0);
+}
+
+/* the vectors v gathered into snap->vec on rank 0 (*nomem: out of memory there) */
+static PetscErrorCode snapshot_vectors(cell *c, tissue_snapshot *snap, Vec v[TISSUE_SNAP_VECS], int *nomem)
+{
+    PetscMPIInt rank;
+    PetscFunctionBeginUser;
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    *nomem = 0;
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++) {
+        Vec seq;
+        PetscCall(tissue_gather(c, v[i], &seq));
+        if (rank == 0) {
+            const PetscScalar *a;
+            PetscInt n;
+            PetscCall(VecGetLocalSize(seq, &n));
+            snap->n = n;
+            snap->vec[i] = malloc(((size_t)n + 1) * sizeof *snap->vec[i]);
+            *nomem |= !snap->vec[i];
+            PetscCall(VecGetArrayRead(seq, &a));
+            for (PetscInt j = 0; snap->vec[i] && j < n; j++)
+                snap->vec[i][j] = PetscRealPart(a[j]);
+            PetscCall(VecRestoreArrayRead(seq, &a));
+        }
+        PetscCall(VecDestroy(&seq));
+    }
+    PetscFunctionReturn(0);
+}
+
+PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec v[TISSUE_SNAP_VECS])
+{
+    const tissue_hooks *h = s->hooks;
+    PetscMPIInt rank;
+    int nomem, rc = FOL_OK;
+    PetscFunctionBeginUser;
+    if (!h || !h->poll)
+        PetscFunctionReturn(0);
+    int want = h->poll(h->ctx); /* a signal may reach one rank only: the largest answer */
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &want, 1, MPI_INT, MPI_MAX, PETSC_COMM_WORLD));
+    if (!want)
+        PetscFunctionReturn(0);
+    PetscCall(snapshot_vectors(c, snap, v, &nomem));
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    snap->seconds = s->seconds0 + MPI_Wtime() - s->t_start;
+    if (rank == 0)
+        rc = nomem ? fol_error_set(s->err, FOL_ENOMEM, "tissue: out of memory for the point's snapshot")
+                   : h->save(h->ctx, snap, s->err);
+    tissue_snapshot_free(snap);
+    PetscCallMPI(MPI_Bcast(&rc, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+    s->hook_rc = rc;
+    s->stopped = !rc && want > 1;
+    PetscFunctionReturn(0);
+}
+
+int tissue_snapshot_fits(const cell *c, const fol_tissue_result *built, const tissue_snapshot *f, int phase,
+                         fol_error *err)
+{
+    const long dofs = (long)c->sx.n_basis * (c->d == 3 ? c->sy.n_basis : 1) * c->sz.n_basis * c->d;
+    const char *why = NULL;
+    if (f->phase != phase)
+        why = phase == TISSUE_SNAP_ONSET ? "it is of the continuation, not of the onset search"
+                                         : "it is of the onset search, not of the continuation";
+    else if (f->n != dofs)
+        why = "its vectors are not the cell's size (another mesh?)";
+    else if (f->res.eps_analytic != built->eps_analytic || f->res.kh_analytic != built->kh_analytic)
+        why = "it is of another point (its analytical onset differs)";
+    else if (phase == TISSUE_SNAP_ONSET &&
+             !(f->t_lo >= 0 && (f->t_hi < 0 || f->t_hi > f->t_lo) && f->next >= 1 && f->steps >= 1 &&
+               f->res.n_history >= 1 && f->res.n_history <= FOL_TISSUE_MAX_HISTORY && f->newton_its >= 0))
+        why = "its load bracket or counters are inconsistent";
+    else if (phase == TISSUE_SNAP_POST && !(f->res.t_hi > f->res.t_lo && f->res.t_lo > 0 && f->next >= 1))
+        why = "its onset bracket or step is inconsistent";
+    if (!why)
+        return FOL_OK;
+    return fol_error_set(err, FOL_EINPUT, "tissue: the point's saved state does not fit it: %s", why);
+}
+
 double tissue_top_amplitude(const cell *c, const PetscScalar *a)
 {
     const int n1 = 8 * c->sx.n_basis;
@@ -831,7 +934,8 @@ static PetscErrorCode advance(cell *c, search *s, double t, int depth, double *t
     PetscFunctionReturn(0);
 }
 
-enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4, SEARCH_NOMEM = 5 };
+enum { SEARCH_OK = 0, SEARCH_NEWTON = 1, SEARCH_NONE = 2, SEARCH_UNSTABLE_START = 4, SEARCH_NOMEM = 5,
+       SEARCH_STOPPED = 6, SEARCH_HOOK = 7 };
 
 /* One load step of the bracket to t: the stable end moves up, or t becomes the unstable
  * end.  *ok = 0: Newton failed (advance). */
@@ -843,6 +947,7 @@ static PetscErrorCode bracket_step(cell *c, search *s, double t, int *ok)
     PetscCall(advance(c, s, t, 4, &t_at, &nneg, ok));
     if (!*ok)
         PetscFunctionReturn(0);
+    s->factor_hi = nneg > 0; /* the last factor is of the state the step converged to */
     if (nneg == 0) {
         PetscCall(move_lo(s, t_at));
     } else {
@@ -853,27 +958,28 @@ static PetscErrorCode bracket_step(cell *c, search *s, double t, int *ok)
     PetscFunctionReturn(0);
 }
 
-/* Load steps t_guess x (0.6 .. 4, then 1.5 per step up to t = 0.9) until the tangent
- * has a negative eigenvalue, then
- * bisection on the inertia (integer decisions only: the same on any number of ranks)
- * to a bracket of relative width tol. */
-static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *status)
+PetscErrorCode tissue_first_factor(cell *c, Vec z)
 {
-    /* dense just above the analytical onset, where a converged mesh's onset lies (the
-     * discrete cell is stiffer): 11 steps to a 1e-4 bracket at +0.2 %, 15 before */
-    static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
-                               1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
-    const double t_max = 0.9;
+    PetscInt nneg;
+    PetscFunctionBeginUser;
+    PetscCall(VecZeroEntries(z));
+    tissue_set_load(c, 0.0);
+    PetscCall(tissue_inertia(c, z, &nneg));
+    PetscFunctionReturn(0);
+}
+
+/* The search's start t = 0: equilibrium under the held eps_yy of an eta path (u = 0
+ * otherwise), stable or SEARCH_UNSTABLE_START. */
+static PetscErrorCode bracket_start(cell *c, search *s, int *status)
+{
     PetscInt nneg = 0;
     int ok;
     PetscFunctionBeginUser;
     s->t_lo = 0.0;
     s->t_hi = -1.0;
-    PetscCall(VecZeroEntries(s->u_lo));
+    s->next = 0;
     PetscCall(VecZeroEntries(s->v));
-    /* the start t = 0: equilibrium under the held eps_yy of an eta path (u = 0 otherwise) */
-    tissue_set_load(c, 0.0);
-    PetscCall(tissue_inertia(c, s->u_lo, &nneg)); /* the first factor */
+    PetscCall(tissue_first_factor(c, s->u_lo));
     PetscCall(tissue_newton(c, 0.0, s->u_lo, NULL, 0.0, s->u, &ok, &s->why));
     if (!ok) {
         s->fail_t = 0.0;
@@ -884,33 +990,108 @@ static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *sta
     PetscCall(tissue_inertia(c, s->u, &nneg));
     record_step(c, 0.0, nneg, c->newton_its);
     PetscCall(VecCopy(s->u, s->u_lo));
-    if (nneg > 0) {
-        *status = SEARCH_UNSTABLE_START;
+    s->factor_hi = 0;
+    *status = nneg > 0 ? SEARCH_UNSTABLE_START : SEARCH_OK;
+    PetscFunctionReturn(0);
+}
+
+/* The search as the snapshot s->hooks->from left it, with the factors the uninterrupted
+ * search had: MUMPS analyses the pattern with the values of its first factor (t = 0, u =
+ * 0), so that one again, then the last converged state's, Newton's lagged preconditioner
+ * for the next step.  The same Newton path, to every bit (test). */
+static PetscErrorCode bracket_resume(cell *c, search *s)
+{
+    const tissue_snapshot *f = s->hooks->from;
+    Vec vec[TISSUE_SNAP_VECS] = {s->u_lo, s->v, s->u_hi};
+    PetscInt nneg;
+    PetscFunctionBeginUser;
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++)
+        PetscCall(tissue_scatter(c, f->vec[i], vec[i]));
+    s->t_lo = f->t_lo;
+    s->t_hi = f->t_hi;
+    s->nneg_hi = f->nneg_hi;
+    s->next = f->next;
+    s->factor_hi = f->factor_hi;
+    c->steps = f->steps;
+    c->newton_its = f->newton_its;
+    c->out->n_history = f->res.n_history;
+    memcpy(c->out->history, f->res.history, sizeof c->out->history);
+    PetscCall(tissue_first_factor(c, s->u));
+    tissue_set_load(c, f->factor_hi ? f->t_hi : f->t_lo);
+    PetscCall(tissue_inertia(c, f->factor_hi ? s->u_hi : s->u_lo, &nneg));
+    PetscFunctionReturn(0);
+}
+
+/* After a converged bracket step: the snapshot to the hooks (SEARCH_STOPPED: saved and
+ * asked to stop; SEARCH_HOOK: the save failed) */
+static PetscErrorCode bracket_checkpoint(cell *c, search *s, int *status)
+{
+    PetscFunctionBeginUser;
+    *status = SEARCH_OK;
+    if (!s->hooks)
         PetscFunctionReturn(0);
-    }
+    tissue_snapshot snap = {.phase = TISSUE_SNAP_ONSET, .next = s->next, .factor_hi = s->factor_hi,
+                            .nneg_hi = (int)s->nneg_hi, .steps = c->steps, .newton_its = c->newton_its,
+                            .t_lo = s->t_lo, .t_hi = s->t_hi, .res = *c->out};
+    Vec vec[TISSUE_SNAP_VECS] = {s->u_lo, s->v, s->u_hi};
+    PetscCall(tissue_checkpoint(c, s, &snap, vec));
+    *status = s->stopped ? SEARCH_STOPPED : s->hook_rc ? SEARCH_HOOK : SEARCH_OK;
+    PetscFunctionReturn(0);
+}
+
+/* Load steps t_guess x (0.6 .. 4, then 1.5 per step up to t = 0.9) from the list's entry
+ * s->next until the tangent has a negative eigenvalue (SEARCH_NONE: none up to t = 0.9). */
+static PetscErrorCode bracket_walk(cell *c, double t_guess, search *s, int *status)
+{
+    /* dense just above the analytical onset, where a converged mesh's onset lies (the
+     * discrete cell is stiffer): 11 steps to a 1e-4 bracket at +0.2 %, 15 before */
+    static const double f[] = {0.6,  0.9,  0.98, 1.0, 1.005, 1.01, 1.02, 1.04, 1.07, 1.1,
+                               1.2,  1.35, 1.5,  1.75, 2.0,  2.5,  3.0,  4.0};
+    const double t_max = 0.9;
     const size_t nf = sizeof f / sizeof f[0];
-    for (size_t k = 0; s->t_hi < 0; k++) { /* past the list: x 1.5 per step up to t_max */
+    int ok;
+    PetscFunctionBeginUser;
+    for (size_t k = (size_t)s->next; s->t_hi < 0; k++) { /* past the list: x 1.5 per step up to t_max */
         double t = fmin(k < nf ? f[k] * t_guess : 1.5 * s->t_lo, t_max);
         if (t <= s->t_lo)
             break;
+        s->next = (int)k + 1;
         PetscCall(bracket_step(c, s, t, &ok));
         if (!ok) {
             *status = SEARCH_NEWTON;
             PetscFunctionReturn(0);
         }
+        PetscCall(bracket_checkpoint(c, s, status));
+        if (*status)
+            PetscFunctionReturn(0);
     }
-    if (s->t_hi < 0) {
-        *status = SEARCH_NONE;
+    *status = s->t_hi < 0 ? SEARCH_NONE : SEARCH_OK;
+    PetscFunctionReturn(0);
+}
+
+/* The walk to the first unstable state, then bisection on the inertia (integer decisions
+ * only: the same on any number of ranks) to a bracket of relative width tol; from the
+ * start, or from a snapshot (s->hooks->from). */
+static PetscErrorCode bracket_onset(cell *c, double t_guess, search *s, int *status)
+{
+    int ok;
+    PetscFunctionBeginUser;
+    *status = SEARCH_OK;
+    if (s->hooks && s->hooks->from && s->hooks->from->phase == TISSUE_SNAP_ONSET)
+        PetscCall(bracket_resume(c, s));
+    else
+        PetscCall(bracket_start(c, s, status));
+    if (*status)
         PetscFunctionReturn(0);
-    }
-    while (s->t_hi - s->t_lo > c->par->tol * s->t_hi) {
+    PetscCall(bracket_walk(c, t_guess, s, status));
+    while (*status == SEARCH_OK && s->t_hi - s->t_lo > c->par->tol * s->t_hi) {
         PetscCall(bracket_step(c, s, 0.5 * (s->t_lo + s->t_hi), &ok));
         if (!ok) {
             *status = SEARCH_NEWTON;
             PetscFunctionReturn(0);
         }
+        PetscCall(bracket_checkpoint(c, s, status));
     }
-    *status = SEARCH_OK;
     PetscFunctionReturn(0);
 }
 
@@ -1209,6 +1390,11 @@ static int search_error(const fol_tissue_params *p, const cell *c, const search 
                              1.0 - p->path_value, p->path_value);
     if (status == SEARCH_NOMEM)
         return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for the control net's fields");
+    if (status == SEARCH_STOPPED)
+        return fol_error_set(err, FOL_EINTERRUPT, "tissue: stopped after load step %d (bracket [%.8g, %.8g]), the point saved",
+                             c->steps, s->t_lo, s->t_hi);
+    if (status == SEARCH_HOOK)
+        return s->hook_rc;
     if (status == 3)
         return fol_error_set(err, FOL_ENUMERIC, "tissue: the eigen-solve (SLEPc shift-invert at 0) at the bracket "
                                                 "[%.8g, %.8g] returned no eigenpair", s->t_lo, s->t_hi);
@@ -1239,7 +1425,7 @@ int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fo
 }
 
 int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field, cell *c, search *s,
-                fol_error *err)
+                const tissue_hooks *h, fol_error *err)
 {
     memset(s, 0, sizeof *s);
     memset(c, 0, sizeof *c);
@@ -1250,6 +1436,10 @@ int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_f
     if (rc)
         return rc;
     c->out = out;
+    *s = (search){.hooks = h, .err = err, .t_start = t0};
+    if (h && h->from && (rc = tissue_snapshot_fits(c, out, h->from, TISSUE_SNAP_ONSET, err)))
+        return rc;
+    s->seconds0 = h && h->from ? h->from->seconds : 0.0;
     PetscErrorCode ierr = solve_cell(c, out->eps_analytic, out, &status, s, field);
     if (ierr)
         return tissue_petsc_fail(err, ierr, "while searching the onset");
@@ -1266,7 +1456,7 @@ int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_f
     PetscMPIInt size;
     MPI_Comm_size(PETSC_COMM_WORLD, &size);
     out->ranks = size;
-    out->seconds = MPI_Wtime() - t0;
+    out->seconds = s->seconds0 + MPI_Wtime() - t0;
     return FOL_OK;
 }
 
@@ -1291,6 +1481,12 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
 int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
                            fol_error *err)
 {
+    return tissue_onset_hooked(p, NULL, out, field, err);
+}
+
+int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_tissue_result *out,
+                        fol_tissue_field *field, fol_error *err)
+{
     if (field)
         memset(field, 0, sizeof *field);
     cell c;
@@ -1300,7 +1496,7 @@ int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, f
      * a loaded 2-core machine), so they get tissue.blas_threads (the calling thread's
      * OpenMP setting, restored on return); the stage scales with MPI ranks instead. */
     const int threads_saved = fol_lib_threads_begin(p->blas_threads);
-    int rc = tissue_open(p, out, field, &c, &s, err);
+    int rc = tissue_open(p, out, field, &c, &s, h, err);
     tissue_close(&c, &s);
     fol_lib_threads_end(threads_saved);
     if (rc)

@@ -10,6 +10,7 @@
 #include "folia/tissue.h"
 #include "src/tissue_curved.h"
 #include "src/tissue_elem.h"
+#include "src/tissue_snapshot.h"
 
 enum { TISSUE_FILM = 0, TISSUE_SUBSTRATE = 1 };
 
@@ -50,12 +51,19 @@ typedef struct search {
     Vec v;               /* secant du/dt of the last two stable states (the predictor) */
     double fail_t;       /* load of a failed Newton solve */
     const char *why;     /* its SNES reason */
+    int next;            /* the load-step list's next entry */
+    int factor_hi;       /* the last inertia factor is of the state at t_hi (else at t_lo) */
+    const tissue_hooks *hooks; /* NULL: none */
+    fol_error *err;      /* where the save hook's error goes */
+    int stopped;         /* a poll asked to stop; the point was saved */
+    int hook_rc;         /* the save hook's error code (its message in *err) */
+    double t_start, seconds0; /* this run's start (MPI_Wtime) and the point's wall time before it */
 } search;
 
 /* The onset of p into *out (and field, if not NULL) with the cell and search left alive
  * (tissue_close frees them, also after an error). */
 int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field, cell *c, search *s,
-                fol_error *err);
+                const tissue_hooks *h, fol_error *err);
 void tissue_close(cell *c, search *s);
 /* The cell of p set up (splines, quadrature, PETSc objects; out: the analytical
  * onset), no search; tissue_close frees it. */
@@ -76,6 +84,17 @@ PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq);
 /* (max - min) / 2 of the top surface's normal displacement of the natural-ordered
  * coefficients a (rank 0), on 8 points per element */
 double tissue_top_amplitude(const cell *c, const PetscScalar *a);
+/* the natural-ordered a (rank 0; read there only) into v: tissue_gather's inverse */
+PetscErrorCode tissue_scatter(cell *c, const double *a, Vec v);
+/* MUMPS's first factor as every search takes it, at t = 0 and u = 0 (z: zeroed) */
+PetscErrorCode tissue_first_factor(cell *c, Vec z);
+/* After a converged load step: the hooks' poll and, when asked, snap with the vectors v
+ * gathered on rank 0 to the save hook; sets s->stopped or s->hook_rc */
+PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec v[TISSUE_SNAP_VECS]);
+/* 0 when snap can continue this cell (built: tissue_build's result) in phase, else
+ * FOL_EINPUT saying what does not fit */
+int tissue_snapshot_fits(const cell *c, const fol_tissue_result *built, const tissue_snapshot *snap, int phase,
+                         fol_error *err);
 int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
 
 #endif

@@ -1,6 +1,7 @@
 /* folia: the tissue stage in a build without PETSc and SLEPc (meson -Dtissue=disabled,
  * or auto without petsc-dev / slepc-dev): every entry point says so. */
 #include "folia/tissue.h"
+#include "src/tissue_snapshot.h"
 
 static int unavailable(fol_error *err)
 {
@@ -44,4 +45,19 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
 {
     (void)field;
     return fol_tissue_postbuckle(p, from, to, nsteps, amplitude, onset, steps, frame, ctx, err);
+}
+
+int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_tissue_result *out,
+                        fol_tissue_field *field, fol_error *err)
+{
+    (void)h;
+    return fol_tissue_onset_field(p, out, field, err);
+}
+
+int tissue_postbuckle_hooked(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                             const tissue_hooks *h, fol_tissue_result *onset, fol_tissue_field *field,
+                             fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx, fol_error *err)
+{
+    (void)h;
+    return fol_tissue_postbuckle_field(p, from, to, nsteps, amplitude, onset, field, steps, frame, ctx, err);
 }

@@ -134,11 +134,13 @@ static PetscErrorCode emit(cell *c, Vec u, const fol_tissue_post_step *st, fol_t
 
 typedef struct path {
     double tc, from, to, amp;
-    int n;
+    int n, k0;            /* steps; the first this call computes (> 0: resumed) */
+    const fol_tissue_result *onset; /* the onset, for the snapshots */
     fol_tissue_post_step *steps;
     fol_tissue_frame_fn fn;
     void *ctx;
     int fail_step, cb_rc; /* the step that failed (-1: none); the callback's code */
+    int stop_step;        /* steps done when a poll asked to stop */
     double fail_t;
 } path;
 
@@ -210,7 +212,56 @@ static PetscErrorCode branch_step(cell *c, double t0, double t1, Vec u, Vec v, d
     PetscFunctionReturn(0);
 }
 
-/* the continuation: start, then each load from the last two states' secant */
+/* the load of step k (every caller the same expression: a resumed run's loads are bitwise
+ * the uninterrupted run's) */
+static double step_load(const path *pa, int k)
+{
+    return pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
+}
+
+/* The continuation as it stood after step k0 - 1 (s->hooks->from: u, v, the force), with
+ * the factors the uninterrupted run had: MUMPS's analysis of the search's first (t = 0,
+ * u = 0), then that of the last step's state, Newton's lagged preconditioner. */
+static PetscErrorCode resume_path(cell *c, search *s, const path *pa, Vec u, Vec v, Vec tmp)
+{
+    const tissue_snapshot *f = s->hooks->from;
+    PetscInt nneg;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_scatter(c, f->vec[0], u));
+    PetscCall(tissue_scatter(c, f->vec[1], v));
+    PetscCall(VecDuplicate(u, &c->f_imp));
+    PetscCall(tissue_scatter(c, f->vec[2], c->f_imp));
+    PetscCall(tissue_first_factor(c, tmp));
+    tissue_set_load(c, step_load(pa, pa->k0 - 1));
+    PetscCall(tissue_inertia(c, u, &nneg));
+    PetscFunctionReturn(0);
+}
+
+/* step k's row of the table at the converged state u (its inertia: the next step's factor) */
+static PetscErrorCode record(cell *c, path *pa, int k, Vec u, long *its0)
+{
+    fol_tissue_post_step *st = &pa->steps[k];
+    const double t = step_load(pa, k);
+    PetscInt nneg;
+    PetscFunctionBeginUser;
+    PetscCall(tissue_inertia(c, u, &nneg));
+    tissue_set_load(c, t);
+    st->t = t;
+    st->factor = t / pa->tc;
+    memcpy(st->g, c->g, sizeof st->g);
+    st->n_neg = (int)nneg;
+    st->newton_its = (int)(c->newton_its - *its0);
+    *its0 = c->newton_its;
+    PetscCall(amplitude(c, u, &st->amplitude));
+    PetscReal fu, ff, uu;
+    PetscCall(VecDot(c->f_imp, u, &fu));
+    PetscCall(VecNorm(c->f_imp, NORM_2, &ff));
+    PetscCall(VecNorm(u, NORM_2, &uu));
+    st->alignment = ff > 0 && uu > 0 ? fu / (ff * uu) : 0.0;
+    PetscFunctionReturn(0);
+}
+
+/* the continuation: start (or a snapshot), then each load from the last two states' secant */
 static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
 {
     Vec u, v, tmp;
@@ -227,42 +278,35 @@ static PetscErrorCode continuation(cell *c, search *s, path *pa, fol_error *err)
     PetscCall(SNESGetLineSearch(c->snes, &ls));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     long its0 = c->newton_its;
-    PetscCall(start(c, s, pa, u, tmp, &ok));
-    PetscCall(VecCopy(s->v, v)); /* the first predictor: the fundamental branch's (start) */
+    if (pa->k0 > 0) {
+        PetscCall(resume_path(c, s, pa, u, v, tmp));
+    } else {
+        PetscCall(start(c, s, pa, u, tmp, &ok));
+        PetscCall(VecCopy(s->v, v)); /* the first predictor: the fundamental branch's (start) */
+    }
     if (!ok) {
         pa->fail_step = 0;
         pa->fail_t = pa->from * pa->tc;
     }
-    double t_prev = 0.0;
-    for (int k = 0; k < pa->n && ok && !pa->cb_rc; k++) {
-        const double t = pa->tc * (pa->from + (pa->to - pa->from) * k / (pa->n - 1));
-        fol_tissue_post_step *st = &pa->steps[k];
+    for (int k = pa->k0; k < pa->n && ok && !pa->cb_rc && !s->stopped && !s->hook_rc; k++) {
+        const double t = step_load(pa, k);
         if (k > 0) {
             double a = pa->steps[k - 1].amplitude;
-            PetscCall(branch_step(c, t_prev, t, u, v, &a, 4, &ok));
+            PetscCall(branch_step(c, step_load(pa, k - 1), t, u, v, &a, 4, &ok));
             if (!ok) {
                 pa->fail_step = k;
                 pa->fail_t = t;
                 break;
             }
         }
-        PetscInt nneg;
-        PetscCall(tissue_inertia(c, u, &nneg));
-        tissue_set_load(c, t);
-        st->t = t;
-        st->factor = t / pa->tc;
-        memcpy(st->g, c->g, sizeof st->g);
-        st->n_neg = (int)nneg;
-        st->newton_its = (int)(c->newton_its - its0);
-        its0 = c->newton_its;
-        PetscCall(amplitude(c, u, &st->amplitude));
-        PetscReal fu, ff, uu;
-        PetscCall(VecDot(c->f_imp, u, &fu));
-        PetscCall(VecNorm(c->f_imp, NORM_2, &ff));
-        PetscCall(VecNorm(u, NORM_2, &uu));
-        st->alignment = ff > 0 && uu > 0 ? fu / (ff * uu) : 0.0;
-        PetscCall(emit(c, u, st, pa->fn, pa->ctx, &pa->cb_rc, err));
-        t_prev = t;
+        PetscCall(record(c, pa, k, u, &its0));
+        PetscCall(emit(c, u, &pa->steps[k], pa->fn, pa->ctx, &pa->cb_rc, err));
+        if (k + 1 < pa->n && !pa->cb_rc) { /* between two steps: the hooks' snapshot */
+            tissue_snapshot snap = {.phase = TISSUE_SNAP_POST, .next = k + 1, .res = *pa->onset};
+            Vec vec[TISSUE_SNAP_VECS] = {u, v, c->f_imp};
+            PetscCall(tissue_checkpoint(c, s, &snap, vec));
+            pa->stop_step = k + 1;
+        }
     }
     PetscCall(VecDestroy(&u));
     PetscCall(VecDestroy(&v));
@@ -281,7 +325,58 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
                                 fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
                                 fol_tissue_frame_fn frame, void *ctx, fol_error *err)
 {
-    if (field)
+    return tissue_postbuckle_hooked(p, from, to, nsteps, amplitude_h, NULL, onset, field, steps, frame, ctx, err);
+}
+
+/* The cell and search to continue the snapshot h->from of the continuation: no onset
+ * search, *onset the snapshot's */
+static int reopen(const fol_tissue_params *p, const tissue_hooks *h, int nsteps, fol_tissue_result *onset, cell *c,
+                  search *s, fol_error *err)
+{
+    fol_tissue_result built;
+    memset(s, 0, sizeof *s);
+    int rc = tissue_build(p, &built, c, err);
+    if (!rc) rc = tissue_snapshot_fits(c, &built, h->from, TISSUE_SNAP_POST, err);
+    if (!rc && h->from->next >= nsteps)
+        rc = fol_error_set(err, FOL_EINPUT, "tissue: the point's saved state does not fit it: step %d of %d steps",
+                           h->from->next, nsteps);
+    if (rc)
+        return rc;
+    *onset = h->from->res;
+    *s = (search){.hooks = h, .err = err, .t_start = MPI_Wtime(), .seconds0 = h->from->seconds};
+    PetscErrorCode ierr = DMCreateGlobalVector(c->da, &s->u);
+    return ierr ? tissue_petsc_fail(err, ierr, "while resuming the continuation") : FOL_OK;
+}
+
+/* folia's error for a continuation that stopped early (FOL_OK: it did not) */
+static int path_error(const path *pa, const search *s, fol_error *err)
+{
+    if (pa->cb_rc)
+        return pa->cb_rc;
+    if (s->hook_rc)
+        return s->hook_rc;
+    if (pa->fail_step > 0)
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge, or fell back "
+                             "onto the fundamental branch, after 4 halvings",
+                             pa->fail_step, pa->fail_t, pa->fail_t / pa->tc);
+    if (pa->fail_step == 0)
+        return fol_error_set(err, FOL_ENUMERIC,
+                             "tissue: post-buckling start at t = %.6g = %.4g t_c failed (the fundamental state, or "
+                             "Newton under the imperfection of amplitude %g h)",
+                             pa->fail_t, pa->from, pa->amp);
+    if (s->stopped)
+        return fol_error_set(err, FOL_EINTERRUPT, "tissue: stopped after post-buckling step %d of %d, the point saved",
+                             pa->stop_step, pa->n);
+    return FOL_OK;
+}
+
+int tissue_postbuckle_hooked(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude_h,
+                             const tissue_hooks *h, fol_tissue_result *onset, fol_tissue_field *field,
+                             fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx, fol_error *err)
+{
+    const int k0 = h && h->from && h->from->phase == TISSUE_SNAP_POST ? h->from->next : 0;
+    if (field && !k0)
         memset(field, 0, sizeof *field);
     if (p->dim != 2)
         return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling takes the plane-strain cell (dim 2)");
@@ -292,30 +387,17 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
     cell c;
     search s;
     const int threads_saved = fol_lib_threads_begin(p->blas_threads);
-    int rc = tissue_open(p, onset, field, &c, &s, err);
+    int rc = k0 ? reopen(p, h, nsteps, onset, &c, &s, err) : tissue_open(p, onset, field, &c, &s, h, err);
     if (!rc) {
         path pa = {.tc = 0.5 * (onset->t_lo + onset->t_hi), .from = from, .to = to, .amp = amplitude_h,
-                   .n = nsteps, .steps = steps, .fn = frame, .ctx = ctx};
-        memset(steps, 0, (size_t)nsteps * sizeof *steps);
+                   .n = nsteps, .k0 = k0, .onset = onset, .steps = steps, .fn = frame, .ctx = ctx};
+        memset(steps + k0, 0, (size_t)(nsteps - k0) * sizeof *steps);
         PetscErrorCode ierr = continuation(&c, &s, &pa, err);
-        if (ierr)
-            rc = tissue_petsc_fail(err, ierr, "in the post-buckling continuation");
-        else if (pa.cb_rc)
-            rc = pa.cb_rc;
-        else if (pa.fail_step > 0)
-            rc = fol_error_set(err, FOL_ENUMERIC,
-                               "tissue: post-buckling step %d (t = %.6g = %.4g t_c) did not converge, or fell back "
-                               "onto the fundamental branch, after 4 halvings",
-                               pa.fail_step, pa.fail_t, pa.fail_t / pa.tc);
-        else if (pa.fail_step == 0)
-            rc = fol_error_set(err, FOL_ENUMERIC,
-                               "tissue: post-buckling start at t = %.6g = %.4g t_c failed (the fundamental state, or "
-                               "Newton under the imperfection of amplitude %g h)",
-                               pa.fail_t, pa.from, pa.amp);
+        rc = ierr ? tissue_petsc_fail(err, ierr, "in the post-buckling continuation") : path_error(&pa, &s, err);
     }
     tissue_close(&c, &s);
     fol_lib_threads_end(threads_saved);
-    if (rc && field)
+    if (rc && field && !k0)
         fol_tissue_field_free(field);
     return rc;
 }

@@ -1,6 +1,7 @@
 /* tissue_record: the codec of finished tissue points (src/tissue_record.h). */
 #include "tissue_record.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 #include "folia/hash.h"
@@ -89,4 +90,107 @@ int fol_tissue_records_get(const void *bytes, size_t len, size_t n, fol_tissue_r
     if (b.bad || b.pos != b.len)
         return fol_error_set(err, FOL_EINPUT, "%s: the tissue points' records are truncated", what);
     return FOL_OK;
+}
+
+/* ---- the point in progress ---------------------------------------------------------------- */
+
+#define SNAP_MAGIC "FOLTIP01"
+
+static void put_step(fol_wbuf *b, const fol_tissue_post_step *st)
+{
+    const double d[] = {st->t, st->factor, st->g[0], st->g[1], st->g[2], st->amplitude, st->alignment};
+    fol_wbuf_put(b, d, sizeof d);
+    FOL_PUT(b, (int32_t)st->newton_its);
+    FOL_PUT(b, (int32_t)st->n_neg);
+}
+
+static void get_step(fol_rbuf *b, fol_tissue_post_step *st)
+{
+    double *d[] = {&st->t, &st->factor, &st->g[0], &st->g[1], &st->g[2], &st->amplitude, &st->alignment};
+    for (size_t k = 0; k < sizeof d / sizeof *d; k++)
+        *d[k] = fol_rbuf_f64(b);
+    st->newton_its = fol_rbuf_i32(b);
+    st->n_neg = fol_rbuf_i32(b);
+}
+
+void fol_tissue_snapshot_put(fol_wbuf *b, int point, const tissue_snapshot *s, const fol_tissue_post_step *steps)
+{
+    fol_wbuf_put(b, SNAP_MAGIC, 8);
+    FOL_PUT(b, (uint32_t)ENDIAN);
+    const int32_t i[] = {point, s->phase, s->next, s->factor_hi, s->nneg_hi, s->steps};
+    fol_wbuf_put(b, i, sizeof i);
+    FOL_PUT(b, (int64_t)s->newton_its);
+    FOL_PUT(b, (int64_t)s->n);
+    const double d[] = {s->t_lo, s->t_hi, s->seconds};
+    fol_wbuf_put(b, d, sizeof d);
+    put_result(b, &s->res);
+    for (int k = 0; s->phase == TISSUE_SNAP_POST && k < s->next; k++)
+        put_step(b, &steps[k]);
+    for (int v = 0; v < TISSUE_SNAP_VECS; v++)
+        fol_wbuf_put(b, s->vec[v], (size_t)s->n * sizeof *s->vec[v]);
+    if (!b->oom)
+        FOL_PUT(b, fol_fnv1a(FOL_FNV_INIT, b->p, b->len));
+}
+
+/* the scalars and the result of a snapshot record; b->bad when one is out of its range */
+static void get_snapshot_head(fol_rbuf *b, int *point, tissue_snapshot *s)
+{
+    int *i[] = {point, &s->phase, &s->next, &s->factor_hi, &s->nneg_hi, &s->steps};
+    for (size_t k = 0; k < sizeof i / sizeof *i; k++)
+        *i[k] = fol_rbuf_i32(b);
+    s->newton_its = (long)fol_rbuf_i64(b);
+    s->n = (long)fol_rbuf_i64(b);
+    s->t_lo = fol_rbuf_f64(b);
+    s->t_hi = fol_rbuf_f64(b);
+    s->seconds = fol_rbuf_f64(b);
+    get_result(b, &s->res);
+    const size_t left = b->len > b->pos ? b->len - b->pos : 0;
+    if (*point < 0 || (s->phase != TISSUE_SNAP_ONSET && s->phase != TISSUE_SNAP_POST) || s->next < 0 || s->n < 1 ||
+        (size_t)s->n > left / (TISSUE_SNAP_VECS * sizeof(double)) || (size_t)s->next > left)
+        b->bad = 1;
+}
+
+int fol_tissue_snapshot_get(const void *bytes, size_t len, int *point, tissue_snapshot *s,
+                            fol_tissue_post_step **steps, const char *what, fol_error *err)
+{
+    uint64_t sum = 0;
+    memset(s, 0, sizeof *s);
+    *steps = NULL;
+    if (len < 8 + 4 + sizeof sum || memcmp(bytes, SNAP_MAGIC, 8))
+        return fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress is from another version", what);
+    memcpy(&sum, (const unsigned char *)bytes + len - sizeof sum, sizeof sum);
+    if (fol_fnv1a(FOL_FNV_INIT, bytes, len - sizeof sum) != sum)
+        return fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress fails its checksum (corrupted)", what);
+    fol_rbuf b = {.p = bytes, .len = len - sizeof sum, .pos = 8};
+    if ((uint32_t)fol_rbuf_i32(&b) != ENDIAN)
+        return fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress was written on a machine of other byte order", what);
+    get_snapshot_head(&b, point, s);
+    const int k = s->phase == TISSUE_SNAP_POST ? s->next : 0;
+    if (!b.bad && k && !(*steps = calloc((size_t)k, sizeof **steps)))
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    for (int j = 0; !b.bad && j < k; j++)
+        get_step(&b, &(*steps)[j]);
+    for (int v = 0; !b.bad && v < TISSUE_SNAP_VECS; v++) {
+        if (!(s->vec[v] = malloc((size_t)s->n * sizeof *s->vec[v]))) {
+            b.bad = 2;
+            break;
+        }
+        fol_rbuf_get(&b, s->vec[v], (size_t)s->n * sizeof *s->vec[v]);
+    }
+    if (!b.bad && b.pos == b.len)
+        return FOL_OK;
+    tissue_snapshot_free(s);
+    free(*steps);
+    *steps = NULL;
+    if (b.bad == 2)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    return fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress is truncated or malformed", what);
+}
+
+void tissue_snapshot_free(tissue_snapshot *s)
+{
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++) {
+        free(s->vec[i]);
+        s->vec[i] = NULL;
+    }
 }

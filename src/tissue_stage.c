@@ -14,8 +14,12 @@
 #include "folia/stability.h"
 
 #include "checkpoint.h"
+#include "distribute.h"
 #include "run_state.h"
 #include "tissue_record.h"
+
+/* the checkpoint's point in progress (doc/results.md) */
+#define IN_PROGRESS "/checkpoint/tissue/in_progress"
 
 /* Fig 8's cases (doc/tissue.md): 0 compression, 1-2 film growth with and without e3
  * growth, 3-4 film and substrate growth with and without */
@@ -89,6 +93,7 @@ static int alloc_points(run_ctx *x, fol_error *err)
     t->field = calloc((size_t)t->n + 1, sizeof *t->field);
     t->post = calloc((size_t)t->n + 1, sizeof *t->post);
     t->done = calloc((size_t)t->n + 1, 1);
+    t->resume_point = t->cur = -1;
     if (!t->res || !t->field || !t->post || !t->done)
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
     return p->tissue.growth == FOL_TISSUE_GROWTH_FIT ? fit_points(x, err) : FOL_OK;
@@ -103,6 +108,8 @@ void fol_tissue_results_free(tissue_results *t)
         free(t->post[i].X);
         free(t->post[i].x);
     }
+    tissue_snapshot_free(&t->resume);
+    free(t->resume_steps);
     free(t->pt);
     free(t->res);
     free(t->field);
@@ -244,6 +251,47 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
     return rc;
 }
 
+/* the continuation's steps so far as the point's record has them and as its post group */
+static int same_steps(const fol_tissue_post_step *a, const fol_tissue_post_step *b, int n)
+{
+    for (int k = 0; k < n; k++)
+        if (a[k].t != b[k].t || a[k].factor != b[k].factor || memcmp(a[k].g, b[k].g, sizeof a[k].g) ||
+            a[k].amplitude != b[k].amplitude || a[k].alignment != b[k].alignment ||
+            a[k].newton_its != b[k].newton_its || a[k].n_neg != b[k].n_neg)
+            return 0;
+    return 1;
+}
+
+/* A checkpoint's point in progress (IN_PROGRESS/record, checksummed) into t->resume; in
+ * the continuation also the onset's control net and the frames so far. */
+static int read_in_progress(run_ctx *x, fol_h5 *h, fol_error *err)
+{
+    tissue_results *t = &x->tissue;
+    uint8_t *blob = NULL;
+    size_t bytes = 0;
+    int i = -1, rc = fol_h5_read_u8(h, IN_PROGRESS "/record", &blob, &bytes, err);
+    if (!rc) rc = fol_tissue_snapshot_get(blob, bytes, &i, &t->resume, &t->resume_steps, h->path, err);
+    free(blob);
+    if (rc)
+        return rc;
+    const tissue_snapshot *r = &t->resume;
+    const int post = r->phase == TISSUE_SNAP_POST, nsteps = x->p->tissue.post_steps;
+    if (i >= t->n || t->done[i] || (post && (nsteps == 0 || r->next >= nsteps)))
+        return fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress (%d, %s step %d) does not fit the scene",
+                             h->path, i, post ? "post-buckling" : "load", r->next);
+    char g[128];
+    snprintf(g, sizeof g, IN_PROGRESS "/point_%d/mesh", i);
+    if (post) rc = read_field(h, g, &t->field[i], err);
+    snprintf(g, sizeof g, IN_PROGRESS "/point_%d/post", i);
+    if (!rc && post) rc = read_post(h, g, &t->post[i], err);
+    if (!rc && post && (t->post[i].n != r->next || !same_steps(t->post[i].steps, t->resume_steps, r->next)))
+        rc = fol_error_set(err, FOL_EINPUT, "%s: the tissue point in progress: its frames' steps table disagrees with its record",
+                           h->path);
+    t->post[i].n = 0; /* not finished: the frames so far only */
+    t->resume_point = rc ? -1 : i;
+    return rc;
+}
+
 static int read_checkpoint(run_ctx *x, int *from_ckpt, fol_error *err)
 {
     fol_h5 h;
@@ -253,6 +301,8 @@ static int read_checkpoint(run_ctx *x, int *from_ckpt, fol_error *err)
         return fol_error_prefix(err, "cannot resume: ");
     if (fol_h5_exists(&h, "/checkpoint/tissue/records"))
         rc = read_records(x, &h, err);
+    if (!rc && fol_h5_exists(&h, IN_PROGRESS "/record"))
+        rc = read_in_progress(x, &h, err);
     fol_h5_close(&h);
     for (int i = 0; i < x->tissue.n; i++)
         *from_ckpt += x->tissue.done[i];
@@ -324,20 +374,78 @@ static int keep_frame(void *ctx, const fol_tissue_post_step *st, const fol_tissu
     return FOL_OK;
 }
 
+/* ---- the point in progress: its snapshots into the checkpoint, a signal between load steps -- */
+
+typedef struct point_hooks {
+    run_ctx *x;
+    int i;
+} point_hooks;
+
+/* tissue_hooks.poll: stop on a signal, save when the checkpoint interval has passed */
+static int poll_point(void *ctx)
+{
+    const run_ctx *x = ((point_hooks *)ctx)->x;
+    return x->o->stop && *x->o->stop ? 2 : fol_ckpt_due(x);
+}
+
+/* tissue_hooks.save: the whole checkpoint with snap as its point in progress */
+static int save_point(void *ctx, const tissue_snapshot *snap, fol_error *err)
+{
+    point_hooks *ph = ctx;
+    tissue_results *t = &ph->x->tissue;
+    t->cur = ph->i;
+    t->cur_snap = snap;
+    int rc = fol_ckpt_write(ph->x, NULL, -1, err);
+    t->cur_snap = NULL;
+    return rc;
+}
+
+/* the hooks of point i, continuing the checkpoint's snapshot when it is this point's */
+static tissue_hooks point_hooks_of(run_ctx *x, int i, point_hooks *ph)
+{
+    *ph = (point_hooks){x, i};
+    tissue_results *t = &x->tissue;
+    return (tissue_hooks){.poll = poll_point, .save = save_point, .ctx = ph,
+                          .from = t->resume_point == i ? &t->resume : NULL};
+}
+
+/* A continuation resumed at step k: the table and the frames so far (the checkpoint's)
+ * grown to the scene's steps. */
+static int grow_post(tissue_post *pp, int steps, int k, fol_error *err)
+{
+    const size_t ns = (size_t)pp->s1 * pp->s3;
+    fol_tissue_post_step *st = realloc(pp->steps, (size_t)steps * sizeof *st);
+    if (st)
+        pp->steps = st;
+    double *xx = st ? realloc(pp->x, 3 * ns * (size_t)steps * sizeof *xx) : NULL;
+    if (xx)
+        pp->x = xx;
+    if (!st || !xx)
+        return fol_error_set(err, FOL_ENOMEM, "out of memory");
+    memset(pp->steps + k, 0, (size_t)(steps - k) * sizeof *pp->steps);
+    return FOL_OK;
+}
+
 /* The onset (the same result and control net as fol_tissue_onset_field) and its
- * continuation from post_from to post_to t_c in one call, on every rank. */
-static int run_post(run_ctx *x, int i, double *seconds, fol_error *err)
+ * continuation from post_from to post_to t_c in one call, on every rank; from the
+ * checkpoint's snapshot when it is this point's. */
+static int run_post(run_ctx *x, int i, const tissue_hooks *h, double *seconds, fol_error *err)
 {
     tissue_results *t = &x->tissue;
     const fol_tissue_stage_params *tp = &x->p->tissue;
     tissue_post *pp = &t->post[i];
-    pp->steps = calloc((size_t)tp->post_steps, sizeof *pp->steps);
-    if (!pp->steps)
-        return fol_error_set(err, FOL_ENOMEM, "out of memory");
-    frame_sink sink = {.pp = pp, .cap = tp->post_steps};
+    const int k0 = h->from && h->from->phase == TISSUE_SNAP_POST ? h->from->next : 0;
+    int rc = FOL_OK;
+    if (k0)
+        rc = grow_post(pp, tp->post_steps, k0, err);
+    else if (!(pp->steps = calloc((size_t)tp->post_steps, sizeof *pp->steps)))
+        rc = fol_error_set(err, FOL_ENOMEM, "out of memory");
+    if (rc)
+        return rc;
+    frame_sink sink = {.pp = pp, .cap = tp->post_steps, .k = k0};
     const double t0 = fol_wall_seconds();
-    int rc = fol_tissue_postbuckle_field(&t->pt[i].par, tp->post_from, tp->post_to, tp->post_steps, tp->post_amplitude,
-                                         &t->res[i], &t->field[i], pp->steps, keep_frame, &sink, err);
+    rc = tissue_postbuckle_hooked(&t->pt[i].par, tp->post_from, tp->post_to, tp->post_steps, tp->post_amplitude, h,
+                                  &t->res[i], &t->field[i], pp->steps, keep_frame, &sink, err);
     *seconds = fol_wall_seconds() - t0;
     if (!rc && fol_tissue_is_root() && sink.k != tp->post_steps)
         rc = fol_error_set(err, FOL_EINPUT, "tissue: post-buckling gave %d frames for %d steps", sink.k, tp->post_steps);
@@ -360,16 +468,46 @@ static double points_eta(const run_ctx *x, double started)
     return (fol_wall_seconds() - started) / x->sum->tissue_points_run * left;
 }
 
+/* "resumed at load step 7 (t_lo 0.0812, t_hi -1)" of the checkpoint's snapshot h->from */
+static void say_resumed(const run_ctx *x, int i, const tissue_snapshot *f)
+{
+    if (!x->o->progress)
+        return;
+    if (f->phase == TISSUE_SNAP_POST)
+        fprintf(x->o->progress, "tissue %d/%d: resumed after post-buckling step %d of %d\n", i + 1, x->tissue.n, f->next,
+                x->p->tissue.post_steps);
+    else
+        fprintf(x->o->progress, "tissue %d/%d: resumed after load step %d (bracket %.8g .. %.8g, %ld Newton iterations)\n",
+                i + 1, x->tissue.n, f->steps, f->t_lo, f->t_hi, f->newton_its);
+}
+
+/* the point's error: an interruption says where the checkpoint is */
+static int point_error(const run_ctx *x, int i, const char *label, int rc, fol_error *err)
+{
+    if (rc == FOL_EINTERRUPT)
+        return fol_error_prefix(err, "interrupted in tissue point %d of %d (%s); checkpoint written to %s (continue with "
+                                "--resume): ", i + 1, x->tissue.n, label, x->ckpt_path);
+    return fol_error_prefix(err, "tissue point %d of %d (%s): ", i + 1, x->tissue.n, label);
+}
+
 static int run_point(run_ctx *x, int i, double started, fol_error *err)
 {
     tissue_results *t = &x->tissue;
     char label[160];
     point_label(&t->pt[i], x->p, label, sizeof label);
     double post_s = 0.0;
-    int rc = x->p->tissue.post_steps ? run_post(x, i, &post_s, err)
-                                     : fol_tissue_onset_field(&t->pt[i].par, &t->res[i], &t->field[i], err);
+    point_hooks ph;
+    const tissue_hooks h = point_hooks_of(x, i, &ph);
+    if (h.from)
+        say_resumed(x, i, h.from);
+    int rc = x->p->tissue.post_steps ? run_post(x, i, &h, &post_s, err)
+                                     : tissue_onset_hooked(&t->pt[i].par, &h, &t->res[i], &t->field[i], err);
+    if (h.from) { /* used: a later checkpoint has this run's state of the point */
+        tissue_snapshot_free(&t->resume);
+        t->resume_point = -1;
+    }
     if (rc)
-        return fol_error_prefix(err, "tissue point %d of %d (%s): ", i + 1, t->n, label);
+        return point_error(x, i, label, rc, err);
     fol_tissue_result *r = &t->res[i];
     if (t->pt[i].swapped) /* back to the fit's frame: X1 <-> X2 */
         unswap(r);
@@ -385,6 +523,16 @@ static int run_point(run_ctx *x, int i, double started, fol_error *err)
                 pp->steps[0].factor, pp->steps[pp->n - 1].factor, pp->n, pp->steps[0].amplitude,
                 pp->steps[pp->n - 1].amplitude, pp->steps[pp->n - 1].n_neg, post_s);
     return FOL_OK;
+}
+
+/* a signal, on any MPI rank (every rank takes the same turn) */
+static int stop_requested(run_ctx *x)
+{
+    int stop = x->o->stop && *x->o->stop;
+    fol_error e;
+    if (x->ranks > 1)
+        stop = fol_dist_all(x, stop ? FOL_EINTERRUPT : FOL_OK, &e) != FOL_OK;
+    return stop;
 }
 
 int fol_stage_tissue(run_ctx *x, fol_error *err)
@@ -404,7 +552,7 @@ int fol_stage_tissue(run_ctx *x, fol_error *err)
     for (int i = 0; i < t->n && !rc; i++) {
         if (t->done[i])
             continue;
-        if (x->o->stop && *x->o->stop) {
+        if (stop_requested(x)) {
             rc = fol_ckpt_write(x, NULL, -1, err);
             if (!rc)
                 rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted before tissue point %d of %d; checkpoint written to %s "
@@ -627,6 +775,29 @@ static int write_records(fol_h5 *h, const char *root, const tissue_results *t, c
     return rc;
 }
 
+/* IN_PROGRESS: the point in progress (t->cur_snap of point t->cur): its record (the
+ * snapshot, checksummed), what it is as attributes (point, phase, step) for `folia
+ * info`, and in the continuation the onset's control net and the frames so far. */
+static int write_in_progress(fol_h5 *h, const tissue_results *t, fol_error *err)
+{
+    const tissue_snapshot *snap = t->cur_snap;
+    const int i = t->cur, post = snap->phase == TISSUE_SNAP_POST;
+    fol_wbuf b = {0};
+    fol_tissue_snapshot_put(&b, i, snap, t->post[i].steps);
+    int rc = b.oom ? fol_error_set(err, FOL_ENOMEM, "out of memory") : fol_h5_group(h, IN_PROGRESS, err);
+    if (!rc) rc = fol_h5_write_u8(h, IN_PROGRESS "/record", b.p, b.len, err);
+    free(b.p);
+    if (!rc) rc = fol_h5_attr_i64(h, IN_PROGRESS, "point", i, err);
+    if (!rc) rc = fol_h5_attr_text(h, IN_PROGRESS, "phase", post ? "post-buckling" : "onset search", err);
+    if (!rc) rc = fol_h5_attr_i64(h, IN_PROGRESS, "step", post ? snap->next : snap->steps, err);
+    if (rc || !post)
+        return rc;
+    tissue_post pp = t->post[i];
+    pp.n = snap->next; /* the frames so far */
+    rc = write_point_group(h, IN_PROGRESS, t, i, err);
+    return rc ? rc : write_post_group(h, IN_PROGRESS, &pp, i, err);
+}
+
 int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_error *err)
 {
     const tissue_results *t = &x->tissue;
@@ -654,6 +825,8 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
     }
     if (!rc && strncmp(root, "/checkpoint", 11) == 0)
         rc = write_records(h, root, t, rows, n, err);
+    if (!rc && strncmp(root, "/checkpoint", 11) == 0 && t->cur_snap)
+        rc = write_in_progress(h, t, err);
     if (!rc) rc = fol_h5_attr_i64(h, root, "points", t->n, err);
     if (!rc) rc = fol_h5_attr_text(h, root, "mode_names", "-1 = unknown, 0 = uniaxial-x1, 1 = uniaxial-x2, 2 = checkerboard, 3 = oblique", err);
     if (!rc)

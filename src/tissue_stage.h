@@ -9,6 +9,8 @@
 #include "folia/params.h"
 #include "folia/tissue.h"
 
+#include "tissue_snapshot.h"
+
 #define FOL_TISSUE_MAX_POINTS 256
 
 /* One onset point: the model's parameters and where the point comes from. */
@@ -39,6 +41,13 @@ typedef struct tissue_results {
     fol_tissue_field *field;
     tissue_post *post;            /* n; post[i].n = 0 without post-buckling */
     unsigned char *done;
+    /* the point in progress: the checkpoint's to continue (resume_point >= 0), and while a
+     * save hook writes the checkpoint the snapshot it keeps (cur_snap, of point cur) */
+    int resume_point;
+    tissue_snapshot resume;
+    fol_tissue_post_step *resume_steps; /* its continuation's steps so far (resume.next) */
+    int cur;
+    const tissue_snapshot *cur_snap;
 } tissue_results;
 
 /* growth = path: one point per case (or the one loading) and path value, in that order;
