@@ -996,9 +996,12 @@ static PetscErrorCode bracket_start(cell *c, search *s, int *status)
 }
 
 /* The search as the snapshot s->hooks->from left it, with the factors the uninterrupted
- * search had: MUMPS analyses the pattern with the values of its first factor (t = 0, u =
- * 0), so that one again, then the last converged state's, Newton's lagged preconditioner
- * for the next step.  The same Newton path, to every bit (test). */
+ * search had.  Newton's lagged preconditioner is the factor of the last converged state
+ * (no counter or clock decides the lag), so that one again; before it the search's first
+ * (t = 0, u = 0), because MUMPS's analysis may use the values it sees (its automatic
+ * ordering and scaling choices): one factorisation per resume as insurance, the 16/2/16
+ * cell resumes to the same bits without it too (measured).  The same Newton path, to
+ * every bit (test). */
 static PetscErrorCode bracket_resume(cell *c, search *s)
 {
     const tissue_snapshot *f = s->hooks->from;

@@ -220,8 +220,8 @@ static double step_load(const path *pa, int k)
 }
 
 /* The continuation as it stood after step k0 - 1 (s->hooks->from: u, v, the force), with
- * the factors the uninterrupted run had: MUMPS's analysis of the search's first (t = 0,
- * u = 0), then that of the last step's state, Newton's lagged preconditioner. */
+ * the factors the uninterrupted run had (as src/tissue.c's bracket_resume): the search's
+ * first (t = 0, u = 0), then the last step's state's, Newton's lagged preconditioner. */
 static PetscErrorCode resume_path(cell *c, search *s, const path *pa, Vec u, Vec v, Vec tmp)
 {
     const tissue_snapshot *f = s->hooks->from;

@@ -648,3 +648,185 @@ Test(tissue_stage, two_mpi_ranks_give_one_file_with_the_same_onsets)
     fol_h5_close(&a);
     fol_h5_close(&b);
 }
+
+/* ---- a point between load steps: stopped, saved and continued (tissue_snapshot) ------------ */
+
+#include "src/tissue_snapshot.h"
+
+/* hooks that stop at the stop-th poll and keep a deep copy of the snapshot saved there */
+typedef struct stopper {
+    int polls, stop;
+    tissue_snapshot snap;
+    fol_tissue_post_step *steps; /* the continuation's table at the save (snap.next rows) */
+    const fol_tissue_post_step *table;
+} stopper;
+
+static int stop_poll(void *ctx)
+{
+    stopper *s = ctx;
+    return ++s->polls == s->stop ? 2 : 0;
+}
+
+static int stop_save(void *ctx, const tissue_snapshot *snap, fol_error *err)
+{
+    stopper *s = ctx;
+    (void)err;
+    s->snap = *snap;
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++) {
+        s->snap.vec[i] = malloc((size_t)snap->n * sizeof *snap->vec[i]);
+        memcpy(s->snap.vec[i], snap->vec[i], (size_t)snap->n * sizeof *snap->vec[i]);
+    }
+    if (snap->phase == TISSUE_SNAP_POST) {
+        s->steps = malloc((size_t)snap->next * sizeof *s->steps);
+        memcpy(s->steps, s->table, (size_t)snap->next * sizeof *s->steps);
+    }
+    return 0;
+}
+
+static void coarse(fol_tissue_params *p)
+{
+    fol_error e;
+    cr_assert_eq(fol_tissue_init(&e), FOL_OK, "%s", e.msg);
+    fol_tissue_defaults(p);
+    p->nx = 16, p->nf = 2, p->ns = 16;
+}
+
+/* a and b the same to every bit but the wall time */
+static void same_result(fol_tissue_result a, fol_tissue_result b, int k)
+{
+    a.seconds = b.seconds = 0;
+    cr_assert_eq(memcmp(&a, &b, sizeof a), 0, "stopped at poll %d: the resumed result differs (t_hi %.17g, %.17g; "
+                 "newton_its %d, %d)", k, a.t_hi, b.t_hi, a.newton_its, b.newton_its);
+}
+
+static void same_field(const fol_tissue_field *a, const fol_tissue_field *b, int k)
+{
+    const size_t n = 3 * (size_t)a->n1 * a->n2 * a->n3 * sizeof(double);
+    cr_assert(a->n1 == b->n1 && a->n2 == b->n2 && a->n3 == b->n3);
+    cr_assert(!memcmp(a->X, b->X, n) && !memcmp(a->u, b->u, n) && !memcmp(a->x, b->x, n) && !memcmp(a->mode, b->mode, n),
+              "stopped at poll %d: the resumed control net differs", k);
+}
+
+/* Stopped after each load step k of the onset search in turn and continued from the
+ * snapshot: the bracket, eigenvalues, mode, history, counters and control net of an
+ * uninterrupted search to every bit, and the resumed search makes only the steps after
+ * k (its history's Newton iterations past the snapshot sum to the rest). */
+Test(tissue_stage, an_onset_stopped_at_any_load_step_resumes_to_the_same_bits)
+{
+    fol_tissue_params p;
+    coarse(&p);
+    fol_tissue_result ref, r;
+    fol_tissue_field fref, f;
+    fol_error e;
+    cr_assert_eq(fol_tissue_onset_field(&p, &ref, &fref, &e), FOL_OK, "%s", e.msg);
+    int k = 1;
+    for (;; k++) {
+        stopper st = {.stop = k};
+        tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &st};
+        int rc = tissue_onset_hooked(&p, &h, &r, &f, &e);
+        if (rc == FOL_OK) { /* past the last load step: never stopped */
+            same_result(ref, r, k);
+            fol_tissue_field_free(&f);
+            break;
+        }
+        cr_assert_eq(rc, FOL_EINTERRUPT, "%s", e.msg);
+        cr_assert(strstr(e.msg, "stopped after load step"), "%s", e.msg);
+        cr_assert_eq(st.snap.phase, TISSUE_SNAP_ONSET);
+        cr_assert_eq(st.snap.res.n_history, st.snap.steps + 1, "the start and one entry per load step");
+        stopper go = {.stop = -1};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &go, .from = &st.snap};
+        cr_assert_eq(tissue_onset_hooked(&p, &h, &r, &f, &e), FOL_OK, "%s", e.msg);
+        same_result(ref, r, k);
+        same_field(&fref, &f, k);
+        cr_assert_eq(go.polls, ref.n_history - st.snap.res.n_history, "the resumed search's steps: the rest only");
+        long after = 0;
+        for (int i = st.snap.res.n_history; i < r.n_history; i++)
+            after += r.history[i].newton_its;
+        cr_assert_eq(st.snap.newton_its + after, ref.newton_its);
+        fol_tissue_field_free(&f);
+        tissue_snapshot_free(&st.snap);
+    }
+    cr_assert(k > 8, "only %d load steps", k - 1);
+    fol_tissue_field_free(&fref);
+}
+
+/* A snapshot continues its own point only: another point's (another mu_f/mu_s), another
+ * mesh's, the onset's given to the continuation are refused, never used. */
+Test(tissue_stage, a_snapshot_of_another_point_or_mesh_is_refused)
+{
+    fol_tissue_params p, q;
+    coarse(&p);
+    fol_tissue_result r;
+    fol_error e;
+    stopper st = {.stop = 3};
+    tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &st};
+    cr_assert_eq(tissue_onset_hooked(&p, &h, &r, NULL, &e), FOL_EINTERRUPT, "%s", e.msg);
+    h = (tissue_hooks){.from = &st.snap};
+    q = p;
+    q.mu_ratio = 20;
+    cr_assert_eq(tissue_onset_hooked(&q, &h, &r, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "does not fit") && strstr(e.msg, "another point"), "%s", e.msg);
+    q = p;
+    q.nx = 24;
+    cr_assert_eq(tissue_onset_hooked(&q, &h, &r, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "not the cell's size"), "%s", e.msg);
+    st.snap.phase = TISSUE_SNAP_POST;
+    st.snap.next = 2;
+    fol_tissue_post_step steps[4];
+    cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, 4, 5e-3, &h, &r, NULL, steps, NULL, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "onset bracket"), "%s", e.msg);
+    tissue_snapshot_free(&st.snap);
+}
+
+/* the frames of a continuation, appended by the callback */
+static int keep_frames(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    return keep(ctx, st, fr, err);
+}
+
+/* A post-buckling point stopped in its onset search and after continuation steps 1 and
+ * 4, each continued from its snapshot: the onset, the steps table and the frames of an
+ * uninterrupted run to every bit; the resumed continuation computes the remaining steps
+ * only (its frames). */
+Test(tissue_stage, a_continuation_stopped_between_steps_resumes_to_the_same_bits)
+{
+    fol_tissue_params p;
+    coarse(&p);
+    enum { N = 6 };
+    fol_tissue_result ref, r;
+    fol_tissue_post_step sref[N], s[N];
+    frames fr_ref = {0};
+    fol_error e;
+    stopper count = {.stop = -1};
+    tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &count};
+    cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &ref, NULL, sref, keep_frames, &fr_ref, &e), FOL_OK,
+                 "%s", e.msg);
+    const int onset_polls = count.polls - (N - 1), at[] = {3, onset_polls + 1, onset_polls + 4};
+    for (int j = 0; j < 3; j++) {
+        stopper st = {.stop = at[j], .table = s};
+        frames fr = {0};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &st};
+        cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &r, NULL, s, keep_frames, &fr, &e),
+                     FOL_EINTERRUPT, "%s", e.msg);
+        const int k0 = st.snap.phase == TISSUE_SNAP_POST ? st.snap.next : 0;
+        cr_assert_eq(k0, j == 0 ? 0 : j == 1 ? 1 : 4);
+        cr_assert_eq(fr.n, k0, "frames up to the stop");
+        memset(s, 0xff, sizeof s);
+        if (k0)
+            memcpy(s, st.steps, (size_t)k0 * sizeof *s);
+        stopper go = {.stop = -1, .table = s};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &go, .from = &st.snap};
+        cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &r, NULL, s, keep_frames, &fr, &e), FOL_OK,
+                     "%s", e.msg);
+        same_result(ref, r, at[j]);
+        cr_assert_eq(memcmp(s, sref, sizeof s), 0, "stopped at poll %d: the steps table differs", at[j]);
+        cr_assert_eq(fr.n, N);
+        cr_assert_eq(memcmp(fr.x, fr_ref.x, (size_t)N * 2 * fr.s1 * fr.s3 * sizeof *fr.x), 0,
+                     "stopped at poll %d: a frame differs", at[j]);
+        cr_assert_eq(go.polls, count.polls - at[j], "the resumed run's steps: the rest only");
+        free(fr.x);
+        free(st.steps);
+        tissue_snapshot_free(&st.snap);
+    }
+    free(fr_ref.x);
+}
