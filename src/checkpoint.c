@@ -242,6 +242,27 @@ int fol_ckpt_load(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     return rc ? (rc == FOL_EIO ? FOL_EINPUT : rc) : FOL_OK;
 }
 
+/* The tissue point in progress (src/tissue_stage.c's IN_PROGRESS attributes), if any. */
+static void describe_tissue_in_progress(fol_h5 *h, FILE *f, int json)
+{
+    const char *g = "/checkpoint/tissue/in_progress";
+    char *phase = NULL;
+    double point = 0, step = 0;
+    if (!fol_h5_exists(h, g) || fol_h5_read_attr_text(h, g, "phase", &phase, NULL) ||
+        fol_h5_read_attr_f64(h, g, "point", &point, NULL) || fol_h5_read_attr_f64(h, g, "step", &step, NULL)) {
+        free(phase);
+        return;
+    }
+    const int post = !strncmp(phase, "post", 4);
+    if (json)
+        fprintf(f, ", \"tissue_in_progress\": {\"point\": %d, \"phase\": \"%s\", \"step\": %d}", (int)point,
+                post ? "post-buckling" : "onset", (int)step);
+    else
+        fprintf(f, "  tissue point %d in progress (%s, after %s %d)\n", (int)point + 1, phase,
+                post ? "post-buckling step" : "load step", (int)step);
+    free(phase);
+}
+
 /* For a checkpoint, what it holds in a run's terms: finished clones per kappa and
  * whether a clone is in progress; as text lines, or (json) as `, "checkpoint": {...}`
  * to close the object of fol_h5_summary. */
@@ -285,6 +306,7 @@ void fol_run_describe_checkpoint(const char *path, FILE *f, int json)
     if (!fol_h5_read_array(&h, "/checkpoint/tissue/point", 'i', (void **)&pts, &np, NULL))
         fprintf(f, json ? ", \"finished_tissue_points\": %zu" : "  tissue points    %zu finished\n", np);
     free(pts);
+    describe_tissue_in_progress(&h, f, json);
     size_t l = strlen(path);
     if (l > 5 && !strcmp(path + l - 5, ".ckpt")) {
         if (json) {

@@ -830,3 +830,167 @@ Test(tissue_stage, a_continuation_stopped_between_steps_resumes_to_the_same_bits
     }
     free(fr_ref.x);
 }
+
+/* ---- the folia command: a signal or a kill between load steps, --resume ----------------------- */
+
+/* every load step is due a checkpoint (checkpoint_minutes: 6e-8 s) */
+#define EVERY_STEP "[output]\ncheckpoint_minutes = 1e-9\n"
+/* one point of many load steps (a 1e-6 bracket) */
+static const char *ONSET_SCENE = "[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\ntol = 1e-6\n" MESH;
+static const char *POST_SCENE = "[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\n" MESH POST;
+/* each Newton solve says so on stdout: the count of a run's solves */
+#define SOLVES "PETSC_OPTIONS=-tissue_snes_converged_reason "
+
+static int count_solves(const char *name)
+{
+    int n = 0;
+    for (const char *s = read_file(name); (s = strstr(s, "Nonlinear tissue_ solve")); s++)
+        n++;
+    return n;
+}
+
+/* `folia run s.ini -o out.h5` in the scratch directory, stdout into stop.out, stderr stop.err */
+static pid_t spawn_run(void)
+{
+    pid_t pid = fork();
+    cr_assert(pid >= 0);
+    if (pid == 0) {
+        if (chdir(dir) != 0 || !freopen("stop.out", "w", stdout) || !freopen("stop.err", "w", stderr))
+            _exit(99);
+        setenv("PETSC_OPTIONS", "-tissue_snes_converged_reason", 1);
+        execl(getenv("FOLIA_EXE"), "folia", "run", "s.ini", "-o", "out.h5", (char *)NULL);
+        _exit(98);
+    }
+    return pid;
+}
+
+/* The step of the point in progress of out.h5.ckpt once its phase starts with `phase` and
+ * its step is at least `step` (polled while the run goes on; the run must not end first). */
+static int wait_in_progress(pid_t pid, const char *phase, int step)
+{
+    char ck[512];
+    snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
+    double t0 = now();
+    int st;
+    while (now() - t0 < 120) {
+        fol_h5 h;
+        char *ph = NULL;
+        double k = -1;
+        if (access(ck, F_OK) == 0 && fol_h5_open_read(&h, ck, NULL) == FOL_OK) {
+            if (fol_h5_exists(&h, "/checkpoint/tissue/in_progress") &&
+                !fol_h5_read_attr_text(&h, "/checkpoint/tissue/in_progress", "phase", &ph, NULL))
+                fol_h5_read_attr_f64(&h, "/checkpoint/tissue/in_progress", "step", &k, NULL);
+            fol_h5_close(&h);
+        }
+        int hit = ph && !strncmp(ph, phase, strlen(phase)) && k >= step;
+        free(ph);
+        if (hit)
+            return (int)k;
+        cr_assert_neq(waitpid(pid, &st, WNOHANG), pid, "the run ended before its point was in progress: %s",
+                      read_file("stop.err"));
+        usleep(2000);
+    }
+    cr_assert_fail("no point in progress after 120 s");
+    return -1;
+}
+
+/* out.h5 and ref.h5 hold the same data (wall time aside) */
+static void same_files(void)
+{
+    char a[512], b[512];
+    snprintf(a, sizeof a, "%s/ref.h5", dir);
+    snprintf(b, sizeof b, "%s/out.h5", dir);
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    hid_t fa = H5Fopen(a, H5F_ACC_RDONLY, H5P_DEFAULT), fb = H5Fopen(b, H5F_ACC_RDONLY, H5P_DEFAULT);
+    cr_assert(fa >= 0 && fb >= 0);
+    H5Ovisit2(fa, H5_INDEX_NAME, H5_ITER_INC, same_dataset, &fb, H5O_INFO_BASIC);
+    H5Fclose(fa);
+    H5Fclose(fb);
+}
+
+/* SIGTERM in the middle of an onset search: the run writes the point in progress at the
+ * next load step and exits 130; --resume continues it from there: the two runs' Newton
+ * solves add up to the uninterrupted run's (nothing is solved twice) and the result is
+ * its data to every bit. */
+Test(tissue_stage, sigterm_stops_between_load_steps_and_resume_solves_only_the_rest)
+{
+    write_file("s.ini", ONSET_SCENE);
+    cr_assert_eq(sh(SOLVES "%s run s.ini -o ref.h5 --quiet > ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = spawn_run();
+    wait_in_progress(pid, "onset", 2);
+    kill(pid, SIGTERM);
+    int st;
+    waitpid(pid, &st, 0);
+    const char *err = read_file("stop.err");
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) == 130, "status %d: %s", st, err);
+    cr_assert(strstr(err, "interrupted in tissue point 1 of 1") && strstr(err, "stopped after load step") &&
+              strstr(err, "--resume"), "%s", err);
+    const int before = count_solves("stop.out");
+    cr_assert(!exists("out.h5"), "an interrupted run left a result");
+    cr_assert_eq(sh("%s info out.h5.ckpt > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
+    cr_assert(strstr(read_file("info.log"), "tissue point 1 in progress (onset search"), "%s", read_file("info.log"));
+    cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    cr_assert(strstr(read_file("res.err"), "tissue 1/1: resumed after load step"), "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(before >= 3 && after >= 3 && before + after == ref, "solves: %d before the stop, %d after, %d in one run",
+              before, after, ref);
+    same_files();
+}
+
+/* SIGKILL in the middle of a continuation (a checkpoint at every step): --resume continues
+ * after the last saved step and writes the uninterrupted run's data to every bit (the
+ * steps table, every frame, the onset and its control net). */
+Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
+{
+    write_file("s.ini", POST_SCENE);
+    cr_assert_eq(sh(SOLVES "%s run s.ini -o ref.h5 --quiet > ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = spawn_run();
+    const int k = wait_in_progress(pid, "post", 2);
+    kill(pid, SIGKILL);
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(!exists("out.h5"), "a killed run left a result");
+    cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    int k1 = -1;
+    const char *l = strstr(read_file("res.err"), "tissue 1/1: resumed after post-buckling step ");
+    cr_assert(l && sscanf(l, "tissue 1/1: resumed after post-buckling step %d of 7", &k1) == 1 && k1 >= k,
+              "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(after > 0 && after < ref, "the resumed run solved %d times, the whole run %d", after, ref);
+    same_files();
+    cr_assert(!exists("out.h5.ckpt"), "the finished run left its checkpoint");
+}
+
+/* A checkpoint whose point in progress is damaged (one flipped byte of its record) is
+ * refused, with the reason, and kept; never continued. */
+Test(tissue_stage, a_damaged_point_in_progress_is_refused)
+{
+    write_file("s.ini", ONSET_SCENE);
+    pid_t pid = spawn_run();
+    wait_in_progress(pid, "onset", 1);
+    kill(pid, SIGTERM);
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) == 130, "status %d: %s", st, read_file("stop.err"));
+    char ck[512];
+    snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
+    hid_t f = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
+    hid_t d = H5Dopen2(f, "/checkpoint/tissue/in_progress/record", H5P_DEFAULT);
+    cr_assert(f >= 0 && d >= 0);
+    hid_t sp = H5Dget_space(d);
+    size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
+    unsigned char *b = malloc(n);
+    cr_assert(H5Dread(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    b[n / 3] ^= 0x04; /* inside the vectors */
+    cr_assert(H5Dwrite(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    free(b);
+    H5Sclose(sp);
+    H5Dclose(d);
+    H5Fclose(f);
+    st = sh("%s run s.ini --resume out.h5 > res.out 2> res.err%s", "");
+    const char *err = read_file("res.err");
+    cr_assert(st != 0 && strstr(err, "cannot resume") && strstr(err, "in progress fails its checksum"), "%d: %s", st, err);
+    cr_assert(exists("out.h5.ckpt") && !exists("out.h5"));
+}
