@@ -994,3 +994,45 @@ Test(tissue_stage, a_damaged_point_in_progress_is_refused)
     cr_assert(st != 0 && strstr(err, "cannot resume") && strstr(err, "in progress fails its checksum"), "%d: %s", st, err);
     cr_assert(exists("out.h5.ckpt") && !exists("out.h5"));
 }
+
+/* On two MPI ranks, SIGTERM to one rank only: every rank stops at the same load step (the
+ * ranks agree on the poll), rank 0 writes the point in progress (gathered, in natural
+ * order) and the job exits 130; resumed on two ranks (the vectors scattered back) the
+ * solves add up to an uninterrupted two-rank run's and its data are the same to every bit. */
+Test(tissue_stage, two_ranks_stopped_by_a_signal_to_one_resume_to_the_same_bits)
+{
+    write_file("s.ini", ONSET_SCENE);
+    cr_assert_eq(sh("mpirun --oversubscribe -np 2 -x PETSC_OPTIONS=-tissue_snes_converged_reason %s run s.ini -o ref.h5 "
+                    "> ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = fork();
+    cr_assert(pid >= 0);
+    if (pid == 0) {
+        if (chdir(dir) != 0 || !freopen("stop.out", "w", stdout) || !freopen("stop.err", "w", stderr))
+            _exit(99);
+        execlp("mpirun", "mpirun", "--oversubscribe", "-np", "2", "-x", "PETSC_OPTIONS=-tissue_snes_converged_reason",
+               getenv("FOLIA_EXE"), "run", "s.ini", "-o", "out.h5", (char *)NULL);
+        _exit(98);
+    }
+    wait_in_progress(pid, "onset", 2);
+    char cmd[64], kids[256] = "";
+    snprintf(cmd, sizeof cmd, "pgrep -P %d", (int)pid);
+    FILE *pp = popen(cmd, "r");
+    size_t k = fread(kids, 1, sizeof kids - 1, pp);
+    kids[k] = '\0';
+    pclose(pp);
+    int a = 0, b = 0;
+    cr_assert_eq(sscanf(kids, "%d %d", &a, &b), 2, "the ranks' processes: %s", kids);
+    kill(b, SIGTERM); /* one rank */
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) != 0, "status %d", st);
+    cr_assert(strstr(read_file("stop.err"), "stopped after load step"), "%s", read_file("stop.err"));
+    const int before = count_solves("stop.out");
+    cr_assert_eq(sh("mpirun --oversubscribe -np 2 -x PETSC_OPTIONS=-tissue_snes_converged_reason %s run s.ini --resume "
+                    "out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(before >= 3 && after >= 1 && before + after == ref, "solves: %d before, %d after, %d in one run", before,
+              after, ref);
+    same_files();
+}
