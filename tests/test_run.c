@@ -295,3 +295,51 @@ Test(run, tissue_records_round_trip_every_field_and_refuse_damage)
     cr_assert_eq(fol_tissue_records_get(b.p, b.len - 9, 3, back, "t", &err), FOL_EINPUT);
     free(b.p);
 }
+
+/* The point in progress (FOLTIP01): every field of both phases survives the round trip
+ * (the continuation's steps table, the three vectors); a flipped byte, a cut, another
+ * magic are refused. */
+Test(run, tissue_point_in_progress_round_trips_and_refuses_damage)
+{
+    static tissue_snapshot s, back;
+    enum { N = 37 };
+    double v[TISSUE_SNAP_VECS][N];
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++)
+        for (int j = 0; j < N; j++)
+            v[i][j] = i * 1000 + j / 3.0 - 7;
+    fol_tissue_post_step steps[3] = {{0.1, 0.9, {1.1, 1.2, 1.3}, 5e-3, 7, 0, 0.5},
+                                     {0.2, 1.0, {1.2, 1.3, 1.4}, 0.1, 9, 1, 0.25},
+                                     {0.3, 1.1, {1.3, 1.4, 1.5}, 0.3, 11, 0, -0.125}};
+    for (int phase = 0; phase < 2; phase++) {
+        s = (tissue_snapshot){.phase = phase, .next = phase ? 3 : 12, .factor_hi = 1, .nneg_hi = 2, .steps = 11,
+                              .newton_its = 9876543210L, .t_lo = 0.1, .t_hi = phase ? -1.0 : 0.1001, .seconds = 2.5,
+                              .n = N, .vec = {v[0], v[1], v[2]}};
+        tissue_result_fill(&s.res, 3, 12);
+        fol_wbuf b = {0};
+        fol_tissue_snapshot_put(&b, 5, &s, steps);
+        cr_assert(!b.oom);
+        int point = -1;
+        fol_tissue_post_step *got = NULL;
+        fol_error err = {0};
+        cr_assert_eq(fol_tissue_snapshot_get(b.p, b.len, &point, &back, &got, "t", &err), FOL_OK, "%s", err.msg);
+        cr_assert_eq(point, 5);
+        cr_assert(back.phase == s.phase && back.next == s.next && back.factor_hi == 1 && back.nneg_hi == 2 &&
+                  back.steps == 11 && back.newton_its == s.newton_its && back.t_lo == s.t_lo && back.t_hi == s.t_hi &&
+                  back.seconds == s.seconds && back.n == N);
+        cr_assert_eq(memcmp(&back.res, &s.res, sizeof s.res), 0);
+        for (int i = 0; i < TISSUE_SNAP_VECS; i++)
+            cr_assert_eq(memcmp(back.vec[i], v[i], sizeof v[i]), 0, "vector %d", i);
+        cr_assert(phase ? got && !memcmp(got, steps, sizeof steps) : !got);
+        tissue_snapshot_free(&back);
+        free(got);
+        b.p[b.len / 2] ^= 0x20;
+        cr_assert_eq(fol_tissue_snapshot_get(b.p, b.len, &point, &back, &got, "t", &err), FOL_EINPUT);
+        cr_assert(strstr(err.msg, "checksum") && !back.vec[0] && !got, "%s", err.msg);
+        b.p[b.len / 2] ^= 0x20;
+        cr_assert_eq(fol_tissue_snapshot_get(b.p, b.len - 20, &point, &back, &got, "t", &err), FOL_EINPUT);
+        b.p[7] = '9';
+        cr_assert_eq(fol_tissue_snapshot_get(b.p, b.len, &point, &back, &got, "t", &err), FOL_EINPUT);
+        cr_assert(strstr(err.msg, "another version"), "%s", err.msg);
+        free(b.p);
+    }
+}
