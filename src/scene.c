@@ -204,7 +204,7 @@ static const param params[] = {
     INT("output", "frame_every", "0", 0, 1e8, out.frame_every, "write a cell frame every this many steps (0: none)"),
     BOOL("output", "final_frame", "true", out.final_frame, "write the final clone of each run as a frame"),
     NUM("output", "checkpoint_minutes", "min", 1, "5", 0, 1e6, 0, 0, out.checkpoint_min,
-        "checkpoint interval of runs with the cells stage (0: only on SIGINT/SIGTERM)", RESUMABLE),
+        "checkpoint interval of runs with the cells stage, and of the tissue stage between a point's load steps (0: only on SIGINT/SIGTERM)", RESUMABLE),
 };
 
 #define N_PARAMS (sizeof params / sizeof params[0])
