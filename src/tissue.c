@@ -779,7 +779,7 @@ PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec 
 {
     const tissue_hooks *h = s->hooks;
     PetscMPIInt rank;
-    int nomem, rc = FOL_OK;
+    int nomem = 0, rc = FOL_OK;
     PetscFunctionBeginUser;
     if (!h || !h->poll)
         PetscFunctionReturn(0);
