@@ -995,11 +995,52 @@ Test(tissue_stage, a_damaged_point_in_progress_is_refused)
     cr_assert(exists("out.h5.ckpt") && !exists("out.h5"));
 }
 
+/* out.h5 against ref.h5 of two-rank runs: two uninterrupted two-rank runs differ at
+ * round-off themselves (MUMPS's parallel factorisation; measured: eig_hi -7.5418e-08 and
+ * -7.54157e-08, u by < 1e-9), so the integer decisions (bracket, mode, kh, history) to
+ * every bit, the eigenvalues and the state within the solver tolerance; the mode's phase
+ * within its cos/sin pair is arbitrary at round-off, not compared. */
+static void same_onsets(void)
+{
+    char a[512], b[512];
+    snprintf(a, sizeof a, "%s/ref.h5", dir);
+    snprintf(b, sizeof b, "%s/out.h5", dir);
+    fol_h5 ha, hb;
+    cr_assert_eq(fol_h5_open_read(&ha, a, NULL), FOL_OK);
+    cr_assert_eq(fol_h5_open_read(&hb, b, NULL), FOL_OK);
+    static const char *const bits[] = {"/tissue/t_lo", "/tissue/t_hi", "/tissue/eps_xx", "/tissue/kh", "/tissue/mode",
+                                       "/tissue/n_neg", "/tissue/steps", "/tissue/newton_its",
+                                       "/tissue/point_0/history/t", "/tissue/point_0/history/n_neg",
+                                       "/tissue/point_0/history/newton_its"};
+    for (size_t i = 0; i < sizeof bits / sizeof *bits; i++) {
+        size_t n, m;
+        void *x = read_all(&ha, bits[i], 'd', &n), *y = read_all(&hb, bits[i], 'd', &m);
+        cr_assert(n == m && !memcmp(x, y, n * sizeof(double)), "%s differs after the resume", bits[i]);
+        free(x);
+        free(y);
+    }
+    static const char *const near[] = {"/tissue/eig_lo", "/tissue/eig_hi", "/tissue/point_0/mesh/u"};
+    const double tol[] = {1e-3, 1e-3, 1e-6}; /* eigenvalues of 1e-8 next to the onset, relative to themselves */
+    for (int i = 0; i < 3; i++) {
+        size_t n, m;
+        double *x = read_all(&ha, near[i], 'd', &n), *y = read_all(&hb, near[i], 'd', &m), big = 0, diff = 0;
+        cr_assert_eq(n, m);
+        for (size_t k = 0; k < n; k++)
+            big = fmax(big, fabs(x[k])), diff = fmax(diff, fabs(x[k] - y[k]));
+        cr_assert_leq(diff, tol[i] * big, "%s: %.3g apart (largest %.3g)", near[i], diff, big);
+        free(x);
+        free(y);
+    }
+    fol_h5_close(&ha);
+    fol_h5_close(&hb);
+}
+
 /* On two MPI ranks, SIGTERM to one rank only: every rank stops at the same load step (the
  * ranks agree on the poll), rank 0 writes the point in progress (gathered, in natural
  * order) and the job exits 130; resumed on two ranks (the vectors scattered back) the
- * solves add up to an uninterrupted two-rank run's and its data are the same to every bit. */
-Test(tissue_stage, two_ranks_stopped_by_a_signal_to_one_resume_to_the_same_bits)
+ * solves add up to an uninterrupted two-rank run's, and its onset is that run's
+ * (same_onsets). */
+Test(tissue_stage, two_ranks_stopped_by_a_signal_to_one_resume_to_the_same_onset)
 {
     write_file("s.ini", ONSET_SCENE);
     cr_assert_eq(sh("mpirun --oversubscribe -np 2 -x PETSC_OPTIONS=-tissue_snes_converged_reason %s run s.ini -o ref.h5 "
@@ -1034,5 +1075,5 @@ Test(tissue_stage, two_ranks_stopped_by_a_signal_to_one_resume_to_the_same_bits)
     const int after = count_solves("res.out");
     cr_assert(before >= 3 && after >= 1 && before + after == ref, "solves: %d before, %d after, %d in one run", before,
               after, ref);
-    same_files();
+    same_onsets();
 }
