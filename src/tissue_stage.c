@@ -381,11 +381,12 @@ typedef struct point_hooks {
     int i;
 } point_hooks;
 
-/* tissue_hooks.poll: stop on a signal, save when the checkpoint interval has passed */
+/* tissue_hooks.poll: stop on a signal, save when the checkpoint interval has passed (by
+ * the writer's clock: the other ranks' last_ckpt stays at the start) */
 static int poll_point(void *ctx)
 {
     const run_ctx *x = ((point_hooks *)ctx)->x;
-    return x->o->stop && *x->o->stop ? 2 : fol_ckpt_due(x);
+    return x->o->stop && *x->o->stop ? 2 : x->writer && fol_ckpt_due(x);
 }
 
 /* tissue_hooks.save: the whole checkpoint with snap as its point in progress */
