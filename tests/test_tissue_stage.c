@@ -679,3 +679,445 @@ Test(tissue_stage, two_mpi_ranks_give_one_file_with_the_same_onsets)
     fol_h5_close(&a);
     fol_h5_close(&b);
 }
+
+/* ---- a point between load steps: stopped, saved and continued (tissue_snapshot) ------------ */
+
+#include "src/tissue_snapshot.h"
+
+/* hooks that stop at the stop-th poll and keep a deep copy of the snapshot saved there */
+typedef struct stopper {
+    int polls, stop;
+    tissue_snapshot snap;
+    fol_tissue_post_step *steps; /* the continuation's table at the save (snap.next rows) */
+    const fol_tissue_post_step *table;
+} stopper;
+
+static int stop_poll(void *ctx)
+{
+    stopper *s = ctx;
+    return ++s->polls == s->stop ? 2 : 0;
+}
+
+static int stop_save(void *ctx, const tissue_snapshot *snap, fol_error *err)
+{
+    stopper *s = ctx;
+    (void)err;
+    s->snap = *snap;
+    for (int i = 0; i < TISSUE_SNAP_VECS; i++) {
+        s->snap.vec[i] = malloc((size_t)snap->n * sizeof *snap->vec[i]);
+        memcpy(s->snap.vec[i], snap->vec[i], (size_t)snap->n * sizeof *snap->vec[i]);
+    }
+    if (snap->phase == TISSUE_SNAP_POST) {
+        s->steps = malloc((size_t)snap->next * sizeof *s->steps);
+        memcpy(s->steps, s->table, (size_t)snap->next * sizeof *s->steps);
+    }
+    return 0;
+}
+
+static void coarse(fol_tissue_params *p)
+{
+    fol_error e;
+    cr_assert_eq(fol_tissue_init(&e), FOL_OK, "%s", e.msg);
+    fol_tissue_defaults(p);
+    p->nx = 16, p->nf = 2, p->ns = 16;
+}
+
+/* a and b the same to every bit but the wall time */
+static void same_result(fol_tissue_result a, fol_tissue_result b, int k)
+{
+    a.seconds = b.seconds = 0;
+    cr_assert_eq(memcmp(&a, &b, sizeof a), 0, "stopped at poll %d: the resumed result differs (t_hi %.17g, %.17g; "
+                 "newton_its %d, %d)", k, a.t_hi, b.t_hi, a.newton_its, b.newton_its);
+}
+
+static void same_field(const fol_tissue_field *a, const fol_tissue_field *b, int k)
+{
+    const size_t n = 3 * (size_t)a->n1 * a->n2 * a->n3 * sizeof(double);
+    cr_assert(a->n1 == b->n1 && a->n2 == b->n2 && a->n3 == b->n3);
+    cr_assert(!memcmp(a->X, b->X, n) && !memcmp(a->u, b->u, n) && !memcmp(a->x, b->x, n) && !memcmp(a->mode, b->mode, n),
+              "stopped at poll %d: the resumed control net differs", k);
+}
+
+/* Stopped after each load step k of the onset search in turn and continued from the
+ * snapshot: the bracket, eigenvalues, mode, history, counters and control net of an
+ * uninterrupted search to every bit, and the resumed search makes only the steps after
+ * k (its history's Newton iterations past the snapshot sum to the rest). */
+Test(tissue_stage, an_onset_stopped_at_any_load_step_resumes_to_the_same_bits)
+{
+    fol_tissue_params p;
+    coarse(&p);
+    fol_tissue_result ref, r;
+    fol_tissue_field fref, f;
+    fol_error e;
+    cr_assert_eq(fol_tissue_onset_field(&p, &ref, &fref, &e), FOL_OK, "%s", e.msg);
+    int k = 1;
+    for (;; k++) {
+        stopper st = {.stop = k};
+        tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &st};
+        int rc = tissue_onset_hooked(&p, &h, &r, &f, &e);
+        if (rc == FOL_OK) { /* past the last load step: never stopped */
+            same_result(ref, r, k);
+            fol_tissue_field_free(&f);
+            break;
+        }
+        cr_assert_eq(rc, FOL_EINTERRUPT, "%s", e.msg);
+        cr_assert(strstr(e.msg, "stopped after load step"), "%s", e.msg);
+        cr_assert_eq(st.snap.phase, TISSUE_SNAP_ONSET);
+        cr_assert_eq(st.snap.res.n_history, st.snap.steps + 1, "the start and one entry per load step");
+        stopper go = {.stop = -1};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &go, .from = &st.snap};
+        cr_assert_eq(tissue_onset_hooked(&p, &h, &r, &f, &e), FOL_OK, "%s", e.msg);
+        same_result(ref, r, k);
+        same_field(&fref, &f, k);
+        cr_assert_eq(go.polls, ref.n_history - st.snap.res.n_history, "the resumed search's steps: the rest only");
+        long after = 0;
+        for (int i = st.snap.res.n_history; i < r.n_history; i++)
+            after += r.history[i].newton_its;
+        cr_assert_eq(st.snap.newton_its + after, ref.newton_its);
+        fol_tissue_field_free(&f);
+        tissue_snapshot_free(&st.snap);
+    }
+    cr_assert(k > 8, "only %d load steps", k - 1);
+    fol_tissue_field_free(&fref);
+}
+
+/* A snapshot continues its own point only: another point's (another mu_f/mu_s), another
+ * mesh's, the onset's given to the continuation are refused, never used. */
+Test(tissue_stage, a_snapshot_of_another_point_or_mesh_is_refused)
+{
+    fol_tissue_params p, q;
+    coarse(&p);
+    fol_tissue_result r;
+    fol_error e;
+    stopper st = {.stop = 3};
+    tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &st};
+    cr_assert_eq(tissue_onset_hooked(&p, &h, &r, NULL, &e), FOL_EINTERRUPT, "%s", e.msg);
+    h = (tissue_hooks){.from = &st.snap};
+    q = p;
+    q.mu_ratio = 20;
+    cr_assert_eq(tissue_onset_hooked(&q, &h, &r, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "does not fit") && strstr(e.msg, "another point"), "%s", e.msg);
+    q = p;
+    q.nx = 24;
+    cr_assert_eq(tissue_onset_hooked(&q, &h, &r, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "not the cell's size"), "%s", e.msg);
+    st.snap.phase = TISSUE_SNAP_POST;
+    st.snap.next = 2;
+    fol_tissue_post_step steps[4];
+    cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, 4, 5e-3, &h, &r, NULL, steps, NULL, NULL, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "onset bracket"), "%s", e.msg);
+    tissue_snapshot_free(&st.snap);
+}
+
+/* the frames of a continuation, appended by the callback */
+static int keep_frames(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    return keep(ctx, st, fr, err);
+}
+
+/* A post-buckling point (load or amplitude control) stopped in its onset search and
+ * after continuation steps 1 and 4, each continued from its snapshot: the onset, the
+ * steps table and the frames of an uninterrupted run to every bit; the resumed
+ * continuation computes the remaining steps only (its frames). */
+static void stopped_continuation_resumes(int control)
+{
+    fol_tissue_params p;
+    coarse(&p);
+    p.post_control = control;
+    enum { N = 6 };
+    fol_tissue_result ref, r;
+    fol_tissue_post_step sref[N], s[N];
+    frames fr_ref = {0};
+    fol_error e;
+    stopper count = {.stop = -1};
+    tissue_hooks h = {.poll = stop_poll, .save = stop_save, .ctx = &count};
+    cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &ref, NULL, sref, keep_frames, &fr_ref, &e), FOL_OK,
+                 "%s", e.msg);
+    const int onset_polls = count.polls - (N - 1), at[] = {3, onset_polls + 1, onset_polls + 4};
+    for (int j = 0; j < 3; j++) {
+        stopper st = {.stop = at[j], .table = s};
+        frames fr = {0};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &st};
+        cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &r, NULL, s, keep_frames, &fr, &e),
+                     FOL_EINTERRUPT, "%s", e.msg);
+        const int k0 = st.snap.phase == TISSUE_SNAP_POST ? st.snap.next : 0;
+        cr_assert_eq(k0, j == 0 ? 0 : j == 1 ? 1 : 4);
+        cr_assert_eq(fr.n, k0, "frames up to the stop");
+        memset(s, 0xff, sizeof s);
+        if (k0)
+            memcpy(s, st.steps, (size_t)k0 * sizeof *s);
+        stopper go = {.stop = -1, .table = s};
+        h = (tissue_hooks){.poll = stop_poll, .save = stop_save, .ctx = &go, .from = &st.snap};
+        cr_assert_eq(tissue_postbuckle_hooked(&p, 0.9, 1.2, N, 5e-3, &h, &r, NULL, s, keep_frames, &fr, &e), FOL_OK,
+                     "%s", e.msg);
+        same_result(ref, r, at[j]);
+        cr_assert_eq(memcmp(s, sref, sizeof s), 0, "stopped at poll %d: the steps table differs", at[j]);
+        cr_assert_eq(fr.n, N);
+        cr_assert_eq(memcmp(fr.x, fr_ref.x, (size_t)N * 2 * fr.s1 * fr.s3 * sizeof *fr.x), 0,
+                     "stopped at poll %d: a frame differs", at[j]);
+        cr_assert_eq(go.polls, count.polls - at[j], "the resumed run's steps: the rest only");
+        free(fr.x);
+        free(st.steps);
+        tissue_snapshot_free(&st.snap);
+    }
+    free(fr_ref.x);
+}
+
+Test(tissue_stage, a_continuation_stopped_between_steps_resumes_to_the_same_bits)
+{
+    stopped_continuation_resumes(FOL_TISSUE_POST_LOAD);
+}
+
+/* under amplitude control the loads are the path's own: the snapshot carries the
+ * constraint's state (the last two amplitudes and loads, the secants, the mode) */
+Test(tissue_stage, an_amplitude_controlled_continuation_stopped_between_steps_resumes_to_the_same_bits)
+{
+    stopped_continuation_resumes(FOL_TISSUE_POST_AMPLITUDE);
+}
+
+/* ---- the folia command: a signal or a kill between load steps, --resume ----------------------- */
+
+/* every load step is due a checkpoint (checkpoint_minutes: 6e-8 s) */
+#define EVERY_STEP "[output]\ncheckpoint_minutes = 1e-9\n"
+/* one point of many load steps (a 1e-6 bracket) */
+static const char *ONSET_SCENE = "[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\ntol = 1e-6\n" MESH;
+static const char *POST_SCENE = "[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\n" MESH POST;
+/* each Newton solve says so on stdout: the count of a run's solves */
+#define SOLVES "PETSC_OPTIONS=-tissue_snes_converged_reason "
+
+static int count_solves(const char *name)
+{
+    int n = 0;
+    for (const char *s = read_file(name); (s = strstr(s, "Nonlinear tissue_ solve")); s++)
+        n++;
+    return n;
+}
+
+/* `folia run s.ini -o out.h5` in the scratch directory, stdout into stop.out, stderr stop.err */
+static pid_t spawn_run(void)
+{
+    pid_t pid = fork();
+    cr_assert(pid >= 0);
+    if (pid == 0) {
+        if (chdir(dir) != 0 || !freopen("stop.out", "w", stdout) || !freopen("stop.err", "w", stderr))
+            _exit(99);
+        setenv("PETSC_OPTIONS", "-tissue_snes_converged_reason", 1);
+        execl(getenv("FOLIA_EXE"), "folia", "run", "s.ini", "-o", "out.h5", (char *)NULL);
+        _exit(98);
+    }
+    return pid;
+}
+
+/* The step of the point in progress of out.h5.ckpt once its phase starts with `phase` and
+ * its step is at least `step` (polled while the run goes on; the run must not end first). */
+static int wait_in_progress(pid_t pid, const char *phase, int step)
+{
+    char ck[512];
+    snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
+    double t0 = now();
+    int st;
+    while (now() - t0 < 120) {
+        fol_h5 h;
+        char *ph = NULL;
+        double k = -1;
+        if (access(ck, F_OK) == 0 && fol_h5_open_read(&h, ck, NULL) == FOL_OK) {
+            if (fol_h5_exists(&h, "/checkpoint/tissue/in_progress") &&
+                !fol_h5_read_attr_text(&h, "/checkpoint/tissue/in_progress", "phase", &ph, NULL))
+                fol_h5_read_attr_f64(&h, "/checkpoint/tissue/in_progress", "step", &k, NULL);
+            fol_h5_close(&h);
+        }
+        int hit = ph && !strncmp(ph, phase, strlen(phase)) && k >= step;
+        free(ph);
+        if (hit)
+            return (int)k;
+        cr_assert_neq(waitpid(pid, &st, WNOHANG), pid, "the run ended before its point was in progress: %s",
+                      read_file("stop.err"));
+        usleep(2000);
+    }
+    cr_assert_fail("no point in progress after 120 s");
+    return -1;
+}
+
+/* out.h5 and ref.h5 hold the same data (wall time aside) */
+static void same_files(void)
+{
+    char a[512], b[512];
+    snprintf(a, sizeof a, "%s/ref.h5", dir);
+    snprintf(b, sizeof b, "%s/out.h5", dir);
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    hid_t fa = H5Fopen(a, H5F_ACC_RDONLY, H5P_DEFAULT), fb = H5Fopen(b, H5F_ACC_RDONLY, H5P_DEFAULT);
+    cr_assert(fa >= 0 && fb >= 0);
+    H5Ovisit2(fa, H5_INDEX_NAME, H5_ITER_INC, same_dataset, &fb, H5O_INFO_BASIC);
+    H5Fclose(fa);
+    H5Fclose(fb);
+}
+
+/* SIGTERM in the middle of an onset search: the run writes the point in progress at the
+ * next load step and exits 130; --resume continues it from there: the two runs' Newton
+ * solves add up to the uninterrupted run's (nothing is solved twice) and the result is
+ * its data to every bit. */
+Test(tissue_stage, sigterm_stops_between_load_steps_and_resume_solves_only_the_rest)
+{
+    write_file("s.ini", ONSET_SCENE);
+    cr_assert_eq(sh(SOLVES "%s run s.ini -o ref.h5 --quiet > ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = spawn_run();
+    wait_in_progress(pid, "onset", 2);
+    kill(pid, SIGTERM);
+    int st;
+    waitpid(pid, &st, 0);
+    const char *err = read_file("stop.err");
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) == 130, "status %d: %s", st, err);
+    cr_assert(strstr(err, "interrupted in tissue point 1 of 1") && strstr(err, "stopped after load step") &&
+              strstr(err, "--resume"), "%s", err);
+    const int before = count_solves("stop.out");
+    cr_assert(!exists("out.h5"), "an interrupted run left a result");
+    cr_assert_eq(sh("%s info out.h5.ckpt > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
+    cr_assert(strstr(read_file("info.log"), "tissue point 1 in progress (onset search"), "%s", read_file("info.log"));
+    cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    cr_assert(strstr(read_file("res.err"), "tissue 1/1: resumed after load step"), "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(before >= 3 && after >= 3 && before + after == ref, "solves: %d before the stop, %d after, %d in one run",
+              before, after, ref);
+    same_files();
+}
+
+/* SIGKILL in the middle of a continuation (a checkpoint at every step): --resume continues
+ * after the last saved step and writes the uninterrupted run's data to every bit (the
+ * steps table, every frame, the onset and its control net). */
+Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
+{
+    write_file("s.ini", POST_SCENE);
+    cr_assert_eq(sh(SOLVES "%s run s.ini -o ref.h5 --quiet > ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = spawn_run();
+    const int k = wait_in_progress(pid, "post", 2);
+    kill(pid, SIGKILL);
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(!exists("out.h5"), "a killed run left a result");
+    cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    int k1 = -1;
+    const char *l = strstr(read_file("res.err"), "tissue 1/1: resumed after post-buckling step ");
+    cr_assert(l && sscanf(l, "tissue 1/1: resumed after post-buckling step %d of 7", &k1) == 1 && k1 >= k,
+              "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(after > 0 && after < ref, "the resumed run solved %d times, the whole run %d", after, ref);
+    same_files();
+    cr_assert(!exists("out.h5.ckpt"), "the finished run left its checkpoint");
+}
+
+/* A checkpoint whose point in progress is damaged (one flipped byte of its record) is
+ * refused, with the reason, and kept; never continued. */
+Test(tissue_stage, a_damaged_point_in_progress_is_refused)
+{
+    write_file("s.ini", ONSET_SCENE);
+    pid_t pid = spawn_run();
+    wait_in_progress(pid, "onset", 1);
+    kill(pid, SIGTERM);
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) == 130, "status %d: %s", st, read_file("stop.err"));
+    char ck[512];
+    snprintf(ck, sizeof ck, "%s/out.h5.ckpt", dir);
+    hid_t f = H5Fopen(ck, H5F_ACC_RDWR, H5P_DEFAULT);
+    hid_t d = H5Dopen2(f, "/checkpoint/tissue/in_progress/record", H5P_DEFAULT);
+    cr_assert(f >= 0 && d >= 0);
+    hid_t sp = H5Dget_space(d);
+    size_t n = (size_t)H5Sget_simple_extent_npoints(sp);
+    unsigned char *b = malloc(n);
+    cr_assert(H5Dread(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    b[n / 3] ^= 0x04; /* inside the vectors */
+    cr_assert(H5Dwrite(d, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0);
+    free(b);
+    H5Sclose(sp);
+    H5Dclose(d);
+    H5Fclose(f);
+    st = sh("%s run s.ini --resume out.h5 > res.out 2> res.err%s", "");
+    const char *err = read_file("res.err");
+    cr_assert(st != 0 && strstr(err, "cannot resume") && strstr(err, "in progress fails its checksum"), "%d: %s", st, err);
+    cr_assert(exists("out.h5.ckpt") && !exists("out.h5"));
+}
+
+/* out.h5 against ref.h5 of two-rank runs: two uninterrupted two-rank runs differ at
+ * round-off themselves (MUMPS's parallel factorisation; measured: eig_hi -7.5418e-08 and
+ * -7.54157e-08, u by < 1e-9), so the integer decisions (bracket, mode, kh, history) to
+ * every bit, the eigenvalues and the state within the solver tolerance; the mode's phase
+ * within its cos/sin pair is arbitrary at round-off, not compared. */
+static void same_onsets(void)
+{
+    char a[512], b[512];
+    snprintf(a, sizeof a, "%s/ref.h5", dir);
+    snprintf(b, sizeof b, "%s/out.h5", dir);
+    fol_h5 ha, hb;
+    cr_assert_eq(fol_h5_open_read(&ha, a, NULL), FOL_OK);
+    cr_assert_eq(fol_h5_open_read(&hb, b, NULL), FOL_OK);
+    static const char *const bits[] = {"/tissue/t_lo", "/tissue/t_hi", "/tissue/eps_xx", "/tissue/kh", "/tissue/mode",
+                                       "/tissue/n_neg", "/tissue/steps", "/tissue/newton_its",
+                                       "/tissue/point_0/history/t", "/tissue/point_0/history/n_neg",
+                                       "/tissue/point_0/history/newton_its"};
+    for (size_t i = 0; i < sizeof bits / sizeof *bits; i++) {
+        size_t n, m;
+        void *x = read_all(&ha, bits[i], 'd', &n), *y = read_all(&hb, bits[i], 'd', &m);
+        cr_assert(n == m && !memcmp(x, y, n * sizeof(double)), "%s differs after the resume", bits[i]);
+        free(x);
+        free(y);
+    }
+    static const char *const near[] = {"/tissue/eig_lo", "/tissue/eig_hi", "/tissue/point_0/mesh/u"};
+    const double tol[] = {1e-3, 1e-3, 1e-6}; /* eigenvalues of 1e-8 next to the onset, relative to themselves */
+    for (int i = 0; i < 3; i++) {
+        size_t n, m;
+        double *x = read_all(&ha, near[i], 'd', &n), *y = read_all(&hb, near[i], 'd', &m), big = 0, diff = 0;
+        cr_assert_eq(n, m);
+        for (size_t k = 0; k < n; k++)
+            big = fmax(big, fabs(x[k])), diff = fmax(diff, fabs(x[k] - y[k]));
+        cr_assert_leq(diff, tol[i] * big, "%s: %.3g apart (largest %.3g)", near[i], diff, big);
+        free(x);
+        free(y);
+    }
+    fol_h5_close(&ha);
+    fol_h5_close(&hb);
+}
+
+/* On two MPI ranks, SIGTERM to one rank only: every rank stops at the same load step (the
+ * ranks agree on the poll), rank 0 writes the point in progress (gathered, in natural
+ * order) and the job exits 130; resumed on two ranks (the vectors scattered back) the
+ * solves add up to an uninterrupted two-rank run's, and its onset is that run's
+ * (same_onsets). */
+Test(tissue_stage, two_ranks_stopped_by_a_signal_to_one_resume_to_the_same_onset)
+{
+    write_file("s.ini", ONSET_SCENE);
+    cr_assert_eq(sh("mpirun --oversubscribe -np 2 -x PETSC_OPTIONS=-tissue_snes_converged_reason %s run s.ini -o ref.h5 "
+                    "> ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
+    const int ref = count_solves("ref.out");
+    pid_t pid = fork();
+    cr_assert(pid >= 0);
+    if (pid == 0) {
+        if (chdir(dir) != 0 || !freopen("stop.out", "w", stdout) || !freopen("stop.err", "w", stderr))
+            _exit(99);
+        execlp("mpirun", "mpirun", "--oversubscribe", "-np", "2", "-x", "PETSC_OPTIONS=-tissue_snes_converged_reason",
+               getenv("FOLIA_EXE"), "run", "s.ini", "-o", "out.h5", (char *)NULL);
+        _exit(98);
+    }
+    wait_in_progress(pid, "onset", 2);
+    char cmd[64], kids[256] = "";
+    snprintf(cmd, sizeof cmd, "pgrep -P %d", (int)pid);
+    FILE *pp = popen(cmd, "r");
+    size_t k = fread(kids, 1, sizeof kids - 1, pp);
+    kids[k] = '\0';
+    pclose(pp);
+    int a = 0, b = 0;
+    cr_assert_eq(sscanf(kids, "%d %d", &a, &b), 2, "the ranks' processes: %s", kids);
+    kill(b, SIGTERM); /* one rank */
+    int st;
+    waitpid(pid, &st, 0);
+    cr_assert(WIFEXITED(st) && WEXITSTATUS(st) != 0, "status %d", st);
+    cr_assert(strstr(read_file("stop.err"), "stopped after load step"), "%s", read_file("stop.err"));
+    const int before = count_solves("stop.out");
+    cr_assert_eq(sh("mpirun --oversubscribe -np 2 -x PETSC_OPTIONS=-tissue_snes_converged_reason %s run s.ini --resume "
+                    "out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
+    const int after = count_solves("res.out");
+    cr_assert(before >= 3 && after >= 1 && before + after == ref, "solves: %d before, %d after, %d in one run", before,
+              after, ref);
+    same_onsets();
+}
