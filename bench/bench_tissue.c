@@ -79,7 +79,7 @@ static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
     double c0 = cpu();
     int rc = fol_tissue_postbuckle(p, from, to, n, amp, &r, st, NULL, NULL, e);
     double c1 = cpu();
-    for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++)
+    for (int k = 0; k < n && (!rc || st[k].t > 0) && fol_tissue_is_root(); k++) /* a failed run: the steps it made */
         printf("{\"bench\":\"tissue_post\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,\"amplitude\":%.6f,"
                "\"newton_its\":%d,\"n_neg\":%d,\"alignment\":%.3e}\n",
                k, st[k].factor, st[k].t, st[k].g[0], st[k].amplitude, st[k].newton_its, st[k].n_neg, st[k].alignment);

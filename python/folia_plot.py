@@ -529,10 +529,21 @@ def fig8(f, w):
 
 def top_profile(p):
     """The last step's deformed top of a /post group: (position along the top, normal
-    displacement from its mean), in h; on the cylinder arc length R theta and r - mean r."""
+    displacement from its mean), in h; on the cylinder arc length R theta and r - mean r.
+    A 3-D grid (s2 > 1) gives the cut through the top's largest normal displacement
+    along X1 (the arc) or, when the wave runs along it, along X2 (the axis)."""
     s1, s3, n = int(text_attr(p, "s1")), int(text_attr(p, "s3")), len(p["t"])
-    x = np.asarray(p["x_%d" % (n - 1)][()], dtype=float).reshape(s3, s1, 3)[-1]
-    X = np.asarray(p["X"][()], dtype=float).reshape(s3, s1, 3)[-1]
+    s2 = int(text_attr(p, "s2", 1))
+    x = np.asarray(p["x_%d" % (n - 1)][()], dtype=float).reshape(s3, s2, s1, 3)[-1]
+    X = np.asarray(p["X"][()], dtype=float).reshape(s3, s2, s1, 3)[-1]
+    if s2 > 1:
+        normal = x[:, :, 2] if np.ptp(X[:, :, 2]) < 1e-9 else np.hypot(x[:, :, 0], x[:, :, 2])
+        j, i = (int(v) for v in np.unravel_index(np.argmax(normal), normal.shape))
+        if np.ptp(normal[:, i]) > np.ptp(normal[j, :]):  # the wave runs along the axis
+            return x[:, i, 1], normal[:, i] - normal[:, i].mean()
+        x, X = x[j], X[j]
+    else:
+        x, X = x[0], X[0]
     if np.ptp(X[:, 2]) < 1e-9:  # the flat box: its top is X3 = h
         return x[:, 0], x[:, 2] - x[:, 2].mean()
     r, radius = np.hypot(x[:, 0], x[:, 2]), float(np.hypot(X[0, 0], X[0, 2]))

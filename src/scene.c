@@ -167,7 +167,7 @@ static const param params[] = {
     CHOICE("tissue", "growth", "path", "path|fit", tissue.growth,
            "path: the loading along the path; fit: the fit's mean final F as the given growth g1, g2, g3 (reached at t = 1 - 1/g1), one point per kappa"),
     INT("tissue", "post_steps", "0", 0, 1000, tissue.post_steps,
-        "post-buckling: 0 none, >= 2 load steps from post_from to post_to times the onset load, per point (plane strain only; Fig 9d)"),
+        "post-buckling: 0 none, >= 2 load steps from post_from to post_to times the onset load, per point (plane strain or 3-D; Fig 9d)"),
     NUM("tissue", "post_from", "", 1, "0.9", 0, 10, 1, 0, tissue.post_from, "post-buckling: the first load, times the onset's"),
     NUM("tissue", "post_to", "", 1, "1.2", 0, 10, 1, 0, tissue.post_to, "post-buckling: the last load, times the onset's (> post_from)"),
     NUM("tissue", "post_amplitude", "", 1, "5e-3", 0, 1, 1, 0, tissue.post_amplitude,
@@ -697,8 +697,8 @@ static void tissue_where(const parse_ctx *c, const char *key, char *buf, size_t 
         snprintf(buf, len, "%s", line < 0 ? "--set" : c->label);
 }
 
-/* The post-buckling keys: a step count the continuation takes, a load range, the
- * plane-strain cell (fol_tissue_postbuckle is 2-D only), said before anything runs. */
+/* The post-buckling keys: a step count the continuation takes and a load range, said
+ * before anything runs (the continuation takes either cell, plane strain or 3-D). */
 static int validate_post(parse_ctx *c)
 {
     const fol_tissue_stage_params *tp = &c->sc->p.tissue;
@@ -709,11 +709,6 @@ static int validate_post(parse_ctx *c)
     if (tp->post_steps < 2)
         return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] post_steps = %d: expected 0 (no post-buckling) or at least 2 load steps",
                              w, tp->post_steps);
-    if (tp->cell.dim != 2) {
-        tissue_where(c, "dim", w, sizeof w);
-        return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] dim = %d with post_steps = %d: post-buckling takes the plane-strain cell (dim = 2) only",
-                             w, tp->cell.dim, tp->post_steps);
-    }
     tissue_where(c, c->set_line[find_param("tissue", "post_to")] ? "post_to" : "post_from", w, sizeof w);
     if (!(tp->post_to > tp->post_from))
         return fol_error_set(c->err, FOL_EINPUT, "%s: [tissue] post_to = %g is not above post_from = %g (the continuation goes up through the onset)",

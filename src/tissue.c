@@ -722,13 +722,15 @@ PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq)
 
 double tissue_top_amplitude(const cell *c, const PetscScalar *a)
 {
-    const int n1 = 8 * c->sx.n_basis;
+    /* 8 points per element along each in-plane direction (X2 only in 3-D) */
+    const int n1 = 8 * c->sx.n_basis, n2 = c->d == 3 ? 8 * c->sy.n_basis : 1;
     double lo = INFINITY, hi = -INFINITY;
-    for (int i = 0; i < n1; i++) {
-        double v = top_value(c, a, i, 0, n1, 1);
-        lo = fmin(lo, v);
-        hi = fmax(hi, v);
-    }
+    for (int j = 0; j < n2; j++)
+        for (int i = 0; i < n1; i++) {
+            double v = top_value(c, a, i, j, n1, n2);
+            lo = fmin(lo, v);
+            hi = fmax(hi, v);
+        }
     return 0.5 * (hi - lo);
 }
 

@@ -74,7 +74,7 @@ PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out
  * VecDestroy it */
 PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq);
 /* (max - min) / 2 of the top surface's normal displacement of the natural-ordered
- * coefficients a (rank 0), on 8 points per element */
+ * coefficients a (rank 0), on 8 points per element each in-plane way */
 double tissue_top_amplitude(const cell *c, const PetscScalar *a);
 int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
 

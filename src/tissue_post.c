@@ -1,4 +1,4 @@
-/* folia: post-buckling of the plane-strain tissue cell, flat or curved (Fig 9d; see
+/* folia: post-buckling of the tissue cell, flat or curved, plane strain or 3-D (Fig 9d; see
  * include/folia/tissue.h).  After the onset search (src/tissue.c), load control from
  * below to above the onset with an imperfection force in the shape of the critical
  * mode: without one, Newton from a perturbed fundamental state falls back onto the
@@ -55,42 +55,75 @@ static PetscErrorCode reach(cell *c, double t0, Vec u0, Vec v, double t1, Vec u1
     PetscFunctionReturn(0);
 }
 
-/* the displacement at parameter point (xi, z) of the natural-ordered coefficients a */
-static void displacement(const cell *c, const PetscScalar *a, double xi, double z, double u[2])
+/* the displacement at parameter point (xi, y, z) of the natural-ordered coefficients a:
+ * its d components (y unused in plane strain) */
+static void displacement(const cell *c, const PetscScalar *a, double xi, double y, double z, double u[3])
 {
-    double Nx[FOL_SPLINE_MAX_P + 1], Nz[FOL_SPLINE_MAX_P + 1];
-    const int ex = fol_spline_find_el(&c->sx, xi), ez = fol_spline_find_el(&c->sz, z), M = c->sx.n_basis;
+    double Nx[FOL_SPLINE_MAX_P + 1], Ny[FOL_SPLINE_MAX_P + 1] = {1.0}, Nz[FOL_SPLINE_MAX_P + 1];
+    const int d = c->d, ex = fol_spline_find_el(&c->sx, xi), ez = fol_spline_find_el(&c->sz, z), M = c->sx.n_basis;
+    const int My = d == 3 ? c->sy.n_basis : 1, ey = d == 3 ? fol_spline_find_el(&c->sy, y) : 0, py = d == 3 ? c->p : 0;
     fol_spline_eval(&c->sx, ex, xi, Nx, NULL);
     fol_spline_eval(&c->sz, ez, z, Nz, NULL);
-    u[0] = u[1] = 0.0;
+    if (d == 3)
+        fol_spline_eval(&c->sy, ey, y, Ny, NULL);
+    u[0] = u[1] = u[2] = 0.0;
     for (int k = 0; k <= c->p; k++)
-        for (int i = 0; i <= c->p; i++) {
-            const PetscInt n = (PetscInt)(c->sz.first[ez] + k) * M + (c->sx.first[ex] + i) % M;
-            u[0] += Nx[i] * Nz[k] * a[2 * n];
-            u[1] += Nx[i] * Nz[k] * a[2 * n + 1];
+        for (int b = 0; b <= py; b++) {
+            const PetscInt iy = d == 3 ? (c->sy.first[ey] + b) % My : 0;
+            for (int i = 0; i <= c->p; i++) {
+                const PetscInt n = ((PetscInt)(c->sz.first[ez] + k) * My + iy) * M + (c->sx.first[ex] + i) % M;
+                const double w = Nx[i] * Ny[b] * Nz[k]; /* Ny = 1 in plane strain: the same bits */
+                for (int q = 0; q < d; q++)
+                    u[q] += w * a[d * n + q];
+            }
         }
 }
 
-/* reference and deformed sample positions (2 per element each way, ends included) */
-static void samples(const cell *c, const PetscScalar *a, int s1, int s3, double *X, double *x)
+/* the sample at parameters (xi, y, z) with displacement u: reference Xp and deformed xp,
+ * d components (plane strain: (X1, X3); 3-D: (X1, X2, X3), X2 the cylinder's axis) */
+static void place_sample(const cell *c, double xi, double y, double z, const double u[3], double *Xp, double *xp)
 {
+    double Q[4];
+    if (c->curved && c->d == 2) {
+        fol_tissue_curved_map(&c->arc, xi, z, Xp, Q);
+        xp[0] = Xp[0] + Q[0] * u[0] + Q[1] * u[1];
+        xp[1] = Xp[1] + Q[2] * u[0] + Q[3] * u[1];
+    } else if (c->curved) { /* u = (u_theta, u_axis, u_r) */
+        double Xc[2];
+        fol_tissue_curved_map(&c->arc, xi, z, Xc, Q);
+        Xp[0] = Xc[0], Xp[1] = y, Xp[2] = Xc[1];
+        xp[0] = Xp[0] + Q[0] * u[0] + Q[1] * u[2];
+        xp[1] = Xp[1] + u[1];
+        xp[2] = Xp[2] + Q[2] * u[0] + Q[3] * u[2];
+    } else if (c->d == 2) {
+        Xp[0] = xi;
+        Xp[1] = z;
+        xp[0] = c->Fbar[0] * xi + c->Fbar[1] * z + u[0];
+        xp[1] = c->Fbar[2] * xi + c->Fbar[3] * z + u[1];
+    } else {
+        Xp[0] = xi, Xp[1] = y, Xp[2] = z;
+        for (int r = 0; r < 3; r++)
+            xp[r] = c->Fbar[3 * r] * xi + c->Fbar[3 * r + 1] * y + c->Fbar[3 * r + 2] * z + u[r];
+    }
+}
+
+/* reference and deformed sample positions (2 per element each way, ends included; the
+ * periodic ends take the coefficients at 0) */
+static void samples(const cell *c, const PetscScalar *a, int s1, int s2, int s3, double *X, double *x)
+{
+    const int d = c->d;
     for (int k = 0; k < s3; k++) {
         const int ez = k / 2 < c->sz.n_el ? k / 2 : c->sz.n_el - 1;
         const double lo = fol_spline_el_lo(&c->sz, ez), hi = fol_spline_el_hi(&c->sz, ez);
         const double z = k == s3 - 1 ? fol_spline_el_hi(&c->sz, c->sz.n_el - 1) : lo + 0.5 * (k % 2) * (hi - lo);
-        for (int i = 0; i < s1; i++) {
-            const double xi = c->Lx * i / (s1 - 1);
-            double u[2], Q[4], *Xp = &X[(k * s1 + i) * 2], *xp = &x[(k * s1 + i) * 2];
-            displacement(c, a, i == s1 - 1 ? 0.0 : xi, z, u);
-            if (c->curved) {
-                fol_tissue_curved_map(&c->arc, xi, z, Xp, Q);
-                xp[0] = Xp[0] + Q[0] * u[0] + Q[1] * u[1];
-                xp[1] = Xp[1] + Q[2] * u[0] + Q[3] * u[1];
-            } else {
-                Xp[0] = xi;
-                Xp[1] = z;
-                xp[0] = c->Fbar[0] * xi + c->Fbar[1] * z + u[0];
-                xp[1] = c->Fbar[2] * xi + c->Fbar[3] * z + u[1];
+        for (int j = 0; j < s2; j++) {
+            const double y = d == 3 ? c->Ly * j / (s2 - 1) : 0.0;
+            for (int i = 0; i < s1; i++) {
+                const double xi = c->Lx * i / (s1 - 1);
+                const size_t at = ((size_t)(k * s2 + j) * s1 + i) * d;
+                double u[3];
+                displacement(c, a, i == s1 - 1 ? 0.0 : xi, j == s2 - 1 ? 0.0 : y, z, u);
+                place_sample(c, xi, y, z, u, &X[at], &x[at]);
             }
         }
     }
@@ -110,12 +143,14 @@ static PetscErrorCode emit(cell *c, Vec u, const fol_tissue_post_step *st, fol_t
     PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
     if (rank == 0) {
         const PetscScalar *a;
-        fol_tissue_frame fr = {.n1 = c->sx.n_basis, .n3 = c->sz.n_basis, .s1 = 2 * c->sx.n_el + 1,
-                               .s3 = 2 * c->sz.n_el + 1};
-        double *X = malloc((size_t)(fr.s1 * fr.s3) * 2 * sizeof *X), *x = malloc((size_t)(fr.s1 * fr.s3) * 2 * sizeof *x);
+        const int three = c->d == 3;
+        fol_tissue_frame fr = {.d = c->d, .n1 = c->sx.n_basis, .n2 = three ? c->sy.n_basis : 1, .n3 = c->sz.n_basis,
+                               .s1 = 2 * c->sx.n_el + 1, .s2 = three ? 2 * c->sy.n_el + 1 : 1, .s3 = 2 * c->sz.n_el + 1};
+        const size_t n = (size_t)fr.s1 * fr.s2 * fr.s3 * fr.d;
+        double *X = malloc(n * sizeof *X), *x = malloc(n * sizeof *x);
         PetscCall(VecGetArrayRead(seq, &a));
         if (X && x) {
-            samples(c, a, fr.s1, fr.s3, X, x);
+            samples(c, a, fr.s1, fr.s2, fr.s3, X, x);
             fr.coef = a;
             fr.X = X;
             fr.x = x;
@@ -283,8 +318,6 @@ int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double 
 {
     if (field)
         memset(field, 0, sizeof *field);
-    if (p->dim != 2)
-        return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling takes the plane-strain cell (dim 2)");
     if (!(nsteps >= 2 && from > 0 && to > from && amplitude_h > 0 && steps))
         return fol_error_set(err, FOL_EINPUT,
                              "tissue: post-buckling needs nsteps >= 2 (%d), 0 < from < to (%g, %g), amplitude > 0 (%g)",

@@ -153,13 +153,16 @@ static int read_field(fol_h5 *h, const char *g, fol_tissue_field *f, fol_error *
 /* a checkpoint's point_I/post group back into pp (the steps table and the frames) */
 static int read_post(fol_h5 *h, const char *g, tissue_post *pp, fol_error *err)
 {
-    double s1 = 0, s3 = 0, *col[5] = {0};
+    double s1 = 0, s2 = 1, s3 = 0, *col[5] = {0};
     int32_t *icol[2] = {0};
     static const char *dn[] = {"t", "factor", "amplitude", "alignment", "g"}, *in[] = {"newton_its", "n_neg"};
     size_t n = 0, m = 0;
     char path[192];
     int rc = fol_h5_read_attr_f64(h, g, "s1", &s1, err);
     if (!rc) rc = fol_h5_read_attr_f64(h, g, "s3", &s3, err);
+    fol_error e2;
+    if (!rc && fol_h5_read_attr_f64(h, g, "s2", &s2, &e2)) /* a plane-strain record from before 3-D frames */
+        s2 = 1;
     for (int c = 0; !rc && c < 5; c++) {
         snprintf(path, sizeof path, "%s/%s", g, dn[c]);
         rc = fol_h5_read_array(h, path, 'd', (void **)&col[c], c ? &m : &n, err);
@@ -172,8 +175,8 @@ static int read_post(fol_h5 *h, const char *g, tissue_post *pp, fol_error *err)
         if (!rc && m != n)
             rc = fol_error_set(err, FOL_EINPUT, "%s: %s has %zu numbers for %zu steps", h->path, path, m, n);
     }
-    const size_t ns = (size_t)s1 * (size_t)s3;
-    pp->s1 = (int)s1, pp->s3 = (int)s3;
+    const size_t ns = (size_t)s1 * (size_t)s2 * (size_t)s3;
+    pp->s1 = (int)s1, pp->s2 = (int)s2, pp->s3 = (int)s3;
     pp->steps = rc ? NULL : calloc(n + 1, sizeof *pp->steps);
     pp->x = rc ? NULL : malloc((3 * ns * n + 1) * sizeof *pp->x);
     if (!rc && (!pp->steps || !pp->x))
@@ -291,9 +294,14 @@ typedef struct frame_sink {
     int cap, k; /* steps expected, frames kept */
 } frame_sink;
 
-/* (X1, X3) pairs as (X1, 0, X3) rows, the control net's layout */
-static void to_xyz(const double *a, size_t n, double *b)
+/* plane strain's (X1, X3) pairs as (X1, 0, X3) rows, the control net's layout (3-D
+ * frames have it already) */
+static void to_xyz(int d, const double *a, size_t n, double *b)
 {
+    if (d == 3) {
+        memcpy(b, a, 3 * n * sizeof *b);
+        return;
+    }
     for (size_t j = 0; j < n; j++) {
         b[3 * j] = a[2 * j];
         b[3 * j + 1] = 0.0;
@@ -306,20 +314,21 @@ static int keep_frame(void *ctx, const fol_tissue_post_step *st, const fol_tissu
 {
     frame_sink *s = ctx;
     tissue_post *pp = s->pp;
-    const size_t ns = (size_t)fr->s1 * fr->s3;
+    const size_t ns = (size_t)fr->s1 * fr->s2 * fr->s3;
     (void)st;
     if (s->k == 0) {
-        pp->s1 = fr->s1, pp->s3 = fr->s3;
+        pp->s1 = fr->s1, pp->s2 = fr->s2, pp->s3 = fr->s3;
         pp->X = malloc(3 * ns * sizeof *pp->X);
         pp->x = malloc(3 * ns * (size_t)s->cap * sizeof *pp->x);
         if (!pp->X || !pp->x)
             return fol_error_set(err, FOL_ENOMEM, "out of memory for the post-buckling frames");
-        to_xyz(fr->X, ns, pp->X);
+        to_xyz(fr->d, fr->X, ns, pp->X);
     }
-    if (s->k >= s->cap || fr->s1 != pp->s1 || fr->s3 != pp->s3)
-        return fol_error_set(err, FOL_EINPUT, "tissue: post-buckling frame %d does not fit the record (%d steps, %d x %d samples)",
-                             s->k, s->cap, pp->s1, pp->s3);
-    to_xyz(fr->x, ns, pp->x + 3 * ns * (size_t)s->k);
+    if (s->k >= s->cap || fr->s1 != pp->s1 || fr->s2 != pp->s2 || fr->s3 != pp->s3)
+        return fol_error_set(err, FOL_EINPUT,
+                             "tissue: post-buckling frame %d does not fit the record (%d steps, %d x %d x %d samples)",
+                             s->k, s->cap, pp->s1, pp->s2, pp->s3);
+    to_xyz(fr->d, fr->x, ns, pp->x + 3 * ns * (size_t)s->k);
     s->k++;
     return FOL_OK;
 }
@@ -565,7 +574,7 @@ static int write_point_group(fol_h5 *h, const char *root, const tissue_results *
  * quadrilaterals) and the deformed positions x_K of each step */
 static int write_post_group(fol_h5 *h, const char *root, const tissue_post *pp, int i, fol_error *err)
 {
-    const size_t n = (size_t)pp->n, ns = (size_t)pp->s1 * pp->s3, dg[2] = {n, 3}, dx[2] = {ns, 3};
+    const size_t n = (size_t)pp->n, ns = (size_t)pp->s1 * pp->s2 * pp->s3, dg[2] = {n, 3}, dx[2] = {ns, 3};
     double *v = malloc((5 * n + 1) * sizeof *v);
     int32_t *iv = malloc((2 * n + 1) * sizeof *iv);
     int rc = !v || !iv ? fol_error_set(err, FOL_ENOMEM, "out of memory") : FOL_OK;
@@ -590,7 +599,7 @@ static int write_post_group(fol_h5 *h, const char *root, const tissue_post *pp, 
     W(i32, "n_neg", iv + n, 1, &n)
     W(f64, "alignment", v + 3 * n, 1, &n)
     W(f64, "X", pp->X, 2, dx)
-    const fol_tissue_field grid = {.n1 = pp->s1, .n2 = 1, .n3 = pp->s3};
+    const fol_tissue_field grid = {.n1 = pp->s1, .n2 = pp->s2, .n3 = pp->s3}; /* quadrilaterals or hexahedra */
     size_t ncell = 0;
     int nv = 0;
     int64_t *cells = rc ? NULL : net_cells(&grid, &ncell, &nv);
@@ -606,6 +615,7 @@ static int write_post_group(fol_h5 *h, const char *root, const tissue_post *pp, 
 #undef W
     snprintf(path, sizeof path, "%s/point_%d/post", root, i);
     if (!rc) rc = fol_h5_attr_i64(h, path, "s1", pp->s1, err);
+    if (!rc) rc = fol_h5_attr_i64(h, path, "s2", pp->s2, err);
     if (!rc) rc = fol_h5_attr_i64(h, path, "s3", pp->s3, err);
     free(cells);
     free(g);
@@ -671,7 +681,8 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
                               "the control net (n1 x n2 x n3, X1 fastest): X reference, u displacement and x deformed at "
                               "t_hi, mode the eigenvector (max |component| 1); point_I/post (post_steps > 0) the "
                               "post-buckling: per load step t, factor t/t_c, g (n x 3), amplitude (in h), newton_its, n_neg, "
-                              "alignment, and the sample grid (s1 x s3, X1 fastest): X reference, cells its quadrilaterals, "
+                              "alignment, and the sample grid (s1 x s2 x s3, X1 fastest, s2 = 1 in plane strain): X reference, "
+                              "cells its quadrilaterals (hexahedra in 3-D), "
                               "x_K deformed at step K. See doc/tissue.md.", err);
     free(rows);
     free(pi);
@@ -735,16 +746,18 @@ static void sidecar_path(const char *output, const char *suffix, char *path, siz
 /* one point's continuation: a temporal collection, a step's time its load factor t/t_c */
 static size_t post_collection(char *s, size_t cap, const tissue_post *pp, int i, const char *base)
 {
-    const size_t ns = (size_t)pp->s1 * pp->s3, nc = (size_t)(pp->s1 - 1) * (pp->s3 - 1);
+    const int three = pp->s2 > 1, nv = three ? 8 : 4;
+    const size_t ns = (size_t)pp->s1 * pp->s2 * pp->s3;
+    const size_t nc = (size_t)(pp->s1 - 1) * (three ? pp->s2 - 1 : 1) * (pp->s3 - 1);
     size_t used = 0;
 #define PUT(...) used += (size_t)snprintf(s + used, cap > used ? cap - used : 0, __VA_ARGS__)
     PUT("  <Grid Name=\"point_%d\" GridType=\"Collection\" CollectionType=\"Temporal\">\n", i);
     for (int k = 0; k < pp->n; k++) {
         PUT("   <Grid Name=\"point_%d_step_%d\" GridType=\"Uniform\">\n    <Time Value=\"%.12g\"/>\n", i, k,
             pp->steps[k].factor);
-        PUT("    <Topology TopologyType=\"Quadrilateral\" NumberOfElements=\"%zu\" NodesPerElement=\"4\">\n     <DataItem "
-            "Dimensions=\"%zu 4\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/post/cells</DataItem>\n"
-            "    </Topology>\n", nc, nc, base, i);
+        PUT("    <Topology TopologyType=\"%s\" NumberOfElements=\"%zu\" NodesPerElement=\"%d\">\n     <DataItem "
+            "Dimensions=\"%zu %d\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">%s:/tissue/point_%d/post/cells</DataItem>\n"
+            "    </Topology>\n", three ? "Hexahedron" : "Quadrilateral", nc, nv, nc, nv, base, i);
         PUT("    <Geometry GeometryType=\"XYZ\">\n     <DataItem Dimensions=\"%zu 3\" NumberType=\"Float\" Precision=\"8\" "
             "Format=\"HDF\">%s:/tissue/point_%d/post/x_%d</DataItem>\n    </Geometry>\n", ns, base, i, k);
         PUT("    <Attribute Name=\"X\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%zu 3\" "

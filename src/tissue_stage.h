@@ -22,11 +22,12 @@ typedef struct fol_tissue_point {
 } fol_tissue_point;
 
 /* A point's post-buckling (post_steps > 0): the steps and their frames on the sample
- * grid (s1 x s3 points, X1 fastest, 3 components (X1, 0, X3) like the control net). */
+ * grid (s1 x s2 x s3 points, X1 fastest, s2 = 1 in plane strain; 3 components (X1, X2,
+ * X3) like the control net, X2 = 0 in plane strain). */
 typedef struct tissue_post {
     int n;                        /* steps (0: none) */
     fol_tissue_post_step *steps;  /* n */
-    int s1, s3;
+    int s1, s2, s3;
     double *X;                    /* s1 s3 x 3: the reference positions */
     double *x;                    /* n x s1 s3 x 3: the deformed positions per step */
 } tissue_post;

@@ -386,8 +386,7 @@ Test(scene, tissue_section_points_and_errors)
 }
 
 /* The tissue stage's post-buckling keys: defaults off, their ranges with file:line, a step
- * count of 1 and a load range that does not go up refused, and the 3-D cell refused at
- * parse time (post-buckling is plane strain only). */
+ * count of 1 and a load range that does not go up refused; the 3-D cell accepted. */
 Test(scene, tissue_post_buckling_keys_and_errors)
 {
     fol_scene sc;
@@ -411,8 +410,11 @@ Test(scene, tissue_post_buckling_keys_and_errors)
     free(resolved);
     fol_scene_free(&again);
     fol_scene_free(&sc);
-    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ndim = 3\npost_steps = 7\n", "t.ini:5: [tissue] dim = 3 with post_steps = 7",
-           "plane-strain cell (dim = 2) only");
+    /* the 3-D cell continues too (the Fig 9d segment) */
+    cr_assert_eq(parse("[scene]\nstages = tissue\n[tissue]\netas = 1\ndim = 3\npost_steps = 7\n", &sc, &err), FOL_OK, "%s",
+                 err.msg);
+    cr_assert(sc.p.tissue.cell.dim == 3 && sc.p.tissue.post_steps == 7);
+    fol_scene_free(&sc);
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = 1\n", "t.ini:5: [tissue] post_steps = 1",
            "at least 2 load steps");
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\npost_steps = -2\n", "t.ini:5: [tissue] post_steps = '-2': out of range");

@@ -127,7 +127,7 @@ typedef struct fol_tissue_stage_params {
     double cases[FOL_MAX_LIST];      /* Fig 8 cases 0-4 (0: compression); 0 entries: loading */
     int n_cases;
     int growth;                      /* enum fol_tissue_growth */
-    /* post-buckling of each point (fol_tissue_postbuckle; plane strain only): */
+    /* post-buckling of each point (fol_tissue_postbuckle; plane strain or 3-D): */
     int post_steps;                  /* 0: none; >= 2: load steps from post_from to post_to t_c */
     double post_from, post_to;       /* the continuation's first and last load, times the onset's */
     double post_amplitude;           /* the imperfection, in h */

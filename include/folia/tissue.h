@@ -186,21 +186,25 @@ typedef struct fol_tissue_post_step {
                         * (the wave shifted by half a wavelength) */
 } fol_tissue_post_step;
 
-/* The state of one step for frames (rank 0 only; arrays valid during the call). */
+/* The state of one step for frames (rank 0 only; arrays valid during the call).  In
+ * plane strain (d = 2) the layout is (X1, X3) and n2 = s2 = 1; in 3-D (d = 3) every array
+ * has the X2 (axis) index between X1 and X3 and three components (X1, X2, X3). */
 typedef struct fol_tissue_frame {
-    int n1, n3;          /* control points along X1 / the arc (periodic: not repeated) and X3 */
-    const double *coef;  /* displacement coefficients coef[(k n1 + i) 2 + c]: (u1, u3) for
-                          * the box, (u_theta, u_r) for the cylinder */
-    int s1, s3;          /* sample grid: 2 points per element each way, both ends included */
-    const double *X, *x; /* reference and deformed positions of the samples, (X1, X3) at
-                          * [(k s1 + i) 2 + c] (the box: x = Fbar X + u) */
+    int d;               /* components of coef and of the positions: 2 or 3 */
+    int n1, n2, n3;      /* control points along X1 / the arc and X2 / the axis (periodic: not
+                          * repeated) and X3 */
+    const double *coef;  /* displacement coefficients coef[((k n2 + j) n1 + i) d + c]: (u1, (u2,)
+                          * u3) for the box, (u_theta, (u_axis,) u_r) for the cylinder */
+    int s1, s2, s3;      /* sample grid: 2 points per element each way, both ends included */
+    const double *X, *x; /* reference and deformed positions of the samples, (X1, (X2,) X3) at
+                          * [((k s2 + j) s1 + i) d + c] (the box: x = Fbar X + u) */
 } fol_tissue_frame;
 
 /* Called after each step; a non-zero return stops the continuation with that code. */
 typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_post_step *step, const fol_tissue_frame *frame,
                                    fol_error *err);
 
-/* Post-buckling of a plane-strain cell (box or cylinder): the onset (*onset, as
+/* Post-buckling of a cell (box or cylinder, plane strain or 3-D): the onset (*onset, as
  * fol_tissue_onset), then nsteps (>= 2) load steps t = t_c (from .. to) (e.g. 0.9 ..
  * 1.2), starting from the fundamental state at from t_c with an imperfection: the
  * constant force that deflects that state by `amplitude` (in h; 5e-3 keeps the path
