@@ -419,6 +419,157 @@ Test(tissue_curved, cylinder_with_a_given_growth_buckles_and_wrinkles_grow, .ini
               st[N - 1].amplitude);
 }
 
+/* ---- post-buckling in 3-D ----------------------------------------------------------------- */
+
+/* What a 3-D frame shows: the top's (max - min) / 2 of the normal coordinate (x3 on the
+ * box, the radius |(x1, x3)| on the cylinder) over the whole top surface, the largest
+ * departure of any axial row's (x1, x3) from row 0 and of x2 from X2 (both 0 for a
+ * plane-strain state), the phase of the top row's first harmonic along X1. */
+typedef struct frames3 {
+    int n, d, s[3];
+    double top_amp[32], row_dev[32], axial_dev[32], phase[32];
+} frames3;
+
+/* the top row's (X3 index s3 - 1, axial row 0) first Fourier harmonic's phase along X1 */
+static double top_phase(const double *x, int s1, int d, size_t row0)
+{
+    double re = 0.0, im = 0.0;
+    for (int i = 0; i < s1 - 1; i++) { /* the last sample repeats the first */
+        const double v = x[(row0 + (size_t)i) * d + d - 1];
+        re += v * cos(2.0 * M_PI * i / (s1 - 1));
+        im -= v * sin(2.0 * M_PI * i / (s1 - 1));
+    }
+    return atan2(im, re);
+}
+
+static int frame3(void *ctx, const fol_tissue_post_step *st, const fol_tissue_frame *fr, fol_error *err)
+{
+    (void)st;
+    (void)err;
+    frames3 *f = ctx;
+    const int d = fr->d, s1 = fr->s1, s2 = fr->s2, s3 = fr->s3, curved = fabs(fr->X[d - 1] - fr->X[(size_t)(s1 - 1) * d + d - 1]) > 1e-9;
+    double lo = INFINITY, hi = -INFINITY, dev = 0.0, ax = 0.0;
+    for (int k = 0; k < s3; k++)
+        for (int j = 0; j < s2; j++)
+            for (int i = 0; i < s1; i++) {
+                const size_t at = ((size_t)(k * s2 + j) * s1 + i) * d, at0 = ((size_t)k * s2 * s1 + i) * d;
+                const double *x = &fr->x[at];
+                if (k == s3 - 1) {
+                    const double nrm = curved ? hypot(x[0], x[d - 1]) : x[d - 1];
+                    lo = fmin(lo, nrm);
+                    hi = fmax(hi, nrm);
+                }
+                if (d == 3) {
+                    dev = fmax(dev, fmax(fabs(x[0] - fr->x[at0]), fabs(x[2] - fr->x[at0 + 2])));
+                    ax = fmax(ax, fabs(x[1] - fr->X[at + 1]));
+                }
+            }
+    if (f->n < 32) {
+        f->top_amp[f->n] = 0.5 * (hi - lo);
+        f->row_dev[f->n] = dev;
+        f->axial_dev[f->n] = ax;
+        f->phase[f->n] = top_phase(fr->x, s1, d, (size_t)(s3 - 1) * s2 * s1);
+    }
+    f->d = d, f->s[0] = s1, f->s[1] = s2, f->s[2] = s3;
+    f->n++;
+    return 0;
+}
+
+/* A^2 past the onset (from 1.05 t_c on) grows by equal increments, within rel */
+static void a2_linear_past_onset(const fol_tissue_post_step *st, int n, double rel)
+{
+    int k0 = 0;
+    while (st[k0].factor < 1.05 - 1e-9)
+        k0++;
+    const double d0 = st[k0 + 1].amplitude * st[k0 + 1].amplitude - st[k0].amplitude * st[k0].amplitude;
+    for (int k = k0 + 1; k < n - 1; k++) {
+        const double dk = st[k + 1].amplitude * st[k + 1].amplitude - st[k].amplitude * st[k].amplitude;
+        cr_assert(fabs(dk / d0 - 1.0) < rel, "A^2 increments %g against %g at step %d", dk, d0, k);
+    }
+}
+
+Test(tissue_curved, flat_3d_cell_in_plane_strain_continues_as_the_2d_cell, .init = init, .fini = fini)
+{
+    /* eta = 1 holds eps_yy = 0: the 3-D cell's state stays uniform along X2 with u2 = 0,
+     * the plane-strain cell's on the same mesh; its onset bracket is that cell's exactly
+     * (the integer inertia decisions), its path that cell's up to the imperfection's phase
+     * within the cos/sin pair (each eigen-solve returns its own combination, and the
+     * discrete cell is invariant under whole-element shifts only) */
+    fol_tissue_params p2 = coarse(FOL_TISSUE_COMPRESSION, FOL_TISSUE_BOX, 50.0);
+    p2.nx = 6;
+    p2.ns = 6;
+    fol_tissue_params p3 = p2;
+    p3.dim = 3;
+    enum { N = 7 };
+    fol_tissue_post_step a[N], b[N];
+    fol_tissue_result ra, rb;
+    fol_error e;
+    frames3 fa = {0}, fb = {0};
+    cr_assert_eq(fol_tissue_postbuckle(&p2, 0.9, 1.2, N, 5e-3, &ra, a, frame3, &fa, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_tissue_postbuckle(&p3, 0.9, 1.2, N, 5e-3, &rb, b, frame3, &fb, &e), FOL_OK, "%s", e.msg);
+    cr_assert(ra.t_lo == rb.t_lo && ra.t_hi == rb.t_hi, "the same onset bracket");
+    cr_assert(fb.n == N && fb.d == 3 && fb.s[0] == 13 && fb.s[1] == 13 && fb.s[2] == 2 * rb.el_z + 1,
+              "a 13 x 13 x %d sample grid: %d x %d x %d", 2 * rb.el_z + 1, fb.s[0], fb.s[1], fb.s[2]);
+    for (int k = 0; k < N; k++) {
+        cr_log_info("flat 3-D t/t_c %.3f  A %.6f (2-D %.6f, %+.2e)  newton %d (%d)  n_neg %d (%d)  phase %.4f (%.4f)  "
+                    "rows %.1e  x2 %.1e\n",
+                    b[k].factor, b[k].amplitude, a[k].amplitude, b[k].amplitude / a[k].amplitude - 1.0, b[k].newton_its,
+                    a[k].newton_its, b[k].n_neg, a[k].n_neg, fb.phase[k], fa.phase[k], fb.row_dev[k], fb.axial_dev[k]);
+        cr_assert(b[k].t == a[k].t && b[k].factor == a[k].factor, "the same loads");
+        /* plane strain in the 3-D cell: every axial row alike, x2 = X2 */
+        cr_assert(fb.row_dev[k] < 1e-7 && fb.axial_dev[k] < 1e-7, "step %d: rows differ by %g, u2 %g", k,
+                  fb.row_dev[k], fb.axial_dev[k]);
+        cr_assert(fabs(b[k].amplitude / a[k].amplitude - 1.0) < 1e-2, "step %d: 3-D %g, 2-D %g", k, b[k].amplitude,
+                  a[k].amplitude);
+        /* the frames sample 12 points a wavelength here: a peak missed by 1 - cos(pi / 12) = 3.4 % */
+        cr_assert(fabs(fb.top_amp[k] / b[k].amplitude - 1.0) < 0.05, "step %d: frame %g, step %g", k, fb.top_amp[k],
+                  b[k].amplitude);
+        if (k > 0)
+            cr_assert(b[k].amplitude > b[k - 1].amplitude, "step %d", k);
+    }
+    cr_assert(b[0].amplitude < 3 * 5e-3 && b[N - 1].amplitude > 50 * 5e-3, "A from %g to %g", b[0].amplitude,
+              b[N - 1].amplitude);
+    a2_linear_past_onset(b, N, 0.15);
+}
+
+Test(tissue_curved, segment_with_a_given_growth_buckles_and_wrinkles_grow, .init = init, .fini = fini)
+{
+    /* the 3-D segment (R = 30 h, one wavelength along the arc and the axis) under an
+     * anisotropic F^g in its outer layer: the wave grows from the imperfection through the
+     * onset, A^2 ~ linear past it, and the frames' top radius varies by the amplitude over
+     * the whole top surface (on this coarse 6/2/4 mesh the mode is the oblique (1, 1)
+     * wave; at 8/2/8 the arc's (1, 0), doc/tissue.md: the test does not depend on it) */
+    fol_tissue_params p = coarse(FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_CYLINDER, 30.0);
+    p.dim = 3;
+    p.nx = 6;
+    p.ns = 4;
+    p.g1 = 1.25;
+    p.g2 = 1.1;
+    p.g3 = 1.05;
+    enum { N = 7 };
+    fol_tissue_post_step st[N];
+    fol_tissue_result r;
+    fol_error e;
+    frames3 f = {0};
+    cr_assert_eq(fol_tissue_postbuckle(&p, 0.9, 1.2, N, 5e-3, &r, st, frame3, &f, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(f.n, N);
+    cr_log_info("segment R 30: mode %d, m = (%d, %d), n_neg %d at t_hi\n", r.mode, r.wave_m, r.wave_m2, r.n_neg);
+    for (int k = 0; k < N; k++) {
+        cr_log_info("segment R 30: t/t_c %.3f  g %.5f %.5f %.5f  A %.5f  frame %.5f  newton %d  n_neg %d  (%ld dofs)\n",
+                    st[k].factor, st[k].g[0], st[k].g[1], st[k].g[2], st[k].amplitude, f.top_amp[k], st[k].newton_its,
+                    st[k].n_neg, r.dofs);
+        const double s = log(st[k].g[0]) / log(p.g1);
+        cr_assert(fabs(st[k].g[1] - pow(p.g2, s)) < 1e-12 && fabs(st[k].g[2] - pow(p.g3, s)) < 1e-12);
+        if (k > 0)
+            cr_assert(st[k].amplitude > st[k - 1].amplitude, "step %d", k);
+        cr_assert(fabs(f.top_amp[k] / st[k].amplitude - 1.0) < 0.05, "step %d: %g %g", k, f.top_amp[k],
+                  st[k].amplitude);
+    }
+    cr_assert(st[0].amplitude < 3 * 5e-3 && st[N - 1].amplitude > 50 * 5e-3, "A from %g to %g", st[0].amplitude,
+              st[N - 1].amplitude);
+    a2_linear_past_onset(st, N, 0.15);
+}
+
 /* ---- the curved sector on 1 and 2 MPI ranks ---------------------------------------------- */
 
 static int run(const char *cmd, char *out, size_t n)
