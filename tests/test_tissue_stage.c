@@ -596,6 +596,73 @@ Test(tissue_stage, curved_post_buckling_through_the_stage)
     fol_h5_close(&h);
 }
 
+/* The 3-D segment (Fig 9d's paper scene on a coarse 6/2/4 mesh) through the stage: /post
+ * holds a hexahedral sample grid (s1 x s2 x s3, the axis s2 > 1) whose reference top is
+ * the outer radius and whose deformed top's radius varies by each step's amplitude;
+ * OUT.post.xmf names datasets of those sizes, meshio reads hexahedra at the 7 load
+ * factors, and folia plot draws fig9d from it. */
+Test(tissue_stage, segment_post_buckling_frames_are_a_hexahedral_grid)
+{
+    char out[512], xmf[512];
+    snprintf(out, sizeof out, "%s/seg.h5", dir);
+    snprintf(xmf, sizeof xmf, "%s/seg.post.xmf", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\nloading = film-growth\ngeometry = cylinder\n"
+                          "radius = 30\ng1 = 1.25\ng2 = 1.1\ng3 = 1.05\ndim = 3\nnx = 6\nnf = 2\nns = 4\n" POST,
+                          out, &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_str_eq(sum.post_xdmf, xmf);
+    fol_h5 h;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    double s[3];
+    static const char *sn[] = {"s1", "s2", "s3"};
+    for (int c = 0; c < 3; c++)
+        cr_assert_eq(fol_h5_read_attr_f64(&h, "/tissue/point_0/post", sn[c], &s[c], &e), FOL_OK, "%s", e.msg);
+    const size_t s1 = (size_t)s[0], s2 = (size_t)s[1], s3 = (size_t)s[2], ns = s1 * s2 * s3;
+    cr_assert(s1 == 13 && s2 == 13 && s3 > 3, "6 elements each way in-plane: %zu x %zu x %zu", s1, s2, s3);
+    size_t m;
+    double *X = read_all(&h, "/tissue/point_0/post/X", 'd', &m), *amp = read_all(&h, "/tissue/point_0/post/amplitude", 'd', &m);
+    cr_assert_eq(m, 7);
+    int64_t *cells = read_all(&h, "/tissue/point_0/post/cells", 'l', &m);
+    cr_assert_eq(m, 8 * (s1 - 1) * (s2 - 1) * (s3 - 1), "hexahedra: %zu numbers", m);
+    free(cells);
+    double ymax = 0.0;
+    for (size_t j = (s3 - 1) * s1 * s2; j < ns; j++) { /* the top layer */
+        cr_assert_float_eq(hypot(X[3 * j], X[3 * j + 2]), 30.0, 1e-11, "the reference top is at R");
+        ymax = fmax(ymax, X[3 * j + 1]);
+    }
+    cr_assert(ymax > 5.0, "the segment spans the axis: %g", ymax);
+    for (int k = 0; k < 7; k++) {
+        char path[96];
+        snprintf(path, sizeof path, "/tissue/point_0/post/x_%d", k);
+        double *x = read_all(&h, path, 'd', &m), lo = INFINITY, hi = -INFINITY;
+        cr_assert_eq(m, 3 * ns);
+        for (size_t j = (s3 - 1) * s1 * s2; j < ns; j++) {
+            lo = fmin(lo, hypot(x[3 * j], x[3 * j + 2]));
+            hi = fmax(hi, hypot(x[3 * j], x[3 * j + 2]));
+        }
+        cr_assert(fabs(0.5 * (hi - lo) / amp[k] - 1.0) < 0.05, "step %d: top radius varies by %g, amplitude %g", k,
+                  0.5 * (hi - lo), amp[k]);
+        free(x);
+    }
+    cr_assert(amp[0] < 3 * 5e-3 && amp[6] > 50 * 5e-3, "A from %g to %g", amp[0], amp[6]);
+    free(X);
+    free(amp);
+    fol_h5_close(&h);
+    cr_assert_eq(sidecar_refs(xmf, out), 7 * 3, "7 steps x (cells, x_K, X)");
+    char cmd[1400];
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c \"import meshio; r = meshio.xdmf.TimeSeriesReader('%s'); p, c = r.read_points_cells(); "
+             "ts = [r.read_data(k)[0] for k in range(r.num_steps)]; "
+             "assert r.num_steps == 7 and c[0].type == 'hexahedron' and p.shape == (%zu, 3), (r.num_steps, c[0].type, p.shape); "
+             "assert c[0].data.shape == (%zu, 8), c[0].data.shape; "
+             "assert all(abs(t - (0.9 + 0.05 * k)) < 1e-9 for k, t in enumerate(ts)), ts\"",
+             xmf, ns, (s1 - 1) * (s2 - 1) * (s3 - 1));
+    cr_assert_eq(system(cmd), 0, "meshio cannot read %s", xmf);
+    cr_assert_eq(sh("%s plot seg.h5 -o segf --formats png > plot.log 2>&1 && test -s segf/fig9d_postbuckling.png%s", ""), 0,
+                 "%s", read_file("plot.log"));
+}
+
 /* `mpirun -np 2 folia run`: the tissue stage on two ranks, one writer.  The onset's
  * integer decisions (the inertia's bisection) make the brackets, strains, modes and wave
  * numbers the same to every bit as one process; the eigenvalues and fields agree to the
