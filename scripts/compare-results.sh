@@ -20,7 +20,7 @@ overrides() {
     case $1 in
     large-clone) echo "--set cells.stop_cells=2000 --set output.checkpoint_minutes=0" ;;
     fig6-growth-tensor | fig7-anisotropy) echo "--set cells.clones=20" ;;
-    fig9-curved-3d) echo "--set tissue.nx=6 --set tissue.ns=4" ;; # the 3-D segment: tens of minutes at 16/2/16
+    fig9-curved-3d) echo "--set cells.kappa=16 --set tissue.nx=6 --set tissue.ns=6" ;; # 23 min at 16/2/16; kappa = 0 ties on 6/2/6
     *) echo "" ;;
     esac
 }
