@@ -100,7 +100,7 @@ static int post_rows(const fol_tissue_params *p, const char *spec, fol_error *e)
                     : fol_error_set(e, FOL_ENOMEM, "bench_tissue: out of memory");
     double c1 = cpu();
     int its = 0;
-    for (int k = 0; k < n && !rc && fol_tissue_is_root(); k++) {
+    for (int k = 0; k < n && (!rc || st[k].t > 0) && fol_tissue_is_root(); k++) { /* a failed run: the steps it made */
         its += k ? st[k].newton_its : 0;
         printf("{\"bench\":\"tissue_post\",\"control\":\"%s\",\"step\":%d,\"factor\":%.5f,\"t\":%.7f,\"g1\":%.6f,"
                "\"amplitude\":%.6f,\"newton_its\":%d,\"n_neg\":%d,\"alignment\":%.3e,\"cpu\":%.3f}\n",
