@@ -423,7 +423,7 @@ static tissue_hooks point_hooks_of(run_ctx *x, int i, point_hooks *ph)
  * grown to the scene's steps. */
 static int grow_post(tissue_post *pp, int steps, int k, fol_error *err)
 {
-    const size_t ns = (size_t)pp->s1 * pp->s3;
+    const size_t ns = (size_t)pp->s1 * pp->s2 * pp->s3;
     fol_tissue_post_step *st = realloc(pp->steps, (size_t)steps * sizeof *st);
     if (st)
         pp->steps = st;

@@ -1052,9 +1052,9 @@ Test(tissue_stage, sigterm_stops_between_load_steps_and_resume_solves_only_the_r
 /* SIGKILL in the middle of a continuation (a checkpoint at every step): --resume continues
  * after the last saved step and writes the uninterrupted run's data to every bit (the
  * steps table, every frame, the onset and its control net). */
-Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
+static void killed_continuation_resumes(const char *scene)
 {
-    write_file("s.ini", POST_SCENE);
+    write_file("s.ini", scene);
     cr_assert_eq(sh(SOLVES "%s run s.ini -o ref.h5 --quiet > ref.out 2>&1%s", ""), 0, "%s", read_file("ref.out"));
     const int ref = count_solves("ref.out");
     pid_t pid = spawn_run();
@@ -1072,6 +1072,21 @@ Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
     cr_assert(after > 0 && after < ref, "the resumed run solved %d times, the whole run %d", after, ref);
     same_files();
     cr_assert(!exists("out.h5.ckpt"), "the finished run left its checkpoint");
+}
+
+Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
+{
+    killed_continuation_resumes(POST_SCENE);
+}
+
+/* the same in 3-D (the segment under a given F^g on 6/2/4): the frames so far are
+ * hexahedral grids, grown to the scene's steps on resume (a plane-strain-sized buffer
+ * there corrupted the heap) */
+Test(tissue_stage, sigkill_in_a_3d_continuation_resumes_after_its_last_saved_step)
+{
+    killed_continuation_resumes("[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\nloading = film-growth\n"
+                                "geometry = cylinder\nradius = 30\ng1 = 1.25\ng2 = 1.1\ng3 = 1.05\ndim = 3\n"
+                                "nx = 6\nnf = 2\nns = 4\n" POST);
 }
 
 /* A checkpoint whose point in progress is damaged (one flipped byte of its record) is
