@@ -573,6 +573,16 @@ Test(tissue_stage, resume_keeps_the_finished_points_post_buckling)
     kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2);
 }
 
+/* the library's parameters of the scenes' one-wavelength sector (MESH, film growth, R = 30 h) */
+static void sector_params(fol_tissue_params *p)
+{
+    fol_tissue_defaults(p);
+    p->nx = 16, p->nf = 2, p->ns = 16;
+    p->loading = FOL_TISSUE_FILM_GROWTH;
+    p->geometry = FOL_TISSUE_CYLINDER;
+    p->radius = 30;
+}
+
 /* The curved domain (a one-wavelength sector at R = 30 h, the film growing by a given
  * anisotropic F^g as growth = fit gives it) through the stage: /post equals the
  * library's continuation. */
@@ -586,11 +596,7 @@ Test(tissue_stage, curved_post_buckling_through_the_stage)
                           "radius = 30\ng1 = 1.25\ng2 = 1.1\ng3 = 1.05\n" MESH POST,
                           out, &sum, &e), FOL_OK, "%s", e.msg);
     fol_tissue_params p;
-    fol_tissue_defaults(&p);
-    p.nx = 16, p.nf = 2, p.ns = 16;
-    p.loading = FOL_TISSUE_FILM_GROWTH;
-    p.geometry = FOL_TISSUE_CYLINDER;
-    p.radius = 30;
+    sector_params(&p);
     p.g1 = 1.25, p.g2 = 1.1, p.g3 = 1.05;
     fol_h5 h;
     cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
@@ -611,11 +617,7 @@ Test(tissue_stage, amplitude_controlled_post_buckling_through_the_stage)
                           "radius = 30\npost_control = amplitude\n" MESH POST,
                           out, &sum, &e), FOL_OK, "%s", e.msg);
     fol_tissue_params p;
-    fol_tissue_defaults(&p);
-    p.nx = 16, p.nf = 2, p.ns = 16;
-    p.loading = FOL_TISSUE_FILM_GROWTH;
-    p.geometry = FOL_TISSUE_CYLINDER;
-    p.radius = 30;
+    sector_params(&p);
     p.post_control = FOL_TISSUE_POST_AMPLITUDE;
     fol_h5 h;
     cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
