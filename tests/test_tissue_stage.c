@@ -1068,7 +1068,7 @@ static void killed_continuation_resumes(const char *scene)
     cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
     int k1 = -1;
     const char *l = strstr(read_file("res.err"), "tissue 1/1: resumed after post-buckling step ");
-    cr_assert(l && sscanf(l, "tissue 1/1: resumed after post-buckling step %d of 7", &k1) == 1 && k1 >= k,
+    cr_assert(l && sscanf(l, "tissue 1/1: resumed after post-buckling step %d of", &k1) == 1 && k1 >= k,
               "%s", read_file("res.err"));
     const int after = count_solves("res.out");
     cr_assert(after > 0 && after < ref, "the resumed run solved %d times, the whole run %d", after, ref);
@@ -1081,14 +1081,17 @@ Test(tissue_stage, sigkill_in_a_continuation_resumes_after_its_last_saved_step)
     killed_continuation_resumes(POST_SCENE);
 }
 
-/* the same in 3-D (the segment under a given F^g on 6/2/4): the frames so far are
- * hexahedral grids, grown to the scene's steps on resume (a plane-strain-sized buffer
- * there corrupted the heap) */
+/* the same in 3-D (the flat cell at eta = 1 on 6/2/6, 4 steps to 1.05 t_c; about 20 s): the
+ * frames so far are hexahedral grids, grown to the scene's steps on resume (a
+ * plane-strain-sized buffer there corrupted the heap).  Not under AddressSanitizer, where
+ * it outlasts the suite's 300 s; the 2-D test above runs there. */
 Test(tissue_stage, sigkill_in_a_3d_continuation_resumes_after_its_last_saved_step)
 {
-    killed_continuation_resumes("[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\nloading = film-growth\n"
-                                "geometry = cylinder\nradius = 30\ng1 = 1.25\ng2 = 1.1\ng3 = 1.05\ndim = 3\n"
-                                "nx = 6\nnf = 2\nns = 4\n" POST);
+#if defined(__SANITIZE_ADDRESS__)
+    cr_skip_test("3-D continuations take over 300 s under AddressSanitizer");
+#endif
+    killed_continuation_resumes("[scene]\nstages = tissue\n" EVERY_STEP "[tissue]\netas = 1\ndim = 3\nnx = 6\nnf = 2\n"
+                                "ns = 6\npost_steps = 4\npost_from = 0.9\npost_to = 1.05\npost_amplitude = 5e-3\n");
 }
 
 /* A checkpoint whose point in progress is damaged (one flipped byte of its record) is
