@@ -14,7 +14,7 @@ add_project_arguments('-Wno-format-truncation', language : 'c')
 # sqrt with a call path for negative arguments (the force kernel's inner loop).
 add_project_arguments('-fno-math-errno', language : 'c')
 # No fused multiply-adds the source does not spell out: the vector force kernel
-# (src/peri_sell.c) gives bitwise the results of the scalar one only if neither is
+# (src/cells/peri_sell.c) gives bitwise the results of the scalar one only if neither is
 # contracted, whatever the target.
 add_project_arguments('-ffp-contract=off', language : 'c')
 
@@ -34,7 +34,7 @@ m = cc.find_library('m')
 # libpetsc_real itself needs libhdf5_openmpi; folia's own HDF5 calls bind to the serial
 # library above, which is linked first (tests/test_tissue.c checks which one answers).
 # MPI (Debian's OpenMPI, libopenmpi-dev): the clones of an ensemble over the ranks of
-# `mpirun -np N folia run` (src/distribute.c), and the tissue stage's solvers.  auto builds
+# `mpirun -np N folia run` (src/run/distribute.c), and the tissue stage's solvers.  auto builds
 # with it when found; -Dmpi=disabled builds a folia that runs in one process only.
 mpi = dependency('mpi', language : 'c', required : get_option('mpi'))
 have_mpi = mpi.found()
@@ -57,7 +57,7 @@ conf.set_quoted('FOL_DATA_DIR', get_option('prefix') / get_option('datadir') / '
 conf.set_quoted('FOL_SCENE_DIR', get_option('prefix') / get_option('datadir') / 'folia' / 'scenes')
 configure_file(output : 'folia_config.h', configuration : conf)
 
-inc = include_directories('include', '.')
+inc = include_directories('include', 'src', '.')
 deps = [omp, gsl, lapacke, openblas, hdf5, inih, m]
 if have_tissue
   deps += [petsc, slepc]

@@ -31,10 +31,10 @@
 #include <time.h>
 
 #include "folia/fit.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
-#include "folia/growth.h"
-#include "folia/relax.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
+#include "cells/growth.h"
+#include "cells/relax.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
 

@@ -15,9 +15,9 @@
 #include <stdlib.h>
 
 #include "bench/blob.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
-#include "src/peri_bound.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
+#include "cells/peri_bound.h"
 
 int main(int argc, char **argv)
 {

@@ -22,10 +22,10 @@
 #include <time.h>
 
 #include "bench/blob.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
-#include "src/peri_bound.h"
-#include "folia/relax.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
+#include "cells/peri_bound.h"
+#include "cells/relax.h"
 
 #define R0 1e-5
 #define ROUNDS 5 /* throughput: best of this many rounds per thread count */

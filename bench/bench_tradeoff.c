@@ -35,8 +35,8 @@
 
 #include "folia/ensemble.h"
 #include "folia/fit.h"
-#include "folia/growth.h"
-#include "folia/relax.h"
+#include "cells/growth.h"
+#include "cells/relax.h"
 #include "folia/rng.h"
 #include "folia/scene.h"
 #include "folia/sim.h"

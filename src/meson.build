@@ -1,40 +1,10 @@
-# One .c per module (see doc/ and DESIGN), bottom to top.
-folia_sources = files(
-  'error.c',
-  'clone.c',
-  'linalg.c',
-  'rng.c',
-  'grid.c',
-  'peri.c',
-  'peri_sell.c',
-  'relax.c',
-  'growth.c',
-  'bytes.c',
-  'step_record.c',
-  'tissue_record.c',
-  'sim.c',
-  'fit.c',
-  'quality.c',
-  'ensemble.c',
-  'stability.c',
-  'spline.c',
-  'tissue_elem.c',
-  'tissue_params.c',
-  'tissue_curved.c',
-  have_tissue ? ['tissue.c', 'tissue_post.c'] : 'tissue_none.c',
-  'scene.c',
-  'io.c',
-  'progress.c',
-  'frames.c',
-  'results.c',
-  'results_info.c',
-  'checkpoint.c',
-  'stages.c',
-  'mpi.c',
-  'distribute.c',
-  'tissue_stage.c',
-  'run.c',
-)
+# The library, one folder per layer, bottom to top: a folder uses only those above it in
+# this list (tests/test_layers.py checks; README "Where things are").
+folia_sources = []
+layers = ['core', 'params', 'cells', 'stability', 'tissue', 'run']
+foreach layer : layers
+  subdir(layer)
+endforeach
 
 folia_objs = static_library('folia_objs', folia_sources,
   include_directories : inc, dependencies : deps, pic : true)

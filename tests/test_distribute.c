@@ -1,4 +1,4 @@
-/* The cells stage over MPI ranks (src/distribute.c): the plan, and `mpirun -np N folia
+/* The cells stage over MPI ranks (src/run/distribute.c): the plan, and `mpirun -np N folia
  * run` against one process: the same file bit for bit (invocation attributes aside,
  * scripts/compare-results.sh --files) on 1, 2 and 3 ranks; a kill, then a resume on
  * another rank count; a failing rank; SIGTERM.  The ranks run one OpenMP thread each
@@ -15,7 +15,7 @@
 #include <unistd.h>
 
 #include "folia_config.h"
-#include "src/distribute.h"
+#include "run/distribute.h"
 
 #include "scratch.h"
 

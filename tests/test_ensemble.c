@@ -8,7 +8,7 @@
 
 #include "folia/ensemble.h"
 #include "folia/scene.h"
-#include "folia/linalg.h"
+#include "core/linalg.h"
 
 #include "testutil.h"
 

@@ -20,7 +20,7 @@
 #include "folia/clone.h"
 #include "folia/ensemble.h"
 #include "folia/fit.h"
-#include "folia/relax.h"
+#include "cells/relax.h"
 #include "folia/rng.h"
 #include "folia/scene.h"
 #include "folia/sim.h"

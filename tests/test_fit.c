@@ -8,7 +8,7 @@
 
 #include "folia/clone.h"
 #include "folia/fit.h"
-#include "folia/linalg.h"
+#include "core/linalg.h"
 
 #include "testutil.h"
 

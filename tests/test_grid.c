@@ -5,7 +5,7 @@
 #include <string.h>
 
 #include "bench/blob.h"
-#include "folia/grid.h"
+#include "cells/grid.h"
 
 static int cmp_i32(const void *a, const void *b)
 {

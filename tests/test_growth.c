@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "folia/scene.h"
-#include "folia/growth.h"
+#include "cells/growth.h"
 #include "folia/params.h"
 
 #include "testutil.h"

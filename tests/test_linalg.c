@@ -6,7 +6,7 @@
 #include <omp.h>
 #include <string.h>
 
-#include "folia/linalg.h"
+#include "core/linalg.h"
 
 /* fol_lstsq_colmajor on a row-major m x n A (n <= 4, m <= 8) and one right-hand side b
  * (max(m, n) long, X in its first n entries on return). */

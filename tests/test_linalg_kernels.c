@@ -1,7 +1,7 @@
 #include <criterion/criterion.h>
 #include <math.h>
 
-#include "folia/linalg.h"
+#include "core/linalg.h"
 
 Test(linalg_kernels, inverse_solve_det_agree)
 {

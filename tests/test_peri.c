@@ -5,9 +5,9 @@
 #include <string.h>
 
 #include "bench/blob.h"
-#include "src/peri_bound.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
+#include "cells/peri_bound.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
 
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = 1.05, .s_max = 1.15};
 #define R0 1e-5

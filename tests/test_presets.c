@@ -19,8 +19,8 @@
 
 #include "folia/ensemble.h"
 #include "folia/fit.h"
-#include "folia/growth.h"
-#include "folia/relax.h"
+#include "cells/growth.h"
+#include "cells/relax.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
 #include "folia/stability.h"

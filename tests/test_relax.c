@@ -6,9 +6,9 @@
 #include <string.h>
 
 #include "bench/blob.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
-#include "folia/relax.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
+#include "cells/relax.h"
 
 #define R0 1e-5
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};

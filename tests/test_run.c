@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "folia/io.h"
-#include "folia/progress.h"
+#include "core/progress.h"
 #include "folia/run.h"
 #include "folia/scene.h"
 
@@ -243,11 +243,11 @@ Test(run, huge_ensemble_is_refused_up_front)
     cr_assert_eq(sum.clones_run, 0);
 }
 
-/* ---- the tissue checkpoint's record codec (src/tissue_record.c) ------------------------------- */
+/* ---- the tissue checkpoint's record codec (src/tissue/tissue_record.c) ------------------------------- */
 
 #include <math.h>
 
-#include "src/tissue_record.h"
+#include "tissue/tissue_record.h"
 
 /* A result with every field distinct, its history n_history long (the rest stays 0). */
 static void tissue_result_fill(fol_tissue_result *r, int seed, int n_history)

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "folia/peri.h"
+#include "cells/peri.h"
 #include "folia/scene.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"

@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "folia/scene.h"
-#include "folia/growth.h"
+#include "cells/growth.h"
 #include "folia/sim.h"
 
 /* The scene defaults (paper, Table 1) with the cells stage only. */

@@ -5,7 +5,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "folia/spline.h"
+#include "tissue/spline.h"
 
 static double eval_sum(const fol_spline *s, double x, const double *coef, int deriv)
 {

@@ -17,7 +17,7 @@
 #include "folia/params.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
-#include "src/tissue_elem.h"
+#include "tissue/tissue_elem.h"
 
 static void init(void)
 {

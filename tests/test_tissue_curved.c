@@ -11,11 +11,11 @@
 #include <sys/wait.h>
 
 #include "folia/params.h"
-#include "folia/spline.h"
+#include "tissue/spline.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
-#include "src/tissue_cell.h"
-#include "src/tissue_curved.h"
+#include "tissue/tissue_cell.h"
+#include "tissue/tissue_curved.h"
 
 static void init(void)
 {

@@ -1,4 +1,4 @@
-/* Tests of the tissue stage of a run (src/tissue_stage.c): the stage against the library's
+/* Tests of the tissue stage of a run (src/run/tissue_stage.c): the stage against the library's
  * fol_tissue_onset for the same parameters, the /tissue datasets and the control net,
  * the XDMF sidecar's references, PETSc only with the stage, a resume after SIGKILL that
  * skips the finished points and gives the same data, a failing Newton solve; with
@@ -751,7 +751,7 @@ Test(tissue_stage, two_mpi_ranks_give_one_file_with_the_same_onsets)
 
 /* ---- a point between load steps: stopped, saved and continued (tissue_snapshot) ------------ */
 
-#include "src/tissue_snapshot.h"
+#include "tissue/tissue_snapshot.h"
 
 /* hooks that stop at the stop-th poll and keep a deep copy of the snapshot saved there */
 typedef struct stopper {

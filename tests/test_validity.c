@@ -8,9 +8,9 @@
 #include <string.h>
 
 #include "folia/ensemble.h"
-#include "folia/peri.h"
+#include "cells/peri.h"
 #include "folia/quality.h"
-#include "folia/relax.h"
+#include "cells/relax.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
 

@@ -96,7 +96,7 @@ typedef struct fol_ensemble_hooks {
     void (*on_progress)(void *ctx, int done, int total);
     /* The clones this call runs: mine[ci] != 0 (NULL: all).  The others are neither run
      * nor reported, and their slots of the result stay empty (another process runs them:
-     * src/distribute.c spreads an ensemble over MPI ranks this way). */
+     * src/run/distribute.c spreads an ensemble over MPI ranks this way). */
     const uint8_t *mine;
     /* Called on the thread that called fol_ensemble_run only (thread 0 of the team), inside
      * the same critical section as the other hooks: between the steps of its clones, and

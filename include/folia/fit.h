@@ -38,7 +38,7 @@ int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double 
 /* fol_fit_points for count independent marker sets (the clones of an ensemble, say): set i
  * has m[i] markers at ref[i], cur[i] (3 m[i] doubles each) and gives F + 9 i, cond[i] (cond
  * may be NULL) and status[i] (status may be NULL).  The sets are a batch on `threads`
- * threads (fol_batch_run in folia/linalg.h: <= 0 the OpenMP default, 1 inside a parallel
+ * threads (fol_batch_run in core/linalg.h: <= 0 the OpenMP default, 1 inside a parallel
  * region); every set is fitted alone, so the results are the same bits for any thread
  * count.  Returns FOL_OK when every set fitted, else the status of the first failing set,
  * with its message (prefixed "marker set i: ") in err. */

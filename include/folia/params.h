@@ -1,6 +1,6 @@
 /* folia: the parameters of every stage, in SI units.
  *
- * These structs are plain values: a scene fills them (src/scene.c, whose parameter
+ * These structs are plain values: a scene fills them (src/params/scene.c, whose parameter
  * table is the single place that documents name, unit, default and range of each
  * field), and library code reads them.  Library entry points take the sub-struct they
  * need, so a module never sees parameters it does not use. */
@@ -33,7 +33,7 @@ enum fol_on_cap { FOL_CAP_WARN = 0, FOL_CAP_ERROR = 1 };
  * (doc/performance.md). */
 enum fol_masses { FOL_MASSES_BONDS = 0, FOL_MASSES_TANGENT = 1 };
 
-/* Which bonds may join a horizon during a relaxation (the sticky flags of folia/peri.h):
+/* Which bonds may join a horizon during a relaxation (the sticky flags of cells/peri.h):
  * any that enters it, only pairs in contact (distance below xi), or none. */
 enum fol_joins { FOL_JOINS_HORIZON = 0, FOL_JOINS_CONTACT = 1, FOL_JOINS_NONE = 2 };
 
@@ -55,7 +55,7 @@ typedef struct fol_relax_params {
     int refresh;       /* after a converged relaxation whose bonds differ from eqn 21's at its
                         * final positions, relax again from those, at most this often (0: off) */
     /* How to compute, not what (not a scene parameter, in no hash or result): */
-    int kernel;        /* force kernel, FOL_KERNEL_* of folia/peri.h; 0 (auto): the best this
+    int kernel;        /* force kernel, FOL_KERNEL_* of cells/peri.h; 0 (auto): the best this
                         * CPU runs.  Every kernel gives bitwise the same results. */
 } fol_relax_params;
 

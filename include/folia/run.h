@@ -12,7 +12,7 @@
 
 typedef struct fol_run_options {
     const char *output;                 /* result file (.h5) */
-    int kernel;                         /* force kernel (FOL_KERNEL_*, folia/peri.h; 0: the best) */
+    int kernel;                         /* force kernel (FOL_KERNEL_*, cells/peri.h; 0: the best) */
     FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
     const char *resume;                 /* checkpoint to resume a run from, or NULL */
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */

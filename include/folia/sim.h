@@ -14,7 +14,7 @@
 #include "folia/clone.h"
 #include "folia/error.h"
 #include "folia/params.h"
-#include "folia/relax.h"
+#include "cells/relax.h"
 
 typedef struct fol_step_record {
     int step;                       /* 1-based step index (0: the initial relaxation) */

@@ -35,7 +35,7 @@ typedef struct fol_onset {
     long evals;             /* determinant evaluations spent on this point */
 } fol_onset;
 
-/* The scene table's [stability] defaults (src/scene.c): root_tol 1e-10, min_tol 1e-5,
+/* The scene table's [stability] defaults (src/params/scene.c): root_tol 1e-10, min_tol 1e-5,
  * grid 8, mu_ratio 10, path curve with 121 points; eta and eps_ratio unset (NaN): the
  * onset functions take the path and its value as arguments. */
 void fol_stab_defaults(fol_stab_params *p);
@@ -59,7 +59,7 @@ int fol_stability_det(double lambda, double eta, double kh, double rho_h, double
  *
  * threads: how many OpenMP threads the independent problems of one call (the columns of
  * the onset's coarse grid, the points of the curve) spread over, by fol_batch_run
- * (folia/linalg.h): <= 0 the OpenMP default, and 1 inside a parallel region.  Results are
+ * (core/linalg.h): <= 0 the OpenMP default, and 1 inside a parallel region.  Results are
  * the same bits for any thread count. */
 
 /* Least compression along a path at which the fixed wave vector (kh, rho_h) becomes

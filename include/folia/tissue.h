@@ -72,7 +72,7 @@ typedef struct fol_tissue_params {
     int newton_pc;     /* enum fol_tissue_newton_pc */
     /* Fig 9d (tissue.geometry = cylinder; dim 2: the cross-section, 3: the segment,
      * periodic along the axis): the cell wrapped onto a cylinder whose axis is X2, the
-     * film the outer layer, the core clamped at its inner radius (src/tissue_curved.h,
+     * film the outer layer, the core clamped at its inner radius (src/tissue/tissue_curved.h,
      * doc/tissue.md) */
     int geometry;      /* enum fol_tissue_geometry */
     double radius;     /* outer radius in h */
@@ -153,7 +153,7 @@ int fol_tissue_is_root(void);
 void fol_tissue_defaults(fol_tissue_params *p);
 
 /* Set tissue.KEY from text ("nx", "16"), through the [tissue] keys of the scene table
- * (src/scene.c: the one list of them); FOL_EINPUT with the key's range on bad input. */
+ * (src/params/scene.c: the one list of them); FOL_EINPUT with the key's range on bad input. */
 int fol_tissue_set(fol_tissue_params *p, const char *key, const char *value, fol_error *err);
 
 /* One line per key: name, default, range, meaning. */

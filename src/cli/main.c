@@ -3,7 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "folia/peri.h"
+#include "cells/peri.h"
 #include "cli.h"
 #include "folia/error.h"
 #include "folia/scene.h"

@@ -8,9 +8,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include "bench/blob.h"
-#include "folia/grid.h"
-#include "folia/peri.h"
-#include "folia/relax.h"
+#include "cells/grid.h"
+#include "cells/peri.h"
+#include "cells/relax.h"
 #define R0 1e-5
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
 static fol_clone C;
@@ -142,7 +142,7 @@ long h_bonds(const double *pos, long cap, int *J, int *K, double *om, double *xi
 }
 
 #include "folia/sim.h"
-#include "folia/growth.h"
+#include "cells/growth.h"
 /* a saved bench_clone state: mode 0 = its next growth step; 1 = growth, ADR relaxation, then
  * the division step (own stream). *adr_iter: ADR on the returned input. */
 long h_load(const char *path, int mode, double skin, int *adr_iter)

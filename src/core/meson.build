@@ -1,0 +1,9 @@
+folia_sources += files(
+  'error.c',
+  'linalg.c',
+  'rng.c',
+  'bytes.c',
+  'io.c',
+  'progress.c',
+  'mpi.c',
+)

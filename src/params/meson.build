@@ -1,0 +1,4 @@
+folia_sources += files(
+  'tissue_params.c',
+  'scene.c',
+)

@@ -1,0 +1,45 @@
+/* Internal: the state of one run, shared by the modules that make it up: src/run/run.c (the
+ * run), src/run/stages.c (the stage drivers), src/run/checkpoint.c (the checkpoint format),
+ * src/run/results.c (the result schema), src/run/frames.c, src/run/tissue_stage.c and src/run/distribute.c
+ * (the cells stage over MPI ranks). */
+#ifndef FOLIA_SRC_RUN_STATE_H
+#define FOLIA_SRC_RUN_STATE_H
+
+#include <stddef.h>
+
+#include "folia/ensemble.h"
+#include "folia/quality.h"
+#include "folia/run.h"
+#include "folia/sim.h"
+
+#include "run/frames.h"
+#include "run/tissue_stage.h"
+
+/* Per-kappa results of the cells (and fit) stages. */
+typedef struct kappa_result {
+    int n_clones;
+    size_t *len;              /* history length per clone */
+    fol_step_record **hist;   /* history per clone (copies) */
+    fol_ensemble_stats stats; /* fit statistics (fit stage only) */
+    int have_stats;
+    fol_clone_quality *quality; /* per clone, once every clone has run */
+    int flagged[FOL_QUALITY_NFLAGS]; /* clones with each flag */
+    int n_flagged;            /* clones with any flag */
+} kappa_result;
+
+typedef struct run_ctx {
+    const fol_scene *sc;
+    const fol_params *p;
+    const fol_run_options *o;
+    fol_run_summary *sum;
+    int threads;
+    int writer;               /* 1: this process writes the files (MPI rank 0, or alone) */
+    int rank, ranks;          /* this process's MPI rank and the ranks (0 and 1 without MPI) */
+    fol_frame_list frames;
+    kappa_result *kr;
+    tissue_results tissue;    /* the tissue stage's points */
+    char ckpt_path[4200];
+    double last_ckpt;         /* wall time of the last checkpoint (or of the start) */
+} run_ctx;
+
+#endif

@@ -1,0 +1,3 @@
+folia_sources += files(
+  'stability.c',
+)
