@@ -37,7 +37,7 @@
 #include "folia/fit.h"
 #include "cells/growth.h"
 #include "cells/relax.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
 #include "folia/stability.h"

@@ -6,7 +6,7 @@
 #include <time.h>
 
 #include "folia/params.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 
 static double now(void)
 {

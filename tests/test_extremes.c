@@ -21,7 +21,7 @@
 #include "folia/ensemble.h"
 #include "folia/fit.h"
 #include "cells/relax.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/scene.h"
 #include "folia/sim.h"
 #include "folia/stability.h"

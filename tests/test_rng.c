@@ -10,7 +10,7 @@
 #include <sys/wait.h>
 
 #include "folia/params.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/scene.h"
 
 #include "testutil.h"

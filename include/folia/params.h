@@ -9,8 +9,6 @@
 
 #include <stdint.h>
 
-#include "folia/tissue.h" /* fol_tissue_params: the tissue model's own parameters */
-
 #define FOL_MAX_LIST 64
 
 /* Peridynamic cell mechanics, appendix A.1, Table 1. */
@@ -111,6 +109,55 @@ typedef struct fol_planes_params {
     long samples;     /* directions drawn per kappa */
     int bins;         /* histogram bins over [0, 90] degrees */
 } fol_planes_params;
+
+/* The numerical tissue model (folia/tissue.h): one onset point's parameters. */
+enum fol_tissue_loading { FOL_TISSUE_COMPRESSION = 0, FOL_TISSUE_FILM_GROWTH = 1, FOL_TISSUE_BILAYER_GROWTH = 2 };
+enum fol_tissue_integration { FOL_TISSUE_SRI = 0, FOL_TISSUE_FULL = 1 };
+enum fol_tissue_newton_pc { FOL_TISSUE_PC_LAGGED = 0, FOL_TISSUE_PC_FRESH = 1 };
+enum fol_tissue_geometry { FOL_TISSUE_BOX = 0, FOL_TISSUE_CYLINDER = 1 };
+/* the post-buckling continuation's control: the load prescribed per step, or the mode's
+ * amplitude (the load an unknown: passes load limit points, cannot fall back onto the
+ * fundamental branch) */
+enum fol_tissue_post_control { FOL_TISSUE_POST_LOAD = 0, FOL_TISSUE_POST_AMPLITUDE = 1 };
+
+typedef struct fol_tissue_params {
+    double mu_ratio;   /* mu_f / mu_s, >= 1 */
+    int path;          /* FOL_PATH_ETA or FOL_PATH_RATIO */
+    double path_value; /* eta in (0, 1] or eps_ratio >= 0 */
+    int loading;       /* enum fol_tissue_loading */
+    int e3_growth;     /* 1: the growing layers also grow along X3 */
+    /* tissue.KEY settings (fol_tissue_set): */
+    int dim;           /* 2 (plane strain) */
+    int degree;        /* B-spline degree */
+    int nx;            /* elements per wavelength along X1 */
+    int nf;            /* elements through the film thickness */
+    int ns;            /* elements through the substrate (graded towards the bottom) */
+    double depth;      /* substrate depth in wavelengths (at least 10 h) */
+    double kh;         /* cell wavenumber k h; 0: from the analytical onset */
+    int waves;         /* wavelengths in the cell */
+    double shrink;     /* reference cell width times (1 - shrink) (growth on a pre-shrunk cell) */
+    double nu;         /* Poisson ratio of both layers (bulk modulus) */
+    int integration;   /* enum fol_tissue_integration */
+    int interface_c0;  /* 1: a C0 knot at the film/substrate interface */
+    double tol;        /* relative width of the final load bracket */
+    int blas_threads;  /* OpenMP threads of the BLAS in MUMPS / SLEPc, per MPI rank */
+    int newton_pc;     /* enum fol_tissue_newton_pc */
+    /* Fig 9d (tissue.geometry = cylinder; dim 2: the cross-section, 3: the segment,
+     * periodic along the axis): the cell wrapped onto a cylinder whose axis is X2, the
+     * film the outer layer, the core clamped at its inner radius (src/tissue/tissue_curved.h,
+     * doc/tissue.md) */
+    int geometry;      /* enum fol_tissue_geometry */
+    double radius;     /* outer radius in h */
+    double angle;      /* opening angle of the sector (radians, periodic: cyclic symmetry;
+                        * 2 pi (up to 6.2832) the full ring); 0: `waves` wavelengths along
+                        * the film's mid-surface */
+    /* a given growth F^g = diag(g1, g2, g3) of the growing layers (the fit's mean F^g),
+     * in the layer's local frame (e_theta or X1, the cylinder axis or X2, e_r or X3);
+     * g1 = 0: the path's growth.  Given, the load follows g1(t) = 1/(1 - t) and
+     * g_i(t) = g_i^s with s = ln g1(t) / ln g1, so t = 1 - 1/g1 is the given F^g. */
+    double g1, g2, g3;
+    int post_control;  /* enum fol_tissue_post_control (fol_tissue_postbuckle only) */
+} fol_tissue_params;
 
 enum fol_tissue_growth { FOL_TISSUE_GROWTH_PATH = 0, FOL_TISSUE_GROWTH_FIT = 1 };
 

@@ -14,20 +14,7 @@
 #include "folia/clone.h"
 #include "folia/error.h"
 #include "folia/params.h"
-#include "cells/relax.h"
-
-typedef struct fol_step_record {
-    int step;                       /* 1-based step index (0: the initial relaxation) */
-    size_t cells;                   /* cell count after the step */
-    int divisions;                  /* divisions in this step */
-    double dcn;                     /* Delta CN of eqn 4: log2 CN_k - log2 CN_{k-1} */
-    fol_relax_stats relax_growth;   /* relaxation after the growth substep */
-    fol_relax_stats relax_division; /* relaxation after the division substep (0 iters if none) */
-    double F[9];                    /* fitted F (eqn 8) after the step, row-major; only if the
-                                       fit stage is on and the step is a fit step, else NaN */
-    double detF;                    /* det F (NaN when F is not computed) */
-    double fit_cond;                /* condition number of the fit (NaN when not computed) */
-} fol_step_record;
+#include "folia/step_record.h"
 
 typedef struct fol_sim fol_sim;
 

@@ -18,7 +18,7 @@
  * parent's label.  From one cell that is the "first four cells" of Fig. 5 (or 5-6 when
  * several divide in the same step); an initial block is labelled at creation.
  *
- * Random draws come from four streams per clone (rng.h): sizes, rates, directions,
+ * Random draws come from four streams per clone (folia/rng.h): sizes, rates, directions,
  * markers, derived from (seed, kappa index, clone index). */
 #ifndef FOLIA_GROWTH_H
 #define FOLIA_GROWTH_H
@@ -29,7 +29,7 @@
 #include "folia/clone.h"
 #include "folia/error.h"
 #include "folia/params.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 
 /* g_max = 2^(1/3) - 1 of eqn 1. */
 #define FOL_G_MAX 0.25992104989487316476

@@ -4,6 +4,7 @@ folia_sources += files(
   'peri.c',
   'peri_sell.c',
   'relax.c',
+  'vmf.c',
   'growth.c',
   'step_record.c',
   'sim.c',

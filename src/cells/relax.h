@@ -12,21 +12,7 @@
 #include "folia/clone.h"
 #include "folia/error.h"
 #include "folia/params.h"
-
-typedef struct fol_relax_stats {
-    int iterations;     /* iterations used */
-    double residual;    /* final dimensionless residual */
-    int capped;         /* 1 if the iteration cap was reached before tol */
-    int rebuilds;       /* neighbour-list rebuilds */
-    int remasses;       /* mass updates after bonds joined a horizon between rebuilds */
-    double max_move;    /* largest distance a cell moved in this relaxation [m] */
-    int unbonded;       /* cells left without any bond (eqns 21-22, 27) at the end; a
-                         * one-cell clone has none */
-    int unbonded_markers; /* fiducial markers among them */
-    int refreshes;      /* relaxations again from eqn 21's horizons (relax.refresh) */
-    int changed;        /* bonds (list entries) at the end that differ from eqn 21's at the
-                         * final positions: 0 for an equilibrium of eqn 21 itself */
-} fol_relax_stats;
+#include "folia/step_record.h"
 
 /* Workspace reused across relaxations of one clone: neighbour grid and lists,
  * velocities, forces.  One relaxer per clone; not shared between threads. */

@@ -17,6 +17,7 @@
 
 #include "folia/fit.h"
 #include "cells/growth.h"
+#include "cells/relax.h"
 #include "core/linalg.h"
 #include "folia/rng.h"
 #include "folia/scene.h"

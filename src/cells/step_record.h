@@ -4,7 +4,8 @@
 #ifndef FOLIA_SRC_STEP_RECORD_H
 #define FOLIA_SRC_STEP_RECORD_H
 
-#include "folia/sim.h"
+#include "folia/error.h"
+#include "folia/step_record.h"
 
 #include "core/bytes.h"
 

@@ -16,7 +16,7 @@
 
 #include "cli.h"
 #include "folia/io.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/stability.h"
 #include "folia/tissue.h"
 

@@ -7,7 +7,7 @@
 
 #include "cli.h"
 #include "folia/params.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/scene.h"
 
 static const char *vmf_usage =

@@ -3,7 +3,9 @@
 #include "folia/scene.h"
 #include "core/hash.h"
 
-#include "run/tissue_stage.h"
+#include "folia/tissue_params.h"
+
+#include "params/tissue_points.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -748,7 +750,7 @@ static int validate_tissue(parse_ctx *c)
             return fol_error_set(err, FOL_EINPUT, "%s: [tissue] growth = fit grows the layers of a growth loading: set loading = film-growth or bilayer-growth (not cases)", w);
         return FOL_OK; /* the points come from the fit */
     }
-    fol_tissue_point *pts = malloc(FOL_TISSUE_MAX_POINTS * sizeof *pts);
+    fol_tissue_stage_point *pts = malloc(FOL_TISSUE_MAX_POINTS * sizeof *pts);
     if (!pts)
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
     int n = fol_tissue_points(tp, pts, FOL_TISSUE_MAX_POINTS), rc = FOL_OK;

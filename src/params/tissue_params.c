@@ -1,14 +1,17 @@
-/* folia: the checks of the tissue model's parameters.  Pure C (no PETSc), so a build
- * without the tissue stage still rejects the same input.  The tissue.KEY settings
- * (name, type, default, range, meaning) are rows of the scene table in src/params/scene.c,
- * which also implements fol_tissue_defaults, fol_tissue_set and fol_tissue_write_keys. */
+/* folia: the checks of the tissue model's parameters and the tissue stage's onset points
+ * (params/tissue_points.h).  Pure C (no PETSc), so a build without the tissue stage still
+ * rejects the same input.  The tissue.KEY settings (name, type, default, range, meaning)
+ * are rows of the scene table in src/params/scene.c, which also implements
+ * fol_tissue_defaults, fol_tissue_set and fol_tissue_write_keys. */
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "folia/params.h"
-#include "folia/tissue.h"
+#include "folia/tissue_params.h"
+
+#include "params/tissue_points.h"
 
 int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
 {
@@ -57,4 +60,33 @@ const char *fol_tissue_loading_name(int loading)
     case FOL_TISSUE_BILAYER_GROWTH: return "bilayer-growth";
     default: return "unknown";
     }
+}
+
+/* Fig 8's cases (doc/tissue.md): 0 compression, 1-2 film growth with and without e3
+ * growth, 3-4 film and substrate growth with and without */
+static const int CASE_LOADING[5] = {FOL_TISSUE_COMPRESSION, FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_FILM_GROWTH,
+                                    FOL_TISSUE_BILAYER_GROWTH, FOL_TISSUE_BILAYER_GROWTH};
+static const int CASE_E3[5] = {0, 1, 0, 1, 0};
+
+int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_stage_point *pts, int max)
+{
+    const int ratio = tp->cell.path == FOL_PATH_RATIO;
+    const double *v = ratio ? tp->eps_ratios : tp->etas;
+    const int nv = ratio ? tp->n_eps_ratios : tp->n_etas, nl = tp->n_cases ? tp->n_cases : 1;
+    if (nl * nv > max)
+        return -1;
+    int n = 0;
+    for (int l = 0; l < nl; l++)
+        for (int k = 0; k < nv; k++, n++) {
+            fol_tissue_stage_point *q = &pts[n];
+            q->par = tp->cell;
+            q->par.path_value = v[k];
+            q->case_id = tp->n_cases ? (int)tp->cases[l] : -1;
+            q->kappa_index = -1;
+            if (tp->n_cases) {
+                q->par.loading = CASE_LOADING[q->case_id];
+                q->par.e3_growth = CASE_E3[q->case_id];
+            }
+        }
+    return n;
 }

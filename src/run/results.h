@@ -6,7 +6,7 @@
 #include <stddef.h>
 
 #include "folia/io.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/stability.h"
 
 #include "run/run_state.h"

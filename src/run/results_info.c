@@ -13,7 +13,7 @@
 #include "folia/run.h"
 #include "folia/scene.h"
 #include "folia/stability.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 
 /* JSON has no NaN or infinity: such a number is null. */
 static void json_num(FILE *f, double v)

@@ -10,7 +10,7 @@
 #include "core/linalg.h"
 #include "core/progress.h"
 #include "folia/quality.h"
-#include "folia/rng.h"
+#include "folia/vmf.h"
 #include "folia/stability.h"
 
 #include "run/checkpoint.h"

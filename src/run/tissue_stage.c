@@ -21,35 +21,6 @@
 /* the checkpoint's point in progress (doc/results.md) */
 #define IN_PROGRESS "/checkpoint/tissue/in_progress"
 
-/* Fig 8's cases (doc/tissue.md): 0 compression, 1-2 film growth with and without e3
- * growth, 3-4 film and substrate growth with and without */
-static const int CASE_LOADING[5] = {FOL_TISSUE_COMPRESSION, FOL_TISSUE_FILM_GROWTH, FOL_TISSUE_FILM_GROWTH,
-                                    FOL_TISSUE_BILAYER_GROWTH, FOL_TISSUE_BILAYER_GROWTH};
-static const int CASE_E3[5] = {0, 1, 0, 1, 0};
-
-int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_point *pts, int max)
-{
-    const int ratio = tp->cell.path == FOL_PATH_RATIO;
-    const double *v = ratio ? tp->eps_ratios : tp->etas;
-    const int nv = ratio ? tp->n_eps_ratios : tp->n_etas, nl = tp->n_cases ? tp->n_cases : 1;
-    if (nl * nv > max)
-        return -1;
-    int n = 0;
-    for (int l = 0; l < nl; l++)
-        for (int k = 0; k < nv; k++, n++) {
-            fol_tissue_point *q = &pts[n];
-            q->par = tp->cell;
-            q->par.path_value = v[k];
-            q->case_id = tp->n_cases ? (int)tp->cases[l] : -1;
-            q->kappa_index = -1;
-            if (tp->n_cases) {
-                q->par.loading = CASE_LOADING[q->case_id];
-                q->par.e3_growth = CASE_E3[q->case_id];
-            }
-        }
-    return n;
-}
-
 /* growth = fit: one point per kappa, the given growth (tissue.g1, g2, g3 of
  * include/folia/tissue.h) the diagonal of the fit's mean final F (X1, X2 in the film's
  * plane, X3 its normal), reached at t = 1 - 1/g1; the analytical guess follows the
@@ -59,7 +30,7 @@ static int fit_points(run_ctx *x, fol_error *err)
     const fol_params *p = x->p;
     for (int ki = 0; ki < p->cells.n_kappa; ki++) {
         const double *F = x->kr[ki].stats.final_F_mean;
-        fol_tissue_point *q = &x->tissue.pt[ki];
+        fol_tissue_stage_point *q = &x->tissue.pt[ki];
         q->par = p->tissue.cell;
         q->case_id = -1;
         q->kappa_index = ki;
@@ -119,7 +90,7 @@ void fol_tissue_results_free(tissue_results *t)
 }
 
 /* "case 1 (film-growth, e3 growth), eps_ratio 0.5" and the like */
-static void point_label(const fol_tissue_point *q, const fol_params *p, char *buf, size_t len)
+static void point_label(const fol_tissue_stage_point *q, const fol_params *p, char *buf, size_t len)
 {
     const char *what = q->par.path == FOL_PATH_ETA ? "eta" : "eps_ratio";
     char head[96];
@@ -583,12 +554,12 @@ int fol_stage_tissue(run_ctx *x, fol_error *err)
 typedef struct column {
     const char *name;
     char type;  /* 'd' double, 'i' int, 'l' long */
-    int of_pt;  /* 1: a field of fol_tissue_point, 0: of fol_tissue_result */
+    int of_pt;  /* 1: a field of fol_tissue_stage_point, 0: of fol_tissue_result */
     size_t off;
 } column;
 
 #define R(name, type, f) {name, type, 0, offsetof(fol_tissue_result, f)}
-#define P(name, type, f) {name, type, 1, offsetof(fol_tissue_point, f)}
+#define P(name, type, f) {name, type, 1, offsetof(fol_tissue_stage_point, f)}
 static const column COLUMNS[] = {
     P("loading", 'i', par.loading), P("e3_growth", 'i', par.e3_growth), P("case", 'i', case_id),
     P("path", 'i', par.path), P("path_value", 'd', par.path_value), P("kappa_index", 'i', kappa_index), P("swapped", 'i', swapped),

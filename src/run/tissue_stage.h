@@ -9,19 +9,8 @@
 #include "folia/params.h"
 #include "folia/tissue.h"
 
+#include "params/tissue_points.h"
 #include "tissue/tissue_snapshot.h"
-
-#define FOL_TISSUE_MAX_POINTS 256
-
-/* One onset point: the model's parameters and where the point comes from. */
-typedef struct fol_tissue_point {
-    fol_tissue_params par;
-    int case_id;     /* Fig 8 case 0-4 ([tissue] cases), else -1 */
-    int kappa_index; /* growth = fit: the fit's kappa index, else -1 */
-    int swapped;     /* 1: the cell's X1, X2 are the fit's X2, X1 (plane strain follows X1
-                      * waves, so X1 is the direction of the larger in-plane growth); the
-                      * result is reported in the fit's frame, the control net in the cell's */
-} fol_tissue_point;
 
 /* A point's post-buckling (post_steps > 0): the steps and their frames on the sample
  * grid (s1 x s2 x s3 points, X1 fastest, s2 = 1 in plane strain; 3 components (X1, X2,
@@ -37,7 +26,7 @@ typedef struct tissue_post {
 /* The stage's points and what is known of them (finished in this run or a checkpoint's). */
 typedef struct tissue_results {
     int n;
-    fol_tissue_point *pt;
+    fol_tissue_stage_point *pt;
     fol_tissue_result *res;
     fol_tissue_field *field;
     tissue_post *post;            /* n; post[i].n = 0 without post-buckling */
@@ -50,10 +39,6 @@ typedef struct tissue_results {
     int cur;
     const tissue_snapshot *cur_snap;
 } tissue_results;
-
-/* growth = path: one point per case (or the one loading) and path value, in that order;
- * the count, or -1 when there would be more than max. */
-int fol_tissue_points(const fol_tissue_stage_params *tp, fol_tissue_point *pts, int max);
 
 struct run_ctx;
 /* Every point not finished (by a checkpoint x->o->resume): PETSc up, the onset, a
