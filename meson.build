@@ -14,7 +14,7 @@ add_project_arguments('-Wno-format-truncation', language : 'c')
 # sqrt with a call path for negative arguments (the force kernel's inner loop).
 add_project_arguments('-fno-math-errno', language : 'c')
 # No fused multiply-adds the source does not spell out: the vector force kernel
-# (src/cells/peri_sell.c) gives bitwise the results of the scalar one only if neither is
+# (src/cells/peri_kernels.c) gives bitwise the results of the scalar one only if neither is
 # contracted, whatever the target.
 add_project_arguments('-ffp-contract=off', language : 'c')
 

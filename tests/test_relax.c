@@ -443,7 +443,7 @@ Test(relax, inside_an_outer_parallel_region)
 
 Test(relax, portable_and_vector_kernels_relax_bitwise_alike)
 {
-    /* The kernel is chosen at run time (peri_sell.c); all must walk the same path,
+    /* The kernel is chosen at run time (peri_bound.c); all must walk the same path,
      * through list rebuilds (small skin) and bonds joining. */
     fol_clone start, a, b;
     random_blob(&start, 3000, 99);

@@ -1,8 +1,9 @@
 folia_sources += files(
   'clone.c',
   'grid.c',
+  'peri_bound.c',
   'peri.c',
-  'peri_sell.c',
+  'peri_kernels.c',
   'relax.c',
   'vmf.c',
   'growth.c',

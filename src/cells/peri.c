@@ -149,12 +149,6 @@ static void pass1(fol_peri *p, const fol_nlist *nl, uint8_t *flag, size_t j)
     fol_peri_pass1_row(p, p->node, j, j, nl->idx + q0, flag ? flag + q0 : NULL, 1, nl->start[j + 1] - q0);
 }
 
-void fol_peri_load_positions(fol_peri *p, const double *pos)
-{
-    long n = (long)p->n;
-    FOL_FOR(j, n, n >= PAR_MIN, memcpy(p->node[j].y, pos + 3 * j, 3 * sizeof(double)););
-}
-
 static void all_pass1(fol_peri *p, const double *pos, const fol_nlist *nl, uint8_t *flag)
 {
     fol_peri_load_positions(p, pos);

@@ -1,7 +1,7 @@
 /* folia internal: the bound list of peri.h (fol_peri_bind) in its sliced layout, and the
  * protocol of a bound force evaluation split over threads.  relax.c runs the passes
- * itself through this protocol (to reduce its sums as it goes); peri_sell.c implements
- * it; peri.c reads the sticky flags the bound list owns.  Nothing here is API. */
+ * itself through this protocol (to reduce its sums as it goes); peri_bound.c (the layout)
+ * and peri_kernels.c (the passes) implement it; peri.c reads the sticky flags the bound list owns.  Nothing here is API. */
 #ifndef FOLIA_PERI_BOUND_H
 #define FOLIA_PERI_BOUND_H
 
@@ -9,6 +9,11 @@
 #include <stdint.h>
 
 #include "cells/peri.h"
+
+/* The vector kernels (AVX2, AVX-512) of cells/peri_kernels.c, chosen at run time. */
+#if defined(__x86_64__) && defined(__GNUC__)
+#define FOL_HAVE_VECTOR_KERNELS 1
+#endif
 
 /* The candidate list in slices of FOL_SELL_LANES rows for the relaxation loop (see
  * fol_peri_bind): slot t of lane l of slice s is entry t of row L s + l, at
@@ -60,6 +65,32 @@ typedef struct fol_sell {
 
 void fol_sell_free(fol_sell *s);
 size_t fol_sell_bytes(const fol_sell *s);
+
+/* Local index base of a part: local = row - koff for its own rows. */
+static inline size_t fol_sell_part_koff(const fol_sell_part *q) { return q->r0 - q->nbefore; }
+
+/* The nodes the passes of part q read: its copy, or p->node with one part. */
+static inline fol_peri_node *fol_sell_part_nodes(const fol_peri *p, const fol_sell_part *q)
+{
+    return q->node ? q->node : p->node;
+}
+
+/* The part holding row j. */
+static inline const fol_sell_part *fol_sell_part_of(const fol_sell *s, size_t j)
+{
+    int lo = 0, hi = s->nparts - 1;
+    while (lo < hi) {
+        int mid = (lo + hi + 1) / 2;
+        if (s->part[mid].r0 <= j)
+            lo = mid;
+        else
+            hi = mid - 1;
+    }
+    return &s->part[lo];
+}
+
+/* Pass 1's coefficients of rows [j0, j1) of part q to its exports. */
+void fol_sell_publish_coefficients(const fol_sell_part *q, size_t j0, size_t j1);
 
 /* Row j's flags in the bound list: slot t of the row at [t FOL_SELL_LANES]. */
 static inline uint8_t *fol_sell_row_flags(const fol_sell *s, size_t j)

@@ -1,7 +1,7 @@
 /* folia internal: one row of each force pass (eqns 21-34), for any stride through the
  * row's entries.  The reference passes of peri.c walk a CSR row (stride 1), the portable
- * kernel of peri_sell.c a lane of a slice (stride FOL_SELL_LANES): the same code, so the
- * same results; the vector kernels in peri_sell.c repeat these operations in the same
+ * kernel of peri_kernels.c a lane of a slice (stride FOL_SELL_LANES): the same code, so the
+ * same results; the vector kernels in peri_kernels.c repeat these operations in the same
  * order and are tested bitwise against them. */
 #ifndef FOLIA_PERI_ROWS_H
 #define FOLIA_PERI_ROWS_H

@@ -242,7 +242,7 @@ int fol_ckpt_load(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     return rc ? (rc == FOL_EIO ? FOL_EINPUT : rc) : FOL_OK;
 }
 
-/* The tissue point in progress (src/run/tissue_stage.c's IN_PROGRESS attributes), if any. */
+/* The tissue point in progress (src/run/tissue_results.c's IN_PROGRESS attributes), if any. */
 static void describe_tissue_in_progress(fol_h5 *h, FILE *f, int json)
 {
     const char *g = "/checkpoint/tissue/in_progress";

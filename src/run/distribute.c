@@ -50,17 +50,6 @@ void fol_dist_assign(size_t n, const double *cost, int ranks, int *owner)
     free(load);
 }
 
-double fol_dist_clone_cost(const fol_params *p, int ki)
-{
-    (void)ki; /* no parameter of a kappa changes a clone's size; the model is per clone */
-    double n0 = p->cells.initial == FOL_INIT_BLOCK ? pow(p->cells.block_n, 3) : 1;
-    double n = p->cells.stop_cells > 0 ? (double)p->cells.stop_cells : 0;
-    if (p->cells.stop_factor > 0 && (n == 0 || p->cells.stop_factor * n0 < n))
-        n = p->cells.stop_factor * n0;
-    /* the progress bar's measured cost model (core/progress.h); steps without a target */
-    return n > n0 ? fol_progress_clone_work(n0, n) : p->cells.max_steps;
-}
-
 #if FOL_HAVE_MPI
 
 #include <limits.h>
@@ -71,7 +60,7 @@ double fol_dist_clone_cost(const fol_params *p, int ki)
 #include "core/progress.h"
 
 #include "run/checkpoint.h"
-#include "run/stages.h"
+#include "run/cells_common.h"
 #include "cells/step_record.h"
 
 #define TAG_UP 22001   /* worker -> rank 0: a finished clone, or the end of its part */
@@ -468,7 +457,7 @@ static int plan(dist *d, fol_error *err)
         int ki = (int)(i / (size_t)p->cells.clones), ci = (int)(i % (size_t)p->cells.clones);
         d->owner[i] = -1;
         if (!d->x->kr[ki].hist[ci]) {
-            cost[m] = fol_dist_clone_cost(p, ki);
+            cost[m] = fol_cells_clone_cost(p);
             at[m++] = i;
         }
     }
@@ -506,7 +495,7 @@ int fol_dist_cells(run_ctx *x, fol_error *err)
 {
     dist d = {.x = x, .rank = x->rank, .size = x->ranks};
     int rc = plan(&d, err);
-    if (!rc && !d.rank) { /* counted in clones: they cost the same (fol_dist_clone_cost) */
+    if (!rc && !d.rank) { /* counted in clones: they cost the same (fol_cells_clone_cost) */
         d.total = x->p->cells.n_kappa * x->p->cells.clones;
         fol_progress_start(&d.pr, x->o->progress, "cells", d.total, "clones");
         fol_progress_detail(&d.pr, "%d of %d clones on %d ranks", d.done, d.total, d.size);

@@ -24,9 +24,6 @@
  * time first, ties in index order, each item to the least loaded rank (the lowest of equals).
  * Equal costs give a round robin in index order. */
 void fol_dist_assign(size_t n, const double *cost, int ranks, int *owner);
-/* The expected cost of a clone of kappa index ki: the work of growing it to its stopping
- * rule (fol_progress_clone_work, the model the progress bar measured), else its steps. */
-double fol_dist_clone_cost(const fol_params *p, int ki);
 
 /* Every unfinished clone of every kappa over the x->ranks ranks (x->p->cells.clones > 1).
  * Every rank returns the same status; on rank 0, x->kr then holds every clone, as after

@@ -1,10 +1,12 @@
 folia_sources += files(
   'frames.c',
   'results.c',
-  'results_info.c',
+  'tissue_results.c',
   'checkpoint.c',
-  'stages.c',
+  'cells_common.c',
   'distribute.c',
+  'stages.c',
   'tissue_stage.c',
+  'results_info.c',
   'run.c',
 )

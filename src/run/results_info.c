@@ -1,6 +1,6 @@
 /* results_info: what `folia info` reads back from a result file besides its layout: the
  * scene as run and, per kappa value, the numbers a reader quotes (clones, final F with
- * its standard error, det F, strain ratio, onset, plane fractions) and the warnings with
+ * its standard error, det F, strain ratio, onset, plane fractions, the tissue stage's points) and the warnings with
  * the clone and step each came from.  It reads the schema of src/run/results.c (doc/results.md)
  * through the public HDF5 helpers only, so it also works on files of older runs that lack
  * a group (that part is left out). */
@@ -13,6 +13,7 @@
 #include "folia/run.h"
 #include "folia/scene.h"
 #include "folia/stability.h"
+#include "folia/tissue_params.h"
 #include "folia/vmf.h"
 
 /* JSON has no NaN or infinity: such a number is null. */
@@ -477,5 +478,80 @@ void fol_run_describe_warnings(const char *path, FILE *f, int json)
         fprintf(f, "], \"not_listed\": %d}", listed > ROOM ? listed - ROOM : 0);
     else if (listed > ROOM)
         fprintf(f, "  ... and %d more (the series' relax_capped column has them all)\n", listed - ROOM);
+    fol_h5_close(&h);
+}
+
+/* ---- folia info ------------------------------------------------------------------------------- */
+
+/* the last post-buckling amplitude of each listed point (NaN: none); 1 when any has one */
+static int post_amplitudes(fol_h5 *h, size_t n, double *a)
+{
+    int32_t *pi = NULL;
+    size_t m = 0, any = 0;
+    for (size_t k = 0; k < n; k++)
+        a[k] = NAN;
+    if (fol_h5_read_array(h, "/tissue/point", 'i', (void **)&pi, &m, NULL) || m != n) {
+        free(pi);
+        return 0;
+    }
+    for (size_t k = 0; k < n; k++) {
+        char p[96];
+        double *v = NULL;
+        snprintf(p, sizeof p, "/tissue/point_%d/post/amplitude", (int)pi[k]);
+        if (fol_h5_exists(h, p) && !fol_h5_read_array(h, p, 'd', (void **)&v, &m, NULL) && m > 0)
+            a[k] = v[m - 1], any = 1;
+        free(v);
+    }
+    free(pi);
+    return (int)any;
+}
+
+void fol_run_describe_tissue(const char *path, FILE *f, int json)
+{
+    fol_h5 h;
+    if (fol_h5_open_read(&h, path, NULL))
+        return;
+    static const char *names[] = {"loading", "e3_growth", "case", "path", "mode", "steps",
+                                  "path_value", "eps_xx", "eps_yy", "kh", "seconds"};
+    void *v[11] = {0};
+    size_t n = 0, m;
+    int ok = fol_h5_exists(&h, "/tissue/eps_xx");
+    for (int i = 0; ok && i < 11; i++) {
+        char p[64];
+        snprintf(p, sizeof p, "/tissue/%s", names[i]);
+        ok = !fol_h5_read_array(&h, p, i < 6 ? 'i' : 'd', &v[i], &m, NULL) && (i == 0 || m == n);
+        n = i == 0 ? m : n;
+    }
+    const int32_t *ld = v[0], *e3 = v[1], *cs = v[2], *pa = v[3], *mo = v[4], *st = v[5];
+    const double *pv = v[6], *ex = v[7], *ey = v[8], *kh = v[9], *sec = v[10];
+    double *amp = ok ? malloc((n + 1) * sizeof *amp) : NULL;
+    const int post = amp && post_amplitudes(&h, n, amp);
+    if (ok && !json)
+        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
+                "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps",
+                post ? "s      A_post (h, the last post-buckling step)" : "s");
+    if (ok && json)
+        fputs(", \"tissue\": [", f);
+    for (size_t k = 0; ok && k < n; k++) {
+        char pth[32];
+        snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
+        char ap[48] = "";
+        if (post && !isnan(amp[k]))
+            snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
+        if (json)
+            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
+                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f%s}",
+                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
+                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
+        else
+            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
+                    kh[k], st[k], post ? -6 : 0, sec[k], ap);
+    }
+    if (ok && json)
+        fputs("]", f);
+    for (int i = 0; i < 11; i++)
+        free(v[i]);
+    free(amp);
     fol_h5_close(&h);
 }

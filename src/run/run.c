@@ -23,6 +23,7 @@
 #include "run/results.h"
 #include "run/run_state.h"
 #include "run/stages.h"
+#include "run/tissue_stage.h"
 
 double fol_run_memory_estimate(const fol_params *p, int threads)
 {

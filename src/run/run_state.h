@@ -13,7 +13,7 @@
 #include "folia/sim.h"
 
 #include "run/frames.h"
-#include "run/tissue_stage.h"
+#include "run/tissue_results.h"
 
 /* Per-kappa results of the cells (and fit) stages. */
 typedef struct kappa_result {

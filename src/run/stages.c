@@ -13,6 +13,7 @@
 #include "folia/vmf.h"
 #include "folia/stability.h"
 
+#include "run/cells_common.h"
 #include "run/checkpoint.h"
 #include "run/distribute.h"
 #include "run/results.h"
@@ -46,26 +47,14 @@ typedef struct cells_progress {
     double done;        /* finished clones' work (this run's and a checkpoint's) */
 } cells_progress;
 
-/* Progress measure of a single clone: cells towards the stop target, else steps. */
-static double clone_target(const fol_params *p, size_t n0)
-{
-    double t = 0;
-    if (p->cells.stop_cells > 0)
-        t = (double)p->cells.stop_cells;
-    if (p->cells.stop_factor > 0 && (t == 0 || p->cells.stop_factor * (double)n0 < t))
-        t = p->cells.stop_factor * (double)n0;
-    return t;
-}
-
 static void cells_progress_start(cells_progress *cp, const run_ctx *x)
 {
     const fol_params *p = x->p;
     memset(cp, 0, sizeof *cp);
-    size_t b = (size_t)p->cells.block_n;
-    cp->n0 = p->cells.initial == FOL_INIT_SINGLE ? 1.0 : (double)(b * b * b);
-    cp->n_end = clone_target(p, (size_t)cp->n0);
+    cp->n0 = fol_cells_start(p);
+    cp->n_end = fol_cells_target(p, cp->n0);
     cp->by_steps = !(cp->n_end > cp->n0);
-    cp->clone_work = cp->by_steps ? p->cells.max_steps : fol_progress_clone_work(cp->n0, cp->n_end);
+    cp->clone_work = fol_cells_clone_cost(p);
     double total = 0;
     for (int ki = 0; ki < p->cells.n_kappa; ki++) {
         total += x->kr[ki].n_clones * cp->clone_work;
@@ -85,18 +74,6 @@ static void cells_progress_clone(cells_progress *cp, const run_ctx *x, int ki, s
     fol_progress_update(&cp->bar, cp->done + fmin(w, cp->clone_work));
 }
 
-static int count_capped(run_ctx *x, fol_progress *bar, int ki, int ci, const fol_step_record *rec)
-{
-    int c = rec->relax_growth.capped + rec->relax_division.capped;
-    if (c && x->o->progress) {
-        fol_progress_break(bar); /* the warning on its own line */
-        fprintf(x->o->progress, "warning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
-                x->p->cells.kappa[ki], ci, rec->step,
-                rec->relax_growth.capped ? rec->relax_growth.residual : rec->relax_division.residual);
-    }
-    return c;
-}
-
 /* One clone, stepped here so it can write frames, checkpoint and stop on a signal. */
 static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_error *err)
 {
@@ -113,7 +90,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
     if (resumed) /* the work it did before the checkpoint is not this run's rate */
         cp->bar.base += cp->by_steps ? (double)(fol_sim_history_len(s) - 1) : fol_progress_clone_work(cp->n0, (double)c->n);
     if (!resumed) /* the initial relaxation (step 0) may have reached the cap too */
-        x->sum->warnings += count_capped(x, &cp->bar, ki, 0, &fol_sim_history(s)[0]);
+        x->sum->warnings += fol_stage_count_capped_step(x, &cp->bar, ki, 0, &fol_sim_history(s)[0]);
     if (!resumed && p->out.frame_every > 0)
         rc = fol_frames_add(&x->frames, ki, 0, 0, c, err);
     while (!rc && !fol_sim_finished(s)) {
@@ -128,7 +105,7 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
         rc = fol_sim_step(s, &rec, err);
         if (rc)
             break;
-        x->sum->warnings += count_capped(x, &cp->bar, ki, 0, &rec);
+        x->sum->warnings += fol_stage_count_capped_step(x, &cp->bar, ki, 0, &rec);
         if (p->out.frame_every > 0 && rec.step % p->out.frame_every == 0)
             rc = fol_frames_add(&x->frames, ki, 0, rec.step, fol_sim_clone(s), err);
         cells_progress_clone(cp, x, ki, rec.cells, rec.step);
@@ -155,14 +132,6 @@ typedef struct hook_ctx {
     int rc;
     fol_error err;
 } hook_ctx;
-
-int fol_stage_count_capped(run_ctx *x, fol_progress *bar, int ki, int ci, const fol_step_record *h, size_t n)
-{
-    int capped = 0;
-    for (size_t i = 0; i < n; i++) /* the initial relaxation (step 0) too */
-        capped += count_capped(x, bar, ki, ci, &h[i]);
-    return capped;
-}
 
 static void on_clone_done(void *ctx, int ci, const fol_sim *s)
 {

@@ -14,10 +14,6 @@
  * quality.  resumed (may be NULL) is the clone in progress of kappa index rki; the
  * stage takes it over. */
 int fol_stage_cells(run_ctx *x, fol_sim *resumed, int rki, fol_error *err);
-/* The relaxations of history h (n records, the initial relaxation's included) that reached
- * their cap, each reported as a warning on the progress stream, on a line of its own below
- * bar (clone ci of kappa index ki). */
-int fol_stage_count_capped(run_ctx *x, fol_progress *bar, int ki, int ci, const fol_step_record *h, size_t n);
 /* The F statistics of each kappa over its admissible clones. */
 int fol_stage_fit(run_ctx *x, fol_error *err);
 /* The onset (one path), the Fig 8 curve, or one onset per kappa from the fit. */
