@@ -6,8 +6,9 @@ foreach layer : layers
   subdir(layer)
 endforeach
 
+# Hidden by default: the shared library exports the FOL_API functions of include/folia/ only.
 folia_objs = static_library('folia_objs', folia_sources,
-  include_directories : inc, dependencies : deps, pic : true)
+  include_directories : inc, dependencies : deps, pic : true, gnu_symbol_visibility : 'hidden')
 libfolia_static = static_library('folia', objects : folia_objs.extract_all_objects(recursive : false),
   include_directories : inc, dependencies : deps, install : true)
 libfolia_shared = shared_library('folia', objects : folia_objs.extract_all_objects(recursive : false),

@@ -9,6 +9,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 
 typedef struct fol_clone {
@@ -28,28 +29,28 @@ typedef struct fol_clone {
     double *marker_ref;/* 3*n_markers: marker positions at t0 [m] */
 } fol_clone;
 
-int fol_clone_init(fol_clone *c, size_t cap, fol_error *err);
-void fol_clone_free(fol_clone *c);
+FOL_API int fol_clone_init(fol_clone *c, size_t cap, fol_error *err);
+FOL_API void fol_clone_free(fol_clone *c);
 
 /* Make room for at least `cap` cells; preserves contents. */
-int fol_clone_reserve(fol_clone *c, size_t cap, fol_error *err);
+FOL_API int fol_clone_reserve(fol_clone *c, size_t cap, fol_error *err);
 
 /* Append one cell (all per-cell fields given); returns its index through *index. */
-int fol_clone_push(fol_clone *c, const double pos[3], double g, double rate, double radius,
-                   int32_t label, int32_t marker, int64_t parent, int32_t birth,
-                   size_t *index, fol_error *err);
+FOL_API int fol_clone_push(fol_clone *c, const double pos[3], double g, double rate, double radius,
+                           int32_t label, int32_t marker, int64_t parent, int32_t birth,
+                           size_t *index, fol_error *err);
 
 /* Reorder cells: new cell i is old cell perm[i].  `scratch` must hold 3n doubles
  * (NULL: allocated internally). */
-int fol_clone_permute(fol_clone *c, const size_t *perm, double *scratch, fol_error *err);
+FOL_API int fol_clone_permute(fol_clone *c, const size_t *perm, double *scratch, fol_error *err);
 
 /* Record current positions of all marker cells as their reference positions. */
-int fol_clone_set_marker_reference(fol_clone *c, fol_error *err);
+FOL_API int fol_clone_set_marker_reference(fol_clone *c, fol_error *err);
 
 /* Deep copy (dst must be zero-initialised or freed). */
-int fol_clone_copy(fol_clone *dst, const fol_clone *src, fol_error *err);
+FOL_API int fol_clone_copy(fol_clone *dst, const fol_clone *src, fol_error *err);
 
 /* Bytes held by the clone's arrays (for memory reports). */
-size_t fol_clone_bytes(const fol_clone *c);
+FOL_API size_t fol_clone_bytes(const fol_clone *c);
 
 #endif

@@ -22,6 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/params.h"
 #include "folia/sim.h"
@@ -70,10 +71,10 @@ typedef struct fol_ensemble_stats {
  * (keep NULL: all; the rest are counted in n_excluded, see folia/quality.h).  An empty
  * history, or no clone kept, is an input error.  st is overwritten; free with
  * fol_ensemble_stats_free. */
-int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
-                               const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
-                               fol_error *err);
-void fol_ensemble_stats_free(fol_ensemble_stats *st);
+FOL_API int fol_ensemble_compute_stats(int n_clones, const fol_step_record *const *hist,
+                                       const size_t *len, const uint8_t *keep, fol_ensemble_stats *st,
+                                       fol_error *err);
+FOL_API void fol_ensemble_stats_free(fol_ensemble_stats *st);
 
 /* Optional caller hooks (any pointer may be NULL).  Both are called from the worker
  * threads inside `#pragma omp critical(fol_ensemble_hook)`, so one at a time, in
@@ -125,13 +126,13 @@ typedef struct fol_ensemble {
  * A failing clone stops the clones of higher index; the error reported is that of the
  * lowest failing clone index (whatever the schedule), prefixed with the clone and kappa,
  * and res is then left empty.  res is overwritten; free with fol_ensemble_free. */
-int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_hooks *hooks,
-                     fol_ensemble *res, fol_error *err);
-void fol_ensemble_free(fol_ensemble *res);
+FOL_API int fol_ensemble_run(const fol_params *p, int kappa_index, const fol_ensemble_hooks *hooks,
+                             fol_ensemble *res, fol_error *err);
+FOL_API void fol_ensemble_free(fol_ensemble *res);
 
 /* res->stats = fol_ensemble_compute_stats of res's histories over the clones with
  * keep[c] != 0 (keep NULL: all). */
-int fol_ensemble_summarise(fol_ensemble *res, const uint8_t *keep, fol_error *err);
+FOL_API int fol_ensemble_summarise(fol_ensemble *res, const uint8_t *keep, fol_error *err);
 
 #endif
 

@@ -8,6 +8,8 @@
 
 #include <stddef.h>
 
+#include "folia/api.h"
+
 enum fol_status {
     FOL_OK = 0,
     FOL_EINPUT = 2,   /* bad user input: scene file, option, out-of-range value (CLI exit 2) */
@@ -27,15 +29,15 @@ typedef struct fol_error {
 
 /* Record code and a printf-style message in err (if err is non-NULL); returns code so
  * callers can write `return fol_error_set(err, FOL_EINPUT, "...", ...);`. */
-int fol_error_set(fol_error *err, int code, const char *fmt, ...)
+FOL_API int fol_error_set(fol_error *err, int code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
 /* Prepend context ("while relaxing step 12: ") to an existing message; returns err->code. */
-int fol_error_prefix(fol_error *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+FOL_API int fol_error_prefix(fol_error *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
-void fol_error_clear(fol_error *err);
+FOL_API void fol_error_clear(fol_error *err);
 
 /* Short name of a status code ("bad input", "numerical failure", ...). */
-const char *fol_status_name(int code);
+FOL_API const char *fol_status_name(int code);
 
 #endif

@@ -4,6 +4,7 @@
 
 #include <stddef.h>
 
+#include "folia/api.h"
 #include "folia/clone.h"
 #include "folia/error.h"
 
@@ -22,8 +23,8 @@
  * ref and cur hold 3m doubles, marker j at [3j, 3j+3) (x, y, z).  Non-finite input is
  * FOL_ENUMERIC.  When the markers are rejected as coplanar *cond still receives the
  * condition number that was too large. */
-int fol_fit_points(const double *ref, const double *cur, size_t m, double F[9], double *cond,
-                   fol_error *err);
+FOL_API int fol_fit_points(const double *ref, const double *cur, size_t m, double F[9], double *cond,
+                           fol_error *err);
 
 /* The literal eqn 8 (O(m^2)): Lambda_t Lambda_0^T and Lambda_0 Lambda_0^T summed over all
  * m(m-1)/2 marker pairs, then F Lambda_0 Lambda_0^T = Lambda_t Lambda_0^T solved by LU
@@ -32,23 +33,23 @@ int fol_fit_points(const double *ref, const double *cur, size_t m, double F[9], 
  * same FOL_FIT_COND_MAX / m >= 4 rules apply, but forming Lambda_0 Lambda_0^T squares the
  * condition number, so a plane that is exact only up to rounding (cond ~ 1e16 there, ~1e8
  * after the square root) may slip through: production code uses fol_fit_points. */
-int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double F[9],
-                         double *cond, fol_error *err);
+FOL_API int fol_fit_points_pairs(const double *ref, const double *cur, size_t m, double F[9],
+                                 double *cond, fol_error *err);
 
 /* fol_fit_points for count independent marker sets (the clones of an ensemble, say): set i
  * has m[i] markers at ref[i], cur[i] (3 m[i] doubles each) and gives F + 9 i, cond[i] (cond
  * may be NULL) and status[i] (status may be NULL).  The sets are a batch on `threads`
- * threads (fol_batch_run in core/linalg.h: <= 0 the OpenMP default, 1 inside a parallel
+ * threads (fol_batch_run in src/core/linalg.h: <= 0 the OpenMP default, 1 inside a parallel
  * region); every set is fitted alone, so the results are the same bits for any thread
  * count.  Returns FOL_OK when every set fitted, else the status of the first failing set,
  * with its message (prefixed "marker set i: ") in err. */
-int fol_fit_points_batch(size_t count, const double *const *ref, const double *const *cur,
-                         const size_t *m, int threads, double *F, double *cond, int *status,
-                         fol_error *err);
+FOL_API int fol_fit_points_batch(size_t count, const double *const *ref, const double *const *cur,
+                                 const size_t *m, int threads, double *F, double *cond, int *status,
+                                 fol_error *err);
 
 /* fol_fit_points on the fiducial markers of a clone (marker_ref vs current positions).
  * Every marker index 0..n_markers-1 must be carried by exactly one cell (FOL_EINPUT
  * otherwise). */
-int fol_fit_clone(const fol_clone *c, double F[9], double *cond, fol_error *err);
+FOL_API int fol_fit_clone(const fol_clone *c, double F[9], double *cond, fol_error *err);
 
 #endif

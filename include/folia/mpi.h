@@ -9,18 +9,19 @@
 #ifndef FOLIA_MPI_H
 #define FOLIA_MPI_H
 
+#include "folia/api.h"
 #include "folia/error.h"
 
 /* 1 if this folia was built with MPI. */
-int fol_mpi_available(void);
+FOL_API int fol_mpi_available(void);
 /* Start MPI (MPI_Init_thread, MPI_THREAD_FUNNELED) unless it is up already (by PETSc, or
  * the caller); an input error in a build without MPI. */
-int fol_mpi_start(fol_error *err);
+FOL_API int fol_mpi_start(fol_error *err);
 /* Rank and size of MPI_COMM_WORLD; 0 and 1 when MPI is not up. */
-int fol_mpi_rank(void);
-int fol_mpi_size(void);
+FOL_API int fol_mpi_rank(void);
+FOL_API int fol_mpi_size(void);
 /* MPI_Finalize if fol_mpi_start started MPI and it is still up (after fol_tissue_finalize,
  * which ends a PETSc that started MPI itself).  Once per process: MPI cannot restart. */
-void fol_mpi_finalize(void);
+FOL_API void fol_mpi_finalize(void);
 
 #endif

@@ -31,7 +31,7 @@ enum fol_on_cap { FOL_CAP_WARN = 0, FOL_CAP_ERROR = 1 };
  * (doc/performance.md). */
 enum fol_masses { FOL_MASSES_BONDS = 0, FOL_MASSES_TANGENT = 1 };
 
-/* Which bonds may join a horizon during a relaxation (the sticky flags of cells/peri.h):
+/* Which bonds may join a horizon during a relaxation (the sticky flags of src/cells/peri.h):
  * any that enters it, only pairs in contact (distance below xi), or none. */
 enum fol_joins { FOL_JOINS_HORIZON = 0, FOL_JOINS_CONTACT = 1, FOL_JOINS_NONE = 2 };
 
@@ -53,7 +53,7 @@ typedef struct fol_relax_params {
     int refresh;       /* after a converged relaxation whose bonds differ from eqn 21's at its
                         * final positions, relax again from those, at most this often (0: off) */
     /* How to compute, not what (not a scene parameter, in no hash or result): */
-    int kernel;        /* force kernel, FOL_KERNEL_* of cells/peri.h; 0 (auto): the best this
+    int kernel;        /* force kernel, FOL_KERNEL_* of folia/kernel.h; 0 (auto): the best this
                         * CPU runs.  Every kernel gives bitwise the same results. */
 } fol_relax_params;
 

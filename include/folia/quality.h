@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 
+#include "folia/api.h"
 #include "folia/sim.h"
 
 enum fol_quality_flag {
@@ -34,11 +35,11 @@ typedef struct fol_clone_quality {
 
 /* The quality of the clone whose history is h[0 .. len), len >= 1; max_move [m] is the
  * move that flags it. */
-void fol_clone_quality_of(const fol_step_record *h, size_t len, double max_move,
-                          fol_clone_quality *q);
+FOL_API void fol_clone_quality_of(const fol_step_record *h, size_t len, double max_move,
+                                  fol_clone_quality *q);
 
 /* Name of flag bit i (0 .. FOL_QUALITY_NFLAGS - 1): "detached", "capped", "moved",
  * "lost_marker". */
-const char *fol_quality_flag_name(int i);
+FOL_API const char *fol_quality_flag_name(int i);
 
 #endif

@@ -13,6 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 
 /* What a stream is for.  Each purpose of each simulation has its own stream. */
@@ -37,24 +38,24 @@ typedef struct fol_rng {
 
 /* Stream for (seed, kappa index, clone index, purpose).  kappa_index and clone_index
  * must lie in [0, 2^24) and [0, 2^32), purpose in [0, 256); returns FOL_EINPUT else. */
-int fol_rng_init(fol_rng *r, uint64_t seed, int kappa_index, long clone_index, int purpose,
-                 fol_error *err);
+FOL_API int fol_rng_init(fol_rng *r, uint64_t seed, int kappa_index, long clone_index, int purpose,
+                         fol_error *err);
 
 /* The Philox4x32-10 block function (exposed for known-answer tests). */
-void fol_philox4x32_10(const uint32_t ctr[4], const uint32_t key[2], uint32_t out[4]);
+FOL_API void fol_philox4x32_10(const uint32_t ctr[4], const uint32_t key[2], uint32_t out[4]);
 
 /* splitmix64 finaliser: a bijective 64-bit mix (also used for hashing). */
-uint64_t fol_splitmix64(uint64_t x);
+FOL_API uint64_t fol_splitmix64(uint64_t x);
 
-uint32_t fol_rng_u32(fol_rng *r);
-uint64_t fol_rng_u64(fol_rng *r);
+FOL_API uint32_t fol_rng_u32(fol_rng *r);
+FOL_API uint64_t fol_rng_u64(fol_rng *r);
 /* Uniform on the open interval (0, 1), 53 random bits; never 0 or 1. */
-double fol_rng_uniform(fol_rng *r);
+FOL_API double fol_rng_uniform(fol_rng *r);
 /* Standard normal (Box-Muller, one value per two uniforms; exact). */
-double fol_rng_normal(fol_rng *r);
+FOL_API double fol_rng_normal(fol_rng *r);
 
 /* Checkpointing: the state as FOL_RNG_STATE_WORDS integers, and back. */
-void fol_rng_save(const fol_rng *r, uint64_t out[FOL_RNG_STATE_WORDS]);
-int fol_rng_load(fol_rng *r, const uint64_t in[FOL_RNG_STATE_WORDS], fol_error *err);
+FOL_API void fol_rng_save(const fol_rng *r, uint64_t out[FOL_RNG_STATE_WORDS]);
+FOL_API int fol_rng_load(fol_rng *r, const uint64_t in[FOL_RNG_STATE_WORDS], fol_error *err);
 
 #endif

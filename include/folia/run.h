@@ -7,12 +7,13 @@
 #include <signal.h>
 #include <stdio.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/scene.h"
 
 typedef struct fol_run_options {
     const char *output;                 /* result file (.h5) */
-    int kernel;                         /* force kernel (FOL_KERNEL_*, cells/peri.h; 0: the best) */
+    int kernel;                         /* force kernel (FOL_KERNEL_*, folia/kernel.h; 0: the best) */
     FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
     const char *resume;                 /* checkpoint to resume a run from, or NULL */
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
@@ -46,34 +47,34 @@ typedef struct fol_run_summary {
  * fol_tissue_finalize and fol_mpi_finalize.  On failure no result file
  * is left behind (the checkpoint of a run with the cells or tissue stage is kept, so
  * --resume can continue it). */
-int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
+FOL_API int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum, fol_error *err);
 
 /* If path is a checkpoint, print what it holds to f: finished clones per kappa, whether
  * a clone is in progress, and the command that continues it (for `folia info`); json:
  * as a `, "checkpoint": {...}` member for the object of fol_h5_summary. */
-void fol_run_describe_checkpoint(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_checkpoint(const char *path, FILE *f, int json);
 /* The scene stored in checkpoint ckpt, with n_sets overrides SECTION.KEY=VALUE (for
  * `folia run --resume` without SCENE). */
-int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
-                             fol_error *err);
+FOL_API int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const *sets, int n_sets,
+                                     fol_error *err);
 /* The clones' quality flags per kappa and what the fit left out (for `folia info`);
  * prints nothing for a file without the cells stage.  json: a ", \"quality\": [...]" member. */
-void fol_run_describe_quality(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_quality(const char *path, FILE *f, int json);
 
 /* The tissue stage's onset points of a result file, a short table (for `folia info`);
  * nothing for a file without them.  json: a ", \"tissue\": [...]" member. */
-void fol_run_describe_tissue(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_tissue(const char *path, FILE *f, int json);
 /* For `folia info` (json: members ", \"name\": ..." of its object; nothing for what the
  * file lacks): the scene as run (the parameters not at their default, from the /scene
  * attributes, the same for a fresh and a resumed run; json: "scene", the resolved text, and
  * "scene_changed"); per kappa value the clones, the mean final F with its standard error,
  * det F, the strain ratios, the onset and the plane fractions (json: "results"); the
  * warnings with the kappa, clone and step each came from (json: "warnings"). */
-void fol_run_describe_scene(const char *path, FILE *f, int json);
-void fol_run_describe_results(const char *path, FILE *f, int json);
-void fol_run_describe_warnings(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_scene(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_results(const char *path, FILE *f, int json);
+FOL_API void fol_run_describe_warnings(const char *path, FILE *f, int json);
 
 /* Estimated peak memory of a scene's run, in bytes (for the up-front resource check). */
-double fol_run_memory_estimate(const fol_params *p, int threads);
+FOL_API double fol_run_memory_estimate(const fol_params *p, int threads);
 
 #endif

@@ -10,6 +10,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/params.h"
 
@@ -25,34 +26,34 @@ typedef struct fol_scene {
 } fol_scene;
 
 /* Fill p with the documented defaults of every parameter. */
-void fol_params_defaults(fol_params *p);
+FOL_API void fol_params_defaults(fol_params *p);
 
 /* FNV-1a hash of the parameters that shape a clone's trajectory (the table's TRAJ
  * role: seed, stages, mechanics, relaxation, growth and division, kappa list, fit
  * interval); a clone checkpoint carries it and is refused under another. */
-uint64_t fol_params_trajectory_hash(const fol_params *p);
+FOL_API uint64_t fol_params_trajectory_hash(const fol_params *p);
 
 /* Parse a scene file, then apply overrides "section.key=value" (same checks, reported
  * as coming from --set).  Any bad input: FOL_EINPUT, with a message naming the file,
  * line, key, what was found and what is allowed; sc is then left freed. */
-int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides,
-                   int n_overrides, fol_error *err);
+FOL_API int fol_scene_load(fol_scene *sc, const char *path, const char *const *overrides,
+                           int n_overrides, fol_error *err);
 
 /* A command-line option that stands for scene parameter [section] key: value parsed
  * into *p with the table's type and range (the same values a scene accepts), the error
  * naming `option` ("--bins: [planes] bins = '0': out of range; expected ..."). */
-int fol_scene_option(fol_params *p, const char *option, const char *section, const char *key, const char *value,
-                     fol_error *err);
+FOL_API int fol_scene_option(fol_params *p, const char *option, const char *section, const char *key, const char *value,
+                             fol_error *err);
 
 /* The same from a string (label names it in messages). */
-int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
-                    const char *const *overrides, int n_overrides, fol_error *err);
+FOL_API int fol_scene_parse(fol_scene *sc, const char *text, const char *label,
+                            const char *const *overrides, int n_overrides, fol_error *err);
 
-void fol_scene_free(fol_scene *sc);
+FOL_API void fol_scene_free(fol_scene *sc);
 
 /* Keep in sc->unused only the parameters --set gave: a scene read back from a checkpoint's
  * resolved text sets every parameter, and only the overrides are the user's to hear about. */
-void fol_scene_unused_options_only(fol_scene *sc);
+FOL_API void fol_scene_unused_options_only(fol_scene *sc);
 
 /* Parameter table, for docs and for writing every parameter into results. */
 typedef struct fol_param_doc {
@@ -64,30 +65,30 @@ typedef struct fol_param_doc {
     const char *doc;        /* one line of documentation */
 } fol_param_doc;
 
-size_t fol_scene_param_count(void);
+FOL_API size_t fol_scene_param_count(void);
 /* Fill *out with the documentation of parameter i; returns 0, or -1 if i is too large. */
-int fol_scene_param_doc(size_t i, fol_param_doc *out);
+FOL_API int fol_scene_param_doc(size_t i, fol_param_doc *out);
 
 /* Value of parameter i of p, formatted as it would be written in a scene file. */
-void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len);
+FOL_API void fol_scene_format_value(const fol_params *p, size_t i, char *buf, size_t len);
 
 /* The whole resolved scene (every parameter, defaults included) as INI text. */
-char *fol_scene_resolved_text(const fol_scene *sc);
+FOL_API char *fol_scene_resolved_text(const fol_scene *sc);
 
 /* FOL_OK when a run checkpointed under scene `saved` may go on under scene `now`:
  * every parameter equal except the stopping rules (cells.stop_cells, stop_factor,
  * max_steps) and output.checkpoint_minutes.  Else FOL_EINPUT naming the first
  * parameter that differs, with both values.  Not thread-safe (static buffers). */
-int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_error *err);
+FOL_API int fol_scene_check_resume(const fol_scene *saved, const fol_scene *now, fol_error *err);
 
 /* Accuracy presets: knob i's values under draft, paper and reference. */
-size_t fol_scene_preset_count(void);
-int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3]);
+FOL_API size_t fol_scene_preset_count(void);
+FOL_API int fol_scene_preset(size_t i, const char **section, const char **key, const char *values[3]);
 
 /* The scene reference as a Markdown table (what the README embeds). */
-void fol_scene_write_reference(FILE *f);
+FOL_API void fol_scene_write_reference(FILE *f);
 
 /* "cells,fit" style name of a stage set. */
-void fol_stages_format(int stages, char *buf, size_t len);
+FOL_API void fol_stages_format(int stages, char *buf, size_t len);
 
 #endif

@@ -11,6 +11,7 @@
 
 #include <stddef.h>
 
+#include "folia/api.h"
 #include "folia/clone.h"
 #include "folia/error.h"
 #include "folia/params.h"
@@ -22,29 +23,29 @@ typedef struct fol_sim fol_sim;
  * ensemble: its random streams derive from (p->seed, kappa_index, clone_index) only.
  * Builds the initial clone (single cell or block), relaxes it, records marker
  * reference positions. */
-int fol_sim_create(fol_sim **out, const fol_params *p, int kappa_index, int clone_index,
-                   fol_error *err);
-void fol_sim_destroy(fol_sim *s);
+FOL_API int fol_sim_create(fol_sim **out, const fol_params *p, int kappa_index, int clone_index,
+                           fol_error *err);
+FOL_API void fol_sim_destroy(fol_sim *s);
 
 /* Advance one step; appends a record to the history and copies it to *rec if non-NULL. */
-int fol_sim_step(fol_sim *s, fol_step_record *rec, fol_error *err);
+FOL_API int fol_sim_step(fol_sim *s, fol_step_record *rec, fol_error *err);
 
 /* 1 when a stopping rule (target count, multiple of the initial count, step cap) holds. */
-int fol_sim_finished(const fol_sim *s);
+FOL_API int fol_sim_finished(const fol_sim *s);
 
-const fol_clone *fol_sim_clone(const fol_sim *s);
-double fol_sim_kappa(const fol_sim *s);
-int fol_sim_kappa_index(const fol_sim *s); /* index into p->cells.kappa */
+FOL_API const fol_clone *fol_sim_clone(const fol_sim *s);
+FOL_API double fol_sim_kappa(const fol_sim *s);
+FOL_API int fol_sim_kappa_index(const fol_sim *s); /* index into p->cells.kappa */
 
 /* History: records 0..n-1 (record 0 is the initial state, step 0). */
-size_t fol_sim_history_len(const fol_sim *s);
-const fol_step_record *fol_sim_history(const fol_sim *s);
+FOL_API size_t fol_sim_history_len(const fol_sim *s);
+FOL_API const fol_step_record *fol_sim_history(const fol_sim *s);
 
 /* Checkpoint: the whole state (clone, streams, history, counters) as bytes, with a
  * format version and a hash of the parameters; deserialise refuses a blob from other
  * parameters or version with a message saying why.  *buf is malloc'd, caller frees. */
-int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err);
-int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, size_t len,
-                        fol_error *err);
+FOL_API int fol_sim_serialize(const fol_sim *s, void **buf, size_t *len, fol_error *err);
+FOL_API int fol_sim_deserialize(fol_sim **out, const fol_params *p, const void *buf, size_t len,
+                                fol_error *err);
 
 #endif

@@ -13,6 +13,7 @@
 
 #include <signal.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/params.h"
 
@@ -38,11 +39,11 @@ typedef struct fol_onset {
 /* The scene table's [stability] defaults (src/params/scene.c): root_tol 1e-10, min_tol 1e-5,
  * grid 8, mu_ratio 10, path curve with 121 points; eta and eps_ratio unset (NaN): the
  * onset functions take the path and its value as arguments. */
-void fol_stab_defaults(fol_stab_params *p);
+FOL_API void fol_stab_defaults(fol_stab_params *p);
 
 /* Check a parameter set (mu_ratio >= 1 finite, tolerances in (0, 0.1), grid in
  * [3, 200], path-specific value in range).  FOL_OK or FOL_EINPUT with a message. */
-int fol_stab_check(const fol_stab_params *p, fol_error *err);
+FOL_API int fol_stab_check(const fol_stab_params *p, fol_error *err);
 
 /* Scaled determinant whose zeros are those of det Q (eqn 48) at stretches lambda,
  * eta (> 0), wave vector (kh, rho_h) (>= 0, not both 0) and mu_ratio = mu_f/mu_s > 0.
@@ -50,8 +51,8 @@ int fol_stab_check(const fol_stab_params *p, fol_error *err);
  * nearer film face, a basis that stays independent as the two decay rates merge),
  * so *det is finite for kh from 1e-4 to 1e3; its sign at lambda = eta = 1 is the
  * same for every wave vector and mu_ratio. */
-int fol_stability_det(double lambda, double eta, double kh, double rho_h, double mu_ratio,
-                      double *det, fol_error *err);
+FOL_API int fol_stability_det(double lambda, double eta, double kh, double rho_h, double mu_ratio,
+                              double *det, fol_error *err);
 
 /* Loading paths of the onset functions: path FOL_PATH_ETA holds eta = value in (0, 1]
  * fixed and lowers lambda from 1 (Fig 8 procedure); FOL_PATH_RATIO follows
@@ -59,14 +60,14 @@ int fol_stability_det(double lambda, double eta, double kh, double rho_h, double
  *
  * threads: how many OpenMP threads the independent problems of one call (the columns of
  * the onset's coarse grid, the points of the curve) spread over, by fol_batch_run
- * (core/linalg.h): <= 0 the OpenMP default, and 1 inside a parallel region.  Results are
+ * (src/core/linalg.h): <= 0 the OpenMP default, and 1 inside a parallel region.  Results are
  * the same bits for any thread count. */
 
 /* Least compression along a path at which the fixed wave vector (kh, rho_h) becomes
  * unstable (first root of det Q).  out->mode classifies the given wave vector.
  * FOL_ENUMERIC when no root exists before a stretch of 0.02. */
-int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
-                           double rho_h, fol_onset *out, fol_error *err);
+FOL_API int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
+                                   double rho_h, fol_onset *out, fol_error *err);
 
 /* Onset: the least compression along the path at which det Q = 0 for some wave vector,
  * minimised over all (kh, rho_h) >= 0 with kh^2 + rho_h^2 in [1e-8, 1e6].
@@ -77,8 +78,8 @@ int fol_stability_critical(const fol_stab_params *p, int path, double value, dou
  * max(min_tol, sqrt(root_tol)) while the onset strain is good to root_tol.  The result
  * snaps to an axis or the diagonal when that costs nothing within the tolerance, and
  * tie is set when another of those shapes is within 4 root_tol. */
-int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
-                        fol_onset *out, fol_error *err);
+FOL_API int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
+                                fol_onset *out, fol_error *err);
 
 /* The onset curve of Fig 8: n >= 2 proportional paths with direction angle
  * psi_i = (pi/2) i/(n-1), i.e. (eps_xx, eps_yy) proportional to (cos psi, sin psi):
@@ -87,15 +88,15 @@ int fol_stability_onset(const fol_stab_params *p, int path, double value, int th
  * on `threads` threads (each point's grid then runs on its thread alone).  On failure
  * out[] holds what was computed and err names the first failing point; once *stop is
  * set (stop may be NULL) the points left fail with FOL_EINTERRUPT. */
-int fol_stability_curve(const fol_stab_params *p, int n, int threads, const volatile sig_atomic_t *stop,
-                        fol_onset *out, fol_error *err);
+FOL_API int fol_stability_curve(const fol_stab_params *p, int n, int threads, const volatile sig_atomic_t *stop,
+                                fol_onset *out, fol_error *err);
 
 /* Onset along the proportional path with unit-max direction (dx, dy) >= 0,
  * max(dx, dy) = 1: eps_xx = t dx, eps_yy = t dy (the curve's per-point routine). */
-int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
-                            fol_onset *out, fol_error *err);
+FOL_API int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
+                                    fol_onset *out, fol_error *err);
 
 /* "uniaxial-x1", "uniaxial-x2", "checkerboard", "oblique"; "unknown" otherwise. */
-const char *fol_mode_name(int mode);
+FOL_API const char *fol_mode_name(int mode);
 
 #endif

@@ -37,6 +37,7 @@
 
 #include <stdio.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/params.h"
 #include "folia/tissue_params.h"
@@ -89,26 +90,26 @@ typedef struct fol_tissue_field {
     int n1, n2, n3;
     double *X, *u, *x, *mode;
 } fol_tissue_field;
-void fol_tissue_field_free(fol_tissue_field *f);
+FOL_API void fol_tissue_field_free(fol_tissue_field *f);
 
 /* PETSc and SLEPc up (idempotent; MPI_COMM_WORLD).  Errors return, never abort. */
-int fol_tissue_init(fol_error *err);
+FOL_API int fol_tissue_init(fol_error *err);
 /* 1 when fol_tissue_init has brought PETSc up in this process (and it is not finalised). */
-int fol_tissue_initialized(void);
+FOL_API int fol_tissue_initialized(void);
 /* Shut them down (after the last tissue call of the process). */
-void fol_tissue_finalize(void);
+FOL_API void fol_tissue_finalize(void);
 /* 1 when folia was built with the tissue stage (PETSc and SLEPc found). */
-int fol_tissue_available(void);
+FOL_API int fol_tissue_available(void);
 /* 1 on MPI rank 0 (or before fol_tissue_init): the process that prints. */
-int fol_tissue_is_root(void);
+FOL_API int fol_tissue_is_root(void);
 
 /* Onset and mode of one point.  FOL_ENUMERIC (with the load step and what failed) when
  * a Newton solve or eigen-solve fails; *out is complete only on FOL_OK. */
-int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
+FOL_API int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
 /* The same, and (field non-NULL) the mode and the unstable state on the control net;
  * free it with fol_tissue_field_free (also zeroed on failure). */
-int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
-                           fol_error *err);
+FOL_API int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
+                                   fol_error *err);
 
 /* ---- post-buckling (Fig 9d): continuation through the onset ------------------------- */
 
@@ -161,13 +162,13 @@ typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_post_step *step, 
  * filled; frame (may
  * be NULL) called on rank 0 after each step, every rank calls this function.
  * FOL_ENUMERIC when a step fails (steps before it are filled, the rest zero). */
-int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
-                          fol_tissue_result *onset, fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx,
-                          fol_error *err);
+FOL_API int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                                  fol_tissue_result *onset, fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx,
+                                  fol_error *err);
 /* The same, and (field non-NULL) the onset's control net as fol_tissue_onset_field gives
  * it (the state at t_hi and the mode, before the continuation); zeroed on failure. */
-int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
-                                fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
-                                fol_tissue_frame_fn frame, void *ctx, fol_error *err);
+FOL_API int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
+                                        fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
+                                        fol_tissue_frame_fn frame, void *ctx, fol_error *err);
 
 #endif

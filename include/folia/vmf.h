@@ -15,6 +15,7 @@
 #include <signal.h>
 #include <stddef.h>
 
+#include "folia/api.h"
 #include "folia/error.h"
 #include "folia/rng.h"
 
@@ -22,25 +23,25 @@
 
 /* One complement t = 1 - mu.x of a vMF(kappa) direction, t in [0, 2].  sampler is
  * enum fol_sampler (params.h).  kappa must be finite and >= 0 (not checked here). */
-double fol_vmf_sample_t(fol_rng *r, double kappa, int sampler);
+FOL_API double fol_vmf_sample_t(fol_rng *r, double kappa, int sampler);
 
 /* One unit direction x ~ vMF(mu, kappa) (eqn 5).  mu must be a unit vector (see
  * fol_vmf_frame).  The azimuth about mu is uniform, in the frame of fol_vmf_frame. */
-void fol_vmf_sample(fol_rng *r, const double mu[3], double kappa, int sampler, double x[3]);
+FOL_API void fol_vmf_sample(fol_rng *r, const double mu[3], double kappa, int sampler, double x[3]);
 
 /* Orthonormal e1, e2 with (e1, e2, mu) right-handed, continuous and stable for every unit
  * mu (Duff et al. 2017, "Building an orthonormal basis, revisited"). */
-void fol_vmf_frame(const double mu[3], double e1[3], double e2[3]);
+FOL_API void fol_vmf_frame(const double mu[3], double e1[3], double e2[3]);
 
 /* Check and normalise a mean direction: finite and nonzero, else FOL_EINPUT. */
-int fol_vmf_normalize_mu(const double mu_in[3], double mu[3], fol_error *err);
+FOL_API int fol_vmf_normalize_mu(const double mu_in[3], double mu[3], fol_error *err);
 
 /* Exact CDF of the complement: P(1 - mu.x <= t), stable for kappa in [0, inf). */
-double fol_vmf_cdf_t(double kappa, double t);
+FOL_API double fol_vmf_cdf_t(double kappa, double t);
 /* Exact mean cosine E[mu.x] = coth(kappa) - 1/kappa (0 at kappa = 0), stable form. */
-double fol_vmf_mean_cos(double kappa);
+FOL_API double fol_vmf_mean_cos(double kappa);
 /* 1 - E[mu.x], accurate also when it is tiny (large kappa). */
-double fol_vmf_mean_t(double kappa);
+FOL_API double fol_vmf_mean_t(double kappa);
 
 /* ---- Division-plane statistics (Fig. 4) ----
  *
@@ -69,17 +70,17 @@ typedef struct fol_plane_stats {
 } fol_plane_stats;
 
 /* Name of a cut ("sagittal", "transverse", "coronal"). */
-const char *fol_cut_name(int cut);
+FOL_API const char *fol_cut_name(int cut);
 
 /* Angle [degrees, 0..90] of the division plane with normal x in a cut (see above);
  * returns -1 for a direction normal to the cut. */
-double fol_plane_angle(const double x[3], int cut);
+FOL_API double fol_plane_angle(const double x[3], int cut);
 
 /* Draw `samples` directions from vMF(mu, kappa) and fill st.  FOL_EINPUT for bad
  * arguments (kappa < 0 or not finite, bins outside 1..FOL_PLANE_MAX_BINS, samples 0);
  * FOL_EINTERRUPT once *stop is set (checked every 65 536 draws; stop may be NULL). */
-int fol_plane_stats_sample(fol_rng *r, const double mu[3], double kappa, int sampler,
-                           size_t samples, int bins, const volatile sig_atomic_t *stop, fol_plane_stats *st,
-                           fol_error *err);
+FOL_API int fol_plane_stats_sample(fol_rng *r, const double mu[3], double kappa, int sampler,
+                                   size_t samples, int bins, const volatile sig_atomic_t *stop, fol_plane_stats *st,
+                                   fol_error *err);
 
 #endif

@@ -26,6 +26,7 @@
 
 #include "folia/clone.h"
 #include "folia/error.h"
+#include "folia/kernel.h"
 #include "cells/grid.h"
 #include "folia/params.h"
 
@@ -38,9 +39,6 @@ typedef struct fol_peri_node {
     double alpha;  /* theta (3K - 5 mu) / m: t = omega (alpha xi + beta e) (eqn 33) */
     double beta;   /* 15 mu / m */
 } fol_peri_node;
-
-/* Kernels of the bound passes, in order: a CPU that runs one runs those before it. */
-enum { FOL_KERNEL_AUTO = 0, FOL_KERNEL_PORTABLE = 1, FOL_KERNEL_AVX2 = 2, FOL_KERNEL_AVX512 = 3 };
 
 typedef struct fol_peri {
     size_t n, cap;
@@ -119,13 +117,9 @@ int fol_peri_rebind(fol_peri *p, fol_nlist *nl, int nparts, fol_error *err);
 void fol_peri_bound_forces(fol_peri *p, const double *pos, double *force);
 void fol_peri_unbind_flags(const fol_peri *p, const fol_nlist *nl, uint8_t *flag);
 
-/* The kernel the bound passes use (fixed at the bind) and its name ("portable", "avx2",
- * "avx512"): p->kernel (the relaxation's fol_relax_params.kernel, which the command fills
- * from FOLIA_KERNEL), with AUTO the best the CPU runs; never one the CPU cannot run. */
+/* The kernel the bound passes use (fixed at the bind): fol_peri_kernel_resolve of p->kernel
+ * (the relaxation's fol_relax_params.kernel, which the command fills from FOLIA_KERNEL). */
 int fol_peri_kernel(const fol_peri *p);
-const char *fol_peri_kernel_name(int kernel);
-/* The kernel of that name, or FOL_KERNEL_AUTO for any other string. */
-int fol_peri_kernel_from_name(const char *name);
 
 /* LPS energy E = sum_j dV_j W_j [J] at positions pos (serial; for tests).  Flags are
  * read, not updated. */

@@ -117,17 +117,18 @@ int fol_peri_kernel_from_name(const char *name)
     return FOL_KERNEL_AUTO;
 }
 
-int fol_peri_kernel(const fol_peri *p)
+int fol_peri_kernel_resolve(int want)
 {
     static _Atomic int cached = -1; /* the CPU does not change under us; clones of an
                                        * ensemble bind on several threads at once */
     int best = cached;
     if (best < 0)
         cached = best = cpu_kernel();
-    int want = p->kernel;
     /* kernels are ordered: a CPU that runs one runs those below it */
     return want == FOL_KERNEL_AUTO || want > best ? best : want;
 }
+
+int fol_peri_kernel(const fol_peri *p) { return fol_peri_kernel_resolve(p->kernel); }
 
 const char *fol_peri_kernel_name(int kernel)
 {

@@ -9,7 +9,7 @@
 
 #include "cli.h"
 #include "folia/mpi.h"
-#include "cells/peri.h"
+#include "folia/kernel.h"
 #include "folia/run.h"
 #include "folia/scene.h"
 #include "folia/tissue.h"

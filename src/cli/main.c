@@ -3,7 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cells/peri.h"
+#include "folia/kernel.h"
 #include "cli.h"
 #include "folia/error.h"
 #include "folia/scene.h"
@@ -45,12 +45,10 @@ int main(int argc, char **argv)
         return 2;
     }
     if (!strcmp(cmd, "--version") || !strcmp(cmd, "version")) {
-        fol_peri p;
-        fol_peri_init(&p);
-        p.kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO;
+        int want = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO;
         printf("folia %s (git %s)\nforce kernel: %s (FOLIA_KERNEL=portable|avx2|avx512 chooses; "
                "all give the same results)\n",
-               FOL_VERSION, FOL_GIT_REV, fol_peri_kernel_name(fol_peri_kernel(&p)));
+               FOL_VERSION, FOL_GIT_REV, fol_peri_kernel_name(fol_peri_kernel_resolve(want)));
         return 0;
     }
     if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
