@@ -70,7 +70,7 @@ subdir('src')
 subdir('tests')
 subdir('bench')
 
-install_subdir('include/folia', install_dir : get_option('includedir'))
+install_headers(folia_headers, subdir : 'folia')
 install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
 install_data('python/folia_plot.py', install_dir : get_option('datadir') / 'folia')
 pkg = import('pkgconfig')

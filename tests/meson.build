@@ -43,3 +43,11 @@ foreach t : test_suites
   test(t, exe, env : test_env, timeout : 600, depends : folia_exe,
        args : ['--jobs', '1'])
 endforeach
+
+# The layering of src/ and the public API (tests/test_layers.py), and the installed library
+# as a program outside the project uses it (tests/test_install.sh).
+python3 = find_program('/usr/bin/python3', 'python3')
+test('layers', python3, args : [files('test_layers.py'), meson.project_source_root(), meson.project_build_root()],
+     depends : [folia_exe, libfolia_static, libfolia_shared], timeout : 120)
+test('install', find_program('sh'), args : [files('test_install.sh'), meson.project_build_root(), meson.project_source_root()],
+     env : test_env, depends : [folia_exe, libfolia_static, libfolia_shared], timeout : 300)

@@ -13,3 +13,14 @@ folia_sources += files(
   'quality.c',
   'ensemble.c',
 )
+# This layer's public headers (installed; the library's interface)
+folia_headers += files(
+  '../../include/folia/kernel.h',
+  '../../include/folia/clone.h',
+  '../../include/folia/step_record.h',
+  '../../include/folia/vmf.h',
+  '../../include/folia/fit.h',
+  '../../include/folia/sim.h',
+  '../../include/folia/quality.h',
+  '../../include/folia/ensemble.h',
+)

@@ -10,3 +10,7 @@ folia_sources += files(
   'results_info.c',
   'run.c',
 )
+# This layer's public headers (installed; the library's interface)
+folia_headers += files(
+  '../../include/folia/run.h',
+)

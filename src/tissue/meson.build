@@ -5,3 +5,7 @@ folia_sources += files(
   'tissue_curved.c',
   have_tissue ? ['tissue.c', 'tissue_post.c'] : 'tissue_none.c',
 )
+# This layer's public headers (installed; the library's interface)
+folia_headers += files(
+  '../../include/folia/tissue.h',
+)
