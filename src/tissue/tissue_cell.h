@@ -1,5 +1,7 @@
-/* folia: the tissue model's cell and onset search, shared by src/tissue/tissue.c (the onset)
- * and src/tissue/tissue_post.c (the continuation past it).  Internal: PETSc types. */
+/* folia: the tissue model's cell and onset search, shared by the onset's files
+ * (src/tissue/tissue_mesh.c, tissue_assemble.c, tissue_step.c, tissue_gather.c,
+ * tissue_onset.c) and src/tissue/tissue_post.c (the continuation past it).  Internal:
+ * PETSc types. */
 #ifndef FOLIA_TISSUE_CELL_H
 #define FOLIA_TISSUE_CELL_H
 
@@ -60,34 +62,47 @@ typedef struct search {
     double t_start, seconds0; /* this run's start (MPI_Wtime) and the point's wall time before it */
 } search;
 
+/* ---- src/tissue/tissue_onset.c: the onset search ---- */
+
 /* The onset of p into *out (and field, if not NULL) with the cell and search left alive
  * (tissue_close frees them, also after an error). */
 int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field, cell *c, search *s,
                 const tissue_hooks *h, fol_error *err);
 void tissue_close(cell *c, search *s);
+/* MUMPS's first factor as every search takes it, at t = 0 and u = 0 (z: zeroed) */
+PetscErrorCode tissue_first_factor(cell *c, Vec z);
+int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
+
+/* ---- src/tissue/tissue_mesh.c: the cell, its mesh and its load ---- */
+
 /* The cell of p set up (splines, quadrature, PETSc objects; out: the analytical
  * onset), no search; tissue_close frees it. */
 int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err);
-
+/* the cell's objects freed (tissue_build's inverse; tissue_close calls it) */
+void tissue_cell_free(cell *c);
 void tissue_set_load(cell *c, double t);
+
+/* ---- src/tissue/tissue_assemble.c: residual and tangent ---- */
+
 PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J);
+
+/* ---- src/tissue/tissue_step.c: the solvers and a load step ---- */
+
+/* the cell's DMDA, tangent, residual, SNES and the inertia's KSP (tissue_build's PETSc part) */
+PetscErrorCode tissue_petsc_setup(cell *c);
 PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why);
 PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg);
 /* smallest of the few eigenvalues of the tangent at x nearest zero, its vector into v
  * (if v); *ok = 0: none converged */
 PetscErrorCode tissue_smallest_eig(cell *c, Vec x, double *lam, Vec v, int *ok);
-/* dominant Fourier indices of the top's normal displacement of v, and its energy share */
-PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out);
+
+/* ---- src/tissue/tissue_gather.c: the cell's vectors on rank 0 ---- */
+
 /* v in natural ordering on rank 0 (*seq: the whole vector there, empty elsewhere);
  * VecDestroy it */
 PetscErrorCode tissue_gather(cell *c, Vec v, Vec *seq);
-/* (max - min) / 2 of the top surface's normal displacement of the natural-ordered
- * coefficients a (rank 0), on 8 points per element each in-plane way */
-double tissue_top_amplitude(const cell *c, const PetscScalar *a);
 /* the natural-ordered a (rank 0; read there only) into v: tissue_gather's inverse */
 PetscErrorCode tissue_scatter(cell *c, const double *a, Vec v);
-/* MUMPS's first factor as every search takes it, at t = 0 and u = 0 (z: zeroed) */
-PetscErrorCode tissue_first_factor(cell *c, Vec z);
 /* After a converged load step: the hooks' poll and, when asked, snap with the vectors v
  * gathered on rank 0 to the save hook; sets s->stopped or s->hook_rc */
 PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec v[TISSUE_SNAP_VECS]);
@@ -95,6 +110,10 @@ PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec 
  * FOL_EINPUT saying what does not fit */
 int tissue_snapshot_fits(const cell *c, const fol_tissue_result *built, const tissue_snapshot *snap, int phase,
                          fol_error *err);
-int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
+/* (max - min) / 2 of the top surface's normal displacement of the natural-ordered
+ * coefficients a (rank 0), on 8 points per element each in-plane way */
+double tissue_top_amplitude(const cell *c, const PetscScalar *a);
+/* dominant Fourier indices of the top's normal displacement of v, and its energy share */
+PetscErrorCode tissue_top_fourier(cell *c, Vec v, int m_out[2], double *frac_out);
 
 #endif

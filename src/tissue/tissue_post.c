@@ -1,7 +1,7 @@
 /* folia: post-buckling of the tissue cell, flat or curved, plane strain or 3-D (Fig 9d; see
- * include/folia/tissue.h).  After the onset search (src/tissue/tissue.c), load control from
- * below to above the onset with an imperfection force in the shape of the critical
- * mode: without one, Newton from a perturbed fundamental state falls back onto the
+ * include/folia/tissue.h).  After the onset search (src/tissue/tissue_onset.c), load
+ * control from below to above the onset with an imperfection force in the shape of the
+ * critical mode: without one, Newton from a perturbed fundamental state falls back onto the
  * fundamental branch, which stays an equilibrium past the onset (the prototype of issue
  * 19 measured that with a 1e-4 h perturbation); the force makes the path unique and
  * smooth (an imperfect pitchfork) and fixes the wave's phase along the periodic cell. */
@@ -462,7 +462,7 @@ static double step_load(const path *pa, int k)
 }
 
 /* The continuation as it stood after step k0 - 1 (s->hooks->from: u, v, the force, the mode), with
- * the factors the uninterrupted run had (as src/tissue/tissue.c's bracket_resume): the search's
+ * the factors the uninterrupted run had (as src/tissue/tissue_onset.c's bracket_resume): the search's
  * first (t = 0, u = 0), then the last step's state's, Newton's lagged preconditioner. */
 static PetscErrorCode resume_path(cell *c, search *s, const path *pa, Vec u, Vec v, Vec tmp)
 {
