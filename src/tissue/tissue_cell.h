@@ -71,13 +71,17 @@ int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_f
 void tissue_close(cell *c, search *s);
 /* MUMPS's first factor as every search takes it, at t = 0 and u = 0 (z: zeroed) */
 PetscErrorCode tissue_first_factor(cell *c, Vec z);
+
+/* ---- src/tissue/tissue_petsc.c: the PETSc session ---- */
+
+/* FOL_ENUMERIC for PETSc error ierr while doing `what`, with PETSc's first message */
 int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what);
 
 /* ---- src/tissue/tissue_mesh.c: the cell, its mesh and its load ---- */
 
-/* The cell of p set up (splines, quadrature, PETSc objects; out: the analytical
- * onset), no search; tissue_close frees it. */
-int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err);
+/* The cell of p without its PETSc objects (splines, quadrature; out: the analytical
+ * onset): tissue_build's first part. */
+int tissue_mesh_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err);
 /* the cell's objects freed (tissue_build's inverse; tissue_close calls it) */
 void tissue_cell_free(cell *c);
 void tissue_set_load(cell *c, double t);
@@ -88,8 +92,9 @@ PetscErrorCode tissue_form(cell *c, Vec X, Vec F, Mat J);
 
 /* ---- src/tissue/tissue_step.c: the solvers and a load step ---- */
 
-/* the cell's DMDA, tangent, residual, SNES and the inertia's KSP (tissue_build's PETSc part) */
-PetscErrorCode tissue_petsc_setup(cell *c);
+/* The cell of p set up (tissue_mesh_build, then its DMDA, tangent, residual, SNES and the
+ * inertia's KSP), no search; tissue_close frees it. */
+int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err);
 PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why);
 PetscErrorCode tissue_inertia(cell *c, Vec x, PetscInt *nneg);
 /* smallest of the few eigenvalues of the tangent at x nearest zero, its vector into v

@@ -1,8 +1,8 @@
 /* folia: the tissue cell (see include/folia/tissue.h, doc/tissue.md): its size from the
  * wave vector (given, or the analytical onset's), the tensor-product B-spline patch
  * (periodic along X1, and X2 in 3-D; open along X3, graded into the substrate), its
- * quadrature rules and the load's deformation and moduli; the cell built (its PETSc
- * objects: src/tissue/tissue_step.c) and freed. */
+ * quadrature rules and the load's deformation and moduli; the cell built but for its PETSc
+ * objects (tissue_build in src/tissue/tissue_step.c), and freed. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -243,7 +243,7 @@ static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *
     return FOL_OK;
 }
 
-int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
+int tissue_mesh_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
 {
     memset(c, 0, sizeof *c);
     int rc = fol_tissue_check(p, err);
@@ -260,10 +260,9 @@ int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fo
     c->p = p->degree;
     c->nb = c->d == 3 ? (c->p + 1) * (c->p + 1) * (c->p + 1) : (c->p + 1) * (c->p + 1);
     c->curved = p->geometry == FOL_TISSUE_CYLINDER;
-    if ((rc = build_splines(c, kh, rho, err)) || (rc = build_quadrature(c, err)))
+    if ((rc = build_splines(c, kh, rho, err)))
         return rc;
-    PetscErrorCode ierr = tissue_petsc_setup(c);
-    return ierr ? tissue_petsc_fail(err, ierr, "while setting up the cell") : FOL_OK;
+    return build_quadrature(c, err);
 }
 
 /* the cell's objects freed (tissue_build's inverse) */

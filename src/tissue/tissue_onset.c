@@ -1,8 +1,9 @@
 /* folia: the numerical tissue model's onset search on PETSc and SLEPc (see
  * include/folia/tissue.h, doc/tissue.md): load steps from the start to the first unstable
  * state, bisection on the inertia, the eigenvalues and the mode's wave number at the
- * bracket, the control net for the result file; the PETSc/SLEPc session and the public
- * onset functions.  The cell: src/tissue/tissue_mesh.c; its residual and tangent:
+ * bracket, the control net for the result file; the public onset functions.  The PETSc
+ * session: src/tissue/tissue_petsc.c; the cell: src/tissue/tissue_mesh.c and
+ * src/tissue/tissue_step.c (tissue_build); its residual and tangent:
  * src/tissue/tissue_assemble.c; a load step: src/tissue/tissue_step.c; its vectors on
  * rank 0: src/tissue/tissue_gather.c. */
 #include <math.h>
@@ -416,62 +417,7 @@ void fol_tissue_field_free(fol_tissue_field *f)
     memset(f, 0, sizeof *f);
 }
 
-/* ---- the public functions ---------------------------------------------------------------- */
-
-int fol_tissue_initialized(void) { return PetscInitializeCalled && !PetscFinalizeCalled; }
-
-int fol_tissue_available(void) { return 1; }
-
-int fol_tissue_is_root(void)
-{
-    PetscMPIInt rank = 0;
-    if (PetscInitializeCalled && !PetscFinalizeCalled)
-        MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
-    return rank == 0;
-}
-
-/* PETSc's message of the first error of the current failure (PETSc's error handler is
- * process-global state, so is this; it is only written by the handler below) */
-static char petsc_message[512];
-
-static PetscErrorCode keep_message(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n,
-                                   PetscErrorType p, const char *mess, void *ctx)
-{
-    (void)comm;
-    (void)ctx;
-    if (p == PETSC_ERROR_INITIAL)
-        snprintf(petsc_message, sizeof petsc_message, "%s (%s, %s:%d)", mess ? mess : "", fun, file, line);
-    return n;
-}
-
-int fol_tissue_init(fol_error *err)
-{
-    if (PetscInitializeCalled)
-        return FOL_OK;
-    /* folia's own error handling: no PETSc signal handlers, errors returned, not printed */
-    PetscErrorCode ierr = PetscOptionsSetValue(NULL, "-no_signal_handler", NULL);
-    if (!ierr)
-        ierr = SlepcInitialize(NULL, NULL, NULL, NULL);
-    if (!ierr)
-        ierr = PetscPushErrorHandler(keep_message, NULL);
-    if (ierr)
-        return fol_error_set(err, FOL_ENUMERIC, "tissue: PETSc/SLEPc initialisation failed (error %d)", (int)ierr);
-    return FOL_OK;
-}
-
-void fol_tissue_finalize(void)
-{
-    if (PetscInitializeCalled && !PetscFinalizeCalled)
-        (void)SlepcFinalize();
-}
-
-int tissue_petsc_fail(fol_error *err, PetscErrorCode ierr, const char *what)
-{
-    const char *text = NULL;
-    PetscErrorMessage(ierr, &text, NULL);
-    return fol_error_set(err, FOL_ENUMERIC, "tissue: PETSc error %d (%s) %s: %s", (int)ierr, text ? text : "unknown",
-                         what, petsc_message);
-}
+/* ---- the onset of one point ----------------------------------------------------------------- */
 
 static PetscErrorCode solve_cell(cell *c, double t_guess, fol_tissue_result *out, int *status, search *s,
                                  fol_tissue_field *field)

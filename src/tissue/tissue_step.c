@@ -83,7 +83,7 @@ static PetscErrorCode newton_solver(cell *c, int lagged)
 /* ---- set-up ------------------------------------------------------------------------ */
 
 /* the cell's DMDA, tangent, residual, SNES and the inertia's KSP (for tissue_build) */
-PetscErrorCode tissue_petsc_setup(cell *c)
+static PetscErrorCode petsc_setup(cell *c)
 {
     const PetscInt M = c->sx.n_basis, N = c->sz.n_basis;
     const PetscInt My = c->d == 3 ? c->sy.n_basis : 1;
@@ -139,6 +139,15 @@ PetscErrorCode tissue_petsc_setup(cell *c)
 
 /* Newton at load t into x from the predictor from + dt v (v: du/dt along the stable
  * branch, or NULL); *ok = 0 when SNES did not converge (*why set) */
+int tissue_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
+{
+    int rc = tissue_mesh_build(p, out, c, err);
+    if (rc)
+        return rc;
+    PetscErrorCode ierr = petsc_setup(c);
+    return ierr ? tissue_petsc_fail(err, ierr, "while setting up the cell") : FOL_OK;
+}
+
 PetscErrorCode tissue_newton(cell *c, double t, Vec from, Vec v, double dt, Vec x, int *ok, const char **why)
 {
     SNESConvergedReason reason;
