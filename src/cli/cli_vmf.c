@@ -1,5 +1,5 @@
 /* folia vmf: division-plane statistics of a von Mises-Fisher distribution (Fig. 4).
- * Conventions (axes, cuts, angles, classes) are documented in include/folia/rng.h. */
+ * Conventions (axes, cuts, angles, classes) are documented in include/folia/vmf.h. */
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>

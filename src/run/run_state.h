@@ -1,7 +1,7 @@
-/* Internal: the state of one run, shared by the modules that make it up: src/run/run.c (the
- * run), src/run/stages.c (the stage drivers), src/run/checkpoint.c (the checkpoint format),
- * src/run/results.c (the result schema), src/run/frames.c, src/run/tissue_stage.c and src/run/distribute.c
- * (the cells stage over MPI ranks). */
+/* Internal: the state of one run, shared by the files of src/run/ that make it up: run.c
+ * (the run), stages.c and cells_common.c (the stage drivers), distribute.c (the cells stage
+ * over MPI ranks), tissue_stage.c and tissue_results.c (the tissue stage), checkpoint.c
+ * (the checkpoint format), results.c (the result schema) and frames.c. */
 #ifndef FOLIA_SRC_RUN_STATE_H
 #define FOLIA_SRC_RUN_STATE_H
 

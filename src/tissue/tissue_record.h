@@ -1,4 +1,4 @@
-/* Internal: the codec of the finished tissue points a run checkpoint keeps (src/run/tissue_stage.c):
+/* Internal: the codec of the finished tissue points a run checkpoint keeps (src/run/tissue_results.c):
  * fol_tissue_result field by field, fixed widths, no struct padding, the load history only
  * as long as it is.
  *   "FOLTIS02" | u32 0x01020304 (byte order) | u64 count | count records | u64 FNV-1a of all before
