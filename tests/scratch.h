@@ -5,8 +5,10 @@
 #define FOLIA_TESTS_SCRATCH_H
 
 #include <criterion/criterion.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 static char dir[256]; /* this suite's scratch directory (scratch_make in its setup) */
@@ -66,5 +68,25 @@ static inline const char *env_path(const char *var)
 /* The folia executable and the source tree under test. */
 static inline const char *exe(void) { return env_path("FOLIA_EXE"); }
 static inline const char *src(void) { return env_path("FOLIA_SOURCE_ROOT"); }
+
+
+/* Run a shell command (printf-style) in dir, its stdout and stderr into out (cap bytes,
+ * NUL-terminated); its exit status, -1 when a signal ended it. */
+static inline int scratch_sh(char *out, size_t cap, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static inline int scratch_sh(char *out, size_t cap, const char *fmt, ...)
+{
+    static char body[16000], cmd[16384];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(body, sizeof body, fmt, ap);
+    va_end(ap);
+    snprintf(cmd, sizeof cmd, "cd %s && { %s ; } 2>&1", dir, body);
+    FILE *p = popen(cmd, "r");
+    cr_assert_not_null(p, "popen: %s", cmd);
+    size_t n = fread(out, 1, cap - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
 
 #endif

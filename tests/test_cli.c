@@ -14,16 +14,7 @@
 static char out[1 << 22]; /* info on a checkpoint lists every finished clone's frames */
 
 /* Run `folia ARGS` in dir; stdout+stderr into out; returns the exit status. */
-static int folia(const char *args)
-{
-    char cmd[8192];
-    snprintf(cmd, sizeof cmd, "cd %s && %s %s 2>&1", dir, exe(), args);
-    FILE *p = popen(cmd, "r");
-    size_t n = fread(out, 1, sizeof out - 1, p);
-    out[n] = '\0';
-    int st = pclose(p);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+static int folia(const char *args) { return scratch_sh(out, sizeof out, "%s %s", exe(), args); }
 
 static void setup(void)
 {

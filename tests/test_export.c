@@ -16,23 +16,9 @@
 
 static char out[1 << 20];
 
-static int sh(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* a shell command in dir, its output into out (scratch.h) */
+#define sh(...) scratch_sh(out, sizeof out, __VA_ARGS__)
 
-/* Run a shell command in dir (stdout+stderr into out); returns the exit status. */
-static int sh(const char *fmt, ...)
-{
-    char cmd[8192], full[8400];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(cmd, sizeof cmd, fmt, ap);
-    va_end(ap);
-    snprintf(full, sizeof full, "cd %s && (%s) 2>&1", dir, cmd);
-    FILE *p = popen(full, "r");
-    size_t n = fread(out, 1, sizeof out - 1, p);
-    out[n] = '\0';
-    int st = pclose(p);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
 
 static void setup(void)
 {

@@ -16,22 +16,9 @@
 static char out[1 << 17];
 static char listing[1 << 16]; /* what `folia plot` printed */
 
-/* Run a shell command in dir; stdout+stderr into out; returns the exit status. */
-static int sh(const char *fmt, ...)
-{
-    char cmd[16384], body[16000];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(body, sizeof body, fmt, ap);
-    va_end(ap);
-    snprintf(cmd, sizeof cmd, "cd %s && { %s ; } 2>&1", dir, body);
-    FILE *p = popen(cmd, "r");
-    cr_assert_not_null(p);
-    size_t n = fread(out, 1, sizeof out - 1, p);
-    out[n] = '\0';
-    int st = pclose(p);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+/* a shell command in dir, its output into out (scratch.h) */
+#define sh(...) scratch_sh(out, sizeof out, __VA_ARGS__)
+
 
 /* Width and height from a PNG's signature and IHDR chunk; 0 if it is not a PNG. */
 static int png_size(const char *name, uint32_t *w, uint32_t *h)
