@@ -1,4 +1,4 @@
-/* Internal: the one codec of fol_step_record (folia/sim.h), used by the clone checkpoint
+/* Internal: the one codec of fol_step_record (folia/step_record.h), used by the clone checkpoint
  * (src/cells/sim.c) and the finished clones of a run checkpoint (src/run/checkpoint.c): field by
  * field, fixed widths, no struct padding.  And the one copy of a history. */
 #ifndef FOLIA_SRC_STEP_RECORD_H

@@ -1,9 +1,9 @@
 /* results_info: what `folia info` reads back from a result file besides its layout: the
  * scene as run and, per kappa value, the numbers a reader quotes (clones, final F with
- * its standard error, det F, strain ratio, onset, plane fractions, the tissue stage's points) and the warnings with
- * the clone and step each came from.  It reads the schema of src/run/results.c (doc/results.md)
- * through the public HDF5 helpers only, so it also works on files of older runs that lack
- * a group (that part is left out). */
+ * its standard error, det F, strain ratio, onset, plane fractions), the tissue stage's
+ * points, and the warnings with the clone and step each came from.  It reads the schema of
+ * src/run/results.c (doc/results.md) through the public HDF5 helpers only, so it also
+ * works on files of older runs that lack a group (that part is left out). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
