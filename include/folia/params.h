@@ -1,9 +1,10 @@
 /* folia: the parameters of every stage, in SI units.
  *
- * These structs are plain values: a scene fills them (src/params/scene.c, whose parameter
- * table is the single place that documents name, unit, default and range of each
- * field), and library code reads them.  Library entry points take the sub-struct they
- * need, so a module never sees parameters it does not use. */
+ * These structs are plain values: a scene fills them (src/params/scene.c, through the
+ * parameter table of src/params/param_table.c, the single place that documents name,
+ * unit, default and range of each field), and library code reads them.  Library entry
+ * points take the sub-struct they need, so a module never sees parameters it does not
+ * use. */
 #ifndef FOLIA_PARAMS_H
 #define FOLIA_PARAMS_H
 

@@ -1,7 +1,7 @@
 /* folia: scene files (INI, parsed with libinih), their validation and defaults.
  *
  * A scene names the stages it runs and holds their parameters in sections.  Every
- * parameter is described once, in the table of src/params/scene.c: name, unit, default,
+ * parameter is described once, in the table of src/params/param_table.c: name, unit, default,
  * allowed range and one line of documentation; the README's scene reference is
  * generated from that table (`folia help scene`), and a test checks they agree. */
 #ifndef FOLIA_SCENE_H

@@ -35,7 +35,7 @@ typedef struct fol_onset {
     long evals;             /* determinant evaluations spent on this point */
 } fol_onset;
 
-/* The scene table's [stability] defaults (src/params/scene.c): root_tol 1e-10, min_tol 1e-5,
+/* The scene table's [stability] defaults (src/params/param_table.c): root_tol 1e-10, min_tol 1e-5,
  * grid 8, mu_ratio 10, path curve with 121 points; eta and eps_ratio unset (NaN): the
  * onset functions take the path and its value as arguments. */
 void fol_stab_defaults(fol_stab_params *p);

@@ -153,7 +153,7 @@ int fol_tissue_is_root(void);
 void fol_tissue_defaults(fol_tissue_params *p);
 
 /* Set tissue.KEY from text ("nx", "16"), through the [tissue] keys of the scene table
- * (src/params/scene.c: the one list of them); FOL_EINPUT with the key's range on bad input. */
+ * (src/params/param_table.c: the one list of them); FOL_EINPUT with the key's range on bad input. */
 int fol_tissue_set(fol_tissue_params *p, const char *key, const char *value, fol_error *err);
 
 /* One line per key: name, default, range, meaning. */

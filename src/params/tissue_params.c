@@ -1,6 +1,6 @@
 /* folia: the checks of the tissue model's parameters.  Pure C (no PETSc), so a build
  * without the tissue stage still rejects the same input.  The tissue.KEY settings
- * (name, type, default, range, meaning) are rows of the scene table in src/params/scene.c,
+ * (name, type, default, range, meaning) are rows of the scene table in src/params/param_table.c,
  * which also implements fol_tissue_defaults, fol_tissue_set and fol_tissue_write_keys. */
 #include <math.h>
 #include <stddef.h>
