@@ -1,5 +1,6 @@
 folia_sources += files(
   'tissue_params.c',
+  'param_table.c',
   'scene.c',
 )
 # This layer's public headers (installed; the library's interface)

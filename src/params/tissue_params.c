@@ -1,7 +1,7 @@
 /* folia: the checks of the tissue model's parameters and the tissue stage's onset points
  * (params/tissue_points.h).  Pure C (no PETSc), so a build without the tissue stage still
  * rejects the same input.  The tissue.KEY settings (name, type, default, range, meaning)
- * are rows of the scene table in src/params/scene.c, which also implements
+ * are rows of the parameter table in src/params/param_table.c, which also implements
  * fol_tissue_defaults, fol_tissue_set and fol_tissue_write_keys. */
 #include <math.h>
 #include <stddef.h>
