@@ -1,5 +1,5 @@
-# The library, one folder per layer, bottom to top: a folder uses only those above it in
-# this list (tests/test_layers.py checks; README "Where things are").
+# The library, one folder per layer, bottom to top: a folder uses only itself and the
+# folders before it in `layers` (tests/test_layers.py checks; README "Where things are").
 folia_sources = []
 folia_headers = []
 layers = ['core', 'params', 'cells', 'stability', 'tissue', 'run']

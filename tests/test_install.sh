@@ -18,8 +18,13 @@ pc=$(find "$dest" -name folia.pc | head -n 1)
 libdir=$(dirname "$(dirname "$pc")")
 export PKG_CONFIG_PATH="$(dirname "$pc")"
 export PKG_CONFIG_SYSROOT_DIR="$dest"
-# shellcheck disable=SC2046
-${CC:-cc} -std=c17 -Wall -Werror -o "$dest/client" "$src/tests/install/client.c" \
+# a library built with sanitizers (scripts/sanitize.sh) needs their runtime in the client too
+san=$(meson introspect --buildoptions "$build" |
+    python3 -c 'import json, sys; print({o["name"]: o["value"] for o in json.load(sys.stdin)}["b_sanitize"])')
+sanflags=""
+[ "$san" = none ] || sanflags="-fsanitize=$san"
+# shellcheck disable=SC2046,SC2086
+${CC:-cc} -std=c17 -Wall -Werror $sanflags -o "$dest/client" "$src/tests/install/client.c" \
     $(pkg-config --cflags folia) $(pkg-config --libs folia) -lm
 # the installed library, not the build tree's (the build tree has no rpath into DESTDIR)
 LD_LIBRARY_PATH="$libdir" "$dest/client"
