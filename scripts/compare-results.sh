@@ -1,14 +1,16 @@
 #!/bin/sh
 # compare-results.sh: run every scene in data/scenes with two folia binaries and check that
-# the result files agree bit for bit, invocation attributes aside (date, command_line,
-# wall_seconds, git_revision on the root group).  For refactors that must change no result.
+# the result files agree bit for bit, provenance attributes aside (date, command_line,
+# wall_seconds, folia_version, git_revision, scene_path on the root group).  For refactors
+# that must change no result.
 #
 #   scripts/compare-results.sh OLD_FOLIA NEW_FOLIA [WORKDIR]
 #   scripts/compare-results.sh --files A.h5 B.h5     two result files (say one process's and
 #                                                    an mpirun's): the same test, exit 0 if equal
 #
-# The invocation attributes are date, command_line, wall_seconds, git_revision, threads and
-# mpi_ranks; every other attribute and every dataset must agree bit for bit.
+# The provenance attributes are date, command_line, wall_seconds, folia_version,
+# git_revision, scene_path (the scenes of another checkout), threads and mpi_ranks; every
+# other attribute and every dataset must agree bit for bit.
 #
 # Big scenes are shortened with --set (the same overrides for both binaries); both runs use
 # --threads 2 and the scene's seed.  With REUSE_OLD=1 the old results already in WORKDIR/old
@@ -29,7 +31,7 @@ overrides() {
 root_attrs() {
     for a in $(h5dump -A -H "$1" | sed -n 's/^   ATTRIBUTE "\(.*\)" {$/\1/p'); do
         case $a in
-        date | command_line | wall_seconds | git_revision | threads | mpi_ranks) ;;
+        date | command_line | wall_seconds | folia_version | git_revision | scene_path | threads | mpi_ranks) ;;
         *) h5dump -a "/$a" "$1" | tail -n +2 ;;
         esac
     done
