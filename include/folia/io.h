@@ -26,9 +26,12 @@ FOL_API void fol_h5_abort(fol_h5 *h);
 
 FOL_API int fol_h5_group(fol_h5 *h, const char *group, fol_error *err);
 /* Datasets: rank 1 or 2 (dims[1] ignored for rank 1). */
-FOL_API int fol_h5_write_f64(fol_h5 *h, const char *path, const double *data, int rank, const size_t *dims, fol_error *err);
-FOL_API int fol_h5_write_i32(fol_h5 *h, const char *path, const int32_t *data, int rank, const size_t *dims, fol_error *err);
-FOL_API int fol_h5_write_i64(fol_h5 *h, const char *path, const int64_t *data, int rank, const size_t *dims, fol_error *err);
+FOL_API int fol_h5_write_f64(fol_h5 *h, const char *path, const double *data,
+                             int rank, const size_t *dims, fol_error *err);
+FOL_API int fol_h5_write_i32(fol_h5 *h, const char *path, const int32_t *data,
+                             int rank, const size_t *dims, fol_error *err);
+FOL_API int fol_h5_write_i64(fol_h5 *h, const char *path, const int64_t *data,
+                             int rank, const size_t *dims, fol_error *err);
 FOL_API int fol_h5_write_u8(fol_h5 *h, const char *path, const uint8_t *data, size_t n, fol_error *err);
 FOL_API int fol_h5_write_text(fol_h5 *h, const char *path, const char *text, fol_error *err);
 /* Attributes on an existing object ("/" for the root). */
@@ -59,7 +62,7 @@ FOL_API void fol_json_string(void *file /* FILE* */, const char *s);
  * extra adding its members as ", \"name\": value". */
 typedef void (*fol_summary_extra)(const char *path, void *file /* FILE* */, int json);
 FOL_API int fol_h5_summary(const char *path, int json, void *file /* FILE* */, fol_summary_extra extra,
-                           fol_error *err);
+                                   fol_error *err);
 
 /* Write a file atomically (temp + rename): used for checkpoints and the XDMF sidecar. */
 FOL_API int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_error *err);

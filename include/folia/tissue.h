@@ -163,12 +163,13 @@ typedef int (*fol_tissue_frame_fn)(void *ctx, const fol_tissue_post_step *step, 
  * be NULL) called on rank 0 after each step, every rank calls this function.
  * FOL_ENUMERIC when a step fails (steps before it are filled, the rest zero). */
 FOL_API int fol_tissue_postbuckle(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
-                                  fol_tissue_result *onset, fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx,
-                                  fol_error *err);
+                                  fol_tissue_result *onset, fol_tissue_post_step *steps, fol_tissue_frame_fn frame,
+                                  void *ctx, fol_error *err);
 /* The same, and (field non-NULL) the onset's control net as fol_tissue_onset_field gives
  * it (the state at t_hi and the mode, before the continuation); zeroed on failure. */
-FOL_API int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude,
-                                        fol_tissue_result *onset, fol_tissue_field *field, fol_tissue_post_step *steps,
-                                        fol_tissue_frame_fn frame, void *ctx, fol_error *err);
+FOL_API int fol_tissue_postbuckle_field(const fol_tissue_params *p, double from, double to, int nsteps,
+                                        double amplitude, fol_tissue_result *onset, fol_tissue_field *field,
+                                        fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx,
+                                        fol_error *err);
 
 #endif
