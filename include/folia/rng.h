@@ -5,8 +5,7 @@
  * packs (purpose, kappa index, clone index), so two streams of one seed never overlap
  * (Philox is a bijection of the counter for a fixed key).  The whole state is a few plain
  * integers (fol_rng_save / fol_rng_load), so checkpoints restore it exactly.  Nothing
- * here depends on threads: a stream belongs to one simulation.
- */
+ * here depends on threads: a stream belongs to one simulation. */
 #ifndef FOLIA_RNG_H
 #define FOLIA_RNG_H
 

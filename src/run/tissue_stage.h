@@ -4,11 +4,7 @@
 #ifndef FOLIA_SRC_TISSUE_STAGE_H
 #define FOLIA_SRC_TISSUE_STAGE_H
 
-#include "folia/io.h"
-#include "folia/params.h"
-#include "folia/tissue.h"
-
-#include "run/tissue_results.h"
+#include "folia/error.h"
 
 struct run_ctx;
 /* Every point not finished (by a checkpoint x->o->resume): PETSc up, the onset, a
