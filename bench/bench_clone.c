@@ -5,7 +5,7 @@
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
  *                    [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c]
  *                    [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n]
- *                    [--delta0 d]
+ *                    [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
  *   --damping s   relax.damping (default 0.5, the scene default)
@@ -244,6 +244,8 @@ int main(int argc, char **argv)
     double growth_tol = defaults.relax.growth_tol, stop_share = defaults.relax.stop_share,
            stop_ceiling = defaults.relax.stop_ceiling;
     int masses = defaults.relax.masses, joins = defaults.relax.joins, refresh = defaults.relax.refresh;
+    int dynamics = defaults.relax.dynamics, integrator = defaults.relax.integrator;
+    double path_tol = defaults.relax.path_tol;
     unsigned long long seed = 1;
     int block = 0, log = 0, lever = 0;
     const char *load = NULL, *save = NULL;
@@ -258,6 +260,9 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--stop-ceiling") && i + 1 < argc) stop_ceiling = atof(argv[++i]);
         else if (!strcmp(argv[i], "--masses") && i + 1 < argc) masses = !strcmp(argv[++i], "tangent");
         else if (!strcmp(argv[i], "--delta0") && i + 1 < argc) delta0 = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--dynamics") && i + 1 < argc) dynamics = !strcmp(argv[++i], "adr") ? FOL_DYNAMICS_ADR : FOL_DYNAMICS_OVERDAMPED;
+        else if (!strcmp(argv[i], "--integrator") && i + 1 < argc) integrator = !strcmp(argv[++i], "euler") ? FOL_INTEGRATOR_EULER : FOL_INTEGRATOR_RKC;
+        else if (!strcmp(argv[i], "--path-tol") && i + 1 < argc) path_tol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--joins") && i + 1 < argc) joins = joins_of(argv[++i]);
         else if (!strcmp(argv[i], "--refresh") && i + 1 < argc) refresh = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
@@ -267,7 +272,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--log")) log = 1;
         else if (!strcmp(argv[i], "--levers")) lever = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--delta0 d] [--load F] [--save F] [--log] [--levers]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p] [--load F] [--save F] [--log] [--levers]\n");
             return 2;
         }
     }
@@ -276,7 +281,8 @@ int main(int argc, char **argv)
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = delta0, .s_max = 1.15};
-    p.relax = (fol_relax_params){.tol = tol, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
+    p.relax = (fol_relax_params){.dynamics = dynamics, .integrator = integrator, .path_tol = path_tol,
+                                 .tol = tol, .max_iter = defaults.relax.max_iter, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
                                  .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
                                  .masses = masses, .joins = load ? 0 : joins, .refresh = load ? 0 : refresh};
     p.cells.initial = block > 0 ? FOL_INIT_BLOCK : FOL_INIT_SINGLE;
@@ -343,13 +349,15 @@ int main(int argc, char **argv)
                    r.step, n, r.divisions, r.relax_growth.iterations, r.relax_division.iterations,
                    r.relax_growth.rebuilds + r.relax_division.rebuilds);
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
-            printf("{\"bench\": \"clone\", \"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
+            printf("{\"bench\": \"clone\", \"dynamics\": \"%s\", \"integrator\": \"%s\", \"path_tol\": %g, "
+                   "\"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
                    "\"growth_tol\": %g, \"stop_share\": %g, \"stop_ceiling\": %g, \"masses\": \"%s\", "
                    "\"joins\": \"%s\", \"refresh\": %d, \"refreshes\": %ld, \"refresh_capped\": %ld, "
                    "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
                    "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
-                   omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
+                   dynamics == FOL_DYNAMICS_ADR ? "adr" : "overdamped",
+                   integrator == FOL_INTEGRATOR_EULER ? "euler" : "rkc", path_tol, omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
                    masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, left, n, r.step, now() - t0, peak_kib(), iters,
                    relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);

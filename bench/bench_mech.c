@@ -259,7 +259,8 @@ int main(int argc, char **argv)
     int reps = e ? atoi(e) : 0;
     e = getenv("BENCH_TOLSTUDY");
     int tolstudy = e ? atoi(e) : 1;
-    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.5, .damping = 0.5};
+    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = FOL_CAP_WARN, .skin = 0.5, .damping = 0.5,
+                           .path_tol = 1e-2};
     e = getenv("BENCH_FORCE_ONLY");
     int force_only = e ? atoi(e) : 0;
     e = getenv("BENCH_SKIN");

@@ -31,7 +31,7 @@
 #define BIOT_EQUI 0.666142            /* cube root of the same root */
 
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
-static const fol_relax_params RELAX = {.tol = 1e-6, .max_iter = 200000, .on_cap = FOL_CAP_WARN,
+static const fol_relax_params RELAX = {.tol = 1e-6, .max_iter = 200000, .on_cap = FOL_CAP_WARN, .path_tol = 1e-2,
                                        .skin = 0.3, .damping = 0.5};
 
 static void push(fol_clone *c, double x, double y, double z, double g)

@@ -12,7 +12,7 @@
 
 #define R0 1e-5
 static const fol_mech_params MECH = {.E = 1e3, .nu = 0.45, .r0 = R0, .delta0 = 1.05, .s_max = 1.15};
-static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5,
+static const fol_relax_params RELAX = {.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5, .path_tol = 1e-2,
                                        .damping = 0.5};
 
 static void push(fol_clone *c, double x, double y, double z, double g)

@@ -160,7 +160,7 @@ Test(validity, a_cell_pushed_off_is_flagged)
     cr_assert_eq(fol_clone_set_marker_reference(&c, NULL), FOL_OK);
     fol_relaxer *r;
     cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
-    fol_relax_params rp = {.tol = 1e-6, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5,
+    fol_relax_params rp = {.tol = 1e-6, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.5, .path_tol = 1e-2,
                            .damping = 0.5, .max_move = 4};
     fol_relax_stats st;
     fol_error e = {0};

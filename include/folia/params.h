@@ -36,20 +36,31 @@ enum fol_masses { FOL_MASSES_BONDS = 0, FOL_MASSES_TANGENT = 1 };
  * any that enters it, only pairs in contact (distance below xi), or none. */
 enum fol_joins { FOL_JOINS_HORIZON = 0, FOL_JOINS_CONTACT = 1, FOL_JOINS_NONE = 2 };
 
-/* Adaptive dynamic relaxation. */
+/* How a clone reaches equilibrium (src/cells/relax.c): the overdamped motion of the cells
+ * (the model), or the paper's adaptive dynamic relaxation (for reproducing it). */
+enum fol_dynamics { FOL_DYNAMICS_OVERDAMPED = 0, FOL_DYNAMICS_ADR = 1 };
+/* What integrates the overdamped motion: Runge-Kutta-Chebyshev with step control (the
+ * default), or explicit Euler at the stability bound (the independent reference). */
+enum fol_integrator { FOL_INTEGRATOR_RKC = 0, FOL_INTEGRATOR_EULER = 1 };
+
+/* The relaxation of a clone to the equilibrium of eqn 23. */
 typedef struct fol_relax_params {
+    int dynamics;      /* enum fol_dynamics */
+    int integrator;    /* enum fol_integrator (overdamped) */
+    double path_tol;   /* overdamped: local error of a step over the step's largest move */
     double tol;        /* stop when max_j |F_j| / (E r0^2) < tol (dimensionless residual) */
     int max_iter;      /* iteration cap per relaxation */
     int on_cap;        /* enum fol_on_cap */
     double skin;       /* neighbour-list skin, in units of r0 */
-    double damping;    /* scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
+    double damping;    /* adr: scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u), (0, 1] */
     double max_move;   /* a larger move of one cell in one relaxation flags the clone [r0] */
     double growth_tol; /* tol of the growth substep's relaxation when a division follows in
                         * the same step (<= tol: tol) */
     double stop_share; /* a relaxation also stops with at most this share of the cells at or
                         * above tol when none is at stop_ceiling tol (0: every cell below tol) */
     double stop_ceiling;
-    int masses;        /* enum fol_masses: the relaxation's fictitious masses */
+    int masses;        /* enum fol_masses: the stiffness bound (adr: the fictitious masses;
+                        * overdamped: the step's stability bound) */
     int joins;         /* enum fol_joins: bonds that may join a horizon during a relaxation */
     int refresh;       /* after a converged relaxation whose bonds differ from eqn 21's at its
                         * final positions, relax again from those, at most this often (0: off) */

@@ -52,9 +52,21 @@ const param fol_param_rows[] = {
     NUM("mechanics", "delta0", "", 1, "1.05", 1, 2, 1, 0, mech.delta0, "horizon factor delta0 of eqn 20 (Table 1)", TRAJ),
     NUM("mechanics", "s_max", "", 1, "1.15", 0, 10, 1, 0, mech.s_max, "bond-breaking stretch s_max of eqn 27 (Table 1)", TRAJ),
 
+    CHOICE("relax", "dynamics", "overdamped", "overdamped|adr", relax.dynamics,
+           "how a clone reaches equilibrium: overdamped (the cells' overdamped motion, drag "
+           "zeta0 (1+g) r, the model; where it ends does not depend on the solver) or adr (the "
+           "paper's adaptive dynamic relaxation, for reproducing it; its end depends on "
+           "relax.masses and relax.damping: doc/validity.md)", TRAJ),
+    CHOICE("relax", "integrator", "rkc", "rkc|euler", relax.integrator,
+           "overdamped: what integrates the motion: rkc (Runge-Kutta-Chebyshev with step "
+           "control by relax.path_tol) or euler (explicit Euler at the stability bound, the "
+           "independent check; many more force evaluations)", TRAJ),
+    NUM("relax", "path_tol", "", 1, "1e-2", 1e-8, 1, 0, 0, relax.path_tol,
+        "overdamped, rkc: accuracy of the path, the local error of a step over the step's "
+        "largest cell move (smaller follows the motion more closely; doc/tradeoff.md)", TRAJ),
     NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
         "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)", TRAJ),
-    INT("relax", "max_iter", "20000", 1, 1e8, relax.max_iter, "iteration cap of one relaxation", TRAJ),
+    INT("relax", "max_iter", "200000", 1, 1e8, relax.max_iter, "cap on the force evaluations (iterations) of one relaxation", TRAJ),
     CHOICE("relax", "on_cap", "warn", "warn|error", relax.on_cap,
            "what reaching max_iter does: warn (recorded in the results) or error (stops the run)", TRAJ),
     NUM("relax", "skin", "r0", 1, "0.5", 0, 2, 1, 0, relax.skin,
@@ -72,7 +84,7 @@ const param fol_param_rows[] = {
     NUM("relax", "stop_ceiling", "", 1, "10", 1, 1e3, 0, 0, relax.stop_ceiling,
         "with stop_share: the residual no cell may reach at the stop, in units of relax.tol", TRAJ),
     CHOICE("relax", "masses", "bonds", "bonds|tangent", relax.masses,
-           "fictitious masses of the relaxation: bonds (every bond's stiffness in absolute value) or "
+           "stiffness bound (adr: the fictitious masses; overdamped: the stability bound of a step): bonds (every bond's stiffness in absolute value) or "
            "tangent (the tangent's row sums state by state, 2-4x smaller inside a clone: larger "
            "pseudo-time steps; doc/performance.md)", TRAJ),
     CHOICE("relax", "joins", "horizon", "horizon|contact|none", relax.joins,
@@ -85,7 +97,7 @@ const param fol_param_rows[] = {
         "them, at most this often (0: never; on grown clones it does not reach a fixed point: "
         "doc/validity.md)", TRAJ),
     NUM("relax", "damping", "", 1, "0.5", 0, 1, 1, 0, relax.damping,
-        "scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
+        "adr: scale s of the adaptive damping c = s 2 sqrt(u^T K u / u^T u); 1 is Kilic & Madenci's, "
         "which overdamps the slowest modes (doc/performance.md)", TRAJ),
 
     CHOICE("cells", "initial", "single", "single|block", cells.initial,
