@@ -6,7 +6,7 @@ test_suites = [
   'error',
   'grid',
   'peri',
-  'relax',
+  'relax', 'overdamped',
   'clone',
   'linalg_kernels',
   'linalg',

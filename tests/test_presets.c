@@ -160,7 +160,9 @@ Test(presets, one_relaxation_error_under_the_stated_bound)
     fol_sim_destroy(s);
     for (int k = 0; k < 3; k++)
         fol_growth_grow(&start);
-    p = scene("paper", NULL); /* the reference relaxes with the presets' damping */
+    /* the reference: the motion followed a quarter tighter than the reference preset, to
+     * 1e-11 (the presets' damping: relax.damping only matters for relax.dynamics = adr) */
+    p = scene("reference", "[relax]\npath_tol = 6.25e-4\n");
     fol_clone ref;
     double Fref[9];
     relax_at(&start, &p, 1e-11, &ref, Fref);

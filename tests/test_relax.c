@@ -198,6 +198,7 @@ Test(relax, every_damping_reaches_the_same_equilibrium)
     fol_clone base;
     random_block(&base, 99);
     fol_relax_params rp = RELAX;
+    rp.dynamics = FOL_DYNAMICS_ADR; /* damping is ADR's */
     rp.tol = 1e-10;
     rp.max_iter = 200000;
     fol_relaxer *r;
@@ -557,6 +558,7 @@ Test(relax, join_rules_relax_bitwise_alike_in_every_kernel)
     int joined[3] = {0};
     for (int rule = FOL_JOINS_HORIZON; rule <= FOL_JOINS_NONE; rule++) {
         fol_relax_params rp = RELAX;
+        rp.dynamics = FOL_DYNAMICS_ADR; /* joins at every iteration; overdamped below */
         rp.max_iter = 200;
         rp.skin = 0.05;
         rp.joins = rule;

@@ -22,8 +22,9 @@
  * error redone shorter; h <- h min(10, max(0.1, 0.8 err^(-1/3))).  A step after which a
  * joined bond has raised rho past what its stages are stable for is redone too.
  *
- * Euler (relax.integrator = euler): y += h mob F at h = 1 / rho, the stability bound; the
- * independent check of another family (many more force evaluations).
+ * Euler (relax.integrator = euler): y += h mob F at h = min(1, 100 path_tol) / rho (the
+ * stability bound at the default path_tol, and refined with it); the independent check of
+ * another family (many more force evaluations).
  *
  * Threads as in ADR (relax_work.h): a team runs the stages, thread 0 the step control
  * between barriers; every loop is blockwise and per cell, so the result is bitwise the
@@ -90,7 +91,8 @@ static int stages_for(double h, double rho)
 static void step_coefficients(od_ctx *it)
 {
     if (it->euler) {
-        it->h = 1.0 / it->rho;
+        double pt = 100.0 * it->rp->path_tol;
+        it->h = (pt < 1.0 ? pt : 1.0) / it->rho;
         it->s = 1;
         it->mus = 1.0;
         return;
@@ -290,10 +292,6 @@ static void step_end(od_ctx *it)
         else if (!it->euler && residual < it->rp->path_tol)
             it->stop = it->settled = 1;
     }
-    if (!it->stop && st->iterations >= it->rp->max_iter) {
-        it->stop = 1;
-        it->restore = !ok;
-    }
     it->take = ok;
     it->h *= fac;
     step_start(it);
@@ -318,12 +316,18 @@ static void after_eval(od_ctx *it, int joins)
         }
         it->st->remasses++;
     }
-    if (it->j < it->s) {
+    int inner = it->j < it->s;
+    if (inner) {
         it->j++;
         stage_next(it);
         set_joins(it);
     } else {
         step_end(it);
+    }
+    /* the cap: at most max_iter evaluations; a state between accepted steps goes back */
+    if (!it->stop && it->st->iterations >= it->rp->max_iter) {
+        it->stop = 1;
+        it->restore = inner || !it->take;
     }
 }
 
@@ -440,7 +444,7 @@ int fol_relax_overdamped_once(fol_relaxer *r, fol_clone *c, const fol_mech_param
         st.capped = 1;
         if (rp->on_cap == FOL_CAP_ERROR)
             status = fol_error_set(err, FOL_ECAP,
-                                   "relaxation of %zu cells hit the cap of %d force evaluations "
+                                   "relaxation of %zu cells hit the cap of %d iterations "
                                    "with residual %.3g (tol %.3g) at cell %lld",
                                    n, rp->max_iter, st.residual, rp->tol, (long long)c->id[it.arg]);
     }

@@ -204,6 +204,7 @@ _Static_assert(sizeof fol_param_rows / sizeof fol_param_rows[0] <= FOL_PARAM_MAX
  * cost and error of each preset are in the README (bench/bench_tradeoff). */
 const struct preset fol_param_presets[] = {
     {"relax", "tol", {"1e-3", "1e-4", "1e-7"}},
+    {"relax", "path_tol", {"4e-2", "1e-2", "2.5e-3"}},
     {"relax", "growth_tol", {"1e-2", "1e-2", "0"}},
     {"stability", "root_tol", {"1e-8", "1e-10", "1e-13"}},
     {"stability", "min_tol", {"1e-3", "1e-5", "1e-8"}},
