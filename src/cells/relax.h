@@ -1,9 +1,10 @@
-/* folia: adaptive dynamic relaxation of a clone to mechanical equilibrium (eqn 23).
+/* folia: relaxation of a clone to mechanical equilibrium (eqn 23), from the clone's
+ * current positions (the previous equilibrium, moved by growth or division).
  *
- * Kilic & Madenci 2010 (paper ref 47): fictitious diagonal mass from a bound on the
- * bond stiffness, unit pseudo time step, damping from the local Rayleigh-quotient
- * stiffness (scaled by rp->damping), warm start from the clone's current positions (the
- * previous equilibrium).
+ * relax.dynamics = overdamped (default): the end of the cells' overdamped motion
+ * zeta_j dy_j/dt = F_j with zeta_j proportional to (1+g_j) r_j (cells/relax_overdamped.c);
+ * = adr: the paper's adaptive dynamic relaxation (Kilic & Madenci 2010, paper ref 47;
+ * cells/relax_adr.c).
  * The residual is dimensionless: max_j |F_j| / (E r0^2), F_j the force on cell j
  * (force density of eqn 23 times the cell volume of eqn 24). */
 #ifndef FOLIA_RELAX_H
@@ -15,14 +16,14 @@
 #include "folia/step_record.h"
 
 /* Workspace reused across relaxations of one clone: neighbour grid and lists,
- * velocities, forces.  One relaxer per clone; not shared between threads. */
+ * positions and forces of the integrators.  One relaxer per clone; not shared between threads. */
 typedef struct fol_relaxer fol_relaxer;
 
 int fol_relaxer_create(fol_relaxer **out, fol_error *err);
 void fol_relaxer_destroy(fol_relaxer *r);
 
 /* Relax clone c in place.  May reorder the cells of c (space-filling curve).  Reaching
- * the cap returns FOL_OK with stats->capped = 1 when rp->on_cap is FOL_CAP_WARN, and
+ * the cap (rp->max_iter force evaluations) returns FOL_OK with stats->capped = 1 when rp->on_cap is FOL_CAP_WARN, and
  * FOL_ECAP otherwise; NaN or a runaway residual returns FOL_ENUMERIC naming the cell.
  * Uses OpenMP threads when called outside a parallel region; bitwise identical results
  * for any thread count. */

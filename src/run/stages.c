@@ -293,9 +293,10 @@ int fol_stage_fit(run_ctx *x, fol_error *err)
             return fol_error_prefix(err, "fit statistics for kappa %g: ", kappa);
         r->have_stats = 1;
         /* More than a small share left out can bias F: say so. */
-        if (excluded > 0 && 20 * excluded > r->n_clones && x->o->progress) {
-            fprintf(x->o->progress, "warning: kappa %g: %d of %d clones left out of the F statistics (%s); "
-                    "see `folia info`\n", kappa, excluded, r->n_clones, why);
+        if (excluded > 0 && 20 * excluded > r->n_clones) { /* counted with or without --quiet */
+            if (x->o->progress)
+                fprintf(x->o->progress, "warning: kappa %g: %d of %d clones left out of the F statistics (%s); "
+                        "see `folia info`\n", kappa, excluded, r->n_clones, why);
             x->sum->warnings++;
         }
     }
