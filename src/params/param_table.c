@@ -59,11 +59,13 @@ const param fol_param_rows[] = {
            "relax.masses and relax.damping: doc/validity.md)", TRAJ),
     CHOICE("relax", "integrator", "rkc", "rkc|euler", relax.integrator,
            "overdamped: what integrates the motion: rkc (Runge-Kutta-Chebyshev with step "
-           "control by relax.path_tol) or euler (explicit Euler at the stability bound, the "
-           "independent check; many more force evaluations)", TRAJ),
+           "control by relax.path_tol, then settled) or euler (explicit Euler at "
+           "min(1, 100 path_tol) of the stability bound, the independent check; about 20x the "
+           "force evaluations)", TRAJ),
     NUM("relax", "path_tol", "", 1, "1e-2", 1e-8, 1, 0, 0, relax.path_tol,
-        "overdamped, rkc: accuracy of the path, the local error of a step over the step's "
-        "largest cell move (smaller follows the motion more closely; doc/tradeoff.md)", TRAJ),
+        "overdamped: accuracy of the path: an RKC step's local error over its largest cell "
+        "move; below a residual of path_tol the rest of the motion is settled fast (smaller "
+        "follows the motion more closely; the reference preset: 2.5e-3; doc/validity.md)", TRAJ),
     NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
         "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)", TRAJ),
     INT("relax", "max_iter", "200000", 1, 1e8, relax.max_iter, "cap on the force evaluations (iterations) of one relaxation", TRAJ),

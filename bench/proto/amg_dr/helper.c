@@ -72,7 +72,7 @@ long h_blob(long n, double skin, int *adr_iter, int do_adr)
     uint64_t seed = 12345;
     for (size_t j = 0; j < C.n; j++) C.g[j] = (cbrt(2.0) - 1.0) * blob_uniform(&seed);
     fol_relaxer *r; fol_relaxer_create(&r, NULL);
-    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = 0, .skin = 0.5, .damping = 0.5};
+    fol_relax_params rp = {.tol = 1e-4, .max_iter = 100000, .on_cap = 0, .skin = 0.5, .damping = 0.5, .path_tol = 1e-2};
     fol_relax_stats st;
     fol_relax(r, &C, &MECH, &rp, &st, NULL);
     for (size_t j = 0; j < C.n; j++) C.g[j] += 0.01;
@@ -152,7 +152,7 @@ long h_load(const char *path, int mode, double skin, int *adr_iter)
     p.stages = FOL_STAGE_CELLS;
     p.seed = 1;
     p.mech = MECH;
-    p.relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3,
+    p.relax = (fol_relax_params){.tol = 1e-4, .max_iter = 20000, .on_cap = FOL_CAP_WARN, .skin = 0.3, .path_tol = 1e-2,
                                  .damping = getenv("PD") ? atof(getenv("PD")) : 0.5};
     p.cells.initial = FOL_INIT_SINGLE; p.cells.block_n = 1;
     p.cells.r_mean = 0.01; p.cells.r_std = 0.005; p.cells.r_min = 0.001;
