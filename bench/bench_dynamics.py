@@ -3,13 +3,15 @@
 Fig 7 scenes under several relaxation settings, paired by seed, and the validity of each run.
 
   /usr/bin/python3 bench/bench_dynamics.py [--folia build/src/folia] [--out DIR] [--seeds 1,2]
-         [--only independence|shift|validity]
+         [--only independence|shift|validity] [--tight]
 
 independence  Fig 6 scene at kappa 0, 2, 16, 300 clones: the default (overdamped, rkc,
               path_tol 1e-2) against the reference (path_tol 2.5e-3) and against the second
               integrator (euler), per seed: the largest |mean_a - mean_b| / sqrt(SE_a^2 + SE_b^2)
               over det F, F_11, F_22, F_33 and the three kappas, the largest paired shift and
-              the smallest correlation of the paired clones.
+              the smallest correlation of the paired clones.  --tight adds Euler at a quarter
+              of its stability step (relax.path_tol 2.5e-3, about 4 minutes a seed) and
+              compares every setting with it.
 shift         adr against overdamped on the whole Fig 6 and Fig 7 scenes (seed 1): the table
               of the shifts of the means.
 validity      Figs 6 and 7 at seeds 1-3 under the default: the largest nearest-neighbour gap
@@ -96,12 +98,15 @@ def main():
     ap.add_argument("--out", default="dynamics-runs")
     ap.add_argument("--seeds", default="1,2")
     ap.add_argument("--only", choices=["independence", "shift", "validity"])
+    ap.add_argument("--tight", action="store_true")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     seeds = [int(s) for s in a.seeds.split(",")]
     three = ["cells.kappa=0, 2, 16", "cells.clones=300"]
     if a.only in (None, "independence"):
         settings = {"default": [], "reference": ["relax.path_tol=2.5e-3"], "euler": ["relax.integrator=euler"]}
+        if a.tight:
+            settings["euler-tight"] = ["relax.integrator=euler", "relax.path_tol=2.5e-3"]
         for seed in seeds:
             files = {}
             for name, sets in settings.items():
@@ -109,9 +114,12 @@ def main():
                 wall, evals = run(a.folia, "fig6-growth-tensor.ini", files[name], three + sets + [f"scene.seed={seed}"])
                 print(json.dumps({"bench": "run", "scene": "fig6 (kappa 0, 2, 16)", "setting": name, "seed": seed,
                                   "seconds": round(wall, 2), "force_evaluations": evals}), flush=True)
-            for other in ("reference", "euler"):
-                rows = cmp.compare(files["default"], files[other])
-                print(json.dumps({"bench": "independence", "seed": seed, "a": "default", "b": other,
+            pairs = [("default", "reference"), ("default", "euler")]
+            if a.tight:
+                pairs += [(name, "euler-tight") for name in ("default", "reference", "euler")]
+            for one, other in pairs:
+                rows = cmp.compare(files[one], files[other])
+                print(json.dumps({"bench": "independence", "seed": seed, "a": one, "b": other,
                                   **summary(rows), "rows": rows}), flush=True)
     if a.only in (None, "shift"):
         for scene in ("fig6-growth-tensor.ini", "fig7-anisotropy.ini"):
