@@ -7,6 +7,7 @@
  * the same checks (so they can fail). */
 #include <criterion/criterion.h>
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -284,4 +285,49 @@ Test(overdamped, refining_path_tol_converges_on_an_ensemble, .timeout = 120)
         cr_assert_lt(d, prev, "path_tol %g: %.3g, no closer than at the looser setting", pt[i], d);
         prev = d;
     }
+}
+
+/* The path, the settling and Euler run in a team of threads above 2 048 cells: one, two
+ * and three threads end bitwise alike (3 000 grown cells of a packed blob, from far away). */
+Test(overdamped, path_settling_and_euler_bitwise_for_any_thread_count, .timeout = 120)
+{
+    fol_clone start;
+    fol_clone_init(&start, 16, NULL);
+    cr_assert_eq(blob_fcc(&start, 3000, R0), 0);
+    uint64_t seed = 5;
+    for (size_t j = 0; j < start.n; j++)
+        start.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
+    for (int integrator = FOL_INTEGRATOR_RKC; integrator <= FOL_INTEGRATOR_EULER; integrator++) {
+        fol_relax_params rp = OD;
+        rp.tol = 1e-4;
+        rp.integrator = integrator;
+        rp.max_iter = integrator == FOL_INTEGRATOR_EULER ? 400 : 200000; /* Euler: bounded time */
+        rp.on_cap = FOL_CAP_WARN;
+        fol_clone c[3];
+        fol_relax_stats st[3];
+        for (int t = 0; t < 3; t++) {
+            cr_assert_eq(fol_clone_copy(&c[t], &start, NULL), FOL_OK);
+            fol_relaxer *r;
+            cr_assert_eq(fol_relaxer_create(&r, NULL), FOL_OK);
+            fol_error e = {0};
+            omp_set_num_threads(t + 1);
+            cr_assert_eq(fol_relax(r, &c[t], &MECH, &rp, &st[t], &e), FOL_OK, "%s", e.msg);
+            fol_relaxer_destroy(r);
+        }
+        omp_set_num_threads(2);
+        cr_log_info("integrator %d: %d force evaluations, residual %.3g, %d rebuilds", integrator,
+                    st[0].iterations, st[0].residual, st[0].rebuilds);
+        if (integrator == FOL_INTEGRATOR_RKC)
+            cr_assert_lt(st[0].residual, rp.tol, "the relaxation ends settled");
+        cr_assert_gt(st[0].rebuilds, 1, "lists rebuilt on the way");
+        for (int t = 1; t < 3; t++) {
+            cr_assert_eq(st[t].iterations, st[0].iterations, "%d threads", t + 1);
+            cr_assert_eq(st[t].residual, st[0].residual, "%d threads", t + 1);
+            cr_assert_eq(memcmp(c[t].id, c[0].id, c[0].n * sizeof *c[0].id), 0);
+            cr_assert_eq(memcmp(c[t].pos, c[0].pos, 3 * c[0].n * sizeof *c[0].pos), 0, "%d threads", t + 1);
+        }
+        for (int t = 0; t < 3; t++)
+            fol_clone_free(&c[t]);
+    }
+    fol_clone_free(&start);
 }

@@ -99,12 +99,7 @@ static void update_block(iter_ctx *it, int part, long bk)
             double dd = y[i] - yb[i];
             d2 += dd * dd;
         }
-        if (!(d2 <= d1)) {
-            d2nd = d1;
-            d1 = isfinite(d2) ? d2 : INFINITY;
-        } else if (d2 > d2nd) {
-            d2nd = d2;
-        }
+        fol_relax_track_move(d2, &d1, &d2nd);
     }
     fol_peri_bound_publish_positions(it->p, j0, j1);
     r->bdisp[2 * bk] = d1;

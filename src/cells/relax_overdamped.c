@@ -17,10 +17,21 @@
  * evaluations where explicit Euler needs h rho; rho is the Gershgorin bound
  * max_j bound_j mob_j of the mobility-scaled tangent (relax.masses picks the bound).  Step
  * control: RKC's local error estimate est_j = 0.8 (y_n - y_{n+1}) + 0.4 h mob_j (F_n + F_{n+1})
- * of each cell, against relax.path_tol times the step's largest move (a relative accuracy:
- * the path is followed as closely where it creeps as where it runs), a step with a larger
- * error redone shorter; h <- h min(10, max(0.1, 0.8 err^(-1/3))).  A step after which a
- * joined bond has raised rho past what its stages are stable for is redone too.
+ * of each cell, against relax.path_tol r0, or path_tol times the step's largest move where
+ * that is larger than r0 (a purely relative error, which follows a creeping path as closely
+ * as a running one, cost 1.2x more on the Fig 6 scene and moved no mean by more than 0.64
+ * combined standard errors: doc/performance.md); a
+ * step with a larger error is redone shorter, h <- h min(10, max(0.1, 0.8 err^(-1/3))),
+ * down to path_tol / rho, where any step passes (a bond joining or breaking makes the force
+ * jump, and the error of a step across the jump does not shrink with h).  A step after
+ * which a joined bond has raised rho past what its stages are stable for is redone too.
+ * Bonds join only at a step's end (set_joins).
+ *
+ * Settling: once the residual is below path_tol the rest of the motion is small, and ADR
+ * with masses proportional to the drag converges it (fol_relax_adr_settle): its iterates,
+ * like the motion's, move each cell by its mobility times sums of forces, so, linearised,
+ * both keep the drag-weighted part of the state that no force moves and end in the same
+ * place.  As path_tol falls below relax.tol the settling vanishes.
  *
  * Euler (relax.integrator = euler): y += h mob F at h = min(1, 100 path_tol) / rho (the
  * stability bound at the default path_tol, and refined with it); the independent check of

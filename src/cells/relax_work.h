@@ -19,6 +19,7 @@
 #ifndef FOLIA_RELAX_WORK_H
 #define FOLIA_RELAX_WORK_H
 
+#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -111,7 +112,7 @@ static inline void fol_relax_track_move(double d2, double *d1, double *d2nd)
 {
     if (!(d2 <= *d1)) {
         *d2nd = *d1;
-        *d1 = d2 == d2 ? d2 : 1.0 / 0.0; /* NaN counts as infinitely far */
+        *d1 = isfinite(d2) ? d2 : INFINITY; /* NaN counts as infinitely far */
     } else if (d2 > *d2nd) {
         *d2nd = d2;
     }

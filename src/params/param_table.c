@@ -63,8 +63,9 @@ const param fol_param_rows[] = {
            "min(1, 100 path_tol) of the stability bound, the independent check; about 20x the "
            "force evaluations)", TRAJ),
     NUM("relax", "path_tol", "", 1, "1e-2", 1e-8, 1, 0, 0, relax.path_tol,
-        "overdamped: accuracy of the path: an RKC step's local error over its largest cell "
-        "move; below a residual of path_tol the rest of the motion is settled fast (smaller "
+        "overdamped: accuracy of the path: the largest local error of an RKC step in r0 (in "
+        "its largest cell move where that exceeds r0); below a residual of path_tol the rest "
+        "of the motion is settled fast (smaller "
         "follows the motion more closely; the reference preset: 2.5e-3; doc/validity.md)", TRAJ),
     NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
         "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)", TRAJ),
