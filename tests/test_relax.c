@@ -558,7 +558,8 @@ Test(relax, join_rules_relax_bitwise_alike_in_every_kernel)
     int joined[3] = {0};
     for (int rule = FOL_JOINS_HORIZON; rule <= FOL_JOINS_NONE; rule++) {
         fol_relax_params rp = RELAX;
-        rp.dynamics = FOL_DYNAMICS_ADR; /* joins at every iteration; overdamped below */
+        rp.dynamics = FOL_DYNAMICS_ADR; /* joins at every iteration (the overdamped motion only
+                                         * at step ends; its kernels: the test above) */
         rp.max_iter = 200;
         rp.skin = 0.05;
         rp.joins = rule;
