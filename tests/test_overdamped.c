@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "bench/blob.h"
+#include "all_pairs.h"
 #include "cells/grid.h"
 #include "cells/peri.h"
 #include "cells/relax.h"
@@ -75,17 +76,7 @@ static void integrate_motion(fol_clone *c)
     fol_peri_init(&p);
     cr_assert_eq(fol_peri_setup(&p, c, &MECH, NULL), FOL_OK);
     fol_nlist nl;
-    nl.n = n;
-    nl.start = malloc((n + 1) * sizeof *nl.start);
-    nl.idx = malloc((n * n + 1) * sizeof *nl.idx);
-    size_t q = 0;
-    for (size_t j = 0; j < n; j++) {
-        nl.start[j] = (int64_t)q;
-        for (size_t k = 0; k < n; k++)
-            if (k != j)
-                nl.idx[q++] = (int32_t)k;
-    }
-    nl.start[n] = (int64_t)q;
+    all_pairs_list(&nl, n);
     double *f = malloc(3 * n * sizeof *f), *bound = malloc(n * sizeof *bound);
     fol_peri_stiffness(&p, c->pos, &nl, NULL, bound);
     double rho = 0.0;
@@ -107,8 +98,7 @@ static void integrate_motion(fol_clone *c)
     }
     free(f);
     free(bound);
-    free(nl.start);
-    free(nl.idx);
+    all_pairs_free(&nl);
     fol_peri_free(&p);
 }
 

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "bench/blob.h"
+#include "all_pairs.h"
 #include "cells/grid.h"
 #include "cells/peri.h"
 #include "cells/relax.h"
@@ -29,20 +30,9 @@ static void forces_all_pairs(const fol_clone *c, double *f)
     fol_peri_init(&p);
     cr_assert_eq(fol_peri_setup(&p, c, &MECH, NULL), FOL_OK);
     fol_nlist nl;
-    nl.n = n;
-    nl.start = malloc((n + 1) * sizeof *nl.start);
-    nl.idx = malloc((n * n + 1) * sizeof *nl.idx);
-    size_t q = 0;
-    for (size_t j = 0; j < n; j++) {
-        nl.start[j] = (int64_t)q;
-        for (size_t k = 0; k < n; k++)
-            if (k != j)
-                nl.idx[q++] = (int32_t)k;
-    }
-    nl.start[n] = (int64_t)q;
+    all_pairs_list(&nl, n);
     fol_peri_forces(&p, c->pos, &nl, NULL, f);
-    free(nl.start);
-    free(nl.idx);
+    all_pairs_free(&nl);
     fol_peri_free(&p);
 }
 

@@ -106,12 +106,6 @@ static void update_block(iter_ctx *it, int part, long bk)
     r->bdisp[2 * bk + 1] = d2nd;
 }
 
-static void pass1_block(iter_ctx *it, long bk)
-{
-    size_t j0 = (size_t)bk * FOL_RELAX_BLOCK, j1 = j0 + FOL_RELAX_BLOCK < it->n ? j0 + FOL_RELAX_BLOCK : it->n;
-    it->r->bjoin[bk] = fol_peri_bound_pass1(it->p, j0, j1);
-}
-
 /* Forces of block bk into r->fold (finish_iteration swaps it with r->f: no copy of the
  * previous forces), then its max |F|^2 and the Rayleigh sums of the damping. */
 static void force_block(iter_ctx *it, long bk)
@@ -127,7 +121,7 @@ static void force_block(iter_ctx *it, long bk)
 static void part_pass1(void *ctx, int t)
 {
     iter_ctx *it = ctx;
-    FOL_RELAX_PART_BLOCKS(it->p, t, bk, pass1_block(it, bk));
+    FOL_RELAX_PART_BLOCKS(it->p, t, bk, fol_relax_pass1_block(it->r, it->n, bk));
 }
 
 static void part_pass2(void *ctx, int t)

@@ -239,13 +239,6 @@ static void block_forces_done(od_ctx *it, long bk)
         error_block(it, bk);
 }
 
-static void pass1_block(od_ctx *it, long bk)
-{
-    size_t j0, j1;
-    fol_relax_block_rows(bk, it->n, &j0, &j1);
-    it->r->bjoin[bk] = fol_peri_bound_pass1(it->p, j0, j1);
-}
-
 static void force_block(od_ctx *it, long bk)
 {
     size_t j0, j1;
@@ -257,7 +250,7 @@ static void force_block(od_ctx *it, long bk)
 static void part_pass1(void *ctx, int t)
 {
     od_ctx *it = ctx;
-    FOL_RELAX_PART_BLOCKS(it->p, t, bk, pass1_block(it, bk));
+    FOL_RELAX_PART_BLOCKS(it->p, t, bk, fol_relax_pass1_block(it->r, it->n, bk));
 }
 
 static void part_pass2(void *ctx, int t)

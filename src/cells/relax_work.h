@@ -107,6 +107,15 @@ static inline void fol_relax_block_rows(long bk, size_t n, size_t *j0, size_t *j
     *j1 = *j0 + FOL_RELAX_BLOCK < n ? *j0 + FOL_RELAX_BLOCK : n;
 }
 
+/* Pass 1 of the bound force evaluation over block bk of n cells, its joined bonds into
+ * r->bjoin[bk] (the join counts both dynamics read after a sweep). */
+static inline void fol_relax_pass1_block(fol_relaxer *r, size_t n, long bk)
+{
+    size_t j0, j1;
+    fol_relax_block_rows(bk, n, &j0, &j1);
+    r->bjoin[bk] = fol_peri_bound_pass1(&r->peri, j0, j1);
+}
+
 /* The largest and second largest squared move of cell j (d2) kept in *d1, *d2nd. */
 static inline void fol_relax_track_move(double d2, double *d1, double *d2nd)
 {
