@@ -5,7 +5,7 @@
  * usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s]
  *                    [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c]
  *                    [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n]
- *                    [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p]
+ *                    [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p] [--calm-steps K]
  *                    [--load FILE] [--save FILE] [--log]
  *   --skin s      relax.skin in r0 (default 0.3)
  *   --damping s   relax.damping (default 0.5, the scene default)
@@ -16,7 +16,8 @@
  *   --delta0 d    mechanics.delta0, the horizon factor (default 1.05, Table 1)
  *   --load FILE   start from a state saved by --save (same kappa, tol, seed, block)
  *   --save FILE   write the final state (fol_sim_serialize) to FILE
- *   --log         one line per step: cells, divisions, iterations of both relaxations
+ *   --log         one line per step: seconds so far, cells, divisions, force evaluations of
+ *                 both relaxations and of their settling (overdamped)
  *   --levers      then one growth substep of the final state relaxed with each setting of the
  *                 relaxation levers (masses, damping, stop_share), against the same state
  *                 relaxed to 1e-9: iterations, the largest position error / r0 and the error
@@ -246,6 +247,7 @@ int main(int argc, char **argv)
     int masses = defaults.relax.masses, joins = defaults.relax.joins, refresh = defaults.relax.refresh;
     int dynamics = defaults.relax.dynamics, integrator = defaults.relax.integrator;
     double path_tol = defaults.relax.path_tol;
+    int calm_steps = defaults.relax.calm_steps;
     unsigned long long seed = 1;
     int block = 0, log = 0, lever = 0;
     const char *load = NULL, *save = NULL;
@@ -263,6 +265,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--dynamics") && i + 1 < argc) dynamics = !strcmp(argv[++i], "adr") ? FOL_DYNAMICS_ADR : FOL_DYNAMICS_OVERDAMPED;
         else if (!strcmp(argv[i], "--integrator") && i + 1 < argc) integrator = !strcmp(argv[++i], "euler") ? FOL_INTEGRATOR_EULER : FOL_INTEGRATOR_RKC;
         else if (!strcmp(argv[i], "--path-tol") && i + 1 < argc) path_tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--calm-steps") && i + 1 < argc) calm_steps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--joins") && i + 1 < argc) joins = joins_of(argv[++i]);
         else if (!strcmp(argv[i], "--refresh") && i + 1 < argc) refresh = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
@@ -272,7 +275,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--log")) log = 1;
         else if (!strcmp(argv[i], "--levers")) lever = 1;
         else {
-            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p] [--load F] [--save F] [--log] [--levers]\n");
+            fprintf(stderr, "usage: bench_clone [--cells N] [--kappa K] [--tol T] [--seed S] [--block n] [--skin s] [--damping s] [--growth-tol T] [--stop-share s] [--stop-ceiling c] [--masses bonds|tangent] [--joins horizon|contact|none] [--refresh n] [--delta0 d] [--dynamics overdamped|adr] [--integrator rkc|euler] [--path-tol p] [--calm-steps K] [--load F] [--save F] [--log] [--levers]\n");
             return 2;
         }
     }
@@ -281,7 +284,7 @@ int main(int argc, char **argv)
     p.stages = FOL_STAGE_CELLS;
     p.seed = seed;
     p.mech = (fol_mech_params){.E = 1e3, .nu = 0.45, .r0 = 1e-5, .delta0 = delta0, .s_max = 1.15};
-    p.relax = (fol_relax_params){.dynamics = dynamics, .integrator = integrator, .path_tol = path_tol,
+    p.relax = (fol_relax_params){.dynamics = dynamics, .integrator = integrator, .path_tol = path_tol, .calm_steps = calm_steps,
                                  .tol = tol, .max_iter = defaults.relax.max_iter, .on_cap = FOL_CAP_WARN, .skin = skin, .damping = damping,
                                  .growth_tol = growth_tol, .stop_share = stop_share, .stop_ceiling = stop_ceiling,
                                  .masses = masses, .joins = load ? 0 : joins, .refresh = load ? 0 : refresh};
@@ -323,7 +326,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_clone: %s\n", err.msg);
         return 1;
     }
-    long iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0, refreshes = 0, left = 0;
+    long iters = 0, settle_iters = 0, capped = 0, rebuilds = 0, remasses = 0, unbonded = 0, refreshes = 0, left = 0;
     double max_move = 0.0;
     long next2 = 1024, next10 = 1000, relaxations = 0;
     while (!fol_sim_finished(s)) {
@@ -334,6 +337,7 @@ int main(int argc, char **argv)
             return 1;
         }
         iters += r.relax_growth.iterations + r.relax_division.iterations;
+        settle_iters += r.relax_growth.settle_iterations + r.relax_division.settle_iterations;
         relaxations += 1 + (r.divisions > 0);
         capped += r.relax_growth.capped + r.relax_division.capped;
         rebuilds += r.relax_growth.rebuilds + r.relax_division.rebuilds;
@@ -344,21 +348,23 @@ int main(int argc, char **argv)
         max_move = fmax(max_move, fmax(r.relax_growth.max_move, r.relax_division.max_move));
         size_t n = fol_sim_clone(s)->n;
         if (log)
-            printf("{\"bench\": \"step\", \"step\": %d, \"cells\": %zu, \"divisions\": %d, "
-                   "\"growth_iterations\": %d, \"division_iterations\": %d, \"rebuilds\": %d}\n",
-                   r.step, n, r.divisions, r.relax_growth.iterations, r.relax_division.iterations,
+            printf("{\"bench\": \"step\", \"step\": %d, \"seconds\": %.3f, \"cells\": %zu, \"divisions\": %d, "
+                   "\"growth_iterations\": %d, \"division_iterations\": %d, \"growth_settle\": %d, "
+                   "\"division_settle\": %d, \"rebuilds\": %d}\n",
+                   r.step, now() - t0, n, r.divisions, r.relax_growth.iterations, r.relax_division.iterations,
+                   r.relax_growth.settle_iterations, r.relax_division.settle_iterations,
                    r.relax_growth.rebuilds + r.relax_division.rebuilds);
         if ((long)n >= next2 || (long)n >= next10 || fol_sim_finished(s)) {
-            printf("{\"bench\": \"clone\", \"dynamics\": \"%s\", \"integrator\": \"%s\", \"path_tol\": %g, "
+            printf("{\"bench\": \"clone\", \"dynamics\": \"%s\", \"integrator\": \"%s\", \"path_tol\": %g, \"calm_steps\": %d, "
                    "\"threads\": %d, \"kappa\": %g, \"tol\": %g, \"damping\": %g, "
                    "\"growth_tol\": %g, \"stop_share\": %g, \"stop_ceiling\": %g, \"masses\": \"%s\", "
                    "\"joins\": \"%s\", \"refresh\": %d, \"refreshes\": %ld, \"refresh_capped\": %ld, "
-                   "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, "
+                   "\"cells\": %zu, \"steps\": %d, \"seconds\": %.3f, \"peak_rss_kib\": %ld, \"relax_iterations\": %ld, \"settle_iterations\": %ld, "
                    "\"relaxations\": %ld, \"capped_relaxations\": %ld, \"rebuilds\": %ld, "
                    "\"mass_updates\": %ld, \"max_move_r0\": %.3g, \"unbonded\": %ld}\n",
                    dynamics == FOL_DYNAMICS_ADR ? "adr" : "overdamped",
-                   integrator == FOL_INTEGRATOR_EULER ? "euler" : "rkc", path_tol, omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
-                   masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, left, n, r.step, now() - t0, peak_kib(), iters,
+                   integrator == FOL_INTEGRATOR_EULER ? "euler" : "rkc", path_tol, calm_steps, omp_get_max_threads(), kappa, tol, damping, growth_tol, stop_share, stop_ceiling,
+                   masses ? "tangent" : "bonds", joins_name(joins), refresh, refreshes, left, n, r.step, now() - t0, peak_kib(), iters, settle_iters,
                    relaxations, capped, rebuilds, remasses, max_move / p.mech.r0, unbonded);
             fflush(stdout);
             while (next2 <= (long)n)

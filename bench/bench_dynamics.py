@@ -3,7 +3,7 @@
 Fig 7 scenes under several relaxation settings, paired by seed, and the validity of each run.
 
   /usr/bin/python3 bench/bench_dynamics.py [--folia build/src/folia] [--out DIR] [--seeds 1,2]
-         [--only independence|shift|validity] [--tight]
+         [--only independence|shift|validity] [--tight] [--setting NAME=KEY=V[;KEY=V...]]...
 
 independence  Fig 6 scene at kappa 0, 2, 16, 300 clones: the default (overdamped, rkc,
               path_tol 1e-2) against the reference (path_tol 2.5e-3) and against the second
@@ -11,7 +11,8 @@ independence  Fig 6 scene at kappa 0, 2, 16, 300 clones: the default (overdamped
               over det F, F_11, F_22, F_33 and the three kappas, the largest paired shift and
               the smallest correlation of the paired clones.  --tight adds Euler at a quarter
               of its stability step (relax.path_tol 2.5e-3, about 4 minutes a seed) and
-              compares every setting with it.
+              compares every setting with it.  Each --setting adds a named setting (scene
+              parameters separated by ';'), compared with the reference.
 shift         adr against overdamped on the whole Fig 6 and Fig 7 scenes (seed 1): the table
               of the shifts of the means.
 validity      Figs 6 and 7 at seeds 1-3 under the default: the largest nearest-neighbour gap
@@ -99,14 +100,20 @@ def main():
     ap.add_argument("--seeds", default="1,2")
     ap.add_argument("--only", choices=["independence", "shift", "validity"])
     ap.add_argument("--tight", action="store_true")
+    ap.add_argument("--setting", action="append", default=[], metavar="NAME=KEY=V[;KEY=V...]")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     seeds = [int(s) for s in a.seeds.split(",")]
     three = ["cells.kappa=0, 2, 16", "cells.clones=300"]
     if a.only in (None, "independence"):
-        settings = {"default": [], "reference": ["relax.path_tol=2.5e-3"], "euler": ["relax.integrator=euler"]}
+        settings = {"default": [], "reference": ["relax.path_tol=2.5e-3", "relax.calm_steps=0"], "euler": ["relax.integrator=euler"]}
         if a.tight:
             settings["euler-tight"] = ["relax.integrator=euler", "relax.path_tol=2.5e-3"]
+        extra = []
+        for spec in a.setting:
+            name, _, sets = spec.partition("=")
+            settings[name] = [x for x in sets.split(";") if x]
+            extra.append(name)
         for seed in seeds:
             files = {}
             for name, sets in settings.items():
@@ -114,7 +121,7 @@ def main():
                 wall, evals = run(a.folia, "fig6-growth-tensor.ini", files[name], three + sets + [f"scene.seed={seed}"])
                 print(json.dumps({"bench": "run", "scene": "fig6 (kappa 0, 2, 16)", "setting": name, "seed": seed,
                                   "seconds": round(wall, 2), "force_evaluations": evals}), flush=True)
-            pairs = [("default", "reference"), ("default", "euler")]
+            pairs = [("default", "reference"), ("default", "euler")] + [(name, "reference") for name in extra]
             if a.tight:
                 pairs += [(name, "euler-tight") for name in ("default", "reference", "euler")]
             for one, other in pairs:

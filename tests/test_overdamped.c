@@ -222,6 +222,17 @@ Test(overdamped, integrators_and_path_tol_end_in_the_same_state, .timeout = 120)
         prev = g;
         fol_clone_free(&c);
     }
+    /* relax.calm_steps: settling from a residual of 1 once the bonds stop joining lands
+     * about as close (measured below); the bound: 2e-3 r0 */
+    for (int k = 1; k <= 3; k += 2) {
+        fol_relax_params rp = OD;
+        rp.calm_steps = k;
+        fol_clone c = relaxed(&start, rp);
+        double g = gap(&c, &ref);
+        cr_log_info("rkc, calm_steps %d: %.3g r0 from euler", k, g);
+        cr_assert_lt(g, 2e-3, "calm_steps %d: %.3g r0 from euler", k, g);
+        fol_clone_free(&c);
+    }
     fol_relax_params bonds = OD, tangent = OD;
     bonds.dynamics = tangent.dynamics = FOL_DYNAMICS_ADR;
     tangent.masses = FOL_MASSES_TANGENT;
@@ -243,7 +254,7 @@ static void mean_F(double path_tol, double F[3], double *cells)
     char text[512];
     snprintf(text, sizeof text,
              "[scene]\nstages = cells, fit\nseed = 3\n[cells]\ninitial = block\nkappa = 4\n"
-             "clones = 16\nstop_factor = 2\n[relax]\npath_tol = %g\n", path_tol);
+             "clones = 16\nstop_factor = 2\n[relax]\npath_tol = %g\ncalm_steps = 0\n", path_tol);
     fol_scene sc;
     fol_error e = {0};
     cr_assert_eq(fol_scene_parse(&sc, text, "knob", NULL, 0, &e), FOL_OK, "%s", e.msg);
@@ -287,10 +298,12 @@ Test(overdamped, path_settling_and_euler_bitwise_for_any_thread_count, .timeout 
     uint64_t seed = 5;
     for (size_t j = 0; j < start.n; j++)
         start.g[j] = (cbrt(2.0) - 1) * blob_uniform(&seed);
-    for (int integrator = FOL_INTEGRATOR_RKC; integrator <= FOL_INTEGRATOR_EULER; integrator++) {
+    for (int way = 0; way < 3; way++) { /* rkc, rkc settling early (calm_steps), euler */
+        int integrator = way == 2 ? FOL_INTEGRATOR_EULER : FOL_INTEGRATOR_RKC;
         fol_relax_params rp = OD;
         rp.tol = 1e-4;
         rp.integrator = integrator;
+        rp.calm_steps = way == 1 ? 3 : 0;
         rp.max_iter = integrator == FOL_INTEGRATOR_EULER ? 400 : 200000; /* Euler: bounded time */
         rp.on_cap = FOL_CAP_WARN;
         fol_clone c[3];
@@ -305,10 +318,12 @@ Test(overdamped, path_settling_and_euler_bitwise_for_any_thread_count, .timeout 
             fol_relaxer_destroy(r);
         }
         omp_set_num_threads(2);
-        cr_log_info("integrator %d: %d force evaluations, residual %.3g, %d rebuilds", integrator,
-                    st[0].iterations, st[0].residual, st[0].rebuilds);
-        if (integrator == FOL_INTEGRATOR_RKC)
+        cr_log_info("way %d: %d force evaluations (%d settling), residual %.3g, %d rebuilds", way,
+                    st[0].iterations, st[0].settle_iterations, st[0].residual, st[0].rebuilds);
+        if (integrator == FOL_INTEGRATOR_RKC) {
             cr_assert_lt(st[0].residual, rp.tol, "the relaxation ends settled");
+            cr_assert_gt(st[0].settle_iterations, 0, "way %d settled", way);
+        }
         cr_assert_gt(st[0].rebuilds, 1, "lists rebuilt on the way");
         for (int t = 1; t < 3; t++) {
             cr_assert_eq(st[t].iterations, st[0].iterations, "%d threads", t + 1);

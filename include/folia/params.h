@@ -48,6 +48,8 @@ typedef struct fol_relax_params {
     int dynamics;      /* enum fol_dynamics */
     int integrator;    /* enum fol_integrator (overdamped) */
     double path_tol;   /* overdamped: local error of a step over the step's largest move */
+    int calm_steps;    /* overdamped: settle once this many accepted steps passed without a
+                        * bond joining, at a residual below 1 (0: only below path_tol) */
     double tol;        /* stop when max_j |F_j| / (E r0^2) < tol (dimensionless residual) */
     int max_iter;      /* iteration cap per relaxation */
     int on_cap;        /* enum fol_on_cap */

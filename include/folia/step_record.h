@@ -9,6 +9,7 @@
 /* One relaxation of the clone to equilibrium (src/cells/relax.c). */
 typedef struct fol_relax_stats {
     int iterations;     /* iterations used */
+    int settle_iterations; /* overdamped: of them, the settling's (relax_overdamped.c) */
     double residual;    /* final dimensionless residual */
     int capped;         /* 1 if the iteration cap was reached before tol */
     int rebuilds;       /* neighbour-list rebuilds */

@@ -98,6 +98,7 @@ int fol_relax(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
         st.iterations += one.iterations;
         st.rebuilds += one.rebuilds;
         st.remasses += one.remasses;
+        st.settle_iterations += one.settle_iterations;
         st.residual = one.residual;
         st.capped = one.capped;
         if (status) {

@@ -27,11 +27,11 @@
  * which a joined bond has raised rho past what its stages are stable for is redone too.
  * Bonds join only at a step's end (set_joins).
  *
- * Settling: once the residual is below path_tol the rest of the motion is small, and ADR
- * with masses proportional to the drag converges it (fol_relax_adr_settle): its iterates,
- * like the motion's, move each cell by its mobility times sums of forces, so, linearised,
- * both keep the drag-weighted part of the state that no force moves and end in the same
- * place.  As path_tol falls below relax.tol the settling vanishes.
+ * Settling: once the residual is below path_tol, or below 1 after relax.calm_steps accepted
+ * steps in a row in which no bond joined (the default, 3: the motion left is then a smooth
+ * drift that joins few bonds), ADR with masses proportional to the drag converges the rest
+ * (settle below).  With calm_steps 0 (the reference preset) and path_tol below relax.tol
+ * the settling vanishes.
  *
  * Euler (relax.integrator = euler): y += h mob F at h = min(1, 100 path_tol) / rho (the
  * stability bound at the default path_tol, and refined with it); the independent check of
@@ -49,6 +49,9 @@
 
 #define RKC_EPS (2.0 / 13.0) /* damping of the Chebyshev stability polynomial */
 #define RKC_MAX_STAGES 1000  /* a longer step is cut to what this many stages reach */
+/* relax.calm_steps settles only below this residual [E r0^2]: the motion left is then a
+ * small, smooth drift (doc/performance.md) */
+#define CALM_RESIDUAL 1.0
 
 typedef struct od_ctx {
     fol_relaxer *r;
@@ -68,6 +71,8 @@ typedef struct od_ctx {
     int s;                 /* stages of the step */
     int j;                 /* the stage the next update builds, 1..s */
     int take;              /* 1: the step before was accepted: its end becomes y_n, F_n */
+    int joined;            /* 1: a bond joined since the last accepted step */
+    int calm;              /* accepted steps in a row in which no bond joined */
     /* the Chebyshev recurrence of the step (T_j(w0) and its derivatives) */
     double w0, w1, bjm1, bjm2, zjm1, zjm2, dzjm1, dzjm2, d2zjm1, d2zjm2;
     double mu, nu, mus, gam; /* Y_j = (1-mu-nu) y_n + mu Y_{j-1} + nu Y_{j-2} + h mus mob F(Y_{j-1}) + h gam mob F_n */
@@ -289,11 +294,14 @@ static void step_end(od_ctx *it)
     if (ok) {
         st->residual = residual;
         it->arg = arg;
+        it->calm = it->joined ? 0 : it->calm + 1;
+        it->joined = 0;
+        int calm = it->rp->calm_steps > 0 && it->calm >= it->rp->calm_steps && residual < CALM_RESIDUAL;
         if (!isfinite(best) || residual > it->runaway)
             it->stop = 2;
         else if (fol_relax_converged(it->rp, residual, fol_relax_cells_above(r, it->nblk), it->n))
             it->stop = it->converged = 1;
-        else if (!it->euler && residual < it->rp->path_tol)
+        else if (!it->euler && (residual < it->rp->path_tol || calm))
             it->stop = it->settled = 1;
     }
     it->take = ok;
@@ -319,6 +327,7 @@ static void after_eval(od_ctx *it, int joins)
                 it->rho = q;
         }
         it->st->remasses++;
+        it->joined = 1;
     }
     int inner = it->j < it->s;
     if (inner) {
@@ -377,6 +386,25 @@ static int rebuild_stage(od_ctx *it, fol_clone *c, const fol_mech_params *mech, 
     return FOL_OK;
 }
 
+/* The rest of the motion, once it is small and its bond set calm: ADR at masses
+ * proportional to the drag (lam_j = zeta_j max_k bound_k / zeta_k, stable), whose iterates,
+ * like the motion's, move each cell by its mobility times sums of forces: linearised, both
+ * keep the drag-weighted part of the state that no force moves (the zero-force
+ * mechanisms), so they end in the same place.  (Letting bonds join only at ADR's end, so
+ * that its overshoot joins none, cost 1.6x more: the pairs the drift brings in join deep
+ * inside their horizons, and each round of joins starts ADR again; doc/performance.md.) */
+static int settle(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech, const fol_relax_params *rp,
+                  double rho, fol_relax_stats *st, fol_error *err)
+{
+    int start = st->iterations;
+    double scale = 0.25 * FOL_RELAX_SAFETY * rho;
+    for (size_t j = 0; j < c->n; j++)
+        r->lam[j] = scale / r->mob[j];
+    int status = fol_relax_adr_settle(r, c, mech, rp, st, err);
+    st->settle_iterations = st->iterations - start;
+    return status;
+}
+
 int fol_relax_overdamped_once(fol_relaxer *r, fol_clone *c, const fol_mech_params *mech,
                               const fol_relax_params *rp, int entry, fol_relax_stats *stats,
                               fol_error *err)
@@ -432,15 +460,7 @@ int fol_relax_overdamped_once(fol_relaxer *r, fol_clone *c, const fol_mech_param
         memcpy(r->f, r->fn, 3 * n * sizeof(double));
     }
     if (!status && it.settled) {
-        /* The remaining motion is small and its bond set settled: converge it with ADR at
-         * masses proportional to the drag (lam_j = zeta_j max_k bound_k / zeta_k, stable),
-         * whose iterates, like the motion's, move each cell by its mobility times sums of
-         * forces: linearised, both keep the drag-weighted part of the state that no force
-         * moves (the zero-force mechanisms), so they end in the same place. */
-        double scale = 0.25 * FOL_RELAX_SAFETY * it.rho;
-        for (size_t j = 0; j < n; j++)
-            r->lam[j] = scale / r->mob[j];
-        status = fol_relax_adr_settle(r, c, mech, rp, &st, err);
+        status = settle(r, c, mech, rp, it.rho, &st, err);
         *stats = st;
         return status;
     }

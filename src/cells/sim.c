@@ -26,7 +26,8 @@
 #include "cells/step_record.h"
 
 #define SIM_MAGIC "FOLIASIM"
-#define SIM_VERSION 4u /* 3: the parameter hash from the scene table; 4: refreshes, changed */
+#define SIM_VERSION 5u /* 3: the parameter hash from the scene table; 4: refreshes, changed;
+                          * 5: settle_iterations */
 #define SIM_ENDIAN 0x01020304u
 #define HEADER_BYTES (8 + 4 + 4 + 8 + 8)
 

@@ -16,6 +16,7 @@ static void put_stats(fol_wbuf *b, const fol_relax_stats *st)
     FOL_PUT(b, (int32_t)st->unbonded_markers);
     FOL_PUT(b, (int32_t)st->refreshes);
     FOL_PUT(b, (int32_t)st->changed);
+    FOL_PUT(b, (int32_t)st->settle_iterations);
 }
 
 static void get_stats(fol_rbuf *b, fol_relax_stats *st)
@@ -30,6 +31,7 @@ static void get_stats(fol_rbuf *b, fol_relax_stats *st)
     st->unbonded_markers = fol_rbuf_i32(b);
     st->refreshes = fol_rbuf_i32(b);
     st->changed = fol_rbuf_i32(b);
+    st->settle_iterations = fol_rbuf_i32(b);
 }
 
 void fol_step_record_put(fol_wbuf *b, const fol_step_record *r)

@@ -67,6 +67,10 @@ const param fol_param_rows[] = {
         "its largest cell move where that exceeds r0); below a residual of path_tol the rest "
         "of the motion is settled fast (smaller "
         "follows the motion more closely; the reference preset: 2.5e-3; doc/validity.md)", TRAJ),
+    INT("relax", "calm_steps", "3", 0, 1e6, relax.calm_steps,
+        "overdamped: settle the rest of the motion fast once this many accepted RKC steps in a "
+        "row joined no bond and the residual is below 1 (0: only below path_tol, the reference "
+        "preset; doc/tradeoff.md)", TRAJ),
     NUM("relax", "tol", "", 1, "1e-4", 1e-14, 1, 0, 0, relax.tol,
         "stop relaxing when max_j |F_j| / (E r0^2) falls below this (dimensionless residual)", TRAJ),
     INT("relax", "max_iter", "200000", 1, 1e8, relax.max_iter, "cap on the force evaluations (iterations) of one relaxation", TRAJ),
@@ -208,6 +212,7 @@ _Static_assert(sizeof fol_param_rows / sizeof fol_param_rows[0] <= FOL_PARAM_MAX
 const struct preset fol_param_presets[] = {
     {"relax", "tol", {"1e-3", "1e-4", "1e-7"}},
     {"relax", "path_tol", {"4e-2", "1e-2", "2.5e-3"}},
+    {"relax", "calm_steps", {"1", "3", "0"}},
     {"relax", "growth_tol", {"1e-2", "1e-2", "0"}},
     {"stability", "root_tol", {"1e-8", "1e-10", "1e-13"}},
     {"stability", "min_tol", {"1e-3", "1e-5", "1e-8"}},
