@@ -6,7 +6,8 @@ Fig 7 scenes under several relaxation settings, paired by seed, and the validity
          [--only independence|shift|validity] [--tight] [--setting NAME=KEY=V[;KEY=V...]]...
 
 independence  Fig 6 scene at kappa 0, 2, 16, 300 clones: the default (overdamped, rkc,
-              path_tol 1e-2) against the reference (path_tol 2.5e-3) and against the second
+              path_tol 1e-2, calm_steps 3) against the reference (path_tol 2.5e-3, calm_steps
+              0: the motion integrated tightly, settled only below path_tol) and against the second
               integrator (euler), per seed: the largest |mean_a - mean_b| / sqrt(SE_a^2 + SE_b^2)
               over det F, F_11, F_22, F_33 and the three kappas, the largest paired shift and
               the smallest correlation of the paired clones.  --tight adds Euler at a quarter
