@@ -5,6 +5,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "folia/io.h"
@@ -106,10 +107,35 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     fclose(f);
     cr_assert_eq(rc, 130, "exit %d: %s", rc, out);
     cr_assert(strstr(out, "interrupted") && strstr(out, "clones finished") && strstr(out, "--resume"), "%s", out);
+    /* the message counts the finished clones of every kappa, as the checkpoint holds them */
+    int said = -1;
+    const char *in_all = strstr(out, " of 4000 clones finished, every kappa counted");
+    cr_assert(in_all, "%s", out);
+    while (in_all > out && in_all[-1] >= '0' && in_all[-1] <= '9')
+        in_all--;
+    said = atoi(in_all);
     cr_assert(!exists("e.h5"));
     cr_assert(exists("e.h5.ckpt"), "no checkpoint of the finished clones: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt"), 0, "%s", out);
     cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
+    int held = -1;
+    const char *fc = strstr(out, "finished clones  ");
+    cr_assert(fc && sscanf(fc, "finished clones  %d", &held) == 1 && held == said, "said %d: %s", said, out);
+    /* a fresh run over it refuses (exit 2): names the checkpoint, what it holds and the two
+     * ways on, and leaves it as it was */
+    char before[512], after[512];
+    cr_assert_eq(scratch_sh(before, sizeof before, "cksum e.h5.ckpt"), 0);
+    cr_assert_eq(folia("run e.ini -o e.h5 --quiet"), 2, "%s", out);
+    char want[128];
+    snprintf(want, sizeof want, "it holds %d finished clones", held);
+    cr_assert(strstr(out, "folia run: e.h5.ckpt is there") && strstr(out, want) &&
+                  strstr(out, "folia run --resume e.h5") && strstr(out, "--overwrite-checkpoint") &&
+                  strstr(out, "nothing was computed or deleted"), "%s", out);
+    cr_assert_eq(scratch_sh(after, sizeof after, "cksum e.h5.ckpt"), 0);
+    cr_assert_str_eq(before, after, "the checkpoint was changed");
+    cr_assert(!exists("e.h5"));
+    cr_assert_eq(folia("run e.ini -o e.h5 --resume e.h5 --overwrite-checkpoint"), 2, "%s", out);
+    cr_assert(strstr(out, "give one"), "%s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0, "%s", out);
     cr_assert(strstr(out, "\"checkpoint\": {\"finished_clones\": ") &&
               strstr(out, "\"resume\": \"folia run --resume e.h5\"}"), "%s", out);
@@ -121,6 +147,39 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
              dir, exe());
     cr_assert_eq(system(cmd2), 0, "the JSON of info does not parse: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0);
+    /* the explicit way to start over: the new run replaces the checkpoint, then removes it */
+    cr_assert_eq(folia("run e.ini -o e.h5 --quiet --set cells.clones=2 --overwrite-checkpoint"), 0, "%s", out);
+    cr_assert(exists("e.h5") && !exists("e.h5.ckpt"), "%s", out);
+}
+
+/* An output that cannot be written is found before anything is computed: the run is long
+ * (minutes), the refusal immediate. */
+Test(cli, an_unwritable_output_fails_before_the_computation)
+{
+    write_file("w.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 2000\nkappa = 0, 2\n");
+    time_t t0 = time(NULL);
+    cr_assert_eq(folia("run w.ini -o /proc/y.h5 --quiet"), 2, "%s", out);
+    cr_assert(time(NULL) - t0 < 20, "refused only after %lld s: %s", (long long)(time(NULL) - t0), out);
+    cr_assert(strstr(out, "folia run: the result cannot be written, so nothing was computed: /proc/y.h5: cannot create"),
+              "%s", out);
+}
+
+/* Every error of a scene file is reported, not only the first: each file:line: what was
+ * expected, in line order, and how many there were. */
+Test(cli, a_scene_with_several_errors_reports_them_all)
+{
+    write_file("m.ini", "[scene]\nstages = cells\n[relax]\ntoll = 1\n[cells]\nclones = x\nkappa = 1\nkappa = 2\n"
+                        "[cellz]\na = 1\n");
+    cr_assert_eq(folia("run m.ini -o m.h5"), 2, "%s", out);
+    const char *a = strstr(out, "folia run: m.ini:4: unknown key 'toll'"), *b = strstr(out, "\nm.ini:6: [cells] clones = 'x'"),
+               *c = strstr(out, "\nm.ini:8: [cells] kappa is set twice"), *d = strstr(out, "\nm.ini:9: unknown section [cellz]");
+    cr_assert(a && b && c && d && a < b && b < c && c < d, "%s", out);
+    cr_assert(strstr(out, "(4 errors in m.ini)"), "%s", out);
+    cr_assert(!exists("m.h5"));
+    /* one error: the one message, as before */
+    write_file("one.ini", "[scene]\nstages = cells\n[cells]\nclones = x\n");
+    cr_assert_eq(folia("run one.ini"), 2, "%s", out);
+    cr_assert(strstr(out, "one.ini:4: [cells] clones = 'x'") && !strstr(out, "errors in"), "%s", out);
 }
 
 Test(cli, quality_flags_reach_info_and_the_fit_leaves_flagged_clones_out)

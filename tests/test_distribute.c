@@ -121,6 +121,22 @@ Test(distribute, one_two_and_three_ranks_write_the_same_file)
     cr_assert(!exists("np2.h5.ckpt") && !exists("np3.h5.ckpt"), "a finished run leaves no checkpoint");
 }
 
+/* Under mpirun too an output that cannot be written stops every rank before any clone,
+ * said once; and a fresh run over a checkpoint refuses on every rank. */
+Test(distribute, an_unwritable_output_or_a_checkpoint_stops_every_rank_at_once)
+{
+    write_file("s.ini", LONGER);
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o /proc/y.h5 > p.log 2>&1"), 2, "%s", read_file("p.log"));
+    const char *said = read_file("p.log");
+    cr_assert_eq(count(said, "folia run: the result cannot be written, so nothing was computed"), 1, "%s", said);
+    cr_assert(!strstr(said, "clones on"), "a clone ran: %s", said);
+    write_file("c.h5.ckpt", "not a checkpoint, but in the way");
+    cr_assert_eq(sh(MPIRUN "2 $FOLIA run s.ini -o c.h5 > c.log 2>&1"), 2, "%s", read_file("c.log"));
+    said = read_file("c.log");
+    cr_assert_eq(count(said, "c.h5.ckpt is there"), 1, "%s", said);
+    cr_assert_str_eq(read_file("c.h5.ckpt"), "not a checkpoint, but in the way");
+}
+
 /* Start LONGER on np ranks in the background (its pid in *pid), wait for its first
  * checkpoint with at least one finished clone. */
 static pid_t start_longer(int np, const char *out)

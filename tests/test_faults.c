@@ -529,9 +529,9 @@ static void signal_then_resume(int sig, int with_scene)
     st = with_scene ? folia_in("s", NULL, ARGS("run", "s.ini", "--resume", "out.h5", "--quiet"))
                     : folia_in("s", NULL, ARGS("run", "--resume", "out.h5", "--quiet"));
     cr_assert_eq(st, 0, "resume failed (%d): %s", st, log_text);
-    /* without SCENE the scene comes from the checkpoint's resolved text, so the result's
-     * /scene/text is that text, not the original file (provenance, not data) */
-    assert_same_as_reference("s", with_scene ? NULL : "scene/text");
+    /* without SCENE too the result is the uninterrupted run's, /scene/text (the scene file
+     * as read, kept in the checkpoint) included */
+    assert_same_as_reference("s", NULL);
 }
 
 Test(FAULT_SUITE, sigterm_writes_checkpoint_exits_130_and_resumes_bitwise)

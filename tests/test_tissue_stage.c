@@ -303,9 +303,11 @@ static double now(void)
 }
 
 /* Runs scene (n points) to ref.h5, then again killed once its first checkpoint is there
- * and resumed: the resumed run computes only the points the checkpoint lacks and writes
- * the same data as ref.h5 (wall time aside). */
-static void kill_resume_compare(const char *scene, int n)
+ * and resumed (with_scene: naming the scene again, else from the checkpoint alone): the
+ * resumed run computes only the points the checkpoint lacks and writes the same data as
+ * ref.h5 (wall time aside), /scene/text included.  In between, the checkpoint (of a
+ * tissue-only run: no word of clones) stops a fresh run over it. */
+static void kill_resume_compare(const char *scene, int n, int with_scene)
 {
     write_file("s.ini", scene);
     cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", read_file("ref.log"));
@@ -336,7 +338,15 @@ static void kill_resume_compare(const char *scene, int n)
     char path[512];
     snprintf(path, sizeof path, "%s/out.h5", dir);
     cr_assert_neq(access(path, F_OK), 0, "a killed run left a result file");
-    cr_assert_eq(sh("%s run s.ini --resume out.h5 > resume.log 2>&1%s", ""), 0, "%s", read_file("resume.log"));
+    cr_assert_eq(sh("%s info out.h5.ckpt > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
+    const char *info = read_file("info.log");
+    cr_assert(strstr(info, "tissue points") && !strstr(info, "clone"), "%s", info);
+    cr_assert_eq(sh("%s run s.ini -o out.h5 --quiet > fresh.log 2>&1%s", ""), 2, "%s", read_file("fresh.log"));
+    const char *fresh = read_file("fresh.log");
+    cr_assert(strstr(fresh, "out.h5.ckpt is there") && strstr(fresh, "finished tissue point") &&
+                  strstr(fresh, "--overwrite-checkpoint") && !strstr(fresh, "clone"), "%s", fresh);
+    cr_assert_eq(sh(with_scene ? "%s run s.ini --resume out.h5 > resume.log 2>&1%s" : "%s run --resume out.h5 > resume.log 2>&1%s", ""),
+                 0, "%s", read_file("resume.log"));
     const char *log = read_file("resume.log");
     int kept = 0, total = 0, computed = 0;
     const char *l = strstr(log, "tissue: ");
@@ -366,7 +376,7 @@ static void kill_resume_compare(const char *scene, int n)
 
 Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
 {
-    kill_resume_compare(SCENE, 4);
+    kill_resume_compare(SCENE, 4, 1);
 }
 
 /* growth = fit (cells -> fit -> tissue): the given growth g1, g2, g3 is the diagonal of
@@ -570,7 +580,7 @@ Test(tissue_stage, post_buckling_equals_the_library_and_its_sidecar_names_its_da
  * the resumed run computes the second only and writes the same /post data. */
 Test(tissue_stage, resume_keeps_the_finished_points_post_buckling)
 {
-    kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2);
+    kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2, 0);
 }
 
 /* the library's parameters of the scenes' one-wavelength sector (MESH, film growth, R = 30 h) */

@@ -67,6 +67,11 @@ FOL_API int fol_h5_summary(const char *path, int json, void *file /* FILE* */, f
 /* Write a file atomically (temp + rename): used for checkpoints and the XDMF sidecar. */
 FOL_API int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_error *err);
 
+/* Create and remove the temporary file fol_write_file_atomic would write (PATH.tmp.PID):
+ * proof, before a long computation, that its result can be written (FOL_EINPUT if not:
+ * the path is the caller's choice). */
+FOL_API int fol_probe_writable(const char *path, fol_error *err);
+
 /* Remove PATH.tmp.PID files left by writers that no longer run (killed between write and
  * rename); returns how many were removed.  Files of live processes are kept. */
 FOL_API int fol_remove_stale_temps(const char *path);

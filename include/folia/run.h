@@ -16,6 +16,9 @@ typedef struct fol_run_options {
     int kernel;                         /* force kernel (FOL_KERNEL_*, folia/kernel.h; 0: the best) */
     FILE *progress;                     /* progress and warnings stream (NULL: quiet) */
     const char *resume;                 /* checkpoint to resume a run from, or NULL */
+    /* 0: a fresh run (resume NULL) refuses to start while OUTPUT.ckpt exists (an earlier
+     * run's work); 1: it starts over, its first checkpoint replacing that one */
+    int overwrite_checkpoint;
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
     const char *command_line;           /* recorded as provenance */
     /* 1: this process is one of several ranks started by an MPI launcher (mpirun, srun;

@@ -25,6 +25,7 @@ static void on_signal(int sig)
 static const char *usage =
     "usage: folia run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
     "       folia run --resume OUT.h5 [SCENE] [options]   (OUT.h5.ckpt is taken for OUT.h5 too)\n"
+    "       folia run SCENE -o OUT.h5 --overwrite-checkpoint [options]\n"
     "\n"
     "Runs the stages SCENE names and writes one HDF5 result (default: NAME.h5, NAME the\n"
     "scene's name).  --set overrides any scene parameter (repeatable, same checks as the\n"
@@ -34,11 +35,14 @@ static const char *usage =
     "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
     "given; only the stopping rules and checkpoint_minutes may differ).  Under\n"
     "`mpirun -np N` (or srun) the clones of every kappa are spread over the ranks and rank 0\n"
-    "writes the one result, the same as one process's (doc/cluster.md).\n";
+    "writes the one result, the same as one process's (doc/cluster.md).\n"
+    "A run without --resume refuses to start (exit 2) while OUT.h5.ckpt exists, saying what\n"
+    "it holds; --overwrite-checkpoint starts over, the new run replacing that checkpoint.\n"
+    "The output's directory is proved writable before anything is computed.\n";
 
 typedef struct run_args {
     const char *output, *resume, *scene_path;
-    int threads, quiet, n_sets;
+    int threads, quiet, n_sets, overwrite_checkpoint;
     char **sets;        /* --set values */
     const char *seed;   /* --seed: set after the scene, so it wins over --set scene.seed */
 } run_args;
@@ -50,7 +54,8 @@ static int parse_run_args(int argc, char **argv, run_args *a)
         {"output", required_argument, 0, 'o'}, {"threads", required_argument, 0, 't'},
         {"seed", required_argument, 0, 's'},   {"set", required_argument, 0, 'S'},
         {"quiet", no_argument, 0, 'q'},        {"resume", required_argument, 0, 'r'},
-        {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+        {"help", no_argument, 0, 'h'},         {"overwrite-checkpoint", no_argument, 0, 'W'},
+        {0, 0, 0, 0}};
     optind = 1;
     int c;
     while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
@@ -70,6 +75,7 @@ static int parse_run_args(int argc, char **argv, run_args *a)
         case 'S': a->sets[a->n_sets++] = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'r': a->resume = optarg; break;
+        case 'W': a->overwrite_checkpoint = 1; break;
         case 'h': fputs(usage, stdout); return 0;
         default: fputs(usage, stderr); return 2;
         }
@@ -77,6 +83,10 @@ static int parse_run_args(int argc, char **argv, run_args *a)
     a->scene_path = optind < argc ? argv[optind] : NULL;
     if (optind + 1 < argc) {
         fprintf(stderr, "folia run: unexpected argument '%s'\n%s", argv[optind + 1], usage);
+        return 2;
+    }
+    if (a->resume && a->overwrite_checkpoint) {
+        fprintf(stderr, "folia run: --resume continues the checkpoint, --overwrite-checkpoint starts over: give one\n");
         return 2;
     }
     if (!a->scene_path && !a->resume) {
@@ -185,6 +195,7 @@ int fol_cli_run(int argc, char **argv)
                          .kernel = kernel ? fol_peri_kernel_from_name(kernel) : FOL_KERNEL_AUTO,
                          .progress = a.quiet ? NULL : stderr,
                          .resume = a.resume ? ckpt : NULL,
+                         .overwrite_checkpoint = a.overwrite_checkpoint,
                          .stop = &stop_requested,
                          .command_line = cmdline,
                          .mpi = ranks > 1};

@@ -3,6 +3,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <hdf5.h>
 #include <stdio.h>
@@ -552,6 +553,18 @@ int fol_write_file_atomic(const char *path, const void *data, size_t len, fol_er
         unlink(tmp);
         return fol_error_set(err, FOL_EIO, "%s: cannot rename into place: %s", path, strerror(e));
     }
+    return FOL_OK;
+}
+
+int fol_probe_writable(const char *path, fol_error *err)
+{
+    char tmp[4200];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0)
+        return fol_error_set(err, FOL_EINPUT, "%s: cannot create %s: %s", path, tmp, strerror(errno));
+    close(fd);
+    unlink(tmp);
     return FOL_OK;
 }
 

@@ -89,6 +89,10 @@ static void suggest_key(const char *section, const char *key, char *buf, size_t 
 
 /* ---- parsing ---------------------------------------------------------------------- */
 
+/* A scene file's errors are all reported, the first few of them (each file:line: what was
+ * expected), so that one run shows what to fix, not one error at a time. */
+#define SCENE_ERRORS_SHOWN 4
+
 typedef struct parse_ctx {
     fol_scene *sc;
     const char *label;
@@ -96,11 +100,54 @@ typedef struct parse_ctx {
     int line;            /* line last handed to inih */
     int set_line[FOL_PARAM_MAX]; /* 0: default, >0: file line, -1: --set */
     fol_error *err;
-    int failed;
+    int failed;          /* errors found in the text so far (each kept below, up to a few) */
+    struct { int line; char msg[FOL_ERROR_MSG_MAX]; } errors[SCENE_ERRORS_SHOWN];
     int indented;        /* the line last read starts with blank space: a continuation */
     long last;           /* parameter of the previous key line (-1: none) */
     char list[LIST_TEXT_MAX]; /* a list value gathered over continuation lines */
 } parse_ctx;
+
+/* The error just set in c->err, at line `line`, kept; parsing goes on. */
+static void keep_error(parse_ctx *c, int line)
+{
+    if (c->failed < SCENE_ERRORS_SHOWN) {
+        c->errors[c->failed].line = line;
+        snprintf(c->errors[c->failed].msg, sizeof c->errors[c->failed].msg, "%s", c->err->msg);
+    }
+    c->failed++;
+}
+
+/* The errors kept, in line order, as one message in c->err: the first alone when there is
+ * one, else one a line and how many there were. */
+static int report_errors(parse_ctx *c)
+{
+    int n = c->failed < SCENE_ERRORS_SHOWN ? c->failed : SCENE_ERRORS_SHOWN;
+    for (int i = 1; i < n; i++) /* insertion sort: the few kept */
+        for (int j = i; j > 0 && c->errors[j].line < c->errors[j - 1].line; j--) {
+            int l = c->errors[j].line;
+            char t[FOL_ERROR_MSG_MAX];
+            memcpy(t, c->errors[j].msg, sizeof t);
+            c->errors[j].line = c->errors[j - 1].line;
+            memcpy(c->errors[j].msg, c->errors[j - 1].msg, sizeof t);
+            c->errors[j - 1].line = l;
+            memcpy(c->errors[j - 1].msg, t, sizeof t);
+        }
+    if (c->failed == 1)
+        return fol_error_set(c->err, FOL_EINPUT, "%s", c->errors[0].msg);
+    char all[FOL_ERROR_MSG_MAX] = "";
+    size_t used = 0;
+    int shown = 0;
+    for (int i = 0; i < n; i++) { /* as many whole lines as the message holds */
+        size_t l = strlen(c->errors[i].msg);
+        if (used + l + 80 >= sizeof all)
+            break;
+        used += (size_t)snprintf(all + used, sizeof all - used, "%s\n", c->errors[i].msg);
+        shown++;
+    }
+    if (shown < c->failed)
+        return fol_error_set(c->err, FOL_EINPUT, "%s(%d errors in %s, the first %d shown)", all, c->failed, c->label, shown);
+    return fol_error_set(c->err, FOL_EINPUT, "%s(%d errors in %s)", all, c->failed, c->label);
+}
 
 static char *reader(char *str, int num, void *stream)
 {
@@ -121,23 +168,17 @@ static char *reader(char *str, int num, void *stream)
 static int handler(void *user, const char *section, const char *name, const char *value)
 {
     parse_ctx *c = user;
-    if (c->failed)
-        return 1; /* keep the first error */
     char where[1100];
     snprintf(where, sizeof where, "%s:%d", c->label, c->line);
     char hint[160];
-    if (!known_section(section)) {
-        suggest_section(section, hint, sizeof hint);
-        fol_error_set(c->err, FOL_EINPUT, "%s: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, tissue, output",
-                      where, section, hint);
-        c->failed = 1;
-        return 1;
-    }
+    if (!known_section(section))
+        return 1; /* its header's line is reported (check_lines), not each key in it */
     long i = find_param(section, name);
     if (i < 0) {
         suggest_key(section, name, hint, sizeof hint);
         fol_error_set(c->err, FOL_EINPUT, "%s: unknown key '%s' in [%s]%s", where, name, section, hint);
-        c->failed = 1;
+        keep_error(c, c->line);
+        c->last = -1;
         return 1;
     }
     /* A list may go on over indented lines (inih hands them over under the same key). */
@@ -145,7 +186,7 @@ static int handler(void *user, const char *section, const char *name, const char
     if (c->set_line[i] > 0 && !cont) {
         fol_error_set(c->err, FOL_EINPUT, "%s: [%s] %s is set twice (first on line %d)", where, section, name,
                       c->set_line[i]);
-        c->failed = 1;
+        keep_error(c, c->line);
         return 1;
     }
     if (fol_param_rows[i].type == T_LIST) {
@@ -154,7 +195,7 @@ static int handler(void *user, const char *section, const char *name, const char
             l--; /* "0, 1," + "2" reads as "0, 1, 2" */
         if (l + strlen(value) + 3 >= sizeof c->list) {
             fol_error_set(c->err, FOL_EINPUT, "%s: [%s] %s: list too long", where, section, name);
-            c->failed = 1;
+            keep_error(c, c->line);
             return 1;
         }
         snprintf(c->list + l, sizeof c->list - l, "%s%s", cont ? ", " : "", value);
@@ -166,7 +207,9 @@ static int handler(void *user, const char *section, const char *name, const char
         char now[LIST_TEXT_MAX];
         snprintf(now, sizeof now, "%.*s", (int)e, c->list);
         if (fol_param_set(&c->sc->p, &fol_param_rows[i], now, where, c->err)) {
-            c->failed = 1;
+            keep_error(c, c->line);
+            c->set_line[i] = cont ? c->set_line[i] : c->line;
+            c->last = i;
             return 1;
         }
         if (!cont)
@@ -175,7 +218,9 @@ static int handler(void *user, const char *section, const char *name, const char
         return 1;
     }
     if (fol_param_set(&c->sc->p, &fol_param_rows[i], value, where, c->err)) {
-        c->failed = 1;
+        keep_error(c, c->line);
+        c->set_line[i] = c->line; /* set, if wrongly: a second line setting it is an error too */
+        c->last = i;
         return 1;
     }
     c->set_line[i] = c->line;
@@ -303,16 +348,20 @@ static int validate(parse_ctx *c)
 }
 
 /* Sections named in the text, with no key, are still checked (inih only reports keys). */
+/* Returns FOL_EINPUT when a line is too long for inih to read (every error kept in c). */
 static int check_lines(parse_ctx *c, const char *text)
 {
-    int line = 0;
+    int line = 0, long_line = 0;
     const char *s = text;
     while (*s) {
         line++;
         const char *nl = strchr(s, '\n');
         size_t l = nl ? (size_t)(nl - s) : strlen(s);
-        if (l > 190)
-            return fol_error_set(c->err, FOL_EINPUT, "%s:%d: line is %zu characters long; at most 190 are allowed", c->label, line, l);
+        if (l > 190) {
+            fol_error_set(c->err, FOL_EINPUT, "%s:%d: line is %zu characters long; at most 190 are allowed", c->label, line, l);
+            keep_error(c, line);
+            long_line = 1;
+        }
         char buf[256];
         snprintf(buf, sizeof buf, "%.*s", (int)l, s);
         char *t = fol_param_trim(buf);
@@ -324,14 +373,15 @@ static int check_lines(parse_ctx *c, const char *text)
                 if (!known_section(name)) {
                     char hint[160];
                     suggest_section(name, hint, sizeof hint);
-                    return fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, tissue, output",
-                                         c->label, line, name, hint);
+                    fol_error_set(c->err, FOL_EINPUT, "%s:%d: unknown section [%s]%s; sections are scene, mechanics, relax, cells, fit, stability, planes, tissue, output",
+                                  c->label, line, name, hint);
+                    keep_error(c, line);
                 }
             }
         }
         s += l + (nl ? 1 : 0);
     }
-    return FOL_OK;
+    return long_line ? FOL_EINPUT : FOL_OK;
 }
 
 static int apply_override(parse_ctx *c, const char *assignment)
@@ -434,13 +484,15 @@ int fol_scene_parse(fol_scene *sc, const char *text, const char *label, const ch
     int rc = check_lines(&c, text);
     if (!rc) {
         int r = ini_parse_stream(reader, &c, handler, &c);
-        if (c.failed)
-            rc = FOL_EINPUT;
-        else if (r > 0)
-            rc = fol_error_set(err, FOL_EINPUT, "%s:%d: not 'key = value', a [section] header or a comment", label, r);
-        else if (r < 0)
+        if (r > 0) { /* inih names its first syntax error only */
+            fol_error_set(err, FOL_EINPUT, "%s:%d: not 'key = value', a [section] header or a comment", label, r);
+            keep_error(&c, r);
+        } else if (r < 0) {
             rc = fol_error_set(err, FOL_ENOMEM, "%s: could not parse (out of memory)", label);
+        }
     }
+    if (rc != FOL_ENOMEM && c.failed)
+        rc = report_errors(&c);
     for (int i = 0; !rc && i < n_overrides; i++)
         rc = apply_override(&c, overrides[i]);
     if (!rc)

@@ -242,6 +242,71 @@ int fol_ckpt_load(run_ctx *x, fol_sim **s, int *ki, fol_error *err)
     return rc ? (rc == FOL_EIO ? FOL_EINPUT : rc) : FOL_OK;
 }
 
+/* What checkpoint h holds, in one line: the finished clones (of every kappa) and the one
+ * in progress when its run has the cells stage, the finished tissue points and the point
+ * in progress when it has the tissue stage. */
+static void holdings(fol_h5 *h, char *buf, size_t len)
+{
+    char *stages = NULL;
+    int cells = 1, tissue = 1; /* both when the stages cannot be read */
+    if (!fol_h5_read_attr_text(h, "/", "stages", &stages, NULL)) {
+        cells = strstr(stages, "cells") != NULL;
+        tissue = strstr(stages, "tissue") != NULL;
+    }
+    free(stages);
+    size_t used = 0;
+    buf[0] = '\0';
+    int64_t *index = NULL;
+    size_t n = 0;
+    if (cells) {
+        if (fol_h5_read_array(h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) || n % 3)
+            used += (size_t)snprintf(buf + used, len - used, "finished clones unreadable");
+        else
+            used += (size_t)snprintf(buf + used, len - used, "%zu finished clone%s", n / 3, n == 3 ? "" : "s");
+        for (size_t k = 0; index && !(n % 3) && k < n / 3 && used < len;) { /* per kappa, ascending */
+            size_t m = k;
+            while (m < n / 3 && index[3 * m] == index[3 * k])
+                m++;
+            used += (size_t)snprintf(buf + used, len - used, "%skappa_%lld: %zu", k ? ", " : " (", (long long)index[3 * k],
+                                     m - k);
+            k = m;
+        }
+        if (index && n && used < len)
+            used += (size_t)snprintf(buf + used, len - used, ")");
+        if (fol_h5_exists(h, CKPT_SIM) && used < len)
+            used += (size_t)snprintf(buf + used, len - used, " and a clone in progress");
+    }
+    free(index);
+    int32_t *pts = NULL;
+    size_t np = 0;
+    if (tissue && used < len) {
+        if (fol_h5_read_array(h, "/checkpoint/tissue/point", 'i', (void **)&pts, &np, NULL))
+            np = 0;
+        used += (size_t)snprintf(buf + used, len - used, "%s%zu finished tissue point%s", used ? "; " : "", np,
+                                 np == 1 ? "" : "s");
+        double point = 0;
+        if (fol_h5_exists(h, "/checkpoint/tissue/in_progress") &&
+            !fol_h5_read_attr_f64(h, "/checkpoint/tissue/in_progress", "point", &point, NULL) && used < len)
+            snprintf(buf + used, len - used, " and tissue point %d in progress", (int)point + 1);
+    }
+    free(pts);
+}
+
+int fol_ckpt_refuse_overwrite(const run_ctx *x, fol_error *err)
+{
+    char held[512] = "unreadable: not a checkpoint folia can open";
+    fol_h5 h;
+    if (!fol_h5_open_read(&h, x->ckpt_path, NULL)) {
+        holdings(&h, held, sizeof held);
+        fol_h5_close(&h);
+    }
+    return fol_error_set(err, FOL_EINPUT,
+                         "%s is there, the checkpoint of an earlier run of %s that did not finish (it holds %s); "
+                         "nothing was computed or deleted. Continue that run with `folia run --resume %s`, or start "
+                         "over with --overwrite-checkpoint (the new run replaces the checkpoint)",
+                         x->ckpt_path, x->o->output, held, x->o->output);
+}
+
 /* The tissue point in progress (src/run/tissue_results.c's IN_PROGRESS attributes), if any. */
 static void describe_tissue_in_progress(fol_h5 *h, FILE *f, int json)
 {
@@ -277,34 +342,45 @@ void fol_run_describe_checkpoint(const char *path, FILE *f, int json)
         fol_h5_close(&h);
         return;
     }
+    char *stages = NULL;
+    int cells = 1; /* a tissue-only run has no clones to speak of */
+    if (!fol_h5_read_attr_text(&h, "/", "stages", &stages, NULL))
+        cells = strstr(stages, "cells") != NULL;
+    free(stages);
     int64_t *index = NULL;
     size_t n = 0;
-    int readable = !fol_h5_read_array(&h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) && n % 3 == 0;
-    int in_progress = fol_h5_exists(&h, CKPT_SIM);
-    fputs(json ? ", \"checkpoint\": {\"finished_clones\": " : "checkpoint:\n  finished clones  ", f);
-    if (!readable) {
-        fputs(json ? "null" : "(unreadable)\n", f);
-    } else {
-        fprintf(f, "%zu%s", n / 3, json ? ", \"finished_by_kappa_index\": {" : "");
-        /* counts per kappa index, in the order the index lists them (kappa ascending) */
-        for (size_t k = 0; k < n / 3;) {
-            size_t m = k;
-            while (m < n / 3 && index[3 * m] == index[3 * k])
-                m++;
-            fprintf(f, json ? "%s\"%lld\": %zu" : "%skappa_%lld: %zu", k ? ", " : json ? "" : " (",
-                    (long long)index[3 * k], m - k);
-            k = m;
+    fputs(json ? ", \"checkpoint\": {" : "checkpoint:\n", f);
+    if (cells) {
+        int readable = !fol_h5_read_array(&h, CKPT_DONE_INDEX, 'l', (void **)&index, &n, NULL) && n % 3 == 0;
+        int in_progress = fol_h5_exists(&h, CKPT_SIM);
+        fputs(json ? "\"finished_clones\": " : "  finished clones  ", f);
+        if (!readable) {
+            fputs(json ? "null" : "(unreadable)\n", f);
+        } else {
+            fprintf(f, "%zu%s", n / 3, json ? ", \"finished_by_kappa_index\": {" : "");
+            /* counts per kappa index, in the order the index lists them (kappa ascending) */
+            for (size_t k = 0; k < n / 3;) {
+                size_t m = k;
+                while (m < n / 3 && index[3 * m] == index[3 * k])
+                    m++;
+                fprintf(f, json ? "%s\"%lld\": %zu" : "%skappa_%lld: %zu", k ? ", " : json ? "" : " (",
+                        (long long)index[3 * k], m - k);
+                k = m;
+            }
+            fputs(json ? "}" : n ? ")\n" : "\n", f);
         }
-        fputs(json ? "}" : n ? ")\n" : "\n", f);
+        if (json)
+            fprintf(f, ", \"in_progress\": %s", in_progress ? "true" : "false");
+        else
+            fprintf(f, "  in progress      %s\n", in_progress ? "one clone (/checkpoint/sim)" : "none");
     }
-    if (json)
-        fprintf(f, ", \"in_progress\": %s", in_progress ? "true" : "false");
-    else
-        fprintf(f, "  in progress      %s\n", in_progress ? "one clone (/checkpoint/sim)" : "none");
     int32_t *pts = NULL;
     size_t np = 0;
     if (!fol_h5_read_array(&h, "/checkpoint/tissue/point", 'i', (void **)&pts, &np, NULL))
-        fprintf(f, json ? ", \"finished_tissue_points\": %zu" : "  tissue points    %zu finished\n", np);
+        fprintf(f, json ? "%s\"finished_tissue_points\": %zu" : "%s  tissue points    %zu finished\n",
+                json && cells ? ", " : "", np);
+    else if (!cells)
+        fprintf(f, json ? "\"finished_tissue_points\": 0" : "  tissue points    none finished\n");
     free(pts);
     describe_tissue_in_progress(&h, f, json);
     size_t l = strlen(path);
@@ -331,14 +407,26 @@ int fol_run_checkpoint_scene(fol_scene *sc, const char *ckpt, const char *const 
     int rc = fol_h5_open_read(&h, ckpt, err);
     if (rc)
         return fol_error_prefix(err, "cannot resume: ");
-    char *text = NULL;
+    char *text = NULL, *as_read = NULL, *path = NULL;
     rc = fol_h5_read_text(&h, "/scene/resolved", &text, err);
+    if (!rc) rc = fol_h5_read_text(&h, "/scene/text", &as_read, err);
+    if (!rc) rc = fol_h5_read_attr_text(&h, "/", "scene_path", &path, err);
     fol_h5_close(&h);
-    if (rc)
-        return fol_error_prefix(err, "cannot resume: ");
-    rc = fol_scene_parse(sc, text, ckpt, sets, n_sets, err);
-    free(text);
     if (!rc)
+        rc = fol_scene_parse(sc, text, ckpt, sets, n_sets, err);
+    else
+        fol_error_prefix(err, "cannot resume: ");
+    if (!rc) {
         fol_scene_unused_options_only(sc); /* the resolved text sets every parameter */
+        /* the parameters from the resolved text, the provenance as the first run wrote it:
+         * /scene/text and scene_path of the result are the scene file's, as when it is named */
+        free(sc->text);
+        sc->text = as_read;
+        as_read = NULL;
+        snprintf(sc->path, sizeof sc->path, "%s", path);
+    }
+    free(text);
+    free(as_read);
+    free(path);
     return rc;
 }

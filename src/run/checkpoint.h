@@ -15,5 +15,8 @@ int fol_ckpt_due(const run_ctx *x);
 /* Read x->o->resume into x (finished clones, frames) and *s (the clone in progress of a
  * single-clone run, of kappa index *ki; NULL and -1 when there is none). */
 int fol_ckpt_load(run_ctx *x, fol_sim **s, int *ki, fol_error *err);
+/* FOL_EINPUT for a fresh run whose x->ckpt_path exists: the message names the checkpoint,
+ * what it holds and the two ways on (--resume, --overwrite-checkpoint). */
+int fol_ckpt_refuse_overwrite(const run_ctx *x, fol_error *err);
 
 #endif

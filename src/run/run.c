@@ -186,6 +186,12 @@ static int preflight(const run_ctx *x, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = check_output(x->o->output, err);
+    /* the writer proves it can write the result (and its checkpoint beside it) now, not
+     * after the computation: a directory that takes no new file (/proc, a read-only mount) */
+    if (!rc && x->writer && fol_probe_writable(x->o->output, err))
+        rc = fol_error_prefix(err, "the result cannot be written, so nothing was computed: ");
+    if (!rc && x->writer && !x->o->resume && !x->o->overwrite_checkpoint && access(x->ckpt_path, F_OK) == 0)
+        rc = fol_ckpt_refuse_overwrite(x, err); /* an interrupted run's work is not lost silently */
     if (rc)
         return rc;
     double need = fol_run_memory_estimate(p, x->threads);

@@ -30,6 +30,18 @@ static int clones_done(const kappa_result *r)
     return done;
 }
 
+/* "12 of 4000 clones finished, every kappa counted" for an interruption message: what the
+ * checkpoint holds, not only the kappa that was running. */
+static void finished_in_all(const run_ctx *x, char *buf, size_t len)
+{
+    int done = 0, total = 0;
+    for (int ki = 0; ki < x->p->cells.n_kappa; ki++) {
+        done += clones_done(&x->kr[ki]);
+        total += x->kr[ki].n_clones;
+    }
+    snprintf(buf, len, "%d of %d clone%s finished, every kappa counted", done, total, total == 1 ? "" : "s");
+}
+
 static int keep_history(kappa_result *r, int ci, const fol_sim *s, fol_error *err)
 {
     r->len[ci] = fol_sim_history_len(s);
@@ -96,9 +108,12 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
     while (!rc && !fol_sim_finished(s)) {
         if (x->o->stop && *x->o->stop) {
             rc = fol_ckpt_write(x, s, ki, err);
+            char all[96];
+            finished_in_all(x, all, sizeof all);
             if (!rc)
-                rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu; checkpoint written to %s (continue with --resume)",
-                                   fol_sim_history_len(s) - 1, x->ckpt_path);
+                rc = fol_error_set(err, FOL_EINTERRUPT,
+                                   "interrupted at step %zu of kappa %g's clone (%s); checkpoint written to %s (continue with --resume)",
+                                   fol_sim_history_len(s) - 1, p->cells.kappa[ki], all, x->ckpt_path);
             break;
         }
         fol_step_record rec;
@@ -165,13 +180,15 @@ static int run_ensemble(run_ctx *x, int ki, cells_progress *cp, fol_error *err)
         rc = fol_error_set(err, hc.rc, "%s", hc.err.msg);
     if (rc == FOL_EINTERRUPT) {
         int done = clones_done(r);
+        char all[96];
+        finished_in_all(x, all, sizeof all);
         fol_error ce;
         int crc = fol_ckpt_write(x, NULL, ki, &ce);
-        rc = crc ? fol_error_set(err, crc, "interrupted (kappa %g, %d of %d clones finished); %s", x->p->cells.kappa[ki],
-                                 done, r->n_clones, ce.msg)
+        rc = crc ? fol_error_set(err, crc, "interrupted in kappa %g (%d of its %d clones finished; %s); %s",
+                                 x->p->cells.kappa[ki], done, r->n_clones, all, ce.msg)
                  : fol_error_set(err, FOL_EINTERRUPT,
-                                 "interrupted (kappa %g, %d of %d clones finished); checkpoint written to %s (continue with --resume)",
-                                 x->p->cells.kappa[ki], done, r->n_clones, x->ckpt_path);
+                                 "interrupted in kappa %g (%d of its %d clones finished; %s); checkpoint written to %s (continue with --resume)",
+                                 x->p->cells.kappa[ki], done, r->n_clones, all, x->ckpt_path);
     }
     for (int ci = 0; !rc && ci < r->n_clones; ci++) {
         if (r->hist[ci]) /* kept when it finished, or from the checkpoint */
