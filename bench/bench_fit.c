@@ -175,10 +175,10 @@ static int bench_ensemble(int clones)
         const fol_ensemble_stats *s = &r.stats;
         printf("{\"bench\":\"ensemble\",\"kappa\":%g,\"clones\":%d,\"threads\":%d,\"wall_s\":%.3f,"
                "\"mean_steps\":%.1f,\"mean_cells\":%.1f,\"Fxx\":%.4f,\"Fyy\":%.4f,\"Fzz\":%.4f,"
-               "\"Fxx_sem\":%.4f,\"detF\":%.4f,\"aniso_ratio\":%.3f,\"strain_ratio\":%.3f}\n",
+               "\"Fxx_sem\":%.4f,\"detF\":%.4f,\"aniso_ratio\":%.3f,\"eps_ratio\":%.3f}\n",
                r.kappa, clones, omp_get_max_threads(), t, s->final_step_mean,
                s->final_cells_mean, s->final_F_mean[0], s->final_F_mean[4], s->final_F_mean[8],
-               s->final_F_sem[0], s->final_detF_mean, s->aniso_ratio, s->strain_ratio);
+               s->final_F_sem[0], s->final_detF_mean, s->aniso_ratio, s->eps_ratio);
         fflush(stdout);
         fol_ensemble_free(&r);
     }

@@ -703,12 +703,12 @@ static void bench_presets(void)
     double truth_sec = now() - t0;
     fol_stab_params tq = stab_tightest();
     fol_onset to;
-    if (fol_stability_onset(&tq, FOL_PATH_RATIO, 1.0 / truth.stats.strain_ratio, 0, &to, &e))
+    if (fol_stability_onset(&tq, FOL_PATH_RATIO, truth.stats.eps_ratio, 0, &to, &e))
         die("truth onset", &e);
     double truth_chain = lead(&to);
     printf("{\"stage\": \"preset\", \"knob\": \"truth\", \"clones\": %d, \"seconds_cells_fit\": %.3f, "
-           "\"relax_tol\": 1e-10, \"strain_ratio\": %.9f, \"eps_c_chain\": %.12f, \"reference\": true}\n",
-           clones, truth_sec, truth.stats.strain_ratio, truth_chain);
+           "\"relax_tol\": 1e-10, \"eps_ratio\": %.9f, \"eps_c_chain\": %.12f, \"reference\": true}\n",
+           clones, truth_sec, truth.stats.eps_ratio, truth_chain);
     fflush(stdout);
     for (int a = 0; a < 4; a++) {
         fol_params p = scene_params(text, acc[a]);
@@ -733,10 +733,10 @@ static void bench_presets(void)
         double eps[NPOINTS], cp;
         long ev;
         double ssec = stab_run(&p.stab, eps, &cp, &ev);
-        /* the Fig 9 chain: eps_yy/eps_xx = 1/strain_ratio from this preset's ensemble */
+        /* the Fig 9 chain: eps_yy/eps_xx (eps_ratio) from this preset's ensemble */
         fol_onset o;
         double c1 = now();
-        if (fol_stability_onset(&p.stab, FOL_PATH_RATIO, 1.0 / res.stats.strain_ratio, 0, &o, &e))
+        if (fol_stability_onset(&p.stab, FOL_PATH_RATIO, res.stats.eps_ratio, 0, &o, &e))
             die("preset onset", &e);
         double chain_sec = now() - c1;
         omp_set_num_threads(2);

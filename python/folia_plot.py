@@ -11,7 +11,7 @@ Reads only the HDF5 layout of doc/results.md and writes, for the stages the file
   fig5_clones         the final clone, cells as spheres of their radii,
                       coloured by clone label, one panel per kappa          (/cells frames)
   fig6_growth_tensor  mean F_xx, F_yy, F_zz against mean det F, +-1 std band (/fit)
-  fig7_anisotropy     final F_ii (mean +- std) and eps_xx/eps_yy against
+  fig7_anisotropy     final F_ii (mean +- std) and eps_yy/eps_xx against
                       1/sqrt(kappa); kappa = 0 sits at the right edge ("inf") (/fit)
   fig8_onset          onset of wrinkling in (eps_xx, eps_yy), mode marked   (/stability)
                       with the tissue stage's numerical points, a marker
@@ -382,6 +382,14 @@ def fig6(f, w):
 
 # ---- Fig 7 -------------------------------------------------------------------------------
 
+def eps_ratio(g):
+    """eps_yy/eps_xx of a /fit/kappa_<i> group, the options' convention (files of folia
+    <= 0.7 hold strain_ratio = eps_xx/eps_yy instead)."""
+    if "eps_ratio" in g.attrs:
+        return float(text_attr(g, "eps_ratio", np.nan))
+    return 1.0 / float(text_attr(g, "strain_ratio", np.nan))
+
+
 def fig7(f, w):
     groups = [(i, g) for i, g in kappa_groups(f, "fit") if "final_F_mean" in g]
     if not groups:
@@ -389,7 +397,7 @@ def fig7(f, w):
     kap = np.array([float(text_attr(g, "kappa", 0)) for _, g in groups])
     Fm = np.array([np.asarray(g["final_F_mean"][()], dtype=float) for _, g in groups])
     Fs = np.array([np.asarray(g["final_F_std"][()], dtype=float) for _, g in groups])
-    ratio = np.array([float(text_attr(g, "strain_ratio", np.nan)) for _, g in groups])
+    ratio = np.array([eps_ratio(g) for _, g in groups])
     finite = kap > 0
     x = np.full(len(kap), np.nan)
     x[finite] = 1.0 / np.sqrt(kap[finite])
@@ -410,10 +418,10 @@ def fig7(f, w):
     ax2 = ax.twinx()
     fin = order[finite[order]]
     ax2.plot(x[fin], ratio[fin], color="k", lw=0.6, alpha=0.6)
-    ax2.plot(x, ratio, "s", mfc="white", mec="k", ms=3, mew=0.7, label=r"$\epsilon_{xx}/\epsilon_{yy}$")
-    ax2.set_ylabel(r"strain ratio $\epsilon_{xx}/\epsilon_{yy}$ (-)")
+    ax2.plot(x, ratio, "s", mfc="white", mec="k", ms=3, mew=0.7, label=r"$\epsilon_{yy}/\epsilon_{xx}$")
+    ax2.set_ylabel(r"strain ratio $\epsilon_{yy}/\epsilon_{xx}$ (-)")
     if np.isfinite(ratio).any():
-        rlo, rhi = min(1.0, float(np.nanmin(ratio))), float(np.nanmax(ratio))
+        rlo, rhi = float(np.nanmin(ratio)), max(1.0, float(np.nanmax(ratio)))
         ax2.set_ylim(rlo - 0.05 * (rhi - rlo + 0.1), rhi + 0.35 * (rhi - rlo + 0.1))
     ax.set_xlim(-0.05 * x_inf, x_inf * 1.06)
     ticks = [float(t) for t in MaxNLocator(5).tick_values(0.0, xmax) if 0 <= t <= xmax * 1.02 + 1e-12] \
@@ -505,9 +513,14 @@ def fig8(f, w):
                 label="tie (equi-biaxial): checkerboard", zorder=4)
     if kind == "fit":
         kap = np.asarray(g["kappa"][()], dtype=float) if "kappa" in g else np.full(len(ex), np.nan)
-        rat = np.asarray(g["strain_ratio"][()], dtype=float) if "strain_ratio" in g else ex / ey
+        if "eps_ratio" in g:
+            rat = np.asarray(g["eps_ratio"][()], dtype=float)
+        elif "strain_ratio" in g:  # files of folia <= 0.7: eps_xx/eps_yy
+            rat = 1.0 / np.asarray(g["strain_ratio"][()], dtype=float)
+        else:
+            rat = ey / ex
         for a, b, k, r in zip(ex, ey, kap, rat):
-            ax.annotate(r"$\kappa$=%g, $\epsilon_{xx}/\epsilon_{yy}$=%.2f" % (k, r), (a, b), xytext=(5, -9),
+            ax.annotate(r"$\kappa$=%g, $\epsilon_{yy}/\epsilon_{xx}$=%.2f" % (k, r), (a, b), xytext=(5, -9),
                         textcoords="offset points", fontsize=5.5, ha="left")
             ax.plot([0, a], [0, b], ":", color="0.5", lw=0.6)
     ax.set_xlim(0, lim)

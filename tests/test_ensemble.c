@@ -208,7 +208,7 @@ Test(ensemble, stopped_clones_hold_their_final_value)
     hset_free(&h);
 }
 
-Test(ensemble, anisotropy_and_strain_ratio_definitions)
+Test(ensemble, anisotropy_and_eps_ratio_definitions)
 {
     hset h = hset_new(4);
     double F[9] = {1.5, 0, 0, 0, 1.1, 0, 0, 0, 1.25};
@@ -223,8 +223,8 @@ Test(ensemble, anisotropy_and_strain_ratio_definitions)
     cr_assert_float_eq(st.aniso_ratio_xz, 0.5 / 0.25, 1e-12);
     cr_assert_float_eq(st.eps[0], 1.0 / 3.0, 1e-15);
     cr_assert_float_eq(st.eps[1], 1.0 / 11.0, 1e-15);
-    cr_assert_float_eq(st.strain_ratio, 11.0 / 3.0, 1e-13);
-    cr_assert_float_eq(st.strain_ratio_xz, (1.0 / 3.0) / 0.2, 1e-13);
+    cr_assert_float_eq(st.eps_ratio, 3.0 / 11.0, 1e-13);
+    cr_assert_float_eq(st.eps_ratio_z, 0.2 / (1.0 / 3.0), 1e-13);
     cr_assert_eq(st.final_F_std[0], 0.0);
     cr_assert_float_eq(st.final_detF_mean, 1.5 * 1.1 * 1.25, 1e-14);
     fol_ensemble_stats_free(&st);
@@ -443,6 +443,6 @@ Test(ensemble, oriented_growth_at_kappa_16)
     paired(&r, 0, 4, 1.0, 0.0, &m, &se);
     cr_assert(m > 3 * se, "Fxx - Fyy = %.4f, standard error %.4f", m, se);
     check_agree(&r, 4, 8, "Fyy vs Fzz");
-    cr_assert(s->strain_ratio > 1.5, "eps_xx / eps_yy = %.3f", s->strain_ratio);
+    cr_assert(s->eps_ratio < 1 / 1.5, "eps_yy / eps_xx = %.3f", s->eps_ratio);
     fol_ensemble_free(&r);
 }

@@ -86,14 +86,18 @@ Test(export, info_numbers_are_the_file_s)
                "    assert np.isclose(k['fit']['detF_sem'], d.std(ddof=1) / np.sqrt(n), rtol=1e-8)\n"
                "    m = F.mean(0)\n"
                "    eps = 1 - 1 / m[[0, 4]]\n"
-               "    assert np.isclose(k['fit']['strain_ratio'], eps[0] / eps[1], rtol=1e-8)\n"
+               "    assert np.isclose(k['fit']['eps_ratio'], eps[1] / eps[0], rtol=1e-8)\n"
+               /* one convention (eps_yy/eps_xx, the options'): the fit's, the onset path's, the onset's */
+               "    assert f['fit/kappa_%d' % i].attrs['eps_ratio'] == f['stability/fit/eps_ratio'][i]\n"
+               "    ex, ey = f['stability/fit/eps_xx'][i], f['stability/fit/eps_yy'][i]\n"
+               "    assert np.isclose(ey / ex, k['fit']['eps_ratio'], rtol=1e-9), (ey / ex, k['fit']['eps_ratio'])\n"
                "    assert k['onset']['mode'] == names[f['stability/fit/mode'][i]]\n"
                "    assert np.isclose(k['onset']['eps_xx'], f['stability/fit/eps_xx'][i], rtol=1e-9)\n"
                "assert j['scene_changed']['cells.clones'] == '5' and 'stability.mu_ratio' not in j['scene_changed']\n");
     cr_assert_eq(sh("/usr/bin/python3 t.py"), 0, "%s", out);
     cr_assert_eq(sh("%s info s.h5", exe()), 0, "%s", out);
     cr_assert(strstr(out, "kappa 4 (kappa_1): 5 clones") && strstr(out, "final F") && strstr(out, "det F") &&
-              strstr(out, "strain ratio eps_xx/eps_yy") && strstr(out, "onset        eps_xx"), "%s", out);
+              strstr(out, "strain ratio eps_yy/eps_xx") && strstr(out, "onset        eps_xx"), "%s", out);
     cr_assert(strstr(out, "    clones = 5\n"), "the scene as run (after --set): %s", out);
 }
 
@@ -288,6 +292,10 @@ Test(export, csv_tables_hold_the_datasets)
     csv_read("tables/fit.csv", &c);
     cr_assert_eq(c.rows, 2);
     same_column(&c, 1, "F_xx_sem [1]", "s.h5", "/fit/kappa_1/final_F_sem", 9, 0);
+    /* the strain ratio's header names its convention, the options' one */
+    cr_assert(csv_col(&c, "eps_ratio=eps_yy/eps_xx [1]") >= 0);
+    double ex = csv_num(&c, 1, csv_col(&c, "eps_xx [1]")), ey = csv_num(&c, 1, csv_col(&c, "eps_yy [1]"));
+    cr_assert_float_eq(csv_num(&c, 1, csv_col(&c, "eps_ratio=eps_yy/eps_xx [1]")), ey / ex, 1e-6 * ey / ex);
     csv_free(&c);
 }
 

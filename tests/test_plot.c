@@ -159,6 +159,27 @@ Test(plot, default_pipeline_one_kappa)
         {"relaxation", 640},
     };
     check_figures("fd", d, (int)(sizeof d / sizeof d[0]));
+    /* the drawn data: Fig 7's strain ratio is eps_yy/eps_xx (the options' convention, named
+     * on its axis), the values the file holds; Fig 8's label says the same */
+    write_file("fig7.py",
+               "import sys, h5py, numpy as np, matplotlib\n"
+               "matplotlib.use('Agg')\n"
+               "sys.path.insert(0, sys.argv[1] + '/python')\n"
+               "import folia_plot as fp\n"
+               "figs = {}\n"
+               "class W:\n"
+               "    def save(self, fig, stem): figs[stem] = fig\n"
+               "f = h5py.File('d.h5', 'r')\n"
+               "fp.fig7(f, W()); fp.fig8(f, W())\n"
+               "ax2 = [a for a in figs['fig7_anisotropy'].axes if 'strain ratio' in a.get_ylabel()][0]\n"
+               "assert 'epsilon_{yy}/\\\\epsilon_{xx}' in ax2.get_ylabel(), ax2.get_ylabel()\n"
+               "drawn = ax2.lines[-1].get_ydata()\n"
+               "g = f['fit/kappa_0']\n"
+               "eps = 1 - 1 / g['final_F_mean'][()][[0, 4]]\n"
+               "assert np.allclose(drawn, [eps[1] / eps[0]]), (drawn, eps)\n"
+               "texts = [t.get_text() for t in figs['fig8_onset'].axes[0].texts]\n"
+               "assert any('epsilon_{yy}/\\\\epsilon_{xx}' in t for t in texts), texts\n");
+    cr_assert_eq(sh("/usr/bin/python3 fig7.py %s", src()), 0, "%s", out);
 }
 
 Test(plot, bad_input)

@@ -60,8 +60,10 @@ typedef struct fol_ensemble_stats {
     double offdiag_mean[6], offdiag_sem[6];
     double aniso_ratio, aniso_ratio_xz; /* (F_xx - 1)/(F_yy - 1), (F_xx - 1)/(F_zz - 1) */
     double eps[3];                      /* 1 - 1/F_ii of final_F_mean */
-    double strain_ratio;                /* eps_xx / eps_yy: what the stability stage takes */
-    double strain_ratio_xz;             /* eps_xx / eps_zz */
+    /* the strain ratios in the options' convention (--eps-ratio, [stability] eps_ratio):
+     * over the dominant expansion direction's strain eps_xx */
+    double eps_ratio;                   /* eps_yy / eps_xx: what the stability stage takes */
+    double eps_ratio_z;                 /* eps_zz / eps_xx */
     double final_cells_mean;            /* mean cell count of the last records */
     double final_step_mean;             /* mean step index of the last records */
 } fol_ensemble_stats;

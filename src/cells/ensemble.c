@@ -134,8 +134,8 @@ static void final_values(int n_clones, const fol_step_record *const *hist, const
     st->aniso_ratio_xz = (Fm[0] - 1.0) / (Fm[8] - 1.0);
     for (int i = 0; i < 3; i++)
         st->eps[i] = 1.0 - 1.0 / Fm[4 * i];
-    st->strain_ratio = st->eps[0] / st->eps[1];
-    st->strain_ratio_xz = st->eps[0] / st->eps[2];
+    st->eps_ratio = st->eps[1] / st->eps[0];
+    st->eps_ratio_z = st->eps[2] / st->eps[0];
 }
 
 /* The statistics of the clones with keep[c] != 0, in clone order. */

@@ -77,7 +77,7 @@ static const column SERIES[] = {
 
 static const column ONSET[] = {
     {"eps_xx", 1, 0, "point", ROW},
-    {"kappa", 1, 0, "kappa [1]", NUM}, {"strain_ratio", 1, 0, "strain_ratio [1]", NUM},
+    {"kappa", 1, 0, "kappa [1]", NUM}, {"eps_ratio", 1, 0, "eps_ratio=eps_yy/eps_xx [1]", NUM},
     {"eps_xx", 1, 0, "eps_xx [1]", NUM}, {"eps_yy", 1, 0, "eps_yy [1]", NUM}, {"lambda", 1, 0, "lambda [1]", NUM},
     {"eta", 1, 0, "eta [1]", NUM}, {"kh", 1, 0, "kh [1]", NUM}, {"rho_h", 1, 0, "rho_h [1]", NUM},
     {"mode", 1, 0, "mode", NUM}, {"mode", 1, 0, "mode_name", MODE_NAME}, {"tie", 1, 0, "tie", NUM},
@@ -90,7 +90,7 @@ static const column FIT[] = {
     A("final_step_mean", "final_step_mean"),
     F9("final_F_mean", "_mean", "[1]"), F9("final_F_std", "_std", "[1]"), F9("final_F_sem", "_sem", "[1]"),
     A("final_detF_mean", "detF_mean [1]"), A("final_detF_std", "detF_std [1]"),
-    A("strain_ratio", "strain_ratio [1]"), A("strain_ratio_xz", "strain_ratio_xz [1]"),
+    A("eps_ratio", "eps_ratio=eps_yy/eps_xx [1]"), A("eps_ratio_z", "eps_ratio_z=eps_zz/eps_xx [1]"),
     A("aniso_ratio", "aniso_ratio [1]"), A("aniso_ratio_xz", "aniso_ratio_xz [1]"),
     {"eps", 3, 0, "eps_xx [1]", NUM}, {"eps", 3, 1, "eps_yy [1]", NUM}, {"eps", 3, 2, "eps_zz [1]", NUM},
 };

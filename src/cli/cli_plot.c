@@ -31,7 +31,7 @@ static const char *plot_help =
     "  fig5_clones           the final clone, cells as spheres coloured by clone label,\n"
     "                        one panel per kappa (cells frames)\n"
     "  fig6_growth_tensor    mean F_xx, F_yy, F_zz against mean det F, std band (fit)\n"
-    "  fig7_anisotropy       final F_ii and eps_xx/eps_yy against 1/sqrt(kappa); kappa = 0\n"
+    "  fig7_anisotropy       final F_ii and eps_yy/eps_xx against 1/sqrt(kappa); kappa = 0\n"
     "                        is drawn at the right edge, marked inf (fit)\n"
     "  fig8_onset            wrinkling onset in (eps_xx, eps_yy), modes marked (stability)\n"
     "  relaxation            relaxation iterations and residual per step (cells series)\n"

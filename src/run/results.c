@@ -311,8 +311,8 @@ int fol_results_write_fit(fol_h5 *h, const run_ctx *x, fol_error *err)
         if (!rc) rc = fol_h5_attr_f64(h, g, "final_detF_std", st->final_detF_std, err);
         if (!rc) rc = fol_h5_attr_f64(h, g, "aniso_ratio", st->aniso_ratio, err);
         if (!rc) rc = fol_h5_attr_f64(h, g, "aniso_ratio_xz", st->aniso_ratio_xz, err);
-        if (!rc) rc = fol_h5_attr_f64(h, g, "strain_ratio", st->strain_ratio, err);
-        if (!rc) rc = fol_h5_attr_f64(h, g, "strain_ratio_xz", st->strain_ratio_xz, err);
+        if (!rc) rc = fol_h5_attr_f64(h, g, "eps_ratio", st->eps_ratio, err);
+        if (!rc) rc = fol_h5_attr_f64(h, g, "eps_ratio_z", st->eps_ratio_z, err);
         if (!rc) rc = fol_h5_attr_f64(h, g, "final_cells_mean", st->final_cells_mean, err);
         if (!rc) rc = fol_h5_attr_f64(h, g, "final_step_mean", st->final_step_mean, err);
         free(cnt);
@@ -320,7 +320,7 @@ int fol_results_write_fit(fol_h5 *h, const run_ctx *x, fol_error *err)
     if (!rc)
         rc = fol_h5_attr_text(h, "/fit", "definitions",
                               "aniso_ratio = (F_xx - 1)/(F_yy - 1) of the mean final F; eps_i = 1 - 1/F_ii; "
-                              "strain_ratio = eps_xx/eps_yy (what the stability stage takes). Per-step rows: a clone "
+                              "eps_ratio = eps_yy/eps_xx (what the stability stage takes), eps_ratio_z = eps_zz/eps_xx. Per-step rows: a clone "
                               "that has stopped holds its final value.", err);
     return rc;
 }

@@ -102,7 +102,7 @@ typedef struct kappa_info {
     double final_cells;     /* their mean final cell count */
     int flagged;            /* clones with a quality flag (-1: unknown) */
     int have_fit;
-    double fit_clones, excluded, F[9], F_sem[9], det, det_sem, strain_ratio, aniso_ratio;
+    double fit_clones, excluded, F[9], F_sem[9], det, det_sem, eps_ratio, aniso_ratio;
     int have_onset;
     double eps_xx, eps_yy, kh, rho_h;
     int mode, tie;
@@ -183,7 +183,7 @@ static void read_fit(fol_h5 *h, kappa_info *k)
     k->det = attr_or_nan(h, g, "final_detF_mean");
     /* the standard error of the mean det F over the clones that reached the end */
     k->det_sem = attr_or_nan(h, g, "final_detF_std") / sqrt(k->fit_clones);
-    k->strain_ratio = attr_or_nan(h, g, "strain_ratio");
+    k->eps_ratio = attr_or_nan(h, g, "eps_ratio");
     k->aniso_ratio = attr_or_nan(h, g, "aniso_ratio");
 }
 
@@ -246,7 +246,7 @@ static void print_kappa_text(FILE *f, const kappa_info *k)
             fprintf(f, " %s %.5g +- %.2g", diag[i], k->F[4 * i], k->F_sem[4 * i]);
         fprintf(f, "  (mean +- standard error over %.0f clones, %.0f left out)\n", k->fit_clones, k->excluded);
         fprintf(f, "    det F        %.5g +- %.2g\n", k->det, k->det_sem);
-        fprintf(f, "    strain ratio eps_xx/eps_yy = %.5g  ((F_xx - 1)/(F_yy - 1) = %.5g)\n", k->strain_ratio,
+        fprintf(f, "    strain ratio eps_yy/eps_xx = %.5g  ((F_xx - 1)/(F_yy - 1) = %.5g)\n", k->eps_ratio,
                 k->aniso_ratio);
     }
     if (k->have_onset)
@@ -281,8 +281,8 @@ static void print_kappa_json(FILE *f, const kappa_info *k)
         json_num(f, k->det);
         fputs(", \"detF_sem\": ", f);
         json_num(f, k->det_sem);
-        fputs(", \"strain_ratio\": ", f);
-        json_num(f, k->strain_ratio);
+        fputs(", \"eps_ratio\": ", f);
+        json_num(f, k->eps_ratio);
         fputs(", \"aniso_ratio\": ", f);
         json_num(f, k->aniso_ratio);
         fputc('}', f);
@@ -527,14 +527,14 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     double *amp = ok ? malloc((n + 1) * sizeof *amp) : NULL;
     const int post = amp && post_amplitudes(&h, n, amp);
     if (ok && !json)
-        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
+        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-19s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
                 "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps",
                 post ? "s      A_post (h, the last post-buckling step)" : "s");
     if (ok && json)
         fputs(", \"tissue\": [", f);
     for (size_t k = 0; ok && k < n; k++) {
         char pth[32];
-        snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
+        snprintf(pth, sizeof pth, "%s=%g", pa[k] ? "eps_yy/eps_xx" : "eta", pv[k]); /* the options' convention */
         char ap[48] = "";
         if (post && !isnan(amp[k]))
             snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
@@ -544,7 +544,7 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
                     k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
                     pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+            fprintf(f, "  %-3zu %-15s %-3s %-4d %-19s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
                     fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
                     kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }

@@ -362,11 +362,11 @@ static int fit_onset(size_t ki, void *vp, fol_error *err)
 {
     fit_onsets *f = vp;
     double kappa = f->p->cells.kappa[ki];
-    f->ratio[ki] = f->kr[ki].stats.strain_ratio; /* eps_xx / eps_yy */
+    f->ratio[ki] = f->kr[ki].stats.eps_ratio; /* eps_yy / eps_xx, as the stability stage takes it */
     if (!(f->ratio[ki] > 0) || !isfinite(f->ratio[ki]))
-        return fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_xx/eps_yy (%g)",
+        return fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_yy/eps_xx (%g)",
                              kappa, f->ratio[ki]);
-    int rc = fol_stability_onset(&f->p->stab, FOL_PATH_RATIO, 1.0 / f->ratio[ki], 1, &f->on[ki], err);
+    int rc = fol_stability_onset(&f->p->stab, FOL_PATH_RATIO, f->ratio[ki], 1, &f->on[ki], err);
     if (rc)
         fol_error_prefix(err, "kappa %g: ", kappa);
     return rc;
@@ -386,7 +386,7 @@ static int stability_fit(run_ctx *x, fol_h5 *h, fol_error *err)
     int rc = fol_batch_run((size_t)nk, x->threads, fit_onset, &f, err);
     for (int ki = 0; !rc && ki < nk && x->o->progress; ki++)
         fprintf(x->o->progress,
-                "kappa %g: eps_xx/eps_yy = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
+                "kappa %g: eps_yy/eps_xx = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
                 x->p->cells.kappa[ki], ratio[ki], fol_mode_name(on[ki].mode), on[ki].tie ? " (tie)" : "",
                 on[ki].eps_xx, on[ki].kh, on[ki].rho_h,
                 on[ki].mode == FOL_MODE_UNIAXIAL_X1
@@ -394,7 +394,7 @@ static int stability_fit(run_ctx *x, fol_h5 *h, fol_error *err)
                     : "");
     size_t n = (size_t)nk;
     if (!rc) rc = fol_results_write_onsets(h, "/stability/fit", on, n, err);
-    if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/strain_ratio", ratio, 1, &n, err);
+    if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/eps_ratio", ratio, 1, &n, err);
     if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/kappa", x->p->cells.kappa, 1, &n, err);
     free(on);
     free(ratio);
