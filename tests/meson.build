@@ -49,5 +49,7 @@ endforeach
 python3 = find_program('/usr/bin/python3', 'python3')
 test('layers', python3, args : [files('test_layers.py'), meson.project_source_root(), meson.project_build_root()],
      depends : [folia_exe, libfolia_static, libfolia_shared], timeout : 120)
+# LICENSE, CITATION.cff and CHANGELOG.md against meson.build's version and license
+test('project_files', python3, args : [files('test_project_files.py'), meson.project_source_root()], timeout : 60)
 test('install', find_program('sh'), args : [files('test_install.sh'), meson.project_build_root(), meson.project_source_root()],
      env : test_env, depends : [folia_exe, libfolia_static, libfolia_shared], timeout : 300)
