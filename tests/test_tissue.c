@@ -429,6 +429,27 @@ Test(tissue, command_rejects_bad_input)
     cr_assert(strstr(out, "eta = 1.5 is outside (0, 1]"), "%s", out);
 }
 
+/* A growth loading's gap to the analytical (compression) onset is labelled the difference
+ * between loadings, a compression's the error; the help explains kh, n_neg and the mesh. */
+Test(tissue, command_labels_the_gap_to_the_analytical_onset_and_help_explains)
+{
+    char out[8192];
+    const char *mesh = "--set tissue.nx=8 --set tissue.nf=1 --set tissue.ns=8";
+    char args[512];
+    snprintf(args, sizeof args, "tissue --mu-ratio 10 --eta 1 --loading film-growth %s", mesh);
+    cr_assert_eq(folia(args, out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "the difference between the loadings, not an error") && !strstr(out, "analytical, compression"),
+              "%s", out);
+    cr_assert(strstr(out, "negative at t_hi (n_neg)"), "%s", out);
+    snprintf(args, sizeof args, "tissue --mu-ratio 10 --eta 1 %s", mesh);
+    cr_assert_eq(folia(args, out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "numerical - analytical: ") && !strstr(out, "between the loadings"), "%s", out);
+    cr_assert_eq(folia("help tissue", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "Two kh: the cell's (kh_cell)") && strstr(out, "n_neg the tangent's negative eigenvalues") &&
+                  strstr(out, "Mesh: tissue.nx elements per wavelength") && !strstr(out, "%%"),
+              "%s", out);
+}
+
 Test(tissue, a_failing_newton_step_says_where_and_writes_no_result)
 {
     /* one Newton iteration allowed (a PETSc option through PETSC_OPTIONS): the first

@@ -372,6 +372,11 @@ static void kill_resume_compare(const char *scene, int n, int with_scene)
     H5Fclose(fa);
     H5Fclose(fb);
     cr_assert_neq(access(ck, F_OK), 0, "the finished run left its checkpoint behind");
+    /* info's table of the points: a point without a case (a path of its own) shows none,
+     * not the -1 the file holds */
+    cr_assert_eq(sh("%s info out.h5 > info2.log 2>&1%s", ""), 0, "%s", read_file("info2.log"));
+    const char *table = strstr(read_file("info2.log"), "onset points):");
+    cr_assert(table && !strstr(table, " -1 "), "%s", read_file("info2.log"));
 }
 
 Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
@@ -438,7 +443,7 @@ Test(tissue_stage, info_table_and_fig8_overlay)
     cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", read_file("run.log"));
     cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
     const char *info = read_file("info.log");
-    cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
+    cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    eps_yy/eps_xx=0.5 ") &&
               strstr(info, "uniaxial-x1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
 }
@@ -1055,6 +1060,8 @@ Test(tissue_stage, sigterm_stops_between_load_steps_and_resume_solves_only_the_r
     cr_assert(strstr(read_file("info.log"), "tissue point 1 in progress (onset search"), "%s", read_file("info.log"));
     cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
     cr_assert(strstr(read_file("res.err"), "tissue 1/1: resumed after load step"), "%s", read_file("res.err"));
+    /* no sentinel in what the user reads: a bracket without its upper end says so in words */
+    cr_assert(!strstr(read_file("res.err"), " -1") && !strstr(err, " -1"), "%s\n%s", err, read_file("res.err"));
     const int after = count_solves("res.out");
     cr_assert(before >= 3 && after >= 3 && before + after == ref, "solves: %d before the stop, %d after, %d in one run",
               before, after, ref);

@@ -535,17 +535,21 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     for (size_t k = 0; ok && k < n; k++) {
         char pth[32];
         snprintf(pth, sizeof pth, "%s=%g", pa[k] ? "eps_yy/eps_xx" : "eta", pv[k]); /* the options' convention */
-        char ap[48] = "";
+        char ap[48] = "", cas[16] = "-", jcas[16] = "null"; /* no case (a path or growth = fit): no number */
+        if (cs[k] >= 0) {
+            snprintf(cas, sizeof cas, "%d", cs[k]);
+            snprintf(jcas, sizeof jcas, "%d", cs[k]);
+        }
         if (post && !isnan(amp[k]))
             snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
         if (json)
-            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
+            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %s, \"path\": \"%s\", \"path_value\": %.10g, "
                     "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f%s}",
-                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
+                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", jcas, pa[k] ? "ratio" : "eta",
                     pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4d %-19s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
-                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
+            fprintf(f, "  %-3zu %-15s %-3s %-4s %-19s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cas, pth, ex[k], ey[k], fol_mode_name(mo[k]),
                     kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }
     if (ok && json)

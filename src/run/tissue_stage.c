@@ -246,7 +246,8 @@ static double points_eta(const run_ctx *x, double started)
     return (fol_wall_seconds() - started) / x->sum->tissue_points_run * left;
 }
 
-/* "resumed at load step 7 (t_lo 0.0812, t_hi -1)" of the checkpoint's snapshot h->from */
+/* "resumed after load step 7 (bracket 0.0812 .. 0.0830, ...)" of the checkpoint's snapshot
+ * h->from; before the search has an upper end (t_hi < 0 in the snapshot), "stable up to" */
 static void say_resumed(const run_ctx *x, int i, const tissue_snapshot *f)
 {
     if (!x->o->progress)
@@ -254,8 +255,11 @@ static void say_resumed(const run_ctx *x, int i, const tissue_snapshot *f)
     if (f->phase == TISSUE_SNAP_POST)
         fprintf(x->o->progress, "tissue %d/%d: resumed after post-buckling step %d of %d\n", i + 1, x->tissue.n, f->next,
                 x->p->tissue.post_steps);
+    else if (f->t_hi < 0)
+        fprintf(x->o->progress, "tissue %d/%d: resumed after load step %d (stable up to t = %.8g, no unstable load yet, %ld Newton iterations)\n",
+                i + 1, x->tissue.n, f->steps, f->t_lo, f->newton_its);
     else
-        fprintf(x->o->progress, "tissue %d/%d: resumed after load step %d (bracket %.8g .. %.8g, %ld Newton iterations)\n",
+        fprintf(x->o->progress, "tissue %d/%d: resumed after load step %d (bracket t = %.8g .. %.8g, %ld Newton iterations)\n",
                 i + 1, x->tissue.n, f->steps, f->t_lo, f->t_hi, f->newton_its);
 }
 

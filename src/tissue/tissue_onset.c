@@ -459,6 +459,9 @@ static int search_error(const fol_tissue_params *p, const cell *c, const search 
                              1.0 - p->path_value, p->path_value);
     if (status == SEARCH_NOMEM)
         return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory for the control net's fields");
+    if (status == SEARCH_STOPPED && s->t_hi < 0) /* no unstable load yet: t_hi is unset, not a value */
+        return fol_error_set(err, FOL_EINTERRUPT, "tissue: stopped after load step %d (stable up to t = %.8g), the point saved",
+                             c->steps, s->t_lo);
     if (status == SEARCH_STOPPED)
         return fol_error_set(err, FOL_EINTERRUPT, "tissue: stopped after load step %d (bracket [%.8g, %.8g]), the point saved",
                              c->steps, s->t_lo, s->t_hi);
