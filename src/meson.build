@@ -19,5 +19,5 @@ folia_dep = declare_dependency(link_with : libfolia_static, include_directories 
 folia_exe = executable('folia',
   files('cli/main.c', 'cli/cli_run.c', 'cli/cli_info.c', 'cli/cli_vmf.c', 'cli/cli_stability.c',
         'cli/cli_plot.c', 'cli/cli_util.c', 'cli/cli_tissue.c',
-        'cli/cli_export.c'),
+        'cli/cli_export.c', 'cli/cli_help.c'),
   dependencies : folia_dep, install : true)

@@ -36,6 +36,67 @@ Test(cli, version_and_help)
     cr_assert(strstr(out, "unknown command 'frobnicate'"), "%s", out);
 }
 
+/* `folia help`, each command's help and the README's synopsis agree word for word: every
+ * form of each command's usage is in the other two; the exit statuses (130 too) are said;
+ * `folia plot --help` lists every figure folia_plot.py writes; `folia help scene SECTION`
+ * prints that section for a terminal. */
+Test(cli, help_texts_and_the_readme_agree)
+{
+    write_file("agree.py",
+               "import re, subprocess, sys\n"
+               "exe, src = sys.argv[1], sys.argv[2]\n"
+               "def out(*a): return subprocess.run([exe, *a], capture_output=True, text=True).stdout\n"
+               "norm = lambda t: ' '.join(t.split())\n"
+               "main = norm(out('help'))\n"
+               "readme = open(src + '/README.md').read()\n"
+               "block = norm(readme.split('## The command', 1)[1].split('```')[1])\n"
+               "bad = []\n"
+               "for c in ['run', 'info', 'export', 'vmf', 'stability', 'tissue', 'plot']:\n"
+               "    h = out('help', c)\n"
+               "    lines = h.split('\\n\\n')[0].replace('usage: ', '', 1).split('\\n')\n"
+               "    forms = []\n"
+               "    for l in lines:\n"
+               "        if l.strip().startswith('folia ') or not forms: forms.append(l)\n"
+               "        else: forms[-1] += ' ' + l\n"
+               "    for f in forms:\n"
+               "        f = norm(f)\n"
+               "        if f not in main: bad.append('folia help lacks: ' + f)\n"
+               "        if f not in block: bad.append('README lacks: ' + f)\n"
+               "if '130 interrupted' not in main or '130' not in out('help', 'run'): bad.append('exit status 130 not said')\n"
+               "figs = re.findall(r'w.save\\(fig, \"(\\w+)\"\\)', open(src + '/python/folia_plot.py').read())\n"
+               "ph = out('help', 'plot')\n"
+               "bad += ['folia help plot lacks ' + f for f in figs if f not in ph]\n"
+               "print('\\n'.join(bad))\n"
+               "sys.exit(1 if bad or len(figs) < 8 else 0)\n");
+    cr_assert_eq(scratch_sh(out, sizeof out, "/usr/bin/python3 agree.py %s %s", exe(), src()), 0, "%s", out);
+    cr_assert_eq(folia("help scene cells"), 0, "%s", out);
+    cr_assert(!strncmp(out, "[cells]\n  initial = single  (choice; one of single, block)\n", 58) && !strstr(out, "| "),
+              "%s", out);
+    for (const char *l = out; *l; l = strchr(l, '\n') + 1) /* wrapped: no line past 80 columns off a terminal */
+        cr_assert(strcspn(l, "\n") <= 80, "%.*s", (int)strcspn(l, "\n"), l);
+    cr_assert_eq(folia("help scene cellz"), 2, "%s", out);
+    cr_assert(strstr(out, "folia help: no scene section [cellz]; sections are scene, mechanics"), "%s", out);
+}
+
+/* Every message starts with its command's name (not getopt's "run: ", not a bare usage). */
+Test(cli, every_message_starts_with_its_command_s_name)
+{
+    static const char *const bad[][2] = {
+        {"run --bogus", "folia run: "},      {"run", "folia run: "},          {"export --bogus", "folia export: "},
+        {"export", "folia export: "},        {"info", "folia info: "},        {"info a b", "folia info: "},
+        {"info --bogus x", "folia info: "},  {"plot --bogus", "folia plot: "}, {"plot a b", "folia plot: "},
+        {"vmf --bogus", "folia vmf: "},      {"stability --bogus", "folia stability: "},
+        {"tissue --bogus", "folia tissue: "}, {"", "folia: "},               {"help bogus", "folia help: "},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        cr_assert_eq(folia(bad[i][0]), 2, "folia %s: %s", bad[i][0], out);
+        cr_assert(!strncmp(out, bad[i][1], strlen(bad[i][1])), "folia %s: %s", bad[i][0], out);
+    }
+    write_file("fin.ini", "[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n");
+    cr_assert_eq(folia("run fin.ini -o fin.h5"), 0, "%s", out);
+    cr_assert(strstr(out, "\nfolia run: finished in "), "%s", out);
+}
+
 Test(cli, force_kernel_from_the_environment)
 {
     setenv("FOLIA_KERNEL", "portable", 1);
@@ -244,7 +305,7 @@ Test(cli, keys_no_stage_reads_are_named)
 {
     write_file("stab.ini", "[scene]\nstages = stability\n[cells]\nclones = 10\n[stability]\npoints = 5\n");
     cr_assert_eq(folia("run stab.ini -o stab.h5 --set relax.tol=1e-5 --set stability.grid=6"), 0, "%s", out);
-    cr_assert(strstr(out, "warning: set but not read by this scene's stages"), "%s", out);
+    cr_assert(strstr(out, "folia run: warning: set but not read by this scene's stages"), "%s", out);
     cr_assert(strstr(out, "[cells] clones (stab.ini:4)"), "%s", out);
     cr_assert(strstr(out, "[relax] tol (--set)"), "%s", out);
     cr_assert(!strstr(out, "[stability]"), "%s", out);

@@ -204,7 +204,7 @@ Test(plot, bad_input)
     cr_assert_eq(sh("%s plot ck2.h5", exe()), 2, "%s", out);
     cr_expect(strstr(out, "checkpoint, not a result"), "%s", out);
     cr_assert_eq(sh("%s plot", exe()), 2, "%s", out);
-    cr_expect(strstr(out, "usage: folia plot"), "%s", out);
+    cr_expect(strstr(out, "folia plot: no result file given"), "%s", out);
     cr_assert_eq(sh("%s plot a.h5 b.h5", exe()), 2, "%s", out);
     cr_assert_eq(sh("%s plot other.h5 --dpi 0", exe()), 2, "%s", out);
     cr_expect(strstr(out, "--dpi"), "%s", out);

@@ -21,6 +21,8 @@ typedef struct fol_run_options {
     int overwrite_checkpoint;
     const volatile sig_atomic_t *stop;  /* set by a signal handler: checkpoint, then stop */
     const char *command_line;           /* recorded as provenance */
+    const char *name;                   /* the program, e.g. "folia run": starts each warning
+                                         * on the progress stream (NULL: none) */
     /* 1: this process is one of several ranks started by an MPI launcher (mpirun, srun;
      * the command sees it in the launcher's environment, the library reads none): MPI comes
      * up (folia/mpi.h) and the clones of the cells stage are spread over the ranks.  0: one

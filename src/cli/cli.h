@@ -10,6 +10,9 @@ int fol_cli_stability(int argc, char **argv);
 int fol_cli_tissue(int argc, char **argv);
 int fol_cli_plot(int argc, char **argv);
 int fol_cli_export(int argc, char **argv);
+/* `folia help scene SECTION`: that section's parameters wrapped for a terminal (extra: an
+ * unexpected further argument, or NULL). */
+int fol_cli_help_scene_section(const char *section, const char *extra);
 
 /* A whole token as a number: 0, or -1 when malformed or out of range. */
 int fol_cli_parse_double(const char *s, double *out);

@@ -394,13 +394,14 @@ int fol_cli_export(int argc, char **argv)
     const char *dir = NULL;
     int c;
     optind = 1;
+    opterr = 0; /* the message below starts with the command's name */
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'c')
             dir = optarg;
         else if (c == 'h')
             return fputs(usage, stdout), 0;
         else
-            return fputs(usage, stderr), 2;
+            return fol_cli_bad("export", "option '%s' is unknown or needs a value", argv[optind - 1]);
     }
     if (optind != argc - 1)
         return fol_cli_bad("export", optind < argc ? "one result file expected, got '%s' too" : "no result file given",

@@ -26,6 +26,7 @@ int fol_cli_info(int argc, char **argv)
     static const struct option opts[] = {{"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     int json = 0, c;
     optind = 1;
+    opterr = 0; /* messages start "folia info: " */
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         if (c == 'j')
             json = 1;
@@ -37,14 +38,12 @@ int fol_cli_info(int argc, char **argv)
                  "flags, the tissue onsets, and the layout.  --json: the same as one JSON object.");
             return 0;
         } else {
-            fputs("usage: folia info OUT.h5 [--json]\n", stderr);
-            return 2;
+            return fol_cli_bad("info", "option '%s' is unknown", argv[optind - 1]);
         }
     }
-    if (optind != argc - 1) {
-        fputs("usage: folia info OUT.h5 [--json]\n", stderr);
-        return 2;
-    }
+    if (optind != argc - 1)
+        return fol_cli_bad("info", optind < argc ? "one file expected, got '%s' too" : "no file given",
+                           optind < argc ? argv[argc - 1] : "");
     fol_error err = {0};
     int rc = fol_h5_summary(argv[optind], json, stdout, describe, &err);
     if (rc) {

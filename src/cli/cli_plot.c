@@ -33,7 +33,10 @@ static const char *plot_help =
     "  fig6_growth_tensor    mean F_xx, F_yy, F_zz against mean det F, std band (fit)\n"
     "  fig7_anisotropy       final F_ii and eps_yy/eps_xx against 1/sqrt(kappa); kappa = 0\n"
     "                        is drawn at the right edge, marked inf (fit)\n"
-    "  fig8_onset            wrinkling onset in (eps_xx, eps_yy), modes marked (stability)\n"
+    "  fig8_onset            wrinkling onset in (eps_xx, eps_yy), modes marked (stability),\n"
+    "                        with the tissue stage's points, a marker per case (tissue)\n"
+    "  fig9d_postbuckling    wrinkle amplitude against t/t_c per point and the deformed top\n"
+    "                        of its last step (tissue stage with post_steps)\n"
     "  relaxation            relaxation iterations and residual per step (cells series)\n"
     "and prints the files written.\n"
     "\n"
@@ -282,6 +285,7 @@ static int parse_plot(int argc, char **argv, plot_args *a)
     *a = (plot_args){.formats = "png,svg", .dpi = "200"};
     int c;
     optind = 1;
+    opterr = 0; /* messages start "folia plot: " */
     while ((c = getopt_long(argc, argv, "o:h", opts, NULL)) != -1) {
         switch (c) {
         case 'o': a->outdir = optarg; break;
@@ -305,14 +309,12 @@ static int parse_plot(int argc, char **argv, plot_args *a)
             fputs(plot_help, stdout);
             return 0;
         default:
-            fputs(plot_usage, stderr);
-            return 2;
+            return fol_cli_bad("plot", "option '%s' is unknown or needs a value", argv[optind - 1]);
         }
     }
-    if (optind != argc - 1) {
-        fputs(plot_usage, stderr);
-        return 2;
-    }
+    if (optind != argc - 1)
+        return fol_cli_bad("plot", optind < argc ? "one result file expected, got '%s' too" : "no result file given",
+                           optind < argc ? argv[argc - 1] : "");
     a->file = argv[optind];
     return -1;
 }

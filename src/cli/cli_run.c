@@ -24,7 +24,7 @@ static void on_signal(int sig)
 
 static const char *usage =
     "usage: folia run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
-    "       folia run --resume OUT.h5 [SCENE] [options]   (OUT.h5.ckpt is taken for OUT.h5 too)\n"
+    "       folia run --resume OUT.h5 [SCENE] [options]\n"
     "       folia run SCENE -o OUT.h5 --overwrite-checkpoint [options]\n"
     "\n"
     "Runs the stages SCENE names and writes one HDF5 result (default: NAME.h5, NAME the\n"
@@ -32,8 +32,10 @@ static const char *usage =
     "file).  SIGINT/SIGTERM stop a run after writing OUT.h5.ckpt (finished clones and a\n"
     "clone in progress; the finished tissue points, also written after each point, and the\n"
     "tissue point in progress: a signal takes effect at its next load step);\n"
-    "--resume continues it (the scene is read from the checkpoint when SCENE is not\n"
-    "given; only the stopping rules and checkpoint_minutes may differ).  Under\n"
+    "--resume continues it (OUT.h5.ckpt is taken for OUT.h5 too; the scene is read from\n"
+    "the checkpoint when SCENE is not given; only the stopping rules and\n"
+    "checkpoint_minutes may differ).  Exit status 0, 2 bad input, 1 failure, 130\n"
+    "interrupted (the checkpoint written).  Under\n"
     "`mpirun -np N` (or srun) the clones of every kappa are spread over the ranks and rank 0\n"
     "writes the one result, the same as one process's (doc/cluster.md).\n"
     "A run without --resume refuses to start (exit 2) while OUT.h5.ckpt exists, saying what\n"
@@ -57,6 +59,7 @@ static int parse_run_args(int argc, char **argv, run_args *a)
         {"help", no_argument, 0, 'h'},         {"overwrite-checkpoint", no_argument, 0, 'W'},
         {0, 0, 0, 0}};
     optind = 1;
+    opterr = 0; /* the message says "folia run: ", not getopt's "run: " */
     int c;
     while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
         switch (c) {
@@ -77,7 +80,7 @@ static int parse_run_args(int argc, char **argv, run_args *a)
         case 'r': a->resume = optarg; break;
         case 'W': a->overwrite_checkpoint = 1; break;
         case 'h': fputs(usage, stdout); return 0;
-        default: fputs(usage, stderr); return 2;
+        default: return fol_cli_bad("run", "option '%s' is unknown or needs a value", argv[optind - 1]);
         }
     }
     a->scene_path = optind < argc ? argv[optind] : NULL;
@@ -109,7 +112,7 @@ static int load_run_scene(const run_args *a, const char *ckpt, fol_scene *sc, fo
 static void report(const fol_run_summary *sum, const char *output, int quiet)
 {
     if (!quiet)
-        fprintf(stderr, "finished in %.1f s%s\n", sum->seconds, sum->warnings ? " (with warnings, see above)" : "");
+        fprintf(stderr, "folia run: finished in %.1f s%s\n", sum->seconds, sum->warnings ? " (with warnings, see above)" : "");
     printf("result: %s\n", output);
     if (sum->xdmf[0])
         printf("xdmf: %s\n", sum->xdmf);
@@ -198,6 +201,7 @@ int fol_cli_run(int argc, char **argv)
                          .overwrite_checkpoint = a.overwrite_checkpoint,
                          .stop = &stop_requested,
                          .command_line = cmdline,
+                         .name = "folia run",
                          .mpi = ranks > 1};
     fol_run_summary sum;
     rc = fol_run(&sc, &o, &sum, &err);

@@ -9,32 +9,45 @@
 #include "folia/scene.h"
 #include "folia_config.h"
 
+/* The synopses are each command's own usage lines, word for word (a test compares them with
+ * `folia help COMMAND` and the README). */
 static const char *usage =
     "usage: folia COMMAND [ARGS]\n"
     "\n"
     "commands:\n"
-    "  run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
-    "  run --resume OUT.h5 [SCENE]      continue a run from its checkpoint OUT.h5.ckpt\n"
-    "      run the stages a scene names (cells, fit, stability, planes, tissue) into one HDF5 result\n"
-    "  info OUT.h5 [--json]             a result file: provenance, scene as run, results per kappa,\n"
-    "                                   warnings, quality, contents\n"
-    "  export OUT.h5 [--csv DIR]        its tables as CSV files (header line, units) for plotting elsewhere\n"
-    "  vmf --kappa K --samples N [--seed S] [--sampler wood|inverse] [--json]\n"
+    "  folia run SCENE [-o OUT.h5] [--threads N] [--seed S] [--set SECTION.KEY=VALUE]... [--quiet]\n"
+    "  folia run --resume OUT.h5 [SCENE] [options]\n"
+    "  folia run SCENE -o OUT.h5 --overwrite-checkpoint [options]\n"
+    "      run the stages a scene names (cells, fit, stability, planes, tissue) into one HDF5\n"
+    "      result; --resume continues a run from its checkpoint OUT.h5.ckpt\n"
+    "  folia info OUT.h5 [--json]\n"
+    "      a result or checkpoint file: provenance, scene as run, results per kappa, warnings,\n"
+    "      quality, contents\n"
+    "  folia export OUT.h5 [--csv DIR]\n"
+    "      its tables as CSV files (header line, units) for plotting elsewhere\n"
+    "  folia vmf [--kappa K] [--samples N] [--seed S] [--sampler wood|inverse]\n"
+    "            [--bins B] [--json]\n"
     "      division-plane statistics of a von Mises-Fisher distribution (Fig 4)\n"
-    "  stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
-    "      wrinkling onset of a film on a substrate (Fig 8)\n"
-    "  tissue --mu-ratio R (--eta E | --eps-ratio C) [--loading compression|film-growth|bilayer-growth]\n"
-    "         [--e3-growth] [--set tissue.KEY=VALUE]... [--json]\n"
+    "  folia stability --mu-ratio R (--eta E | --eps-ratio C) [--json]\n"
+    "                  [--root-tol T] [--min-tol T] [--grid N]\n"
+    "      wrinkling onset of a film on a substrate, analytical (Fig 8)\n"
+    "  folia tissue --mu-ratio R (--eta E | --eps-ratio C)\n"
+    "               [--loading compression|film-growth|bilayer-growth] [--e3-growth]\n"
+    "               [--set tissue.KEY=VALUE]... [--json]\n"
     "      onset of the numerical bilayer (B-splines, Newton, inertia; PETSc, SLEPc)\n"
-    "  plot OUT.h5 [-o DIR]             the paper's figures from a result file (PNG and SVG)\n"
-    "  help [COMMAND | scene]           this text, a command's help, or the scene reference\n"
+    "  folia plot OUT.h5 [-o DIR] [--formats png,svg] [--dpi N]\n"
+    "      the paper's figures from a result file\n"
+    "  folia help [COMMAND | scene [SECTION]]\n"
+    "      this text, a command's help, the scene reference (Markdown, as in the README) or\n"
+    "      one section of it for the terminal\n"
     "\n"
-    "options: --help, --version.  Exit status: 0 ok, 2 bad input, 1 failure.\n";
+    "options: --help, --version.  Exit status: 0 ok, 2 bad input, 1 failure, 130 interrupted\n"
+    "(SIGINT/SIGTERM: a run writes its checkpoint first).\n";
 
 int main(int argc, char **argv)
 {
     if (argc < 2) {
-        fputs(usage, stderr);
+        fprintf(stderr, "folia: no command given\n%s", usage);
         return 2;
     }
     const char *cmd = argv[1];
@@ -57,6 +70,8 @@ int main(int argc, char **argv)
     }
     if (!strcmp(cmd, "help")) {
         if (argc > 2 && !strcmp(argv[2], "scene")) {
+            if (argc > 3)
+                return fol_cli_help_scene_section(argv[3], argc > 4 ? argv[4] : NULL);
             fol_scene_write_reference(stdout);
             return 0;
         }

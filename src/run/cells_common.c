@@ -30,8 +30,8 @@ int fol_stage_count_capped_step(run_ctx *x, fol_progress *bar, int ki, int ci, c
     int c = rec->relax_growth.capped + rec->relax_division.capped;
     if (c && x->o->progress) {
         fol_progress_break(bar); /* the warning on its own line */
-        fprintf(x->o->progress, "warning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
-                x->p->cells.kappa[ki], ci, rec->step,
+        fprintf(x->o->progress, "%s%swarning: kappa %g clone %d step %d: relaxation reached max_iter (residual %.3g)\n",
+                FOL_RUN_TAG(x->o), x->p->cells.kappa[ki], ci, rec->step,
                 rec->relax_growth.capped ? rec->relax_growth.residual : rec->relax_division.residual);
     }
     return c;

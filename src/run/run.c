@@ -220,7 +220,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         return rc;
     o = &ro;
     if (sc->unused && o->progress) /* a typo'd stage list, or a key meant for another scene */
-        fprintf(o->progress, "warning: set but not read by this scene's stages:\n%s", sc->unused);
+        fprintf(o->progress, "%s%swarning: set but not read by this scene's stages:\n%s", FOL_RUN_TAG(o), sc->unused);
     fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
     run_params.relax.kernel = o->kernel;
     run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads(),

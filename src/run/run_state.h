@@ -27,6 +27,10 @@ typedef struct kappa_result {
     int n_flagged;            /* clones with any flag */
 } kappa_result;
 
+/* The two printf arguments "%s%s" that start a warning with the program's name
+ * ("folia run: warning: ..."), or nothing without one (fol_run_options.name). */
+#define FOL_RUN_TAG(o) ((o)->name ? (o)->name : ""), ((o)->name ? ": " : "")
+
 typedef struct run_ctx {
     const fol_scene *sc;
     const fol_params *p;

@@ -312,8 +312,8 @@ int fol_stage_fit(run_ctx *x, fol_error *err)
         /* More than a small share left out can bias F: say so. */
         if (excluded > 0 && 20 * excluded > r->n_clones) { /* counted with or without --quiet */
             if (x->o->progress)
-                fprintf(x->o->progress, "warning: kappa %g: %d of %d clones left out of the F statistics (%s); "
-                        "see `folia info`\n", kappa, excluded, r->n_clones, why);
+                fprintf(x->o->progress, "%s%swarning: kappa %g: %d of %d clones left out of the F statistics (%s); "
+                        "see `folia info`\n", FOL_RUN_TAG(x->o), kappa, excluded, r->n_clones, why);
             x->sum->warnings++;
         }
     }
