@@ -54,11 +54,14 @@ FIG9D_H = 4.0
 RELAX_H = 3.2
 
 COMP = [(0, "$F_{xx}$", "C0"), (4, "$F_{yy}$", "C1"), (8, "$F_{zz}$", "C2")]
-MODE_STYLE = {  # mode code -> (label, marker, colour)
-    0: ("uniaxial along $X_1$ (mode 0)", "o", "C0"),
-    1: ("uniaxial along $X_2$ (mode 1)", "s", "C1"),
-    2: ("checkerboard", "*", "C3"),
-    3: ("oblique", "D", "C4"),
+# mode code -> (label, marker, colour); the labels say what the mode means for the tissue,
+# as fol_mode_meaning does: the wave vector's direction and the folds', against X1 (the
+# dominant expansion direction)
+MODE_STYLE = {
+    0: ("uniaxial-x1: wave along $X_1$, folds along $X_2$", "o", "C0"),
+    1: ("uniaxial-x2: wave along $X_2$, folds along $X_1$", "s", "C1"),
+    2: ("checkerboard: bumps, no fold direction", "*", "C3"),
+    3: ("oblique: folds at an angle to $X_1$", "D", "C4"),
 }
 
 

@@ -98,6 +98,10 @@ Test(export, info_numbers_are_the_file_s)
     cr_assert_eq(sh("%s info s.h5", exe()), 0, "%s", out);
     cr_assert(strstr(out, "kappa 4 (kappa_1): 5 clones") && strstr(out, "final F") && strstr(out, "det F") &&
               strstr(out, "strain ratio eps_yy/eps_xx") && strstr(out, "onset        eps_xx"), "%s", out);
+    /* the onset's mode in words below it */
+    const char *onset = strstr(out, "onset        eps_xx"), *nl = onset ? strchr(onset, '\n') : NULL;
+    cr_assert(nl && !strncmp(nl + 1, "                 wave vector", 28) && strstr(nl, "dominant expansion direction"),
+              "%s", out);
     cr_assert(strstr(out, "    clones = 5\n"), "the scene as run (after --set): %s", out);
 }
 

@@ -178,7 +178,10 @@ Test(plot, default_pipeline_one_kappa)
                "eps = 1 - 1 / g['final_F_mean'][()][[0, 4]]\n"
                "assert np.allclose(drawn, [eps[1] / eps[0]]), (drawn, eps)\n"
                "texts = [t.get_text() for t in figs['fig8_onset'].axes[0].texts]\n"
-               "assert any('epsilon_{yy}/\\\\epsilon_{xx}' in t for t in texts), texts\n");
+               "assert any('epsilon_{yy}/\\\\epsilon_{xx}' in t for t in texts), texts\n"
+               /* the modes in words on the legend: the wave's direction and the folds' */
+               "legend = [t.get_text() for t in figs['fig8_onset'].axes[0].get_legend().get_texts()]\n"
+               "assert any('wave along' in t and 'folds along' in t for t in legend), legend\n");
     cr_assert_eq(sh("/usr/bin/python3 fig7.py %s", src()), 0, "%s", out);
 }
 

@@ -617,6 +617,27 @@ Test(stability, command_line)
     cr_assert(strstr(out, "--mu-ratio") != NULL);
 }
 
+/* Every mode is said in words wherever it is printed: the wave vector's direction and the
+ * folds', relative to X1, the dominant expansion direction. */
+Test(stability, modes_in_words)
+{
+    cr_assert(strstr(fol_mode_meaning(FOL_MODE_UNIAXIAL_X1), "wave vector along X1") &&
+              strstr(fol_mode_meaning(FOL_MODE_UNIAXIAL_X1), "folds run along X2"));
+    cr_assert(strstr(fol_mode_meaning(FOL_MODE_UNIAXIAL_X2), "wave vector along X2") &&
+              strstr(fol_mode_meaning(FOL_MODE_UNIAXIAL_X2), "folds run along X1"));
+    cr_assert(strstr(fol_mode_meaning(FOL_MODE_CHECKERBOARD), "no fold direction"));
+    cr_assert(strstr(fol_mode_meaning(FOL_MODE_OBLIQUE), "folds run at an angle"));
+    for (int m = 0; m < 4; m++)
+        cr_assert(strstr(fol_mode_meaning(m), "dominant expansion direction"), "%s", fol_mode_meaning(m));
+    if (!getenv("FOLIA_EXE"))
+        cr_skip_test("FOLIA_EXE not set");
+    char out[4096];
+    cr_assert_eq(run_cmd("--mu-ratio 10 --eta 1", out, sizeof out), 0);
+    cr_assert(strstr(out, "mode = uniaxial-x1\n         wave vector along X1"), "%s", out);
+    cr_assert_eq(run_cmd("--mu-ratio 10 --eta 1 --json", out, sizeof out), 0);
+    cr_assert(strstr(out, "\"mode_meaning\": \"wave vector along X1"), "%s", out);
+}
+
 /* The library switches GSL's aborting error handler off itself (a library caller need
  * not know that GSL is inside): after a first call, the handler is no longer GSL's
  * default (NULL, which aborts the process). */

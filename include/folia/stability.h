@@ -98,5 +98,10 @@ FOL_API int fol_stability_onset_dir(const fol_stab_params *p, double dx, double 
 
 /* "uniaxial-x1", "uniaxial-x2", "checkerboard", "oblique"; "unknown" otherwise. */
 FOL_API const char *fol_mode_name(int mode);
+/* What the mode means for the tissue, in words: its wave vector's direction and the
+ * direction its folds run, relative to X1 (the dominant expansion direction of the
+ * clones, the larger compression eps_xx of the film), e.g. "wave vector along X1, the
+ * dominant expansion direction; folds run along X2, perpendicular to it". */
+FOL_API const char *fol_mode_meaning(int mode);
 
 #endif

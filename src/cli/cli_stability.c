@@ -101,9 +101,9 @@ int fol_cli_stability(int argc, char **argv)
     }
     if (json) {
         printf("{\"eps_xx\": %.17g, \"eps_yy\": %.17g, \"lambda\": %.17g, \"eta\": %.17g, "
-               "\"kh\": %.17g, \"rho_h\": %.17g, \"mode\": \"%s\", \"tie\": %s, "
+               "\"kh\": %.17g, \"rho_h\": %.17g, \"mode\": \"%s\", \"mode_meaning\": \"%s\", \"tie\": %s, "
                "\"mu_ratio\": %.17g, \"path\": \"%s\", \"path_value\": %.17g, \"evals\": %ld}\n",
-               o.eps_xx, o.eps_yy, o.lambda, o.eta, o.kh, o.rho_h, fol_mode_name(o.mode),
+               o.eps_xx, o.eps_yy, o.lambda, o.eta, o.kh, o.rho_h, fol_mode_name(o.mode), fol_mode_meaning(o.mode),
                o.tie ? "true" : "false", p.mu_ratio, p.path == FOL_PATH_ETA ? "eta" : "ratio", value, o.evals);
     } else {
         printf("onset for mu_f/mu_s = %g (%s = %g):\n", p.mu_ratio, p.path == FOL_PATH_ETA ? "eta" : "eps_ratio", value);
@@ -112,6 +112,7 @@ int fol_cli_stability(int argc, char **argv)
         printf("  kh = %.8g  rho_h = %.8g\n", o.kh, o.rho_h);
         printf("  mode = %s%s\n", fol_mode_name(o.mode),
                o.tie ? " (tie: uniaxial and checkerboard modes are equally critical)" : "");
+        printf("         %s\n", fol_mode_meaning(o.mode));
     }
     return 0;
 }

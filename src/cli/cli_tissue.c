@@ -167,6 +167,7 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
     printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g; analytical: %s, kh = %.6g, rho_h = %.6g)\n",
            fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh, r->rho_h, r->kh_cell,
            fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
+    printf("         %s\n", fol_mode_meaning(r->mode));
     if (p->dim == 2 && (r->mode_analytic == FOL_MODE_UNIAXIAL_X2 || r->mode_analytic == FOL_MODE_OBLIQUE))
         printf("  note: the analytical critical mode is %s, which the plane-strain cell cannot take; this is the\n"
                "        onset of the uniaxial-x1 family (the 3-D cell: --set tissue.dim=3)\n",

@@ -250,8 +250,9 @@ static void print_kappa_text(FILE *f, const kappa_info *k)
                 k->aniso_ratio);
     }
     if (k->have_onset)
-        fprintf(f, "    onset        eps_xx = %.5g, eps_yy = %.5g: %s%s (kh = %.4g, rho h = %.4g)\n", k->eps_xx,
-                k->eps_yy, fol_mode_name(k->mode), k->tie ? " (tie)" : "", k->kh, k->rho_h);
+        fprintf(f, "    onset        eps_xx = %.5g, eps_yy = %.5g: %s%s (kh = %.4g, rho h = %.4g)\n"
+                   "                 %s\n", k->eps_xx, k->eps_yy, fol_mode_name(k->mode), k->tie ? " (tie)" : "",
+                k->kh, k->rho_h, fol_mode_meaning(k->mode));
     for (int c = 0; k->have_planes && c < 3; c++)
         fprintf(f, "    planes %-10s horizontal %.4f, oblique %.4f, vertical %.4f (+- %.2g; %.0f samples)\n",
                 fol_cut_name(c), k->fractions[3 * c], k->fractions[3 * c + 1], k->fractions[3 * c + 2],
@@ -339,8 +340,9 @@ static void describe_stability(fol_h5 *h, FILE *f, int json)
             json_num(f, ey);
             fprintf(f, ", \"mode\": \"%s\", \"tie\": %s}", fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? "true" : "false");
         } else if (w == 0) {
-            fprintf(f, "  onset (mu_f/mu_s = %g): eps_xx = %.5g, eps_yy = %.5g: %s%s\n", mu, ex[0], ey,
-                    fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? " (tie)" : "");
+            fprintf(f, "  onset (mu_f/mu_s = %g): eps_xx = %.5g, eps_yy = %.5g: %s%s\n    %s\n", mu, ex[0], ey,
+                    fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? " (tie)" : "",
+                    fol_mode_meaning(isnan(mode) ? -1 : (int)mode));
         } else if (json) {
             fprintf(f, ", \"onset_curve\": {\"mu_ratio\": ");
             json_num(f, mu);

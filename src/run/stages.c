@@ -330,8 +330,8 @@ static int stability_onset(run_ctx *x, fol_h5 *h, fol_error *err)
                                  err);
     if (!rc) rc = fol_results_write_onsets(h, "/stability/onset", &on, 1, err);
     if (!rc && x->o->progress)
-        fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s\n", on.eps_xx,
-                on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "");
+        fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s: %s\n", on.eps_xx,
+                on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "", fol_mode_meaning(on.mode));
     return rc;
 }
 
@@ -386,12 +386,9 @@ static int stability_fit(run_ctx *x, fol_h5 *h, fol_error *err)
     int rc = fol_batch_run((size_t)nk, x->threads, fit_onset, &f, err);
     for (int ki = 0; !rc && ki < nk && x->o->progress; ki++)
         fprintf(x->o->progress,
-                "kappa %g: eps_yy/eps_xx = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
+                "kappa %g: eps_yy/eps_xx = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g): %s\n",
                 x->p->cells.kappa[ki], ratio[ki], fol_mode_name(on[ki].mode), on[ki].tie ? " (tie)" : "",
-                on[ki].eps_xx, on[ki].kh, on[ki].rho_h,
-                on[ki].mode == FOL_MODE_UNIAXIAL_X1
-                    ? ": wave vector along X1, the dominant expansion direction; folds run perpendicular to it"
-                    : "");
+                on[ki].eps_xx, on[ki].kh, on[ki].rho_h, fol_mode_meaning(on[ki].mode));
     size_t n = (size_t)nk;
     if (!rc) rc = fol_results_write_onsets(h, "/stability/fit", on, n, err);
     if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/eps_ratio", ratio, 1, &n, err);

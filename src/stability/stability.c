@@ -60,6 +60,21 @@ const char *fol_mode_name(int mode)
     }
 }
 
+const char *fol_mode_meaning(int mode)
+{
+    switch (mode) {
+    case FOL_MODE_UNIAXIAL_X1:
+        return "wave vector along X1, the dominant expansion direction; folds run along X2, perpendicular to it";
+    case FOL_MODE_UNIAXIAL_X2:
+        return "wave vector along X2; folds run along X1, parallel to the dominant expansion direction";
+    case FOL_MODE_CHECKERBOARD:
+        return "wave vectors at +-45 degrees to X1, the dominant expansion direction; a checkerboard of bumps, no fold direction";
+    case FOL_MODE_OBLIQUE:
+        return "wave vector oblique to X1, the dominant expansion direction; folds run at an angle to it (and mirrored)";
+    default: return "unknown mode";
+    }
+}
+
 void fol_stab_defaults(fol_stab_params *p)
 {
     fol_params all; /* the scene table's defaults: one source */
