@@ -72,7 +72,7 @@ subdir('bench')
 
 install_headers(folia_headers, subdir : 'folia')
 install_subdir('data/scenes', install_dir : get_option('datadir') / 'folia')
-install_data('python/folia_plot.py', install_dir : get_option('datadir') / 'folia')
+install_data('python/folia_plot.py', 'python/folia_results.py', install_dir : get_option('datadir') / 'folia')
 pkg = import('pkgconfig')
 pkg.generate(libfolia_shared, name : 'folia', description : 'folia: oriented cell division and cerebellar folding',
              requires_private : ['gsl', 'lapacke', 'openblas', 'hdf5-serial', 'inih'] + (have_tissue ? ['PETSc', 'SLEPc'] : [])

@@ -319,6 +319,18 @@ Test(export, planes_and_onset_curve)
     same_column(&c, -1, "kh [1]", "p.h5", "/stability/curve/kh", 1, 0);
     cr_assert_str_eq(c.cell[2][csv_col(&c, "mode_name")], "checkerboard");
     cr_assert(access("p-csv/series.csv", F_OK) != 0, "a table the file does not have");
+    /* Fig 4's histograms: per kappa, cut and bin, the counts in the file */
+    csv_read("p-csv/planes_histogram.csv", &c);
+    cr_assert_eq(c.rows, 2 * 3 * 6);
+    size_t n = 0;
+    double *hist = h5_doubles("p.h5", "/planes/kappa_1/histogram", &n);
+    cr_assert_eq(n, 18);
+    for (size_t r = 18; r < 36; r++) { /* kappa_1: transverse is the second cut */
+        cr_assert_eq(csv_num(&c, r, csv_col(&c, "count")), hist[r - 18], "row %zu", r);
+        cr_assert_str_eq(c.cell[r][csv_col(&c, "cut")], r - 18 < 6 ? "sagittal" : r - 18 < 12 ? "transverse" : "coronal");
+    }
+    cr_assert_eq(csv_num(&c, 23, csv_col(&c, "angle_hi [deg]")), 90.0);
+    free(hist);
     csv_free(&c);
 }
 
@@ -339,6 +351,45 @@ Test(export, tissue_onsets)
     same_column(&c, -1, "g2 [1]", "t.h5", "/tissue/g", 3, 1);
     cr_assert_str_eq(c.cell[0][csv_col(&c, "loading")], "compression");
     csv_free(&c);
+    /* the post-buckling amplitude series, one row per step of each point */
+    write_file("q.ini", "[scene]\nstages = tissue\n[tissue]\netas = 1\nnx = 16\nnf = 2\nns = 16\npost_steps = 4\n");
+    cr_assert_eq(sh("ASAN_OPTIONS=\"${ASAN_OPTIONS:-}:detect_leaks=0\" %s run q.ini -o q.h5 --quiet && %s export q.h5", exe(),
+                    exe()), 0, "%s", out);
+    csv_read("q-csv/post.csv", &c);
+    cr_assert_eq(c.rows, 4);
+    same_column(&c, -1, "amplitude [h]", "q.h5", "/tissue/point_0/post/amplitude", 1, 0);
+    same_column(&c, -1, "t_over_tc [1]", "q.h5", "/tissue/point_0/post/factor", 1, 0);
+    cr_assert_str_eq(c.cell[2][csv_col(&c, "point")], "0");
+    csv_free(&c);
+}
+
+/* The Python reader (python/folia_results.py) opens a result by kappa value: the same
+ * groups as by index, a missing value named with the ones there are. */
+Test(export, python_reader_by_kappa_value)
+{
+    run_small();
+    write_file("r.py",
+               "import sys, h5py, numpy as np\n"
+               "sys.path.insert(0, sys.argv[1] + '/python')\n"
+               "from folia_results import Result\n"
+               "f = h5py.File('s.h5', 'r')\n"
+               "with Result('s.h5') as r:\n"
+               "    assert r.kappas == [0.0, 4.0], r.kappas\n"
+               "    k = r.kappa(4)\n"
+               "    assert k.index == 1\n"
+               "    assert np.array_equal(k.final_F_mean.ravel(), f['fit/kappa_1/final_F_mean'][()])\n"
+               "    assert k.eps_ratio == f['fit/kappa_1'].attrs['eps_ratio']\n"
+               "    off = f['cells/kappa_1/series/offsets'][()]\n"
+               "    assert np.array_equal(k.series('F', clone=2), f['cells/kappa_1/series/F'][off[2]:off[3]])\n"
+               "    assert 'stages = cells, fit, stability' in r.scene_text\n"
+               "    try:\n"
+               "        r.kappa(2)\n"
+               "        sys.exit('kappa 2 found')\n"
+               "    except KeyError as e:\n"
+               "        assert 'the file has kappa = 0, 4' in str(e), e\n");
+    cr_assert_eq(sh("/usr/bin/python3 r.py %s", src()), 0, "%s", out);
+    cr_assert_eq(sh("/usr/bin/python3 %s/python/folia_results.py s.h5", src()), 0, "%s", out);
+    cr_assert(strstr(out, "kappa 4: cells, fit; mean final F diagonal"), "%s", out);
 }
 
 /* Bad input: exit 2 and a message naming the problem, nothing written. */

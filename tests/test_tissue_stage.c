@@ -444,7 +444,7 @@ Test(tissue_stage, info_table_and_fig8_overlay)
     cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
     const char *info = read_file("info.log");
     cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    eps_yy/eps_xx=0.5 ") &&
-              strstr(info, "uniaxial-x1"), "%s", info);
+              strstr(info, "uniaxial-x1") && strstr(info, "\n  uniaxial-x1: wave vector along X1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
 }
 

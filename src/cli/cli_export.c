@@ -28,8 +28,11 @@ static const char *usage =
     "dimensionless): F_steps.csv (per-step F means), final_F.csv (F at the end of each\n"
     "clone), fit.csv (per kappa: mean final F, standard errors, det F, strain ratio),\n"
     "series.csv (every step of every clone), onset.csv (the stability stage: one point,\n"
-    "the curve, or one per kappa), planes.csv (division-plane fractions), tissue.csv (the\n"
-    "tissue onsets): those the file has.  Layout: doc/results.md.\n";
+    "the curve, or one per kappa), planes.csv (division-plane fractions),\n"
+    "planes_histogram.csv (Fig 4's histograms: counts per angle bin and cut), tissue.csv\n"
+    "(the tissue onsets), post.csv (the post-buckling series: load, t/t_c, amplitude per\n"
+    "step of each point): those the file has.  Layout: doc/results.md.  Python:\n"
+    "python/folia_results.py opens a result by kappa value.\n";
 
 enum kind { NUM, ROW, MODE_NAME, CUT_NAME, LOADING_NAME };
 
@@ -44,7 +47,8 @@ typedef struct column {
 
 typedef struct table {
     const char *file;
-    const char *group;   /* printf pattern with the kappa index (per_kappa), or a group */
+    const char *group;   /* printf pattern with the kappa index (per_kappa 1) or the tissue
+                          * point's (per_kappa 2), or a group (0) */
     int per_kappa;
     const column *cols;
     size_t n_cols;
@@ -118,6 +122,14 @@ static const column TISSUE[] = {
     {"newton_its", 1, 0, "newton_its", NUM}, {"ranks", 1, 0, "ranks", NUM}, {"seconds", 1, 0, "seconds [s]", NUM},
 };
 
+/* the post-buckling continuation of a tissue point, one row per load step */
+static const column POST[] = {
+    {"t", 1, 0, "step", ROW},           {"t", 1, 0, "t [1]", NUM},         {"factor", 1, 0, "t_over_tc [1]", NUM},
+    {"g", 3, 0, "g1 [1]", NUM},         {"g", 3, 1, "g2 [1]", NUM},        {"g", 3, 2, "g3 [1]", NUM},
+    {"amplitude", 1, 0, "amplitude [h]", NUM}, {"newton_its", 1, 0, "newton_its", NUM},
+    {"n_neg", 1, 0, "n_neg", NUM},       {"alignment", 1, 0, "alignment [1]", NUM},
+};
+
 #define T(file, group, per_kappa, cols) {file, group, per_kappa, cols, sizeof cols / sizeof cols[0]}
 static const table TABLES[] = {
     T("F_steps.csv", "/fit/kappa_%d", 1, STEPS),
@@ -128,6 +140,7 @@ static const table TABLES[] = {
     T("onset.csv", "/stability/fit", 0, ONSET),
     T("planes.csv", "/planes/kappa_%d", 1, PLANES),
     T("tissue.csv", "/tissue", 0, TISSUE),
+    T("post.csv", "/tissue/point_%d/post", 2, POST),
 };
 #undef T
 
@@ -205,7 +218,7 @@ static void put_cell(FILE *f, const column *col, const double *d, size_t r)
 static void put_rows(FILE *f, const table *t, const loaded *l, int ki, double kappa, int *header)
 {
     if (*header) {
-        fputs(t->per_kappa ? "kappa_index,kappa [1]" : "", f);
+        fputs(t->per_kappa == 1 ? "kappa_index,kappa [1]" : t->per_kappa == 2 ? "point" : "", f);
         for (size_t c = 0, k = t->per_kappa; c < t->n_cols; c++)
             if (l->data[c])
                 fprintf(f, "%s%s", k++ ? "," : "", t->cols[c].header);
@@ -213,9 +226,11 @@ static void put_rows(FILE *f, const table *t, const loaded *l, int ki, double ka
         *header = 0;
     }
     for (size_t r = 0; r < l->rows; r++) {
-        if (t->per_kappa) {
+        if (t->per_kappa == 1) {
             fprintf(f, "%d,", ki);
             put_number(f, kappa);
+        } else if (t->per_kappa == 2) {
+            fprintf(f, "%d", ki);
         }
         for (size_t c = 0, k = t->per_kappa; c < t->n_cols; c++)
             if (l->data[c]) {
@@ -333,7 +348,54 @@ static int write_final_F(fol_h5 *h, FILE *f, size_t *rows, fol_error *err)
     return FOL_OK;
 }
 
+/* ---- Fig 4's histograms: one row per kappa, cut and angle bin ---------------------------------- */
+
+static int write_histograms(fol_h5 *h, FILE *f, size_t *rows, fol_error *err)
+{
+    *rows = 0;
+    for (int ki = 0;; ki++) {
+        char g[64], p[96];
+        snprintf(g, sizeof g, "/planes/kappa_%d", ki);
+        snprintf(p, sizeof p, "%s/histogram", g);
+        if (!fol_h5_exists(h, p))
+            return FOL_OK;
+        double *c = NULL;
+        size_t n = 0;
+        if (fol_h5_read_array(h, p, 'd', (void **)&c, &n, err))
+            return err->code;
+        if (n == 0 || n % 3) {
+            free(c);
+            return fol_error_set(err, FOL_EINPUT, "%s: %s has %zu counts, not 3 cuts' bins (a damaged file?)", h->path, p, n);
+        }
+        size_t bins = n / 3;
+        if (ki == 0)
+            fputs("kappa_index,kappa [1],cut,bin,angle_lo [deg],angle_hi [deg],count,fraction [1]\n", f);
+        for (size_t cut = 0; cut < 3; cut++) {
+            double total = 0;
+            for (size_t b = 0; b < bins; b++)
+                total += c[cut * bins + b];
+            for (size_t b = 0; b < bins; b++, ++*rows) { /* bins of equal width over [0, 90] degrees */
+                fprintf(f, "%d,", ki);
+                put_number(f, kappa_of(h, g, ki));
+                fprintf(f, ",%s,%zu,", fol_cut_name((int)cut), b);
+                put_number(f, 90.0 * (double)b / (double)bins);
+                fputc(',', f);
+                put_number(f, 90.0 * (double)(b + 1) / (double)bins);
+                fputc(',', f);
+                put_number(f, c[cut * bins + b]);
+                fputc(',', f);
+                put_number(f, total > 0 ? c[cut * bins + b] / total : NAN);
+                fputc('\n', f);
+            }
+        }
+        free(c);
+    }
+}
+
 /* ---- the command ---------------------------------------------------------------------------- */
+
+/* The tables not declared as columns: written by their own function. */
+typedef int (*table_writer)(fol_h5 *h, FILE *f, size_t *rows, fol_error *err);
 
 /* DIR ready for the tables: created if missing (its parent must exist), writable. */
 static int prepare_dir(const char *dir, fol_error *err)
@@ -368,15 +430,16 @@ static int check_result(fol_h5 *h, fol_error *err)
     return FOL_OK;
 }
 
-/* One table into DIR/name, written atomically; nothing when the file has none of it. */
-static int export_one(fol_h5 *h, const char *dir, const char *name, const table *t, fol_error *err)
+/* One table (t, else the writer) into DIR/name, written atomically; nothing when the file
+ * has none of it. */
+static int export_one(fol_h5 *h, const char *dir, const char *name, const table *t, table_writer writer, fol_error *err)
 {
     char *buf = NULL, path[4400];
     size_t len = 0, rows = 0;
     FILE *f = open_memstream(&buf, &len);
     if (!f)
         return fol_error_set(err, FOL_ENOMEM, "out of memory");
-    int rc = t ? write_table(h, t, f, &rows, err) : write_final_F(h, f, &rows, err);
+    int rc = t ? write_table(h, t, f, &rows, err) : writer(h, f, &rows, err);
     fclose(f);
     snprintf(path, sizeof path, "%s/%s", dir, name);
     if (!rc && len > 0) {
@@ -420,12 +483,16 @@ int fol_cli_export(int argc, char **argv)
         fol_h5_close(&h);
     if (!rc && (rc = prepare_dir(dir, &err)))
         fol_h5_close(&h);
-    for (size_t t = 0; !rc && t < sizeof TABLES / sizeof TABLES[0] + 1; t++) {
-        const table *tab = t ? &TABLES[t - 1] : NULL; /* 0: final F per clone */
-        if (tab && !tab->per_kappa && !fol_h5_exists(&h, tab->group))
+    if (!rc)
+        rc = export_one(&h, dir, "final_F.csv", NULL, write_final_F, &err);
+    for (size_t t = 0; !rc && t < sizeof TABLES / sizeof TABLES[0]; t++) {
+        const table *tab = &TABLES[t];
+        if (!tab->per_kappa && !fol_h5_exists(&h, tab->group))
             continue;
-        rc = export_one(&h, dir, tab ? tab->file : "final_F.csv", tab, &err);
+        rc = export_one(&h, dir, tab->file, tab, NULL, &err);
     }
+    if (!rc)
+        rc = export_one(&h, dir, "planes_histogram.csv", NULL, write_histograms, &err);
     if (rc) {
         fprintf(stderr, "folia export: %s\n", err.msg);
         fol_h5_close(&h);

@@ -554,6 +554,12 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
                     fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cas, pth, ex[k], ey[k], fol_mode_name(mo[k]),
                     kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }
+    for (int m = 0; ok && !json && m < 4; m++) /* the modes of the table in words, once each */
+        for (size_t k = 0; k < n; k++)
+            if (mo[k] == m) {
+                fprintf(f, "  %s: %s\n", fol_mode_name(m), fol_mode_meaning(m));
+                break;
+            }
     if (ok && json)
         fputs("]", f);
     for (int i = 0; i < 11; i++)
