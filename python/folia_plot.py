@@ -102,8 +102,13 @@ def kappa_groups(f, stage):
     return sorted(out, key=lambda t: t[0])
 
 
+def kappa_value(k):
+    """kappa to three significant digits: 1/sqrt(kappa) grids give 0.308642 and the like."""
+    return "%.3g" % k
+
+
 def kappa_label(k):
-    return r"$\kappa$ = %g" % k
+    return r"$\kappa$ = " + kappa_value(k)
 
 
 def scene_value(f, key, default=None):
@@ -156,9 +161,10 @@ def fig3(f, w):
         ax.plot(step, s["dcn_moving_max"][r], color="C3", lw=1.2,
                 label="moving maximum" + (" (%d steps)" % window if window else ""))
         ax.axhline(1.0, color="k", ls=":", lw=0.6)
-        ax.text(0.01, 0.985, "all cells dividing in sync", transform=ax.get_yaxis_transform(), fontsize=5,
-                va="top", ha="left", color="0.3")
-        ax.set_ylim(-0.03, 1.08)
+        # above the line: Delta CN never exceeds 1, so the curve cannot run through the label
+        ax.text(0.99, 1.01, "all cells dividing in sync", transform=ax.get_yaxis_transform(), fontsize=5,
+                va="bottom", ha="right", color="0.3")
+        ax.set_ylim(-0.03, 1.16)
         ax.set_xlim(step.min(), step.max())
         ax.set_ylabel(r"$\Delta$CN (-)")
         ncl = int(text_attr(g, "clones", 1))
@@ -167,7 +173,7 @@ def fig3(f, w):
         if ncl > 1:
             title += " (clone 0 of %d)" % ncl
         ax.set_title(title, loc="left")
-        ax.legend(loc="upper right", bbox_to_anchor=(1.0, 0.92))
+        ax.legend(loc="upper right", bbox_to_anchor=(1.0, 0.84))  # below the in-sync line
     axes[-1, 0].set_xlabel("step k (-)")
     w.save(fig, "fig3_synchrony")
 
@@ -302,7 +308,8 @@ def fig5(f, w):
         half = max(half, 0.5 * float(((pos + rad[:, None]).max(axis=0) - (pos - rad[:, None]).min(axis=0)).max()) * 1.02)
     for k, (i, g, (step, fr)) in enumerate(panels):
         row, col = divmod(k, ncols)
-        rect = [col / ncols, top - (row + 1) * cell_h, 1.0 / ncols, cell_h]
+        # 0.86 of the column: the X3 label, on the cube's right, stays clear of the next panel
+        rect = [col / ncols, top - (row + 1) * cell_h, 0.86 / ncols, cell_h]
         ax = fig.add_axes(rect, projection="3d")
         pos = np.asarray(fr["position"][()], dtype=float)
         rad = np.asarray(fr["radius"][()], dtype=float)
@@ -334,7 +341,8 @@ def fig5(f, w):
                      fontsize=6, pad=-2, y=0.98)
     handles = [Patch(color=lut[int(l)], label="clone %d" % (int(l) + 1)) for l in all_labels[:12]]
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=6,
-               title="cells descended from each of the first four cells", title_fontsize=5.5,
+               # labels are given once a clone first has four or more cells (8 for a 2^3 block)
+               title="cells descended from each of the first %d cells" % len(all_labels), title_fontsize=5.5,
                bbox_to_anchor=(0.5, 0.0), handlelength=1.0, columnspacing=1.0)
     w.save(fig, "fig5_clones")
 
@@ -477,7 +485,9 @@ def tissue_overlay(ax, f, mu):
         else:
             lab = "%s%s (numerical)" % (TISSUE_LOADING[l], ", with $e_3$" if e else "")
             mk, colour = "+", "C%d" % (5 + n % 5)
-        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other, zorder=5)
+        # compression above the growth cases: its points sit on theirs at small strain ratios
+        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other,
+                zorder=6 if (c == 0 or (c < 0 and l == 0)) else 5)
     return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
 
 
@@ -523,7 +533,7 @@ def fig8(f, w):
         else:
             rat = ey / ex
         for a, b, k, r in zip(ex, ey, kap, rat):
-            ax.annotate(r"$\kappa$=%g, $\epsilon_{yy}/\epsilon_{xx}$=%.2f" % (k, r), (a, b), xytext=(5, -9),
+            ax.annotate(r"$\kappa$=%s, $\epsilon_{yy}/\epsilon_{xx}$=%.2f" % (kappa_value(k), r), (a, b), xytext=(5, -9),
                         textcoords="offset points", fontsize=5.5, ha="left")
             ax.plot([0, a], [0, b], ":", color="0.5", lw=0.6)
     ax.set_xlim(0, lim)
@@ -604,6 +614,9 @@ def relaxation(f, w):
     if not groups:
         return
     tol = scene_value(f, "relax.tol")
+    # the growth substep before a division relaxes only to relax.growth_tol (0.4.0 on):
+    # drawn apart with its own tolerance, so a converged growth substep does not look failed
+    growth_tol = scene_value(f, "relax.growth_tol", 0.0) or 0.0
     max_iter = scene_value(f, "relax.max_iter")
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH, RELAX_H), sharex=True, layout="constrained")
     cmap = plt.get_cmap("viridis")
@@ -613,10 +626,11 @@ def relaxation(f, w):
         s = g["series"]
         step = np.asarray(s["step"][()])
         it = np.asarray(s["relax_iterations"][()], dtype=float).reshape(len(step), -1).sum(axis=1)
-        res = np.asarray(s["relax_residual"][()], dtype=float).reshape(len(step), -1).max(axis=1)
+        res2 = np.asarray(s["relax_residual"][()], dtype=float).reshape(len(step), -1)
         steps = np.unique(step)
         mean_it = np.array([it[step == t].mean() for t in steps])
-        max_res = np.array([res[step == t].max() for t in steps])
+        # per step the largest residual of each substep: growth (column 0), division (1)
+        max_res = [np.array([res2[step == t, j].max() for t in steps]) for j in range(res2.shape[1])]
         colour = cmap(k / max(len(groups) - 1, 1)) if len(groups) > 1 else "C0"
         ncl = int(text_attr(g, "clones", 1))
         lab = kappa_label(float(text_attr(g, "kappa", 0)))
@@ -625,9 +639,11 @@ def relaxation(f, w):
         else:
             lab = None
         a1.plot(steps, mean_it, color=colour, lw=0.7, label=lab)
-        pos = max_res > 0
-        a2.plot(steps[pos], max_res[pos], color=colour, lw=0.7)
-        res_all.append(max_res[pos])
+        for j, mr in enumerate(max_res):
+            pos = mr > 0
+            a2.plot(steps[pos], mr[pos], color=colour, lw=0.7 if j else 0.5, ls="-" if j else ":",
+                    label=(("division substep" if j else "growth substep") if k == 0 and len(max_res) > 1 else None))
+            res_all.append(mr[pos])
     ncl = int(text_attr(groups[0][1], "clones", 1))
     a1.set_ylabel("iterations per step (-)" if ncl == 1 else "mean iterations\nper step (-)")
     a1.set_title("relaxation (growth + division substeps%s)" % ("" if ncl == 1 else ", %d clones" % ncl))
@@ -640,15 +656,20 @@ def relaxation(f, w):
     # always a log axis spanning at least two decades around the tolerance: autoscaled on a
     # linear axis, residuals that all sit just below tol looked like a dip
     a2.set_yscale("log")
+    tols = [t for t in (tol, growth_tol if growth_tol > (tol or 0) else 0) if t]
     if r.size:
-        lo = min(float(r.min()), tol or float(r.min()))
-        hi = max(float(r.max()), tol or float(r.max()))
+        lo = min([float(r.min())] + tols)
+        hi = max([float(r.max())] + tols)
         mid = np.sqrt(lo * hi)
         span = max(hi / lo, 100.0)
         a2.set_ylim(min(lo, mid / np.sqrt(span)) / 1.5, max(hi, mid * np.sqrt(span)) * 1.5)
     if tol:
-        a2.axhline(tol, color="C3", ls="--", lw=0.7, label="tolerance %g" % tol)
-        a2.legend(loc="lower right")
+        a2.axhline(tol, color="C3", ls="--", lw=0.7, label="relax.tol %g" % tol)
+    if growth_tol > (tol or 0):
+        a2.axhline(growth_tol, color="C1", ls="-.", lw=0.7,
+                   label="relax.growth_tol %g (growth before a division)" % growth_tol)
+    if a2.get_legend_handles_labels()[0]:  # below the axes: inside, it hid the residuals
+        a2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=2, fontsize=5, handlelength=2.2)
     a2.set_xlabel("step (-)")
     for ax in (a1, a2):
         ax.grid(lw=0.3, alpha=0.5)

@@ -269,11 +269,12 @@ Test(plot, xdmf_sidecar_reads_back_with_meshio)
 /* Figures a reader can compare (tests/plot_layout_check.py): Fig 5's panels on one scale,
  * Fig 6's in kappa order (the scene lists them unsorted) with labels clear of each other
  * and the band labelled, Fig 8's line above its markers and the legend off the axes, the
- * residual axis logarithmic over two decades or more around the tolerance. */
+ * residual axis logarithmic over two decades or more around both tolerances (growth and
+ * division substeps apart), kappa labels rounded (0.308642 prints as 0.309). */
 Test(plot, figures_compare)
 {
     write_file("lay.ini", "[scene]\nstages = cells, fit, stability\n[cells]\ninitial = block\nblock_n = 2\n"
-                          "kappa = 16, 0, 4, 1, 2, 8, 6, 3\nclones = 2\nstop_factor = 2\n"
+                          "kappa = 16, 0, 4, 1, 2, 8, 6, 3, 0.308642\nclones = 2\nstop_factor = 2\n"
                           "[stability]\npath = curve\npoints = 61\n[output]\nfinal_frame = true\n");
     cr_assert_eq(sh("%s run lay.ini -o lay.h5 --quiet", exe()), 0, "%s", out);
     cr_assert_eq(sh("/usr/bin/python3 %s/tests/plot_layout_check.py lay.h5 %s/python", src(), src()), 0, "%s", out);

@@ -439,13 +439,25 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
 Test(tissue_stage, info_table_and_fig8_overlay)
 {
     write_file("p.ini", "[scene]\nstages = stability, tissue\n[stability]\npath = curve\npoints = 9\n[tissue]\n"
-                         "cases = 1, 2\npath = ratio\neps_ratios = 0.5\n" MESH);
+                         "cases = 1, 2, 0\npath = ratio\neps_ratios = 0.5\n" MESH);
     cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", read_file("run.log"));
     cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
     const char *info = read_file("info.log");
-    cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    eps_yy/eps_xx=0.5 ") &&
+    cr_assert(strstr(info, "tissue (3 onset points):") && strstr(info, "film-growth     yes 1    eps_yy/eps_xx=0.5 ") &&
               strstr(info, "uniaxial-x1") && strstr(info, "\n  uniaxial-x1: wave vector along X1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
+    /* the compression points are drawn above the growth cases' (they sit on one another) */
+    write_file("z.py", "import sys, h5py, matplotlib\nmatplotlib.use('Agg')\n"
+                       "sys.path.insert(0, sys.argv[1] + '/python')\nimport folia_plot as fp\n"
+                       "figs = {}\nclass W:\n    def save(self, fig, stem): figs[stem] = fig\n"
+                       "fp.fig8(h5py.File('p.h5', 'r'), W())\n"
+                       "z = {l.get_label(): l.get_zorder() for l in figs['fig8_onset'].axes[0].lines}\n"
+                       "comp = [v for k, v in z.items() if k.startswith('compression')]\n"
+                       "cases = [v for k, v in z.items() if k.startswith('case ')]\n"
+                       "assert comp and cases and min(comp) > max(cases), z\n");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "cd %s && /usr/bin/python3 z.py %s > z.log 2>&1", dir, getenv("FOLIA_SOURCE_ROOT"));
+    cr_assert_eq(system(cmd), 0, "%s", read_file("z.log"));
 }
 
 /* ---- post-buckling through the stage (post_steps > 0) ------------------------------------- */
