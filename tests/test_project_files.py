@@ -2,7 +2,8 @@
 """The project's files agree with meson.build: LICENSE is the license meson.build names and
 states what linking GSL means for the binaries; CITATION.cff cites this version and the
 paper (doi 10.1039/c8sm02231c); CHANGELOG.md has a section for every version up to this
-one; the README points to all three.
+one; the README points to all three; doc/figures holds folia plot's figures as
+SCENE/STEM.png, each shown, and the README's scene table names them.
 
     test_project_files.py SOURCE_ROOT
 """
@@ -58,6 +59,29 @@ for m in range(1, minor + 1):
 readme = text("README.md")
 for name in ("LICENSE", "CITATION.cff", "CHANGELOG.md"):
     check(name in readme, "README.md does not mention %s" % name)
+
+# doc/figures: folia plot's figures as SCENE/STEM.png (a scene of data/scenes, a name folia
+# plot writes), each shown by the README or a doc, every image link there to a file
+import glob
+import os
+
+stems = set(re.findall(r'w\.save\(fig, "(\w+)"\)', text("python/folia_plot.py")))
+docs = readme + "".join(text(os.path.relpath(p, root)) for p in glob.glob("%s/doc/*.md" % root))
+for path in sorted(glob.glob("%s/doc/figures/*/*" % root)):
+    scene, name = path.split("/")[-2:]
+    stem, ext = os.path.splitext(name)
+    check(os.path.isfile("%s/data/scenes/%s.ini" % (root, scene)), "doc/figures/%s: no scene %s.ini" % (scene, scene))
+    check(ext == ".png" and stem in stems, "doc/figures/%s/%s: not a name folia plot writes (%s)" % (scene, name, sorted(stems)))
+    check("figures/%s/%s" % (scene, name) in docs, "doc/figures/%s/%s is shown nowhere" % (scene, name))
+for name in glob.glob("%s/doc/figures/*.png" % root):
+    check(os.path.basename(name) == "tradeoff.png", "%s: folia plot's figures go in doc/figures/SCENE/" % name)
+for link in re.findall(r"\]\((doc/figures/[^)]+)\)", readme):
+    check(os.path.isfile("%s/%s" % (root, link)), "README.md shows %s, which does not exist" % link)
+# the scene table's figure column names every figure the README shows from that scene
+for scene, col in re.findall(r"^\| `data/scenes/([\w-]+)\.ini` \| ([^|]*) \|", readme, re.M):
+    shown = {int(m) for m in re.findall(r"fig(\d+)", " ".join(glob.glob("%s/doc/figures/%s/*.png" % (root, scene))))}
+    said = {int(m) for m in re.findall(r"\d+", col)}
+    check(shown <= said, "README's scene table: %s.ini draws Figs %s, its row says '%s'" % (scene, sorted(shown), col.strip()))
 
 for f in failures:
     print("FAIL:", f)
