@@ -58,9 +58,9 @@ COMP = [(0, "$F_{xx}$", "C0"), (4, "$F_{yy}$", "C1"), (8, "$F_{zz}$", "C2")]
 # as fol_mode_meaning does: the wave vector's direction and the folds', against X1 (the
 # dominant expansion direction)
 MODE_STYLE = {
-    0: ("uniaxial-x1: wave along $X_1$, folds along $X_2$", "o", "C0"),
-    1: ("uniaxial-x2: wave along $X_2$, folds along $X_1$", "s", "C1"),
-    2: ("checkerboard: bumps, no fold direction", "*", "C3"),
+    0: ("uniaxial-x1: wave $X_1$, folds $X_2$", "o", "C0"),
+    1: ("uniaxial-x2: wave $X_2$, folds $X_1$", "s", "C1"),
+    2: ("checkerboard: no fold direction", "*", "C3"),
     3: ("oblique: folds at an angle to $X_1$", "D", "C4"),
 }
 
@@ -487,7 +487,7 @@ def tissue_overlay(ax, f, mu):
             mk, colour = "+", "C%d" % (5 + n % 5)
         # compression above the growth cases: its points sit on theirs at small strain ratios
         ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other,
-                zorder=6 if (c == 0 or (c < 0 and l == 0)) else 5)
+                zorder=5.5 if (c == 0 or (c < 0 and l == 0)) else 5)  # both below the curve (6)
     return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
 
 

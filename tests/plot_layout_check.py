@@ -6,7 +6,7 @@ Fig 3's in-sync label lies above Delta CN = 1, clear of any curve; Fig 5's panel
 their three axis labels, clear of each other;
 Fig 5's panels share one scale; Fig 6's panels are in kappa order, their labels do not
 overlap, and the band is labelled mean +- std; Fig 8's analytical line is drawn above the
-markers and its legend lies clear of the axes (so of the diagonal); the relaxation panel's
+markers and its legend lies clear of the axes (so of the diagonal) and inside the figure; the relaxation panel's
 residual axis is logarithmic, spans at least two decades and holds both tolerances (relax.tol
 and the growth substep's relax.growth_tol), the substeps drawn apart; every kappa printed
 to three significant digits at most.
@@ -112,6 +112,9 @@ def check_fig8(fig):
     r = fig.canvas.get_renderer()
     if leg is None or overlap(leg.get_window_extent(r), ax.get_window_extent(r)):
         fail("fig8: the legend lies on the axes (on the diagonal)")
+    lb, fb = leg.get_window_extent(r), fig.bbox
+    if lb.x0 < fb.x0 - 1 or lb.x1 > fb.x1 + 1 or lb.y0 < fb.y0 - 1:
+        fail("fig8: the legend (%g .. %g) is cut off by the figure's edge (0 .. %g)" % (lb.x0, lb.x1, fb.x1))
 
 
 def check_kappa_labels(figs):

@@ -181,7 +181,7 @@ Test(plot, default_pipeline_one_kappa)
                "assert any('epsilon_{yy}/\\\\epsilon_{xx}' in t for t in texts), texts\n"
                /* the modes in words on the legend: the wave's direction and the folds' */
                "legend = [t.get_text() for t in figs['fig8_onset'].axes[0].get_legend().get_texts()]\n"
-               "assert any('wave along' in t and 'folds along' in t for t in legend), legend\n");
+               "assert any('wave $X_1$' in t and 'folds $X_2$' in t for t in legend), legend\n");
     cr_assert_eq(sh("/usr/bin/python3 fig7.py %s", src()), 0, "%s", out);
 }
 

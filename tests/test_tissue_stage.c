@@ -454,7 +454,11 @@ Test(tissue_stage, info_table_and_fig8_overlay)
                        "z = {l.get_label(): l.get_zorder() for l in figs['fig8_onset'].axes[0].lines}\n"
                        "comp = [v for k, v in z.items() if k.startswith('compression')]\n"
                        "cases = [v for k, v in z.items() if k.startswith('case ')]\n"
-                       "assert comp and cases and min(comp) > max(cases), z\n");
+                       "assert comp and cases and min(comp) > max(cases), z\n"
+                       /* and the legend of cases and modes fits in the figure */
+                       "fig = figs['fig8_onset']; fig.canvas.draw(); r = fig.canvas.get_renderer()\n"
+                       "lb = fig.axes[0].get_legend().get_window_extent(r)\n"
+                       "assert lb.x0 >= -1 and lb.x1 <= fig.bbox.x1 + 1, (lb, fig.bbox)\n");
     char cmd[1024];
     snprintf(cmd, sizeof cmd, "cd %s && /usr/bin/python3 z.py %s > z.log 2>&1", dir, getenv("FOLIA_SOURCE_ROOT"));
     cr_assert_eq(system(cmd), 0, "%s", read_file("z.log"));
