@@ -450,6 +450,35 @@ Test(tissue, command_labels_the_gap_to_the_analytical_onset_and_help_explains)
               "%s", out);
 }
 
+/* SIGINT stops a point at once with a message and exit status 130 (one point keeps no
+ * checkpoint; a 3-D point takes seconds to minutes, so a user does stop one). */
+Test(tissue, command_stops_on_sigint_with_a_message)
+{
+    char cmd[2048], dir[] = "/tmp/folia_tissue_sig_XXXXXX", path[512];
+    cr_assert_not_null(mkdtemp(dir));
+    snprintf(cmd, sizeof cmd,
+             "cd %s && (%s tissue --mu-ratio 10 --eta 1 --set tissue.dim=3 --set tissue.nx=8 --set tissue.nf=2 "
+             "--set tissue.ns=8 > /dev/null 2> sig.err & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo $? > sig.rc)",
+             dir, getenv("FOLIA_EXE"));
+    cr_assert_eq(system(cmd), 0);
+    snprintf(path, sizeof path, "%s/sig.rc", dir);
+    FILE *f = fopen(path, "r");
+    int rc = -1;
+    cr_assert(f && fscanf(f, "%d", &rc) == 1);
+    fclose(f);
+    char err[1024] = "";
+    snprintf(path, sizeof path, "%s/sig.err", dir);
+    f = fopen(path, "r");
+    size_t n = f ? fread(err, 1, sizeof err - 1, f) : 0;
+    err[n] = '\0';
+    if (f)
+        fclose(f);
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    cr_assert_eq(system(cmd), 0);
+    cr_assert_eq(rc, 130, "exit %d: %s", rc, err);
+    cr_assert(strstr(err, "folia tissue: interrupted; nothing was saved"), "%s", err);
+}
+
 Test(tissue, a_failing_newton_step_says_where_and_writes_no_result)
 {
     /* one Newton iteration allowed (a PETSc option through PETSC_OPTIONS): the first

@@ -1,9 +1,11 @@
 /* folia tissue: one onset point of the numerical bilayer (Section 2.3, Fig 8). */
 #include <getopt.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <gsl/gsl_errno.h>
 
@@ -57,7 +59,8 @@ static void usage(FILE *f)
           "a second; in 3-D (tissue.dim = 3) 16/2/16 is about 1 % accurate and takes about a\n"
           "minute and 1 GB a point (doc/tissue.md: the convergence and cost tables).\n"
           "PETSc options (PETSC_OPTIONS) with prefix\n"
-          "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n",
+          "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n"
+          "SIGINT/SIGTERM stop it at once (exit status 130): one point keeps no checkpoint.\n",
           f);
 }
 
@@ -185,6 +188,19 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
            r->ranks, r->ranks == 1 ? "" : "es");
 }
 
+/* SIGINT/SIGTERM: one point keeps no checkpoint, so stop at once and say so (rank 0). */
+static volatile sig_atomic_t say_on_signal = 1;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    static const char msg[] = "\nfolia tissue: interrupted; nothing was saved (one point keeps no checkpoint: "
+                              "a scene's tissue stage does, folia run)\n";
+    if (say_on_signal && write(STDERR_FILENO, msg, sizeof msg - 1) < 0)
+        _exit(130); /* the message could not be written: the status still says it */
+    _exit(130);
+}
+
 int fol_cli_tissue(int argc, char **argv)
 {
     fol_tissue_params p;
@@ -200,6 +216,12 @@ int fol_cli_tissue(int argc, char **argv)
         fprintf(stderr, "folia %s\n", err.msg);
         return fol_cli_exit_status(rc);
     }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    say_on_signal = fol_tissue_is_root();
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
     rc = fol_tissue_onset(&p, &r, &err);
     int root = fol_tissue_is_root();
     if (rc && root)
