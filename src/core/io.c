@@ -560,7 +560,9 @@ int fol_probe_writable(const char *path, fol_error *err)
 {
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0644);
+    /* as fol_write_file_atomic opens it (truncating: a stale temp of a killed run whose pid
+     * this process reuses is that writer's to replace, not a reason to refuse) */
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0)
         return fol_error_set(err, FOL_EINPUT, "%s: cannot create %s: %s", path, tmp, strerror(errno));
     close(fd);

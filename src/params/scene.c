@@ -112,7 +112,7 @@ static void keep_error(parse_ctx *c, int line)
 {
     if (c->failed < SCENE_ERRORS_SHOWN) {
         c->errors[c->failed].line = line;
-        snprintf(c->errors[c->failed].msg, sizeof c->errors[c->failed].msg, "%s", c->err->msg);
+        snprintf(c->errors[c->failed].msg, sizeof c->errors[c->failed].msg, "%s", c->err ? c->err->msg : "");
     }
     c->failed++;
 }
