@@ -485,9 +485,7 @@ def tissue_overlay(ax, f, mu):
         else:
             lab = "%s%s (numerical)" % (TISSUE_LOADING[l], ", with $e_3$" if e else "")
             mk, colour = "+", "C%d" % (5 + n % 5)
-        # compression above the growth cases: its points sit on theirs at small strain ratios
-        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other,
-                zorder=5.5 if (c == 0 or (c < 0 and l == 0)) else 5)  # both below the curve (6)
+        ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other, zorder=5)
     return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
 
 
@@ -507,6 +505,9 @@ def fig8(f, w):
     mu = float(text_attr(st, "mu_ratio", np.nan)) if kind != "tissue" else float(f["tissue"]["mu_ratio"][0])
     fig, ax = plt.subplots(figsize=(WIDTH, FIG8_H), layout="constrained")
     top = tissue_overlay(ax, f, mu)
+    for line in ax.lines:  # compression above the growth cases (their points sit on one another), below the curve
+        if line.get_label().startswith("compression"):
+            line.set_zorder(5.5)
     lim = (1.12 if kind == "curve" else 1.6) * max(top, float(np.nanmax(np.concatenate([ex, ey, [1e-3]]))))
     ax.plot([0, lim], [0, lim], "k--", lw=0.7, label=r"$\epsilon_{xx} = \epsilon_{yy}$")
     if kind == "curve":  # above the markers (zorder 3-5): the analytical line stays visible

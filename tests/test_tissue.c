@@ -438,15 +438,15 @@ Test(tissue, command_labels_the_gap_to_the_analytical_onset_and_help_explains)
     char args[512];
     snprintf(args, sizeof args, "tissue --mu-ratio 10 --eta 1 --loading film-growth %s", mesh);
     cr_assert_eq(folia(args, out, sizeof out), 0, "%s", out);
-    cr_assert(strstr(out, "the difference between the loadings, not an error") && !strstr(out, "analytical, compression"),
-              "%s", out);
-    cr_assert(strstr(out, "negative at t_hi (n_neg)"), "%s", out);
+    cr_assert(strstr(out, "note: the analytical onset is compression's; under film-growth the ") &&
+                  strstr(out, "difference between the loadings, not an error"), "%s", out);
+    cr_assert(strstr(out, "n_neg = ") && strstr(out, "mode uniaxial-x1: wave vector along X1"), "%s", out);
     snprintf(args, sizeof args, "tissue --mu-ratio 10 --eta 1 %s", mesh);
     cr_assert_eq(folia(args, out, sizeof out), 0, "%s", out);
-    cr_assert(strstr(out, "numerical - analytical: ") && !strstr(out, "between the loadings"), "%s", out);
+    cr_assert(!strstr(out, "between the loadings"), "%s", out);
     cr_assert_eq(folia("help tissue", out, sizeof out), 0, "%s", out);
-    cr_assert(strstr(out, "Two kh: the cell's (kh_cell)") && strstr(out, "n_neg the tangent's negative eigenvalues") &&
-                  strstr(out, "Mesh: tissue.nx elements per wavelength") && !strstr(out, "%%"),
+    cr_assert(strstr(out, "Two kh: the cell's (kh_cell)") && strstr(out, "n_neg: the cell's tangent's negative eigenvalues") &&
+                  strstr(out, "The cell's mesh: tissue.nx elements per wavelength") && !strstr(out, "%%"),
               "%s", out);
 }
 

@@ -443,7 +443,8 @@ Test(tissue_stage, info_table_and_fig8_overlay)
     cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", read_file("run.log"));
     cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
     const char *info = read_file("info.log");
-    cr_assert(strstr(info, "tissue (3 onset points):") && strstr(info, "film-growth     yes 1    eps_yy/eps_xx=0.5 ") &&
+    cr_assert(strstr(info, "tissue (3 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
+              strstr(info, "\n  path: ratio C is eps_yy/eps_xx = C") &&
               strstr(info, "uniaxial-x1") && strstr(info, "\n  uniaxial-x1: wave vector along X1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
     /* the compression points are drawn above the growth cases' (they sit on one another) */

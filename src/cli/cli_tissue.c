@@ -43,9 +43,13 @@ static void usage(FILE *f)
           "eps_xx, eps_yy are the compressive strains at onset (growth: the equivalent strains\n"
           "1 - 1/g); kh, rho_h the mode's wave numbers times h in the film's stress-free\n"
           "configuration; eig_lo > 0 > eig_hi the smallest eigenvalue of the tangent at the ends\n"
-          "of the final load bracket [t_lo, t_hi]; n_neg the tangent's negative eigenvalues at\n"
-          "t_hi (MUMPS inertia): 2 for one wave on the periodic cell (its cos/sin pair), more for\n"
-          "a tie (several waves crossing together).\n"
+          "of the final load bracket [t_lo, t_hi].  PETSc options (PETSC_OPTIONS) with prefix\n"
+          "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n",
+          f);
+    /* what the printed numbers mean (a block of its own, apart from the synopsis above) */
+    fputs("\n"
+          "n_neg: the cell's tangent's negative eigenvalues at t_hi (MUMPS inertia): 2 for one wave\n"
+          "on the periodic cell (its cos/sin pair), more for a tie (several waves crossing together).\n"
           "\n"
           "Two kh: the cell's (kh_cell) is set by its width, one wavelength at the analytical\n"
           "critical wave number of the same path (kh_analytic, appendix A.2; tissue.kh overrides),\n"
@@ -54,13 +58,11 @@ static void usage(FILE *f)
           "the waves the mode has across the cell.  The analytical onset is that of compression:\n"
           "under a growth loading the gap to it is the loadings' difference, not the cell's error.\n"
           "\n"
-          "Mesh: tissue.nx elements per wavelength, nf through the film, ns through the substrate.\n"
-          "The default 24/3/24 puts a 2-D onset within about 0.05 % of the analytical one in about\n"
-          "a second; in 3-D (tissue.dim = 3) 16/2/16 is about 1 % accurate and takes about a\n"
-          "minute and 1 GB a point (doc/tissue.md: the convergence and cost tables).\n"
-          "PETSc options (PETSC_OPTIONS) with prefix\n"
-          "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n"
-          "SIGINT/SIGTERM stop it at once (exit status 130): one point keeps no checkpoint.\n",
+          "The cell's mesh: tissue.nx elements per wavelength, nf through the film, ns through the\n"
+          "substrate.  The default 24/3/24 puts a 2-D onset within about 0.05 % of the analytical\n"
+          "one in about a second; in 3-D (tissue.dim = 3) 16/2/16 is about 1 % accurate and takes\n"
+          "about a minute and 1 GB a point (doc/tissue.md: the convergence and cost tables).\n"
+          "SIGINT/SIGTERM stop a point at once (exit status 130): one point keeps no checkpoint.\n",
           f);
 }
 
@@ -139,6 +141,19 @@ static int parse(int argc, char **argv, fol_tissue_params *p, int *json)
     return 0;
 }
 
+/* What the numbers above mean: the mode in words, the gap to the analytical onset (an error
+ * only under compression, the analytical model's loading), n_neg. */
+static void print_meaning(const fol_tissue_params *p, const fol_tissue_result *r, double err)
+{
+    printf("  mode %s: %s\n", fol_mode_name(r->mode), fol_mode_meaning(r->mode));
+    if (p->loading != FOL_TISSUE_COMPRESSION)
+        printf("  note: the analytical onset is compression's; under %s the %+.3f %% above is the\n"
+               "        difference between the loadings, not an error\n",
+               fol_tissue_loading_name(p->loading), 100.0 * err);
+    if (r->n_neg > 0)
+        printf("  n_neg = %d: the tangent's negative eigenvalues at t_hi\n", r->n_neg);
+}
+
 static void print(const fol_tissue_params *p, const fol_tissue_result *r, int json)
 {
     const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
@@ -160,24 +175,18 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
     }
     printf("tissue onset for mu_f/mu_s = %g, %s%s:\n", p->mu_ratio, fol_tissue_loading_name(p->loading),
            p->e3_growth ? " with e3 growth" : "");
-    if (p->loading == FOL_TISSUE_COMPRESSION)
-        printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical: eps_xx = %.8g; numerical - analytical: %+.3f %%)\n",
-               r->eps_xx, r->eps_yy, r->eps_analytic, 100.0 * err);
-    else /* the analytical model is of compression: the gap is the loadings', not an error */
-        printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical onset under compression: eps_xx = %.8g; this loading\n"
-               "  buckles %+.3f %% from it: the difference between the loadings, not an error)\n",
-               r->eps_xx, r->eps_yy, r->eps_analytic, 100.0 * err);
+    printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical, compression: eps_xx = %.8g; %+.3f %%)\n", r->eps_xx,
+           r->eps_yy, r->eps_analytic, 100.0 * err);
     printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g; analytical: %s, kh = %.6g, rho_h = %.6g)\n",
            fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh, r->rho_h, r->kh_cell,
            fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
-    printf("         %s\n", fol_mode_meaning(r->mode));
     if (p->dim == 2 && (r->mode_analytic == FOL_MODE_UNIAXIAL_X2 || r->mode_analytic == FOL_MODE_OBLIQUE))
         printf("  note: the analytical critical mode is %s, which the plane-strain cell cannot take; this is the\n"
                "        onset of the uniaxial-x1 family (the 3-D cell: --set tissue.dim=3)\n",
                fol_mode_name(r->mode_analytic));
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
-    printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g, %d negative at t_hi (n_neg)\n", r->t_lo,
-           r->t_hi, r->eig_lo, r->eig_hi, r->n_neg);
+    print_meaning(p, r, err);
+    printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
     if (p->dim == 3)
         printf("  mesh: 3-D, degree %d, %d x %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x,
                r->el_y, r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");

@@ -529,14 +529,14 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     double *amp = ok ? malloc((n + 1) * sizeof *amp) : NULL;
     const int post = amp && post_amplitudes(&h, n, amp);
     if (ok && !json)
-        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-19s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
+        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
                 "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps",
                 post ? "s      A_post (h, the last post-buckling step)" : "s");
     if (ok && json)
         fputs(", \"tissue\": [", f);
     for (size_t k = 0; ok && k < n; k++) {
         char pth[32];
-        snprintf(pth, sizeof pth, "%s=%g", pa[k] ? "eps_yy/eps_xx" : "eta", pv[k]); /* the options' convention */
+        snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
         char ap[48] = "", cas[16] = "-", jcas[16] = "null"; /* no case (a path or growth = fit): no number */
         if (cs[k] >= 0) {
             snprintf(cas, sizeof cas, "%d", cs[k]);
@@ -550,10 +550,12 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
                     k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", jcas, pa[k] ? "ratio" : "eta",
                     pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4s %-19s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+            fprintf(f, "  %-3zu %-15s %-3s %-4s %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
                     fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cas, pth, ex[k], ey[k], fol_mode_name(mo[k]),
                     kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }
+    if (ok && !json) /* the path's convention, the options' one */
+        fputs("  path: ratio C is eps_yy/eps_xx = C, eta E holds eps_yy = 1 - E (as --eps-ratio, --eta)\n", f);
     for (int m = 0; ok && !json && m < 4; m++) /* the modes of the table in words, once each */
         for (size_t k = 0; k < n; k++)
             if (mo[k] == m) {
