@@ -5,6 +5,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "folia/io.h"
@@ -33,6 +34,67 @@ Test(cli, version_and_help)
     cr_assert(strstr(out, "--resume"), "%s", out);
     cr_assert_eq(folia("frobnicate"), 2);
     cr_assert(strstr(out, "unknown command 'frobnicate'"), "%s", out);
+}
+
+/* `folia help`, each command's help and the README's synopsis agree word for word: every
+ * form of each command's usage is in the other two; the exit statuses (130 too) are said;
+ * `folia plot --help` lists every figure folia_plot.py writes; `folia help scene SECTION`
+ * prints that section for a terminal. */
+Test(cli, help_texts_and_the_readme_agree)
+{
+    write_file("agree.py",
+               "import re, subprocess, sys\n"
+               "exe, src = sys.argv[1], sys.argv[2]\n"
+               "def out(*a): return subprocess.run([exe, *a], capture_output=True, text=True).stdout\n"
+               "norm = lambda t: ' '.join(t.split())\n"
+               "main = norm(out('help'))\n"
+               "readme = open(src + '/README.md').read()\n"
+               "block = norm(readme.split('## The command', 1)[1].split('```')[1])\n"
+               "bad = []\n"
+               "for c in ['run', 'info', 'export', 'vmf', 'stability', 'tissue', 'plot']:\n"
+               "    h = out('help', c)\n"
+               "    lines = h.split('\\n\\n')[0].replace('usage: ', '', 1).split('\\n')\n"
+               "    forms = []\n"
+               "    for l in lines:\n"
+               "        if l.strip().startswith('folia ') or not forms: forms.append(l)\n"
+               "        else: forms[-1] += ' ' + l\n"
+               "    for f in forms:\n"
+               "        f = norm(f)\n"
+               "        if f not in main: bad.append('folia help lacks: ' + f)\n"
+               "        if f not in block: bad.append('README lacks: ' + f)\n"
+               "if '130 interrupted' not in main or '130' not in out('help', 'run'): bad.append('exit status 130 not said')\n"
+               "figs = re.findall(r'w.save\\(fig, \"(\\w+)\"\\)', open(src + '/python/folia_plot.py').read())\n"
+               "ph = out('help', 'plot')\n"
+               "bad += ['folia help plot lacks ' + f for f in figs if f not in ph]\n"
+               "print('\\n'.join(bad))\n"
+               "sys.exit(1 if bad or len(figs) < 8 else 0)\n");
+    cr_assert_eq(scratch_sh(out, sizeof out, "/usr/bin/python3 agree.py %s %s", exe(), src()), 0, "%s", out);
+    cr_assert_eq(folia("help scene cells"), 0, "%s", out);
+    cr_assert(!strncmp(out, "[cells]\n  initial = single  (choice; one of single, block)\n", 58) && !strstr(out, "| "),
+              "%s", out);
+    for (const char *l = out; *l; l = strchr(l, '\n') + 1) /* wrapped: no line past 80 columns off a terminal */
+        cr_assert(strcspn(l, "\n") <= 80, "%.*s", (int)strcspn(l, "\n"), l);
+    cr_assert_eq(folia("help scene cellz"), 2, "%s", out);
+    cr_assert(strstr(out, "folia help: no scene section [cellz]; sections are scene, mechanics"), "%s", out);
+}
+
+/* Every message starts with its command's name (not getopt's "run: ", not a bare usage). */
+Test(cli, every_message_starts_with_its_command_s_name)
+{
+    static const char *const bad[][2] = {
+        {"run --bogus", "folia run: "},      {"run", "folia run: "},          {"export --bogus", "folia export: "},
+        {"export", "folia export: "},        {"info", "folia info: "},        {"info a b", "folia info: "},
+        {"info --bogus x", "folia info: "},  {"plot --bogus", "folia plot: "}, {"plot a b", "folia plot: "},
+        {"vmf --bogus", "folia vmf: "},      {"stability --bogus", "folia stability: "},
+        {"tissue --bogus", "folia tissue: "}, {"", "folia: "},               {"help bogus", "folia help: "},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        cr_assert_eq(folia(bad[i][0]), 2, "folia %s: %s", bad[i][0], out);
+        cr_assert(!strncmp(out, bad[i][1], strlen(bad[i][1])), "folia %s: %s", bad[i][0], out);
+    }
+    write_file("fin.ini", "[scene]\nstages = stability\n[stability]\npath = ratio\neps_ratio = 0\n");
+    cr_assert_eq(folia("run fin.ini -o fin.h5"), 0, "%s", out);
+    cr_assert(strstr(out, "\nfolia run: finished in "), "%s", out);
 }
 
 Test(cli, force_kernel_from_the_environment)
@@ -106,10 +168,35 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
     fclose(f);
     cr_assert_eq(rc, 130, "exit %d: %s", rc, out);
     cr_assert(strstr(out, "interrupted") && strstr(out, "clones finished") && strstr(out, "--resume"), "%s", out);
+    /* the message counts the finished clones of every kappa, as the checkpoint holds them */
+    int said = -1;
+    const char *in_all = strstr(out, " of 4000 clones finished, every kappa counted");
+    cr_assert(in_all, "%s", out);
+    while (in_all > out && in_all[-1] >= '0' && in_all[-1] <= '9')
+        in_all--;
+    said = atoi(in_all);
     cr_assert(!exists("e.h5"));
     cr_assert(exists("e.h5.ckpt"), "no checkpoint of the finished clones: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt"), 0, "%s", out);
     cr_assert(strstr(out, "finished clones") && strstr(out, "continue with    folia run --resume e.h5"), "%s", out);
+    int held = -1;
+    const char *fc = strstr(out, "finished clones  ");
+    cr_assert(fc && sscanf(fc, "finished clones  %d", &held) == 1 && held == said, "said %d: %s", said, out);
+    /* a fresh run over it refuses (exit 2): names the checkpoint, what it holds and the two
+     * ways on, and leaves it as it was */
+    char before[512], after[512];
+    cr_assert_eq(scratch_sh(before, sizeof before, "cksum e.h5.ckpt"), 0);
+    cr_assert_eq(folia("run e.ini -o e.h5 --quiet"), 2, "%s", out);
+    char want[128];
+    snprintf(want, sizeof want, "it holds %d finished clones", held);
+    cr_assert(strstr(out, "folia run: e.h5.ckpt is there") && strstr(out, want) &&
+                  strstr(out, "folia run --resume e.h5") && strstr(out, "--overwrite-checkpoint") &&
+                  strstr(out, "nothing was computed or deleted"), "%s", out);
+    cr_assert_eq(scratch_sh(after, sizeof after, "cksum e.h5.ckpt"), 0);
+    cr_assert_str_eq(before, after, "the checkpoint was changed");
+    cr_assert(!exists("e.h5"));
+    cr_assert_eq(folia("run e.ini -o e.h5 --resume e.h5 --overwrite-checkpoint"), 2, "%s", out);
+    cr_assert(strstr(out, "give one"), "%s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0, "%s", out);
     cr_assert(strstr(out, "\"checkpoint\": {\"finished_clones\": ") &&
               strstr(out, "\"resume\": \"folia run --resume e.h5\"}"), "%s", out);
@@ -121,6 +208,39 @@ Test(cli, interrupted_ensemble_stops_with_130_no_result_and_a_checkpoint)
              dir, exe());
     cr_assert_eq(system(cmd2), 0, "the JSON of info does not parse: %s", out);
     cr_assert_eq(folia("info e.h5.ckpt --json"), 0);
+    /* the explicit way to start over: the new run replaces the checkpoint, then removes it */
+    cr_assert_eq(folia("run e.ini -o e.h5 --quiet --set cells.clones=2 --overwrite-checkpoint"), 0, "%s", out);
+    cr_assert(exists("e.h5") && !exists("e.h5.ckpt"), "%s", out);
+}
+
+/* An output that cannot be written is found before anything is computed: the run is long
+ * (minutes), the refusal immediate. */
+Test(cli, an_unwritable_output_fails_before_the_computation)
+{
+    write_file("w.ini", "[scene]\nstages = cells, fit\n[cells]\ninitial = block\nclones = 2000\nkappa = 0, 2\n");
+    time_t t0 = time(NULL);
+    cr_assert_eq(folia("run w.ini -o /proc/y.h5 --quiet"), 2, "%s", out);
+    cr_assert(time(NULL) - t0 < 20, "refused only after %lld s: %s", (long long)(time(NULL) - t0), out);
+    cr_assert(strstr(out, "folia run: the result cannot be written, so nothing was computed: /proc/y.h5: cannot create"),
+              "%s", out);
+}
+
+/* Every error of a scene file is reported, not only the first: each file:line: what was
+ * expected, in line order, and how many there were. */
+Test(cli, a_scene_with_several_errors_reports_them_all)
+{
+    write_file("m.ini", "[scene]\nstages = cells\n[relax]\ntoll = 1\n[cells]\nclones = x\nkappa = 1\nkappa = 2\n"
+                        "[cellz]\na = 1\n");
+    cr_assert_eq(folia("run m.ini -o m.h5"), 2, "%s", out);
+    const char *a = strstr(out, "folia run: m.ini:4: unknown key 'toll'"), *b = strstr(out, "\nm.ini:6: [cells] clones = 'x'"),
+               *c = strstr(out, "\nm.ini:8: [cells] kappa is set twice"), *d = strstr(out, "\nm.ini:9: unknown section [cellz]");
+    cr_assert(a && b && c && d && a < b && b < c && c < d, "%s", out);
+    cr_assert(strstr(out, "(4 errors in m.ini)"), "%s", out);
+    cr_assert(!exists("m.h5"));
+    /* one error: the one message, as before */
+    write_file("one.ini", "[scene]\nstages = cells\n[cells]\nclones = x\n");
+    cr_assert_eq(folia("run one.ini"), 2, "%s", out);
+    cr_assert(strstr(out, "one.ini:4: [cells] clones = 'x'") && !strstr(out, "errors in"), "%s", out);
 }
 
 Test(cli, quality_flags_reach_info_and_the_fit_leaves_flagged_clones_out)
@@ -185,7 +305,7 @@ Test(cli, keys_no_stage_reads_are_named)
 {
     write_file("stab.ini", "[scene]\nstages = stability\n[cells]\nclones = 10\n[stability]\npoints = 5\n");
     cr_assert_eq(folia("run stab.ini -o stab.h5 --set relax.tol=1e-5 --set stability.grid=6"), 0, "%s", out);
-    cr_assert(strstr(out, "warning: set but not read by this scene's stages"), "%s", out);
+    cr_assert(strstr(out, "folia run: warning: set but not read by this scene's stages"), "%s", out);
     cr_assert(strstr(out, "[cells] clones (stab.ini:4)"), "%s", out);
     cr_assert(strstr(out, "[relax] tol (--set)"), "%s", out);
     cr_assert(!strstr(out, "[stability]"), "%s", out);

@@ -159,6 +159,30 @@ Test(plot, default_pipeline_one_kappa)
         {"relaxation", 640},
     };
     check_figures("fd", d, (int)(sizeof d / sizeof d[0]));
+    /* the drawn data: Fig 7's strain ratio is eps_yy/eps_xx (the options' convention, named
+     * on its axis), the values the file holds; Fig 8's label says the same */
+    write_file("fig7.py",
+               "import sys, h5py, numpy as np, matplotlib\n"
+               "matplotlib.use('Agg')\n"
+               "sys.path.insert(0, sys.argv[1] + '/python')\n"
+               "import folia_plot as fp\n"
+               "figs = {}\n"
+               "class W:\n"
+               "    def save(self, fig, stem): figs[stem] = fig\n"
+               "f = h5py.File('d.h5', 'r')\n"
+               "fp.fig7(f, W()); fp.fig8(f, W())\n"
+               "ax2 = [a for a in figs['fig7_anisotropy'].axes if 'strain ratio' in a.get_ylabel()][0]\n"
+               "assert 'epsilon_{yy}/\\\\epsilon_{xx}' in ax2.get_ylabel(), ax2.get_ylabel()\n"
+               "drawn = ax2.lines[-1].get_ydata()\n"
+               "g = f['fit/kappa_0']\n"
+               "eps = 1 - 1 / g['final_F_mean'][()][[0, 4]]\n"
+               "assert np.allclose(drawn, [eps[1] / eps[0]]), (drawn, eps)\n"
+               "texts = [t.get_text() for t in figs['fig8_onset'].axes[0].texts]\n"
+               "assert any('epsilon_{yy}/\\\\epsilon_{xx}' in t for t in texts), texts\n"
+               /* the modes in words on the legend: the wave's direction and the folds' */
+               "legend = [t.get_text() for t in figs['fig8_onset'].axes[0].get_legend().get_texts()]\n"
+               "assert any('wave $X_1$' in t and 'folds $X_2$' in t for t in legend), legend\n");
+    cr_assert_eq(sh("/usr/bin/python3 fig7.py %s", src()), 0, "%s", out);
 }
 
 Test(plot, bad_input)
@@ -183,7 +207,7 @@ Test(plot, bad_input)
     cr_assert_eq(sh("%s plot ck2.h5", exe()), 2, "%s", out);
     cr_expect(strstr(out, "checkpoint, not a result"), "%s", out);
     cr_assert_eq(sh("%s plot", exe()), 2, "%s", out);
-    cr_expect(strstr(out, "usage: folia plot"), "%s", out);
+    cr_expect(strstr(out, "folia plot: no result file given"), "%s", out);
     cr_assert_eq(sh("%s plot a.h5 b.h5", exe()), 2, "%s", out);
     cr_assert_eq(sh("%s plot other.h5 --dpi 0", exe()), 2, "%s", out);
     cr_expect(strstr(out, "--dpi"), "%s", out);
@@ -245,11 +269,12 @@ Test(plot, xdmf_sidecar_reads_back_with_meshio)
 /* Figures a reader can compare (tests/plot_layout_check.py): Fig 5's panels on one scale,
  * Fig 6's in kappa order (the scene lists them unsorted) with labels clear of each other
  * and the band labelled, Fig 8's line above its markers and the legend off the axes, the
- * residual axis logarithmic over two decades or more around the tolerance. */
+ * residual axis logarithmic over two decades or more around both tolerances (growth and
+ * division substeps apart), kappa labels rounded (0.308642 prints as 0.309). */
 Test(plot, figures_compare)
 {
     write_file("lay.ini", "[scene]\nstages = cells, fit, stability\n[cells]\ninitial = block\nblock_n = 2\n"
-                          "kappa = 16, 0, 4, 1, 2, 8, 6, 3\nclones = 2\nstop_factor = 2\n"
+                          "kappa = 16, 0, 4, 1, 2, 8, 6, 3, 0.308642\nclones = 2\nstop_factor = 2\n"
                           "[stability]\npath = curve\npoints = 61\n[output]\nfinal_frame = true\n");
     cr_assert_eq(sh("%s run lay.ini -o lay.h5 --quiet", exe()), 0, "%s", out);
     cr_assert_eq(sh("/usr/bin/python3 %s/tests/plot_layout_check.py lay.h5 %s/python", src(), src()), 0, "%s", out);

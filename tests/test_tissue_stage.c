@@ -303,9 +303,11 @@ static double now(void)
 }
 
 /* Runs scene (n points) to ref.h5, then again killed once its first checkpoint is there
- * and resumed: the resumed run computes only the points the checkpoint lacks and writes
- * the same data as ref.h5 (wall time aside). */
-static void kill_resume_compare(const char *scene, int n)
+ * and resumed (with_scene: naming the scene again, else from the checkpoint alone): the
+ * resumed run computes only the points the checkpoint lacks and writes the same data as
+ * ref.h5 (wall time aside), /scene/text included.  In between, the checkpoint (of a
+ * tissue-only run: no word of clones) stops a fresh run over it. */
+static void kill_resume_compare(const char *scene, int n, int with_scene)
 {
     write_file("s.ini", scene);
     cr_assert_eq(sh("%s run s.ini -o ref.h5 --quiet > ref.log 2>&1%s", ""), 0, "%s", read_file("ref.log"));
@@ -336,7 +338,15 @@ static void kill_resume_compare(const char *scene, int n)
     char path[512];
     snprintf(path, sizeof path, "%s/out.h5", dir);
     cr_assert_neq(access(path, F_OK), 0, "a killed run left a result file");
-    cr_assert_eq(sh("%s run s.ini --resume out.h5 > resume.log 2>&1%s", ""), 0, "%s", read_file("resume.log"));
+    cr_assert_eq(sh("%s info out.h5.ckpt > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
+    const char *info = read_file("info.log");
+    cr_assert(strstr(info, "tissue points") && !strstr(info, "clone"), "%s", info);
+    cr_assert_eq(sh("%s run s.ini -o out.h5 --quiet > fresh.log 2>&1%s", ""), 2, "%s", read_file("fresh.log"));
+    const char *fresh = read_file("fresh.log");
+    cr_assert(strstr(fresh, "out.h5.ckpt is there") && strstr(fresh, "finished tissue point") &&
+                  strstr(fresh, "--overwrite-checkpoint") && !strstr(fresh, "clone"), "%s", fresh);
+    cr_assert_eq(sh(with_scene ? "%s run s.ini --resume out.h5 > resume.log 2>&1%s" : "%s run --resume out.h5 > resume.log 2>&1%s", ""),
+                 0, "%s", read_file("resume.log"));
     const char *log = read_file("resume.log");
     int kept = 0, total = 0, computed = 0;
     const char *l = strstr(log, "tissue: ");
@@ -362,11 +372,16 @@ static void kill_resume_compare(const char *scene, int n)
     H5Fclose(fa);
     H5Fclose(fb);
     cr_assert_neq(access(ck, F_OK), 0, "the finished run left its checkpoint behind");
+    /* info's table of the points: a point without a case (a path of its own) shows none,
+     * not the -1 the file holds */
+    cr_assert_eq(sh("%s info out.h5 > info2.log 2>&1%s", ""), 0, "%s", read_file("info2.log"));
+    const char *table = strstr(read_file("info2.log"), "onset points):");
+    cr_assert(table && !strstr(table, " -1 "), "%s", read_file("info2.log"));
 }
 
 Test(tissue_stage, resume_after_sigkill_skips_finished_points_and_gives_the_same_data)
 {
-    kill_resume_compare(SCENE, 4);
+    kill_resume_compare(SCENE, 4, 1);
 }
 
 /* growth = fit (cells -> fit -> tissue): the given growth g1, g2, g3 is the diagonal of
@@ -424,13 +439,30 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
 Test(tissue_stage, info_table_and_fig8_overlay)
 {
     write_file("p.ini", "[scene]\nstages = stability, tissue\n[stability]\npath = curve\npoints = 9\n[tissue]\n"
-                         "cases = 1, 2\npath = ratio\neps_ratios = 0.5\n" MESH);
+                         "cases = 1, 2, 0\npath = ratio\neps_ratios = 0.5\n" MESH);
     cr_assert_eq(sh("%s run p.ini -o p.h5 --quiet > run.log 2>&1%s", ""), 0, "%s", read_file("run.log"));
     cr_assert_eq(sh("%s info p.h5 > info.log 2>&1%s", ""), 0, "%s", read_file("info.log"));
     const char *info = read_file("info.log");
-    cr_assert(strstr(info, "tissue (2 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
-              strstr(info, "uniaxial-x1"), "%s", info);
+    cr_assert(strstr(info, "tissue (3 onset points):") && strstr(info, "film-growth     yes 1    ratio 0.5") &&
+              strstr(info, "\n  path: ratio C is eps_yy/eps_xx = C") &&
+              strstr(info, "uniaxial-x1") && strstr(info, "\n  uniaxial-x1: wave vector along X1"), "%s", info);
     cr_assert_eq(sh("%s plot p.h5 > plot.log 2>&1 && test -s p-figures/fig8_onset.png%s", ""), 0, "%s", read_file("plot.log"));
+    /* the compression points are drawn above the growth cases' (they sit on one another) */
+    write_file("z.py", "import sys, h5py, matplotlib\nmatplotlib.use('Agg')\n"
+                       "sys.path.insert(0, sys.argv[1] + '/python')\nimport folia_plot as fp\n"
+                       "figs = {}\nclass W:\n    def save(self, fig, stem): figs[stem] = fig\n"
+                       "fp.fig8(h5py.File('p.h5', 'r'), W())\n"
+                       "z = {l.get_label(): l.get_zorder() for l in figs['fig8_onset'].axes[0].lines}\n"
+                       "comp = [v for k, v in z.items() if k.startswith('compression')]\n"
+                       "cases = [v for k, v in z.items() if k.startswith('case ')]\n"
+                       "assert comp and cases and min(comp) > max(cases), z\n"
+                       /* and the legend of cases and modes fits in the figure */
+                       "fig = figs['fig8_onset']; fig.canvas.draw(); r = fig.canvas.get_renderer()\n"
+                       "lb = fig.axes[0].get_legend().get_window_extent(r)\n"
+                       "assert lb.x0 >= -1 and lb.x1 <= fig.bbox.x1 + 1, (lb, fig.bbox)\n");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "cd %s && /usr/bin/python3 z.py %s > z.log 2>&1", dir, getenv("FOLIA_SOURCE_ROOT"));
+    cr_assert_eq(system(cmd), 0, "%s", read_file("z.log"));
 }
 
 /* ---- post-buckling through the stage (post_steps > 0) ------------------------------------- */
@@ -570,7 +602,7 @@ Test(tissue_stage, post_buckling_equals_the_library_and_its_sidecar_names_its_da
  * the resumed run computes the second only and writes the same /post data. */
 Test(tissue_stage, resume_keeps_the_finished_points_post_buckling)
 {
-    kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2);
+    kill_resume_compare("[scene]\nstages = tissue\n[tissue]\netas = 1, 0.95\n" MESH "post_steps = 4\n", 2, 0);
 }
 
 /* the library's parameters of the scenes' one-wavelength sector (MESH, film growth, R = 30 h) */
@@ -1045,6 +1077,8 @@ Test(tissue_stage, sigterm_stops_between_load_steps_and_resume_solves_only_the_r
     cr_assert(strstr(read_file("info.log"), "tissue point 1 in progress (onset search"), "%s", read_file("info.log"));
     cr_assert_eq(sh(SOLVES "%s run s.ini --resume out.h5 > res.out 2> res.err%s", ""), 0, "%s", read_file("res.err"));
     cr_assert(strstr(read_file("res.err"), "tissue 1/1: resumed after load step"), "%s", read_file("res.err"));
+    /* no sentinel in what the user reads: a bracket without its upper end says so in words */
+    cr_assert(!strstr(read_file("res.err"), " -1") && !strstr(err, " -1"), "%s\n%s", err, read_file("res.err"));
     const int after = count_solves("res.out");
     cr_assert(before >= 3 && after >= 3 && before + after == ref, "solves: %d before the stop, %d after, %d in one run",
               before, after, ref);

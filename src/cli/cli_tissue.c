@@ -1,9 +1,11 @@
 /* folia tissue: one onset point of the numerical bilayer (Section 2.3, Fig 8). */
 #include <getopt.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <gsl/gsl_errno.h>
 
@@ -43,6 +45,24 @@ static void usage(FILE *f)
           "configuration; eig_lo > 0 > eig_hi the smallest eigenvalue of the tangent at the ends\n"
           "of the final load bracket [t_lo, t_hi].  PETSc options (PETSC_OPTIONS) with prefix\n"
           "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n",
+          f);
+    /* what the printed numbers mean (a block of its own, apart from the synopsis above) */
+    fputs("\n"
+          "n_neg: the cell's tangent's negative eigenvalues at t_hi (MUMPS inertia): 2 for one wave\n"
+          "on the periodic cell (its cos/sin pair), more for a tie (several waves crossing together).\n"
+          "\n"
+          "Two kh: the cell's (kh_cell) is set by its width, one wavelength at the analytical\n"
+          "critical wave number of the same path (kh_analytic, appendix A.2; tissue.kh overrides),\n"
+          "measured like kh in the film's stress-free configuration (under growth kh_analytic / g1);\n"
+          "the mode's (kh) is read from the top surface's Fourier content, and is kh_cell times\n"
+          "the waves the mode has across the cell.  The analytical onset is that of compression:\n"
+          "under a growth loading the gap to it is the loadings' difference, not the cell's error.\n"
+          "\n"
+          "The cell's mesh: tissue.nx elements per wavelength, nf through the film, ns through the\n"
+          "substrate.  The default 24/3/24 puts a 2-D onset within about 0.05 % of the analytical\n"
+          "one in about a second; in 3-D (tissue.dim = 3) 16/2/16 is about 1 % accurate and takes\n"
+          "about a minute and 1 GB a point (doc/tissue.md: the convergence and cost tables).\n"
+          "SIGINT/SIGTERM stop a point at once (exit status 130): one point keeps no checkpoint.\n",
           f);
 }
 
@@ -121,6 +141,19 @@ static int parse(int argc, char **argv, fol_tissue_params *p, int *json)
     return 0;
 }
 
+/* What the numbers above mean: the mode in words, the gap to the analytical onset (an error
+ * only under compression, the analytical model's loading), n_neg. */
+static void print_meaning(const fol_tissue_params *p, const fol_tissue_result *r, double err)
+{
+    printf("  mode %s: %s\n", fol_mode_name(r->mode), fol_mode_meaning(r->mode));
+    if (p->loading != FOL_TISSUE_COMPRESSION)
+        printf("  note: the analytical onset is compression's; under %s the %+.3f %% above is the\n"
+               "        difference between the loadings, not an error\n",
+               fol_tissue_loading_name(p->loading), 100.0 * err);
+    if (r->n_neg > 0)
+        printf("  n_neg = %d: the tangent's negative eigenvalues at t_hi\n", r->n_neg);
+}
+
 static void print(const fol_tissue_params *p, const fol_tissue_result *r, int json)
 {
     const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
@@ -152,6 +185,7 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
                "        onset of the uniaxial-x1 family (the 3-D cell: --set tissue.dim=3)\n",
                fol_mode_name(r->mode_analytic));
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
+    print_meaning(p, r, err);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
     if (p->dim == 3)
         printf("  mesh: 3-D, degree %d, %d x %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x,
@@ -161,6 +195,19 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
                r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
     printf("  %d load steps, %d Newton iterations, %.2f s on %d process%s\n", r->steps, r->newton_its, r->seconds,
            r->ranks, r->ranks == 1 ? "" : "es");
+}
+
+/* SIGINT/SIGTERM: one point keeps no checkpoint, so stop at once and say so (rank 0). */
+static volatile sig_atomic_t say_on_signal = 1;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    static const char msg[] = "\nfolia tissue: interrupted; nothing was saved (one point keeps no checkpoint: "
+                              "a scene's tissue stage does, folia run)\n";
+    if (say_on_signal && write(STDERR_FILENO, msg, sizeof msg - 1) < 0)
+        _exit(130); /* the message could not be written: the status still says it */
+    _exit(130);
 }
 
 int fol_cli_tissue(int argc, char **argv)
@@ -178,6 +225,12 @@ int fol_cli_tissue(int argc, char **argv)
         fprintf(stderr, "folia %s\n", err.msg);
         return fol_cli_exit_status(rc);
     }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    say_on_signal = fol_tissue_is_root();
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
     rc = fol_tissue_onset(&p, &r, &err);
     int root = fol_tissue_is_root();
     if (rc && root)

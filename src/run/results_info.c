@@ -102,7 +102,7 @@ typedef struct kappa_info {
     double final_cells;     /* their mean final cell count */
     int flagged;            /* clones with a quality flag (-1: unknown) */
     int have_fit;
-    double fit_clones, excluded, F[9], F_sem[9], det, det_sem, strain_ratio, aniso_ratio;
+    double fit_clones, excluded, F[9], F_sem[9], det, det_sem, eps_ratio, aniso_ratio;
     int have_onset;
     double eps_xx, eps_yy, kh, rho_h;
     int mode, tie;
@@ -183,7 +183,7 @@ static void read_fit(fol_h5 *h, kappa_info *k)
     k->det = attr_or_nan(h, g, "final_detF_mean");
     /* the standard error of the mean det F over the clones that reached the end */
     k->det_sem = attr_or_nan(h, g, "final_detF_std") / sqrt(k->fit_clones);
-    k->strain_ratio = attr_or_nan(h, g, "strain_ratio");
+    k->eps_ratio = attr_or_nan(h, g, "eps_ratio");
     k->aniso_ratio = attr_or_nan(h, g, "aniso_ratio");
 }
 
@@ -246,12 +246,13 @@ static void print_kappa_text(FILE *f, const kappa_info *k)
             fprintf(f, " %s %.5g +- %.2g", diag[i], k->F[4 * i], k->F_sem[4 * i]);
         fprintf(f, "  (mean +- standard error over %.0f clones, %.0f left out)\n", k->fit_clones, k->excluded);
         fprintf(f, "    det F        %.5g +- %.2g\n", k->det, k->det_sem);
-        fprintf(f, "    strain ratio eps_xx/eps_yy = %.5g  ((F_xx - 1)/(F_yy - 1) = %.5g)\n", k->strain_ratio,
+        fprintf(f, "    strain ratio eps_yy/eps_xx = %.5g  ((F_xx - 1)/(F_yy - 1) = %.5g)\n", k->eps_ratio,
                 k->aniso_ratio);
     }
     if (k->have_onset)
-        fprintf(f, "    onset        eps_xx = %.5g, eps_yy = %.5g: %s%s (kh = %.4g, rho h = %.4g)\n", k->eps_xx,
-                k->eps_yy, fol_mode_name(k->mode), k->tie ? " (tie)" : "", k->kh, k->rho_h);
+        fprintf(f, "    onset        eps_xx = %.5g, eps_yy = %.5g: %s%s (kh = %.4g, rho h = %.4g)\n"
+                   "                 %s\n", k->eps_xx, k->eps_yy, fol_mode_name(k->mode), k->tie ? " (tie)" : "",
+                k->kh, k->rho_h, fol_mode_meaning(k->mode));
     for (int c = 0; k->have_planes && c < 3; c++)
         fprintf(f, "    planes %-10s horizontal %.4f, oblique %.4f, vertical %.4f (+- %.2g; %.0f samples)\n",
                 fol_cut_name(c), k->fractions[3 * c], k->fractions[3 * c + 1], k->fractions[3 * c + 2],
@@ -281,8 +282,8 @@ static void print_kappa_json(FILE *f, const kappa_info *k)
         json_num(f, k->det);
         fputs(", \"detF_sem\": ", f);
         json_num(f, k->det_sem);
-        fputs(", \"strain_ratio\": ", f);
-        json_num(f, k->strain_ratio);
+        fputs(", \"eps_ratio\": ", f);
+        json_num(f, k->eps_ratio);
         fputs(", \"aniso_ratio\": ", f);
         json_num(f, k->aniso_ratio);
         fputc('}', f);
@@ -339,8 +340,9 @@ static void describe_stability(fol_h5 *h, FILE *f, int json)
             json_num(f, ey);
             fprintf(f, ", \"mode\": \"%s\", \"tie\": %s}", fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? "true" : "false");
         } else if (w == 0) {
-            fprintf(f, "  onset (mu_f/mu_s = %g): eps_xx = %.5g, eps_yy = %.5g: %s%s\n", mu, ex[0], ey,
-                    fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? " (tie)" : "");
+            fprintf(f, "  onset (mu_f/mu_s = %g): eps_xx = %.5g, eps_yy = %.5g: %s%s\n    %s\n", mu, ex[0], ey,
+                    fol_mode_name(isnan(mode) ? -1 : (int)mode), tie ? " (tie)" : "",
+                    fol_mode_meaning(isnan(mode) ? -1 : (int)mode));
         } else if (json) {
             fprintf(f, ", \"onset_curve\": {\"mu_ratio\": ");
             json_num(f, mu);
@@ -535,19 +537,31 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     for (size_t k = 0; ok && k < n; k++) {
         char pth[32];
         snprintf(pth, sizeof pth, "%s %g", pa[k] ? "ratio" : "eta", pv[k]);
-        char ap[48] = "";
+        char ap[48] = "", cas[16] = "-", jcas[16] = "null"; /* no case (a path or growth = fit): no number */
+        if (cs[k] >= 0) {
+            snprintf(cas, sizeof cas, "%d", cs[k]);
+            snprintf(jcas, sizeof jcas, "%d", cs[k]);
+        }
         if (post && !isnan(amp[k]))
             snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
         if (json)
-            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
+            fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %s, \"path\": \"%s\", \"path_value\": %.10g, "
                     "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f%s}",
-                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
+                    k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", jcas, pa[k] ? "ratio" : "eta",
                     pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
-                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
+            fprintf(f, "  %-3zu %-15s %-3s %-4s %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+                    fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cas, pth, ex[k], ey[k], fol_mode_name(mo[k]),
                     kh[k], st[k], post ? -6 : 0, sec[k], ap);
     }
+    if (ok && !json) /* the path's convention, the options' one */
+        fputs("  path: ratio C is eps_yy/eps_xx = C, eta E holds eps_yy = 1 - E (as --eps-ratio, --eta)\n", f);
+    for (int m = 0; ok && !json && m < 4; m++) /* the modes of the table in words, once each */
+        for (size_t k = 0; k < n; k++)
+            if (mo[k] == m) {
+                fprintf(f, "  %s: %s\n", fol_mode_name(m), fol_mode_meaning(m));
+                break;
+            }
     if (ok && json)
         fputs("]", f);
     for (int i = 0; i < 11; i++)

@@ -186,6 +186,12 @@ static int preflight(const run_ctx *x, fol_error *err)
 {
     const fol_params *p = x->p;
     int rc = check_output(x->o->output, err);
+    /* the writer proves it can write the result (and its checkpoint beside it) now, not
+     * after the computation: a directory that takes no new file (/proc, a read-only mount) */
+    if (!rc && x->writer && fol_probe_writable(x->o->output, err))
+        rc = fol_error_prefix(err, "the result cannot be written, so nothing was computed: ");
+    if (!rc && x->writer && !x->o->resume && !x->o->overwrite_checkpoint && access(x->ckpt_path, F_OK) == 0)
+        rc = fol_ckpt_refuse_overwrite(x, err); /* an interrupted run's work is not lost silently */
     if (rc)
         return rc;
     double need = fol_run_memory_estimate(p, x->threads);
@@ -214,7 +220,7 @@ int fol_run(const fol_scene *sc, const fol_run_options *o, fol_run_summary *sum,
         return rc;
     o = &ro;
     if (sc->unused && o->progress) /* a typo'd stage list, or a key meant for another scene */
-        fprintf(o->progress, "warning: set but not read by this scene's stages:\n%s", sc->unused);
+        fprintf(o->progress, "%s%swarning: set but not read by this scene's stages:\n%s", FOL_RUN_TAG(o), sc->unused);
     fol_params run_params = sc->p; /* the scene's, with how to compute from the options */
     run_params.relax.kernel = o->kernel;
     run_ctx x = {.sc = sc, .p = &run_params, .o = o, .sum = sum, .threads = omp_get_max_threads(),

@@ -30,6 +30,18 @@ static int clones_done(const kappa_result *r)
     return done;
 }
 
+/* "12 of 4000 clones finished, every kappa counted" for an interruption message: what the
+ * checkpoint holds, not only the kappa that was running. */
+static void finished_in_all(const run_ctx *x, char *buf, size_t len)
+{
+    int done = 0, total = 0;
+    for (int ki = 0; ki < x->p->cells.n_kappa; ki++) {
+        done += clones_done(&x->kr[ki]);
+        total += x->kr[ki].n_clones;
+    }
+    snprintf(buf, len, "%d of %d clone%s finished, every kappa counted", done, total, total == 1 ? "" : "s");
+}
+
 static int keep_history(kappa_result *r, int ci, const fol_sim *s, fol_error *err)
 {
     r->len[ci] = fol_sim_history_len(s);
@@ -96,9 +108,12 @@ static int run_single(run_ctx *x, int ki, fol_sim *s, cells_progress *cp, fol_er
     while (!rc && !fol_sim_finished(s)) {
         if (x->o->stop && *x->o->stop) {
             rc = fol_ckpt_write(x, s, ki, err);
+            char all[96];
+            finished_in_all(x, all, sizeof all);
             if (!rc)
-                rc = fol_error_set(err, FOL_EINTERRUPT, "interrupted at step %zu; checkpoint written to %s (continue with --resume)",
-                                   fol_sim_history_len(s) - 1, x->ckpt_path);
+                rc = fol_error_set(err, FOL_EINTERRUPT,
+                                   "interrupted at step %zu of kappa %g's clone (%s); checkpoint written to %s (continue with --resume)",
+                                   fol_sim_history_len(s) - 1, p->cells.kappa[ki], all, x->ckpt_path);
             break;
         }
         fol_step_record rec;
@@ -165,13 +180,15 @@ static int run_ensemble(run_ctx *x, int ki, cells_progress *cp, fol_error *err)
         rc = fol_error_set(err, hc.rc, "%s", hc.err.msg);
     if (rc == FOL_EINTERRUPT) {
         int done = clones_done(r);
+        char all[96];
+        finished_in_all(x, all, sizeof all);
         fol_error ce;
         int crc = fol_ckpt_write(x, NULL, ki, &ce);
-        rc = crc ? fol_error_set(err, crc, "interrupted (kappa %g, %d of %d clones finished); %s", x->p->cells.kappa[ki],
-                                 done, r->n_clones, ce.msg)
+        rc = crc ? fol_error_set(err, crc, "interrupted in kappa %g (%d of its %d clones finished; %s); %s",
+                                 x->p->cells.kappa[ki], done, r->n_clones, all, ce.msg)
                  : fol_error_set(err, FOL_EINTERRUPT,
-                                 "interrupted (kappa %g, %d of %d clones finished); checkpoint written to %s (continue with --resume)",
-                                 x->p->cells.kappa[ki], done, r->n_clones, x->ckpt_path);
+                                 "interrupted in kappa %g (%d of its %d clones finished; %s); checkpoint written to %s (continue with --resume)",
+                                 x->p->cells.kappa[ki], done, r->n_clones, all, x->ckpt_path);
     }
     for (int ci = 0; !rc && ci < r->n_clones; ci++) {
         if (r->hist[ci]) /* kept when it finished, or from the checkpoint */
@@ -295,8 +312,8 @@ int fol_stage_fit(run_ctx *x, fol_error *err)
         /* More than a small share left out can bias F: say so. */
         if (excluded > 0 && 20 * excluded > r->n_clones) { /* counted with or without --quiet */
             if (x->o->progress)
-                fprintf(x->o->progress, "warning: kappa %g: %d of %d clones left out of the F statistics (%s); "
-                        "see `folia info`\n", kappa, excluded, r->n_clones, why);
+                fprintf(x->o->progress, "%s%swarning: kappa %g: %d of %d clones left out of the F statistics (%s); "
+                        "see `folia info`\n", FOL_RUN_TAG(x->o), kappa, excluded, r->n_clones, why);
             x->sum->warnings++;
         }
     }
@@ -313,8 +330,8 @@ static int stability_onset(run_ctx *x, fol_h5 *h, fol_error *err)
                                  err);
     if (!rc) rc = fol_results_write_onsets(h, "/stability/onset", &on, 1, err);
     if (!rc && x->o->progress)
-        fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s\n", on.eps_xx,
-                on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "");
+        fprintf(x->o->progress, "onset: eps_xx = %.6g, eps_yy = %.6g, kh = %.4g, rho h = %.4g, mode %s%s: %s\n", on.eps_xx,
+                on.eps_yy, on.kh, on.rho_h, fol_mode_name(on.mode), on.tie ? " (tie)" : "", fol_mode_meaning(on.mode));
     return rc;
 }
 
@@ -345,11 +362,11 @@ static int fit_onset(size_t ki, void *vp, fol_error *err)
 {
     fit_onsets *f = vp;
     double kappa = f->p->cells.kappa[ki];
-    f->ratio[ki] = f->kr[ki].stats.strain_ratio; /* eps_xx / eps_yy */
+    f->ratio[ki] = f->kr[ki].stats.eps_ratio; /* eps_yy / eps_xx, as the stability stage takes it */
     if (!(f->ratio[ki] > 0) || !isfinite(f->ratio[ki]))
-        return fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_xx/eps_yy (%g)",
+        return fol_error_set(err, FOL_ENUMERIC, "kappa %g: the fit gives no usable strain ratio eps_yy/eps_xx (%g)",
                              kappa, f->ratio[ki]);
-    int rc = fol_stability_onset(&f->p->stab, FOL_PATH_RATIO, 1.0 / f->ratio[ki], 1, &f->on[ki], err);
+    int rc = fol_stability_onset(&f->p->stab, FOL_PATH_RATIO, f->ratio[ki], 1, &f->on[ki], err);
     if (rc)
         fol_error_prefix(err, "kappa %g: ", kappa);
     return rc;
@@ -369,15 +386,12 @@ static int stability_fit(run_ctx *x, fol_h5 *h, fol_error *err)
     int rc = fol_batch_run((size_t)nk, x->threads, fit_onset, &f, err);
     for (int ki = 0; !rc && ki < nk && x->o->progress; ki++)
         fprintf(x->o->progress,
-                "kappa %g: eps_xx/eps_yy = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g)%s\n",
+                "kappa %g: eps_yy/eps_xx = %.4g -> first mode %s%s at eps_xx = %.4g (kh = %.3g, rho h = %.3g): %s\n",
                 x->p->cells.kappa[ki], ratio[ki], fol_mode_name(on[ki].mode), on[ki].tie ? " (tie)" : "",
-                on[ki].eps_xx, on[ki].kh, on[ki].rho_h,
-                on[ki].mode == FOL_MODE_UNIAXIAL_X1
-                    ? ": wave vector along X1, the dominant expansion direction; folds run perpendicular to it"
-                    : "");
+                on[ki].eps_xx, on[ki].kh, on[ki].rho_h, fol_mode_meaning(on[ki].mode));
     size_t n = (size_t)nk;
     if (!rc) rc = fol_results_write_onsets(h, "/stability/fit", on, n, err);
-    if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/strain_ratio", ratio, 1, &n, err);
+    if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/eps_ratio", ratio, 1, &n, err);
     if (!rc) rc = fol_h5_write_f64(h, "/stability/fit/kappa", x->p->cells.kappa, 1, &n, err);
     free(on);
     free(ratio);
