@@ -1,5 +1,5 @@
 project('folia', 'c',
-  version : '0.7.0',
+  version : '0.8.0',
   license : 'MIT',
   meson_version : '>= 1.0',
   default_options : ['c_std=c17', 'warning_level=2', 'buildtype=release',

@@ -7,7 +7,7 @@ usage: /usr/bin/python3 python/plot_scaling.py LABEL=RUN.jsonl [LABEL=RUN.jsonl 
 
 Each RUN.jsonl is the output of build/bench/bench_clone (its "clone" lines: one per
 doubling from 1 024 cells and per power of ten); other lines are skipped.  The dotted line
-is the slope of cost proportional to cells (perfect scaling of one relaxation), for scale."""
+in the time panel is the slope of a cost proportional to the cells, for scale."""
 import argparse
 import json
 import sys
@@ -50,11 +50,10 @@ def main():
         cells = [r["cells"] for r in rows]
         ax_t.loglog(cells, [r["seconds"] for r in rows], "o-", label=label)
         ax_e.loglog(cells, [r["relax_iterations"] for r in rows], "o-", label=label)
+    lo, hi = ax_t.get_xlim()
+    x0, y0 = ax_t.get_lines()[0].get_xdata()[-1], ax_t.get_lines()[0].get_ydata()[-1]
+    ax_t.loglog([lo, hi], [y0 * lo / x0, y0 * hi / x0], ":", color="grey", label="proportional to n")
     for ax, what in ((ax_t, "wall seconds, one cell to n cells"), (ax_e, "force evaluations, one cell to n cells")):
-        lo, hi = ax.get_xlim()
-        y0 = ax.get_lines()[0].get_ydata()[-1]
-        x0 = ax.get_lines()[0].get_xdata()[-1]
-        ax.loglog([lo, hi], [y0 * lo / x0, y0 * hi / x0], ":", color="grey", label="proportional to n")
         ax.set_xlabel("cells n")
         ax.set_ylabel(what)
         ax.grid(True, which="both", alpha=0.3)

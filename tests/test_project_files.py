@@ -73,8 +73,9 @@ for path in sorted(glob.glob("%s/doc/figures/*/*" % root)):
     check(os.path.isfile("%s/data/scenes/%s.ini" % (root, scene)), "doc/figures/%s: no scene %s.ini" % (scene, scene))
     check(ext == ".png" and stem in stems, "doc/figures/%s/%s: not a name folia plot writes (%s)" % (scene, name, sorted(stems)))
     check("figures/%s/%s" % (scene, name) in docs, "doc/figures/%s/%s is shown nowhere" % (scene, name))
+# beside them only the benchmarks' figures (python/plot_tradeoff.py, python/plot_scaling.py)
 for name in glob.glob("%s/doc/figures/*.png" % root):
-    check(os.path.basename(name) == "tradeoff.png", "%s: folia plot's figures go in doc/figures/SCENE/" % name)
+    check(os.path.basename(name) in ("tradeoff.png", "scaling.png"), "%s: folia plot's figures go in doc/figures/SCENE/" % name)
 for link in re.findall(r"\]\((doc/figures/[^)]+)\)", readme):
     check(os.path.isfile("%s/%s" % (root, link)), "README.md shows %s, which does not exist" % link)
 # the scene table's figure column names every figure the README shows from that scene

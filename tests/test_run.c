@@ -220,7 +220,7 @@ Test(run, clone_work_model)
     double k = FOL_PROGRESS_KNEE_CELLS;
     cr_assert_float_eq(fol_progress_clone_work(1, 300), fol_progress_clone_work(1, 40) + fol_progress_clone_work(40, 300), 1e-9);
     cr_assert_eq(fol_progress_clone_work(50, 20), 0.0);
-    /* doubling costs 2^(p + 1) times more each time: 2^2.7 below the knee, 2^1.15 above */
+    /* doubling costs 2^(p + 1) times more each time: 2^2.7 below the knee, 2^1.35 above */
     double lo = fol_progress_clone_work(k / 8, k / 4) / fol_progress_clone_work(k / 16, k / 8);
     double hi = fol_progress_clone_work(8 * k, 16 * k) / fol_progress_clone_work(4 * k, 8 * k);
     cr_assert_float_eq(lo, pow(2, FOL_PROGRESS_ITER_EXP_SMALL + 1), 1e-9);

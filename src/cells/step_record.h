@@ -10,7 +10,7 @@
 #include "core/bytes.h"
 
 /* Bytes of one encoded record (a reader checks a length against it). */
-#define FOL_STEP_RECORD_BYTES (4 + 8 + 4 + 8 + 2 * (4 + 8 + 4 + 4 + 4 + 8 + 4 + 4 + 4 + 4) + 9 * 8 + 8 + 8)
+#define FOL_STEP_RECORD_BYTES (4 + 8 + 4 + 8 + 2 * (4 + 8 + 4 + 4 + 4 + 8 + 4 + 4 + 4 + 4 + 4) + 9 * 8 + 8 + 8)
 
 void fol_step_record_put(fol_wbuf *b, const fol_step_record *r);
 /* Reads one record into *r (zeroed first); b->bad when the bytes ran out. */

@@ -34,16 +34,15 @@ void fol_progress_break(fol_progress *p);
 /* The cost model of a growing clone.  A step of a clone of m cells costs m x I(m), I the
  * relaxation iterations per step (an iteration costs ~ m), and the count grows
  * exponentially with the steps (dm/ds ~ m), so growing it from n0 to n cells costs
- * W = integral of I(m) dm from n0 to n.  Measured (kappa 2, one cell to 4000 cells and
- * the Fig 3 and Fig 5 scenes): I(m) ~ m^1.7 up to a knee at about 80 cells, then ~ m^0.15
- * (1100 iterations at 128 cells, 1470 at 512, 2050 at 4000); above the knee W ~ n^1.15,
- * as bench_clone's 10^4 and 10^5 cells in 196 s and 2917 s (exponent 1.17).  With the sum
- * of cells x iterations as the clock (it follows the wall time within 5 % from 100 to 1600
- * cells), the ETA is within 0.70 .. 1.50 of the truth from 10 % on in those scenes
- * (doc/performance.md). */
+ * W = integral of I(m) dm from n0 to n.  Measured (kappa 2, one cell to 10^5 cells under
+ * the default relaxation, relax.calm_steps 3): I(m) ~ m^1.7 up to a knee at about 80
+ * cells, then ~ m^0.35 (1 480 force evaluations per step at 128-256 cells, 3 300 at 2-4 k,
+ * 11 300 above 64 k).  With the sum of cells x evaluations as the clock (it followed the
+ * wall time within 5 % from 100 to 1600 cells), the ETA is within 0.92 .. 1.15 of the
+ * truth from 10 % on, one cell to 10^5 (doc/performance.md; ADR's I(m) ~ m^0.15). */
 #define FOL_PROGRESS_KNEE_CELLS 80.0
 #define FOL_PROGRESS_ITER_EXP_SMALL 1.7
-#define FOL_PROGRESS_ITER_EXP_LARGE 0.15
+#define FOL_PROGRESS_ITER_EXP_LARGE 0.35
 double fol_progress_clone_work(double n0, double n);
 
 /* Wall-clock seconds (monotonic). */
