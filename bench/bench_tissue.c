@@ -3,6 +3,7 @@
  *   {"bench":"tissue", "mu_ratio":..., "nx":..., "nf":..., "ns":..., "dofs":...,
  *    "eps":..., "eps_analytic":..., "rel_error":..., "seconds":..., "cpu":..., ...}
  * Usage: bench_tissue [--mu R]... [--full] [--nu NU] [--loading compression|film-growth|bilayer-growth]
+ *                     [--model both|reduced|cell] [--repeat N]
  *                     [--meshes NX/NF/NS,...] [--tol T] [--dim 2|3] [--eps-ratio C]
  *                     [--radius R1,R2,...] [--postbuckle FROM,TO,N,AMPLITUDE] [--set KEY=VALUE]...
  * --radius: the cylinder (Fig 9d) at each outer radius R h, one row per radius with
@@ -11,15 +12,21 @@
  *   s of the step: the first includes the onset search and the start) and a summary row
  *   with the time of the whole run (onset included) and of the steps after the first;
  *   --set post_control=amplitude for amplitude control (doc/tissue.md).
+ * --model: each point by the reduced model (one Fourier mode at a time; "model":"reduced",
+ *   seconds the fastest of --repeat N runs (default 5) on one thread, evals its
+ *   determinants; nx is not used), by the cell ("model":"cell", with rel_reduced, its
+ *   difference to the reduced model on the same X3 mesh), or both (default).
  * peak_mib is the process's peak RSS so far (rank 0; monotone over the rows).
  * Defaults: mu 1, 10, 100; meshes 16/2/16, 24/3/24, 32/4/32, 48/6/48, 64/8/64; SRI; nu
  * 0.4999; tol 1e-7.  Runs under mpirun -np N (rank 0 prints).  Never asserts time. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
 #include "folia/params.h"
+#include "folia/stability.h"
 #include "folia/tissue.h"
 
 /* peak resident memory of the process so far [MiB] (VmHWM) */
@@ -128,7 +135,7 @@ int main(int argc, char **argv)
     int dim = 2;
     const char *meshes = "16/2/16,24/3/24,32/4/32,48/6/48,64/8/64", *radii = NULL, *post = NULL;
     const char *sets[16];
-    int n_set = 0;
+    int n_set = 0, models = 3, repeat = 5; /* models: 1 reduced, 2 cell, 3 both */
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--mu") && i + 1 < argc && n_mu < 16)
             mus[n_mu++] = atof(argv[++i]);
@@ -153,6 +160,11 @@ int main(int argc, char **argv)
             radii = argv[++i];
         else if (!strcmp(argv[i], "--postbuckle") && i + 1 < argc)
             post = argv[++i];
+        else if (!strcmp(argv[i], "--model") && i + 1 < argc) {
+            i++;
+            models = !strcmp(argv[i], "reduced") ? 1 : !strcmp(argv[i], "cell") ? 2 : 3;
+        } else if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
+            repeat = atoi(argv[++i]) > 0 ? atoi(argv[i]) : 1;
         else if (!strcmp(argv[i], "--set") && i + 1 < argc && n_set < 16)
             sets[n_set++] = argv[++i];
         else {
@@ -207,7 +219,27 @@ int main(int argc, char **argv)
                     fprintf(stderr, "bench_tissue: %s\n", e.msg);
                 continue;
             }
-            fol_tissue_result r;
+            fol_tissue_result r, red = {0};
+            for (int k = 0; k < repeat && (models & 1) && !rc; k++) {
+                fol_tissue_result q;
+                if ((rc = fol_tissue_reduced_onset(&p, &q, &e)))
+                    fprintf(stderr, "bench_tissue: %s\n", e.msg);
+                else if (k == 0 || q.seconds < red.seconds)
+                    red = q;
+            }
+            if (rc)
+                break;
+            if ((models & 1) && fol_tissue_is_root())
+                printf("{\"bench\":\"tissue\",\"model\":\"reduced\",\"dim\":%d,\"eps_ratio\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,"
+                       "\"integration\":\"%s\",\"nu\":%g,\"nf\":%d,\"ns\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_yy\":%.9f,"
+                       "\"eps_analytic\":%.9f,\"rel_error\":%.3e,\"kh\":%.6f,\"rho_h\":%.6f,\"mode\":\"%s\",\"tie\":%d,"
+                       "\"evals\":%ld,\"seconds\":%.4f}\n",
+                       dim, ratio < 0 ? 0.0 : ratio, fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu,
+                       nf, ns, red.dofs, red.eps_xx, red.eps_yy, red.eps_analytic, red.eps_xx / red.eps_analytic - 1.0,
+                       red.kh, red.rho_h, fol_mode_name(red.mode), red.tie, red.evals, red.seconds);
+            fflush(stdout);
+            if (!(models & 2))
+                continue;
             double c0 = cpu();
             if (rc || (rc = fol_tissue_onset(&p, &r, &e))) {
                 fprintf(stderr, "bench_tissue: %s\n", e.msg);
@@ -215,11 +247,12 @@ int main(int argc, char **argv)
             }
             double c1 = cpu();
             if (fol_tissue_is_root())
-                printf("{\"bench\":\"tissue\",\"dim\":%d,\"eps_ratio\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
+                printf("{\"bench\":\"tissue\",\"model\":\"cell\",\"rel_reduced\":%.3e,\"dim\":%d,\"eps_ratio\":%g,\"loading\":\"%s\",\"mu_ratio\":%g,\"integration\":\"%s\",\"nu\":%g,"
                        "\"nx\":%d,\"nf\":%d,\"ns\":%d,\"dofs\":%ld,\"eps\":%.9f,\"eps_analytic\":%.9f,"
                        "\"rel_error\":%.3e,\"kh\":%.6f,\"mode\":%d,\"steps\":%d,\"newton_its\":%d,"
                        "\"ranks\":%d,\"seconds\":%.3f,\"cpu\":%.3f,\"eps_yy\":%.9f,\"rho_h\":%.6f,\"peak_mib\":%.0f}\n",
-                       dim, ratio < 0 ? 0.0 : ratio, fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
+                       (models & 1) ? r.eps_xx / red.eps_xx - 1.0 : NAN, dim, ratio < 0 ? 0.0 : ratio,
+                       fol_tissue_loading_name(loading), p.mu_ratio, full ? "full" : "sri", nu, nx, nf, ns, r.dofs,
                        r.eps_xx, r.eps_analytic, (r.eps_xx - r.eps_analytic) / r.eps_analytic, r.kh, r.mode,
                        r.steps, r.newton_its, r.ranks, r.seconds, c1 - c0, r.eps_yy, r.rho_h, peak_mib());
             fflush(stdout);

@@ -20,6 +20,7 @@ test_suites = [
   'faults', 'kill',
   'extremes', 'presets', 'validity',
   'spline',
+  'tissue_reduced',
   'export',
 ]
 if have_tissue

@@ -365,8 +365,10 @@ Test(scene, tissue_section_points_and_errors)
            "one of compression, film-growth, bilayer-growth");
     EXPECT("[scene]\nstages = tissue\n[tissue]\npath = ratio\n", "missing required key 'eps_ratios' in [tissue]");
     EXPECT("[scene]\nstages = tissue\n[tissue]\n", "missing required key 'etas' in [tissue]");
-    EXPECT("[scene]\nstages = tissue\n[tissue]\npath = ratio\neps_ratios = 0.5, 2\n",
-           "t.ini:5: [tissue] point 2 (eps_ratio 2)", "outside [0, 1]");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\npath = ratio\neps_ratios = 0.5, 2000\n",
+           "t.ini:5: [tissue] eps_ratios = '0.5, 2000': element 2 (2000) out of range");
+    EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\nmodel = fast\n", "t.ini:5: [tissue] model = 'fast'",
+           "one of auto, reduced, cell");
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ncases = 1.5\n", "t.ini:5: [tissue] cases: element 1 (1.5)");
     EXPECT("[scene]\nstages = tissue\n[tissue]\netas = 1\ncases = 5\n", "t.ini:5: [tissue] cases = '5'", "element 1 (5) out of range");
     EXPECT("[scene]\nstages = tissue\n[tissue]\npath = eta\netas = 1\neps_ratios = 0.5\n",

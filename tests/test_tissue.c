@@ -175,7 +175,8 @@ Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
         fol_onset o = analytic_path(10.0, FOL_PATH_RATIO, c[i]);
         cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "c = %g: %.6f vs %.6f", c[i], r.eps_xx, o.eps_xx);
         cr_assert_float_eq(r.eps_yy, c[i] * r.eps_xx, 1e-12);
-        cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+        /* at the tie the cell cannot compare the directions: it names no mode */
+        cr_assert_eq(r.mode, c[i] < 1 ? FOL_MODE_UNIAXIAL_X1 : -1);
         cr_assert_eq(o.mode, c[i] < 1 ? FOL_MODE_UNIAXIAL_X1 : FOL_MODE_CHECKERBOARD);
         cr_assert_float_eq(r.kh, hypot(o.kh, o.rho_h), 1e-9, "the cell takes the analytical |k|");
     }
@@ -396,11 +397,99 @@ Test(tissue, bad_input_is_rejected_with_a_message)
     cr_assert(strstr(e.msg, "--e3-growth needs a growth loading"), "%s", e.msg);
     p = params(10.0, FOL_TISSUE_COMPRESSION);
     p.path = FOL_PATH_RATIO;
-    p.path_value = 2.0;
+    p.path_value = 2e3;
     cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "eps_ratio = 2"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "eps_ratio = 2000 is outside [0, 1e3]"), "%s", e.msg);
     fol_tissue_result r;
     cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_EINPUT);
+    /* the reduced model cannot continue past the onset, nor take the cylinder */
+    p.path_value = 0.5;
+    p.model = FOL_TISSUE_MODEL_REDUCED;
+    cr_assert_lt(fol_tissue_model_for(&p, 1, &e), 0);
+    cr_assert(strstr(e.msg, "post-buckling needs the cell"), "%s", e.msg);
+    p.model = FOL_TISSUE_MODEL_AUTO;
+    cr_assert_eq(fol_tissue_model_for(&p, 1, &e), FOL_TISSUE_MODEL_CELL);
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    p.geometry = FOL_TISSUE_CYLINDER;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_CELL);
+}
+
+/* ---- the cell against the reduced model (one Fourier mode at a time, the same X3 mesh) ---- */
+
+static fol_tissue_result reduced_of(const fol_tissue_params *p)
+{
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_reduced_onset(p, &r, &e), FOL_OK, "%s", e.msg);
+    return r;
+}
+
+/* The plane-strain cell of the fixed wave kh converges to the reduced model's onset of that
+ * wave as its in-plane mesh is refined: the reduced model is its limit (the in-plane
+ * direction exact), on the same X3 mesh (kh fixes the cell's depth and grading; the film-side
+ * substrate element min(1/nf, L/nx) is 1/nf for nx <= 34 here).  Measured: +1.0e-1, +1.6e-3,
+ * +2.7e-5 at nx = 8, 16, 32. */
+Test(tissue, plane_strain_cell_converges_to_the_reduced_model, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.kh = 0.55;
+    double ex, ey, prev = INFINITY;
+    fol_error e;
+    cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+    const int nx[3] = {8, 16, 32};
+    for (int k = 0; k < 3; k++) {
+        p.nx = nx[k];
+        p.tol = 1e-7;
+        fol_tissue_result r = onset(&p);
+        double rel = r.eps_xx / ex - 1.0;
+        cr_assert(fabs(rel) < 0.5 * prev || fabs(rel) < 2e-6, "nx %d: cell %.9f reduced %.9f (%+.3e, before %+.3e)", nx[k],
+                  r.eps_xx, ex, rel, prev);
+        prev = fabs(rel);
+    }
+    cr_assert(prev < 1e-4, "nx 32: %+.3e", prev);
+}
+
+/* eps_yy = c eps_xx with c = 2, 4: the plane-strain cell runs its mirror image and reports
+ * the wave along X2, as the reduced model on the same X3 mesh does */
+static void check_cell_mirror(double c)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = c;
+    fol_tissue_result r = onset(&p), q = reduced_of(&p);
+    cr_assert_eq(r.model, FOL_TISSUE_MODEL_CELL);
+    cr_assert_eq(r.mirrored, 1);
+    cr_assert_eq(r.unresolved, 0);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X2, "c %g: %s", c, fol_mode_name(r.mode));
+    cr_assert_eq(q.mode, FOL_MODE_UNIAXIAL_X2);
+    cr_assert_float_eq(r.eps_yy / r.eps_xx, c, 1e-9 * c);
+    cr_assert(fabs(r.eps_yy / q.eps_yy - 1.0) < 1e-3, "c %g: cell %.9f reduced %.9f", c, r.eps_yy, q.eps_yy);
+    cr_assert(r.kh == 0.0 && fabs(r.rho_h / q.rho_h - 1.0) < 0.02, "c %g: cell (%g, %g), reduced (%g, %g)", c, r.kh,
+              r.rho_h, q.kh, q.rho_h);
+    cr_assert(fabs(r.eps_xx / r.eps_analytic - 1.0) < 3e-3, "c %g: eps_xx %g analytic %g", c, r.eps_xx, r.eps_analytic);
+}
+
+Test(tissue, plane_strain_mirror_eps_ratio_2, .init = init, .fini = fini) { check_cell_mirror(2.0); }
+Test(tissue, plane_strain_mirror_eps_ratio_4, .init = init, .fini = fini) { check_cell_mirror(4.0); }
+
+/* Equi-biaxial: every direction ties (the reduced model: checkerboard, tie); the plane-strain
+ * cell finds the same onset load but names no mode, as it cannot compare them */
+Test(tissue, plane_strain_tie_names_no_mode, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = 1.0;
+    fol_tissue_result r = onset(&p), q = reduced_of(&p);
+    cr_assert_eq(q.mode, FOL_MODE_CHECKERBOARD);
+    cr_assert_eq(q.tie, 1);
+    cr_assert_eq(r.unresolved, 1);
+    cr_assert_eq(r.mode, -1, "mode %d", r.mode);
+    cr_assert(fabs(r.eps_xx / q.eps_xx - 1.0) < 1e-3, "cell %.9f reduced %.9f", r.eps_xx, q.eps_xx);
+    /* off the tie the cell names its mode again */
+    p.path_value = 0.5;
+    r = onset(&p);
+    cr_assert_eq(r.unresolved, 0);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
 }
 
 static int folia(const char *args, char *out, size_t n)
@@ -435,8 +524,8 @@ Test(tissue, a_failing_newton_step_says_where_and_writes_no_result)
      * load step cannot converge, after four step halvings */
     char out[8192];
     setenv("PETSC_OPTIONS", "-tissue_snes_max_it 1 -tissue_snes_rtol 1e-30 -tissue_snes_atol 1e-300", 1);
-    int rc = folia("tissue --mu-ratio 10 --eta 1 --set tissue.nx=8 --set tissue.ns=8 --set tissue.nf=1 --json", out,
-                   sizeof out);
+    int rc = folia("tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.nx=8 --set tissue.ns=8 "
+                   "--set tissue.nf=1 --json", out, sizeof out);
     unsetenv("PETSC_OPTIONS");
     cr_assert_eq(rc, 1, "%s", out);
     cr_assert(strstr(out, "Newton did not converge at load step 1") && strstr(out, "after 4 step halvings") &&
@@ -450,7 +539,8 @@ Test(tissue, command_json_and_two_ranks_agree)
     /* the onset is found by integer (inertia) decisions only: 2 MPI ranks give the
      * same bracket, so the same eps to all printed digits */
     char one[8192], two[8192], cmd[1024];
-    const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.nx=16 --set tissue.nf=2 --set tissue.ns=16 --json";
+    const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.nx=16 --set tissue.nf=2 "
+                       "--set tissue.ns=16 --json";
     cr_assert_eq(folia(args, one, sizeof one), 0, "%s", one);
     const char *exe = getenv("FOLIA_EXE");
     snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s %s 2>&1", exe, args); /* one core is enough */
@@ -467,6 +557,22 @@ Test(tissue, command_json_and_two_ranks_agree)
     }
     cr_assert(strstr(two, "\"ranks\": 2"), "%s", two);
     cr_assert(strstr(one, "\"mode\": \"uniaxial-x1\""), "%s", one);
+    cr_assert(strstr(one, "\"model\": \"cell\""), "%s", one);
+}
+
+Test(tissue, command_takes_the_reduced_model_by_default)
+{
+    /* the issue's refused point: eps_yy = 2 eps_xx, uniaxial-x2 in milliseconds, and the
+     * equi-biaxial tie as the stability stage reports it */
+    char out[8192];
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 2 --json", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "\"model\": \"reduced\"") && strstr(out, "\"mode\": \"uniaxial-x2\"") &&
+                  strstr(out, "\"kh\": 0,"),
+              "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 1", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "by the reduced model") && strstr(out, "mode = checkerboard (tie"), "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 1 --set tissue.model=cell", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "by the cell") && strstr(out, "mode = not named") && strstr(out, "cannot compare"), "%s", out);
 }
 
 Test(tissue, hdf5_calls_bind_to_the_serial_library)

@@ -39,7 +39,9 @@ static void teardown(void)
 
 TestSuite(tissue_stage, .init = setup, .fini = teardown, .timeout = 300);
 
-#define MESH "nx = 16\nnf = 2\nns = 16\n"
+#define POST "post_steps = 7\npost_from = 0.9\npost_to = 1.2\npost_amplitude = 5e-3\n"
+/* the cell (tissue.model = cell): these tests are of its search, checkpoints and fields */
+#define MESH "model = cell\nnx = 16\nnf = 2\nns = 16\n"
 /* compression and case 1 (film growth with e3 growth) at eps_yy/eps_xx = 0 and 0.5 */
 static const char *SCENE = "[scene]\nstages = tissue\n[tissue]\nmu_ratio = 10\ncases = 0, 1\npath = ratio\n"
                            "eps_ratios = 0, 0.5\n" MESH;
@@ -420,6 +422,53 @@ Test(tissue_stage, growth_from_the_fit_grows_the_film_along_F)
     fol_h5_close(&h);
 }
 
+/* tissue.model = auto (the default): the flat onsets by the reduced model, both sides of
+ * equi-biaxial (c = 2: uniaxial-x2, which plane strain refused before), the model in the
+ * file (column and attribute), no control net or XDMF grid for them; the same point by the
+ * plane-strain cell (its mirror image) within its in-plane discretisation error. */
+Test(tissue_stage, the_reduced_model_answers_flat_onsets_by_default)
+{
+    char out[512], cell[512];
+    snprintf(out, sizeof out, "%s/r.h5", dir);
+    snprintf(cell, sizeof cell, "%s/rc.h5", dir);
+    fol_error e;
+    fol_run_summary sum;
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\nmu_ratio = 10\npath = ratio\neps_ratios = 0.5, 2\n", out,
+                          &sum, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\nmu_ratio = 10\npath = ratio\neps_ratios = 0.5, 2\n"
+                          "model = cell\n", cell, &sum, &e), FOL_OK, "%s", e.msg);
+    fol_h5 h, c;
+    cr_assert_eq(fol_h5_open_read(&h, out, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(fol_h5_open_read(&c, cell, &e), FOL_OK, "%s", e.msg);
+    size_t n, m;
+    int32_t *model = read_all(&h, "/tissue/model", 'i', &n), *mode = read_all(&h, "/tissue/mode", 'i', &m);
+    int32_t *cmodel = read_all(&c, "/tissue/model", 'i', &m), *cmode = read_all(&c, "/tissue/mode", 'i', &m);
+    int32_t *mirrored = read_all(&c, "/tissue/mirrored", 'i', &m);
+    double *ey = read_all(&h, "/tissue/eps_yy", 'd', &m), *cey = read_all(&c, "/tissue/eps_yy", 'd', &m);
+    double *rho = read_all(&h, "/tissue/rho_h", 'd', &m), *kh = read_all(&h, "/tissue/kh", 'd', &m);
+    cr_assert_eq(n, 2);
+    for (int i = 0; i < 2; i++) {
+        cr_assert_eq(model[i], FOL_TISSUE_MODEL_REDUCED);
+        cr_assert_eq(cmodel[i], FOL_TISSUE_MODEL_CELL);
+        cr_assert_eq(mode[i], i ? FOL_MODE_UNIAXIAL_X2 : FOL_MODE_UNIAXIAL_X1);
+        cr_assert_eq(cmode[i], mode[i]);
+        cr_assert_eq(mirrored[i], i);
+        cr_assert(fabs(cey[i] / ey[i] - 1.0) < 1e-3, "point %d: cell eps_yy %.9f, reduced %.9f", i, cey[i], ey[i]);
+    }
+    cr_assert(kh[1] == 0.0 && rho[1] > 0.5 && rho[1] < 0.6, "c = 2: kh %g rho_h %g", kh[1], rho[1]);
+    cr_assert(!fol_h5_exists(&h, "/tissue/point_0/mesh") && fol_h5_exists(&c, "/tissue/point_0/mesh"));
+    char *name = NULL;
+    cr_assert_eq(fol_h5_read_attr_text(&h, "/tissue/point_1", "model", &name, &e), FOL_OK, "%s", e.msg);
+    cr_assert_str_eq(name, "reduced");
+    free(name);
+    free(model); free(mode); free(cmodel); free(cmode); free(mirrored); free(ey); free(cey); free(rho); free(kh);
+    fol_h5_close(&h);
+    fol_h5_close(&c);
+    /* post-buckling needs the cell: tissue.model = reduced cannot give it */
+    cr_assert_eq(run_text("[scene]\nstages = tissue\n[tissue]\netas = 1\nmodel = reduced\n" POST, out, &sum, &e), FOL_EINPUT);
+    cr_assert(strstr(e.msg, "post-buckling needs the cell"), "%s", e.msg);
+}
+
 /* folia info prints the points; folia plot overlays them on the Fig 8 curve. */
 Test(tissue_stage, info_table_and_fig8_overlay)
 {
@@ -435,7 +484,6 @@ Test(tissue_stage, info_table_and_fig8_overlay)
 
 /* ---- post-buckling through the stage (post_steps > 0) ------------------------------------- */
 
-#define POST "post_steps = 7\npost_from = 0.9\npost_to = 1.2\npost_amplitude = 5e-3\n"
 
 /* a direct call's frames, kept by the callback (rank 0) */
 typedef struct frames {

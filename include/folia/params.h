@@ -169,7 +169,14 @@ typedef struct fol_tissue_params {
      * g_i(t) = g_i^s with s = ln g1(t) / ln g1, so t = 1 - 1/g1 is the given F^g. */
     double g1, g2, g3;
     int post_control;  /* enum fol_tissue_post_control (fol_tissue_postbuckle only) */
+    int model;         /* enum fol_tissue_model: which model answers an onset */
 } fol_tissue_params;
+
+/* The model of an onset (tissue.model): auto takes the reduced model (one Fourier mode at
+ * a time, src/tissue/tissue_reduced.c) for the onset of the flat box along a path's
+ * loading and the cell (tissue_cell.h) where a point needs the field (post-buckling, the
+ * cylinder, a given growth); reduced and cell force one. */
+enum fol_tissue_model { FOL_TISSUE_MODEL_AUTO = 0, FOL_TISSUE_MODEL_REDUCED = 1, FOL_TISSUE_MODEL_CELL = 2 };
 
 enum fol_tissue_growth { FOL_TISSUE_GROWTH_PATH = 0, FOL_TISSUE_GROWTH_FIT = 1 };
 

@@ -69,12 +69,22 @@ typedef struct fol_tissue_result {
     double kh_cell;         /* 2 pi waves h / L of the cell in that configuration */
     double kh_analytic, rho_analytic, eps_analytic; /* the analytical onset along the same path */
     int mode_analytic;      /* and its mode */
+    int tie_analytic;       /* and its tie flag */
     int el_x, el_y, el_z;   /* elements along X1, X2 (3-D) and X3 */
     long dofs;
     int steps;              /* converged load steps (Newton solves) */
     int newton_its;         /* Newton iterations over all steps */
     int ranks;              /* MPI processes */
     double seconds;         /* wall time */
+    int model;              /* enum fol_tissue_model of folia/params.h: the model that answered
+                             * (FOL_TISSUE_MODEL_REDUCED or FOL_TISSUE_MODEL_CELL) */
+    long evals;             /* reduced model: stiffness determinants evaluated (cell: 0) */
+    int mirrored;           /* plane-strain cell: 1 when it ran the mirror image (axes swapped:
+                             * eps_yy > eps_xx, or the fit's F22 > F11); the result is in the
+                             * point's axes, t_lo, t_hi, history and the field in the cell's */
+    int unresolved;         /* plane-strain cell: 1 when the analytical onset is no wave along
+                             * the cell's X1 (checkerboard, oblique, a tie: near equi-biaxial),
+                             * so the cell cannot compare the competing modes; mode is then -1 */
     int n_history;          /* load steps in history (the first FOL_TISSUE_MAX_HISTORY) */
     fol_tissue_load_step history[FOL_TISSUE_MAX_HISTORY];
 } fol_tissue_result;
@@ -110,6 +120,37 @@ FOL_API int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out,
  * free it with fol_tissue_field_free (also zeroed on failure). */
 FOL_API int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
                                    fol_error *err);
+
+/* ---- the reduced model (no PETSc) ------------------------------------------------- */
+
+/* The onset of the flat box (tissue.geometry = box, the path's growth: g1 = 0) one Fourier
+ * mode at a time: for each reference wave vector (k1, k2) the through-thickness problem on
+ * the X3 space of the cell of p (degree, nf, ns, depth, interface, integration, nu as the
+ * cell's), minimised over the wave vector by the stability stage's search with its snap
+ * and tie rule.  Fills eps_xx, eps_yy, g, the bracket t_lo, t_hi = t (1 -+ tol) with its
+ * smallest eigenvalues eig_lo > 0 > eig_hi, kh, rho_h (film's stress-free configuration),
+ * mode, tie, the *_analytic fields, el_z, dofs (unknowns), evals, seconds, model; no cell
+ * fields (el_x, kh_cell, wave_m, history).  Any dim and eps_ratio in [0, 1e3]; dim only
+ * picks the cell whose X3 mesh is copied (its substrate depth). */
+FOL_API int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
+
+/* The model that answers the onset of p (tissue.model): FOL_TISSUE_MODEL_REDUCED or _CELL.
+ * auto: the reduced model for the flat box (geometry box) along the path's growth (g1 = 0)
+ * when the point does not continue past the onset (post = 0), else the cell (post-buckling,
+ * the cylinder and a given growth need its field).  FOL_EINPUT (negative return, message in
+ * err) for tissue.model = reduced where only the cell can answer. */
+FOL_API int fol_tissue_model_for(const fol_tissue_params *p, int post, fol_error *err);
+
+/* The onset of p by the model fol_tissue_model_for(p, 0) picks (out->model says which). */
+FOL_API int fol_tissue_onset_auto(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
+
+/* "auto", "reduced", "cell"; "unknown" otherwise. */
+FOL_API const char *fol_tissue_model_name(int model);
+
+/* The critical load of the fixed reference wave vector (k1, k2) h (not both 0) along p's
+ * path: the strains at which its stiffness first becomes singular. */
+FOL_API int fol_tissue_reduced_critical(const fol_tissue_params *p, double k1, double k2, double *eps_xx,
+                                        double *eps_yy, fol_error *err);
 
 /* ---- post-buckling (Fig 9d): continuation through the onset ------------------------- */
 

@@ -19,16 +19,25 @@ static void usage(FILE *f)
           "                    [--set tissue.KEY=VALUE]... [--json]\n"
           "\n"
           "Onset of wrinkling of the numerical film/substrate bilayer: neo-Hookean layers\n"
-          "(mu_f / mu_s = R, nearly incompressible) on quadratic B-splines, loaded step by step\n"
-          "with Newton's method until the tangent stiffness has a negative eigenvalue (MUMPS\n"
-          "inertia, bisected on the load); the mode is its eigenvector (SLEPc), named from the\n"
-          "top surface's Fourier content.  The cell is periodic, one wavelength wide at the\n"
-          "analytical critical wave vector: plane strain in (X1, X3) by default (tissue.dim = 2,\n"
-          "the uniaxial-x1 family only), or the 3-D cell (tissue.dim = 3, every mode).\n"
+          "(mu_f / mu_s = R, nearly incompressible) on quadratic B-splines.  Two models\n"
+          "(tissue.model = auto|reduced|cell; auto: the reduced one, which answers every flat\n"
+          "onset of this command):\n"
+          "  reduced  the prestate is homogeneous in the plane, so the incremental problem\n"
+          "           separates into waves exp(i (k1 X1 + k2 X2)): per wave vector a small\n"
+          "           through-thickness problem on the cell's X3 B-splines whose stiffness turns\n"
+          "           singular at the onset, minimised over the wave vector as `folia stability`\n"
+          "           does (every mode and eps_ratio, ties; milliseconds).\n"
+          "  cell     the periodic cell loaded step by step with Newton's method until the tangent\n"
+          "           has a negative eigenvalue (MUMPS inertia, bisected on the load), the mode its\n"
+          "           eigenvector (SLEPc), named from the top surface's Fourier content; one\n"
+          "           wavelength of the analytical critical wave vector wide: plane strain in\n"
+          "           (X1, X3) (tissue.dim = 2: waves along X1; eps_yy > eps_xx runs the mirror\n"
+          "           image and reports uniaxial-x2; near equi-biaxial it names no mode, as it\n"
+          "           cannot compare the competing ones) or 3-D (tissue.dim = 3, every mode).\n"
           "\n"
           "  --mu-ratio R    mu_f / mu_s, in [1, 1e4]\n"
           "  --eta E         eps_yy = 1 - E held, E in (0, 1]: plane strain is --eta 1\n"
-          "  --eps-ratio C   eps_yy = C eps_xx, C in [0, 1] (2-D) or [0, 1e3] (3-D)\n"
+          "  --eps-ratio C   eps_yy = C eps_xx, C in [0, 1e3]\n"
           "  --loading L     compression (default): the cell compressed through its boundary;\n"
           "                  film-growth: the film grows F^g = diag(1/(1 - eps_xx), 1/(1 - eps_yy), g3);\n"
           "                  bilayer-growth: film and substrate grow so\n"
@@ -41,7 +50,8 @@ static void usage(FILE *f)
           "eps_xx, eps_yy are the compressive strains at onset (growth: the equivalent strains\n"
           "1 - 1/g); kh, rho_h the mode's wave numbers times h in the film's stress-free\n"
           "configuration; eig_lo > 0 > eig_hi the smallest eigenvalue of the tangent at the ends\n"
-          "of the final load bracket [t_lo, t_hi].  PETSc options (PETSC_OPTIONS) with prefix\n"
+          "of the final load bracket [t_lo, t_hi] (reduced: t (1 -+ tissue.tol), the stiffness of the\n"
+          "critical wave); JSON model says which model answered, qh = |(kh, rho_h)|.  PETSc options (PETSC_OPTIONS) with prefix\n"
           "tissue_ reach the solvers, e.g. -tissue_snes_monitor.  Runs under mpirun -np N.\n",
           f);
 }
@@ -125,7 +135,10 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
 {
     const double err = (r->eps_xx - r->eps_analytic) / r->eps_analytic;
     if (json) {
-        printf("{\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, "
+        printf("{\"model\": \"%s\", \"mirrored\": %s, \"unresolved\": %s, \"evals\": %ld, \"qh\": %.8g, ",
+               fol_tissue_model_name(r->model), r->mirrored ? "true" : "false", r->unresolved ? "true" : "false", r->evals,
+               hypot(r->kh, r->rho_h));
+        printf("\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, "
                "\"wave_m\": [%d, %d], \"mode_fraction\": %.4f, \"mode_analytic\": \"%s\", \"tie\": %s, \"n_neg\": %d, \"mu_ratio\": %.10g, \"loading\": \"%s\", \"e3_growth\": %s, "
                "\"g\": [%.10g, %.10g, %.10g], \"t_lo\": %.10g, \"t_hi\": %.10g, \"eig_lo\": %.6g, \"eig_hi\": %.6g, "
                "\"mesh\": {\"dim\": %d, \"degree\": %d, \"el_x\": %d, \"el_y\": %d, \"el_z\": %d, \"dofs\": %ld, "
@@ -140,27 +153,40 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
                r->steps, r->newton_its, r->ranks, r->seconds);
         return;
     }
-    printf("tissue onset for mu_f/mu_s = %g, %s%s:\n", p->mu_ratio, fol_tissue_loading_name(p->loading),
-           p->e3_growth ? " with e3 growth" : "");
+    printf("tissue onset for mu_f/mu_s = %g, %s%s, by the %s:\n", p->mu_ratio, fol_tissue_loading_name(p->loading),
+           p->e3_growth ? " with e3 growth" : "",
+           r->model == FOL_TISSUE_MODEL_REDUCED ? "reduced model (one Fourier mode at a time; tissue.model = cell for the cell)"
+           : r->mirrored ? "cell (its mirror image: X1 <-> X2)" : "cell");
     printf("  eps_xx = %.8g  eps_yy = %.8g  (analytical, compression: eps_xx = %.8g; %+.3f %%)\n", r->eps_xx,
            r->eps_yy, r->eps_analytic, 100.0 * err);
-    printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (cell kh = %.6g; analytical: %s, kh = %.6g, rho_h = %.6g)\n",
-           fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh, r->rho_h, r->kh_cell,
-           fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
-    if (p->dim == 2 && (r->mode_analytic == FOL_MODE_UNIAXIAL_X2 || r->mode_analytic == FOL_MODE_OBLIQUE))
-        printf("  note: the analytical critical mode is %s, which the plane-strain cell cannot take; this is the\n"
-               "        onset of the uniaxial-x1 family (the 3-D cell: --set tissue.dim=3)\n",
-               fol_mode_name(r->mode_analytic));
+    char cell_kh[48] = "";
+    if (r->model == FOL_TISSUE_MODEL_CELL)
+        snprintf(cell_kh, sizeof cell_kh, "cell kh = %.6g; ", r->kh_cell);
+    printf("  mode = %s%s  kh = %.6g  rho_h = %.6g  (%sanalytical: %s, kh = %.6g, rho_h = %.6g)\n",
+           r->unresolved ? "not named" : fol_mode_name(r->mode), r->tie ? " (tie: modes cross together)" : "", r->kh,
+           r->rho_h, cell_kh, fol_mode_name(r->mode_analytic), r->kh_analytic, r->rho_analytic);
+    if (r->unresolved)
+        printf("  note: the analytical onset is %s%s, a wave the plane-strain cell cannot\n"
+               "        take: it cannot compare the competing modes, so it names none; this is the\n"
+               "        onset of the waves along its X1 (every mode: tissue.model = reduced, or\n"
+               "        --set tissue.dim=3)\n",
+               fol_mode_name(r->mode_analytic), r->tie_analytic ? " (a tie of directions)" : "");
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
-    if (p->dim == 3)
+    if (r->model == FOL_TISSUE_MODEL_REDUCED)
+        printf("  mesh: X3 only, degree %d, %d elements, %ld unknowns per wave vector, %s integration; %ld determinants\n",
+               p->degree, r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full", r->evals);
+    else if (p->dim == 3)
         printf("  mesh: 3-D, degree %d, %d x %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x,
                r->el_y, r->el_z, r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
     else
         printf("  mesh: 2-D, degree %d, %d x %d elements, %ld dofs, %s integration\n", p->degree, r->el_x, r->el_z,
                r->dofs, p->integration == FOL_TISSUE_SRI ? "selective reduced" : "full");
-    printf("  %d load steps, %d Newton iterations, %.2f s on %d process%s\n", r->steps, r->newton_its, r->seconds,
-           r->ranks, r->ranks == 1 ? "" : "es");
+    if (r->model == FOL_TISSUE_MODEL_REDUCED)
+        printf("  %.3f s on one thread\n", r->seconds);
+    else
+        printf("  %d load steps, %d Newton iterations, %.2f s on %d process%s\n", r->steps, r->newton_its, r->seconds,
+               r->ranks, r->ranks == 1 ? "" : "es");
 }
 
 int fol_cli_tissue(int argc, char **argv)
@@ -174,6 +200,18 @@ int fol_cli_tissue(int argc, char **argv)
     fol_error err;
     fol_error_clear(&err);
     fol_tissue_result r;
+    const int model = fol_tissue_model_for(&p, 0, &err);
+    if (model < 0) {
+        fprintf(stderr, "folia %s\n", err.msg);
+        return fol_cli_exit_status(-model);
+    }
+    if (model == FOL_TISSUE_MODEL_REDUCED) { /* no PETSc */
+        if ((rc = fol_tissue_reduced_onset(&p, &r, &err)))
+            fprintf(stderr, "folia %s\n", err.msg);
+        else
+            print(&p, &r, json);
+        return fol_cli_exit_status(rc);
+    }
     if ((rc = fol_tissue_init(&err))) {
         fprintf(stderr, "folia %s\n", err.msg);
         return fol_cli_exit_status(rc);

@@ -117,6 +117,134 @@ int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *r
     return st;
 }
 
+static int check_band(int n, int kd, int ldab, const char *what, fol_error *err)
+{
+    if (n < 1 || kd < 0 || kd >= n)
+        return fol_error_set(err, FOL_EINPUT, "%s: bad band size n = %d, kd = %d", what, n, kd);
+    if (ldab < kd + 1)
+        return fol_error_set(err, FOL_EINPUT, "%s: ldab = %d < kd + 1 = %d", what, ldab, kd + 1);
+    return FOL_OK;
+}
+
+int fol_sym_band_eigmin_colmajor(int n, int kd, const double *ab, int ldab, double *lam, fol_error *err)
+{
+    int st = check_band(n, kd, ldab, "fol_sym_band_eigmin", err);
+    if (st)
+        return st;
+    /* dsbevx overwrites the band (its tridiagonal reduction): work on a copy */
+    double *a = malloc((size_t)ldab * n * sizeof *a), *w = malloc((size_t)n * sizeof *w);
+    lapack_int *ifail = malloc((size_t)n * sizeof *ifail);
+    if (!a || !w || !ifail) {
+        free(a), free(w), free(ifail);
+        return fol_error_set(err, FOL_ENOMEM, "fol_sym_band_eigmin: no memory for n = %d", n);
+    }
+    memcpy(a, ab, (size_t)ldab * n * sizeof *a);
+    lapack_int m = 0;
+    double q = 0.0, z = 0.0;
+    SERIAL_BEGIN;
+    lapack_int info = LAPACKE_dsbevx(LAPACK_COL_MAJOR, 'N', 'I', 'U', n, kd, a, ldab, &q, 1, 0.0, 0.0, 1, 1,
+                                     2.0 * LAPACKE_dlamch('S'), &m, w, &z, 1, ifail);
+    SERIAL_END;
+    st = lapack_status(info, "LAPACKE_dsbevx", err);
+    if (!st && m != 1)
+        st = fol_error_set(err, FOL_ENUMERIC, "LAPACKE_dsbevx: %d eigenvalues found, 1 asked", (int)m);
+    if (!st)
+        *lam = w[0];
+    free(a), free(w), free(ifail);
+    return st;
+}
+
+/* log|det| of the symmetric positive definite band matrix ab by Cholesky (LAPACK dpbtrf
+ * on a copy in g; LAPACK's own interface: LAPACKE's NaN check of the band would cost a
+ * fifth of the factorisation); 0 when it is not positive definite */
+static int band_cholesky_logdet(int n, int kd, const double *ab, int ldab, double *g, double *logdet)
+{
+    for (int j = 0; j < n; j++)
+        memcpy(g + (size_t)j * (kd + 1), ab + (size_t)j * ldab, (size_t)(kd + 1) * sizeof *g);
+    lapack_int N = n, KD = kd, LD = kd + 1, info = 0;
+    LAPACK_dpbtrf("U", &N, &KD, g, &LD, &info);
+    if (info != 0)
+        return 0;
+    double l = 0.0;
+    for (int j = 0; j < n; j++)
+        l += log(g[kd + (size_t)j * (kd + 1)]);
+    *logdet = 2.0 * l;
+    return 1;
+}
+
+/* sign and log|det| of the symmetric band matrix ab by LU with partial pivoting of its
+ * general band copy g (ld = 3 kd + 1 rows; LAPACK dgbtrf); sign 0 when singular */
+static int band_lu_logdet(int n, int kd, const double *ab, int ldab, double *g, lapack_int *ipiv, int *sign,
+                          double *logdet)
+{
+    const int ld = 3 * kd + 1;
+    memset(g, 0, (size_t)ld * n * sizeof *g);
+    for (int j = 0; j < n; j++)
+        for (int i = j - kd > 0 ? j - kd : 0; i <= j; i++) {
+            double v = ab[kd + i - j + (size_t)j * ldab];
+            g[2 * kd + i - j + (size_t)j * ld] = v;  /* A(i, j), row kl + ku + i - j */
+            g[2 * kd + j - i + (size_t)i * ld] = v;  /* A(j, i) */
+        }
+    lapack_int N = n, KL = kd, LD = ld, info = 0;
+    LAPACK_dgbtrf(&N, &N, &KL, &KL, g, &LD, ipiv, &info);
+    if (info < 0)
+        return (int)info;
+    /* info > 0: an exactly zero pivot, a singular matrix */
+    int sg = info > 0 ? 0 : 1;
+    double la = 0.0;
+    for (int j = 0; j < n && sg; j++) {
+        double u = g[2 * kd + (size_t)j * ld];
+        la += log(fabs(u));
+        if ((u < 0.0) != (ipiv[j] != j + 1)) /* a negative pivot or a row swap flips the sign */
+            sg = -sg;
+    }
+    *sign = sg;
+    *logdet = la;
+    return 0;
+}
+
+int fol_sym_band_det_colmajor(int n, int kd, const double *ab, int ldab, int *sign, double *logabs,
+                              fol_error *err)
+{
+    int st = check_band(n, kd, ldab, "fol_sym_band_det", err);
+    if (st)
+        return st;
+    double log_diag = 0.0;
+    for (int j = 0; j < n; j++) {
+        double d = ab[kd + (size_t)j * ldab];
+        if (d == 0.0)
+            return fol_error_set(err, FOL_EINPUT, "fol_sym_band_det: zero diagonal entry %d", j);
+        log_diag += log(fabs(d));
+    }
+    const size_t ng = (size_t)(3 * kd + 1) * n;
+    double gbuf[4096];
+    double *g = ng <= sizeof gbuf / sizeof *gbuf ? gbuf : malloc(ng * sizeof *g);
+    lapack_int ibuf[512];
+    lapack_int *ipiv = n <= 512 ? ibuf : malloc((size_t)n * sizeof *ipiv);
+    if (!g || !ipiv) {
+        if (g != gbuf) free(g);
+        if (ipiv != ibuf) free(ipiv);
+        return fol_error_set(err, FOL_ENOMEM, "fol_sym_band_det: no memory for n = %d", n);
+    }
+    /* positive definite (the stable side, most calls of an onset search): Cholesky, a
+     * quarter of the LU's work; else the LU for the sign */
+    double ld = 0.0;
+    int sg = 1, info = 0;
+    SERIAL_BEGIN;
+    if (!band_cholesky_logdet(n, kd, ab, ldab, g, &ld))
+        info = band_lu_logdet(n, kd, ab, ldab, g, ipiv, &sg, &ld);
+    SERIAL_END;
+    if (info < 0)
+        st = lapack_status(info, "LAPACK dgbtrf", err);
+    else {
+        *sign = sg;
+        *logabs = sg ? ld - log_diag : -INFINITY;
+    }
+    if (g != gbuf) free(g);
+    if (ipiv != ibuf) free(ipiv);
+    return st;
+}
+
 int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, fol_error *err)
 {
     int st = check_dims(m, n, lda, "fol_cond2", err);

@@ -159,6 +159,23 @@ int fol_solve(int n, int nrhs, double *a, int lda, double *b, int ldb, double *r
  * singular values in decreasing order. */
 int fol_cond2(int m, int n, const double *a, int lda, double *s, double *cond, fol_error *err);
 
+/* Symmetric band matrices (the tissue model's through-thickness problems) in LAPACK's
+ * upper band storage, column-major: A(i, j) for max(0, j - kd) <= i <= j at
+ * ab[kd + i - j + j * ldab], ldab >= kd + 1 (kd: the superdiagonals).  ab is not modified. */
+
+/* The smallest eigenvalue of the n x n symmetric band matrix (LAPACKE_dsbevx, range 'I',
+ * abstol 2 dlamch('S'): the eigenvalue to full accuracy) into *lam. */
+int fol_sym_band_eigmin_colmajor(int n, int kd, const double *ab, int ldab, double *lam, fol_error *err);
+
+/* The determinant of the n x n symmetric band matrix scaled by its diagonal,
+ * det A / prod_i |A(i, i)| (Hadamard: in [-1, 1]), as *sign (-1, 0, 1) and *logabs =
+ * log|.| (-INFINITY when singular), by LU with partial pivoting of its general band copy
+ * (LAPACKE_dgbtrf, O(n kd^2)).  Its sign changes where an eigenvalue crosses zero
+ * (Sylvester), an order of magnitude cheaper than the eigenvalue itself.  A zero diagonal
+ * entry is FOL_EINPUT. */
+int fol_sym_band_det_colmajor(int n, int kd, const double *ab, int ldab, int *sign, double *logabs,
+                              fol_error *err);
+
 /* --- batches ------------------------------------------------------------------------ */
 
 /* One item of a batch: solve problem i of ctx, writing only item i's outputs; FOL_OK or a

@@ -20,15 +20,10 @@ int fol_tissue_check(const fol_tissue_params *p, fol_error *err)
     if (p->path == FOL_PATH_ETA) {
         if (!(p->path_value > 0.0 && p->path_value <= 1.0))
             return fol_error_set(err, FOL_EINPUT, "tissue: eta = %g is outside (0, 1]", p->path_value);
-    } else if (p->path == FOL_PATH_RATIO && p->dim == 3) {
+    } else if (p->path == FOL_PATH_RATIO) {
+        /* (plane strain with eps_yy > eps_xx runs the mirror image: src/tissue/tissue_onset.c) */
         if (!(p->path_value >= 0.0 && p->path_value <= 1e3))
             return fol_error_set(err, FOL_EINPUT, "tissue: eps_ratio = %g is outside [0, 1e3]", p->path_value);
-    } else if (p->path == FOL_PATH_RATIO) {
-        if (!(p->path_value >= 0.0 && p->path_value <= 1.0))
-            return fol_error_set(err, FOL_EINPUT,
-                                 "tissue: eps_ratio = %g is outside [0, 1]: the plane-strain cell follows wrinkles "
-                                 "along X1, which need eps_xx >= eps_yy",
-                                 p->path_value);
     } else {
         return fol_error_set(err, FOL_EINPUT, "tissue: path must be eta or ratio");
     }

@@ -142,7 +142,8 @@ static int read_records(run_ctx *x, fol_h5 *h, fol_error *err)
         }
         t->res[i] = res[k];
         snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/mesh", i);
-        rc = read_field(h, g, &t->field[i], err);
+        if (fol_h5_exists(h, g)) /* (a point of the reduced model has none) */
+            rc = read_field(h, g, &t->field[i], err);
         snprintf(g, sizeof g, "/checkpoint/tissue/point_%d/post", i);
         if (!rc && fol_h5_exists(h, g))
             rc = read_post(h, g, &t->post[i], err);
@@ -237,6 +238,7 @@ static const column COLUMNS[] = {
     R("kh_analytic", 'd', kh_analytic), R("mode_analytic", 'i', mode_analytic), R("el_x", 'i', el_x),
     R("el_y", 'i', el_y), R("el_z", 'i', el_z), R("dofs", 'l', dofs), R("steps", 'i', steps),
     R("newton_its", 'i', newton_its), R("ranks", 'i', ranks), R("seconds", 'd', seconds),
+    R("model", 'i', model), R("evals", 'l', evals), R("mirrored", 'i', mirrored), R("unresolved", 'i', unresolved),
 };
 #undef R
 #undef P
@@ -333,6 +335,13 @@ static int write_point_group(fol_h5 *h, const char *root, const tissue_results *
     W(i32, sub, "n_neg", iv, 1, &n)
     W(i32, sub, "newton_its", iv + n, 1, &n)
     W(f64, sub, "eig", tv + n, 1, &n)
+    snprintf(g, sizeof g, "%s/point_%d", root, i);
+    if (!rc) rc = fol_h5_attr_text(h, g, "model", fol_tissue_model_name(r->model), err);
+    if (!f->n1) { /* the reduced model: no cell, no control net */
+        free(tv);
+        free(iv);
+        return rc;
+    }
     snprintf(sub, sizeof sub, "point_%d/mesh", i);
     W(f64, sub, "X", f->X, 2, d)
     W(f64, sub, "u", f->u, 2, d)
@@ -484,7 +493,11 @@ int fol_results_write_tissue(fol_h5 *h, const run_ctx *x, const char *root, fol_
                               "path_value eta or eps_yy/eps_xx; kappa_index the fit's kappa (growth = fit, -1: none), "
                               "growth_given the given F^g = diag(g1, g2, g3) in the cell's frame (0 0 0: the path's growth; the "
                               "load follows g1(t) = 1/(1 - t), g_i = g_i^s, s = ln g1(t) / ln g1, so the given growth is "
-                              "t = 1 - 1/g1; swapped = 1: the "
+                              "t = 1 - 1/g1; model 1 the reduced model (one Fourier mode at a time: no history, no mesh; "
+                              "evals its determinants), 2 the cell (point_I has the attribute model too); mirrored = 1: a "
+                              "plane-strain cell ran the mirror image (eps_yy > eps_xx or swapped); unresolved = 1: a plane-strain "
+                              "cell whose analytical onset is no wave along its X1 (near equi-biaxial), mode -1 as it cannot "
+                              "compare the competing modes; swapped = 1: the "
                               "plane-strain cell's X1 is the fit's X2, the larger in-plane growth; the strains, g, kh, rho_h "
                               "and mode are in the fit's frame, the control net in the cell's); eps_xx, eps_yy the (equivalent) "
                               "strains at onset, g the growth there; [t_lo, t_hi] the final load bracket; point_I/history "
@@ -520,6 +533,8 @@ int fol_tissue_write_xdmf(const run_ctx *x, const char *output, char *written, s
     for (int i = 0; i < t->n; i++) {
         const fol_tissue_field *f = &t->field[i];
         size_t n = (size_t)f->n1 * f->n2 * f->n3;
+        if (!f->n1)
+            continue; /* the reduced model's points have no mesh */
         PUT("   <Grid Name=\"point_%d\" GridType=\"Uniform\">\n    <Time Value=\"%d\"/>\n", i, i);
         const int three = f->n2 > 1, nv = three ? 8 : 4;
         size_t nc = (size_t)(f->n1 - 1) * (three ? f->n2 - 1 : 1) * (f->n3 - 1);

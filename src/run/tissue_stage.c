@@ -16,6 +16,7 @@
 #include "run/checkpoint.h"
 #include "run/distribute.h"
 #include "run/run_state.h"
+#include "tissue/tissue_column.h"
 #include "tissue/tissue_record.h"
 
 /* growth = fit: one point per kappa, the given growth (tissue.g1, g2, g3 of
@@ -87,22 +88,6 @@ static void swap2(double *a, double *b)
     double t = *a;
     *a = *b;
     *b = t;
-}
-
-/* a plane-strain result of a cell whose X1 is the fit's X2, in the fit's frame */
-static void unswap(fol_tissue_result *r)
-{
-    swap2(&r->eps_xx, &r->eps_yy);
-    swap2(&r->g[0], &r->g[1]);
-    swap2(&r->kh, &r->rho_h);
-    swap2(&r->kh_analytic, &r->rho_analytic);
-    int m = r->wave_m;
-    r->wave_m = 0;
-    r->wave_m2 = m;
-    if (r->mode == FOL_MODE_UNIAXIAL_X1)
-        r->mode = FOL_MODE_UNIAXIAL_X2;
-    if (r->mode_analytic == FOL_MODE_UNIAXIAL_X1)
-        r->mode_analytic = FOL_MODE_UNIAXIAL_X2;
 }
 
 /* ---- post-buckling: the continuation's frames into the point's record --------------------- */
@@ -278,8 +263,12 @@ static int run_point(run_ctx *x, int i, double started, fol_error *err)
     const tissue_hooks h = point_hooks_of(x, i, &ph);
     if (h.from)
         say_resumed(x, i, h.from);
-    int rc = x->p->tissue.post_steps ? run_post(x, i, &h, &post_s, err)
-                                     : tissue_onset_hooked(&t->pt[i].par, &h, &t->res[i], &t->field[i], err);
+    /* the reduced model where it can answer (tissue.model), the cell where the field is needed */
+    const int post = x->p->tissue.post_steps > 0, model = fol_tissue_model_for(&t->pt[i].par, post, err);
+    int rc = model < 0                          ? -model
+             : post                             ? run_post(x, i, &h, &post_s, err)
+             : model == FOL_TISSUE_MODEL_REDUCED ? fol_tissue_reduced_onset(&t->pt[i].par, &t->res[i], err)
+                                                : tissue_onset_hooked(&t->pt[i].par, &h, &t->res[i], &t->field[i], err);
     if (h.from) { /* used: a later checkpoint has this run's state of the point */
         tissue_snapshot_free(&t->resume);
         t->resume_point = -1;
@@ -288,7 +277,7 @@ static int run_point(run_ctx *x, int i, double started, fol_error *err)
         return point_error(x, i, label, rc, err);
     fol_tissue_result *r = &t->res[i];
     if (t->pt[i].swapped) /* back to the fit's frame: X1 <-> X2 */
-        unswap(r);
+        tissue_result_mirror(r);
     t->done[i] = 1;
     x->sum->tissue_points_run++;
     if (x->o->progress)

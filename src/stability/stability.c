@@ -37,6 +37,7 @@
 
 #include "core/linalg.h"
 #include "folia/scene.h"
+#include "stability/stab_search.h"
 
 #define ST_PI_2 1.57079632679489661923
 #define ST_PI_4 0.78539816339744830962
@@ -189,6 +190,12 @@ static double stab_beta(double lam, double eta, double c, double s)
     return sqrt(ck * ck + sr * sr) / (lam * eta);
 }
 
+/* the analytical bilayer as a model of the search (stab_search.h) */
+static double analytic_det(double lam, double eta, double H, double c, double s, const void *ctx)
+{
+    return bilayer_det(stab_beta(lam, eta, c, s), 1.0 / (lam * eta), H, *(const double *)ctx);
+}
+
 int fol_stability_det(double lambda, double eta, double kh, double rho_h, double mu_ratio,
                       double *det, fol_error *err)
 {
@@ -233,6 +240,7 @@ static void path_stretch(const load_path *lp, double t, double *lam, double *eta
 
 typedef struct {
     load_path lp;
+    const stab_model *model; /* the function whose first root along the path is sought */
     double mr;
     double H, c, s;   /* wave vector: |.| h and direction (cos, sin) */
     double sign0;     /* sign of the determinant on the stable side */
@@ -248,7 +256,7 @@ static double ctx_det(double t, void *vp)
     stab_ctx *c = vp;
     double lam, eta;
     path_stretch(&c->lp, t, &lam, &eta);
-    double d = bilayer_det(stab_beta(lam, eta, c->c, c->s), 1.0 / (lam * eta), c->H, c->mr);
+    double d = c->model->f(lam, eta, c->H, c->c, c->s, c->model->ctx);
     c->evals++;
     if (!isfinite(d)) {
         c->bad = 1;
@@ -381,10 +389,12 @@ static void ctx_free(stab_ctx *c)
     c->minimizer = NULL;
 }
 
-static int ctx_init(stab_ctx *c, const fol_stab_params *p, const load_path *lp, fol_error *err)
+static int ctx_init(stab_ctx *c, const fol_stab_params *p, const load_path *lp, const stab_model *model,
+                    fol_error *err)
 {
     memset(c, 0, sizeof *c);
     c->lp = *lp;
+    c->model = model;
     c->mr = p->mu_ratio;
     c->root_tol = p->root_tol;
     c->solver = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
@@ -395,8 +405,9 @@ static int ctx_init(stab_ctx *c, const fol_stab_params *p, const load_path *lp, 
     }
     /* The determinant of the unstrained (stable) bilayer has one sign for every wave
      * vector and mu_ratio (it never vanishes and is continuous); a stable start of a
-     * path has that sign too (fol_stability_onset checks the eta path's start). */
-    double d0 = bilayer_det(1.0, 1.0, 1.0, c->mr);
+     * path has that sign too (fol_stability_onset checks the eta path's start).  A
+     * model's function has that property too (stab_search.h). */
+    double d0 = model->f(1.0, 1.0, 1.0, 1.0, 0.0, model->ctx);
     c->sign0 = d0 > 0.0 ? 1.0 : -1.0;
     return FOL_OK;
 }
@@ -475,6 +486,13 @@ static int root_error(int rc, const stab_ctx *c, fol_error *err)
 int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
                            double rho_h, fol_onset *out, fol_error *err)
 {
+    const stab_model an = {analytic_det, &p->mu_ratio};
+    return stab_critical_model(p, &an, path, value, kh, rho_h, out, err);
+}
+
+int stab_critical_model(const fol_stab_params *p, const stab_model *model, int path, double value, double kh,
+                        double rho_h, fol_onset *out, fol_error *err)
+{
     load_path lp;
     int rc = stab_enter_path(p, path, value, &lp, err);
     if (rc)
@@ -484,7 +502,7 @@ int fol_stability_critical(const fol_stab_params *p, int path, double value, dou
                              "stability: wave numbers kh = %g, rho_h = %g must be >= 0, finite, not both 0",
                              kh, rho_h);
     stab_ctx c;
-    if ((rc = ctx_init(&c, p, &lp, err)))
+    if ((rc = ctx_init(&c, p, &lp, model, err)))
         return rc;
     double H = hypot(kh, rho_h);
     c.H = H;
@@ -551,6 +569,7 @@ static double nm_obj(const gsl_vector *x, void *vp)
 typedef struct {
     const fol_stab_params *p;
     const load_path *lp;
+    const stab_model *model;
     int n;
     double ulo, uhi, tol;
     double *hint;        /* per column: the hint after its first angle */
@@ -580,7 +599,7 @@ static int grid_column(size_t i, void *vp, fol_error *err)
     grid_ctx *g = vp;
     int n = g->n;
     stab_ctx c;
-    int rc = ctx_init(&c, g->p, g->lp, err);
+    int rc = ctx_init(&c, g->p, g->lp, g->model, err);
     if (rc)
         return rc;
     min_ctx m = {&c, g->hint[i], 0.15, g->tol, 0};
@@ -637,7 +656,7 @@ static int grid_best(const fol_stab_params *p, const load_path *lp, min_ctx *m, 
     long *evals = calloc((size_t)n, sizeof *evals);
     int rc = FOL_OK, gf = 0;
     double fail_wave[3];
-    grid_ctx g = {p, lp, n, log(STAB_H_MIN), log(STAB_H_MAX), m->tol, buf + n * n, buf, fail,
+    grid_ctx g = {p, lp, m->c->model, n, log(STAB_H_MIN), log(STAB_H_MAX), m->tol, buf + n * n, buf, fail,
                   buf + n * n + n, evals};
     if (!buf || !fail || !evals)
         rc = fol_error_set(err, FOL_ENOMEM, "stability: cannot allocate a %d x %d grid", n, n);
@@ -776,11 +795,11 @@ static int snap_and_fill(const fol_stab_params *p, const load_path *lp, min_ctx 
 }
 
 /* The onset along one path: the coarse grid, Nelder-Mead, then the snap to a shape. */
-static int onset_path(const fol_stab_params *p, const load_path *lp, int threads, fol_onset *out,
-                      fol_error *err)
+static int onset_path(const fol_stab_params *p, const load_path *lp, const stab_model *model, int threads,
+                      fol_onset *out, fol_error *err)
 {
     stab_ctx c;
-    int rc = ctx_init(&c, p, lp, err);
+    int rc = ctx_init(&c, p, lp, model, err);
     if (rc)
         return rc;
     /* the grid only ranks wave vectors: a loose root tolerance will do */
@@ -800,8 +819,9 @@ static int onset_path(const fol_stab_params *p, const load_path *lp, int threads
     return rc;
 }
 
-int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
-                            fol_onset *out, fol_error *err)
+/* onset along the unit-max direction (dx, dy) of the model's function */
+static int onset_dir(const fol_stab_params *p, double dx, double dy, const stab_model *model, int threads,
+                     fol_onset *out, fol_error *err)
 {
     int rc = stab_enter(p, err);
     if (rc)
@@ -810,11 +830,18 @@ int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int 
         return fol_error_set(err, FOL_EINPUT,
                              "stability: direction (%g, %g) must be >= 0 with max component 1", dx, dy);
     load_path lp = {0, 1.0, dx, dy};
-    return onset_path(p, &lp, threads, out, err);
+    return onset_path(p, &lp, model, threads, out, err);
 }
 
-int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
-                        fol_onset *out, fol_error *err)
+int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
+                            fol_onset *out, fol_error *err)
+{
+    const stab_model an = {analytic_det, &p->mu_ratio};
+    return onset_dir(p, dx, dy, &an, threads, out, err);
+}
+
+int stab_onset_model(const fol_stab_params *p, const stab_model *model, int path, double value, int threads,
+                     fol_onset *out, fol_error *err)
 {
     load_path lp;
     int rc = stab_enter_path(p, path, value, &lp, err);
@@ -824,18 +851,25 @@ int fol_stability_onset(const fol_stab_params *p, int path, double value, int th
         /* the start (lambda = 1, eta) must itself be stable: compare with the onset of
          * compression along X2 alone */
         fol_onset o2;
-        if ((rc = fol_stability_onset_dir(p, 0.0, 1.0, threads, &o2, err)))
+        if ((rc = onset_dir(p, 0.0, 1.0, model, threads, &o2, err)))
             return fol_error_prefix(err, "checking the start of the eta path: ");
         if (1.0 - value >= o2.eps_yy)
             return fol_error_set(err, FOL_EINPUT,
                                  "stability: eta = %g is already past the onset at lambda = 1 "
                                  "(compression along X2 alone buckles at eta = %.9g)", value, o2.eta);
-        rc = onset_path(p, &lp, threads, out, err);
+        rc = onset_path(p, &lp, model, threads, out, err);
         if (rc == FOL_OK)
             out->evals += o2.evals;
         return rc;
     }
-    return onset_path(p, &lp, threads, out, err);
+    return onset_path(p, &lp, model, threads, out, err);
+}
+
+int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
+                        fol_onset *out, fol_error *err)
+{
+    const stab_model an = {analytic_det, &p->mu_ratio};
+    return stab_onset_model(p, &an, path, value, threads, out, err);
 }
 
 typedef struct {

@@ -3,6 +3,8 @@ folia_sources += files(
   'spline.c',
   'tissue_elem.c',
   'tissue_curved.c',
+  'tissue_column.c',
+  'tissue_reduced.c',
   have_tissue ? ['tissue_petsc.c', 'tissue_mesh.c', 'tissue_assemble.c', 'tissue_step.c', 'tissue_gather.c',
                  'tissue_onset.c', 'tissue_post.c'] : 'tissue_none.c',
 )

@@ -10,11 +10,10 @@
 
 #include "tissue/spline.h"
 #include "folia/tissue.h"
+#include "tissue/tissue_column.h"
 #include "tissue/tissue_curved.h"
 #include "tissue/tissue_elem.h"
 #include "tissue/tissue_snapshot.h"
-
-enum { TISSUE_FILM = 0, TISSUE_SUBSTRATE = 1 };
 
 typedef struct cell {
     const fol_tissue_params *par;
@@ -71,6 +70,10 @@ int tissue_open(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_f
 void tissue_close(cell *c, search *s);
 /* MUMPS's first factor as every search takes it, at t = 0 and u = 0 (z: zeroed) */
 PetscErrorCode tissue_first_factor(cell *c, Vec z);
+
+/* A finished onset of the cell of cell_p (the mirrored parameters when mirrored): model,
+ * the plane strain's unresolved modes, back in the point's axes. */
+void tissue_cell_answered(const fol_tissue_params *cell_p, int mirrored, fol_tissue_result *out);
 
 /* ---- src/tissue/tissue_petsc.c: the PETSc session ---- */
 

@@ -14,41 +14,25 @@
 #include "folia/tissue.h"
 #include "tissue/spline.h"
 #include "tissue/tissue_cell.h"
+#include "tissue/tissue_column.h"
 #include "tissue/tissue_curved.h"
 
 enum { FILM = TISSUE_FILM, SUBSTRATE = TISSUE_SUBSTRATE };
 
 /* ---- mesh and quadrature (pure C) ---------------------------------------------- */
 
-/* grading ratio r with a0 (r^n - 1)/(r - 1) = D (r = 1 when n a0 >= D: uniform) */
-static double grading(double a0, int n, double D)
-{
-    if (n * a0 >= D)
-        return 1.0;
-    double lo = 1.0, hi = 10.0;
-    for (int it = 0; it < 200; it++) {
-        double r = 0.5 * (lo + hi), s = a0 * (pow(r, n) - 1.0) / (r - 1.0);
-        if (s < D)
-            lo = r;
-        else
-            hi = r;
-    }
-    return 0.5 * (lo + hi);
-}
-
 /* the cell: widths from the wave vector (kx, ky) (3-D: a zero component takes the
  * other's wavelength, a square cell), substrate, splines */
 static int build_splines(cell *c, double kx, double ky, fol_error *err)
 {
     const fol_tissue_params *p = c->par;
+    tissue_cell_size(p, c->d, kx, ky, &c->L, &c->D);
     if (!(kx > 0))
         kx = ky;
     if (!(ky > 0))
         ky = kx;
-    c->L = 2.0 * M_PI / fmax(kx, ky); /* the shorter wavelength sets the mesh size */
     c->Lx = p->waves * (2.0 * M_PI / kx) * (1.0 - p->shrink);
     c->Ly = p->waves * (2.0 * M_PI / ky) * (1.0 - p->shrink);
-    c->D = fmax(p->depth * 2.0 * M_PI / (c->d == 3 ? fmin(kx, ky) : kx), 10.0); /* the longest wave's */
     /* nx elements per wavelength of the shorter wave (the shrink scales the elements) */
     int nex = (int)lround(p->nx * (2.0 * M_PI / kx) / c->L) * p->waves;
     if (c->curved) {
@@ -68,37 +52,7 @@ static int build_splines(cell *c, double kx, double ky, fol_error *err)
         if ((rc = fol_spline_periodic(&c->sy, c->p, c->Ly, ney, err)))
             return rc;
     }
-    int nz = p->ns + p->nf + 1;
-    double *z = malloc((size_t)nz * sizeof *z);
-    int *mult = malloc((size_t)nz * sizeof *mult);
-    if (!z || !mult) {
-        free(z);
-        free(mult);
-        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
-    }
-    double a0 = fmin(1.0 / p->nf, c->L / p->nx), r = grading(a0, p->ns, c->D);
-    if (r == 1.0)
-        a0 = c->D / p->ns;
-    z[p->ns] = 0.0;
-    for (int k = 0; k < p->ns; k++)
-        z[p->ns - k - 1] = z[p->ns - k] - a0 * pow(r, k);
-    z[0] = -c->D; /* exact, whatever the rounding of the sum */
-    for (int k = 1; k <= p->nf; k++)
-        z[p->ns + k] = (double)k / p->nf;
-    for (int i = 0; i < nz; i++)
-        mult[i] = 1;
-    mult[p->ns] = p->interface_c0 ? c->p : 1;
-    rc = fol_spline_open(&c->sz, c->p, z, mult, nz, err);
-    free(z);
-    free(mult);
-    if (rc)
-        return rc;
-    c->layer = malloc((size_t)c->sz.n_el * sizeof *c->layer);
-    if (!c->layer)
-        return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
-    for (int e = 0; e < c->sz.n_el; e++)
-        c->layer[e] = fol_spline_el_lo(&c->sz, e) >= -1e-12 ? FILM : SUBSTRATE;
-    return FOL_OK;
+    return tissue_x3_space(p, c->L, c->D, &c->sz, &c->layer, err);
 }
 
 /* the tensor-product rule of n points per direction on X3 element ez (the X1 and X2
@@ -173,75 +127,15 @@ static int build_quadrature(cell *c, fol_error *err)
 /* load parameter t: eps_xx = t (compression) or the growth 1/(1 - t) */
 void tissue_set_load(cell *c, double t)
 {
-    const fol_tissue_params *p = c->par;
-    c->eps_yy = p->path == FOL_PATH_ETA ? 1.0 - p->path_value : p->path_value * t;
-    const int d = c->d;
-    memset(c->Fbar, 0, sizeof c->Fbar);
-    for (int i = 0; i < d; i++)
-        c->Fbar[i * d + i] = 1.0;
-    double g1 = 1.0, g2 = 1.0, g3 = 1.0, f_out = 1.0;
-    if (p->loading == FOL_TISSUE_COMPRESSION) {
-        c->Fbar[0] = 1.0 - t;
-        if (d == 3)
-            c->Fbar[4] = 1.0 - c->eps_yy;
-        else
-            f_out = 1.0 - c->eps_yy;
-    } else if (p->g1 > 0) { /* the given F^g on the log-linear path through it */
-        g1 = 1.0 / (1.0 - t);
-        const double s = log(g1) / log(p->g1);
-        g2 = pow(p->g2, s);
-        g3 = pow(p->g3, s);
-        c->eps_yy = 1.0 - 1.0 / g2;
-    } else {
-        g1 = 1.0 / (1.0 - t);
-        g2 = 1.0 / (1.0 - c->eps_yy);
-        g3 = p->e3_growth ? sqrt(g1 * g2) : 1.0;
-    }
-    c->g[0] = g1;
-    c->g[1] = g2;
-    c->g[2] = g3;
-    for (int l = 0; l < 2; l++) {
-        int grows = (l == FILM && p->loading != FOL_TISSUE_COMPRESSION) || p->loading == FOL_TISSUE_BILAYER_GROWTH;
-        fol_tissue_mat *m = &c->mat[l];
-        m->mu = l == FILM ? p->mu_ratio : 1.0; /* mu_s = 1 sets the unit of stress */
-        m->lam = 2.0 * m->mu * p->nu / (1.0 - 2.0 * p->nu);
-        m->g[0] = grows ? g1 : 1.0;
-        m->g[1] = grows ? (d == 3 ? g2 : g3) : 1.0;
-        m->g[2] = grows ? g3 : 1.0;
-        m->g_out = grows ? g2 : 1.0; /* 2-D: X2 is out of plane */
-        m->f_out = f_out;
-    }
+    tissue_load L;
+    tissue_load_at(c->par, c->d, t, &L);
+    memcpy(c->Fbar, L.Fbar, sizeof c->Fbar);
+    memcpy(c->mat, L.mat, sizeof c->mat);
+    memcpy(c->g, L.g, sizeof c->g);
+    c->eps_yy = L.eps_yy;
 }
 
 /* ---- the cell built and freed ------------------------------------------------------ */
-
-/* the cell's kh: given, or the analytical critical one (0.25 in the Biot limit) */
-static int analytic(const fol_tissue_params *p, fol_tissue_result *out, double *kh, double *rho, fol_error *err)
-{
-    fol_stab_params sp;
-    fol_onset o;
-    fol_stab_defaults(&sp);
-    sp.mu_ratio = p->mu_ratio;
-    int rc = fol_stability_onset(&sp, p->path, p->path_value, 1, &o, err);
-    if (rc)
-        return fol_error_prefix(err, "tissue: the analytical onset (the load steps' guess): ");
-    out->eps_analytic = o.eps_xx;
-    out->kh_analytic = o.kh;
-    out->rho_analytic = o.rho_h;
-    out->mode_analytic = o.mode;
-    *rho = p->dim == 3 ? o.rho_h : 0.0;
-    /* Biot limit (mu_f/mu_s -> 1): every kh is critical; a long wave is resolved best by
-     * the film's elements (measured at nx = 24, nf = 3: kh = 1 +3.7 %, 0.5 +0.28 %, 0.25 +0.02 %) */
-    /* 2-D follows waves along X1: the analytical |k| (at the equi-biaxial tie every
-     * direction of the same |k| is critical, so the X1 wave is one of them) */
-    double k_abs = p->dim == 2 ? hypot(o.kh, o.rho_h) : o.kh;
-    *kh = p->kh > 0 ? p->kh : (k_abs >= 0.01 ? k_abs : 0.25);
-    if (p->dim == 2 || *rho < 0.01 || p->kh > 0)
-        *rho = 0.0; /* (3-D: a zero component makes the cell square) */
-    if (p->dim == 3 && p->kh == 0 && o.kh < 0.01 && *rho > 0)
-        *kh = 0.0; /* uniaxial along X2: a square cell of its wavelength */
-    return FOL_OK;
-}
 
 int tissue_mesh_build(const fol_tissue_params *p, fol_tissue_result *out, cell *c, fol_error *err)
 {
@@ -253,7 +147,7 @@ int tissue_mesh_build(const fol_tissue_params *p, fol_tissue_result *out, cell *
         return fol_error_set(err, FOL_EINPUT, "tissue: fol_tissue_init was not called");
     memset(out, 0, sizeof *out);
     double kh = 1.0, rho = 0.0;
-    if ((rc = analytic(p, out, &kh, &rho, err)))
+    if ((rc = tissue_cell_wave(p, out, &kh, &rho, err)))
         return rc;
     c->par = p;
     c->d = p->dim;

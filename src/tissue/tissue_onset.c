@@ -530,11 +530,14 @@ int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, f
     return tissue_onset_hooked(p, NULL, out, field, err);
 }
 
-int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_tissue_result *out,
+int tissue_onset_hooked(const fol_tissue_params *point, const tissue_hooks *h, fol_tissue_result *out,
                         fol_tissue_field *field, fol_error *err)
 {
     if (field)
         memset(field, 0, sizeof *field);
+    fol_tissue_params mirror;
+    const int mirrored = tissue_mirror_params(point, &mirror);
+    const fol_tissue_params *p = &mirror; /* the cell's axes */
     cell c;
     search s;
     /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
@@ -549,5 +552,15 @@ int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_t
         memset(out, 0, sizeof *out);
     if (rc && field)
         fol_tissue_field_free(field);
+    if (!rc)
+        tissue_cell_answered(p, mirrored, out);
     return rc;
+}
+
+void tissue_cell_answered(const fol_tissue_params *cell_p, int mirrored, fol_tissue_result *out)
+{
+    out->model = FOL_TISSUE_MODEL_CELL;
+    tissue_plane_strain_unresolved(cell_p, out);
+    if (mirrored)
+        tissue_result_mirror(out);
 }

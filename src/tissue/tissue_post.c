@@ -633,10 +633,13 @@ static int path_error(const path *pa, const search *s, fol_error *err)
     return FOL_OK;
 }
 
-int tissue_postbuckle_hooked(const fol_tissue_params *p, double from, double to, int nsteps, double amplitude_h,
+int tissue_postbuckle_hooked(const fol_tissue_params *point, double from, double to, int nsteps, double amplitude_h,
                              const tissue_hooks *h, fol_tissue_result *onset, fol_tissue_field *field,
                              fol_tissue_post_step *steps, fol_tissue_frame_fn frame, void *ctx, fol_error *err)
 {
+    fol_tissue_params mirror;
+    const int mirrored = tissue_mirror_params(point, &mirror);
+    const fol_tissue_params *p = &mirror; /* the cell's axes (frames too) */
     const int k0 = h && h->from && h->from->phase == TISSUE_SNAP_POST ? h->from->next : 0;
     if (field && !k0)
         memset(field, 0, sizeof *field);
@@ -660,5 +663,13 @@ int tissue_postbuckle_hooked(const fol_tissue_params *p, double from, double to,
     fol_lib_threads_end(threads_saved);
     if (rc && field && !k0)
         fol_tissue_field_free(field);
+    if (!rc) {
+        tissue_cell_answered(p, mirrored, onset);
+        for (int k = 0; mirrored && k < nsteps; k++) { /* the growth in the point's axes */
+            double g = steps[k].g[0];
+            steps[k].g[0] = steps[k].g[1];
+            steps[k].g[1] = g;
+        }
+    }
     return rc;
 }

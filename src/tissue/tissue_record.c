@@ -6,7 +6,7 @@
 
 #include "core/hash.h"
 
-#define MAGIC "FOLTIS02"
+#define MAGIC "FOLTIS03" /* 03: model, evals, mirrored, unresolved, tie_analytic */
 #define ENDIAN 0x01020304u
 
 static void put_result(fol_wbuf *b, const fol_tissue_result *r)
@@ -15,10 +15,12 @@ static void put_result(fol_wbuf *b, const fol_tissue_result *r)
                         r->eig_lo, r->eig_hi, r->kh, r->rho_h, r->mode_fraction, r->kh_cell,
                         r->kh_analytic, r->rho_analytic, r->eps_analytic, r->seconds};
     const int32_t i[] = {r->mode, r->wave_m, r->wave_m2, r->n_neg, r->tie, r->mode_analytic,
-                         r->el_x, r->el_y, r->el_z, r->steps, r->newton_its, r->ranks};
+                         r->el_x, r->el_y, r->el_z, r->steps, r->newton_its, r->ranks,
+                         r->model, r->mirrored, r->unresolved, r->tie_analytic};
     fol_wbuf_put(b, d, sizeof d);
     fol_wbuf_put(b, i, sizeof i);
     FOL_PUT(b, (int64_t)r->dofs);
+    FOL_PUT(b, (int64_t)r->evals);
     int nh = r->n_history < 0 ? 0 : r->n_history > FOL_TISSUE_MAX_HISTORY ? FOL_TISSUE_MAX_HISTORY : r->n_history;
     FOL_PUT(b, (int32_t)nh);
     for (int k = 0; k < nh; k++) {
@@ -38,12 +40,14 @@ static void get_result(fol_rbuf *b, fol_tissue_result *r)
                    &r->eig_lo, &r->eig_hi, &r->kh, &r->rho_h, &r->mode_fraction, &r->kh_cell,
                    &r->kh_analytic, &r->rho_analytic, &r->eps_analytic, &r->seconds};
     int *i[] = {&r->mode, &r->wave_m, &r->wave_m2, &r->n_neg, &r->tie, &r->mode_analytic,
-                &r->el_x, &r->el_y, &r->el_z, &r->steps, &r->newton_its, &r->ranks};
+                &r->el_x, &r->el_y, &r->el_z, &r->steps, &r->newton_its, &r->ranks,
+                &r->model, &r->mirrored, &r->unresolved, &r->tie_analytic};
     for (size_t k = 0; k < sizeof d / sizeof *d; k++)
         *d[k] = fol_rbuf_f64(b);
     for (size_t k = 0; k < sizeof i / sizeof *i; k++)
         *i[k] = fol_rbuf_i32(b);
     r->dofs = (long)fol_rbuf_i64(b);
+    r->evals = (long)fol_rbuf_i64(b);
     int nh = fol_rbuf_i32(b);
     if (nh < 0 || nh > FOL_TISSUE_MAX_HISTORY) {
         b->bad = 1;

@@ -1,9 +1,9 @@
 /* Internal: the codec of the finished tissue points a run checkpoint keeps (src/run/tissue_results.c):
  * fol_tissue_result field by field, fixed widths, no struct padding, the load history only
  * as long as it is.
- *   "FOLTIS02" | u32 0x01020304 (byte order) | u64 count | count records | u64 FNV-1a of all before
+ *   "FOLTIS03" | u32 0x01020304 (byte order) | u64 count | count records | u64 FNV-1a of all before
  * and of the one point in progress (below: its own magic, so that the finished points'
- * layout and FOLTIS02 files stay as they were). */
+ * layout stays as it was; FOLTIS03 added model, evals, mirrored, unresolved, tie_analytic). */
 #ifndef FOLIA_SRC_TISSUE_RECORD_H
 #define FOLIA_SRC_TISSUE_RECORD_H
 
