@@ -467,6 +467,11 @@ def tissue_overlay(ax, f, mu):
             lab = "%s%s (numerical)" % (TISSUE_LOADING[l], ", with $e_3$" if e else "")
             mk, colour = "+", "C%d" % (5 + n % 5)
         ax.plot(ex[sel], ey[sel], mk, color=colour, ms=5, mfc="none", mew=0.8, label=lab + other, zorder=5)
+    # the numerical points' equi-biaxial tie (the reduced model names it as l.s.a. does)
+    tie = np.asarray(t["tie"][()], dtype=int) if "tie" in t else np.zeros(len(ex), int)
+    if tie.any():
+        ax.plot(ex[tie != 0], ey[tie != 0], "o", color="k", ms=9, mfc="none", mew=0.6,
+                label="numerical tie: checkerboard", zorder=5)
     return float(np.nanmax(np.concatenate([ex, ey, [0.0]])))
 
 
