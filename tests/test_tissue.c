@@ -449,6 +449,38 @@ Test(tissue, plane_strain_cell_converges_to_the_reduced_model, .init = init, .fi
     cr_assert(prev < 1e-4, "nx 32: %+.3e", prev);
 }
 
+/* The 3-D cell converges to the reduced model the same way (coarse meshes: 2 x 4 elements
+ * through the thickness, the same for both; a square cell of the wave kh = 0.55): a
+ * uniaxial load (eps_yy = 0.5 eps_xx: the X1 wave, no tie) and the equi-biaxial one (the X1
+ * and X2 waves of the cell tie: two cos/sin pairs).  Measured: +7.5e-2, +1.9e-2 at nx = 8,
+ * 10 (c = 0.5); +7.3e-2, +1.8e-2 (c = 1); about 17 s. */
+Test(tissue, three_d_cell_converges_to_the_reduced_model, .init = init, .fini = fini)
+{
+    const double c[2] = {0.5, 1.0};
+    for (int i = 0; i < 2; i++) {
+        fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+        p.dim = 3;
+        p.kh = 0.55;
+        p.nf = 2;
+        p.ns = 4;
+        p.tol = 1e-6;
+        p.path = FOL_PATH_RATIO;
+        p.path_value = c[i];
+        double ex, ey, rel[2];
+        fol_error e;
+        cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+        for (int k = 0; k < 2; k++) {
+            p.nx = 8 + 2 * k;
+            fol_tissue_result r = onset(&p);
+            rel[k] = r.eps_xx / ex - 1.0;
+            cr_assert_eq(r.tie, i == 1, "c %g nx %d: tie %d (n_neg %d)", c[i], p.nx, r.tie, r.n_neg);
+            if (i == 0)
+                cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1, "c 0.5 nx %d: %s", p.nx, fol_mode_name(r.mode));
+        }
+        cr_assert(rel[0] > 0 && rel[1] > 0 && rel[1] < 0.35 * rel[0], "c %g: %+.3e, %+.3e", c[i], rel[0], rel[1]);
+    }
+}
+
 /* eps_yy = c eps_xx with c = 2, 4: the plane-strain cell runs its mirror image and reports
  * the wave along X2, as the reduced model on the same X3 mesh does */
 static void check_cell_mirror(double c)
