@@ -13,6 +13,7 @@
 #include "folia/run.h"
 #include "folia/scene.h"
 #include "folia/stability.h"
+#include "folia/tissue.h"
 #include "folia/tissue_params.h"
 #include "folia/vmf.h"
 
@@ -526,9 +527,20 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
     const double *pv = v[6], *ex = v[7], *ey = v[8], *kh = v[9], *sec = v[10];
     double *amp = ok ? malloc((n + 1) * sizeof *amp) : NULL;
     const int post = amp && post_amplitudes(&h, n, amp);
+    /* which model answered, and the X2 wave number (files before issue 30 have neither) */
+    int32_t *model = NULL;
+    double *rho = NULL;
+    if (ok && (fol_h5_read_array(&h, "/tissue/model", 'i', (void **)&model, &m, NULL) || m != n)) {
+        free(model);
+        model = NULL;
+    }
+    if (ok && (fol_h5_read_array(&h, "/tissue/rho_h", 'd', (void **)&rho, &m, NULL) || m != n)) {
+        free(rho);
+        rho = NULL;
+    }
     if (ok && !json)
-        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-5s %s\n", n, "#",
-                "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "steps",
+        fprintf(f, "tissue (%zu onset points):\n  %-3s %-15s %-3s %-4s %-10s %-10s %-10s %-13s %-7s %-7s %-7s %-5s %s\n", n,
+                "#", "loading", "e3", "case", "path", "eps_xx", "eps_yy", "mode", "kh", "rho_h", "model", "steps",
                 post ? "s      A_post (h, the last post-buckling step)" : "s");
     if (ok && json)
         fputs(", \"tissue\": [", f);
@@ -538,20 +550,25 @@ void fol_run_describe_tissue(const char *path, FILE *f, int json)
         char ap[48] = "";
         if (post && !isnan(amp[k]))
             snprintf(ap, sizeof ap, json ? ", \"post_amplitude\": %.8g" : " %.4g", amp[k]);
+        const char *mname = model ? fol_tissue_model_name(model[k]) : "-";
+        const double rk = rho ? rho[k] : NAN;
         if (json)
             fprintf(f, "%s{\"loading\": \"%s\", \"e3_growth\": %s, \"case\": %d, \"path\": \"%s\", \"path_value\": %.10g, "
-                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"steps\": %d, \"seconds\": %.3f%s}",
+                    "\"eps_xx\": %.10g, \"eps_yy\": %.10g, \"mode\": \"%s\", \"kh\": %.8g, \"rho_h\": %.8g, \"model\": \"%s\", "
+                    "\"steps\": %d, \"seconds\": %.3f%s}",
                     k ? ", " : "", fol_tissue_loading_name(ld[k]), e3[k] ? "true" : "false", cs[k], pa[k] ? "ratio" : "eta",
-                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], st[k], sec[k], ap);
+                    pv[k], ex[k], ey[k], fol_mode_name(mo[k]), kh[k], rk, mname, st[k], sec[k], ap);
         else
-            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-5d %*.2f%s\n", k,
+            fprintf(f, "  %-3zu %-15s %-3s %-4d %-10s %-10.6g %-10.6g %-13s %-7.4g %-7.4g %-7s %-5d %*.2f%s\n", k,
                     fol_tissue_loading_name(ld[k]), e3[k] ? "yes" : "no", cs[k], pth, ex[k], ey[k], fol_mode_name(mo[k]),
-                    kh[k], st[k], post ? -6 : 0, sec[k], ap);
+                    kh[k], rk, mname, st[k], post ? -6 : 0, sec[k], ap);
     }
     if (ok && json)
         fputs("]", f);
     for (int i = 0; i < 11; i++)
         free(v[i]);
     free(amp);
+    free(model);
+    free(rho);
     fol_h5_close(&h);
 }

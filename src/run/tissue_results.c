@@ -519,7 +519,10 @@ int fol_tissue_write_xdmf(const run_ctx *x, const char *output, char *written, s
 {
     const tissue_results *t = &x->tissue;
     written[0] = '\0';
-    if (!t->n)
+    int meshes = 0;
+    for (int i = 0; i < t->n; i++)
+        meshes += t->field[i].n1 > 0;
+    if (!meshes) /* no point has a control net (none, or all by the reduced model) */
         return FOL_OK;
     const char *base = strrchr(output, '/');
     base = base ? base + 1 : output;

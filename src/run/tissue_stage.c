@@ -280,10 +280,16 @@ static int run_point(run_ctx *x, int i, double started, fol_error *err)
         tissue_result_mirror(r);
     t->done[i] = 1;
     x->sum->tissue_points_run++;
+    char how[64];
+    if (r->model == FOL_TISSUE_MODEL_REDUCED)
+        snprintf(how, sizeof how, "reduced model, %ld determinants", r->evals);
+    else
+        snprintf(how, sizeof how, "cell%s, %d steps", r->mirrored ? " (mirrored)" : "", r->steps);
     if (x->o->progress)
-        fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g (%d steps, %.2f s; "
-                "stage ETA %.0f s)\n", i + 1, t->n, label, r->eps_xx, r->eps_yy, fol_mode_name(r->mode), r->tie ? " (tie)" : "",
-                r->kh, r->steps, r->seconds, points_eta(x, started));
+        fprintf(x->o->progress, "tissue %d/%d %s: eps_xx = %.6g, eps_yy = %.6g, mode %s%s, kh = %.4g, rho_h = %.4g (%s, "
+                "%.2f s; stage ETA %.0f s)\n", i + 1, t->n, label, r->eps_xx, r->eps_yy,
+                r->unresolved ? "not named (plane strain)" : fol_mode_name(r->mode), r->tie ? " (tie)" : "", r->kh, r->rho_h,
+                how, r->seconds, points_eta(x, started));
     const tissue_post *pp = &t->post[i];
     if (pp->n && x->o->progress)
         fprintf(x->o->progress, "  post-buckling %g .. %g t_c in %d steps: amplitude %.4g .. %.4g h, n_neg %d at the end (%.2f s with the onset)\n",
