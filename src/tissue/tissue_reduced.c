@@ -34,9 +34,10 @@
 enum { FILM = TISSUE_FILM, SUBSTRATE = TISSUE_SUBSTRATE };
 enum { NN = 0, ND = 1, DD = 2 }; /* the X3 integrals of N_a N_b, N_a N_b', N_a' N_b' */
 
-/* the reduced model's root tolerance (relative, in the load): a thousandth of its
- * discretisation error at the default mesh, and cheap (Brent converges superlinearly) */
-#define REDUCED_ROOT_TOL 1e-7
+/* the reduced model's root tolerance (relative, in the load): above the rounding noise of
+ * a fixed wave's critical load (2.5e-7 at mu_f/mu_s = 1e4), so that the tie rule's 4
+ * root_tol can snap to an axis; far below the discretisation error (doc/tissue.md) */
+#define REDUCED_ROOT_TOL 1e-6
 
 typedef struct reduced {
     const fol_tissue_params *par;
