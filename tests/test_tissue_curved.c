@@ -722,8 +722,8 @@ Test(tissue_curved, command_on_two_ranks_gives_the_same_curved_onset)
     const char *exe = getenv("FOLIA_EXE");
     cr_assert_not_null(exe, "FOLIA_EXE is not set (run through meson test)");
     char one[8192], two[8192], cmd[2048];
-    const char *args = "tissue --mu-ratio 10 --eta 1 --loading film-growth --set tissue.geometry=cylinder "
-                       "--set tissue.radius=20 --set tissue.angle=1.5 --set tissue.nx=16 --set tissue.nf=2 "
+    const char *args = "tissue --mu-ratio 10 --eta 1 --loading film-growth --set tissue.model=cell "
+                       "--set tissue.geometry=cylinder --set tissue.radius=20 --set tissue.angle=1.5 --set tissue.nx=16 --set tissue.nf=2 "
                        "--set tissue.ns=16 --json";
     snprintf(cmd, sizeof cmd, "%s %s 2>&1", exe, args);
     cr_assert_eq(run(cmd, one, sizeof one), 0, "%s", one);
@@ -738,4 +738,68 @@ Test(tissue_curved, command_on_two_ranks_gives_the_same_curved_onset)
     }
     cr_assert(strstr(two, "\"ranks\": 2"), "%s", two);
     cr_assert(strstr(one, "\"mode\": \"uniaxial-x1\""), "%s", one);
+}
+
+/* ---- the reduced model of the cross-section (src/tissue/tissue_reduced_ring.c) ------------ */
+
+static fol_tissue_result ring_reduced(const fol_tissue_params *p)
+{
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_reduced_onset(p, &r, &e), FOL_OK, "%s", e.msg);
+    cr_assert_eq(r.model, FOL_TISSUE_MODEL_REDUCED);
+    cr_assert(r.eig_lo > 0.0 && r.eig_hi < 0.0, "eig %g .. %g", r.eig_lo, r.eig_hi);
+    return r;
+}
+
+/* The ring's prestate is axisymmetric, so its onset separates into arc waves: the cell of
+ * one wavelength at R = 30 h converges to the reduced model's onset as its arc mesh is
+ * refined on the same radial mesh (measured +1.2e-1, +1.9e-3, +3.1e-5 at nx = 8, 16, 32),
+ * with the same wave; and on the full ring of R = 20 h under the given anisotropic F^g of
+ * Fig 9d's kind (1.3, 1.1, 1.05) the cell's 16/2/16 onset is the reduced model's within its
+ * arc discretisation (+4.1e-3; 24/3/24: +3.7e-4), with the same 12 waves around. */
+Test(tissue_curved, the_ring_converges_to_the_reduced_model, .init = init, .fini = fini)
+{
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.mu_ratio = 10.0;
+    p.loading = FOL_TISSUE_FILM_GROWTH;
+    p.geometry = FOL_TISSUE_CYLINDER;
+    p.radius = 30.0;
+    p.tol = 1e-6;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, NULL), FOL_TISSUE_MODEL_REDUCED);
+    cr_assert_eq(fol_tissue_model_for(&p, 1, NULL), FOL_TISSUE_MODEL_CELL);
+    fol_tissue_result q = ring_reduced(&p);
+    cr_assert_eq(q.wave_m, 1);
+    double prev = INFINITY;
+    const int nx[3] = {8, 16, 32};
+    for (int k = 0; k < 3; k++) {
+        p.nx = nx[k];
+        fol_tissue_result r = onset(&p);
+        double rel = r.eps_xx / q.eps_xx - 1.0;
+        cr_assert(rel > 0 && rel < 0.3 * prev, "nx %d: cell %.9f reduced %.9f (%+.3e, before %+.3e)", nx[k], r.eps_xx,
+                  q.eps_xx, rel, prev);
+        cr_assert_eq(r.wave_m, 1);
+        prev = rel;
+    }
+    cr_assert(prev < 1e-4, "nx 32: %+.3e", prev);
+    cr_assert_float_eq(q.kh, 0.48833, 2e-4, "kh %g", q.kh);
+    /* the full ring under a given growth */
+    p.radius = 20.0;
+    p.angle = 6.2832;
+    p.g1 = 1.3;
+    p.g2 = 1.1;
+    p.g3 = 1.05;
+    p.nx = 16;
+    p.nf = 2;
+    p.ns = 16;
+    q = ring_reduced(&p);
+    fol_tissue_result r = onset(&p);
+    cr_assert_eq(q.wave_m, r.wave_m, "reduced %d waves, cell %d", q.wave_m, r.wave_m);
+    cr_assert(r.eps_xx / q.eps_xx - 1.0 > 0 && r.eps_xx / q.eps_xx - 1.0 < 1e-2, "cell %.9f reduced %.9f", r.eps_xx,
+              q.eps_xx);
+    cr_assert_float_eq(r.kh, q.kh, 1e-3 * q.kh);
+    /* the 3-D segment has no reduced model yet: the cell answers it */
+    p.dim = 3;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, NULL), FOL_TISSUE_MODEL_CELL);
 }

@@ -157,6 +157,7 @@ Test(tissue_reduced, bilayer_growth_is_compression)
               fol_mode_name(f.mode));
 }
 
+/* (the cross-section's reduced model against the ring cell: tests/test_tissue_curved.c) */
 Test(tissue_reduced, rejects_what_it_cannot_answer)
 {
     fol_tissue_params p = params(10.0, 0.5);
@@ -164,8 +165,10 @@ Test(tissue_reduced, rejects_what_it_cannot_answer)
     fol_error e;
     p.loading = FOL_TISSUE_FILM_GROWTH;
     p.geometry = FOL_TISSUE_CYLINDER;
+    p.dim = 3;
     cr_assert_eq(fol_tissue_reduced_onset(&p, &r, &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "flat box"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "3-D segment"), "%s", e.msg);
+    p.dim = 2;
     p.geometry = FOL_TISSUE_BOX;
     p.g1 = 1.2;
     cr_assert_eq(fol_tissue_reduced_onset(&p, &r, &e), FOL_EINPUT);

@@ -171,6 +171,9 @@ static void print(const fol_tissue_params *p, const fol_tissue_result *r, int js
                "        onset of the waves along its X1 (every mode: tissue.model = reduced, or\n"
                "        --set tissue.dim=3)\n",
                fol_mode_name(r->mode_analytic), r->tie_analytic ? " (a tie of directions)" : "");
+    if (p->geometry == FOL_TISSUE_CYLINDER)
+        printf("  %d wave%s across the %s of radius %g h\n", r->wave_m, r->wave_m == 1 ? "" : "s",
+               p->angle >= 6.2831 ? "ring" : "sector", p->radius);
     printf("  growth g = (%.8g, %.8g, %.8g)\n", r->g[0], r->g[1], r->g[2]);
     printf("  bracket t = [%.8g, %.8g], smallest eigenvalue %.4g .. %.4g\n", r->t_lo, r->t_hi, r->eig_lo, r->eig_hi);
     if (r->model == FOL_TISSUE_MODEL_REDUCED)

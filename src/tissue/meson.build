@@ -5,6 +5,7 @@ folia_sources += files(
   'tissue_curved.c',
   'tissue_column.c',
   'tissue_reduced.c',
+  'tissue_reduced_ring.c',
   have_tissue ? ['tissue_petsc.c', 'tissue_mesh.c', 'tissue_assemble.c', 'tissue_step.c', 'tissue_gather.c',
                  'tissue_onset.c', 'tissue_post.c'] : 'tissue_none.c',
 )

@@ -30,6 +30,7 @@
 #include "tissue/spline.h"
 #include "tissue/tissue_column.h"
 #include "tissue/tissue_elem.h"
+#include "tissue/tissue_reduced.h"
 
 enum { FILM = TISSUE_FILM, SUBSTRATE = TISSUE_SUBSTRATE };
 enum { NN = 0, ND = 1, DD = 2 }; /* the X3 integrals of N_a N_b, N_a N_b', N_a' N_b' */
@@ -245,18 +246,26 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-/* the points the reduced model can answer: the flat box along a path's loading */
+/* what the reduced models cannot answer (NULL: they can): the 3-D segment, a given
+ * growth on the flat box */
+static const char *reduced_gap(const fol_tissue_params *p)
+{
+    if (p->geometry != FOL_TISSUE_BOX)
+        return p->dim == 3 ? "the cylinder's 3-D segment" : NULL;
+    return p->g1 != 0 ? "a given growth on the flat box" : NULL;
+}
+
+/* the points the flat reduced model can answer: the flat box along a path's loading */
 static int reduced_check(const fol_tissue_params *p, fol_error *err)
 {
     int rc = fol_tissue_check(p, err);
     if (rc)
         return rc;
-    if (p->geometry != FOL_TISSUE_BOX)
-        return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model takes the flat box (tissue.geometry = box); "
-                                              "the cylinder needs the cell (tissue.model = cell)");
-    if (p->g1 != 0)
-        return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model follows the path's growth (tissue.g1 = 0); "
-                                              "a given growth needs the cell (tissue.model = cell)");
+    const char *gap = reduced_gap(p);
+    if (gap)
+        return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model cannot take %s (tissue.model = cell)", gap);
+    if (p->geometry != FOL_TISSUE_BOX) /* (the cross-section: tissue_reduced_ring.c) */
+        return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model of the flat box does not take the cylinder");
     return FOL_OK;
 }
 
@@ -270,8 +279,10 @@ static void stab_setup(const fol_tissue_params *p, fol_stab_params *sp)
 int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
 {
     double t0 = now();
-    int rc = reduced_check(p, err);
-    if (rc)
+    int rc = fol_tissue_check(p, err);
+    if (!rc && p->geometry == FOL_TISSUE_CYLINDER && !reduced_gap(p))
+        return tissue_reduced_ring_onset(p, out, err);
+    if ((rc = rc ? rc : reduced_check(p, err)))
         return rc;
     memset(out, 0, sizeof *out);
     reduced r;
@@ -332,7 +343,7 @@ const char *fol_tissue_model_name(int model)
 
 int fol_tissue_model_for(const fol_tissue_params *p, int post, fol_error *err)
 {
-    const char *why = post ? "post-buckling" : p->geometry != FOL_TISSUE_BOX ? "the cylinder" : p->g1 != 0 ? "a given growth" : NULL;
+    const char *why = post ? "post-buckling" : reduced_gap(p);
     if (p->model == FOL_TISSUE_MODEL_CELL || (p->model == FOL_TISSUE_MODEL_AUTO && why))
         return FOL_TISSUE_MODEL_CELL;
     if (why)
