@@ -483,6 +483,35 @@ Test(tissue, three_d_cell_converges_to_the_reduced_model, .init = init, .fini = 
     }
 }
 
+/* A given growth F^g = diag(g1, g2, g3) on its log-linear path (the fit's, tissue.g1): the
+ * reduced model searches along the path parameter.  Film growth prefers a shorter wave
+ * than compression, so the cell of the analytical (compression) wave buckles later (+1 %);
+ * the cell of the reduced model's critical wave, on the same X3 mesh, within its in-plane
+ * error of the reduced model's onset of that wave, the same mode and eps_yy. */
+Test(tissue, given_growth_reduced_model_is_the_cell, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_FILM_GROWTH);
+    p.g1 = 1.15;
+    p.g2 = 1.05;
+    p.g3 = 1.0;
+    fol_error e;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    fol_tissue_result q = reduced_of(&p), a = onset(&p);
+    cr_assert_eq(q.mode, FOL_MODE_UNIAXIAL_X1, "%s", fol_mode_name(q.mode));
+    cr_assert(q.eig_lo > 0.0 && q.eig_hi < 0.0);
+    cr_assert(a.eps_xx > q.eps_xx && a.eps_xx < 1.02 * q.eps_xx, "cell %.9f reduced %.9f", a.eps_xx, q.eps_xx);
+    /* the reduced model's wave in the reference (kh is the grown film's: k_ref g3 / g1) */
+    p.kh = q.kh * q.g[0] / q.g[2];
+    double ex, ey;
+    cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+    fol_tissue_result r = onset(&p);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+    cr_assert(fabs(r.eps_xx / ex - 1.0) < 5e-4, "cell %.9f reduced %.9f", r.eps_xx, ex);
+    cr_assert_float_eq(r.eps_yy, ey, 5e-4 * ey, "eps_yy cell %.9f reduced %.9f", r.eps_yy, ey);
+    /* (p.kh moves the X3 mesh's depth and grading a little: 6e-6 here) */
+    cr_assert(fabs(ex / q.eps_xx - 1.0) < 1e-4, "the onset of its own wave: %.9f, %.9f", ex, q.eps_xx);
+}
+
 /* eps_yy = c eps_xx with c = 2, 4: the plane-strain cell runs its mirror image and reports
  * the wave along X2, as the reduced model on the same X3 mesh does */
 static void check_cell_mirror(double c)

@@ -170,7 +170,8 @@ Test(tissue_reduced, rejects_what_it_cannot_answer)
     cr_assert(strstr(e.msg, "3-D segment"), "%s", e.msg);
     p.dim = 2;
     p.geometry = FOL_TISSUE_BOX;
-    p.g1 = 1.2;
+    p.loading = FOL_TISSUE_COMPRESSION; /* the cylinder takes a growth loading */
+    p.geometry = FOL_TISSUE_CYLINDER;
     cr_assert_eq(fol_tissue_reduced_onset(&p, &r, &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "given growth"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "cylinder"), "%s", e.msg);
 }

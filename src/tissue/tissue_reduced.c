@@ -150,14 +150,13 @@ static void blocks(const double A[81], double k1, double k2, double Q[4][9])
 }
 
 /* The banded stiffness (upper, column-major, ldab = kd + 1) of the wave (k1, k2) at the
- * load (eps_xx, eps_yy).  For the wave's real form (u3 shifted by a quarter period)
+ * load L.  For the wave's real form (u3 shifted by a quarter period)
  * K[(a,i),(b,k)] = int Q0_ik N_a N_b + Q2_ik N_a' N_b' + s_ik (Q1_ik N_a N_b' - R1_ik N_a' N_b),
  * s_ik = +1 for i in-plane and k = 3, -1 for i = 3 and k in-plane, 0 otherwise (where the
  * Q1, R1 terms vanish: orthotropy).  -1 when the prestate has no solution. */
-static int stiffness(const reduced *r, double eps_xx, double eps_yy, double k1, double k2, double *ab)
+static int stiffness(const reduced *r, const tissue_load *Lp, double k1, double k2, double *ab)
 {
-    tissue_load L;
-    tissue_load_strains(r->par, 3, eps_xx, eps_yy, &L);
+    const tissue_load L = *Lp;
     double Q[2][2][4][9]; /* layer, part (shear, bulk), block */
     for (int l = 0; l < 2; l++) {
         /* start: the elastic part volume-preserving (nu = 0.5) */
@@ -203,6 +202,24 @@ static int stiffness(const reduced *r, double eps_xx, double eps_yy, double k1, 
     return 0;
 }
 
+/* The load at the search's stretches: the strains (1 - lambda, 1 - eta) of the path, or
+ * for a given growth (tissue.g1: not a path of strains, so searched along eta = 1) the
+ * path parameter t = 1 - lambda */
+static void load_of(const fol_tissue_params *p, double lam, double eta, tissue_load *L)
+{
+    if (p->g1 > 0)
+        tissue_load_at(p, 3, 1.0 - lam, L);
+    else
+        tissue_load_strains(p, 3, 1.0 - lam, 1.0 - eta, L);
+}
+
+/* the search's path: p's, or eta = 1 for a given growth (load_of) */
+static int search_path(const fol_tissue_params *p, double *value)
+{
+    *value = p->g1 > 0 ? 1.0 : p->path_value;
+    return p->g1 > 0 ? FOL_PATH_ETA : p->path;
+}
+
 /* The search's function (stab_search.h): the diagonally scaled determinant of the
  * stiffness, positive where every wave of that vector is stable. */
 static double reduced_det(double lam, double eta, double H, double c, double s, const void *ctx)
@@ -214,7 +231,9 @@ static double reduced_det(double lam, double eta, double H, double c, double s, 
     double v = NAN, logabs = 0.0; /* NaN: no prestate, or no factor (the search reports it) */
     int sign = 0;
     fol_error e;
-    if (ab && !stiffness(r, 1.0 - lam, 1.0 - eta, H * c, H * s, ab) &&
+    tissue_load L;
+    load_of(r->par, lam, eta, &L);
+    if (ab && !stiffness(r, &L, H * c, H * s, ab) &&
         !fol_sym_band_det_colmajor(r->n, r->kd, ab, r->kd + 1, &sign, &logabs, &e))
         /* |.| <= 1 (Hadamard); kept off zero where exp underflows (that is no root) */
         v = sign == 0 ? 0.0 : sign * fmax(exp(logabs), 1e-300);
@@ -232,7 +251,7 @@ static int smallest_eig(const reduced *r, double t, double k1, double k2, double
     double *ab = malloc(sz * sizeof *ab);
     if (!ab)
         return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
-    int rc = stiffness(r, t, L.eps_yy, k1, k2, ab)
+    int rc = stiffness(r, &L, k1, k2, ab)
                  ? fol_error_set(err, FOL_ENUMERIC, "tissue: reduced model: no homogeneous prestate at t = %g", t)
                  : fol_sym_band_eigmin_colmajor(r->n, r->kd, ab, r->kd + 1, lam, err);
     free(ab);
@@ -246,13 +265,10 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-/* what the reduced models cannot answer (NULL: they can): the 3-D segment, a given
- * growth on the flat box */
+/* what the reduced models cannot answer (NULL: they can): the 3-D segment */
 static const char *reduced_gap(const fol_tissue_params *p)
 {
-    if (p->geometry != FOL_TISSUE_BOX)
-        return p->dim == 3 ? "the cylinder's 3-D segment" : NULL;
-    return p->g1 != 0 ? "a given growth on the flat box" : NULL;
+    return p->geometry != FOL_TISSUE_BOX && p->dim == 3 ? "the cylinder's 3-D segment" : NULL;
 }
 
 /* the points the flat reduced model can answer: the flat box along a path's loading */
@@ -294,7 +310,9 @@ int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out,
     stab_setup(p, &sp);
     const stab_model model = {reduced_det, &r};
     fol_onset o;
-    rc = stab_onset_model(&sp, &model, p->path, p->path_value, 1, &o, err);
+    double value;
+    const int path = search_path(p, &value);
+    rc = stab_onset_model(&sp, &model, path, value, 1, &o, err);
     if (rc) {
         reduced_free(&r);
         return fol_error_prefix(err, "tissue: reduced model: ");
@@ -310,10 +328,10 @@ int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out,
         return rc;
     }
     tissue_load L;
-    tissue_load_strains(p, 3, o.eps_xx, o.eps_yy, &L);
+    load_of(p, o.lambda, o.eta, &L);
     const fol_tissue_mat *film = &L.mat[FILM];
     out->eps_xx = o.eps_xx;
-    out->eps_yy = o.eps_yy;
+    out->eps_yy = L.eps_yy;
     memcpy(out->g, L.g, sizeof out->g);
     /* wave numbers in the film's stress-free configuration (as the cell reports them) */
     out->kh = k1 * film->g[2] / film->g[0];
@@ -376,11 +394,15 @@ int fol_tissue_reduced_critical(const fol_tissue_params *p, double k1, double k2
     stab_setup(p, &sp);
     const stab_model model = {reduced_det, &r};
     fol_onset o;
-    rc = stab_critical_model(&sp, &model, p->path, p->path_value, k1, k2, &o, err);
+    double value;
+    const int path = search_path(p, &value);
+    rc = stab_critical_model(&sp, &model, path, value, k1, k2, &o, err);
     reduced_free(&r);
     if (rc)
         return fol_error_prefix(err, "tissue: reduced model: ");
+    tissue_load L;
+    load_of(p, o.lambda, o.eta, &L);
     *eps_xx = o.eps_xx;
-    *eps_yy = o.eps_yy;
+    *eps_yy = L.eps_yy;
     return FOL_OK;
 }
