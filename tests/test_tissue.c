@@ -636,6 +636,16 @@ Test(tissue, command_takes_the_reduced_model_by_default)
     cr_assert(strstr(out, "by the reduced model") && strstr(out, "mode = checkerboard (tie"), "%s", out);
     cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 1 --set tissue.model=cell", out, sizeof out), 0, "%s", out);
     cr_assert(strstr(out, "by the cell") && strstr(out, "mode = not named") && strstr(out, "cannot compare"), "%s", out);
+    /* under mpirun (no MPI in the reduced model) one rank prints */
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s tissue --mu-ratio 10 --eps-ratio 2 --json 2>&1",
+             getenv("FOLIA_EXE"));
+    FILE *p = popen(cmd, "r");
+    size_t k = fread(out, 1, sizeof out - 1, p);
+    out[k] = '\0';
+    cr_assert_eq(pclose(p), 0, "%s", out);
+    const char *first = strstr(out, "\"model\"");
+    cr_assert(first && !strstr(first + 1, "\"model\""), "not one result:\n%s", out);
 }
 
 Test(tissue, hdf5_calls_bind_to_the_serial_library)

@@ -209,10 +209,15 @@ int fol_cli_tissue(int argc, char **argv)
         fprintf(stderr, "folia %s\n", err.msg);
         return fol_cli_exit_status(-model);
     }
-    if (model == FOL_TISSUE_MODEL_REDUCED) { /* no PETSc */
-        if ((rc = fol_tissue_reduced_onset(&p, &r, &err)))
+    if (model == FOL_TISSUE_MODEL_REDUCED) { /* no PETSc, no MPI: under mpirun each rank
+                                              * computes the point, the first prints it */
+        const char *rank = getenv("OMPI_COMM_WORLD_RANK");
+        if (!rank)
+            rank = getenv("PMI_RANK");
+        const int quiet = rank && strcmp(rank, "0");
+        if ((rc = fol_tissue_reduced_onset(&p, &r, &err)) && !quiet)
             fprintf(stderr, "folia %s\n", err.msg);
-        else
+        else if (!rc && !quiet)
             print(&p, &r, json);
         return fol_cli_exit_status(rc);
     }
