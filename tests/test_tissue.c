@@ -410,10 +410,11 @@ Test(tissue, bad_input_is_rejected_with_a_message)
     p.model = FOL_TISSUE_MODEL_AUTO;
     cr_assert_eq(fol_tissue_model_for(&p, 1, &e), FOL_TISSUE_MODEL_CELL);
     cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
-    p.geometry = FOL_TISSUE_CYLINDER; /* the cross-section has a reduced model, the 3-D segment not */
+    p.geometry = FOL_TISSUE_CYLINDER; /* the cross-section and the 3-D segment have reduced models */
     cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
     p.dim = 3;
-    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_CELL);
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    cr_assert_eq(fol_tissue_model_for(&p, 1, &e), FOL_TISSUE_MODEL_CELL);
 }
 
 /* ---- the cell against the reduced model (one Fourier mode at a time, the same X3 mesh) ---- */

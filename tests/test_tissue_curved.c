@@ -799,7 +799,11 @@ Test(tissue_curved, the_ring_converges_to_the_reduced_model, .init = init, .fini
     cr_assert(r.eps_xx / q.eps_xx - 1.0 > 0 && r.eps_xx / q.eps_xx - 1.0 < 1e-2, "cell %.9f reduced %.9f", r.eps_xx,
               q.eps_xx);
     cr_assert_float_eq(r.kh, q.kh, 1e-3 * q.kh);
-    /* the 3-D segment has no reduced model yet: the cell answers it */
+    /* the 3-D segment's reduced model at this growth (the arc compressed most): the
+     * cross-section's arc wave, the axial wave 0 */
     p.dim = 3;
-    cr_assert_eq(fol_tissue_model_for(&p, 0, NULL), FOL_TISSUE_MODEL_CELL);
+    fol_tissue_result s = ring_reduced(&p);
+    cr_assert_eq(s.wave_m, q.wave_m);
+    cr_assert_eq(s.rho_h, 0.0);
+    cr_assert_float_eq(s.eps_xx, q.eps_xx, 1e-6 * q.eps_xx, "segment %.9f cross-section %.9f", s.eps_xx, q.eps_xx);
 }

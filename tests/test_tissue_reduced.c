@@ -157,19 +157,52 @@ Test(tissue_reduced, bilayer_growth_is_compression)
               fol_mode_name(f.mode));
 }
 
+/* The cylinder's 3-D segment, one (arc, axial) wave at a time: under a growth along the
+ * axis larger than around (F^g = (1.05, 1.3, 1) on its path) the axisymmetric axial waves
+ * come first (uniaxial-x2, no arc wave), and as the radius grows the onset tends to the
+ * flat box's under the same growth (an independent path: the flat model's Fourier
+ * stiffness, no curvature terms): measured +2.3 %, +0.28 %, +0.014 % at R = 30, 100, 1000 h,
+ * the axial wave within 0.03 % at 1000 h.  (The cross-section against the ring cell:
+ * tests/test_tissue_curved.c.) */
+Test(tissue_reduced, segment_tends_to_the_flat_box)
+{
+    fol_tissue_params p;
+    fol_tissue_defaults(&p);
+    p.mu_ratio = 10.0;
+    p.loading = FOL_TISSUE_FILM_GROWTH;
+    p.g1 = 1.05;
+    p.g2 = 1.3;
+    p.g3 = 1.0;
+    p.dim = 3;
+    p.nf = 2;
+    p.ns = 4;
+    fol_tissue_result flat = reduced(&p);
+    cr_assert_eq(flat.mode, FOL_MODE_UNIAXIAL_X2, "%s", fol_mode_name(flat.mode));
+    p.geometry = FOL_TISSUE_CYLINDER;
+    const double R[3] = {30.0, 100.0, 1000.0};
+    double prev = INFINITY;
+    for (int k = 0; k < 3; k++) {
+        p.radius = R[k];
+        fol_tissue_result s = reduced(&p);
+        cr_assert_eq(s.mode, FOL_MODE_UNIAXIAL_X2, "R %g: %s", R[k], fol_mode_name(s.mode));
+        cr_assert_eq(s.wave_m, 0);
+        double rel = s.eps_yy / flat.eps_yy - 1.0;
+        cr_assert(rel > 0 && rel < 0.3 * prev, "R %g: segment %.9f flat %.9f (%+.3e, before %+.3e)", R[k], s.eps_yy,
+                  flat.eps_yy, rel, prev);
+        prev = rel;
+        if (k == 2)
+            cr_assert(fabs(s.rho_h / flat.rho_h - 1.0) < 2e-3, "rho_h %g flat %g", s.rho_h, flat.rho_h);
+    }
+    cr_assert(prev < 3e-4, "R 1000: %+.3e", prev);
+}
+
 /* (the cross-section's reduced model against the ring cell: tests/test_tissue_curved.c) */
 Test(tissue_reduced, rejects_what_it_cannot_answer)
 {
     fol_tissue_params p = params(10.0, 0.5);
     fol_tissue_result r;
     fol_error e;
-    p.loading = FOL_TISSUE_FILM_GROWTH;
-    p.geometry = FOL_TISSUE_CYLINDER;
-    p.dim = 3;
-    cr_assert_eq(fol_tissue_reduced_onset(&p, &r, &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "3-D segment"), "%s", e.msg);
     p.dim = 2;
-    p.geometry = FOL_TISSUE_BOX;
     p.loading = FOL_TISSUE_COMPRESSION; /* the cylinder takes a growth loading */
     p.geometry = FOL_TISSUE_CYLINDER;
     cr_assert_eq(fol_tissue_reduced_onset(&p, &r, &e), FOL_EINPUT);

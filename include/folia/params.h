@@ -174,8 +174,7 @@ typedef struct fol_tissue_params {
 
 /* The model of an onset (tissue.model): auto takes the reduced model (one Fourier mode at
  * a time, src/tissue/tissue_reduced.c) for an onset alone and the cell (tissue_cell.h)
- * where a point needs the field (post-buckling) or has no reduced model (the cylinder's
- * 3-D segment); reduced and cell force one. */
+ * where a point needs the field (post-buckling); reduced and cell force one. */
 enum fol_tissue_model { FOL_TISSUE_MODEL_AUTO = 0, FOL_TISSUE_MODEL_REDUCED = 1, FOL_TISSUE_MODEL_CELL = 2 };
 
 enum fol_tissue_growth { FOL_TISSUE_GROWTH_PATH = 0, FOL_TISSUE_GROWTH_FIT = 1 };

@@ -124,8 +124,9 @@ FOL_API int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result
 /* ---- the reduced model (no PETSc) ------------------------------------------------- */
 
 /* The onset of the flat box one Fourier mode at a time (along the path's loading or a given
- * growth tissue.g1; the cylinder's cross-section, dim 2: one arc wave at a time, its
- * axisymmetric prestate by Newton, src/tissue/tissue_reduced_ring.c; not the 3-D segment):
+ * growth tissue.g1; the cylinder: its axisymmetric prestate by Newton, one arc wave at a
+ * time in the cross-section (dim 2), arc and axial waves in the segment (dim 3),
+ * src/tissue/tissue_reduced_ring.c):
  * for each reference wave vector (k1, k2) the through-thickness problem on
  * the X3 space of the cell of p (degree, nf, ns, depth, interface, integration, nu as the
  * cell's), minimised over the wave vector by the stability stage's search with its snap
@@ -137,10 +138,9 @@ FOL_API int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result
 FOL_API int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err);
 
 /* The model that answers the onset of p (tissue.model): FOL_TISSUE_MODEL_REDUCED or _CELL.
- * auto: the reduced model for the flat box and the cylinder's cross-section when the point
- * does not continue past the onset (post = 0), else the cell (post-buckling needs its field;
- * the 3-D segment has no reduced model).  FOL_EINPUT (negative return, message in err) for
- * tissue.model = reduced where only the cell can answer. */
+ * auto: the reduced model for an onset alone (post = 0), the cell for post-buckling (it
+ * needs the field).  FOL_EINPUT (negative return, message in err) for tissue.model =
+ * reduced with post-buckling. */
 FOL_API int fol_tissue_model_for(const fol_tissue_params *p, int post, fol_error *err);
 
 /* The onset of p by the model fol_tissue_model_for(p, 0) picks (out->model says which). */

@@ -164,7 +164,7 @@ const param fol_param_rows[] = {
     NUM("tissue", "post_amplitude", "", 1, "5e-3", 0, 1, 1, 0, tissue.post_amplitude,
         "post-buckling: the imperfection in the critical mode's shape, in h (5e-3 keeps the path stable; doc/tissue.md)"),
     TCHOICE("model", "auto", "auto|reduced|cell", model,
-            "onset model: auto the reduced one (one Fourier mode at a time, milliseconds) for onsets without post-buckling (not the 3-D segment of the cylinder), else the cell; reduced or cell forced (doc/tissue.md)"),
+            "onset model: auto the reduced one (one Fourier mode at a time, milliseconds) for onsets without post-buckling, else the cell; reduced or cell forced (doc/tissue.md)"),
     TINT("dim", "2", 2, 3, dim, "2: plane strain in (X1, X3), wrinkles along X1; 3: the periodic cell, every mode"),
     TINT("degree", "2", 2, 3, degree, "B-spline degree"),
     TINT("nx", "24", 4, 1024, nx, "elements per wavelength along X1"),

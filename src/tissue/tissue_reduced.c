@@ -265,22 +265,13 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-/* what the reduced models cannot answer (NULL: they can): the 3-D segment */
-static const char *reduced_gap(const fol_tissue_params *p)
-{
-    return p->geometry != FOL_TISSUE_BOX && p->dim == 3 ? "the cylinder's 3-D segment" : NULL;
-}
-
-/* the points the flat reduced model can answer: the flat box along a path's loading */
+/* the points the flat reduced model answers: the flat box (the cylinder: tissue_reduced_ring.c) */
 static int reduced_check(const fol_tissue_params *p, fol_error *err)
 {
     int rc = fol_tissue_check(p, err);
     if (rc)
         return rc;
-    const char *gap = reduced_gap(p);
-    if (gap)
-        return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model cannot take %s (tissue.model = cell)", gap);
-    if (p->geometry != FOL_TISSUE_BOX) /* (the cross-section: tissue_reduced_ring.c) */
+    if (p->geometry != FOL_TISSUE_BOX)
         return fol_error_set(err, FOL_EINPUT, "tissue: the reduced model of the flat box does not take the cylinder");
     return FOL_OK;
 }
@@ -296,7 +287,7 @@ int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out,
 {
     double t0 = now();
     int rc = fol_tissue_check(p, err);
-    if (!rc && p->geometry == FOL_TISSUE_CYLINDER && !reduced_gap(p))
+    if (!rc && p->geometry == FOL_TISSUE_CYLINDER)
         return tissue_reduced_ring_onset(p, out, err);
     if ((rc = rc ? rc : reduced_check(p, err)))
         return rc;
@@ -361,11 +352,11 @@ const char *fol_tissue_model_name(int model)
 
 int fol_tissue_model_for(const fol_tissue_params *p, int post, fol_error *err)
 {
-    const char *why = post ? "post-buckling" : reduced_gap(p);
-    if (p->model == FOL_TISSUE_MODEL_CELL || (p->model == FOL_TISSUE_MODEL_AUTO && why))
+    if (p->model == FOL_TISSUE_MODEL_CELL || (p->model == FOL_TISSUE_MODEL_AUTO && post))
         return FOL_TISSUE_MODEL_CELL;
-    if (why)
-        return -fol_error_set(err, FOL_EINPUT, "tissue.model = reduced: %s needs the cell (tissue.model = cell or auto)", why);
+    if (post)
+        return -fol_error_set(err, FOL_EINPUT,
+                              "tissue.model = reduced: post-buckling needs the cell (tissue.model = cell or auto)");
     return FOL_TISSUE_MODEL_REDUCED;
 }
 

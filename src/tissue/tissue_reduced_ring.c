@@ -39,6 +39,7 @@ typedef struct ring {
     const fol_tissue_params *par;
     fol_spline sz;
     int *layer;
+    int d;              /* 2: the cross-section; 3: the segment (axial waves too) */
     double R, Phi;      /* outer radius; the sector's angle (2 pi: the ring) */
     double kh;          /* the cell's wave (tissue_cell_wave) */
     int p1, nb, nrule[2];
@@ -82,6 +83,7 @@ static int ring_build(const fol_tissue_params *p, fol_tissue_result *out, ring *
         return rc;
     g->R = p->radius;
     g->kh = kh;
+    g->d = p->dim;
     const double Rm = p->radius - 0.5;
     g->Phi = p->angle > 0 ? fmin(p->angle, 2.0 * M_PI) : p->waves * (2.0 * M_PI / kh) * (1.0 - p->shrink) / Rm;
     g->p1 = p->degree + 1;
@@ -227,44 +229,75 @@ static int prestate(ring *g, double t, tissue_load *L)
     return rc;
 }
 
-/* the banded stiffness (upper, column-major) of arc wave number n at the prestate in g;
- * unknowns (a, c) -> 2 (a - 1) + c, c = 0 u_theta, 1 u_r */
-static int ring_stiffness(const ring *g, const tissue_load *L, double nw, double *ab, int kd)
+/* The strain amplitudes of basis function a (value N, derivative dN, at radius r) for the
+ * wave (n, k): B[c][iJ] per component c of the local frame (d = 2: theta, r; d = 3:
+ * theta, axis, r), F's iJ row-major in it.  With u_theta and u_axis a quarter period out
+ * of phase with u_r, each group of F's components that the orthotropic tangent couples
+ * ((tt, yy, rr), (ty, yt), (tr, rt), (yr, ry)) has one phase, so the amplitudes are real:
+ *   u_t: tt n N/r, ty k N, tr -N', rt N/r;  u_y: yt n N/r, yy k N, yr -N';
+ *   u_r: tt N/r, rt n N/r, ry k N, rr N'
+ * (the curved element's strains, tissue_curved.c, with d/dtheta -> n, d/dy -> k). */
+static void amplitudes(int d, double N, double dN, double r, double nw, double kax, double B[3][9])
 {
-    const int n = 2 * (g->nb - 1), ld = kd + 1;
+    memset(B, 0, 3 * 9 * sizeof B[0][0]);
+    const double Nr = N / r;
+    const int t = 0, y = 1, R = d - 1; /* (y only in 3-D) */
+#define IJ(i, J) ((i) * d + (J))
+    B[0][IJ(t, t)] = nw * Nr;
+    B[0][IJ(t, R)] = -dN;
+    B[0][IJ(R, t)] = Nr;
+    B[d - 1][IJ(t, t)] = Nr;
+    B[d - 1][IJ(R, t)] = nw * Nr;
+    B[d - 1][IJ(R, R)] = dN;
+    if (d == 3) {
+        B[0][IJ(t, y)] = kax * N;
+        B[1][IJ(y, t)] = nw * Nr;
+        B[1][IJ(y, y)] = kax * N;
+        B[1][IJ(y, R)] = -dN;
+        B[2][IJ(R, y)] = kax * N;
+    }
+#undef IJ
+}
+
+/* the banded stiffness (upper, column-major) of the wave (arc n, axis k) at the prestate
+ * in g; unknowns (a, c) -> d (a - 1) + c (2-D k = 0).  L2: the cross-section's load (the
+ * prestate's), L: the element's (d-D) */
+static int ring_stiffness(const ring *g, const tissue_load *L, double nw, double kax, double *ab, int kd)
+{
+    const int d = g->d, dd = d * d, n = d * (g->nb - 1), ld = kd + 1;
     memset(ab, 0, (size_t)ld * n * sizeof *ab);
     for (int e = 0; e < g->sz.n_el; e++)
         for (int r = 0; r < 2; r++)
             for (int q = 0; q < g->nrule[r]; q++) {
                 const size_t k = at(g, e, r, q);
                 const double rr = g->R - 1.0 + g->z[k], *N = g->N + k * g->p1, *dN = g->dN + k * g->p1;
-                double F[4], A[16], W;
-                pre_F(g, g->ur, e, k, F);
-                if (fol_tissue_point(2, F, &L->mat[g->layer[e]], r == 0 ? FOL_TISSUE_SHEAR : FOL_TISSUE_BULK, &W, NULL, A))
+                double F2[4], F[9] = {0}, A[81], W;
+                pre_F(g, g->ur, e, k, F2);
+                /* the prestate's diag(F_tt, (1,) F_rr): the segment is held along the axis */
+                F[0] = F2[0];
+                F[dd - 1] = F2[3];
+                if (d == 3)
+                    F[4] = 1.0;
+                if (fol_tissue_point(d, F, &L->mat[g->layer[e]], r == 0 ? FOL_TISSUE_SHEAR : FOL_TISSUE_BULK, &W, NULL, A))
                     return -1;
-                /* B[a][c][iJ]: iJ = tt 0, tr 1, rt 2, rr 3 */
-                double B[FOL_SPLINE_MAX_P + 1][2][4];
-                for (int a = 0; a < g->p1; a++) {
-                    const double Nr = N[a] / rr;
-                    const double bt[4] = {nw * Nr, dN[a], -Nr, 0.0}, br[4] = {Nr, 0.0, -nw * Nr, dN[a]};
-                    memcpy(B[a][0], bt, sizeof bt);
-                    memcpy(B[a][1], br, sizeof br);
-                }
+                double B[FOL_SPLINE_MAX_P + 1][3][9];
+                for (int a = 0; a < g->p1; a++)
+                    amplitudes(d, N[a], dN[a], rr, nw, kax, B[a]);
                 for (int a = 0; a < g->p1; a++)
                     for (int b = 0; b < g->p1; b++) {
                         const int Aa = g->sz.first[e] + a, Bb = g->sz.first[e] + b;
                         if (Aa == 0 || Bb == 0 || Aa > Bb)
                             continue;
-                        for (int c = 0; c < 2; c++)
-                            for (int cc = 0; cc < 2; cc++) {
-                                const int I = 2 * (Aa - 1) + c, J = 2 * (Bb - 1) + cc;
+                        for (int c = 0; c < d; c++)
+                            for (int cc = 0; cc < d; cc++) {
+                                const int I = d * (Aa - 1) + c, J = d * (Bb - 1) + cc;
                                 if (I > J)
                                     continue;
                                 double v = 0.0;
-                                for (int iJ = 0; iJ < 4; iJ++)
+                                for (int iJ = 0; iJ < dd; iJ++)
                                     if (B[a][c][iJ] != 0.0)
-                                        for (int kL = 0; kL < 4; kL++)
-                                            v += B[a][c][iJ] * A[iJ * 4 + kL] * B[b][cc][kL];
+                                        for (int kL = 0; kL < dd; kL++)
+                                            v += B[a][c][iJ] * A[iJ * dd + kL] * B[b][cc][kL];
                                 ab[kd + I - J + (size_t)J * ld] += g->w[k] * v;
                             }
                     }
@@ -275,6 +308,7 @@ static int ring_stiffness(const ring *g, const tissue_load *L, double nw, double
 typedef struct ring_ctx {
     ring *g;    /* mutable: the prestate's cache (one thread) */
     double nw;  /* arc wave number (per radian) */
+    double kax; /* axial wave number (per h; 3-D) */
 } ring_ctx;
 
 /* the search's function: the scaled determinant of wave nw's stiffness at t = 1 - lambda */
@@ -284,8 +318,8 @@ static double ring_det(double lam, double eta, double H, double c, double s, con
     const ring_ctx *x = ctx;
     ring *g = x->g;
     const double t = 1.0 - lam;
-    tissue_load L;
-    const int n = 2 * (g->nb - 1), kd = 2 * g->p1 - 1;
+    tissue_load L, Ld;
+    const int n = g->d * (g->nb - 1), kd = g->d * g->p1 - 1;
     double *ab = malloc((size_t)(kd + 1) * n * sizeof *ab), v = NAN, logabs = 0.0;
     int sign = 0;
     fol_error e;
@@ -294,7 +328,8 @@ static double ring_det(double lam, double eta, double H, double c, double s, con
         tissue_load_at(g->par, 2, 0.0, &L);
         g->have_pre = 0;
     }
-    if (ab && (t == 0.0 || !prestate(g, t, &L)) && !ring_stiffness(g, &L, x->nw, ab, kd) &&
+    tissue_load_at(g->par, g->d, t, &Ld);
+    if (ab && (t == 0.0 || !prestate(g, t, &L)) && !ring_stiffness(g, &Ld, x->nw, x->kax, ab, kd) &&
         !fol_sym_band_det_colmajor(n, kd, ab, kd + 1, &sign, &logabs, &e))
         v = sign == 0 ? 0.0 : sign * fmax(exp(logabs), 1e-300);
     free(ab);
@@ -302,14 +337,15 @@ static double ring_det(double lam, double eta, double H, double c, double s, con
 }
 
 /* the smallest eigenvalue of the arc wave j's stiffness at load t */
-static int ring_eig(ring *g, int j, double t, double *lam, fol_error *err)
+static int ring_eig(ring *g, int j, double kax, double t, double *lam, fol_error *err)
 {
-    tissue_load L;
-    const int n = 2 * (g->nb - 1), kd = 2 * g->p1 - 1;
+    tissue_load L, Ld;
+    const int n = g->d * (g->nb - 1), kd = g->d * g->p1 - 1;
+    tissue_load_at(g->par, g->d, t, &Ld);
     double *ab = malloc((size_t)(kd + 1) * n * sizeof *ab);
     if (!ab)
         return fol_error_set(err, FOL_ENOMEM, "tissue: out of memory");
-    int rc = prestate(g, t, &L) || ring_stiffness(g, &L, 2.0 * M_PI * j / g->Phi, ab, kd)
+    int rc = prestate(g, t, &L) || ring_stiffness(g, &Ld, 2.0 * M_PI * j / g->Phi, kax, ab, kd)
                  ? fol_error_set(err, FOL_ENUMERIC, "tissue: reduced ring: no axisymmetric prestate at t = %g", t)
                  : fol_sym_band_eigmin_colmajor(n, kd, ab, kd + 1, lam, err);
     free(ab);
@@ -317,9 +353,9 @@ static int ring_eig(ring *g, int j, double t, double *lam, fol_error *err)
 }
 
 /* the critical load t of the arc wave j (j waves across the sector); -1: no root */
-static int ring_critical(ring *g, const fol_stab_params *sp, int j, double *t, long *evals)
+static int ring_critical(ring *g, const fol_stab_params *sp, int j, double kax, double *t, long *evals)
 {
-    ring_ctx x = {g, 2.0 * M_PI * j / g->Phi};
+    ring_ctx x = {g, 2.0 * M_PI * j / g->Phi, kax};
     const stab_model model = {ring_det, &x};
     fol_onset o;
     fol_error e;
@@ -328,6 +364,56 @@ static int ring_critical(ring *g, const fol_stab_params *sp, int j, double *t, l
         return -1;
     *t = o.eps_xx;
     *evals = o.evals;
+    return 0;
+}
+
+/* 3-D: the least critical load of arc wave j over the axial wave k >= 0 (j = 0: k > 0), a
+ * log grid about the cell's wave and golden sections between the best's neighbours; k = 0
+ * (the cross-section's wave) when it is within the tie rule's 4 root_tol */
+static int ring_best_axial(ring *g, const fol_stab_params *sp, int j, double *t, double *kax, long *evals)
+{
+    enum { NG = 13 };
+    double kg[NG], tg[NG];
+    int ib = -1;
+    *t = INFINITY;
+    for (int m = 0; m < NG; m++) {
+        long ev = 0;
+        kg[m] = g->kh * pow(2.0, 0.5 * (m - NG / 2));
+        tg[m] = INFINITY;
+        if (!ring_critical(g, sp, j, kg[m], &tg[m], &ev)) {
+            *evals += ev;
+            if (tg[m] < *t)
+                *t = tg[m], ib = m;
+        }
+    }
+    if (ib < 0)
+        return -1;
+    *kax = kg[ib];
+    if (ib > 0 && ib < NG - 1) { /* golden sections on log k */
+        double a = log(kg[ib - 1]), b = log(kg[ib + 1]);
+        const double gr = 0.5 * (sqrt(5.0) - 1.0);
+        for (int it = 0; it < 14; it++) {
+            double x1 = b - gr * (b - a), x2 = a + gr * (b - a), t1, t2;
+            long e1 = 0, e2 = 0;
+            if (ring_critical(g, sp, j, exp(x1), &t1, &e1) || ring_critical(g, sp, j, exp(x2), &t2, &e2))
+                break;
+            *evals += e1 + e2;
+            if (t1 < t2)
+                b = x2;
+            else
+                a = x1;
+            const double tm = fmin(t1, t2);
+            if (tm < *t)
+                *t = tm, *kax = exp(t1 < t2 ? x1 : x2);
+        }
+    }
+    double t0;
+    long e0 = 0;
+    if (j > 0 && !ring_critical(g, sp, j, 0.0, &t0, &e0)) {
+        *evals += e0;
+        if (t0 <= *t * (1.0 + 4.0 * sp->root_tol))
+            *t = t0, *kax = 0.0;
+    }
     return 0;
 }
 
@@ -350,21 +436,23 @@ int tissue_reduced_ring_onset(const fol_tissue_params *p, fol_tissue_result *out
     sp.mu_ratio = p->mu_ratio;
     sp.root_tol = 1e-6;
     /* the critical load over j: from the cell's wave count (waves across the sector at
-     * the analytical kh), downhill to either side */
-    double best = INFINITY;
+     * the analytical kh), downhill to either side (3-D: each j at its best axial wave,
+     * j = 0 the axisymmetric axial waves) */
+    double best = INFINITY, kbest = 0.0;
     int jbest = 0;
     long evals = 0;
     const int j0 = (int)fmax(1.0, lround(g.Phi * (p->radius - 0.5) * g.kh / (2.0 * M_PI)));
     for (int dir = -1; !rc && dir <= 1; dir += 2)
-        for (int j = dir < 0 ? j0 : j0 + 1; j >= 1 && j <= RING_MAX_J; j += dir) {
-            double t;
+        for (int j = dir < 0 ? j0 : j0 + 1; j >= (g.d == 3 ? 0 : 1) && j <= RING_MAX_J; j += dir) {
+            double t, kax = 0.0;
             long ev = 0;
-            if (ring_critical(&g, &sp, j, &t, &ev))
+            if (g.d == 3 ? ring_best_axial(&g, &sp, j, &t, &kax, &ev) : ring_critical(&g, &sp, j, 0.0, &t, &ev))
                 break; /* no root: this side only grows stiffer */
             evals += ev;
             if (t < best) {
                 best = t;
                 jbest = j;
+                kbest = kax;
             } else if (t > best) {
                 break;
             }
@@ -387,7 +475,11 @@ int tissue_reduced_ring_onset(const fol_tissue_params *p, fol_tissue_result *out
         out->kh = 2.0 * M_PI * jbest * film->g[1] / (g.Phi * (p->radius - 0.5) * film->g[0]);
         out->kh_cell = out->kh / jbest;
         out->wave_m = jbest;
-        out->mode = FOL_MODE_UNIAXIAL_X1;
+        /* the axial wave in the grown film (the flat cell's X2: k g_r / g_axis; L.g is the
+         * film's growth (theta, axis, r): it always grows here) */
+        out->rho_h = kbest * L.g[2] / L.g[1];
+        out->mode = kbest == 0.0 ? FOL_MODE_UNIAXIAL_X1 : jbest == 0 ? FOL_MODE_UNIAXIAL_X2
+                  : fabs(out->kh - out->rho_h) <= 1e-9 * out->kh ? FOL_MODE_CHECKERBOARD : FOL_MODE_OBLIQUE;
         out->mode_fraction = 1.0;
         out->el_z = g.sz.n_el;
         out->dofs = 2 * (g.nb - 1);
@@ -395,8 +487,8 @@ int tissue_reduced_ring_onset(const fol_tissue_params *p, fol_tissue_result *out
         out->ranks = 1;
         out->model = FOL_TISSUE_MODEL_REDUCED;
         g.have_pre = 0;
-        if (!(rc = ring_eig(&g, jbest, out->t_lo, &out->eig_lo, err)))
-            rc = ring_eig(&g, jbest, out->t_hi, &out->eig_hi, err);
+        if (!(rc = ring_eig(&g, jbest, kbest, out->t_lo, &out->eig_lo, err)))
+            rc = ring_eig(&g, jbest, kbest, out->t_hi, &out->eig_hi, err);
     }
     ring_free(&g);
     out->seconds = now() - t0;
