@@ -1,5 +1,5 @@
 # The library, one folder per layer, bottom to top: a folder uses only itself and the
-# folders before it in `layers` (tests/test_layers.py checks; README "Where things are").
+# folders before it in `layers` (tests/test_layers.py checks; doc/code.md "The layers").
 folia_sources = []
 folia_headers = []
 layers = ['core', 'params', 'cells', 'stability', 'tissue', 'run']

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The layering of src/ (README, "Where things are"), checked on the sources and the objects.
+"""The layering of src/ (doc/code.md, "The layers"), checked on the sources and the objects.
 
     tests/test_layers.py SOURCE_DIR BUILD_DIR
 

@@ -3,7 +3,8 @@
 states what linking GSL means for the binaries; CITATION.cff cites this version and the
 paper (doi 10.1039/c8sm02231c); CHANGELOG.md has a section for every version up to this
 one; the README points to all three; doc/figures holds folia plot's figures as
-SCENE/STEM.png, each shown, and the README's scene table names them.
+SCENE/STEM.png, each shown, and the README's scene table names them; the README's figure
+times and the scenes' "; Time:" lines are those of data/figure-times.json.
 
     test_project_files.py SOURCE_ROOT
 """
@@ -83,6 +84,11 @@ for scene, col in re.findall(r"^\| `data/scenes/([\w-]+)\.ini` \| ([^|]*) \|", r
     shown = {int(m) for m in re.findall(r"fig(\d+)", " ".join(glob.glob("%s/doc/figures/%s/*.png" % (root, scene))))}
     said = {int(m) for m in re.findall(r"\d+", col)}
     check(shown <= said, "README's scene table: %s.ini draws Figs %s, its row says '%s'" % (scene, sorted(shown), col.strip()))
+
+# the figure times: the README's table and the scenes' "; Time:" lines are data/figure-times.json's
+import subprocess
+r = subprocess.run([sys.executable, "%s/scripts/figure-times.py" % root, "--check"], capture_output=True, text=True)
+check(r.returncode == 0, "figure times: %s" % (r.stderr.strip() or r.stdout.strip()))
 
 for f in failures:
     print("FAIL:", f)

@@ -175,7 +175,8 @@ Test(tissue, biaxial_points_of_the_stability_stage, .init = init, .fini = fini)
         fol_onset o = analytic_path(10.0, FOL_PATH_RATIO, c[i]);
         cr_assert_lt(fabs(r.eps_xx / o.eps_xx - 1.0), 0.01, "c = %g: %.6f vs %.6f", c[i], r.eps_xx, o.eps_xx);
         cr_assert_float_eq(r.eps_yy, c[i] * r.eps_xx, 1e-12);
-        cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+        /* at the tie the cell cannot compare the directions: it names no mode */
+        cr_assert_eq(r.mode, c[i] < 1 ? FOL_MODE_UNIAXIAL_X1 : -1);
         cr_assert_eq(o.mode, c[i] < 1 ? FOL_MODE_UNIAXIAL_X1 : FOL_MODE_CHECKERBOARD);
         cr_assert_float_eq(r.kh, hypot(o.kh, o.rho_h), 1e-9, "the cell takes the analytical |k|");
     }
@@ -396,11 +397,163 @@ Test(tissue, bad_input_is_rejected_with_a_message)
     cr_assert(strstr(e.msg, "--e3-growth needs a growth loading"), "%s", e.msg);
     p = params(10.0, FOL_TISSUE_COMPRESSION);
     p.path = FOL_PATH_RATIO;
-    p.path_value = 2.0;
+    p.path_value = 2e3;
     cr_assert_eq(fol_tissue_check(&p, &e), FOL_EINPUT);
-    cr_assert(strstr(e.msg, "eps_ratio = 2"), "%s", e.msg);
+    cr_assert(strstr(e.msg, "eps_ratio = 2000 is outside [0, 1e3]"), "%s", e.msg);
     fol_tissue_result r;
     cr_assert_eq(fol_tissue_onset(&p, &r, &e), FOL_EINPUT);
+    /* the reduced model cannot continue past the onset, nor take the cylinder */
+    p.path_value = 0.5;
+    p.model = FOL_TISSUE_MODEL_REDUCED;
+    cr_assert_lt(fol_tissue_model_for(&p, 1, &e), 0);
+    cr_assert(strstr(e.msg, "post-buckling needs the cell"), "%s", e.msg);
+    p.model = FOL_TISSUE_MODEL_AUTO;
+    cr_assert_eq(fol_tissue_model_for(&p, 1, &e), FOL_TISSUE_MODEL_CELL);
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    p.geometry = FOL_TISSUE_CYLINDER; /* the cross-section and the 3-D segment have reduced models */
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    p.dim = 3;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    cr_assert_eq(fol_tissue_model_for(&p, 1, &e), FOL_TISSUE_MODEL_CELL);
+}
+
+/* ---- the cell against the reduced model (one Fourier mode at a time, the same X3 mesh) ---- */
+
+static fol_tissue_result reduced_of(const fol_tissue_params *p)
+{
+    fol_tissue_result r;
+    fol_error e;
+    cr_assert_eq(fol_tissue_reduced_onset(p, &r, &e), FOL_OK, "%s", e.msg);
+    return r;
+}
+
+/* The plane-strain cell of the fixed wave kh converges to the reduced model's onset of that
+ * wave as its in-plane mesh is refined: the reduced model is its limit (the in-plane
+ * direction exact), on the same X3 mesh (kh fixes the cell's depth and grading; the film-side
+ * substrate element min(1/nf, L/nx) is 1/nf for nx <= 34 here).  Measured: +1.0e-1, +1.6e-3,
+ * +2.7e-5 at nx = 8, 16, 32. */
+Test(tissue, plane_strain_cell_converges_to_the_reduced_model, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.kh = 0.55;
+    double ex, ey, prev = INFINITY;
+    fol_error e;
+    cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+    const int nx[3] = {8, 16, 32};
+    for (int k = 0; k < 3; k++) {
+        p.nx = nx[k];
+        p.tol = 1e-7;
+        fol_tissue_result r = onset(&p);
+        double rel = r.eps_xx / ex - 1.0;
+        cr_assert(fabs(rel) < 0.5 * prev || fabs(rel) < 2e-6, "nx %d: cell %.9f reduced %.9f (%+.3e, before %+.3e)", nx[k],
+                  r.eps_xx, ex, rel, prev);
+        prev = fabs(rel);
+    }
+    cr_assert(prev < 1e-4, "nx 32: %+.3e", prev);
+}
+
+/* The 3-D cell converges to the reduced model the same way (coarse meshes: 2 x 4 elements
+ * through the thickness, the same for both; a square cell of the wave kh = 0.55): a
+ * uniaxial load (eps_yy = 0.5 eps_xx: the X1 wave, no tie) and the equi-biaxial one (the X1
+ * and X2 waves of the cell tie: two cos/sin pairs).  Measured: +7.5e-2, +1.9e-2 at nx = 8,
+ * 10 (c = 0.5); +7.3e-2, +1.8e-2 (c = 1); about 17 s. */
+Test(tissue, three_d_cell_converges_to_the_reduced_model, .init = init, .fini = fini)
+{
+    const double c[2] = {0.5, 1.0};
+    for (int i = 0; i < 2; i++) {
+        fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+        p.dim = 3;
+        p.kh = 0.55;
+        p.nf = 2;
+        p.ns = 4;
+        p.tol = 1e-6;
+        p.path = FOL_PATH_RATIO;
+        p.path_value = c[i];
+        double ex, ey, rel[2];
+        fol_error e;
+        cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+        for (int k = 0; k < 2; k++) {
+            p.nx = 8 + 2 * k;
+            fol_tissue_result r = onset(&p);
+            rel[k] = r.eps_xx / ex - 1.0;
+            cr_assert_eq(r.tie, i == 1, "c %g nx %d: tie %d (n_neg %d)", c[i], p.nx, r.tie, r.n_neg);
+            if (i == 0)
+                cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1, "c 0.5 nx %d: %s", p.nx, fol_mode_name(r.mode));
+        }
+        cr_assert(rel[0] > 0 && rel[1] > 0 && rel[1] < 0.35 * rel[0], "c %g: %+.3e, %+.3e", c[i], rel[0], rel[1]);
+    }
+}
+
+/* A given growth F^g = diag(g1, g2, g3) on its log-linear path (the fit's, tissue.g1): the
+ * reduced model searches along the path parameter.  Film growth prefers a shorter wave
+ * than compression, so the cell of the analytical (compression) wave buckles later (+1 %);
+ * the cell of the reduced model's critical wave, on the same X3 mesh, within its in-plane
+ * error of the reduced model's onset of that wave, the same mode and eps_yy. */
+Test(tissue, given_growth_reduced_model_is_the_cell, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_FILM_GROWTH);
+    p.g1 = 1.15;
+    p.g2 = 1.05;
+    p.g3 = 1.0;
+    fol_error e;
+    cr_assert_eq(fol_tissue_model_for(&p, 0, &e), FOL_TISSUE_MODEL_REDUCED);
+    fol_tissue_result q = reduced_of(&p), a = onset(&p);
+    cr_assert_eq(q.mode, FOL_MODE_UNIAXIAL_X1, "%s", fol_mode_name(q.mode));
+    cr_assert(q.eig_lo > 0.0 && q.eig_hi < 0.0);
+    cr_assert(a.eps_xx > q.eps_xx && a.eps_xx < 1.02 * q.eps_xx, "cell %.9f reduced %.9f", a.eps_xx, q.eps_xx);
+    /* the reduced model's wave in the reference (kh is the grown film's: k_ref g3 / g1) */
+    p.kh = q.kh * q.g[0] / q.g[2];
+    double ex, ey;
+    cr_assert_eq(fol_tissue_reduced_critical(&p, p.kh, 0.0, &ex, &ey, &e), FOL_OK, "%s", e.msg);
+    fol_tissue_result r = onset(&p);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
+    cr_assert(fabs(r.eps_xx / ex - 1.0) < 5e-4, "cell %.9f reduced %.9f", r.eps_xx, ex);
+    cr_assert_float_eq(r.eps_yy, ey, 5e-4 * ey, "eps_yy cell %.9f reduced %.9f", r.eps_yy, ey);
+    /* (p.kh moves the X3 mesh's depth and grading a little: 6e-6 here) */
+    cr_assert(fabs(ex / q.eps_xx - 1.0) < 1e-4, "the onset of its own wave: %.9f, %.9f", ex, q.eps_xx);
+}
+
+/* eps_yy = c eps_xx with c = 2, 4: the plane-strain cell runs its mirror image and reports
+ * the wave along X2, as the reduced model on the same X3 mesh does */
+static void check_cell_mirror(double c)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = c;
+    fol_tissue_result r = onset(&p), q = reduced_of(&p);
+    cr_assert_eq(r.model, FOL_TISSUE_MODEL_CELL);
+    cr_assert_eq(r.mirrored, 1);
+    cr_assert_eq(r.unresolved, 0);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X2, "c %g: %s", c, fol_mode_name(r.mode));
+    cr_assert_eq(q.mode, FOL_MODE_UNIAXIAL_X2);
+    cr_assert_float_eq(r.eps_yy / r.eps_xx, c, 1e-9 * c);
+    cr_assert(fabs(r.eps_yy / q.eps_yy - 1.0) < 1e-3, "c %g: cell %.9f reduced %.9f", c, r.eps_yy, q.eps_yy);
+    cr_assert(r.kh == 0.0 && fabs(r.rho_h / q.rho_h - 1.0) < 0.02, "c %g: cell (%g, %g), reduced (%g, %g)", c, r.kh,
+              r.rho_h, q.kh, q.rho_h);
+    cr_assert(fabs(r.eps_xx / r.eps_analytic - 1.0) < 3e-3, "c %g: eps_xx %g analytic %g", c, r.eps_xx, r.eps_analytic);
+}
+
+Test(tissue, plane_strain_mirror_eps_ratio_2, .init = init, .fini = fini) { check_cell_mirror(2.0); }
+Test(tissue, plane_strain_mirror_eps_ratio_4, .init = init, .fini = fini) { check_cell_mirror(4.0); }
+
+/* Equi-biaxial: every direction ties (the reduced model: checkerboard, tie); the plane-strain
+ * cell finds the same onset load but names no mode, as it cannot compare them */
+Test(tissue, plane_strain_tie_names_no_mode, .init = init, .fini = fini)
+{
+    fol_tissue_params p = params(10.0, FOL_TISSUE_COMPRESSION);
+    p.path = FOL_PATH_RATIO;
+    p.path_value = 1.0;
+    fol_tissue_result r = onset(&p), q = reduced_of(&p);
+    cr_assert_eq(q.mode, FOL_MODE_CHECKERBOARD);
+    cr_assert_eq(q.tie, 1);
+    cr_assert_eq(r.unresolved, 1);
+    cr_assert_eq(r.mode, -1, "mode %d", r.mode);
+    cr_assert(fabs(r.eps_xx / q.eps_xx - 1.0) < 1e-3, "cell %.9f reduced %.9f", r.eps_xx, q.eps_xx);
+    /* off the tie the cell names its mode again */
+    p.path_value = 0.5;
+    r = onset(&p);
+    cr_assert_eq(r.unresolved, 0);
+    cr_assert_eq(r.mode, FOL_MODE_UNIAXIAL_X1);
 }
 
 static int folia(const char *args, char *out, size_t n)
@@ -434,7 +587,7 @@ Test(tissue, command_rejects_bad_input)
 Test(tissue, command_labels_the_gap_to_the_analytical_onset_and_help_explains)
 {
     char out[8192];
-    const char *mesh = "--set tissue.nx=8 --set tissue.nf=1 --set tissue.ns=8";
+    const char *mesh = "--set tissue.model=cell --set tissue.nx=8 --set tissue.nf=1 --set tissue.ns=8";
     char args[512];
     snprintf(args, sizeof args, "tissue --mu-ratio 10 --eta 1 --loading film-growth %s", mesh);
     cr_assert_eq(folia(args, out, sizeof out), 0, "%s", out);
@@ -450,6 +603,36 @@ Test(tissue, command_labels_the_gap_to_the_analytical_onset_and_help_explains)
               "%s", out);
 }
 
+/* A cell's point reports each load step on stderr; once the bracket is found, the steps it
+ * says are left are the steps that follow (the bisection halves the bracket to tissue.tol). */
+Test(tissue, command_reports_each_load_step_and_the_steps_left)
+{
+    static char out[32768];
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.nx=8 --set tissue.nf=1 "
+                       "--set tissue.ns=8", out, sizeof out), 0, "%s", out);
+    int steps = 0, first_left = -1, after = 0, last_left = -1;
+    for (const char *q = out; (q = strstr(q, "folia tissue: load step ")); q++) {
+        int k, left;
+        const char *on = strstr(q, "onset in t = ["), *eol = strchr(q, '\n');
+        cr_assert_eq(sscanf(q, "folia tissue: load step %d:", &k), 1);
+        cr_assert_eq(k, ++steps, "load steps reported in order: %s", out);
+        if (on && eol && on < eol) {
+            const char *a = strstr(on, "about ");
+            cr_assert(a && sscanf(a, "about %d steps left", &left) == 1, "%s", out);
+            if (first_left < 0)
+                first_left = left;
+            else
+                after++;
+            last_left = left;
+        }
+    }
+    cr_assert_gt(steps, 5, "%s", out);
+    cr_assert_gt(first_left, 0, "the walk met the onset, then bisected: %s", out);
+    cr_assert_eq(last_left, 0, "%s", out);
+    cr_assert_eq(after, first_left, "%d steps followed where %d were announced: %s", after, first_left, out);
+    cr_assert(strstr(out, "load steps"), "%s", out);
+}
+
 /* SIGINT stops a point at once with a message and exit status 130 (one point keeps no
  * checkpoint; a 3-D point takes seconds to minutes, so a user does stop one). */
 Test(tissue, command_stops_on_sigint_with_a_message)
@@ -457,7 +640,7 @@ Test(tissue, command_stops_on_sigint_with_a_message)
     char cmd[2048], dir[] = "/tmp/folia_tissue_sig_XXXXXX", path[512];
     cr_assert_not_null(mkdtemp(dir));
     snprintf(cmd, sizeof cmd,
-             "cd %s && (%s tissue --mu-ratio 10 --eta 1 --set tissue.dim=3 --set tissue.nx=8 --set tissue.nf=2 "
+             "cd %s && (%s tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.dim=3 --set tissue.nx=8 --set tissue.nf=2 "
              "--set tissue.ns=8 > /dev/null 2> sig.err & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo $? > sig.rc)",
              dir, getenv("FOLIA_EXE"));
     cr_assert_eq(system(cmd), 0);
@@ -485,8 +668,8 @@ Test(tissue, a_failing_newton_step_says_where_and_writes_no_result)
      * load step cannot converge, after four step halvings */
     char out[8192];
     setenv("PETSC_OPTIONS", "-tissue_snes_max_it 1 -tissue_snes_rtol 1e-30 -tissue_snes_atol 1e-300", 1);
-    int rc = folia("tissue --mu-ratio 10 --eta 1 --set tissue.nx=8 --set tissue.ns=8 --set tissue.nf=1 --json", out,
-                   sizeof out);
+    int rc = folia("tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.nx=8 --set tissue.ns=8 "
+                   "--set tissue.nf=1 --json", out, sizeof out);
     unsetenv("PETSC_OPTIONS");
     cr_assert_eq(rc, 1, "%s", out);
     cr_assert(strstr(out, "Newton did not converge at load step 1") && strstr(out, "after 4 step halvings") &&
@@ -500,7 +683,8 @@ Test(tissue, command_json_and_two_ranks_agree)
     /* the onset is found by integer (inertia) decisions only: 2 MPI ranks give the
      * same bracket, so the same eps to all printed digits */
     char one[8192], two[8192], cmd[1024];
-    const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.nx=16 --set tissue.nf=2 --set tissue.ns=16 --json";
+    const char *args = "tissue --mu-ratio 10 --eta 1 --set tissue.model=cell --set tissue.nx=16 --set tissue.nf=2 "
+                       "--set tissue.ns=16 --json";
     cr_assert_eq(folia(args, one, sizeof one), 0, "%s", one);
     const char *exe = getenv("FOLIA_EXE");
     snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s %s 2>&1", exe, args); /* one core is enough */
@@ -517,6 +701,32 @@ Test(tissue, command_json_and_two_ranks_agree)
     }
     cr_assert(strstr(two, "\"ranks\": 2"), "%s", two);
     cr_assert(strstr(one, "\"mode\": \"uniaxial-x1\""), "%s", one);
+    cr_assert(strstr(one, "\"model\": \"cell\""), "%s", one);
+}
+
+Test(tissue, command_takes_the_reduced_model_by_default)
+{
+    /* the issue's refused point: eps_yy = 2 eps_xx, uniaxial-x2 in milliseconds, and the
+     * equi-biaxial tie as the stability stage reports it */
+    char out[8192];
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 2 --json", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "\"model\": \"reduced\"") && strstr(out, "\"mode\": \"uniaxial-x2\"") &&
+                  strstr(out, "\"kh\": 0,"),
+              "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 1", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "by the reduced model") && strstr(out, "mode = checkerboard (tie"), "%s", out);
+    cr_assert_eq(folia("tissue --mu-ratio 10 --eps-ratio 1 --set tissue.model=cell", out, sizeof out), 0, "%s", out);
+    cr_assert(strstr(out, "by the cell") && strstr(out, "mode = not named") && strstr(out, "cannot compare"), "%s", out);
+    /* under mpirun (no MPI in the reduced model) one rank prints */
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "mpirun --oversubscribe -np 2 %s tissue --mu-ratio 10 --eps-ratio 2 --json 2>&1",
+             getenv("FOLIA_EXE"));
+    FILE *p = popen(cmd, "r");
+    size_t k = fread(out, 1, sizeof out - 1, p);
+    out[k] = '\0';
+    cr_assert_eq(pclose(p), 0, "%s", out);
+    const char *first = strstr(out, "\"model\"");
+    cr_assert(first && !strstr(first + 1, "\"model\""), "not one result:\n%s", out);
 }
 
 Test(tissue, hdf5_calls_bind_to_the_serial_library)

@@ -92,14 +92,18 @@ PetscErrorCode tissue_checkpoint(cell *c, search *s, tissue_snapshot *snap, Vec 
     PetscMPIInt rank;
     int nomem = 0, rc = FOL_OK;
     PetscFunctionBeginUser;
-    if (!h || !h->poll)
+    if (!h)
+        PetscFunctionReturn(0);
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    if (h->step && rank == 0)
+        h->step(h->ctx, snap, s->seconds0 + MPI_Wtime() - s->t_start);
+    if (!h->poll)
         PetscFunctionReturn(0);
     int want = h->poll(h->ctx); /* a signal may reach one rank only: the largest answer */
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &want, 1, MPI_INT, MPI_MAX, PETSC_COMM_WORLD));
     if (!want)
         PetscFunctionReturn(0);
     PetscCall(snapshot_vectors(c, snap, v, &nomem));
-    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
     snap->seconds = s->seconds0 + MPI_Wtime() - s->t_start;
     if (rank == 0)
         rc = nomem ? fol_error_set(s->err, FOL_ENOMEM, "tissue: out of memory for the point's snapshot")

@@ -22,6 +22,14 @@ int fol_tissue_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_err
     return fol_tissue_onset_field(p, out, NULL, err);
 }
 
+int fol_tissue_onset_progress(const fol_tissue_params *p, fol_tissue_progress_fn fn, void *ctx,
+                              fol_tissue_result *out, fol_error *err)
+{
+    (void)fn;
+    (void)ctx;
+    return fol_tissue_onset_field(p, out, NULL, err);
+}
+
 int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, fol_tissue_field *field,
                            fol_error *err)
 {

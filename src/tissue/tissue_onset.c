@@ -533,11 +533,41 @@ int fol_tissue_onset_field(const fol_tissue_params *p, fol_tissue_result *out, f
     return tissue_onset_hooked(p, NULL, out, field, err);
 }
 
-int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_tissue_result *out,
+/* fol_tissue_onset_progress: the step hook in the public callback's terms */
+typedef struct progress_ctx {
+    fol_tissue_progress_fn fn;
+    void *ctx;
+    double tol;
+} progress_ctx;
+
+static void progress_step(void *ctx, const tissue_snapshot *snap, double seconds)
+{
+    const progress_ctx *pc = ctx;
+    int left = -1; /* walking: the bracket's upper end not met yet */
+    if (snap->t_hi > 0) {
+        left = 0;
+        for (double w = snap->t_hi - snap->t_lo; w > pc->tol * snap->t_hi; w *= 0.5)
+            left++;
+    }
+    pc->fn(pc->ctx, snap->steps, snap->t_lo, snap->t_hi, left, seconds);
+}
+
+int fol_tissue_onset_progress(const fol_tissue_params *p, fol_tissue_progress_fn fn, void *ctx,
+                              fol_tissue_result *out, fol_error *err)
+{
+    progress_ctx pc = {fn, ctx, p->tol};
+    tissue_hooks h = {.step = fn ? progress_step : NULL, .ctx = &pc};
+    return tissue_onset_hooked(p, &h, out, NULL, err);
+}
+
+int tissue_onset_hooked(const fol_tissue_params *point, const tissue_hooks *h, fol_tissue_result *out,
                         fol_tissue_field *field, fol_error *err)
 {
     if (field)
         memset(field, 0, sizeof *field);
+    fol_tissue_params mirror;
+    const int mirrored = tissue_mirror_params(point, &mirror);
+    const fol_tissue_params *p = &mirror; /* the cell's axes */
     cell c;
     search s;
     /* MUMPS's dense kernels are OpenMP OpenBLAS calls on small fronts: a team per call
@@ -552,5 +582,15 @@ int tissue_onset_hooked(const fol_tissue_params *p, const tissue_hooks *h, fol_t
         memset(out, 0, sizeof *out);
     if (rc && field)
         fol_tissue_field_free(field);
+    if (!rc)
+        tissue_cell_answered(p, mirrored, out);
     return rc;
+}
+
+void tissue_cell_answered(const fol_tissue_params *cell_p, int mirrored, fol_tissue_result *out)
+{
+    out->model = FOL_TISSUE_MODEL_CELL;
+    tissue_plane_strain_unresolved(cell_p, out);
+    if (mirrored)
+        tissue_result_mirror(out);
 }

@@ -39,6 +39,9 @@ typedef struct tissue_hooks {
     /* rank 0: keep snap (valid during the call; in the continuation the steps table and the
      * frames of steps 0 .. next - 1 are the caller's already) */
     int (*save)(void *ctx, const tissue_snapshot *snap, fol_error *err);
+    /* rank 0, before the poll (NULL: none): the step's counters and bracket in snap (its
+     * vectors not filled), the point's seconds so far */
+    void (*step)(void *ctx, const tissue_snapshot *snap, double seconds);
     void *ctx;
     /* continue from it (NULL: from the start); its vectors are read on rank 0 only */
     const tissue_snapshot *from;
