@@ -8,6 +8,8 @@ figure's scene takes to run and to plot, measured here and kept in data/figure-t
                                                                  the scenes' "; Time:" lines
   /usr/bin/python3 scripts/figure-times.py --check              exit 1 if they differ from
                                                                  the JSON (tests/test_project_files.py)
+  --keep DIR   keep the results, figures and each run's progress lines (DIR/SCENE.log, with
+               the ETA every 5 %) instead of a temporary directory
 
 A run is `folia run SCENE -o OUT.h5 --threads 2 --quiet` then `folia plot OUT.h5`, timed by
 the wall clock, with the machine's load average at its start recorded beside it (a loaded
@@ -115,19 +117,23 @@ def outputs(times):
     return out
 
 
-def run(scenes, times):
+def run(scenes, times, keep):
     folia = os.path.join(ROOT, "build", "src", "folia")
     if not os.access(folia, os.X_OK):
         sys.exit("figure-times.py: %s not built (scripts/build.sh)" % folia)
     out = subprocess.run([folia, "--version"], capture_output=True, text=True).stdout
     version = next((w for w in out.split() if w[:1].isdigit() and w.count(".") == 2), "?")
-    with tempfile.TemporaryDirectory(prefix="folia-times-") as work:
+    with tempfile.TemporaryDirectory(prefix="folia-times-") as tmp:
+        work = keep or tmp
+        os.makedirs(work, exist_ok=True)
         for scene in scenes:
             out = os.path.join(work, scene + ".h5")
             load = os.getloadavg()[0]
             t0 = time.time()
-            subprocess.run([folia, "run", os.path.join(ROOT, "data", "scenes", scene + ".ini"), "-o", out,
-                            "--threads", "2", "--quiet"], check=True, stdout=subprocess.DEVNULL)
+            with open(os.path.join(work, scene + ".log"), "w") as log:
+                subprocess.run([folia, "run", os.path.join(ROOT, "data", "scenes", scene + ".ini"), "-o", out,
+                                "--threads", "2"] + ([] if keep else ["--quiet"]), check=True,
+                               stdout=subprocess.DEVNULL, stderr=log)
             t1 = time.time()
             subprocess.run([folia, "plot", out, "-o", os.path.join(work, scene + "-figures"), "--formats", "png"],
                            check=True, stdout=subprocess.DEVNULL)
@@ -145,6 +151,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", nargs="*", metavar="SCENE")
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--keep", metavar="DIR")
     a = ap.parse_args()
     times = load()
     known = [s for s, _, _ in SCENES]
@@ -152,7 +159,7 @@ def main():
         for s in a.run:
             if s not in known:
                 sys.exit("figure-times.py: unknown scene '%s' (one of %s)" % (s, ", ".join(known)))
-        run(a.run or [s for s, _, long in SCENES if not long], times)
+        run(a.run or [s for s, _, long in SCENES if not long], times, a.keep)
     stale = []
     for path, text in outputs(times).items():
         if open(path).read() != text:

@@ -283,6 +283,31 @@ static void stab_setup(const fol_tissue_params *p, fol_stab_params *sp)
     sp->root_tol = REDUCED_ROOT_TOL;
 }
 
+/* The column built into *r (out: the result it fills as the cell's build would) and the
+ * stability stage's search on it: minimised over the wave vector (wave NULL) or at the
+ * wave (k1, k2) = wave[0], wave[1].  On success *r is the caller's to free. */
+static int reduced_search(const fol_tissue_params *p, fol_tissue_result *out, reduced *r, const double *wave,
+                          fol_onset *o, fol_error *err)
+{
+    int rc = reduced_build(p, out, r, err);
+    if (rc) {
+        reduced_free(r);
+        return rc;
+    }
+    fol_stab_params sp;
+    stab_setup(p, &sp);
+    const stab_model model = {reduced_det, r};
+    double value;
+    const int path = search_path(p, &value);
+    rc = wave ? stab_critical_model(&sp, &model, path, value, wave[0], wave[1], o, err)
+              : stab_onset_model(&sp, &model, path, value, 1, o, err);
+    if (rc) {
+        reduced_free(r);
+        return fol_error_prefix(err, "tissue: reduced model: ");
+    }
+    return FOL_OK;
+}
+
 int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out, fol_error *err)
 {
     double t0 = now();
@@ -293,21 +318,9 @@ int fol_tissue_reduced_onset(const fol_tissue_params *p, fol_tissue_result *out,
         return rc;
     memset(out, 0, sizeof *out);
     reduced r;
-    if ((rc = reduced_build(p, out, &r, err))) {
-        reduced_free(&r);
-        return rc;
-    }
-    fol_stab_params sp;
-    stab_setup(p, &sp);
-    const stab_model model = {reduced_det, &r};
     fol_onset o;
-    double value;
-    const int path = search_path(p, &value);
-    rc = stab_onset_model(&sp, &model, path, value, 1, &o, err);
-    if (rc) {
-        reduced_free(&r);
-        return fol_error_prefix(err, "tissue: reduced model: ");
-    }
+    if ((rc = reduced_search(p, out, &r, NULL, &o, err)))
+        return rc;
     /* the path parameter t = eps_xx; the bracket of tissue.tol around it, its ends'
      * smallest eigenvalues (stable, then unstable: an eigenvalue crossed) */
     const double t = o.eps_xx, k1 = o.kh, k2 = o.rho_h;
@@ -377,20 +390,11 @@ int fol_tissue_reduced_critical(const fol_tissue_params *p, double k1, double k2
     fol_tissue_result scratch;
     memset(&scratch, 0, sizeof scratch);
     reduced r;
-    if ((rc = reduced_build(p, &scratch, &r, err))) {
-        reduced_free(&r);
-        return rc;
-    }
-    fol_stab_params sp;
-    stab_setup(p, &sp);
-    const stab_model model = {reduced_det, &r};
     fol_onset o;
-    double value;
-    const int path = search_path(p, &value);
-    rc = stab_critical_model(&sp, &model, path, value, k1, k2, &o, err);
+    const double wave[2] = {k1, k2};
+    if ((rc = reduced_search(p, &scratch, &r, wave, &o, err)))
+        return rc;
     reduced_free(&r);
-    if (rc)
-        return fol_error_prefix(err, "tissue: reduced model: ");
     tissue_load L;
     load_of(p, o.lambda, o.eta, &L);
     *eps_xx = o.eps_xx;
