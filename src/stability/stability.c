@@ -501,7 +501,7 @@ static int root_error(int rc, const stab_ctx *c, fol_error *err)
 int fol_stability_critical(const fol_stab_params *p, int path, double value, double kh,
                            double rho_h, fol_onset *out, fol_error *err)
 {
-    const stab_model an = {analytic_det, &p->mu_ratio};
+    const stab_model an = {analytic_det, p ? &p->mu_ratio : NULL}; /* p NULL: refused there */
     return stab_critical_model(p, &an, path, value, kh, rho_h, out, err);
 }
 
@@ -851,7 +851,7 @@ static int onset_dir(const fol_stab_params *p, double dx, double dy, const stab_
 int fol_stability_onset_dir(const fol_stab_params *p, double dx, double dy, int threads,
                             fol_onset *out, fol_error *err)
 {
-    const stab_model an = {analytic_det, &p->mu_ratio};
+    const stab_model an = {analytic_det, p ? &p->mu_ratio : NULL}; /* p NULL: refused there */
     return onset_dir(p, dx, dy, &an, threads, out, err);
 }
 
@@ -883,7 +883,7 @@ int stab_onset_model(const fol_stab_params *p, const stab_model *model, int path
 int fol_stability_onset(const fol_stab_params *p, int path, double value, int threads,
                         fol_onset *out, fol_error *err)
 {
-    const stab_model an = {analytic_det, &p->mu_ratio};
+    const stab_model an = {analytic_det, p ? &p->mu_ratio : NULL}; /* p NULL: refused there */
     return stab_onset_model(p, &an, path, value, threads, out, err);
 }
 
